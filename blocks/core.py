@@ -21,6 +21,11 @@ and return:
   (direct feedthrough) and nothing else of ``u``;
 * ``derivatives(t, x, u)`` returns dx/dt in state order.
 
+A state and an output may share a name (a chamber's ``pressure``): declare
+the states on a small base class and the outputs on the block class, since one
+class attribute can hold only one declaration; the groups are collected
+separately over the class hierarchy.
+
 Discrete memory (hybrid modes, sampled-block state, phase logic) lives in the
 dict ``self.memory``, created by :meth:`Block.initial_memory`. It holds only
 plain values (numbers, strings, tuples) so that the whole block state is the
@@ -228,8 +233,14 @@ class Block:
         if spec is None:
             raise ParameterError(f"block '{self.name}' ({type(self).__name__}) has no parameter "
                                  f"'{name}'; it has: {', '.join(self.parameter_specs)}")
+        old = self._parameter_values[name]
         self._parameter_values[name] = spec.check(self.name, value)
-        self.setup()
+        try:
+            self.setup()
+        except BlockError:
+            self._parameter_values[name] = old
+            self.setup()
+            raise
 
     def parameter_values(self) -> dict[str, float]:
         return dict(self._parameter_values)

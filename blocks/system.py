@@ -474,7 +474,8 @@ class FlatSystem:
 
     # ------------------------------------------------------------- naming
     def state_names(self) -> list[str]:
-        return [f"{leaf.path}.{s}" for leaf in self.leaves for s in leaf.block.state_specs]
+        """Result column of each state: ``path.state.NAME`` (a state may share its name with an output)."""
+        return [f"{leaf.path}.state.{s}" for leaf in self.leaves for s in leaf.block.state_specs]
 
     def state_units(self) -> list[str]:
         return [spec.unit.name for leaf in self.leaves for spec in leaf.block.state_specs.values()]

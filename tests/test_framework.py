@@ -262,6 +262,6 @@ def test_result_writes_csv_with_units(tmp_path):
     path = r.to_csv(tmp_path / "out" / "timeseries.csv")
     lines = path.read_text().splitlines()
     assert lines[0] == "# units: s,m,m,m,m"
-    assert lines[1] == "time,s.c.y,s.lag.y,s.lag.u,s.lag.x"
+    assert lines[1] == "time,s.c.y,s.lag.y,s.lag.u,s.lag.state.x"
     data = np.loadtxt(path, delimiter=",", skiprows=2)
     assert np.array_equal(data, r.data)
