@@ -28,7 +28,7 @@ separately over the class hierarchy.
 
 Discrete memory (hybrid modes, sampled-block state, phase logic) lives in the
 dict ``self.memory``, created by :meth:`Block.initial_memory`. It holds only
-plain values (numbers, strings, tuples) so that the whole block state is the
+plain values (numbers, strings, None, and tuples or lists of them) so that the whole block state is the
 pair (continuous state array, memory dict) and can be copied, saved and
 restored by a host (an FMU's get/set state).
 
@@ -198,8 +198,8 @@ class Block:
         """Create a block named ``name``.
 
         Parameter values come, by priority: ``overrides`` (keyword arguments by
-        parameter name), then ``parameters`` (a mapping by parameter name or by
-        nominal-set key, e.g. the loaded nominal set), then the declared default.
+        parameter name), then ``parameters`` (a mapping by nominal-set key, e.g.
+        the loaded nominal set, or else by parameter name), then the declared default.
         """
         if not name or not str(name).replace("_", "a").replace("-", "a").isalnum():
             raise BlockError(f"block name {name!r} must be a non-empty identifier")
@@ -213,10 +213,10 @@ class Block:
         for pname, spec in self.parameter_specs.items():
             if pname in overrides:
                 value = overrides[pname]
-            elif pname in source:
-                value = source[pname]
             elif spec.key is not None and spec.key in source:
                 value = source[spec.key]
+            elif pname in source:
+                value = source[pname]
             elif spec.default is not None:
                 value = spec.default
             else:

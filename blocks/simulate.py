@@ -218,6 +218,24 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
         ev.direction = -1
         return ev
 
+    def handle(t_e, x_e, i_e):
+        leaf, name = flat.event_name(i_e)
+        stats.events.append((t_e, leaf.path, name))
+        return flat.handle_event(t_e, x_e, i_e)
+
+    def fire_crossed_at_break(t_b, x_b, g_before):
+        """Handle the indicators that a jump of inputs at break point t_b (a sample
+        or a time event) took from > 0 to <= 0: crossings the solver cannot see."""
+        g_before = list(g_before)
+        for _ in range(max_events_per_interval):
+            g_now = flat.event_indicators(t_b, x_b)
+            crossed = [i for i, (a, b) in enumerate(zip(g_before, g_now)) if a > 0.0 >= b]
+            if not crossed:
+                return x_b
+            x_b = handle(t_b, x_b, crossed[0])
+            g_before[crossed[0]] = 0.0
+        raise partial(f"more than {max_events_per_interval} events at one instant: the model chatters", t_b)
+
     event_funs = [make_event(i) for i in range(flat.n_events)]
     times, due, switching = _break_points(flat, stop_time)
     t = 0.0
@@ -225,10 +243,13 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
         for k in range(len(times) - 1):
             t0, t1 = times[k], times[k + 1]
             t = t0
+            g_before = flat.event_indicators(t0, x) if flat.n_events else ()
             for leaf in switching[k]:
                 leaf.block.on_time_event(t0)
             if due[k]:
                 flat.sample(t0, x, due[k])
+            if switching[k] or due[k]:
+                x = fire_crossed_at_break(t0, x, g_before)
             if flat.finished(t0):
                 stats.stopped_by = "finished"
                 break
@@ -239,6 +260,7 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
                     record_until(t1, lambda tg: [])
                     t = t1
                     break
+                cache["t"] = None  # memory may have changed since the last call
                 sol = solve_ivp(fun, (t, t1), np.asarray(x), method=method, rtol=rtol, atol=atol_v,
                                 events=event_funs or None, dense_output=True, max_step=max_step)
                 stats.n_solver_calls += 1
@@ -251,14 +273,12 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
                     hits = [(float(te[0]), i) for i, te in enumerate(sol.t_events) if len(te)]
                     t_e, i_e = min(hits)
                     record_until(t_e, sol.sol)
-                    x_e = sol.y_events[i_e][0].tolist()
-                    leaf, name = flat.event_name(i_e)
-                    stats.events.append((t_e, leaf.path, name))
                     n_ev += 1
                     if n_ev > max_events_per_interval:
+                        leaf, name = flat.event_name(i_e)
                         raise partial(f"more than {max_events_per_interval} events in one interval "
                                       f"(last: {leaf.path} {name}): the model chatters", t_e)
-                    x = flat.handle_event(t_e, x_e, i_e)
+                    x = handle(t_e, sol.y_events[i_e][0].tolist(), i_e)
                     t = t_e
                 else:
                     record_until(t1, sol.sol)

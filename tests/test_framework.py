@@ -265,3 +265,23 @@ def test_result_writes_csv_with_units(tmp_path):
     assert lines[1] == "time,s.c.y,s.lag.y,s.lag.u,s.lag.state.x"
     data = np.loadtxt(path, delimiter=",", skiprows=2)
     assert np.array_equal(data, r.data)
+
+
+def test_input_jump_at_a_break_point_fires_the_event_it_crosses():
+    class Threshold(Block):
+        """Counts how often its input rises to 1 (an event the solver cannot see:
+        the input jumps at a time event)."""
+        u = Input("m")
+        events = ("reached",)
+
+        def event_indicators(self, t, x, u):
+            return (1.0 - u[0] if not self.memory.get("hit") else 1.0,)
+
+        def on_event(self, t, x, u, event):
+            self.memory["hit"] = True
+            self.memory["at"] = t
+    th = Threshold("th")
+    s = System("s", [step("u", 0.0, 2.0, 0.3, "m"), th, Lag("lag")], [("u.y", "th.u"), ("u.y", "lag.u")])
+    r = simulate(s, 1.0, output_step=0.1)
+    assert th.memory["at"] == pytest.approx(0.3)
+    assert r.stats.events == [(pytest.approx(0.3), "s.th", "reached")]

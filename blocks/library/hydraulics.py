@@ -324,11 +324,18 @@ class Piston(_PistonStates):
         force = u[0] * self._A_b - self._c * v - self._k * (self._x0 + x_c) + f_c - f_b
         return (v, force / self._m)
 
+    #: lift-off hysteresis [m]: a pack is left only once the piston is this far off it,
+    #: so that a grazing touch-down (indicator exactly 0 after the switch) cannot make
+    #: the oil-column ripple fire lift-off and touch-down events endlessly at one instant.
+    #: Within the band the contact law's max(0, .) already gives zero force.
+    LIFT_OFF_HYSTERESIS = 1.0e-10
+
     def event_indicators(self, t, x, u):
         x_c = x[0]
         mode = self.memory["contact"]
-        g_c = -x_c if mode == "C" else x_c
-        g_b = x_c - self._h if mode == "B" else self._h - x_c
+        eps = self.LIFT_OFF_HYSTERESIS
+        g_c = eps - x_c if mode == "C" else x_c
+        g_b = x_c - self._h + eps if mode == "B" else self._h - x_c
         return (g_c, g_b)
 
     def on_event(self, t, x, u, event):
@@ -338,8 +345,6 @@ class Piston(_PistonStates):
         elif event == "pack_B":
             self.memory["contact"] = "free" if mode == "B" else "B"
         return None
-
-
 
 
 # ===================================================================== supply line

@@ -1,0 +1,87 @@
+"""Longitudinal vehicle with final drive and road load: the default Vehicle component.
+
+Port contract (ARCHITECTURE.md, docs/ports.md): input ``driveshaft_torque``
+[N.m], the torque the transmission output shaft delivers, positive driving;
+outputs ``driveshaft_speed`` [rad/s] (transmission output shaft speed),
+``vehicle_speed`` [m/s], ``acceleration`` [m/s2] (longitudinal; jerk is
+derived from it) and ``driveshaft_acceleration`` [rad/s2]. All speeds are
+positive forward.
+"""
+from __future__ import annotations
+
+from ..core import Block, Input, Output, Parameter, ParameterError, State
+from . import physics
+
+__all__ = ["Vehicle"]
+
+
+class _VehicleStates(Block):
+    """The states of :class:`Vehicle` (on a base class so the outputs of the same names can exist)."""
+
+    driveshaft_speed = State("rad/s", abs_tol=1e-8,
+                             description="transmission output shaft speed [rad/s], omega_o")
+    road_load_work = State("J", abs_tol=1e-6, description="road-load work [J], W_f = int T_fo omega_o dt")
+
+
+class Vehicle(_VehicleStates):
+    """Vehicle mass reflected to the output shaft, driven through the final drive (MODEL.md 3)::
+
+        J2 domega_o/dt = T_ds - T_fo,   J2 = m_v r_w^2 / i0^2,   T_fo = T_f / i0
+
+    with the driveshaft torque T_ds [N.m] (input) and the road load T_f [N.m]
+    at the wheels taken constant (MODEL.md E-14; valid while the vehicle moves
+    forward), driveline efficiency 1 and the rotating wheel inertia neglected.
+    v = omega_o r_w / i0 [m/s], a = domega_o/dt r_w / i0 [m/s2]. The kinetic
+    energy is 1/2 J2 omega_o^2 = 1/2 m_v v^2 [J]; the road-load work
+    W_f = int T_fo omega_o dt [J] is a state.
+
+    The accelerations depend directly on the torque (direct feedthrough); the
+    speeds, the work and the energy depend on the state only.
+    """
+
+    vehicle_mass = Parameter("kg", key="vehicle_mass", min=1.0, max=1.0e5,
+                             description="vehicle mass [kg], m_v")
+    wheel_radius = Parameter("m", key="wheel_radius", min=0.05, max=3.0,
+                             description="tyre rolling radius [m], r_w")
+    final_drive_ratio = Parameter("1", key="final_drive_ratio", min=0.1, max=50.0,
+                                  description="final drive ratio, output shaft / wheel speed [-], i0")
+    road_load_torque = Parameter("N.m", key="road_load_torque", min=-1.0e5, max=1.0e5,
+                                 description="road-load torque at the wheels [N.m], T_f (> 0 resisting)")
+    initial_vehicle_speed = Parameter("m/s", key="initial_vehicle_speed", min=0.0, max=100.0,
+                                      description="vehicle speed at t = 0 [m/s], v0")
+
+    driveshaft_torque = Input("N.m", description="torque delivered by the transmission output shaft [N.m], "
+                                                 "positive driving")
+
+    driveshaft_speed = Output("rad/s", description="transmission output shaft speed [rad/s], omega_o")
+    vehicle_speed = Output("m/s", description="longitudinal vehicle speed [m/s], v = omega_o r_w / i0")
+    acceleration = Output("m/s2", depends_on=("driveshaft_torque",),
+                          description="longitudinal acceleration [m/s2], a = omega_o_dot r_w / i0")
+    driveshaft_acceleration = Output("rad/s2", depends_on=("driveshaft_torque",),
+                                     description="output shaft angular acceleration [rad/s2], "
+                                                 "omega_o_dot = (T_ds - T_fo) / J2")
+    road_load_work = Output("J", description="road-load work [J], W_f = int T_fo omega_o dt")
+    kinetic_energy = Output("J", description="vehicle kinetic energy [J], 1/2 J2 omega_o^2 = 1/2 m_v v^2")
+
+    def setup(self) -> None:
+        J2 = physics.vehicle_inertia_at_output(self.vehicle_mass, self.wheel_radius, self.final_drive_ratio)
+        if not J2 > 0.0:
+            raise ParameterError(f"block '{self.name}' (Vehicle): the reflected inertia J2 = {J2:g} kg.m2 "
+                                 f"must be positive")
+        self._J2 = J2
+        self._inv_J2 = 1.0 / J2
+        self._T_fo = self.road_load_torque / self.final_drive_ratio
+        self._speed_factor = self.wheel_radius / self.final_drive_ratio
+        self._omega0 = self.initial_vehicle_speed / self._speed_factor
+
+    def initial_state(self):
+        return [self._omega0, 0.0]
+
+    def outputs(self, t, x, u):
+        w = x[0]
+        wd = (u[0] - self._T_fo) * self._inv_J2
+        f = self._speed_factor
+        return (w, w * f, wd * f, wd, x[1], 0.5 * self._J2 * w * w)
+
+    def derivatives(self, t, x, u):
+        return ((u[0] - self._T_fo) * self._inv_J2, self._T_fo * x[0])

@@ -1,0 +1,177 @@
+"""The charging and downshift scenarios, built from the component library and run monolithically.
+
+Each scenario builds its system, applies parameter overrides, simulates it,
+maps the result onto the canonical signal names of :mod:`wetclutch.kpis` and
+computes its KPIs from that table alone, so that a co-simulated run can feed
+the very same KPI code.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+from blocks import (Block, ParameterError, Result, System, flatten, nominal_parameters, simulate,
+                    with_overrides)
+from blocks.library.control import ShiftController
+from blocks.library.gearset import Driveline
+from blocks.library.hydraulics import hydraulic_unit
+from blocks.library.motor import Motor
+from blocks.library.sources import constant
+
+from . import kpis
+
+#: MODEL.md section 13: relative tolerance of the reference solver
+REFERENCE_RTOL = 1e-8
+
+
+@dataclass
+class ScenarioRun:
+    """What a scenario run produced: the full result, the canonical table and the KPIs."""
+
+    name: str
+    result: Result
+    table: dict[str, np.ndarray]
+    kpis: dict
+    parameters: dict[str, float]
+    overrides: dict[str, float] = field(default_factory=dict)
+
+
+def split_overrides(overrides: Mapping[str, float], base: Mapping[str, float]) -> tuple[dict, dict]:
+    """Split ``--set`` overrides into nominal-set keys (all blocks that use them)
+    and block-qualified ones (``block.parameter``: that block only)."""
+    global_, qualified = {}, {}
+    for name, value in overrides.items():
+        (qualified if "." in name else global_)[name] = float(value)
+    return with_overrides(base, global_), qualified
+
+
+def apply_qualified(system: System, qualified: Mapping[str, float]) -> None:
+    """Set ``path.parameter`` overrides on the leaf at ``path`` (relative to ``system``).
+
+    The parameter may be named by the block's own name for it or by its nominal-set key."""
+    leaves = {lf.path[len(system.name) + 1:]: lf.block for lf in flatten(system, allow_external_inputs=True).leaves}
+    for name, value in qualified.items():
+        path, _, pname = name.rpartition(".")
+        block = leaves.get(path)
+        if block is None:
+            raise ParameterError(f"--set {name}: no block '{path}' in the {system.name} system "
+                                 f"(blocks: {', '.join(sorted(leaves))})")
+        by_key = {spec.key: n for n, spec in block.parameter_specs.items() if spec.key}
+        block.set_parameter(by_key.get(pname, pname), value)
+
+
+def build_downshift(parameters: Mapping[str, float]) -> System:
+    """The 2->1 downshift: controller, hydraulic unit, motor and rigid driveline (MODEL.md M-4)."""
+    blocks_: list[Block | System] = [
+        ShiftController("controller", parameters),
+        hydraulic_unit("hydraulics", parameters),
+        Motor("motor", parameters),
+        Driveline("driveline", parameters),
+    ]
+    c = [("controller.duty_cycle", "hydraulics.duty_cycle"),
+         ("hydraulics.clutch_normal_force", "driveline.clutch_normal_force"),
+         ("hydraulics.brake_normal_force", "driveline.brake_normal_force"),
+         ("motor.torque", "driveline.motor_torque"),
+         ("driveline.motor_speed", "motor.speed"),
+         ("driveline.motor_acceleration", "motor.acceleration")]
+    for port in ("chamber_pressure", "supply_pressure", "piston_position", "piston_velocity"):
+        c.append((f"hydraulics.{port}", f"controller.{port}"))
+    for port in ("motor_speed", "motor_acceleration", "output_speed", "output_acceleration"):
+        c.append((f"driveline.{port}", f"controller.{port}"))
+    c += [("motor.torque", "controller.motor_torque"), ("motor.torque_rate", "controller.motor_torque_rate")]
+    return System("downshift", blocks_, c)
+
+
+def build_charging(parameters: Mapping[str, float], duty: float = 1.0) -> System:
+    """The test-bench step: the hydraulic unit alone under a constant duty cycle (MODEL.md 11)."""
+    return System("charging", [constant("duty", duty, "1"), hydraulic_unit("hydraulics", parameters)],
+                  [("duty.y", "hydraulics.duty_cycle")])
+
+
+#: canonical KPI signal -> column of the monolithic downshift result
+DOWNSHIFT_COLUMNS = {
+    "duty_cycle": "downshift.controller.duty_cycle",
+    "phase": "downshift.controller.phase",
+    "ref_motor_speed": "downshift.controller.ref_motor_speed",
+    "ref_piston_position": "downshift.controller.ref_piston_position",
+    "ref_piston_velocity": "downshift.controller.ref_piston_velocity",
+    "chamber_pressure": "downshift.hydraulics.chamber_pressure",
+    "supply_pressure": "downshift.hydraulics.supply_pressure",
+    "piston_position": "downshift.hydraulics.piston_position",
+    "piston_velocity": "downshift.hydraulics.piston_velocity",
+    "motor_speed": "downshift.driveline.motor_speed",
+    "output_speed": "downshift.driveline.output_speed",
+    "ring_speed": "downshift.driveline.ring_speed",
+    "motor_acceleration": "downshift.driveline.motor_acceleration",
+    "output_acceleration": "downshift.driveline.output_acceleration",
+    "vehicle_acceleration": "downshift.driveline.vehicle_acceleration",
+    "motor_torque": "downshift.motor.torque",
+    "clutch_torque": "downshift.driveline.clutch_torque",
+    "brake_torque": "downshift.driveline.brake_torque",
+    "output_torque": "downshift.driveline.output_torque",
+    "clutch_work": "downshift.driveline.clutch_work",
+    "brake_work": "downshift.driveline.brake_work",
+    "motor_work": "downshift.motor.work",
+    "road_load_work": "downshift.driveline.road_load_work",
+    "kinetic_energy": "downshift.driveline.kinetic_energy",
+    "clutch_locked": "downshift.driveline.clutch_locked",
+    "brake_locked": "downshift.driveline.brake_locked",
+}
+
+#: canonical KPI signal -> column of the monolithic charging result
+CHARGING_COLUMNS = {
+    "duty_cycle": "charging.duty.y",
+    "chamber_pressure": "charging.hydraulics.chamber_pressure",
+    "supply_pressure": "charging.hydraulics.supply_pressure",
+    "piston_position": "charging.hydraulics.piston_position",
+    "piston_velocity": "charging.hydraulics.piston_velocity",
+}
+
+
+def canonical_table(result: Result, columns: Mapping[str, str]) -> dict[str, np.ndarray]:
+    """The canonical KPI table (``time`` plus ``columns``' keys) from a monolithic result."""
+    table = {"time": result.time}
+    table.update({name: result[col] for name, col in columns.items()})
+    return table
+
+
+def run_downshift(overrides: Mapping[str, float] | None = None, *, rtol: float = REFERENCE_RTOL,
+                  progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
+    """The monolithic downshift reference (MODEL.md sections 6-13)."""
+    params, qualified = split_overrides(overrides or {}, nominal_parameters())
+    system = build_downshift(params)
+    apply_qualified(system, qualified)
+    stop = params["hard_stop_time"]
+    result = simulate(system, stop, rtol=rtol, output_step=1e-4, progress=progress)
+    table = canonical_table(result, DOWNSHIFT_COLUMNS)
+    values = kpis.downshift_kpis(table, free_travel=params["free_travel"])
+    return ScenarioRun("downshift", result, table, values, params, dict(overrides or {}))
+
+
+def run_charging(overrides: Mapping[str, float] | None = None, *, stop_time: float = 0.4,
+                 rtol: float = REFERENCE_RTOL,
+                 progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
+    """The full-duty step test of the hydraulic unit from rest (MODEL.md section 11)."""
+    params, qualified = split_overrides(overrides or {}, nominal_parameters())
+    system = build_charging(params)
+    apply_qualified(system, qualified)
+    result = simulate(system, stop_time, rtol=rtol, output_step=1e-4, progress=progress)
+    table = canonical_table(result, CHARGING_COLUMNS)
+    values = kpis.charging_kpis(table, free_travel=params["free_travel"],
+                                steady_pressure=params["system_pressure"])
+    return ScenarioRun("charging", result, table, values, params, dict(overrides or {}))
+
+
+SCENARIOS = {"downshift": run_downshift, "charging": run_charging}
+
+
+def finite_or_none(value):
+    """JSON-safe copy of a KPI value (nested dicts kept; NaN/inf become None)."""
+    if isinstance(value, dict):
+        return {k: finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
