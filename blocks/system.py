@@ -472,6 +472,37 @@ class FlatSystem:
         for leaf in self.leaves:
             leaf.block.set_memory(memory[leaf.path])
 
+    def external_dependencies(self, slot: int, *, through_samples: bool = True) -> set[str]:
+        """Names of the external inputs that signal ``slot`` depends on directly
+        (through direct-feedthrough outputs and unit conversions). With
+        ``through_samples``, a sampled block's outputs count as depending on all
+        its inputs: they do at its sample instants."""
+        producer = {s: k for k, s in self._slot_of_output.items()}
+        converted = {dst: src for dst, src, _, _ in self._conversions}
+        external = {s: name for name, s in self.external_inputs.items()}
+        found: set[str] = set()
+        seen: set[int] = set()
+        stack = [slot]
+        while stack:
+            s = stack.pop()
+            if s in seen:
+                continue
+            seen.add(s)
+            if s in external:
+                found.add(external[s])
+            elif s in converted:
+                stack.append(converted[s])
+            elif s in producer:
+                idx, oname = producer[s]
+                leaf = self.leaves[idx]
+                names = list(leaf.block.input_specs)
+                if through_samples and isinstance(leaf.block, SampledBlock):
+                    needed = names
+                else:
+                    needed = leaf.block.output_specs[oname].depends_on
+                stack.extend(leaf.input_slots[names.index(n)] for n in needed)
+        return found
+
     # ------------------------------------------------------------- naming
     def state_names(self) -> list[str]:
         """Result column of each state: ``path.state.NAME`` (a state may share its name with an output)."""

@@ -1,0 +1,323 @@
+"""Advance a flattened system over communication steps with its inputs held.
+
+This is the integrator a co-simulation slave (an FMU) uses for its block: it
+restarts from plain arrays at every step, so its whole state (continuous
+states, block memory, time, step-size guess, last indicators, step averages)
+can be saved and restored bit for bit.
+
+Method: RODAS3 (Sandu et al. 1997), a 4-stage, stiffly accurate, L-stable
+Rosenbrock method of order 3 with an embedded order-2 error estimate,
+with adaptive sub-steps and a Jacobian by forward differences (or the
+system's own, when it provides one). Within a communication step the inputs
+are constant, so the right-hand side is treated as autonomous.
+
+* **Sampled blocks** are sampled at their instants k * period; an instant
+  must coincide with the start of a step (a host refuses a step that does not
+  divide the period). Re-sampling at the same instant with new inputs (an
+  initialization fixed point, a Gauss-Seidel iteration) starts again from the
+  memory before the first sample at that instant.
+* **State events** inside a step are located by a secant (Illinois) search
+  on the sub-step length and handed to the block; crossings caused by a jump
+  of the inputs between steps are detected at the start of the next step.
+* **Step averages**: chosen outputs can be reported as their mean over the
+  step just taken, integrated as quadrature states appended to the states
+  (left out of the error norm), e.g. ringing pack forces that a sampled
+  output would alias.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy.linalg import lu_factor, lu_solve
+
+from .core import BlockError
+from .system import FlatSystem
+
+
+class StepperError(BlockError):
+    """The integration of a step failed (step size underflow, too many events)."""
+
+
+@dataclass
+class StepperStats:
+    n_steps: int = 0          # communication steps
+    n_substeps: int = 0       # accepted sub-steps
+    n_rejected: int = 0
+    n_rhs: int = 0
+    n_jacobians: int = 0
+    n_events: int = 0
+
+    def as_dict(self) -> dict:
+        return dict(vars(self))
+
+
+class Stepper:
+    """Integrates ``flat`` from step to step; see the module docstring.
+
+    ``averaged`` lists signal slots reported as step averages. ``rtol`` and the
+    per-state ``atol`` (default: the states' declared ``abs_tol``) control the
+    sub-step size.
+    """
+
+    def __init__(self, flat: FlatSystem, *, rtol: float = 1e-6, atol: Sequence[float] | None = None,
+                 averaged: Sequence[int] = (), max_substeps: int = 100_000, max_events: int = 100):
+        self.flat = flat
+        self.rtol = float(rtol)
+        n = flat.n_states
+        self.atol = np.array(flat.state_abs_tolerances(1e-8) if atol is None else atol, dtype=float)
+        if self.atol.shape != (n,):
+            raise ValueError(f"atol has {self.atol.size} values for {n} states")
+        self.averaged = list(averaged)
+        #: typical magnitude of each state for the difference quotients: its declared
+        #: nominal, else the size at which its absolute tolerance is 1e-6 relative
+        self._scale = [spec.nominal if spec.nominal else 1e6 * a for spec, a in
+                       zip((sp for lf in flat.leaves for sp in lf.block.state_specs.values()), self.atol)]
+        self.max_substeps = max_substeps
+        self.max_events = max_events
+        self.stats = StepperStats()
+        self.t = 0.0
+        self.x: list[float] = []
+        self.h_guess = 0.0
+        self.averages: list[float] = []
+        self.g_last: list[float] = []
+        self._sampled_at: float | None = None
+        self._pre_sample_memory: dict | None = None
+        self._periods = [(leaf, leaf.block.sample_period) for leaf in flat.sampled]
+
+    # ------------------------------------------------------------ lifecycle
+    def initialize(self, t0: float) -> None:
+        """Initial state at ``t0`` from the blocks (parameters as currently set)."""
+        for leaf in self.flat.leaves:
+            leaf.block.memory = leaf.block.initial_memory()
+        self.t = float(t0)
+        self.x = self.flat.initial_state()
+        self.h_guess = 0.0
+        self._sampled_at = None
+        self._pre_sample_memory = None
+        sig = self.flat.evaluate(self.t, self.x)
+        self.averages = [sig[s] for s in self.averaged]
+        self.g_last = self.flat.event_indicators(self.t, self.x) if self.flat.n_events else []
+
+    def due_at(self, t: float) -> list:
+        """The sampled leaves with an instant at ``t``."""
+        return [leaf for leaf, period in self._periods if _is_multiple(t, period)]
+
+    def sample(self, t: float) -> None:
+        """Sample the blocks due at ``t`` with the current inputs (again from the
+        pre-sample memory if they were already sampled at this instant)."""
+        due = self.due_at(t)
+        if not due:
+            return
+        if self._sampled_at == t:
+            self.flat.set_memory(self._pre_sample_memory)
+        else:
+            self._pre_sample_memory = self.flat.get_memory()
+            self._sampled_at = t
+        self.flat.sample(t, self.x, due)
+
+    def outputs(self) -> list[float]:
+        """All signals at the current time, step averages in place of the averaged slots."""
+        sig = self.flat.evaluate(self.t, self.x)
+        for slot, value in zip(self.averaged, self.averages):
+            sig[slot] = value
+        return sig
+
+    # ------------------------------------------------------------ stepping
+    def advance(self, h: float) -> None:
+        """Integrate from ``self.t`` to ``self.t + h`` with the inputs held."""
+        if not h > 0.0:
+            raise StepperError(f"step size {h!r} must be positive")
+        t0, t_end = self.t, self.t + h
+        for leaf, period in self._periods:
+            k_next = math.floor(t0 / period + 1e-9) + 1
+            if k_next * period < t_end - 1e-9 * period:
+                raise StepperError(f"block '{leaf.path}' samples every {period:g} s: the step "
+                                   f"[{t0:.9g}, {t_end:.9g}] s contains the sample instant "
+                                   f"{k_next * period:.9g} s; use a step that divides the period")
+        self.sample(t0)  # again if already sampled: the inputs may have changed since
+        self._fire_crossed_by_inputs()
+        n = self.flat.n_states
+        t = t0
+        if n == 0:
+            # no continuous state: the outputs are constant over the step
+            sig = self.flat.evaluate(t0, self.x)
+            y = np.array([sig[s] * h for s in self.averaged], dtype=float)
+            t = t_end
+        else:
+            # the step averages are integrated as quadrature states appended to x
+            y = np.concatenate([np.asarray(self.x, dtype=float), np.zeros(len(self.averaged))])
+        n_events = 0
+        while t < t_end - 1e-15 * max(1.0, abs(t_end)):
+            t, y, event = self._integrate(t, y, t_end)
+            if event is not None:
+                n_events += 1
+                if n_events > self.max_events:
+                    leaf, name = self.flat.event_name(event)
+                    raise StepperError(f"more than {self.max_events} events in one step at t = {t:.9g} s "
+                                       f"(last: {leaf.path} {name}): the model chatters")
+                y[:n] = self.flat.handle_event(t, y[:n].tolist(), event)
+                self.stats.n_events += 1
+        self.t = t_end
+        self.x = y[:n].tolist()
+        self.averages = [float(v) / h for v in y[n:]]
+        self.g_last = self.flat.event_indicators(self.t, self.x) if self.flat.n_events else []
+        self.stats.n_steps += 1
+
+    def _fire_crossed_by_inputs(self) -> None:
+        """Events whose indicators the new inputs (or a sample) took from > 0 to <= 0."""
+        if not self.flat.n_events or not self.g_last:
+            return
+        g_before = list(self.g_last)
+        for _ in range(self.max_events):
+            g_now = self.flat.event_indicators(self.t, self.x)
+            crossed = [i for i, (a, b) in enumerate(zip(g_before, g_now)) if a > 0.0 >= b]
+            if not crossed:
+                return
+            self.x = self.flat.handle_event(self.t, self.x, crossed[0])
+            self.stats.n_events += 1
+            g_before[crossed[0]] = 0.0
+        raise StepperError(f"more than {self.max_events} events at t = {self.t:.9g} s: the model chatters")
+
+    def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """dx/dt of the states and, appended, the averaged outputs (quadrature states)."""
+        self.stats.n_rhs += 1
+        n = self.flat.n_states
+        dx = self.flat.derivatives(t, y[:n].tolist())
+        if self.averaged:
+            sig = self.flat.signals
+            dx = dx + [sig[s] for s in self.averaged]
+        return np.array(dx, dtype=float)
+
+    def _jacobian(self, t: float, y: np.ndarray, f0: np.ndarray) -> np.ndarray:
+        """Forward differences over the states (the quadrature states feed back nowhere)."""
+        self.stats.n_jacobians += 1
+        n = self.flat.n_states
+        J = np.zeros((y.size, y.size))
+        for j in range(n):
+            # sqrt(eps) relative to the state, or to its scale where it is near zero
+            dy = 1.49e-8 * max(abs(y[j]), self._scale[j])
+            yp = y.copy()
+            yp[j] += dy
+            J[:, j] = (self._rhs(t, yp) - f0) / (yp[j] - y[j])
+        return J
+
+    def _rodas3(self, t, y, f0, J, h):
+        """One RODAS3 step of size h: (y_new, error estimate, (q1..q4) stage derivatives)."""
+        n = y.size
+        lu = lu_factor(np.eye(n) / (0.5 * h) - J, check_finite=False)
+        k1 = lu_solve(lu, f0, check_finite=False)
+        k2 = lu_solve(lu, f0 + (4.0 / h) * k1, check_finite=False)
+        y3 = y + 2.0 * k1
+        f3 = self._rhs(t + h, y3)
+        k3 = lu_solve(lu, f3 + (k1 - k2) / h, check_finite=False)
+        y4 = y3 + k3
+        f4 = self._rhs(t + h, y4)
+        k4 = lu_solve(lu, f4 + (k1 - k2 - (8.0 / 3.0) * k3) / h, check_finite=False)
+        return y4 + k4, k4
+
+    def _error_norm(self, y, y_new, err):
+        """RMS of the scaled error over the states (not the quadrature states)."""
+        n = self.flat.n_states
+        scale = self.atol + self.rtol * np.maximum(np.abs(y[:n]), np.abs(y_new[:n]))
+        return math.sqrt(float(np.mean((err[:n] / scale) ** 2)))
+
+    def _indicators(self, t, y):
+        return self.flat.event_indicators(t, y[:self.flat.n_states].tolist())
+
+    def _integrate(self, t, x, t_end):
+        """Adaptive sub-steps from t toward t_end; stop early at the first state event.
+        Returns (t, x, event index or None)."""
+        span = t_end - t
+        h = self.h_guess if self.h_guess > 0.0 else span
+        substeps = 0
+        g0 = self._indicators(t, x) if self.flat.n_events else None
+        while t < t_end - 1e-15 * max(1.0, abs(t_end)):
+            h = min(h, t_end - t)
+            if t + h > t_end - 1e-12 * span:
+                h = t_end - t
+            f0 = self._rhs(t, x)
+            J = self._jacobian(t, x, f0)
+            while True:
+                y_new, err = self._rodas3(t, x, f0, J, h)
+                e = self._error_norm(x, y_new, err)
+                if e <= 1.0 and np.all(np.isfinite(y_new)):
+                    break
+                self.stats.n_rejected += 1
+                h *= 0.2 if not np.isfinite(e) else max(0.2, 0.9 * e ** (-1.0 / 3.0))
+                if h < 1e-14 * max(1.0, abs(t)):
+                    raise StepperError(f"step size underflow at t = {t:.9g} s (sub-step {h:.3g} s)")
+            substeps += 1
+            if substeps > self.max_substeps:
+                raise StepperError(f"more than {self.max_substeps} sub-steps in one step at t = {t:.9g} s")
+            if g0 is not None:
+                g1 = self._indicators(t + h, y_new)
+                crossed = [i for i, (a, b) in enumerate(zip(g0, g1)) if a > 0.0 >= b]
+                if crossed:
+                    theta, y_e, i_e = self._locate(t, x, f0, J, h, g0, crossed)
+                    self.stats.n_substeps += 1
+                    return t + theta * h, y_e, i_e
+                g0 = g1
+            self.stats.n_substeps += 1
+            t, x = t + h, y_new
+            self.h_guess = h * min(5.0, max(0.2, 0.9 * (max(e, 1e-10)) ** (-1.0 / 3.0)))
+            h = self.h_guess
+        return t_end, x, None
+
+    def _locate(self, t, x, f0, J, h, g0, crossed):
+        """Earliest crossing among ``crossed`` by an Illinois search on the sub-step
+        fraction theta; returns (theta, state just past the crossing, event index)."""
+        best = None
+        for i in crossed:
+            lo, g_lo, hi = 0.0, g0[i], 1.0
+            y_hi, _ = self._rodas3(t, x, f0, J, h)
+            g_hi = self._indicators(t + h, y_hi)[i]
+            side = 0
+            for _ in range(60):
+                if (hi - lo) * h <= 1e-13:  # the crossing time to 0.1 ps
+                    break
+                theta = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+                if not lo < theta < hi:
+                    theta = 0.5 * (lo + hi)
+                y_th, _ = self._rodas3(t, x, f0, J, theta * h)
+                g_th = self._indicators(t + theta * h, y_th)[i]
+                if g_th > 0.0:
+                    lo, g_lo = theta, g_th
+                    if side == -1:
+                        g_hi *= 0.5
+                    side = -1
+                else:
+                    hi, g_hi, y_hi = theta, g_th, y_th
+                    if side == 1:
+                        g_lo *= 0.5
+                    side = 1
+            if best is None or hi < best[0]:
+                best = (hi, y_hi, i)
+        return best
+
+    # ------------------------------------------------------------ state capture
+    def get_state(self) -> dict:
+        """Everything the next steps depend on, as plain values (deep-copied)."""
+        return {"t": self.t, "x": list(self.x), "h_guess": self.h_guess,
+                "averages": list(self.averages), "g_last": list(self.g_last),
+                "sampled_at": self._sampled_at,
+                "pre_sample_memory": copy.deepcopy(self._pre_sample_memory),
+                "memory": self.flat.get_memory()}
+
+    def set_state(self, state: dict) -> None:
+        self.t = state["t"]
+        self.x = list(state["x"])
+        self.h_guess = state["h_guess"]
+        self.averages = list(state["averages"])
+        self.g_last = list(state["g_last"])
+        self._sampled_at = state["sampled_at"]
+        self._pre_sample_memory = copy.deepcopy(state["pre_sample_memory"])
+        self.flat.set_memory(state["memory"])
+
+
+def _is_multiple(t: float, period: float) -> bool:
+    k = round(t / period)
+    return abs(t - k * period) <= 1e-9 * period

@@ -1,0 +1,42 @@
+"""Build the component FMUs (FMI 2.0 Co-Simulation) with pythonfmu.
+
+    python build_fmu.py [--out DIR] [NAME ...]
+
+Builds HydraulicUnit, Gearset, ShiftController, Motor and Vehicle by default
+into build/fmus/, prints what it built, and exits non-zero with a message on
+failure. Each FMU is self-contained: it runs where Python 3 with numpy and
+scipy is installed, without this project (see the README's import guide).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from fmu.build import COMPONENTS, BuildError, build  # noqa: E402
+
+DEFAULT_OUT = ROOT / "build" / "fmus"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0],
+                                     epilog=f"FMUs: {', '.join(COMPONENTS)}")
+    parser.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
+                        help="output folder (default: build/fmus)")
+    args = parser.parse_args(argv)
+    try:
+        for path in build(args.names, args.out):
+            print(f"built {path}")
+    except BuildError as exc:
+        print(f"build_fmu.py: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,384 @@
+"""Turn a block (or a system of blocks) into an FMI 2.0 Co-Simulation slave with pythonfmu.
+
+A component FMU is a thin subclass of :class:`ComponentSlave` that says how to
+build its model and which outputs are step averages::
+
+    class HydraulicUnit(ComponentSlave):
+        description = "..."
+        averaged_outputs = ("clutch_normal_force", "brake_normal_force")
+
+        @staticmethod
+        def build(parameters):
+            return hydraulic_unit("HydraulicUnit", parameters)
+
+What the adapter adds to pythonfmu (all in this one module):
+
+* **Variables from the block's declarations**: every parameter becomes an FMI
+  parameter named by its nominal-set key (one FMI parameter for all blocks of
+  the system that use the key), with unit, min/max and description, fixed or
+  tunable as declared; the system's inputs and outputs become FMI inputs and
+  outputs with units and descriptions.
+* **Outputs recomputed on read**: after inputs were set, the next read
+  evaluates the block again, so direct-feedthrough outputs are true (an
+  initialization fixed point and Gauss-Seidel see the right values); a sampled
+  block due at the current instant samples the new inputs (its outputs depend
+  on its inputs at its sample instants).
+* **Integration** over each step by :class:`blocks.stepper.Stepper` (RODAS3 with
+  located events) restarted from plain arrays, so the **whole state** (states,
+  block memory, phase logic, references, stick/slip modes, step-size guess)
+  is captured by ``fmi2GetFMUstate`` and serialized as JSON.
+* **A complete modelDescription**: ``UnitDefinitions`` with SI base-unit
+  exponents, a unit on every Real, min/max/nominal, descriptions,
+  ``ModelStructure`` outputs with their exact ``dependencies`` from the declared
+  direct feedthrough, ``InitialUnknowns``, ``DefaultExperiment``,
+  ``canGetAndSetFMUstate``/``canSerializeFMUstate``.
+* **Errors as FMI statuses**: a parameter outside its range is refused at
+  ``fmi2SetReal`` (fmi2Error, the message names it); a NaN or infinite input, a
+  step that does not fit a sampled block's period, or a failed integration
+  make ``fmi2DoStep`` return fmi2Error with a log message.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar, Iterable, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from blocks import Block, BlockError, System, flatten, nominal_parameters, parse_unit
+from blocks.stepper import Stepper
+
+GENERATION_NOTE = "Built from the wetclutch-cosim block library with pythonfmu"
+
+
+class _ParameterGroup:
+    """One FMI parameter: the (block, parameter name) pairs that share a nominal key."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.targets: list[tuple[Block, str]] = []
+
+    @property
+    def specs(self):
+        return [block.parameter_specs[p] for block, p in self.targets]
+
+    def value(self) -> float:
+        block, p = self.targets[0]
+        return getattr(block, p)
+
+    def check(self, value: float) -> float:
+        for block, p in self.targets:
+            value = block.parameter_specs[p].check(block.name, value)
+        return value
+
+    def apply(self, value: float) -> None:
+        for block, p in self.targets:
+            block.set_parameter(p, value)
+
+
+class ComponentSlave(Fmi2Slave):
+    """A block or system as an FMI 2.0 CS slave; subclasses define :meth:`build`."""
+
+    author = "wetclutch-cosim"
+    license = "MIT"
+    version = "0.1.0"
+    #: outputs reported as their mean over the step just taken
+    averaged_outputs: ClassVar[tuple[str, ...]] = ()
+    #: communication step of the DefaultExperiment [s]
+    default_step: ClassVar[float] = 1e-4
+    default_stop: ClassVar[float] = 1.5
+    #: default relative tolerance of the internal integrator
+    default_rtol: ClassVar[float] = 1e-6
+
+    @staticmethod
+    def build(parameters: dict[str, float]) -> Block | System:
+        raise NotImplementedError
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.default_stop,
+                                                    step_size=self.default_step)
+        self.model = self.build(nominal_parameters())
+        self.flat = flatten(self.model, allow_external_inputs=True)
+        self._t_start = 0.0
+        self._mode = "instantiated"      # -> "initialization" -> "stepping"
+        self._needs_init = True
+        self._dirty = True
+        self._outputs: list[float] = []
+        self._kinds: dict[int, tuple] = {}
+        self._meta: dict[int, tuple] = {}
+        self._rtol = self.default_rtol
+        self._register_parameters()
+        self._register_ports()
+        self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots)
+
+    # ------------------------------------------------------------ variables
+    def _register(self, var: Real, kind: tuple, unit: str, rng: "_Range | None" = None) -> None:
+        """Register ``var`` and remember what pythonfmu's Real cannot hold: kind, unit, range."""
+        self.register_variable(var, nested=False)
+        self._kinds[var.value_reference] = kind
+        self._meta[var.value_reference] = (unit, rng)
+
+    def _register_parameters(self) -> None:
+        groups: dict[str, _ParameterGroup] = {}
+        single_block = isinstance(self.model, Block)
+        for leaf in self.flat.leaves:
+            rel = leaf.path.split(".", 1)[1] if "." in leaf.path else ""
+            for pname, spec in leaf.block.parameter_specs.items():
+                name = spec.key or (pname if single_block else f"{rel}.{pname}")
+                groups.setdefault(name, _ParameterGroup(name)).targets.append((leaf.block, pname))
+        self._parameter_groups = groups
+        for name, group in groups.items():
+            specs = group.specs
+            units = {s.unit.name for s in specs}
+            if len(units) > 1:
+                raise BlockError(f"{type(self).__name__}: parameter key '{name}' is declared with units "
+                                 f"{', '.join(sorted(units))} by different blocks")
+            tunable = all(s.tunable for s in specs)
+            users = ", ".join(f"{b.name}.{p}" for b, p in group.targets)
+            desc = (specs[0].description or name) + (f" (used by {users})" if len(group.targets) > 1 else "")
+            var = Real(name, causality=Fmi2Causality.parameter,
+                       variability=Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
+                       description=desc, getter=group.value, setter=lambda v, g=group: self._set_parameter(g, v))
+            self._register(var, ("parameter", group), specs[0].unit.name, _merged_range(specs))
+        if self.flat.n_states:
+            var = Real("solver_relative_tolerance", causality=Fmi2Causality.parameter,
+                       variability=Fmi2Variability.fixed,
+                       description="relative tolerance of the internal RODAS3 integrator [1]",
+                       getter=lambda: self._rtol, setter=self._set_rtol)
+            self._register(var, ("solver",), "1", _Range(1e-12, 1e-2, None))
+
+    def _register_ports(self) -> None:
+        root = self.model
+        for name, slot in self.flat.external_inputs.items():
+            info = root.port_info(name, "input")
+            spec = root.input_specs[name] if isinstance(root, Block) else _input_spec(root, name)
+            var = Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                       description=info.description or name,
+                       getter=lambda s=slot: self.flat.signals[s],
+                       setter=lambda v, s=slot: self._set_input(s, v))
+            self._register(var, ("input", slot), info.unit.name, _Range(spec.min, spec.max, spec.nominal))
+        names = list(root.output_specs) if isinstance(root, Block) else list(root.exposed_outputs)
+        unknown = [n for n in self.averaged_outputs if n not in names]
+        if unknown:
+            raise BlockError(f"{type(self).__name__}: averaged output(s) {', '.join(unknown)} are not outputs")
+        self._output_slots: dict[str, int] = {}
+        self._averaged_slots = []
+        for name in names:
+            path = f"{root.name}.{name}"
+            slot = self.flat.signal_names.index(self.flat.aliases.get(path, path))
+            self._output_slots[name] = slot
+            spec = root.output_specs[name] if isinstance(root, Block) else _output_spec(root, name)
+            averaged = name in self.averaged_outputs
+            if averaged:
+                self._averaged_slots.append(slot)
+            extra = " Averaged over the communication step just taken." if averaged else ""
+            var = Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                       initial=Fmi2Initial.calculated, description=(spec.description or name) + extra,
+                       getter=lambda s=slot: self._output(s))
+            self._register(var, ("output", slot), spec.unit.name, _Range(spec.min, spec.max, spec.nominal))
+
+    # ------------------------------------------------------------ setters
+    def _set_parameter(self, group: _ParameterGroup, value: float) -> None:
+        if self._mode == "stepping" and not all(s.tunable for s in group.specs):
+            raise BlockError(f"parameter '{group.name}' is fixed: it cannot change after initialization")
+        group.apply(group.check(value))
+        self._dirty = True
+        if self._mode != "stepping":
+            self._needs_init = True
+
+    def _set_rtol(self, value: float) -> None:
+        if not (1e-12 <= value <= 1e-2):
+            raise BlockError(f"solver_relative_tolerance = {value!r} is outside [1e-12, 1e-2]")
+        self._rtol = self.stepper.rtol = float(value)
+
+    def _set_input(self, slot: int, value: float) -> None:
+        self.flat.signals[slot] = float(value)
+        self._dirty = True
+
+    def _output(self, slot: int) -> float:
+        self._refresh()
+        return self._outputs[slot]
+
+    def _refresh(self) -> None:
+        if self._needs_init:
+            self.stepper.initialize(self._t_start)
+            self._needs_init = False
+            self._dirty = True
+        if self._dirty:
+            self.stepper.sample(self.stepper.t)
+            self._outputs = self.stepper.outputs()
+            self._dirty = False
+
+    # fast batch access: one refresh per call, no per-variable getter dispatch
+    def get_real(self, vrs: Sequence[int]) -> list[float]:
+        out = []
+        refreshed = False
+        for vr in vrs:
+            kind = self._kinds[vr]
+            if kind[0] == "output":
+                if not refreshed:
+                    self._refresh()
+                    refreshed = True
+                out.append(self._outputs[kind[1]])
+            elif kind[0] == "input":
+                out.append(self.flat.signals[kind[1]])
+            else:
+                out.append(float(self.vars[vr].getter()))
+        return out
+
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        signals = self.flat.signals
+        for vr, value in zip(vrs, values):
+            kind = self._kinds.get(vr)
+            if kind is None:
+                raise BlockError(f"no Real variable with value reference {vr}")
+            if kind[0] == "input":
+                signals[kind[1]] = float(value)
+            elif kind[0] == "output":
+                raise BlockError(f"'{self.vars[vr].name}' is an output and cannot be set")
+            else:
+                self.vars[vr].setter(value)
+        self._dirty = True
+
+    # ------------------------------------------------------------ FMI life cycle
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        self._t_start = float(start_time)
+        self._needs_init = True
+
+    def enter_initialization_mode(self):
+        self._mode = "initialization"
+        self._needs_init = True
+
+    def exit_initialization_mode(self):
+        self._refresh()
+        self._mode = "stepping"
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self._refresh()
+            bad = [n for n, s in self.flat.external_inputs.items() if not math.isfinite(self.flat.signals[s])]
+            if bad:
+                raise BlockError(f"input(s) {', '.join(bad)} not finite at t = {current_time:.9g} s")
+            if abs(current_time - self.stepper.t) > 1e-9 * max(1.0, step_size):
+                raise BlockError(f"doStep at t = {current_time:.12g} s, but the FMU is at "
+                                 f"t = {self.stepper.t:.12g} s")
+            self.stepper.advance(step_size)
+            self._dirty = True
+            self._refresh()
+            bad = [n for n, s in self._output_slots.items() if not math.isfinite(self._outputs[s])]
+            if bad:
+                raise BlockError(f"output(s) {', '.join(bad)} not finite after the step to "
+                                 f"t = {self.stepper.t:.9g} s")
+        except BlockError as exc:
+            self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
+            return False
+        return True
+
+    # ------------------------------------------------------------ state capture
+    def _get_fmu_state(self) -> dict:
+        return {"stepper": self.stepper.get_state(), "signals": list(self.flat.signals),
+                "parameters": {name: g.value() for name, g in self._parameter_groups.items()},
+                "rtol": self._rtol, "mode": self._mode, "t_start": self._t_start,
+                "needs_init": self._needs_init}
+
+    def _set_fmu_state(self, state: dict) -> None:
+        for name, value in state["parameters"].items():
+            self._parameter_groups[name].apply(value)
+        self._rtol = self.stepper.rtol = state["rtol"]
+        self.flat.signals[:] = state["signals"]
+        self.stepper.set_state(state["stepper"])
+        self._mode, self._t_start, self._needs_init = state["mode"], state["t_start"], state["needs_init"]
+        self._dirty = True
+
+    # ------------------------------------------------------------ model description
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        options = dict(model_options)
+        options.setdefault("canGetAndSetFMUstate", "true")
+        options.setdefault("canSerializeFMUstate", "true")
+        root = super().to_xml(options)
+        root.set("generationTool", f"{root.get('generationTool')} ({GENERATION_NOTE})")
+        by_vr = {v.value_reference: v for v in self.vars.values()}
+        units: dict[str, Any] = {}
+        for sv in root.find("ModelVariables"):
+            vr = int(sv.get("valueReference"))
+            real = sv.find("Real")
+            if real is None:
+                continue
+            sv.set("description", by_vr[vr].description or by_vr[vr].name)
+            unit, rng = self._meta[vr]
+            units[unit] = parse_unit(unit)
+            real.set("unit", unit)
+            if rng is not None:
+                for attr, value in (("min", rng.min), ("max", rng.max), ("nominal", rng.nominal)):
+                    if value is not None:
+                        real.set(attr, f"{value:.16g}")
+        _insert_unit_definitions(root, units)
+        self._write_model_structure(root)
+        return root
+
+    def _write_model_structure(self, root: Element) -> None:
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        index = {v.value_reference: i + 1 for i, v in enumerate(self.vars.values())}
+        input_index = {self.vars[vr].name: index[vr] for vr, k in self._kinds.items() if k[0] == "input"}
+        params = sorted(index[vr] for vr, k in self._kinds.items() if k[0] in ("parameter", "solver"))
+        outputs = SubElement(structure, "Outputs")
+        initial = []
+        for vr, kind in self._kinds.items():
+            if kind[0] != "output":
+                continue
+            deps = sorted(input_index[n] for n in self.output_dependencies(self.vars[vr].name))
+            SubElement(outputs, "Unknown", index=str(index[vr]), dependencies=" ".join(map(str, deps)))
+            initial.append((index[vr], sorted(set(deps) | set(params))))
+        unknowns = SubElement(structure, "InitialUnknowns")
+        for idx, deps in initial:
+            SubElement(unknowns, "Unknown", index=str(idx), dependencies=" ".join(map(str, deps)))
+
+    def output_dependencies(self, output: str) -> set[str]:
+        """Inputs the output depends on directly (none for a step average)."""
+        if output in self.averaged_outputs:
+            return set()
+        return self.flat.external_dependencies(self._output_slots[output])
+
+
+class _Range:
+    def __init__(self, min_, max_, nominal):
+        self.min, self.max, self.nominal = min_, max_, nominal
+
+
+def _merged_range(specs: Iterable) -> _Range:
+    mins = [s.min for s in specs if s.min is not None]
+    maxs = [s.max for s in specs if s.max is not None]
+    noms = [s.nominal for s in specs if s.nominal is not None]
+    return _Range(max(mins) if mins else None, min(maxs) if maxs else None, noms[0] if noms else None)
+
+
+def _input_spec(system: System, name: str):
+    child, port = system.exposed_inputs[name][0]
+    node = system.children[child]
+    return node.input_specs[port] if isinstance(node, Block) else _input_spec(node, port)
+
+
+def _output_spec(system: System, name: str):
+    child, port = system.exposed_outputs[name]
+    node = system.children[child]
+    return node.output_specs[port] if isinstance(node, Block) else _output_spec(node, port)
+
+
+def _insert_unit_definitions(root: Element, units: dict) -> None:
+    """UnitDefinitions right after the CoSimulation element (FMI 2.0 element order)."""
+    defs = Element("UnitDefinitions")
+    for name in sorted(units):
+        unit = units[name]
+        u = SubElement(defs, "Unit", name=name)
+        attrs = {b: str(e) for b, e in unit.base_unit_exponents().items()}
+        if unit.factor != 1.0:
+            attrs["factor"] = f"{unit.factor:.16g}"
+        if unit.offset != 0.0:
+            attrs["offset"] = f"{unit.offset:.16g}"
+        SubElement(u, "BaseUnit", attrs)
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, defs)

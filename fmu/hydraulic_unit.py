@@ -1,0 +1,18 @@
+"""HydraulicUnit FMU: PWM on-off valve, chamber, piston with return spring, seal friction
+and pack contacts, pump and relief valve (MODEL.md section 4).
+
+The clutch and brake normal forces are averaged over each communication step:
+the packs ring at about 10.7 kHz and a sampled force would alias (ARCHITECTURE.md).
+"""
+from blocks.library.hydraulics import hydraulic_unit
+from fmu.adapter import ComponentSlave
+
+
+class HydraulicUnit(ComponentSlave):
+    description = ("Wet-clutch hydraulic unit: PWM on-off valve, chamber, piston with return spring, "
+                   "seal friction and damped disk contact, pump line with relief valve")
+    averaged_outputs = ("clutch_normal_force", "brake_normal_force")
+
+    @staticmethod
+    def build(parameters):
+        return hydraulic_unit("HydraulicUnit", parameters)
