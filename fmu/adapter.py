@@ -229,17 +229,25 @@ class ComponentSlave(Fmi2Slave):
         return out
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        """Set inputs and parameters. A refused value (out of range, a fixed parameter
+        after initialization, an output) is not applied and logged with status
+        fmi2Error naming it; the call returns normally because pythonfmu turns a
+        Python exception into fmi2Fatal and would withhold the message (the FMU's
+        C front end reports the logged error as fmi2Error)."""
         signals = self.flat.signals
         for vr, value in zip(vrs, values):
             kind = self._kinds.get(vr)
-            if kind is None:
-                raise BlockError(f"no Real variable with value reference {vr}")
-            if kind[0] == "input":
-                signals[kind[1]] = float(value)
-            elif kind[0] == "output":
-                raise BlockError(f"'{self.vars[vr].name}' is an output and cannot be set")
-            else:
-                self.vars[vr].setter(value)
+            try:
+                if kind is None:
+                    raise BlockError(f"no Real variable with value reference {vr}")
+                if kind[0] == "input":
+                    signals[kind[1]] = float(value)
+                elif kind[0] == "output":
+                    raise BlockError(f"'{self.vars[vr].name}' is an output and cannot be set")
+                else:
+                    self.vars[vr].setter(value)
+            except BlockError as exc:
+                self.log(f"{self.instance_name}: fmi2SetReal refused: {exc}", Fmi2Status.error)
         self._dirty = True
 
     # ------------------------------------------------------------ FMI life cycle

@@ -10,13 +10,13 @@ from wetclutch import cli, scenarios
 
 
 @pytest.fixture(scope="module")
-def downshift():
-    return scenarios.run_downshift()
+def downshift(downshift_reference):
+    return downshift_reference
 
 
 @pytest.fixture(scope="module")
-def charging():
-    return scenarios.run_charging()
+def charging(charging_reference):
+    return charging_reference
 
 
 def test_charging_reaches_free_travel_end_and_system_pressure(charging):
