@@ -5,9 +5,9 @@
     wetclutch parameters
 
 Each run writes ``timeseries.csv`` (time and every port and state, units in the
-first comment line) and ``kpis.json`` (a ``kpis`` object and a ``run`` object
-with run time and solver statistics) into ``--output DIR`` (default
-``results/<scenario>-<timestamp>/``), and prints the KPI table.
+first comment line), ``kpis.json`` (a ``kpis`` object and a ``run`` object
+with run time and solver statistics) and PNG plots into ``--output DIR``
+(default ``results/<scenario>-<timestamp>/``), and prints the KPI table.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from pathlib import Path
 from blocks import BlockError, SimulationError, nominal_parameters
 from blocks.parameters import NOMINAL_FILE
 
-from . import scenarios
+from . import report, scenarios
 
 ENGINES = ("monolithic",)
 
@@ -60,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--rtol", type=float, default=scenarios.REFERENCE_RTOL,
                        help="relative tolerance of the solver (default: %(default)g, MODEL.md 13)")
         p.add_argument("--quiet", "-q", action="store_true", help="print no progress, only the KPI table")
+        p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     sub.add_parser("parameters", help="list the nominal parameter set (SI units)",
                    description=f"List the nominal parameter set read from {NOMINAL_FILE}.")
     return parser
@@ -76,26 +77,6 @@ class _Progress:
         if now - self.last >= self.every:
             self.last = now
             print(f"[{self.label}] t = {t:.3f} / {stop:.3f} s", file=sys.stderr, flush=True)
-
-
-def _flatten(prefix: str, value, out: list):
-    if isinstance(value, dict):
-        for k, v in value.items():
-            _flatten(f"{prefix}.{k}", v, out)
-    else:
-        out.append((prefix, value))
-
-
-def format_kpi_table(values: dict) -> str:
-    rows: list[tuple[str, object]] = []
-    for key, value in values.items():
-        _flatten(key, value, rows)
-    width = max(len(k) for k, _ in rows)
-    lines = [f"{'KPI':<{width}}  value", f"{'-' * width}  {'-' * 14}"]
-    for key, value in rows:
-        text = f"{value:.6g}" if isinstance(value, float) else str(value)
-        lines.append(f"{key:<{width}}  {text}")
-    return "\n".join(lines)
 
 
 def _write_outputs(folder: Path, result, kpi_values: dict, run_info: dict) -> None:
@@ -131,7 +112,10 @@ def run_scenario(args) -> int:
     run_info.update({"status": "ok", "wall_time_s": run.result.stats.wall_time_s,
                      "solver": run.result.stats.as_dict(), "n_samples": len(run.result)})
     _write_outputs(folder, run.result, run.kpis, run_info)
-    print(format_kpi_table(run.kpis))
+    if not args.no_plots:
+        plot = report.plot_downshift if args.command == "downshift" else report.plot_charging
+        plot(run.table, folder)
+    print(report.format_kpi_table(run.kpis))
     print(f"\nrun time {run.result.stats.wall_time_s:.1f} s; results in {folder}")
     return 0
 
