@@ -14,6 +14,7 @@ from pathlib import Path
 import blocks
 
 import fmu
+from fmu import shim
 
 #: FMU model name -> the thin script in fmu/ that pythonfmu builds
 COMPONENTS = {
@@ -36,7 +37,7 @@ def _stage_packages(staging: Path) -> dict[str, Path]:
     out = {}
     for name, source in PACKAGES.items():
         dest = staging / name
-        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py"))
+        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "shim", "shim.py"))
         out[name] = dest
     return out
 
@@ -59,6 +60,7 @@ def build(names: list[str] | None = None, out: str | Path = "build/fmus") -> lis
             try:
                 path = FmuBuilder.build_FMU(script, dest=out / f"{name}.fmu",
                                             project_files=[staged["blocks"], staged["fmu"]])
+                shim.pack(path)  # C front end: loads in any FMI host (fmu/shim.py)
             except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
                 raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
                                  f"{type(exc).__name__}: {exc}") from exc

@@ -1,0 +1,170 @@
+"""Give a pythonfmu FMU a C front end so it loads in any FMI 2.0 host on Linux.
+
+pythonfmu's ``binaries/linux64/<id>.so`` has undefined references to libpython, so a
+host that is not itself Python fails to load it (``undefined symbol: _Py_NoneStruct``).
+:func:`pack` compiles ``fmu/shim/fmi2_front.c`` with the system C compiler and rewrites
+a built FMU:
+
+* ``binaries/linux64/<id>.so``: the front end (no libpython dependency); on the first
+  ``fmi2Instantiate`` it reuses the process's interpreter or loads and initializes a
+  libpython, then forwards every ``fmi2*`` call,
+* ``binaries/linux64/<id>_pythonfmu.so``: pythonfmu's own library, unchanged,
+* ``resources/python_env.txt``: the building interpreter's libpython, home
+  (``sys.base_prefix``), version, the ``sys.path`` entries that hold the required
+  modules (numpy, scipy) and those modules, one ``key=value`` a line.
+
+Other platforms' binaries are left as pythonfmu built them.
+"""
+from __future__ import annotations
+
+import atexit
+import functools
+import hashlib
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
+PLATFORM_DIR = "binaries/linux64"
+ENV_FILE = "resources/python_env.txt"
+INNER_SUFFIX = "_pythonfmu.so"
+#: modules the FMUs need in the host's Python (checked by the front end at start-up)
+REQUIRED_MODULES = ("numpy", "scipy")
+
+
+class ShimError(RuntimeError):
+    """The front end could not be compiled or packed; the message says why."""
+
+
+def c_compiler() -> list[str]:
+    """The system C compiler: $CC, else the one Python was built with, else cc/gcc/clang."""
+    candidates = [os.environ.get("CC", ""), (sysconfig.get_config_var("CC") or "").split(" ")[0],
+                  "cc", "gcc", "clang"]
+    for cand in candidates:
+        if cand and shutil.which(cand.split()[0]):
+            return cand.split()
+    raise ShimError("no C compiler found (tried $CC, cc, gcc, clang): the FMU front end "
+                    "binaries/linux64/<id>.so is compiled at build time; install gcc or set CC")
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled(digest: str) -> Path:
+    out_dir = Path(tempfile.mkdtemp(prefix="fmu_front_end_"))
+    atexit.register(shutil.rmtree, out_dir, True)
+    out = out_dir / "fmi2_front.so"
+    cmd = [*c_compiler(), "-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC",
+           "-fvisibility=hidden", "-o", str(out), str(SOURCE), "-ldl", "-lpthread"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or not out.is_file():
+        raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+    return out
+
+
+def compile_front_end() -> Path:
+    """The compiled front end (compiled once per process and source version)."""
+    if sys.platform != "linux":
+        raise ShimError(f"the C front end is built for Linux only, not {sys.platform}")
+    return _compiled(hashlib.sha256(SOURCE.read_bytes()).hexdigest())
+
+
+def libpython() -> str:
+    """The shared libpython of this interpreter ('' when it is statically linked and none is found)."""
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    if sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        for name in (sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LDLIBRARY")):
+            if name and (Path(libdir) / name).is_file():
+                return str(Path(libdir) / name)
+    # a statically linked interpreter: the distribution's shared build of the same version
+    # (Debian: libpython3.X), if installed
+    import ctypes.util
+    found = ctypes.util.find_library(f"python{sys.version_info.major}.{sys.version_info.minor}")
+    if found:
+        multiarch = sysconfig.get_config_var("MULTIARCH") or ""
+        for d in (libdir, f"/usr/lib/{multiarch}", "/usr/lib64", "/usr/lib", "/usr/local/lib"):
+            if d and (Path(d) / found).is_file():
+                return str(Path(d) / found)
+        return found  # a soname the dynamic loader resolves
+    return ""
+
+
+def site_dirs(modules=REQUIRED_MODULES) -> list[str]:
+    """The sys.path entries of this interpreter from which the required modules import."""
+    dirs = []
+    for name in modules:
+        try:
+            mod = importlib.import_module(name)
+        except ImportError as exc:
+            raise ShimError(f"the building Python cannot import {name} ({exc}); the FMUs need it") from exc
+        pkg = Path(mod.__file__).resolve().parent
+        entry = next((p for p in sys.path if p and Path(p).resolve() == pkg.parent), str(pkg.parent))
+        if entry not in dirs:
+            dirs.append(entry)
+    return dirs
+
+
+def python_env() -> dict[str, object]:
+    """What the front end needs to know about the building interpreter."""
+    home = sys.base_prefix
+    if sys.base_exec_prefix != sys.base_prefix:
+        home = f"{sys.base_prefix}:{sys.base_exec_prefix}"
+    return {"version": f"{sys.version_info.major}.{sys.version_info.minor}", "libpython": libpython(),
+            "home": home, "sitedir": site_dirs(), "require": ",".join(REQUIRED_MODULES)}
+
+
+def env_text(env: dict[str, object] | None = None) -> str:
+    env = python_env() if env is None else env
+    lines = ["# The Python that built this FMU, read by binaries/linux64/<id>.so (the FMU's C front end).",
+             "# Override at run time with FMU_LIBPYTHON, FMU_PYTHONHOME and FMU_PYTHONPATH."]
+    for key in ("version", "libpython", "home", "require"):
+        lines.append(f"{key}={env[key]}")
+    lines += [f"sitedir={d}" for d in env["sitedir"]]
+    return "\n".join(lines) + "\n"
+
+
+def model_identifier(archive: zipfile.ZipFile) -> str:
+    root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    cs = root.find("CoSimulation")
+    if cs is None or not cs.get("modelIdentifier"):
+        raise ShimError("modelDescription.xml has no CoSimulation modelIdentifier")
+    return cs.get("modelIdentifier")
+
+
+def pack(fmu_path: str | os.PathLike, front_end: str | os.PathLike | None = None) -> Path:
+    """Put the C front end into a pythonfmu FMU (in place); return its path.
+
+    Packing an FMU that already has the front end replaces it and keeps pythonfmu's library.
+    """
+    fmu_path = Path(fmu_path)
+    front = Path(front_end) if front_end else compile_front_end()
+    text = env_text()
+    with zipfile.ZipFile(fmu_path) as src:
+        ident = model_identifier(src)
+        lib, inner = f"{PLATFORM_DIR}/{ident}.so", f"{PLATFORM_DIR}/{ident}{INNER_SUFFIX}"
+        names = src.namelist()
+        if inner in names:
+            original = src.getinfo(inner)
+        elif lib in names:
+            original = src.getinfo(lib)
+        else:
+            raise ShimError(f"{fmu_path.name} has no {lib} to wrap")
+        pythonfmu_lib = src.read(original)
+        inner_info = zipfile.ZipInfo(inner, original.date_time)
+        inner_info.external_attr, inner_info.compress_type = original.external_attr, zipfile.ZIP_DEFLATED
+        tmp = fmu_path.with_name(fmu_path.name + ".tmp")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                if item.filename in (lib, inner, ENV_FILE):
+                    continue
+                dst.writestr(item, src.read(item))
+            dst.write(front, lib)
+            dst.writestr(inner_info, pythonfmu_lib)
+            dst.writestr(ENV_FILE, text)
+    os.replace(tmp, fmu_path)
+    return fmu_path
