@@ -40,13 +40,14 @@ What the adapter adds to pythonfmu (all in this one module):
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, ClassVar, Iterable, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from blocks import Block, BlockError, System, flatten, nominal_parameters, parse_unit
+from blocks import Block, BlockError, System, flatten, load_parameter_set, nominal_parameters, parse_unit
 from blocks.stepper import Stepper
 
 GENERATION_NOTE = "Built from the wetclutch-cosim block library with pythonfmu"
@@ -99,7 +100,7 @@ class ComponentSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.default_stop,
                                                     step_size=self.default_step)
-        self.model = self.build(nominal_parameters())
+        self.model = self.build(self._parameter_set())
         self.flat = flatten(self.model, allow_external_inputs=True)
         self._t_start = 0.0
         self._mode = "instantiated"      # -> "initialization" -> "stepping"
@@ -112,6 +113,12 @@ class ComponentSlave(Fmi2Slave):
         self._register_parameters()
         self._register_ports()
         self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots)
+
+    def _parameter_set(self) -> dict[str, float]:
+        """The nominal set packed in this FMU's resources (all FMUs of a process share one
+        interpreter, so the imported ``blocks`` may come from another FMU's folder)."""
+        packed = Path(self.resources or "") / "blocks" / "data" / "nominal.toml"
+        return load_parameter_set(packed) if self.resources and packed.is_file() else nominal_parameters()
 
     # ------------------------------------------------------------ variables
     def _register(self, var: Real, kind: tuple, unit: str, rng: "_Range | None" = None) -> None:

@@ -1,0 +1,27 @@
+"""cosim: a fixed-step FMI 2.0 Co-Simulation master over FMPy, with SSP 1.0 system descriptions.
+
+It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wetclutch``)::
+
+    from cosim import read_ssp, run
+    result = run("systems/chain.ssp", stop_time=1.0, step_size=1e-3, algorithm="jacobi",
+                 output_dir="results/chain")
+    result["Vehicle.vehicle_speed"], result.time
+
+See docs/cosim.md and the modules: ``system`` (SSP read/write, checks), ``slave`` (FMU instances),
+``algorithms`` (Jacobi, Gauss-Seidel, ordering), ``execution`` (initialization, stepping),
+``observers`` (CSV/Parquet recording), ``units``, ``cli`` (the ``cosim`` command).
+"""
+from .slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
+from .system import (Component, Connection, Connector, ParameterValue, SystemCheck, SystemStructure,
+                     SystemStructureError, check_system, read_ssp)
+from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
+from .execution import Execution, InitializationError, NonFiniteError, RunResult, run
+from .observers import TimeSeries, TimeSeriesRecorder, read_timeseries
+
+__all__ = [
+    "CosimError", "SlaveError", "FMIStatusError", "SystemStructureError", "InitializationError", "NonFiniteError",
+    "FMUDescription", "Variable", "describe_fmu", "Slave", "FMUSlave",
+    "SystemStructure", "Component", "Connection", "Connector", "ParameterValue", "SystemCheck", "check_system",
+    "read_ssp", "Coupling", "Jacobi", "GaussSeidel", "gauss_seidel_order",
+    "Execution", "RunResult", "run", "TimeSeries", "TimeSeriesRecorder", "read_timeseries",
+]

@@ -1,0 +1,665 @@
+"""Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors, results.
+
+:class:`Execution` runs a :class:`cosim.system.SystemStructure`:
+
+1. **Checks** (:func:`cosim.system.check_system`): FMU files, connection endpoints, causality,
+   types, units, parameter bindings; every problem is reported before anything is instantiated.
+2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`) and bound to
+   the master's arrays (:class:`cosim.algorithms.Coupling`).
+3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
+   outputs propagated to inputs until a fixed point (at most ``init_max_iterations``; an error
+   naming the loop of direct-feedthrough connections when it does not converge); exit.
+   ``initialization="libcosim"`` makes exactly as many propagation passes as there are
+   components and accepts the result, as libcosim's fixed-step algorithm does (for cross-checks
+   on systems with algebraic loops, which those passes do not converge).
+4. **Stepping**: base step ``k`` (an integer; ``t_k`` from integer nanoseconds as libcosim
+   computes it, see :mod:`cosim.algorithms`) until ``stop_time``; recording
+   every ``record_every`` base steps and at the end; a slave that reports it has terminated
+   (fmi2Discard with fmi2Terminated) ends the run cleanly at that time; any other fmi2Discard,
+   fmi2Error or fmi2Fatal stops it with an error naming component, function, variable(s) and time.
+5. **Results**: ``timeseries.csv`` and ``timeseries.parquet`` written as the run goes, and
+   ``run.json`` (status, error, run time, algorithm, order, conversions) at the end, also after a
+   failure, so the results up to the failure are on disk.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .algorithms import ALGORITHMS, EXTRAPOLATIONS, Coupling, GaussSeidel, Jacobi, gauss_seidel_order
+from .observers import TimeSeries, TimeSeriesRecorder
+from .slave import CosimError, FMIStatusError, FMUSlave, KINDS, Slave
+from .system import SystemStructure, SystemStructureError, check_system, parse_endpoint, read_ssp
+
+__all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "count_steps",
+           "INITIALIZATIONS"]
+
+INITIALIZATIONS = ("fixed-point", "libcosim")
+
+log = logging.getLogger("cosim")
+
+
+class InitializationError(CosimError):
+    """The initialization fixed point did not converge."""
+
+
+class NonFiniteError(CosimError):
+    """An output became NaN or infinite."""
+
+
+def count_steps(start: float, stop: float, h: float) -> int:
+    """Base steps from ``start`` to ``stop``: (stop - start) / h rounded up, with a 1e-9 step tolerance."""
+    x = (stop - start) / h
+    n = round(x)
+    if abs(x - n) <= 1e-9 * max(1.0, abs(x)):
+        return int(n)
+    return int(math.ceil(x))
+
+
+@dataclass
+class RunResult:
+    """The outcome of a run: status, times, the recorded table, the results folder, the error."""
+
+    status: str                          # completed, terminated, failed
+    start_time: float
+    end_time: float
+    steps: int
+    table: TimeSeries | None
+    output_dir: Path | None
+    error: CosimError | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.table.time
+
+    @property
+    def columns(self) -> list[str]:
+        return self.table.columns
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.table[name]
+
+
+def _default_factory(name: str, path, description) -> Slave:
+    return FMUSlave(name, path, description)
+
+
+class Execution:
+    """A co-simulation run (see the module docstring).
+
+    ``system``: a SystemStructure or a path (.ssp, folder, .ssd). Options:
+    ``step_size`` (base step, s; default the file's osp:FixedStepAlgorithm baseStepSize),
+    ``start_time``/``stop_time`` (default the file's DefaultExperiment),
+    ``algorithm`` ("jacobi" or "gauss-seidel"), ``order`` (Gauss-Seidel order, component names),
+    ``extrapolation`` ("hold" or "linear"), ``parameters`` ({"Component.variable": value}),
+    ``output_dir`` (None: nothing written), ``record`` (["Component.variable", "Component.*", "*"];
+    default: every connected output), ``record_every`` (base steps), ``slave_factory``
+    (``f(name, path, description) -> Slave``), ``initialization`` ("fixed-point" or "libcosim"),
+    ``init_max_iterations``, ``init_tolerance``,
+    ``check_finite`` (stop on a NaN/Inf recorded value), ``progress`` (``f(fraction, t)``, called
+    about every 0.2 s of wall time).
+    """
+
+    def __init__(self, system: SystemStructure | str | os.PathLike, *, step_size: float | None = None,
+                 start_time: float | None = None, stop_time: float | None = None, algorithm: str = "jacobi",
+                 order: Sequence[str] | None = None, extrapolation: str = "hold",
+                 parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
+                 record: Sequence[str] | None = None, record_every: int = 1,
+                 slave_factory: Callable[..., Slave] | None = None, initialization: str = "fixed-point",
+                 init_max_iterations: int = 100,
+                 init_tolerance: float = 1e-10, check_finite: bool = True,
+                 progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True):
+        if not isinstance(system, SystemStructure):
+            system = read_ssp(system)
+        self.system = system
+        algorithm = algorithm.lower().replace("_", "-")
+        if algorithm in ("gs", "gaussseidel"):
+            algorithm = "gauss-seidel"
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
+        if extrapolation not in EXTRAPOLATIONS:
+            raise ValueError(f"extrapolation must be one of {EXTRAPOLATIONS}, got {extrapolation!r}")
+        if record_every < 1:
+            raise ValueError("record_every must be at least 1")
+        self.algorithm_name = algorithm
+        self.order_request = list(order) if order else None
+        self.extrapolation = extrapolation
+        self.parameters = dict(parameters or {})
+        self.output_dir = Path(output_dir) if output_dir is not None else None
+        self.record_request = list(record) if record else None
+        self.record_every = int(record_every)
+        self.slave_factory = slave_factory or _default_factory
+        if initialization not in INITIALIZATIONS:
+            raise ValueError(f"initialization must be one of {INITIALIZATIONS}, got {initialization!r}")
+        self.initialization = initialization
+        self.init_max_iterations = int(init_max_iterations)
+        self.init_tolerance = float(init_tolerance)
+        self.check_finite = check_finite
+        self.progress = progress
+        self.keep_in_memory = keep_in_memory
+        self._step_size = step_size
+        self._start_time = start_time
+        self._stop_time = stop_time
+        self.slaves: list[Slave] = []
+        self.coupling: Coupling | None = None
+        self.algorithm = None
+        self.recorder: TimeSeriesRecorder | None = None
+        self.check = None
+        self.k = 0
+        self.n_steps = 0
+        self.init_iterations = 0
+        self.status = "created"
+        self.error: CosimError | None = None
+        self._wall = 0.0
+
+    # ---- preparation
+    def prepare(self) -> None:
+        """Check the system and create, bind and order the slaves (nothing is instantiated yet)."""
+        system = self.system
+        rep = check_system(system, overrides=self.parameters, base_step=self._step_size)
+        self.check = rep
+        for w in rep.warnings:
+            log.warning("%s", w)
+        for n in rep.notes:
+            log.info("%s", n)
+        if rep.base_step is None:
+            steps = [d.default_step for d in rep.descriptions.values() if d.default_step]
+            if not steps:
+                rep.errors.append(_problem("no base step: give a step size or osp:FixedStepAlgorithm "
+                                           "baseStepSize in the DefaultExperiment"))
+            else:
+                rep.base_step = min(steps)
+                log.warning("no base step given; using the smallest FMU default step %g s", rep.base_step)
+                rep2 = check_system(system, overrides=self.parameters, base_step=rep.base_step)
+                rep.step_multiples = rep2.step_multiples
+        rep.raise_if_errors()
+        self.h = float(rep.base_step)
+        self.t0 = float(self._start_time if self._start_time is not None else
+                        (system.start_time if system.start_time is not None else 0.0))
+        stop = self._stop_time if self._stop_time is not None else system.stop_time
+        if stop is None:
+            raise SystemStructureError("no stop time: give one or set DefaultExperiment stopTime")
+        self.stop = float(stop)
+        if not self.stop > self.t0:
+            raise SystemStructureError(f"the stop time {self.stop!r} must be after the start time {self.t0!r}")
+        self.n_steps = count_steps(self.t0, self.stop, self.h)
+        if not math.isclose(self.t0 + self.n_steps * self.h, self.stop, rel_tol=1e-12, abs_tol=1e-12 * self.h):
+            log.warning("stop time %g s is not a whole number of base steps of %g s; the run ends at %.12g s",
+                        self.stop, self.h, self.t0 + self.n_steps * self.h)
+        self.multiples = dict(rep.step_multiples)
+        names = [c.name for c in system.components]
+        # ---- what to record
+        self.record_vars = self._record_list(rep)
+        published: dict[str, list] = {}
+        for comp, var in self.record_vars:
+            published.setdefault(comp, []).append(var)
+        # ---- order
+        edges = [(l.src_component, l.dst_component) for l in rep.links]
+        if self.order_request:
+            unknown = [n for n in self.order_request if n not in names]
+            if unknown:
+                raise SystemStructureError(f"--order names unknown component(s) {', '.join(unknown)} "
+                                           f"(components: {', '.join(names)})", unknown[0])
+            missing = [n for n in names if n not in self.order_request]
+            if missing or len(set(self.order_request)) != len(self.order_request):
+                raise SystemStructureError(f"--order must name every component once; missing: "
+                                           f"{', '.join(missing) or 'none'}")
+            self.order = list(self.order_request)
+        else:
+            self.order = gauss_seidel_order(names, edges)
+        # ---- slaves
+        self.slaves = []
+        try:
+            for comp in system.components:
+                self.slaves.append(self.slave_factory(comp.name, comp.path, rep.descriptions[comp.name]))
+        except Exception:
+            self._free_all()
+            raise
+        self.coupling = Coupling(self.slaves, rep.links, self.multiples, published)
+        self.coupling.bind()
+        if self.algorithm_name == "jacobi":
+            self.algorithm = Jacobi(self.coupling, self.t0, self.h, self.extrapolation)
+        else:
+            self.algorithm = GaussSeidel(self.coupling, self.t0, self.h, self.order, self.extrapolation)
+        # ---- recorder
+        cols, sources, units, types = [], [], [], []
+        for comp, var in self.record_vars:
+            kind, i = self.coupling.position[(comp, var.name)]
+            cols.append(f"{comp}.{var.name}")
+            sources.append((self.coupling.Y[kind], i))
+            units.append(var.unit.name if var.unit is not None else "")
+            types.append(kind)
+        self._finite_cols = [(self.coupling.Y[k], np.array([self.coupling.position[(c, v.name)][1]
+                                                             for c, v in self.record_vars if v.kind == k],
+                                                            dtype=np.intp), [f"{c}.{v.name}" for c, v in
+                                                                             self.record_vars if v.kind == k])
+                             for k in ("Real",)]
+        self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
+                                           keep_in_memory=self.keep_in_memory)
+        self.status = "prepared"
+
+    def _record_list(self, rep) -> list[tuple[str, Any]]:
+        descs = rep.descriptions
+        out: list[tuple[str, Any]] = []
+        seen = set()
+
+        def add(comp, var):
+            if (comp, var.name) not in seen and var.kind in KINDS:
+                seen.add((comp, var.name))
+                out.append((comp, var))
+
+        if self.record_request is None:
+            sources = {(l.src_component, l.src.name) for l in rep.links}
+            for comp in self.system.components:
+                for v in descs[comp.name].variables.values():
+                    if (comp.name, v.name) in sources:
+                        add(comp.name, v)
+            return out
+        for item in self.record_request:
+            if item in ("*", "*.*"):
+                for comp in self.system.components:
+                    for v in descs[comp.name].outputs:
+                        add(comp.name, v)
+                continue
+            comp, var = parse_endpoint(item)
+            if comp not in descs:
+                raise SystemStructureError(f"record {item}: no component named '{comp}'", comp, var)
+            d = descs[comp]
+            if var == "*":
+                for v in d.outputs:
+                    add(comp, v)
+                continue
+            v = d.variables.get(var)
+            if v is None:
+                from .system import _close
+                raise SystemStructureError(f"record {item}: component '{comp}' has no variable '{var}'"
+                                           f"{_close(var, d.variables)}", comp, var)
+            if v.kind not in KINDS:
+                raise SystemStructureError(f"record {item}: {v.type} variables cannot be recorded", comp, var)
+            add(comp, v)
+        return out
+
+    # ---- initialization
+    def initialize(self) -> None:
+        """Instantiate, set up, set parameters, iterate the initialization fixed point, exit."""
+        if self.status == "created":
+            self.prepare()
+        t0 = self.t0
+        c = self.coupling
+        try:
+            for s in self.slaves:
+                s.instantiate()
+            for s in self.slaves:
+                s.setup_experiment(t0, self.stop)
+            for s in self.slaves:
+                by_kind: dict[str, tuple[list, list]] = {}
+                for var, value in self.check.parameters.get(s.name, []):
+                    vrs, vals = by_kind.setdefault(var.kind, ([], []))
+                    vrs.append(var.vr)
+                    vals.append(value)
+                for kind, (vrs, vals) in by_kind.items():
+                    s.set_values(kind, vrs, vals)
+            for s in self.slaves:
+                s.enter_initialization_mode()
+            prev = {k: np.full(len(c.U[k]), np.nan if k == "Real" else -2 ** 31, dtype=c.U[k].dtype)
+                    for k in KINDS}
+            converged = False
+            it = 0
+            if self.initialization == "libcosim":
+                # as libcosim: N passes (N = number of components) of get, transfer, set; no check
+                for it in range(1, self._libcosim_passes() + 1):
+                    for s in self.slaves:
+                        s.read_outputs()
+                    for k in KINDS:
+                        prev[k][:] = c.U[k]
+                    c.gather_all()
+                    for s in self.slaves:
+                        s.write_inputs()
+                converged = True
+                if it > 1 and not self._same(prev, c.U):
+                    log.warning("initialization (libcosim passes): the inputs still changed in the last of "
+                                "%d passes; %s", it, self._loop_error(prev).message.split("; ", 1)[1])
+            else:
+                for it in range(1, self.init_max_iterations + 1):
+                    for s in self.slaves:
+                        s.read_outputs()
+                    c.gather_all()
+                    if it > 1 and self._same(prev, c.U):
+                        converged = True
+                        break
+                    if it == self.init_max_iterations:
+                        break                      # keep prev: _loop_error compares it with U
+                    for k in KINDS:
+                        prev[k][:] = c.U[k]
+                    for s in self.slaves:
+                        s.write_inputs()
+            self.init_iterations = it
+            if not converged:
+                raise self._loop_error(prev)
+            for s in self.slaves:
+                s.read_outputs()           # with the inputs as last set
+            before = {k: c.Y[k].copy() for k in KINDS}
+            for s in self.slaves:
+                s.exit_initialization_mode()
+            for s in self.slaves:
+                s.read_outputs()
+            self._warn_changed_on_exit(before)
+        except FMIStatusError as e:
+            raise e.at_time(t0, "initialization") from None
+        self.algorithm.start()
+        self.k = 0
+        self.recorder.record(self.algorithm.time(0))
+        self._check_finite(t0)
+        self.status = "initialized"
+
+    def _libcosim_passes(self) -> int:
+        """libcosim's number of initialization passes: one per simulator and per function (it makes
+        each connection with a LinearTransformation a function)."""
+        n = getattr(self, "_passes", None)
+        if n is not None:
+            return n
+        return len(self.slaves) + sum(1 for l in self.check.links if l.origin == "ssp")
+
+    def _warn_changed_on_exit(self, before) -> None:
+        """Outputs that changed on fmi2ExitInitializationMode: inputs computed from them during
+        initialization are one step stale (libcosim behaves the same); say so."""
+        c = self.coupling
+        names = {}
+        for (comp, var), (kind, i) in c.position.items():
+            names[(kind, i)] = f"{comp}.{var}"
+        changed = []
+        for k in KINDS:
+            diff = np.flatnonzero(before[k] != c.Y[k])
+            for i in diff:
+                changed.append(f"{names.get((k, int(i)), '?')} ({before[k][i]:.6g} -> {c.Y[k][i]:.6g})")
+        if changed:
+            self.exit_changes = changed
+            log.warning("outputs changed on fmi2ExitInitializationMode: %s; the inputs fed from them were "
+                        "computed in initialization mode and are used for the first step (an FMU should give "
+                        "its outputs in initialization mode)", ", ".join(changed[:8]))
+
+    def _same(self, prev, U) -> bool:
+        for k in KINDS:
+            a, b = prev[k], U[k]
+            if not len(a):
+                continue
+            if k == "Real":
+                if not np.all(np.abs(a - b) <= self.init_tolerance * (1.0 + np.abs(b))):
+                    return False
+            elif not np.array_equal(a, b):
+                return False
+        return True
+
+    def _loop_error(self, prev) -> InitializationError:
+        c = self.coupling
+        changing = []
+        for k in KINDS:
+            names = c.input_names(k)
+            a, b = prev[k], c.U[k]
+            for i, nm in enumerate(names):
+                if k == "Real":
+                    if not abs(a[i] - b[i]) <= self.init_tolerance * (1.0 + abs(b[i])):
+                        changing.append((nm, float(a[i]), float(b[i])))
+                elif a[i] != b[i]:
+                    changing.append((nm, a[i], b[i]))
+        loops = algebraic_loops(self.check)
+        loop_text = "; ".join(" -> ".join(cyc + [cyc[0]]) for cyc in loops) if loops else "none found"
+        ch = ", ".join(f"{n} ({x:.9g} -> {y:.9g})" for n, x, y in changing[:6])
+        first = changing[0][0] if changing else None
+        comp, _, var = (first or "").partition(".")
+        return InitializationError(
+            f"initialization did not converge in {self.init_max_iterations} iterations; still changing: "
+            f"{ch or '?'}; algebraic loop(s) through direct feedthrough: {loop_text}",
+            comp or None, var or None, self.t0)
+
+    # ---- stepping
+    def run(self, raise_errors: bool = True) -> RunResult:
+        """Prepare, initialize and step to the stop time; write the results; return a RunResult.
+
+        Errors stop the run; the results up to that time and ``run.json`` are written, then the
+        error is raised (``raise_errors``) or returned in the result.
+        """
+        wall0 = _time.perf_counter()
+        try:
+            if self.status == "created":
+                self.prepare()
+            if self.status == "prepared":
+                self.initialize()
+            self._loop()
+        except CosimError as e:
+            self.status = "failed"
+            self.error = e
+        except BaseException:
+            self.status = "failed"
+            self._wall = _time.perf_counter() - wall0
+            self._finish()
+            raise
+        self._wall = _time.perf_counter() - wall0
+        result = self._finish()
+        if self.error is not None and raise_errors:
+            raise self.error
+        return result
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` base steps (for interactive use; ``run`` does the whole run)."""
+        if self.status in ("created", "prepared"):
+            self.initialize()
+        self._loop(min(self.n_steps, self.k + n))
+
+    def _loop(self, until: int | None = None) -> None:
+        n = self.n_steps if until is None else until
+        step = self.algorithm.step
+        time_of = self.algorithm.time
+        every = self.record_every
+        record = self.recorder.record
+        progress = self.progress
+        k = self.k
+        next_check = k + 1000
+        last_progress = _time.perf_counter()
+        try:
+            while k < n:
+                kend = min((k // every + 1) * every, n)
+                for k in range(k, kend):
+                    if step(k) is not None:
+                        self._terminated(k)
+                        return
+                k = kend
+                self.k = k
+                t = time_of(k)
+                record(t)
+                if self.check_finite:
+                    self._check_finite(t)
+                if k >= next_check:
+                    next_check = k + 1000
+                    if progress is not None:
+                        now = _time.perf_counter()
+                        if now - last_progress > 0.2:
+                            last_progress = now
+                            progress(k / self.n_steps, t)
+        except FMIStatusError as e:
+            self.k = k
+            raise e.at_time(time_of(k), f"base step {k}") from None
+        self.k = k
+        if self.k >= self.n_steps:
+            self.status = "completed"
+            if progress is not None:
+                progress(1.0, time_of(self.k))
+
+    def _terminated(self, k: int) -> None:
+        t = self.algorithm.time(k)
+        self.k = k
+        self.status = "terminated"
+        who = [x.name for x in self.slaves if getattr(x, "_state", "") == "terminated-by-fmu"]
+        self.terminated_by = who[0] if who else None
+        log.info("component '%s' reported that it terminated (fmi2Discard, fmi2Terminated) at t = %.9g s; "
+                 "the run ends there", self.terminated_by, t)
+        if self.algorithm_name == "jacobi" and self.recorder.last_time != t:
+            self.recorder.record(t)
+
+    def _check_finite(self, t: float) -> None:
+        for arr, idx, names in self._finite_cols:
+            if len(idx):
+                vals = arr[idx]
+                if not np.isfinite(vals).all():
+                    j = int(np.flatnonzero(~np.isfinite(vals))[0])
+                    comp, _, var = names[j].partition(".")
+                    raise NonFiniteError(f"component '{comp}': output '{var}' is {vals[j]} at t = {t:.9g} s",
+                                         comp, var, t)
+
+    # ---- finishing
+    def _finish(self) -> RunResult:
+        end_time = self.algorithm.time(self.k) if self.algorithm is not None else getattr(self, "t0", 0.0)
+        if self.status == "failed" and self.error is not None and self.error.time is not None:
+            end_time = self.error.time
+        if self.recorder is not None:
+            try:
+                self.recorder.close()
+            except Exception as e:  # keep the original error
+                log.error("writing the results failed: %s", e)
+        self._terminate_all()
+        self._free_all()
+        info = self.info(end_time)
+        if self.output_dir is not None:
+            self.output_dir.mkdir(parents=True, exist_ok=True)
+            with open(self.output_dir / "run.json", "w") as fh:
+                json.dump(info, fh, indent=2, default=str)
+        return RunResult(self.status if self.status != "initialized" else "stopped",
+                         getattr(self, "t0", 0.0), end_time, self.k,
+                         self.recorder.table() if self.recorder is not None else None,
+                         self.output_dir, self.error, info)
+
+    def info(self, end_time: float | None = None) -> dict:
+        rep = self.check
+        e = self.error
+        return {
+            "status": self.status,
+            "system": self.system.name,
+            "source": str(self.system.source_file) if self.system.source_file else None,
+            "algorithm": self.algorithm_name,
+            "order": getattr(self, "order", None) if self.algorithm_name == "gauss-seidel" else None,
+            "extrapolation": self.extrapolation,
+            "start_time": getattr(self, "t0", None),
+            "stop_time": getattr(self, "stop", None),
+            "end_time": end_time,
+            "base_step": getattr(self, "h", None),
+            "steps": self.k,
+            "step_multiples": getattr(self, "multiples", None),
+            "record_every": self.record_every,
+            "rows": self.recorder.rows if self.recorder is not None else 0,
+            "initialization": self.initialization,
+            "initialization_iterations": self.init_iterations,
+            "wall_time_s": self._wall,
+            "unit_conversions": [str(n) for n in rep.notes] if rep is not None else [],
+            "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
+            "parameters": {k: str(v) for k, v in self.parameters.items()},
+            "terminated_by": getattr(self, "terminated_by", None),
+            "error": None if e is None else {"message": str(e), "type": type(e).__name__,
+                                              "component": e.component, "variable": e.variable, "time": e.time},
+        }
+
+    def _terminate_all(self) -> None:
+        for s in self.slaves:
+            try:
+                s.terminate()
+            except Exception:
+                pass
+
+    def _free_all(self) -> None:
+        for s in self.slaves:
+            try:
+                s.free()
+            except Exception:
+                pass
+        self.slaves_freed = True
+
+
+def _problem(msg: str):
+    from .system import Problem
+    return Problem(msg)
+
+
+def algebraic_loops(check) -> list[list[str]]:
+    """Cycles of ``component.variable`` through connections and direct feedthrough (output depends on
+    input inside an FMU). One cycle per strongly connected component."""
+    graph: dict[str, set[str]] = {}
+    for l in check.links:
+        a = f"{l.src_component}.{l.src.name}"
+        b = f"{l.dst_component}.{l.dst.name}"
+        graph.setdefault(a, set()).add(b)
+        d = check.descriptions[l.dst_component]
+        for out in d.outputs:
+            deps = out.depends_on
+            if deps is None or l.dst.name in deps:
+                graph.setdefault(b, set()).add(f"{l.dst_component}.{out.name}")
+    # Tarjan
+    index, low, on, stack, sccs = {}, {}, set(), [], []
+    counter = [0]
+
+    def strong(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1 or v in graph.get(v, ()):
+                sccs.append(set(comp))
+
+    import sys
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 10000))
+    try:
+        for v in sorted(graph):
+            if v not in index:
+                strong(v)
+    finally:
+        sys.setrecursionlimit(old)
+    cycles = []
+    for scc in sccs:
+        start = min(scc)
+        parent = {start: None}
+        queue = [start]
+        end = None
+        while queue and end is None:
+            v = queue.pop(0)
+            for w in sorted(graph.get(v, ())):
+                if w == start:
+                    end = v
+                    break
+                if w in scc and w not in parent:
+                    parent[w] = v
+                    queue.append(w)
+        path = []
+        v = end
+        while v is not None:
+            path.append(v)
+            v = parent[v]
+        cycles.append(path[::-1])
+    return cycles
+
+
+def run(system: SystemStructure | str | os.PathLike, **options) -> RunResult:
+    """Run a system (see :class:`Execution` for the options) and return its :class:`RunResult`."""
+    raise_errors = options.pop("raise_errors", True)
+    return Execution(system, **options).run(raise_errors=raise_errors)

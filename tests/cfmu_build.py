@@ -1,0 +1,183 @@
+"""Build the hand-written C FMUs of tests/cfmus/ into FMI 2.0 Co-Simulation .fmu archives.
+
+Each directory of tests/cfmus/ (except ``common``) holds one FMU: ``<name>.c`` and its
+``modelDescription.xml``. They are compiled with ``gcc -shared -fPIC`` against the FMI 2.0
+headers that FMPy ships (``<fmpy>/c-code``) and zipped with the model description.
+
+Use from a test module::
+
+    from cfmu_build import c_fmus          # session-scoped fixture: {name: Path to .fmu}
+
+    def test_something(c_fmus):
+        fmu = c_fmus["integrator"]
+
+The FMUs are compiled once per test session (the fixture may be imported into many modules;
+the build itself is cached in this module).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import fmpy
+
+CFMU_DIR = Path(__file__).resolve().parent / "cfmus"
+FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
+COMMON = CFMU_DIR / "common"
+
+_built: dict[str, Path] = {}
+
+
+def names() -> list[str]:
+    """The FMUs that tests/cfmus/ defines."""
+    return sorted(p.name for p in CFMU_DIR.iterdir()
+                  if p.is_dir() and p.name != "common" and (p / "modelDescription.xml").is_file())
+
+
+def build_fmu(name: str, out_dir: str | os.PathLike) -> Path:
+    """Compile tests/cfmus/<name>/<name>.c and zip it into <out_dir>/<name>.fmu."""
+    src_dir = CFMU_DIR / name
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"cfmu-{name}-") as tmp:
+        lib_dir = Path(tmp) / "binaries" / fmpy.platform
+        lib_dir.mkdir(parents=True)
+        lib = lib_dir / (name + fmpy.sharedLibraryExtension)
+        cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror",
+               f"-I{FMI_HEADERS}", f"-I{COMMON}", "-o", str(lib), str(src_dir / f"{name}.c"), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling C FMU {name} failed:\n{' '.join(cmd)}\n{proc.stderr}")
+        fmu = out_dir / f"{name}.fmu"
+        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.write(src_dir / "modelDescription.xml", "modelDescription.xml")
+            zf.write(lib, f"binaries/{fmpy.platform}/{lib.name}")
+            zf.write(src_dir / f"{name}.c", f"sources/{name}.c")
+            zf.write(COMMON / "cfmu.h", "sources/cfmu.h")
+    return fmu
+
+
+def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:
+    """Build every C FMU once per process; returns {name: path of the .fmu}."""
+    if _built:
+        return dict(_built)
+    if shutil.which("gcc") is None:
+        raise RuntimeError("gcc is needed to build the C test FMUs")
+    if out_dir is None:
+        out_dir = tempfile.mkdtemp(prefix="cfmus-")
+    for name in names():
+        _built[name] = build_fmu(name, out_dir)
+    return dict(_built)
+
+
+@pytest.fixture(scope="session")
+def c_fmus(tmp_path_factory) -> dict[str, Path]:
+    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus/ (built once per session)."""
+    if _built:
+        return dict(_built)
+    return build_all(tmp_path_factory.getbasetemp() / "cfmus")
+
+
+# ---- example systems of C FMUs (SystemStructure objects; write them with .write_ssd) ----------------------
+
+def chain_system(fmus: dict[str, Path], stop_time: float = 0.05, base_step: float = 1e-3):
+    """Integrator A (x0 = 1, u = 1: x = 1 + t) -> Gain G (k = 3, every 2 base steps) -> Integrator B
+    through a LinearTransformation (factor 2, offset 0.5), and B.x fed back into a second gain H."""
+    from cosim.system import SystemStructure
+    s = SystemStructure(name="chain", start_time=0.0, stop_time=stop_time, base_step=base_step)
+    s.add_component("A", fmus["integrator"], parameters={"x0": 1.0})
+    s.add_component("G", fmus["gain"], parameters={"k": 3.0}, step_size_hint=2 * base_step)
+    s.add_component("B", fmus["integrator"])
+    s.add_component("H", fmus["gain"], parameters={"k": -0.5})
+    s.connect("A.x", "G.u")
+    s.connect("G.y", "B.u", factor=2.0, offset=0.5)
+    s.connect("B.x", "H.u")
+    return s
+
+
+def oscillator_system(fmus: dict[str, Path], base_step: float, stop_time: float = 4.0):
+    """Two masses coupled by a spring, one FMU each (M1: m=1, k=1, x0=1; M2: m=1.5, k=2; kc=1)."""
+    from cosim.system import SystemStructure
+    s = SystemStructure(name="oscillator", start_time=0.0, stop_time=stop_time, base_step=base_step)
+    s.add_component("M1", fmus["oscillator"], parameters={"m": 1.0, "k": 1.0, "kc": 1.0, "x0": 1.0})
+    s.add_component("M2", fmus["oscillator"], parameters={"m": 1.5, "k": 2.0, "kc": 1.0})
+    s.connect("M1.x", "M2.x_in")
+    s.connect("M2.x", "M1.x_in")
+    return s
+
+
+def oscillator_exact(t, m1=1.0, k1=1.0, m2=1.5, k2=2.0, kc=1.0, x10=1.0):
+    """Exact [x1, v1, x2, v2] of the coupled oscillator at the times ``t``."""
+    import numpy as np
+    from scipy.linalg import expm
+    A = np.array([[0, 1, 0, 0], [-(k1 + kc) / m1, 0, kc / m1, 0],
+                  [0, 0, 0, 1], [kc / m2, 0, -(k2 + kc) / m2, 0]])
+    z0 = np.array([x10, 0.0, 0.0, 0.0])
+    return np.array([expm(A * ti) @ z0 for ti in np.atleast_1d(t)])
+
+
+def vehicle_system(fmus: dict[str, Path], stop_time: float = 1.0, base_step: float = 1e-3,
+                   controller_step: float | None = 1e-2):
+    """The C vehicle (rpm, km/h outputs) under the SI speed controller Cruise (no transformations in
+    the file: the master converts by the declared units)."""
+    from cosim.system import SystemStructure
+    s = SystemStructure(name="vehicle", start_time=0.0, stop_time=stop_time, base_step=base_step)
+    s.add_component("Vehicle", fmus["vehicle_kmh"])
+    s.add_component("Cruise", fmus["cruise"], step_size_hint=controller_step)
+    s.connect("Vehicle.driveshaft_speed", "Cruise.shaft_speed")
+    s.connect("Vehicle.vehicle_speed", "Cruise.vehicle_speed")
+    s.connect("Cruise.torque", "Vehicle.driveshaft_torque")
+    return s
+
+
+# ---- libcosim (libcosimpy) as the reference master ---------------------------------------------------------
+
+def libcosim_run(ssp: str | os.PathLike, base_step: float, n_steps: int, variables: list[str]):
+    """Run an SSP folder in libcosim; returns ({"C.v": (times [s], values)}, ok, status).
+
+    Samples are read with ``cosim_observer_slave_get_real_samples`` directly (libcosimpy's
+    wrapper drops the last sample when step 0 is included).
+    """
+    from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy._internal import libcosimc, wrap_function
+
+    log_output_level(CosimLogLevel.ERROR)
+    step_ns = int(round(base_step * 1e9))
+    ex = CosimExecution.from_ssp_file(str(ssp), step_ns)
+    obs = CosimObserver.create_time_series()
+    ex.add_observer(obs)
+    index = {i.name.decode(): i.index for i in ex.slave_infos()}
+    refs = {}
+    for name, idx in index.items():
+        for v in ex.slave_variables(idx):
+            refs[(name, v.name.decode())] = (idx, v.reference)
+    for item in variables:
+        comp, var = item.split(".", 1)
+        idx, vr = refs[(comp, var)]
+        obs.start_time_series(idx, vr, CosimVariableType.REAL)
+    ok = ex.simulate_until(n_steps * step_ns)
+    status = ex.status()
+    get = wrap_function(libcosimc(), "cosim_observer_slave_get_real_samples",
+                        argtypes=[POINTER(CosimObserver), c_int, c_uint32, c_int64, c_size_t,
+                                  POINTER(c_double), POINTER(c_int64), POINTER(c_int64)],
+                        restype=c_int64)
+    out = {}
+    n = n_steps + 1
+    for item in variables:
+        comp, var = item.split(".", 1)
+        idx, vr = refs[(comp, var)]
+        values, steps, times = (c_double * n)(), (c_int64 * n)(), (c_int64 * n)()
+        got = get(obs.ptr(), idx, vr, 0, n, values, steps, times)
+        assert got >= 0, f"libcosim samples of {item}: error {got}"
+        out[item] = ([times[i] * 1e-9 for i in range(got)], [values[i] for i in range(got)])
+    return out, ok, status

@@ -1,0 +1,83 @@
+"""Gauss-Seidel ordering and the step-multiple schedule."""
+import itertools
+
+import numpy as np
+import pytest
+
+from cfmu_build import c_fmus, chain_system  # noqa: F401
+
+from cosim import Execution, gauss_seidel_order, run
+from cosim.algorithms import feedback_count
+
+
+def test_acyclic_is_topological_with_file_order_ties():
+    names = ["D", "C", "B", "A"]
+    edges = [("A", "B"), ("B", "C"), ("A", "D")]
+    assert gauss_seidel_order(names, edges) == ["A", "D", "B", "C"]
+    assert gauss_seidel_order(["X", "Y", "Z"], []) == ["X", "Y", "Z"]
+
+
+def _brute(names, edges):
+    best = None
+    for perm in itertools.permutations(range(len(names))):
+        order = [names[i] for i in perm]
+        key = (feedback_count(order, edges), perm)
+        if best is None or key < best[0]:
+            best = (key, order)
+    return best[1]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fewest_feedback_edges_exact(seed):
+    rng = np.random.default_rng(seed)
+    names = [f"N{i}" for i in range(6)]
+    edges = [(names[a], names[b]) for a, b in rng.integers(0, 6, size=(12, 2)) if a != b]
+    order = gauss_seidel_order(names, edges)
+    assert order == _brute(names, edges)
+
+
+def test_downshift_graph():
+    """The connection table of ARCHITECTURE.md (one edge per signal)."""
+    names = ["ShiftController", "HydraulicUnit", "Gearset", "Vehicle", "Motor"]
+    sig = {("ShiftController", "HydraulicUnit"): 1, ("HydraulicUnit", "Gearset"): 2,
+           ("HydraulicUnit", "ShiftController"): 4, ("Gearset", "ShiftController"): 2, ("Gearset", "Motor"): 2,
+           ("Motor", "Gearset"): 1, ("Motor", "ShiftController"): 2, ("Gearset", "Vehicle"): 1,
+           ("Vehicle", "Gearset"): 2, ("Vehicle", "ShiftController"): 2}
+    edges = [e for e, n in sig.items() for _ in range(n)]
+    order = gauss_seidel_order(names, edges)
+    assert feedback_count(order, edges) == 3
+    assert order == _brute(names, edges) == ["HydraulicUnit", "Vehicle", "Gearset", "Motor", "ShiftController"]
+    assert feedback_count(names, edges) == 13     # the order ARCHITECTURE.md names
+
+
+def test_large_graph_uses_the_heuristic():
+    names = [f"C{i}" for i in range(30)]
+    edges = [(names[i], names[i + 1]) for i in range(29)] + [(names[29], names[0])]
+    order = gauss_seidel_order(names, edges)
+    assert sorted(order) == sorted(names) and feedback_count(order, edges) == 1
+
+
+def test_step_multiple_schedule(c_fmus):
+    s = chain_system(c_fmus, stop_time=0.012)
+    s.component("G").step_size_hint = 3e-3
+    s.component("H").step_size_hint = 4e-3
+    ex = Execution(s, record=["A.x", "G.y", "H.y"])
+    ex.prepare()
+    assert ex.algorithm.period == 12
+    r = ex.run()
+    # G steps at 0, 3, 6, 9 ms, each time fed A.x of that instant; its output is published at the end
+    g = r["G.y"]
+    a = r["A.x"]
+    for k in range(13):
+        last = (k // 3) * 3                      # latest G communication point <= k
+        expected = 3.0 * a[last - 3] if last >= 3 else 3.0 * a[0]
+        assert g[k] == pytest.approx(expected, rel=1e-14), k
+
+
+def test_gauss_seidel_with_multiples_feeds_fresh_values(c_fmus):
+    s = chain_system(c_fmus, stop_time=0.01)
+    r = run(s, algorithm="gauss-seidel", record=["A.x", "G.y"])
+    # G (every 2 steps) follows A in the order: it takes A.x just produced at t + h, publishes at once
+    assert r["G.y"][1] == pytest.approx(3.0 * r["A.x"][1])
+    assert r["G.y"][2] == pytest.approx(3.0 * r["A.x"][1])
+    assert r["G.y"][3] == pytest.approx(3.0 * r["A.x"][3])
