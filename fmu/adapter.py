@@ -74,8 +74,18 @@ class _ParameterGroup:
         return value
 
     def apply(self, value: float) -> None:
-        for block, p in self.targets:
-            block.set_parameter(p, value)
+        """Set the value on every block, or on none: a block that refuses it (its
+        derived constants would be unphysical) rolls the others back."""
+        done = []
+        try:
+            for block, p in self.targets:
+                old = getattr(block, p)
+                block.set_parameter(p, value)
+                done.append((block, p, old))
+        except BlockError:
+            for block, p, old in reversed(done):
+                block.set_parameter(p, old)
+            raise
 
 
 class ComponentSlave(Fmi2Slave):
@@ -254,7 +264,9 @@ class ComponentSlave(Fmi2Slave):
                 else:
                     self.vars[vr].setter(value)
             except BlockError as exc:
-                self.log(f"{self.instance_name}: fmi2SetReal refused: {exc}", Fmi2Status.error)
+                name = self.vars[vr].name if kind else f"value reference {vr}"
+                self.log(f"{self.instance_name}: fmi2SetReal refused '{name}' = {value!r}: {exc}",
+                         Fmi2Status.error)
         self._dirty = True
 
     # ------------------------------------------------------------ FMI life cycle
@@ -328,7 +340,7 @@ class ComponentSlave(Fmi2Slave):
             if rng is not None:
                 for attr, value in (("min", rng.min), ("max", rng.max), ("nominal", rng.nominal)):
                     if value is not None:
-                        real.set(attr, f"{value:.16g}")
+                        real.set(attr, repr(float(value)))  # round-trips exactly
         _insert_unit_definitions(root, units)
         self._write_model_structure(root)
         return root
@@ -391,9 +403,9 @@ def _insert_unit_definitions(root: Element, units: dict) -> None:
         u = SubElement(defs, "Unit", name=name)
         attrs = {b: str(e) for b, e in unit.base_unit_exponents().items()}
         if unit.factor != 1.0:
-            attrs["factor"] = f"{unit.factor:.16g}"
+            attrs["factor"] = repr(unit.factor)
         if unit.offset != 0.0:
-            attrs["offset"] = f"{unit.offset:.16g}"
+            attrs["offset"] = repr(unit.offset)
         SubElement(u, "BaseUnit", attrs)
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, defs)

@@ -670,9 +670,23 @@ static int category_enabled(const Instance *c, const char *category) {
     return 0;
 }
 
+/* Forward finished text to a host logger as its format, every '%' doubled and no arguments:
+ * hosts that cannot read varargs (FMPy's ctypes logger) print the format as it is, and a
+ * '%' in a message is never read as a conversion (pythonfmu 0.7 passes its text that way). */
+static void forward_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, fmi2String name,
+                         fmi2Status status, const char *category, const char *text) {
+    char buffer[8192];
+    size_t n = 0;
+    for (const char *p = text ? text : ""; *p && n + 2 < sizeof buffer; p++) {
+        if (*p == '%') buffer[n++] = '%';
+        buffer[n++] = *p;
+    }
+    buffer[n] = '\0';
+    logger(env, name ? name : "", status, category, buffer);
+}
+
 /* pythonfmu 0.7 passes the finished message text as the format argument, without arguments
- * (checked in its binary), so the text is forwarded verbatim with "%s": a '%' in a Python
- * message must not be read as a conversion. */
+ * (checked in its binary), so the text is taken as it is, never formatted again. */
 static void front_logger(fmi2ComponentEnvironment env, fmi2String instance_name, fmi2Status status,
                          fmi2String category, fmi2String message, ...) {
     Instance *c = (Instance *)env;
@@ -681,7 +695,7 @@ static void front_logger(fmi2ComponentEnvironment env, fmi2String instance_name,
     const char *cat = category && category[0] ? category : status_category(status);
     if (!c->host_logger) return;
     if (status >= fmi2Error || category_enabled(c, cat))
-        c->host_logger(c->host_env, instance_name, status, cat, "%s", message ? message : "");
+        forward_text(c->host_logger, c->host_env, instance_name, status, cat, message);
 }
 
 static fmi2Status mapped(Instance *c, fmi2Status status) {
@@ -693,7 +707,7 @@ static fmi2Status mapped(Instance *c, fmi2Status status) {
 static void log_host(const fmi2CallbackFunctions *functions, fmi2String name, fmi2Status status,
                      const char *category, const char *message) {
     if (functions && functions->logger)
-        functions->logger(functions->componentEnvironment, name ? name : "", status, category, "%s", message);
+        forward_text(functions->logger, functions->componentEnvironment, name, status, category, message);
 }
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
