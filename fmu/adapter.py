@@ -102,6 +102,12 @@ class ComponentSlave(Fmi2Slave):
     #: default relative tolerance of the internal integrator
     default_rtol: ClassVar[float] = 1e-6
 
+    #: the log category that announces the end of the simulation; the FMU's C front end
+    #: then answers fmi2GetBooleanStatus(fmi2Terminated) with true
+    TERMINATED_CATEGORY = "logTerminated"
+    log_categories = {**Fmi2Slave.log_categories,
+                      TERMINATED_CATEGORY: "The model asks the master to end the simulation (fmi2Terminated)."}
+
     @staticmethod
     def build(parameters: dict[str, float]) -> Block | System:
         raise NotImplementedError
@@ -291,6 +297,11 @@ class ComponentSlave(Fmi2Slave):
             if abs(current_time - self.stepper.t) > 1e-9 * max(1.0, step_size):
                 raise BlockError(f"doStep at t = {current_time:.12g} s, but the FMU is at "
                                  f"t = {self.stepper.t:.12g} s")
+            if self.flat.finished(self.stepper.t):
+                # fmi2Discard with fmi2Terminated: the run ends here (e.g. the shift is over)
+                self.log(f"{self.instance_name}: the model has finished at t = {self.stepper.t:.9g} s",
+                         Fmi2Status.ok, category=self.TERMINATED_CATEGORY)
+                return False
             self.stepper.advance(step_size)
             self._dirty = True
             self._refresh()

@@ -649,7 +649,12 @@ typedef struct {
     size_t n_categories;
     char categories[MAX_CATEGORIES][64];
     volatile int error_logged;            /* a message with status >= fmi2Error in this call */
+    volatile int terminated;              /* the slave logged in category TERMINATED_CATEGORY */
 } Instance;
+
+/* the category in which our slaves announce that they want the simulation to end; their
+ * doStep then returns fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated) answers true */
+#define TERMINATED_CATEGORY "logTerminated"
 
 static const char *status_category(fmi2Status status) {
     switch (status) {
@@ -692,6 +697,7 @@ static void front_logger(fmi2ComponentEnvironment env, fmi2String instance_name,
     Instance *c = (Instance *)env;
     if (!c) return;
     if (status >= fmi2Error) c->error_logged = 1;
+    if (category && !strcmp(category, TERMINATED_CATEGORY)) c->terminated = 1;
     const char *cat = category && category[0] ? category : status_category(status);
     if (!c->host_logger) return;
     if (status >= fmi2Error || category_enabled(c, cat))
@@ -839,7 +845,17 @@ FORWARD(fmi2GetRealStatus, (fmi2Component component, const fmi2StatusKind s, fmi
         (c->inner, s, value))
 FORWARD(fmi2GetIntegerStatus, (fmi2Component component, const fmi2StatusKind s, fmi2Integer *value),
         (c->inner, s, value))
-FORWARD(fmi2GetBooleanStatus, (fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value),
-        (c->inner, s, value))
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value) {
+    Instance *c = (Instance *)component;
+    if (!c || !value) return fmi2Error;
+    if (s == fmi2Terminated) {            /* answered here: pythonfmu does not know the status */
+        *value = c->terminated ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
+    c->error_logged = 0;
+    fmi2Status status = mapped(c, inner.fmi2GetBooleanStatus(c->inner, s, value));
+    c->error_logged = 0;
+    return status;
+}
 FORWARD(fmi2GetStringStatus, (fmi2Component component, const fmi2StatusKind s, fmi2String *value),
         (c->inner, s, value))

@@ -1,0 +1,192 @@
+"""The charging and downshift scenarios co-simulated: the SSP systems of ``systems/`` run by
+the ``cosim`` master on the component FMUs, with the same KPI code as the monolithic run.
+
+The FMUs are (re)built into ``build/fmus/`` when one is missing or when the sources they are
+made of (``blocks/``, ``fmu/``) changed since they were built (a digest in
+``build/fmus/.sources.sha256``).
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+import cosim
+from blocks import ParameterError, nominal_parameters, with_overrides
+
+from . import kpis, systems
+
+#: canonical KPI signal -> co-simulation column(s) (a tuple is summed)
+DOWNSHIFT_COLUMNS: dict[str, str | tuple[str, ...]] = {
+    "duty_cycle": "ShiftController.duty_cycle",
+    "phase": "ShiftController.phase",
+    "ref_motor_speed": "ShiftController.ref_motor_speed",
+    "ref_piston_position": "ShiftController.ref_piston_position",
+    "ref_piston_velocity": "ShiftController.ref_piston_velocity",
+    "chamber_pressure": "HydraulicUnit.chamber_pressure",
+    "supply_pressure": "HydraulicUnit.supply_pressure",
+    "piston_position": "HydraulicUnit.piston_position",
+    "piston_velocity": "HydraulicUnit.piston_velocity",
+    "motor_speed": "Gearset.motor_speed",
+    "output_speed": "Vehicle.driveshaft_speed",
+    "ring_speed": "Gearset.ring_speed",
+    "motor_acceleration": "Gearset.motor_acceleration",
+    "output_acceleration": "Vehicle.driveshaft_acceleration",
+    "vehicle_acceleration": "Vehicle.acceleration",
+    "motor_torque": "Motor.torque",
+    "clutch_torque": "Gearset.clutch_torque",
+    "brake_torque": "Gearset.brake_torque",
+    "output_torque": "Gearset.output_torque",
+    "clutch_work": "Gearset.clutch_work",
+    "brake_work": "Gearset.brake_work",
+    "motor_work": "Motor.work",
+    "road_load_work": "Vehicle.road_load_work",
+    "kinetic_energy": ("Gearset.kinetic_energy", "Vehicle.kinetic_energy"),
+    "clutch_locked": "Gearset.clutch_locked",
+    "brake_locked": "Gearset.brake_locked",
+}
+CHARGING_COLUMNS = {
+    "chamber_pressure": "HydraulicUnit.chamber_pressure",
+    "supply_pressure": "HydraulicUnit.supply_pressure",
+    "piston_position": "HydraulicUnit.piston_position",
+    "piston_velocity": "HydraulicUnit.piston_velocity",
+}
+#: the default configuration of the co-simulated downshift (docs/accuracy.md says why)
+DEFAULT_STEP = 1e-4
+DEFAULT_ALGORITHM = "jacobi"
+DEFAULT_EXTRAPOLATION = "hold"
+
+
+@dataclass
+class CosimRun:
+    """A co-simulated scenario: the master's result, the canonical table and the KPIs."""
+
+    name: str
+    result: "cosim.RunResult"
+    table: dict[str, np.ndarray]
+    kpis: dict
+    parameters: dict[str, float]
+    config: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------- the FMUs
+def sources_digest() -> str:
+    """SHA-256 over the files the FMUs are made of (blocks/ and fmu/ sources and data)."""
+    from fmu.build import PACKAGES
+    h = hashlib.sha256()
+    for root in PACKAGES.values():
+        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".c") and p.is_file()):
+            h.update(str(path.relative_to(root.parent)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None) -> dict[str, Path]:
+    """Build the component FMUs into ``fmu_dir`` if one is missing or the sources changed."""
+    from fmu.build import COMPONENTS, build
+    fmu_dir = Path(fmu_dir)
+    stamp = fmu_dir / ".sources.sha256"
+    digest = sources_digest()
+    paths = {name: fmu_dir / f"{name}.fmu" for name in COMPONENTS}
+    fresh = stamp.is_file() and stamp.read_text().strip() == digest and all(p.is_file() for p in paths.values())
+    if not fresh:
+        if log:
+            log(f"building the FMUs into {fmu_dir} (missing or older than their sources)")
+        build(out=fmu_dir)
+        stamp.write_text(digest + "\n")
+    return paths
+
+
+def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemStructure":
+    """Read ``systems/<name>``; with ``fmu_dir``, our components' sources point there instead."""
+    path = systems.SYSTEMS_DIR / name
+    if not (path / "SystemStructure.ssd").is_file():
+        raise FileNotFoundError(f"no system '{name}': {path / 'SystemStructure.ssd'} does not exist "
+                                f"(the systems are {', '.join(systems.NAMES)})")
+    system = cosim.read_ssp(path)
+    if fmu_dir is not None:
+        for comp in system.components:
+            candidate = Path(fmu_dir) / Path(comp.source).name
+            if candidate.is_file():
+                comp.source = str(candidate.resolve())
+    return system
+
+
+# ---------------------------------------------------------------------------- parameters
+def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str, float]) -> dict[str, float]:
+    """``--set`` overrides as master parameters: ``COMPONENT.NAME`` for one component, a
+    nominal key for every component whose FMU has a parameter of that name."""
+    global_ = {k: v for k, v in overrides.items() if "." not in k}
+    with_overrides(nominal_parameters(), global_)  # refuses unknown keys, naming them
+    out: dict[str, float] = {}
+    for key, value in overrides.items():
+        if "." in key:
+            comp, _, var = key.partition(".")
+            if not system.has_component(comp):
+                raise ParameterError(f"--set {key}: no component '{comp}' in the {system.name} system "
+                                     f"(components: {', '.join(c.name for c in system.components)})")
+            out[key] = float(value)
+            continue
+        users = [c.name for c in system.components
+                 if key in cosim.describe_fmu(c.path).variables]
+        if not users:
+            raise ParameterError(f"--set {key}: no component of the {system.name} system has a parameter '{key}'")
+        out.update({f"{u}.{key}": float(value) for u in users})
+    return out
+
+
+# ---------------------------------------------------------------------------- runs
+def _canonical(result, columns: Mapping) -> dict[str, np.ndarray]:
+    names = sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
+    raw = {"time": result.time, **{n: result[n] for n in names}}
+    return kpis.from_prefixed(raw, columns)
+
+
+def _record(columns: Mapping) -> list[str]:
+    return sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
+
+
+def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
+                        algorithm: str = DEFAULT_ALGORITHM, extrapolation: str = DEFAULT_EXTRAPOLATION,
+                        order=None, system: str = "downshift", fmu_dir: str | Path | None = None,
+                        output_dir: str | Path | None = None,
+                        progress: Callable[[float, float], None] | None = None,
+                        log: Callable[[str], None] | None = None) -> CosimRun:
+    """The downshift co-simulated through ``cosim`` (the run ends when the controller reports
+    that the shift is over: fmi2Terminated at lock + 0.15 s, or at the 1.5 s hard stop)."""
+    overrides = dict(overrides or {})
+    fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
+    structure = load_system(system, Path(next(iter(fmus.values()))).parent)
+    params = component_parameters(structure, overrides)
+    result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
+                       order=order, parameters=params, output_dir=output_dir,
+                       record=_record(DOWNSHIFT_COLUMNS), progress=progress)
+    table = _canonical(result, DOWNSHIFT_COLUMNS)
+    nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
+    values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])
+    config = {"system": system, "step_size": step_size, "algorithm": algorithm, "extrapolation": extrapolation,
+              "order": list(order) if order else None}
+    return CosimRun("downshift", result, table, values, nominal, config)
+
+
+def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
+                       stop_time: float = 0.4, fmu_dir: str | Path | None = None,
+                       output_dir: str | Path | None = None,
+                       progress: Callable[[float, float], None] | None = None,
+                       log: Callable[[str], None] | None = None) -> CosimRun:
+    """The bench step test through the master (the hydraulic unit alone, duty 1)."""
+    overrides = dict(overrides or {})
+    fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
+    structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
+    params = component_parameters(structure, overrides)
+    result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
+                       output_dir=output_dir, record=_record(CHARGING_COLUMNS), progress=progress)
+    table = _canonical(result, CHARGING_COLUMNS)
+    nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
+    values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],
+                                steady_pressure=nominal["system_pressure"])
+    return CosimRun("charging", result, table, values, nominal, {"system": "charging", "step_size": step_size})
+

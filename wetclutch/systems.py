@@ -1,0 +1,84 @@
+"""The SSP systems of the study (``systems/<name>/SystemStructure.ssd``) and how they are made.
+
+* ``downshift``: ShiftController, HydraulicUnit, Gearset, Motor and Vehicle connected as in
+  ARCHITECTURE.md (the co-simulated downshift), the controller at 1 ms, the others at the base
+  step;
+* ``charging``: the HydraulicUnit alone with its duty cycle bound to 1 (the bench step test);
+* ``downshift-native-vehicle``: ``downshift`` with our Vehicle replaced by a vendor's C vehicle
+  FMU that declares ``driveshaft_speed`` in rpm and ``vehicle_speed`` in km/h; the master
+  converts by the declared units (one ``source`` differs, nothing else).
+
+The files refer to the FMUs in ``build/fmus/`` by relative paths, so they run from the
+checkout in our master and in libcosim (``CosimExecution.from_ssp_file``). They are written by
+:func:`write_systems` (``wetclutch systems``), and a test checks the committed files are what
+it writes.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from cosim import SystemStructure
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+SYSTEMS_DIR = PROJECT_ROOT / "systems"
+FMU_DIR = PROJECT_ROOT / "build" / "fmus"
+#: the vendor vehicle FMU of the native-vehicle system (built from tests/cfmus/vehicle_kmh)
+NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
+
+NAMES = ("downshift", "charging", "downshift-native-vehicle")
+BASE_STEP = 1e-4
+CONTROLLER_PERIOD = 1e-3
+
+
+def _fmu(fmu_dir: Path, name: str) -> Path:
+    return Path(fmu_dir) / f"{name}.fmu"
+
+
+def downshift_structure(fmu_dir: Path = FMU_DIR, vehicle: Path | None = None,
+                        name: str = "downshift") -> SystemStructure:
+    """The co-simulated downshift (connection table of ARCHITECTURE.md)."""
+    s = SystemStructure(name=name, start_time=0.0, stop_time=1.5, base_step=BASE_STEP)
+    s.add_component("ShiftController", _fmu(fmu_dir, "ShiftController"), step_size_hint=CONTROLLER_PERIOD)
+    s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"))
+    s.add_component("Gearset", _fmu(fmu_dir, "Gearset"))
+    s.add_component("Vehicle", vehicle or _fmu(fmu_dir, "Vehicle"))
+    s.add_component("Motor", _fmu(fmu_dir, "Motor"))
+    c = s.connect
+    c("ShiftController.duty_cycle", "HydraulicUnit.duty_cycle")
+    for v in ("clutch_normal_force", "brake_normal_force"):
+        c(f"HydraulicUnit.{v}", f"Gearset.{v}")
+    for v in ("chamber_pressure", "supply_pressure", "piston_position", "piston_velocity"):
+        c(f"HydraulicUnit.{v}", f"ShiftController.{v}")
+    for src, dst in (("motor_speed", "speed"), ("motor_acceleration", "acceleration")):
+        c(f"Gearset.{src}", f"Motor.{dst}")
+        c(f"Gearset.{src}", f"ShiftController.{src}")
+    c("Motor.torque", "Gearset.motor_torque")
+    c("Motor.torque", "ShiftController.motor_torque")
+    c("Motor.torque_rate", "ShiftController.motor_torque_rate")
+    c("Gearset.output_torque", "Vehicle.driveshaft_torque")
+    for src, dst in (("driveshaft_speed", "output_speed"), ("driveshaft_acceleration", "output_acceleration")):
+        c(f"Vehicle.{src}", f"Gearset.{dst}")
+        c(f"Vehicle.{src}", f"ShiftController.{dst}")
+    return s
+
+
+def charging_structure(fmu_dir: Path = FMU_DIR) -> SystemStructure:
+    """The bench step test: the hydraulic unit alone, duty cycle 1 from rest."""
+    s = SystemStructure(name="charging", start_time=0.0, stop_time=0.4, base_step=BASE_STEP)
+    s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"), parameters={"duty_cycle": 1.0})
+    return s
+
+
+def structure(name: str, fmu_dir: Path = FMU_DIR) -> SystemStructure:
+    if name == "downshift":
+        return downshift_structure(fmu_dir)
+    if name == "charging":
+        return charging_structure(fmu_dir)
+    if name == "downshift-native-vehicle":
+        return downshift_structure(fmu_dir, Path(fmu_dir) / NATIVE_VEHICLE_FMU, name=name)
+    raise KeyError(f"unknown system '{name}'; the systems are {', '.join(NAMES)}")
+
+
+def write_systems(systems_dir: Path = SYSTEMS_DIR, fmu_dir: Path = FMU_DIR) -> list[Path]:
+    """Write every system's SystemStructure.ssd (FMU sources relative to each file)."""
+    return [structure(name, fmu_dir).write_ssd(Path(systems_dir) / name) for name in NAMES]
