@@ -19,7 +19,14 @@ def charging_reference():
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory):
-    """The five component FMUs built by fmu.build: {model name: path}."""
-    from fmu.build import build
-    paths = build(out=tmp_path_factory.mktemp("fmus"))
-    return {p.stem: p for p in paths}
+    """The five component FMUs built by fmu.build (with the source digest that tells the
+    wetclutch runs they are fresh): {model name: path}."""
+    from wetclutch.cosimulation import ensure_fmus
+    return ensure_fmus(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def cosim_downshift(built_fmus):
+    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s)."""
+    from wetclutch.cosimulation import run_downshift_cosim
+    return run_downshift_cosim(fmu_dir=next(iter(built_fmus.values())).parent)

@@ -139,14 +139,36 @@ def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str
 
 
 # ---------------------------------------------------------------------------- runs
-def _canonical(result, columns: Mapping) -> dict[str, np.ndarray]:
-    names = sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
-    raw = {"time": result.time, **{n: result[n] for n in names}}
-    return kpis.from_prefixed(raw, columns)
-
-
-def _record(columns: Mapping) -> list[str]:
+def _names(columns: Mapping) -> list[str]:
     return sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
+
+
+def _record(structure, columns: Mapping) -> list[str]:
+    """The columns to record that the system's FMUs have (a vendor's vehicle may lack some)."""
+    have = {c.name: cosim.describe_fmu(c.path).variables for c in structure.components}
+    return [n for n in _names(columns) if n.split(".", 1)[1] in have.get(n.split(".", 1)[0], {})]
+
+
+def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, float]) -> dict[str, np.ndarray]:
+    """The canonical KPI table: each recorded column converted to SI by its FMU's declared
+    unit (a vendor's rpm or km/h), and the vehicle's energy terms reconstructed from its
+    speed with the nominal vehicle data when its FMU does not report them."""
+    raw = {"time": result.time}
+    for name in result.columns:
+        if name == "time":
+            continue
+        comp, var = name.split(".", 1)
+        unit = cosim.describe_fmu(structure.component(comp).path).variables[var].unit
+        factor, offset = (unit.factor, unit.offset) if unit is not None and unit.known else (1.0, 0.0)
+        raw[name] = np.asarray(result[name]) * factor + offset
+    if "Vehicle.kinetic_energy" not in raw and "Vehicle.driveshaft_speed" in raw:
+        p = parameters
+        j2 = p["vehicle_mass"] * p["wheel_radius"] ** 2 / p["final_drive_ratio"] ** 2
+        w = raw["Vehicle.driveshaft_speed"]
+        raw["Vehicle.kinetic_energy"] = 0.5 * j2 * w * w
+        raw["Vehicle.road_load_work"] = np.concatenate(
+            [[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(raw["time"]))]) * p["road_load_torque"] / p["final_drive_ratio"]
+    return kpis.from_prefixed(raw, columns)
 
 
 def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
@@ -163,9 +185,9 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     params = component_parameters(structure, overrides)
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
                        order=order, parameters=params, output_dir=output_dir,
-                       record=_record(DOWNSHIFT_COLUMNS), progress=progress)
-    table = _canonical(result, DOWNSHIFT_COLUMNS)
+                       record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
+    table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])
     config = {"system": system, "step_size": step_size, "algorithm": algorithm, "extrapolation": extrapolation,
               "order": list(order) if order else None}
@@ -183,9 +205,9 @@ def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_siz
     structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, overrides)
     result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
-                       output_dir=output_dir, record=_record(CHARGING_COLUMNS), progress=progress)
-    table = _canonical(result, CHARGING_COLUMNS)
+                       output_dir=output_dir, record=_record(structure, CHARGING_COLUMNS), progress=progress)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
+    table = _canonical(result, structure, CHARGING_COLUMNS, nominal)
     values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],
                                 steady_pressure=nominal["system_pressure"])
     return CosimRun("charging", result, table, values, nominal, {"system": "charging", "step_size": step_size})

@@ -1,0 +1,76 @@
+"""The co-simulated downshift and charging (issue 5) against the monolithic reference."""
+import shutil
+
+import numpy as np
+import pytest
+
+from cfmu_build import c_fmus  # noqa: F401
+
+import cosim
+from wetclutch import cosimulation, systems
+
+
+def _fmu_dir(built_fmus):
+    return next(iter(built_fmus.values())).parent
+
+
+def test_committed_systems_are_what_the_generator_writes(built_fmus, c_fmus, tmp_path):
+    fmus = tmp_path / "build" / "fmus"
+    fmus.mkdir(parents=True)
+    for path in list(built_fmus.values()) + [c_fmus["vehicle_kmh"]]:
+        shutil.copy(path, fmus / path.name)
+    written = systems.write_systems(tmp_path / "systems", fmus)
+    for path in written:
+        committed = systems.SYSTEMS_DIR / path.parent.name / "SystemStructure.ssd"
+        assert committed.read_text() == path.read_text(), f"{committed} is stale: run 'wetclutch systems'"
+
+
+def test_systems_validate(built_fmus, c_fmus):
+    shutil.copy(c_fmus["vehicle_kmh"], _fmu_dir(built_fmus))
+    for name in systems.NAMES:
+        rep = cosim.check_system(cosimulation.load_system(name, _fmu_dir(built_fmus)))
+        assert rep.ok, (name, rep.errors)
+
+
+def test_charging_through_the_master_reproduces_the_monolithic_kpis(built_fmus, charging_reference):
+    run = cosimulation.run_charging_cosim(fmu_dir=_fmu_dir(built_fmus))
+    for key in ("piston_travel_time_s", "pressure_rise_time_s", "stable_pressure_Pa"):
+        assert run.kpis[key] == pytest.approx(charging_reference.kpis[key], rel=0.01), key
+
+
+def test_cosim_downshift_completes_in_first_gear(cosim_downshift):
+    k = cosim_downshift.kpis
+    assert cosim_downshift.result.status == "terminated"          # the controller ended the run
+    assert k["final_gear"] == 1 and k["shift_completed"]
+    starts = [k["phase_start_s"][p] for p in ("a0", "a", "b", "c", "d")]
+    assert starts == sorted(starts) and len(set(starts)) == 5
+    # the controller ends the run end_after_lock after the sample that detected the lock; the
+    # table shows its outputs from its next read on, at most one controller period later
+    assert cosim_downshift.result.end_time == pytest.approx(k["phase_start_s"]["d"] + 0.15, abs=1.0001e-3)
+
+
+def test_cosim_downshift_friction_work_and_duration_within_1_percent(cosim_downshift, downshift_reference):
+    for key in ("friction_work_J", "shift_duration_s"):
+        assert cosim_downshift.kpis[key] == pytest.approx(downshift_reference.kpis[key], rel=0.01), key
+
+
+@pytest.mark.xfail(strict=True, reason="issue 5 open: at 1e-4 s the jerk KPI is -6.7 % off and the motor "
+                                       "speed 1.1 rad/s off at the brake lock (docs/accuracy.md)")
+def test_cosim_downshift_jerk_and_motor_speed_targets(cosim_downshift, downshift_reference):
+    assert cosim_downshift.kpis["peak_jerk_filtered_m_s3"] == pytest.approx(
+        downshift_reference.kpis["peak_jerk_filtered_m_s3"], rel=0.03)
+    t, w = cosim_downshift.table["time"], cosim_downshift.table["motor_speed"]
+    ref = downshift_reference.table
+    m = t <= ref["time"][-1]
+    assert np.max(np.abs(w[m] - np.interp(t[m], ref["time"], ref["motor_speed"]))) <= 1.0
+
+
+def test_native_vehicle_gives_the_same_kpis(built_fmus, c_fmus, cosim_downshift):
+    shutil.copy(c_fmus["vehicle_kmh"], _fmu_dir(built_fmus))
+    native = cosimulation.run_downshift_cosim(fmu_dir=_fmu_dir(built_fmus), system="downshift-native-vehicle")
+    for key in ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3"):
+        assert native.kpis[key] == pytest.approx(cosim_downshift.kpis[key], rel=0.005), key
+    # the vendor reports rpm: the master converted it on the way in, the KPI table in rad/s
+    assert native.table["output_speed"][0] == pytest.approx(94.43, rel=1e-3)
+    # its energy terms are reconstructed from its speed (it does not report them)
+    assert native.kpis["energy_residual_J"] == pytest.approx(cosim_downshift.kpis["energy_residual_J"], rel=0.05)
