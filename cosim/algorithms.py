@@ -224,6 +224,53 @@ class _Gather:
             c.U["Real"][pos] = y * f + o
 
 
+class _FeedthroughRefresh:
+    """Direct-feedthrough outputs made consistent at a communication point.
+
+    After the components whose step ends at ``t`` have published their outputs, each of those
+    with an output that depends directly on a connected input (ModelStructure ``dependencies``)
+    gets its inputs from the published values and its outputs are read again (FMI 2.0 allows
+    fmi2SetReal/fmi2GetReal between steps; the outputs reflect the new inputs). Sweeps in a
+    topological order of the feedthrough graph, repeated until no input changes by more than
+    ``tol`` (relative): an algebraic loop (Gearset.output_torque -> Vehicle.driveshaft_acceleration
+    -> Gearset.output_acceleration) is solved by fixed-point iteration. A sampled component due at
+    ``t`` then samples y(t), as in the monolithic model, instead of its inputs of the step before.
+    """
+
+    def __init__(self, c: "Coupling", base_step: float, tol: float = 1e-12, max_sweeps: int = 50):
+        names = [io.name for io in c.io]
+        deps: dict[str, set] = {n: set() for n in names}
+        for link in c.links:
+            d = getattr(link.src, "depends_on", None)
+            if d:
+                deps[link.src_component].update(d)
+        edges = [(l.src_component, l.dst_component) for l in c.links if l.dst.name in deps[l.dst_component]]
+        order = [n for n in gauss_seidel_order(names, edges) if deps[n]]
+        self.c, self.tol, self.max_sweeps = c, tol, max_sweeps
+        self.entries = []
+        for n in order:
+            io = c.io[c.index[n]]
+            self.entries.append((io.multiple, c.slaves[io.index], _Gather(c, [io], base_step, None),
+                                 io.in_slices["Real"]))
+        self.sweeps = 0
+
+    def __call__(self, k1: int, t1: float) -> None:
+        at = [e for e in self.entries if k1 % e[0] == 0]
+        U = self.c.U["Real"]
+        for sweep in range(self.max_sweeps):
+            changed = False
+            for m, s, gather, sl in at:
+                old = U[sl].copy()
+                gather(t1)
+                if sweep == 0 or np.any(np.abs(U[sl] - old) > self.tol * (1.0 + np.abs(old))):
+                    changed = True
+                    s.write_inputs()
+                    s.read_outputs()
+            self.sweeps += 1
+            if not changed:
+                return
+
+
 class Algorithm:
     """Base of the fixed-step algorithms: ``step(k)`` advances base step ``k`` to ``k + 1``.
 
@@ -233,7 +280,8 @@ class Algorithm:
 
     name = "algorithm"
 
-    def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold"):
+    def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold",
+                 refresh: bool = True):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"extrapolation must be one of {EXTRAPOLATIONS}, got {extrapolation!r}")
         self.c = coupling
@@ -256,6 +304,7 @@ class Algorithm:
         # publishing bookkeeping for linear extrapolation
         self._pub = [(io.out_slices["Real"], io.out_slices["Real"].stop > io.out_slices["Real"].start)
                      for io in coupling.io]
+        self.refresh = _FeedthroughRefresh(coupling, self.h) if refresh else None
 
     def time(self, k: int) -> float:
         """The time of base step ``k`` (see __init__)."""
@@ -293,8 +342,9 @@ class Jacobi(Algorithm):
 
     name = "jacobi"
 
-    def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold"):
-        super().__init__(coupling, start_time, base_step, extrapolation)
+    def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold",
+                 refresh: bool = True):
+        super().__init__(coupling, start_time, base_step, extrapolation, refresh)
         ex = set(i for i, l in enumerate(coupling.links) if l.kind == "Real") if self.linear else None
         self._phases = []
         for p in range(self.period):
@@ -323,6 +373,8 @@ class Jacobi(Algorithm):
         else:
             for i, read in reads:
                 read()
+        if self.refresh is not None:
+            self.refresh(k + 1, (tn + (k + 1) * hn) / div)
         return None
 
 
@@ -333,8 +385,8 @@ class GaussSeidel(Algorithm):
     name = "gauss-seidel"
 
     def __init__(self, coupling: Coupling, start_time: float, base_step: float, order: Sequence[str],
-                 extrapolation: str = "hold"):
-        super().__init__(coupling, start_time, base_step, extrapolation)
+                 extrapolation: str = "hold", refresh: bool = True):
+        super().__init__(coupling, start_time, base_step, extrapolation, refresh)
         names = [io.name for io in coupling.io]
         if sorted(order) != sorted(names):
             missing = set(names) - set(order)
@@ -366,9 +418,21 @@ class GaussSeidel(Algorithm):
             t1 = (tn + (k + m) * hn) / div
             if not s.do_step(t, t1 - t):
                 return s
-            s.read_outputs()
-            if linear:
-                self.published(i, t1)
+            if m == 1 or self.refresh is None:
+                s.read_outputs()
+                if linear:
+                    self.published(i, t1)
+        if self.refresh is not None:
+            # a component with a step multiple publishes at the end of its step, as in Jacobi: read
+            # right after doStep, a sampled (ZOH) component would give f(y(t_k), t_{k+m}), and that
+            # value would be used over [t_k, t_{k+m})
+            t1 = (tn + (k + 1) * hn) / div
+            for i, m, s, gather in self._entries:
+                if m > 1 and (k + 1) % m == 0:
+                    s.read_outputs()
+                    if linear:
+                        self.published(i, t1)
+            self.refresh(k + 1, t1)
         return None
 
     def describe(self) -> str:

@@ -77,6 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="variable to record (repeatable; COMPONENT.* for all its outputs, * for all "
                          "outputs; default: every connected output)")
     pr.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N base steps (default 1)")
+    pr.add_argument("--feedthrough", choices=("none", "refresh"), default="none",
+                    help="none: exchange the outputs of the last step, as libcosim does (default); "
+                         "refresh: at each communication point re-read the outputs that depend directly "
+                         "on inputs after setting those inputs, until consistent (sampled components then "
+                         "see the values of their sample instant; algebraic loops are solved)")
     pr.add_argument("--initialization", choices=("fixed-point", "libcosim"), default="fixed-point",
                     help="fixed-point: propagate outputs to inputs until nothing changes (default); "
                          "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
@@ -254,6 +259,7 @@ def _run(args) -> int:
                    algorithm=args.algorithm, order=order, extrapolation=args.extrapolation,
                    parameters=_params(args.param), output_dir=output, record=args.record,
                    record_every=args.record_every, initialization=args.initialization,
+                   feedthrough=args.feedthrough,
                    init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress())
     ex.prepare()

@@ -43,6 +43,7 @@ __all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteErr
            "INITIALIZATIONS"]
 
 INITIALIZATIONS = ("fixed-point", "libcosim")
+FEEDTHROUGH = ("refresh", "none")
 
 log = logging.getLogger("cosim")
 
@@ -104,7 +105,11 @@ class Execution:
     ``output_dir`` (None: nothing written), ``record`` (["Component.variable", "Component.*", "*"];
     default: every connected output), ``record_every`` (base steps), ``slave_factory``
     (``f(name, path, description) -> Slave``), ``initialization`` ("fixed-point" or "libcosim"),
-    ``init_max_iterations``, ``init_tolerance``,
+    ``init_max_iterations``, ``init_tolerance``, ``feedthrough`` ("none", the default: plain
+    exchange of the outputs of the last step, as libcosim does; "refresh": at each communication
+    point the outputs that depend directly on inputs are read again after their inputs were set,
+    until consistent, so a sampled component samples the values of that instant and an algebraic
+    loop is solved),
     ``check_finite`` (stop on a NaN/Inf recorded value), ``progress`` (``f(fraction, t)``, called
     about every 0.2 s of wall time).
     """
@@ -115,6 +120,7 @@ class Execution:
                  parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
                  record: Sequence[str] | None = None, record_every: int = 1,
                  slave_factory: Callable[..., Slave] | None = None, initialization: str = "fixed-point",
+                 feedthrough: str = "none",
                  init_max_iterations: int = 100,
                  init_tolerance: float = 1e-10, check_finite: bool = True,
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True):
@@ -138,6 +144,9 @@ class Execution:
         self.record_request = list(record) if record else None
         self.record_every = int(record_every)
         self.slave_factory = slave_factory or _default_factory
+        if feedthrough not in FEEDTHROUGH:
+            raise ValueError(f"feedthrough must be one of {FEEDTHROUGH}, got {feedthrough!r}")
+        self.feedthrough = feedthrough
         if initialization not in INITIALIZATIONS:
             raise ValueError(f"initialization must be one of {INITIALIZATIONS}, got {initialization!r}")
         self.initialization = initialization
@@ -227,9 +236,11 @@ class Execution:
         self.coupling = Coupling(self.slaves, rep.links, self.multiples, published)
         self.coupling.bind()
         if self.algorithm_name == "jacobi":
-            self.algorithm = Jacobi(self.coupling, self.t0, self.h, self.extrapolation)
+            self.algorithm = Jacobi(self.coupling, self.t0, self.h, self.extrapolation,
+                                    refresh=self.feedthrough == "refresh")
         else:
-            self.algorithm = GaussSeidel(self.coupling, self.t0, self.h, self.order, self.extrapolation)
+            self.algorithm = GaussSeidel(self.coupling, self.t0, self.h, self.order, self.extrapolation,
+                                         refresh=self.feedthrough == "refresh")
         # ---- recorder
         cols, sources, units, types = [], [], [], []
         for comp, var in self.record_vars:

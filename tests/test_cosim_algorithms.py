@@ -61,7 +61,7 @@ def test_step_multiple_schedule(c_fmus):
     s = chain_system(c_fmus, stop_time=0.012)
     s.component("G").step_size_hint = 3e-3
     s.component("H").step_size_hint = 4e-3
-    ex = Execution(s, record=["A.x", "G.y", "H.y"])
+    ex = Execution(s, record=["A.x", "G.y", "H.y"], feedthrough="none")
     ex.prepare()
     assert ex.algorithm.period == 12
     r = ex.run()
@@ -76,8 +76,21 @@ def test_step_multiple_schedule(c_fmus):
 
 def test_gauss_seidel_with_multiples_feeds_fresh_values(c_fmus):
     s = chain_system(c_fmus, stop_time=0.01)
-    r = run(s, algorithm="gauss-seidel", record=["A.x", "G.y"])
+    r = run(s, algorithm="gauss-seidel", record=["A.x", "G.y"], feedthrough="none")
     # G (every 2 steps) follows A in the order: it takes A.x just produced at t + h, publishes at once
     assert r["G.y"][1] == pytest.approx(3.0 * r["A.x"][1])
     assert r["G.y"][2] == pytest.approx(3.0 * r["A.x"][1])
     assert r["G.y"][3] == pytest.approx(3.0 * r["A.x"][3])
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_feedthrough_refresh_gives_the_outputs_of_the_instant(c_fmus, algorithm):
+    """With the refresh, a direct-feedthrough output published at a communication
+    point is computed from the inputs of that point, and held until the component's next one."""
+    s = chain_system(c_fmus, stop_time=0.012)
+    s.component("G").step_size_hint = 3e-3
+    r = run(s, algorithm=algorithm, record=["A.x", "G.y"], feedthrough="refresh")
+    g, a = r["G.y"], r["A.x"]
+    for k in range(13):
+        last = (k // 3) * 3
+        assert g[k] == pytest.approx(3.0 * a[last], rel=1e-14), k

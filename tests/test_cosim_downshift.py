@@ -9,6 +9,8 @@
   way into the Gearset and the ShiftController, and gives the same downshift; libcosim gives the
   same on that file with the conversions written out.
 """
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,7 @@ from cfmu_build import c_fmus, libcosim_run  # noqa: F401
 
 from cosim import check_system, read_ssp, run
 from cosim.system import SystemStructure
+from wetclutch.systems import downshift_structure
 
 RECORD = ["Vehicle.driveshaft_speed", "Vehicle.vehicle_speed", "Gearset.output_torque", "Gearset.motor_speed",
           "Gearset.motor_acceleration", "HydraulicUnit.chamber_pressure", "HydraulicUnit.clutch_normal_force",
@@ -24,29 +27,10 @@ STOP, H = 0.05, 1e-4
 
 
 def downshift(fmus, vehicle=None) -> SystemStructure:
-    """The co-simulated downshift of ARCHITECTURE.md (connection table), controller at 1 ms."""
-    s = SystemStructure(name="downshift", start_time=0.0, stop_time=STOP, base_step=H)
-    s.add_component("ShiftController", fmus["ShiftController"], step_size_hint=1e-3)
-    s.add_component("HydraulicUnit", fmus["HydraulicUnit"])
-    s.add_component("Gearset", fmus["Gearset"])
-    s.add_component("Vehicle", vehicle or fmus["Vehicle"])
-    s.add_component("Motor", fmus["Motor"])
-    c = s.connect
-    c("ShiftController.duty_cycle", "HydraulicUnit.duty_cycle")
-    for v in ("clutch_normal_force", "brake_normal_force"):
-        c(f"HydraulicUnit.{v}", f"Gearset.{v}")
-    for v in ("piston_position", "piston_velocity", "chamber_pressure", "supply_pressure"):
-        c(f"HydraulicUnit.{v}", f"ShiftController.{v}")
-    for src, dst in (("motor_speed", "speed"), ("motor_acceleration", "acceleration")):
-        c(f"Gearset.{src}", f"ShiftController.{src}")
-        c(f"Gearset.{src}", f"Motor.{dst}")
-    c("Motor.torque", "Gearset.motor_torque")
-    c("Motor.torque", "ShiftController.motor_torque")
-    c("Motor.torque_rate", "ShiftController.motor_torque_rate")
-    c("Gearset.output_torque", "Vehicle.driveshaft_torque")
-    for src, dst in (("driveshaft_speed", "output_speed"), ("driveshaft_acceleration", "output_acceleration")):
-        c(f"Vehicle.{src}", f"Gearset.{dst}")
-        c(f"Vehicle.{src}", f"ShiftController.{dst}")
+    """The co-simulated downshift of ARCHITECTURE.md (the application's system definition),
+    shortened to STOP."""
+    s = downshift_structure(Path(fmus["Gearset"]).parent, vehicle)
+    s.stop_time = STOP
     return s
 
 
@@ -69,7 +53,7 @@ def downshift_dir(built_fmus, tmp_path_factory):
 def test_our_fmus_equal_libcosim(downshift_dir):
     rep = check_system(read_ssp(downshift_dir))
     assert rep.ok and rep.step_multiples["ShiftController"] == 10 and not rep.suggestions
-    ours = run(downshift_dir, record=RECORD, initialization="libcosim")
+    ours = run(downshift_dir, record=RECORD, initialization="libcosim", feedthrough="none")
     theirs, ok, _ = libcosim_run(downshift_dir, H, int(round(STOP / H)), RECORD)
     assert ok
     assert len(theirs["ShiftController.duty_cycle"][0]) == 51
@@ -104,6 +88,6 @@ def test_vendor_vehicle_swapped_in_by_one_source(built_fmus, c_fmus, downshift_d
     explicit = run(fixed, record=RECORD)
     assert np.array_equal(explicit.table.data, swapped_run.table.data)     # never both
     # (libcosim makes each transformation a function, which adds an initialization pass)
-    mine = run(fixed, record=RECORD, initialization="libcosim")
+    mine = run(fixed, record=RECORD, initialization="libcosim", feedthrough="none")
     theirs, ok, _ = libcosim_run(fixed, H, int(round(STOP / H)), RECORD)
     assert ok and rel_diff(mine, theirs) < 1e-9

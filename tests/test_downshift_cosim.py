@@ -44,9 +44,8 @@ def test_cosim_downshift_completes_in_first_gear(cosim_downshift):
     assert k["final_gear"] == 1 and k["shift_completed"]
     starts = [k["phase_start_s"][p] for p in ("a0", "a", "b", "c", "d")]
     assert starts == sorted(starts) and len(set(starts)) == 5
-    # the controller ends the run end_after_lock after the sample that detected the lock; the
-    # table shows its outputs from its next read on, at most one controller period later
-    assert cosim_downshift.result.end_time == pytest.approx(k["phase_start_s"]["d"] + 0.15, abs=1.0001e-3)
+    # the controller ends the run end_after_lock after the sample that detected the lock
+    assert cosim_downshift.result.end_time == pytest.approx(k["phase_start_s"]["d"] + 0.15, abs=1e-9)
 
 
 def test_cosim_downshift_friction_work_and_duration_within_1_percent(cosim_downshift, downshift_reference):
@@ -54,8 +53,6 @@ def test_cosim_downshift_friction_work_and_duration_within_1_percent(cosim_downs
         assert cosim_downshift.kpis[key] == pytest.approx(downshift_reference.kpis[key], rel=0.01), key
 
 
-@pytest.mark.xfail(strict=True, reason="issue 5 open: at 1e-4 s the jerk KPI is -6.7 % off and the motor "
-                                       "speed 1.1 rad/s off at the brake lock (docs/accuracy.md)")
 def test_cosim_downshift_jerk_and_motor_speed_targets(cosim_downshift, downshift_reference):
     assert cosim_downshift.kpis["peak_jerk_filtered_m_s3"] == pytest.approx(
         downshift_reference.kpis["peak_jerk_filtered_m_s3"], rel=0.03)
@@ -74,3 +71,19 @@ def test_native_vehicle_gives_the_same_kpis(built_fmus, c_fmus, cosim_downshift)
     assert native.table["output_speed"][0] == pytest.approx(94.43, rel=1e-3)
     # its energy terms are reconstructed from its speed (it does not report them)
     assert native.kpis["energy_residual_J"] == pytest.approx(cosim_downshift.kpis["energy_residual_J"], rel=0.05)
+
+
+def test_cli_cosim_charging_writes_results(built_fmus, tmp_path, capsys):
+    from wetclutch import cli
+    import json
+    out = tmp_path / "run"
+    assert cli.main(["charging", "--quiet", "--no-reference", "--fmu-dir", str(_fmu_dir(built_fmus)),
+                     "--output", str(out)]) == 0
+    payload = json.loads((out / "kpis.json").read_text())
+    assert payload["run"]["status"] == "ok" and payload["run"]["engine"] == "cosim"
+    assert payload["kpis"]["pressure_rise_time_s"] == pytest.approx(0.24, abs=0.01)
+    for name in ("timeseries.csv", "timeseries.parquet", "run.json", "charging.png"):
+        assert (out / name).is_file(), name
+    assert cli.main(["charging", "--quiet", "--no-reference", "--fmu-dir", str(_fmu_dir(built_fmus)),
+                     "--output", str(tmp_path / "bad"), "--set", "HydraulicUnit.no_such=1"]) == 2
+    assert "component 'HydraulicUnit' has no variable 'no_such'" in capsys.readouterr().err

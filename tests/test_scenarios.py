@@ -75,7 +75,7 @@ def test_block_qualified_override_changes_one_block_only():
 
 def test_cli_charging_writes_timeseries_and_kpis(tmp_path, capsys):
     out = tmp_path / "run"
-    assert cli.main(["charging", "--quiet", "--output", str(out)]) == 0
+    assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--output", str(out)]) == 0
     payload = json.loads((out / "kpis.json").read_text())
     assert set(payload) == {"kpis", "run"}
     assert payload["run"]["status"] == "ok" and payload["run"]["solver"]["n_rhs"] > 0
@@ -86,10 +86,11 @@ def test_cli_charging_writes_timeseries_and_kpis(tmp_path, capsys):
 
 
 def test_cli_refuses_a_bad_parameter_with_its_name(tmp_path, capsys):
-    assert cli.main(["charging", "--quiet", "--output", str(tmp_path), "--set", "pump_speed=-5"]) == 2
+    assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--output", str(tmp_path),
+                     "--set", "pump_speed=-5"]) == 2
     err = capsys.readouterr().err
     assert "parameter 'pump_speed' = -5" in err and "below its minimum" in err
-    assert cli.main(["charging", "--quiet", "--set", "no_such_parameter=1"]) == 2
+    assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--set", "no_such_parameter=1"]) == 2
     assert "unknown parameter(s) no_such_parameter" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["charging", "--set", "pump_speed"])
@@ -100,7 +101,7 @@ def test_cli_failed_run_keeps_partial_results(tmp_path, capsys, monkeypatch):
     # pack C (0.4 ms): the run must still leave what it computed and the error
     monkeypatch.setattr(scenarios, "simulate", functools.partial(simulate, max_events_per_interval=0))
     out = tmp_path / "fail"
-    assert cli.main(["charging", "--quiet", "--output", str(out)]) == 1
+    assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--output", str(out)]) == 1
     assert "simulation failed: t = 0.000" in capsys.readouterr().err
     payload = json.loads((out / "kpis.json").read_text())
     assert payload["run"]["status"] == "failed" and "more than 0 events" in payload["run"]["error"]

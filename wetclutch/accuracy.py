@@ -18,7 +18,9 @@ import numpy as np
 from . import cosimulation, scenarios
 
 DEFAULT_STEPS = (1e-3, 5e-4, 1e-4, 5e-5)
-CONFIGS = (("jacobi", "hold"), ("jacobi", "linear"), ("gauss-seidel", "hold"))
+#: (algorithm, extrapolation, feedthrough); the first is the default of the downshift
+CONFIGS = (("jacobi", "hold", "refresh"), ("jacobi", "hold", "none"), ("jacobi", "linear", "refresh"),
+           ("gauss-seidel", "hold", "refresh"))
 KPI_KEYS = ("shift_duration_s", "friction_work_J", "clutch_friction_work_J", "brake_friction_work_J",
             "peak_jerk_filtered_m_s3")
 TRAJECTORIES = {"motor_speed": "rad/s", "chamber_pressure": "Pa", "piston_position": "m"}
@@ -51,18 +53,18 @@ def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_di
         log("monolithic reference")
     ref = scenarios.run_downshift()
     rows = []
-    for algorithm, extrapolation in configs:
+    for algorithm, extrapolation, feedthrough in configs:
         for h in steps:
             if log:
-                log(f"{algorithm} / {extrapolation} at {h:g} s")
+                log(f"{algorithm} / {extrapolation} / feedthrough {feedthrough} at {h:g} s")
             t0 = time.perf_counter()
             try:
-                run = cosimulation.run_downshift_cosim(step_size=h, algorithm=algorithm,
+                run = cosimulation.run_downshift_cosim(step_size=h, algorithm=algorithm, feedthrough=feedthrough,
                                                        extrapolation=extrapolation, fmu_dir=fmu_dir)
                 row = {"status": run.result.status, **compare(run.kpis, run.table, ref)}
             except Exception as exc:  # a diverging configuration is a result of the study
                 row = {"status": f"failed: {exc}"}
-            row.update(algorithm=algorithm, extrapolation=extrapolation, step_size=h,
+            row.update(algorithm=algorithm, extrapolation=extrapolation, feedthrough=feedthrough, step_size=h,
                        wall_time_s=time.perf_counter() - t0)
             rows.append(row)
     study = {"reference": {k: ref.kpis.get(k) for k in KPI_KEYS + ("energy_residual_J",)},
@@ -80,13 +82,12 @@ def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_di
 def energy_orders(rows) -> dict:
     """Log-log slope of the energy residual against the step, per configuration."""
     out = {}
-    for algorithm, extrapolation in {(r["algorithm"], r["extrapolation"]) for r in rows}:
+    for config in {(r["algorithm"], r["extrapolation"], r["feedthrough"]) for r in rows}:
         pts = [(r["step_size"], r["energy_residual_J"]) for r in rows
-               if r["algorithm"] == algorithm and r["extrapolation"] == extrapolation
-               and r.get("energy_residual_J")]
+               if (r["algorithm"], r["extrapolation"], r["feedthrough"]) == config and r.get("energy_residual_J")]
         if len(pts) >= 2:
             x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
-            out[f"{algorithm}/{extrapolation}"] = float(np.polyfit(x, y, 1)[0])
+            out["/".join(config)] = float(np.polyfit(x, y, 1)[0])
     return out
 
 
@@ -100,17 +101,17 @@ def _fmt(v, pct=False):
 
 def format_table(study: dict) -> str:
     """The study as a Markdown table."""
-    head = ("| algorithm | extrapolation | step [s] | shift duration | friction work | clutch work | "
+    head = ("| algorithm | extrapolation | feedthrough | step [s] | shift duration | friction work | clutch work | "
             "brake work | jerk KPI | max motor speed err [rad/s] | max p_c err [Pa] | max x_c err [m] | "
             "energy residual [J] | wall [s] |")
-    lines = [head, "|" + "---|" * 13]
+    lines = [head, "|" + "---|" * 14]
     for r in study["rows"]:
         if not r["status"].startswith(("completed", "terminated")):
-            lines.append(f"| {r['algorithm']} | {r['extrapolation']} | {r['step_size']:g} | {r['status']} |"
-                         + " |" * 9)
+            lines.append(f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {r['step_size']:g} | "
+                         f"{r['status']} |" + " |" * 9)
             continue
         lines.append(
-            f"| {r['algorithm']} | {r['extrapolation']} | {r['step_size']:g} | "
+            f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {r['step_size']:g} | "
             f"{_fmt(r['shift_duration_s_rel_error'], True)} | {_fmt(r['friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['clutch_friction_work_J_rel_error'], True)} | {_fmt(r['brake_friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['peak_jerk_filtered_m_s3_rel_error'], True)} | {_fmt(r['max_error_motor_speed'])} | "
@@ -131,12 +132,12 @@ def plot_study(study: dict, out: Path) -> Path:
               ("peak_jerk_filtered_m_s3_rel_error", "|jerk KPI error| [1]")]
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
     for ax, (key, label) in zip(axes.flat, panels):
-        for algorithm, extrapolation in CONFIGS:
+        for config in CONFIGS:
             pts = [(r["step_size"], abs(r[key])) for r in study["rows"]
-                   if r["algorithm"] == algorithm and r["extrapolation"] == extrapolation
+                   if (r["algorithm"], r["extrapolation"], r["feedthrough"]) == config
                    and r.get(key) is not None and math.isfinite(r[key]) and r[key] != 0]
             if pts:
-                ax.loglog(*zip(*pts), "o-", label=f"{algorithm}, {extrapolation}")
+                ax.loglog(*zip(*pts), "o-", label=", ".join(config))
         ax.set_xlabel("communication step [s]")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)

@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="cosim: master algorithm (default: %(default)s)")
             p.add_argument("--extrapolation", choices=("hold", "linear"), default=cosimulation.DEFAULT_EXTRAPOLATION,
                            help="cosim: input extrapolation of Jacobi (default: %(default)s)")
+            p.add_argument("--feedthrough", choices=("refresh", "none"), default=cosimulation.DEFAULT_FEEDTHROUGH,
+                           help="cosim: refresh direct-feedthrough outputs at each communication point "
+                                "(default: %(default)s; none: plain exchange, as libcosim)")
             p.add_argument("--order", type=lambda s: s.split(","), metavar="A,B,...",
                            help="cosim: Gauss-Seidel order of the components")
             p.add_argument("--system", default="downshift", choices=("downshift", "downshift-native-vehicle"),
@@ -173,8 +176,8 @@ def _run_cosim(args) -> int:
     progress = None if args.quiet else _CosimProgress(args.command)
     config = {"step_size": args.step_size}
     if args.command == "downshift":
-        config.update(algorithm=args.algorithm, extrapolation=args.extrapolation, order=args.order,
-                      system=args.system)
+        config.update(algorithm=args.algorithm, extrapolation=args.extrapolation, feedthrough=args.feedthrough,
+                      order=args.order, system=args.system)
     run_info = {"scenario": args.command, "engine": "cosim", "started": started.isoformat(timespec="seconds"),
                 "overrides": overrides, **config}
     if log:
@@ -184,13 +187,16 @@ def _run_cosim(args) -> int:
     wall0 = time.perf_counter()
     try:
         run = runner(overrides, fmu_dir=args.fmu_dir, output_dir=folder, progress=progress, log=log, **config)
-    except (cosim.CosimError, BlockError, FileNotFoundError) as exc:
+    except BlockError as exc:
+        print(f"wetclutch {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except (cosim.CosimError, FileNotFoundError) as exc:
         run_info.update({"status": "failed", "error": str(exc)})
         _write_outputs(folder, None, {}, run_info)
         print(f"wetclutch {args.command}: co-simulation failed: {exc}\n"
               f"the results up to the failure are in {folder}", file=sys.stderr)
         return 1
-    run_info.update({"status": run.result.status, "end_time_s": run.result.end_time,
+    run_info.update({"status": "ok", "master_status": run.result.status, "end_time_s": run.result.end_time,
                      "wall_time_s": time.perf_counter() - wall0, "steps": run.result.steps,
                      "master": run.result.info})
     reference = None

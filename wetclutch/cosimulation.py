@@ -58,6 +58,10 @@ CHARGING_COLUMNS = {
 DEFAULT_STEP = 1e-4
 DEFAULT_ALGORITHM = "jacobi"
 DEFAULT_EXTRAPOLATION = "hold"
+#: re-read direct-feedthrough outputs at each communication point after their inputs were set:
+#: the controller then samples the plant of its sample instant (no hidden one-period delay) and
+#: the Gearset-Vehicle loop through the output acceleration is solved (docs/accuracy.md)
+DEFAULT_FEEDTHROUGH = "refresh"
 
 
 @dataclass
@@ -128,6 +132,9 @@ def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str
             if not system.has_component(comp):
                 raise ParameterError(f"--set {key}: no component '{comp}' in the {system.name} system "
                                      f"(components: {', '.join(c.name for c in system.components)})")
+            variables = cosim.describe_fmu(system.component(comp).path).variables
+            if var not in variables:
+                raise ParameterError(f"--set {key}: component '{comp}' has no variable '{var}'")
             out[key] = float(value)
             continue
         users = [c.name for c in system.components
@@ -173,7 +180,7 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
 
 def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
                         algorithm: str = DEFAULT_ALGORITHM, extrapolation: str = DEFAULT_EXTRAPOLATION,
-                        order=None, system: str = "downshift", fmu_dir: str | Path | None = None,
+                        feedthrough: str = DEFAULT_FEEDTHROUGH, order=None, system: str = "downshift", fmu_dir: str | Path | None = None,
                         output_dir: str | Path | None = None,
                         progress: Callable[[float, float], None] | None = None,
                         log: Callable[[str], None] | None = None) -> CosimRun:
@@ -184,13 +191,13 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, overrides)
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
-                       order=order, parameters=params, output_dir=output_dir,
+                       feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
                        record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
     table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])
     config = {"system": system, "step_size": step_size, "algorithm": algorithm, "extrapolation": extrapolation,
-              "order": list(order) if order else None}
+              "feedthrough": feedthrough, "order": list(order) if order else None}
     return CosimRun("downshift", result, table, values, nominal, config)
 
 
