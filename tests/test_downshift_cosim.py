@@ -87,3 +87,28 @@ def test_cli_cosim_charging_writes_results(built_fmus, tmp_path, capsys):
     assert cli.main(["charging", "--quiet", "--no-reference", "--fmu-dir", str(_fmu_dir(built_fmus)),
                      "--output", str(tmp_path / "bad"), "--set", "HydraulicUnit.no_such=1"]) == 2
     assert "component 'HydraulicUnit' has no variable 'no_such'" in capsys.readouterr().err
+
+
+def test_downshift_ssp_runs_the_same_in_libcosim(built_fmus, tmp_path):
+    """The committed systems/downshift file, as it is, in libcosim and in our Jacobi master with
+    plain exchange and libcosim's initialization passes (libcosim does neither a fixed point nor a
+    feedthrough refresh): the same trajectories of the whole shift to 1e-9."""
+    from cfmu_build import libcosim_run
+    (tmp_path / "build" / "fmus").mkdir(parents=True)
+    for path in built_fmus.values():
+        shutil.copy(path, tmp_path / "build" / "fmus" / path.name)
+    ssp = tmp_path / "systems" / "downshift"
+    ssp.mkdir(parents=True)
+    shutil.copy(systems.SYSTEMS_DIR / "downshift" / "SystemStructure.ssd", ssp)
+    record = ["Gearset.motor_speed", "HydraulicUnit.chamber_pressure", "HydraulicUnit.piston_position",
+              "Vehicle.acceleration", "ShiftController.duty_cycle", "Gearset.output_torque"]
+    ours = cosim.run(ssp, record=record, initialization="libcosim", feedthrough="none")
+    assert ours.status == "terminated"
+    n = int(round(ours.end_time / 1e-4))
+    theirs, ok, _ = libcosim_run(ssp, 1e-4, n, record)
+    for name in record:
+        t, v = theirs[name]
+        idx = np.searchsorted(ours.time, np.asarray(t) - 1e-12)
+        a, b = ours[name][idx], np.asarray(v)
+        scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-9 * np.max(np.abs(b)))
+        assert np.max(np.abs(a - b) / scale) < 1e-9, name
