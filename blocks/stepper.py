@@ -7,9 +7,14 @@ can be saved and restored bit for bit.
 
 Method: RODAS3 (Sandu et al. 1997), a 4-stage, stiffly accurate, L-stable
 Rosenbrock method of order 3 with an embedded order-2 error estimate,
-with adaptive sub-steps and a Jacobian by forward differences (or the
-system's own, when it provides one). Within a communication step the inputs
-are constant, so the right-hand side is treated as autonomous.
+with adaptive sub-steps and a Jacobian by forward differences (or an analytic
+one from a :class:`Kernel`, when the component provides one). Within a
+communication step the inputs are constant, so the right-hand side is treated
+as autonomous. The step works on plain lists of floats (a hand-written LU with
+partial pivoting of the state block of the iteration matrix; the quadrature
+states feed back nowhere, so their rows are solved explicitly): for the few
+states of a component numpy's per-call overhead would cost more than the
+arithmetic.
 
 * **Sampled blocks** are sampled at their instants k * period; an instant
   must coincide with the start of a step (a host refuses a step that does not
@@ -32,7 +37,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
 
 from .core import BlockError
 from .system import FlatSystem
@@ -55,16 +59,37 @@ class StepperStats:
         return dict(vars(self))
 
 
+class Kernel:
+    """What a flattened system may provide to integrate faster (duck-typed; see
+    ``blocks/library/hydraulic_fast.py``), all on plain lists of floats:
+
+    * ``prepare()``: called at the start of each step, before any other call: read the
+      parameters' derived constants and the inputs, which are held over the step;
+    * ``rhs(t, y)``: dx/dt of the n states followed by the averaged outputs, for
+      ``y`` = states (+ quadrature states, ignored); must equal the flattened system's;
+    * ``jacobian(t, y)`` (optional): d rhs / dx as n + n_averaged rows of n columns;
+    * ``solver(J, h)`` (optional, with ``jacobian``): a function r -> k solving
+      (I/(h/2) - J) k = r for this J (e.g. by elimination for the Jacobian's sparsity);
+    * ``event_indicators(t, y)`` (optional): the flattened system's indicators.
+    """
+
+    def prepare(self) -> None: ...
+
+    def rhs(self, t: float, y: list) -> list: ...
+
+
 class Stepper:
     """Integrates ``flat`` from step to step; see the module docstring.
 
     ``averaged`` lists signal slots reported as step averages. ``rtol`` and the
     per-state ``atol`` (default: the states' declared ``abs_tol``) control the
-    sub-step size.
+    sub-step size. ``kernel`` (a :class:`Kernel`) replaces the flattened system's
+    right-hand side (and the difference-quotient Jacobian) inside the step.
     """
 
     def __init__(self, flat: FlatSystem, *, rtol: float = 1e-6, atol: Sequence[float] | None = None,
-                 averaged: Sequence[int] = (), max_substeps: int = 100_000, max_events: int = 100):
+                 averaged: Sequence[int] = (), max_substeps: int = 100_000, max_events: int = 100,
+                 kernel=None):
         self.flat = flat
         self.rtol = float(rtol)
         n = flat.n_states
@@ -74,8 +99,9 @@ class Stepper:
         self.averaged = list(averaged)
         #: typical magnitude of each state for the difference quotients: its declared
         #: nominal, else the size at which its absolute tolerance is 1e-6 relative
-        self._scale = [spec.nominal if spec.nominal else 1e6 * a for spec, a in
-                       zip((sp for lf in flat.leaves for sp in lf.block.state_specs.values()), self.atol)]
+        self._atol = [float(a) for a in self.atol]
+        self._scale = [float(spec.nominal) if spec.nominal else 1e6 * a for spec, a in
+                       zip((sp for lf in flat.leaves for sp in lf.block.state_specs.values()), self._atol)]
         self.max_substeps = max_substeps
         self.max_events = max_events
         self.stats = StepperStats()
@@ -87,6 +113,20 @@ class Stepper:
         self._sampled_at: float | None = None
         self._pre_sample_memory: dict | None = None
         self._periods = [(leaf, leaf.block.sample_period) for leaf in flat.sampled]
+        self._kernel = None
+        self._analytic = False
+        self._kernel_events = False
+        self._kernel_solver = False
+        if kernel is not None:
+            self.set_kernel(kernel)
+
+    def set_kernel(self, kernel) -> None:
+        """Use ``kernel`` (see :class:`Kernel`) for the right-hand side, and for the Jacobian
+        and the event indicators where it provides them; None: the flattened system."""
+        self._kernel = kernel
+        self._analytic = kernel is not None and callable(getattr(kernel, "jacobian", None))
+        self._kernel_events = kernel is not None and callable(getattr(kernel, "event_indicators", None))
+        self._kernel_solver = self._analytic and callable(getattr(kernel, "solver", None))
 
     # ------------------------------------------------------------ lifecycle
     def initialize(self, t0: float) -> None:
@@ -139,17 +179,19 @@ class Stepper:
                                    f"[{t0:.9g}, {t_end:.9g}] s contains the sample instant "
                                    f"{k_next * period:.9g} s; use a step that divides the period")
         self.sample(t0)  # again if already sampled: the inputs may have changed since
+        if self._kernel is not None:
+            self._kernel.prepare()      # the parameters and the inputs held over this step
         self._fire_crossed_by_inputs()
         n = self.flat.n_states
         t = t0
         if n == 0:
             # no continuous state: the outputs are constant over the step
             sig = self.flat.evaluate(t0, self.x)
-            y = np.array([sig[s] * h for s in self.averaged], dtype=float)
+            y = [sig[s] * h for s in self.averaged]
             t = t_end
         else:
             # the step averages are integrated as quadrature states appended to x
-            y = np.concatenate([np.asarray(self.x, dtype=float), np.zeros(len(self.averaged))])
+            y = [float(v) for v in self.x] + [0.0] * len(self.averaged)
         n_events = 0
         while t < t_end - 1e-15 * max(1.0, abs(t_end)):
             t, y, event = self._integrate(t, y, t_end)
@@ -159,12 +201,12 @@ class Stepper:
                     leaf, name = self.flat.event_name(event)
                     raise StepperError(f"more than {self.max_events} events in one step at t = {t:.9g} s "
                                        f"(last: {leaf.path} {name}): the model chatters")
-                y[:n] = self.flat.handle_event(t, y[:n].tolist(), event)
+                y = [float(v) for v in self.flat.handle_event(t, y[:n], event)] + y[n:]
                 self.stats.n_events += 1
         self.t = t_end
-        self.x = y[:n].tolist()
+        self.x = y[:n]
         self.averages = [float(v) / h for v in y[n:]]
-        self.g_last = self.flat.event_indicators(self.t, self.x) if self.flat.n_events else []
+        self.g_last = self._indicators(self.t, self.x) if self.flat.n_events else []
         self.stats.n_steps += 1
 
     def _fire_crossed_by_inputs(self) -> None:
@@ -173,7 +215,7 @@ class Stepper:
             return
         g_before = list(self.g_last)
         for _ in range(self.max_events):
-            g_now = self.flat.event_indicators(self.t, self.x)
+            g_now = self._indicators(self.t, self.x)
             crossed = [i for i, (a, b) in enumerate(zip(g_before, g_now)) if a > 0.0 >= b]
             if not crossed:
                 return
@@ -182,51 +224,143 @@ class Stepper:
             g_before[crossed[0]] = 0.0
         raise StepperError(f"more than {self.max_events} events at t = {self.t:.9g} s: the model chatters")
 
-    def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+    def _rhs(self, t: float, y: list) -> list:
         """dx/dt of the states and, appended, the averaged outputs (quadrature states)."""
         self.stats.n_rhs += 1
+        kernel = self._kernel
+        if kernel is not None:
+            return kernel.rhs(t, y)
         n = self.flat.n_states
-        dx = self.flat.derivatives(t, y[:n].tolist())
+        dx = self.flat.derivatives(t, y[:n])
         if self.averaged:
             sig = self.flat.signals
             dx = dx + [sig[s] for s in self.averaged]
-        return np.array(dx, dtype=float)
+        return dx
 
-    def _jacobian(self, t: float, y: np.ndarray, f0: np.ndarray) -> np.ndarray:
-        """Forward differences over the states (the quadrature states feed back nowhere)."""
+    def _jacobian(self, t: float, y: list, f0: list) -> list:
+        """d(rhs)/dx over the states as rows (the quadrature states feed back nowhere, so
+        their columns are zero and left out): the kernel's analytic Jacobian when there is
+        one, else forward differences."""
         self.stats.n_jacobians += 1
+        kernel = self._kernel
+        if kernel is not None and self._analytic:
+            return kernel.jacobian(t, y)
         n = self.flat.n_states
-        J = np.zeros((y.size, y.size))
+        m = len(y)
+        J = [[0.0] * n for _ in range(m)]
+        scale = self._scale
         for j in range(n):
             # sqrt(eps) relative to the state, or to its scale where it is near zero
-            dy = 1.49e-8 * max(abs(y[j]), self._scale[j])
-            yp = y.copy()
-            yp[j] += dy
-            J[:, j] = (self._rhs(t, yp) - f0) / (yp[j] - y[j])
+            yj = y[j]
+            dy = 1.49e-8 * max(abs(yj), scale[j])
+            yp = list(y)
+            yp[j] = yj + dy
+            inv = 1.0 / (yp[j] - yj)
+            fp = self._rhs(t, yp)
+            for i in range(m):
+                J[i][j] = (fp[i] - f0[i]) * inv
         return J
 
-    def _rodas3(self, t, y, f0, J, h):
-        """One RODAS3 step of size h: (y_new, error estimate, (q1..q4) stage derivatives)."""
-        n = y.size
-        lu = lu_factor(np.eye(n) / (0.5 * h) - J, check_finite=False)
-        k1 = lu_solve(lu, f0, check_finite=False)
-        k2 = lu_solve(lu, f0 + (4.0 / h) * k1, check_finite=False)
-        y3 = y + 2.0 * k1
+    def _factor(self, J: list, h: float):
+        """A function solving (I/(h/2) - J) k = r: the kernel's, or an LU (partial pivoting,
+        plain floats) of the state block and the quadrature rows solved explicitly (the
+        iteration matrix is block lower triangular)."""
+        if self._kernel_solver:
+            return self._kernel.solver(J, h)
+        lu = self._lu(J, h)
+        solve = self._solve
+        return lambda r: solve(lu, r)
+
+    def _lu(self, J: list, h: float):
+        n = self.flat.n_states
+        c = 2.0 / h
+        A = [[-v for v in J[i][:n]] for i in range(n)]
+        for i in range(n):
+            A[i][i] += c
+        perm = list(range(n))
+        for k in range(n):
+            p = k
+            big = abs(A[k][k])
+            for i in range(k + 1, n):
+                a = abs(A[i][k])
+                if a > big:
+                    p, big = i, a
+            if p != k:
+                A[k], A[p] = A[p], A[k]
+                perm[k], perm[p] = perm[p], perm[k]
+            rk = A[k]
+            piv = rk[k]
+            if piv == 0.0:
+                piv = rk[k] = 1e-300
+            inv = 1.0 / piv
+            for i in range(k + 1, n):
+                ri = A[i]
+                l = ri[k] * inv
+                if l != 0.0:
+                    ri[k] = l
+                    for j in range(k + 1, n):
+                        ri[j] -= l * rk[j]
+                else:
+                    ri[k] = 0.0
+        return A, perm, J[n:], 0.5 * h
+
+    @staticmethod
+    def _solve(lu, r: list) -> list:
+        """Solve (I/(h/2) - J) k = r with the factors of :meth:`_factor`."""
+        A, perm, B, g = lu
+        n = len(A)
+        z = [r[p] for p in perm]
+        for i in range(1, n):
+            ri = A[i]
+            s = z[i]
+            for j in range(i):
+                s -= ri[j] * z[j]
+            z[i] = s
+        for i in range(n - 1, -1, -1):
+            ri = A[i]
+            s = z[i]
+            for j in range(i + 1, n):
+                s -= ri[j] * z[j]
+            z[i] = s / ri[i]
+        # quadrature rows: k_q / g - B k_x = r_q
+        for row, rq in zip(B, r[n:]):
+            s = rq
+            for j in range(n):
+                s += row[j] * z[j]
+            z.append(g * s)
+        return z
+
+    def _rodas3(self, t, y, f0, solve, h):
+        """One RODAS3 step of size h with ``solve`` from :meth:`_factor`: (y_new, error estimate)."""
+        ih = 1.0 / h
+        k1 = solve(f0)
+        k2 = solve([f + (4.0 * ih) * a for f, a in zip(f0, k1)])
+        y3 = [a + 2.0 * b for a, b in zip(y, k1)]
         f3 = self._rhs(t + h, y3)
-        k3 = lu_solve(lu, f3 + (k1 - k2) / h, check_finite=False)
-        y4 = y3 + k3
+        d12 = [(a - b) * ih for a, b in zip(k1, k2)]
+        k3 = solve([f + d for f, d in zip(f3, d12)])
+        y4 = [a + b for a, b in zip(y3, k3)]
         f4 = self._rhs(t + h, y4)
-        k4 = lu_solve(lu, f4 + (k1 - k2 - (8.0 / 3.0) * k3) / h, check_finite=False)
-        return y4 + k4, k4
+        c3 = (8.0 / 3.0) * ih
+        k4 = solve([f + d - c3 * b for f, d, b in zip(f4, d12, k3)])
+        return [a + b for a, b in zip(y4, k4)], k4
 
     def _error_norm(self, y, y_new, err):
         """RMS of the scaled error over the states (not the quadrature states)."""
         n = self.flat.n_states
-        scale = self.atol + self.rtol * np.maximum(np.abs(y[:n]), np.abs(y_new[:n]))
-        return math.sqrt(float(np.mean((err[:n] / scale) ** 2)))
+        rtol = self.rtol
+        s = 0.0
+        for a, b, e, at in zip(y, y_new, err, self._atol):
+            r = e / (at + rtol * max(abs(a), abs(b)))
+            s += r * r
+        return math.sqrt(s / n)
 
     def _indicators(self, t, y):
-        return self.flat.event_indicators(t, y[:self.flat.n_states].tolist())
+        kernel = self._kernel
+        n = self.flat.n_states
+        if kernel is not None and self._kernel_events:
+            return kernel.event_indicators(t, y)
+        return self.flat.event_indicators(t, y[:n] if len(y) > n else y)
 
     def _integrate(self, t, x, t_end):
         """Adaptive sub-steps from t toward t_end; stop early at the first state event.
@@ -234,6 +368,7 @@ class Stepper:
         span = t_end - t
         h = self.h_guess if self.h_guess > 0.0 else span
         substeps = 0
+        isfinite = math.isfinite
         g0 = self._indicators(t, x) if self.flat.n_events else None
         while t < t_end - 1e-15 * max(1.0, abs(t_end)):
             h = min(h, t_end - t)
@@ -242,12 +377,13 @@ class Stepper:
             f0 = self._rhs(t, x)
             J = self._jacobian(t, x, f0)
             while True:
-                y_new, err = self._rodas3(t, x, f0, J, h)
+                lu = self._factor(J, h)
+                y_new, err = self._rodas3(t, x, f0, lu, h)
                 e = self._error_norm(x, y_new, err)
-                if e <= 1.0 and np.all(np.isfinite(y_new)):
+                if e <= 1.0 and all(isfinite(v) for v in y_new):
                     break
                 self.stats.n_rejected += 1
-                h *= 0.2 if not np.isfinite(e) else max(0.2, 0.9 * e ** (-1.0 / 3.0))
+                h *= 0.2 if not isfinite(e) else max(0.2, 0.9 * e ** (-1.0 / 3.0))
                 if h < 1e-14 * max(1.0, abs(t)):
                     raise StepperError(f"step size underflow at t = {t:.9g} s (sub-step {h:.3g} s)")
             substeps += 1
@@ -257,7 +393,7 @@ class Stepper:
                 g1 = self._indicators(t + h, y_new)
                 crossed = [i for i, (a, b) in enumerate(zip(g0, g1)) if a > 0.0 >= b]
                 if crossed:
-                    theta, y_e, i_e = self._locate(t, x, f0, J, h, g0, crossed)
+                    theta, y_e, i_e = self._locate(t, x, f0, J, h, g0, crossed, lu, y_new)
                     self.stats.n_substeps += 1
                     return t + theta * h, y_e, i_e
                 g0 = g1
@@ -267,13 +403,13 @@ class Stepper:
             h = self.h_guess
         return t_end, x, None
 
-    def _locate(self, t, x, f0, J, h, g0, crossed):
+    def _locate(self, t, x, f0, J, h, g0, crossed, lu, y_full):
         """Earliest crossing among ``crossed`` by an Illinois search on the sub-step
         fraction theta; returns (theta, state just past the crossing, event index)."""
         best = None
         for i in crossed:
             lo, g_lo, hi = 0.0, g0[i], 1.0
-            y_hi, _ = self._rodas3(t, x, f0, J, h)
+            y_hi = y_full
             g_hi = self._indicators(t + h, y_hi)[i]
             side = 0
             for _ in range(60):
@@ -282,7 +418,7 @@ class Stepper:
                 theta = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
                 if not lo < theta < hi:
                     theta = 0.5 * (lo + hi)
-                y_th, _ = self._rodas3(t, x, f0, J, theta * h)
+                y_th, _ = self._rodas3(t, x, f0, self._factor(J, theta * h), theta * h)
                 g_th = self._indicators(t + theta * h, y_th)[i]
                 if g_th > 0.0:
                     lo, g_lo = theta, g_th

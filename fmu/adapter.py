@@ -112,6 +112,12 @@ class ComponentSlave(Fmi2Slave):
     def build(parameters: dict[str, float]) -> Block | System:
         raise NotImplementedError
 
+    @staticmethod
+    def kernel(flat, averaged_slots: Sequence[int]):
+        """A :class:`blocks.stepper.Kernel` (fused right-hand side, analytic Jacobian) for the
+        flattened model, or None to integrate the flattened system itself (the default)."""
+        return None
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.default_stop,
@@ -128,7 +134,8 @@ class ComponentSlave(Fmi2Slave):
         self._rtol = self.default_rtol
         self._register_parameters()
         self._register_ports()
-        self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots)
+        self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots,
+                               kernel=self.kernel(self.flat, self._averaged_slots))
 
     def _parameter_set(self) -> dict[str, float]:
         """The nominal set packed in this FMU's resources (all FMUs of a process share one

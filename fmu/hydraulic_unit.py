@@ -4,6 +4,7 @@ and pack contacts, pump and relief valve (MODEL.md section 4).
 The clutch and brake normal forces are averaged over each communication step:
 the packs ring at about 10.7 kHz and a sampled force would alias (ARCHITECTURE.md).
 """
+from blocks.library.hydraulic_fast import kernel_for
 from blocks.library.hydraulics import hydraulic_unit
 from fmu.adapter import ComponentSlave
 
@@ -16,3 +17,8 @@ class HydraulicUnit(ComponentSlave):
     @staticmethod
     def build(parameters):
         return hydraulic_unit("HydraulicUnit", parameters)
+
+    @staticmethod
+    def kernel(flat, averaged_slots):
+        # fused right-hand side with an analytic Jacobian (blocks/library/hydraulic_fast.py)
+        return kernel_for(flat, averaged_slots)
