@@ -87,6 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
                          "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
     pr.add_argument("--max-init-iterations", type=int, default=100, metavar="N",
                     help="bound of the initialization fixed-point iteration (default 100)")
+    pr.add_argument("--isolate", metavar="all|none|COMPONENT,...",
+                    help="run these components' FMUs each in its own worker process, so that a crash or a "
+                         "hang ends the run with an error and the results up to it (default: the components "
+                         "whose SSP annotation wc:Isolation says process=\"true\"; none: no isolation)")
+    pr.add_argument("--step-timeout", type=float, metavar="SECONDS",
+                    help="time-out of each FMI call of an isolated FMU (default: the annotation's timeout, "
+                         "else 60 s)")
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
@@ -261,7 +268,8 @@ def _run(args) -> int:
                    record_every=args.record_every, initialization=args.initialization,
                    feedthrough=args.feedthrough,
                    init_max_iterations=args.max_init_iterations,
-                   progress=None if args.no_progress else _Progress())
+                   progress=None if args.no_progress else _Progress(),
+                   isolate=args.isolate, step_timeout=args.step_timeout)
     ex.prepare()
     if args.verbose:
         print(f"algorithm: {ex.algorithm.describe()}, extrapolation {args.extrapolation}, base step "
@@ -272,6 +280,9 @@ def _run(args) -> int:
         if multiples:
             print("step multiples: " + ", ".join(f"{k} x{v}" for k, v in multiples.items()))
         print(f"recording {len(ex.record_vars)} variables every {args.record_every} base step(s) into {output}")
+        isolated = getattr(ex.slave_factory, "isolated", {})
+        if isolated:
+            print("isolated (worker processes): " + ", ".join(f"{k} (time-out {v:g} s)" for k, v in isolated.items()))
     result = ex.run(raise_errors=False)
     if result.error is not None:
         print(f"cosim: error: {result.error}", file=sys.stderr)

@@ -123,7 +123,8 @@ class Execution:
                  feedthrough: str = "none",
                  init_max_iterations: int = 100,
                  init_tolerance: float = 1e-10, check_finite: bool = True,
-                 progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True):
+                 progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
+                 isolate: str | Sequence[str] | None = None, step_timeout: float | None = None):
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
@@ -143,7 +144,10 @@ class Execution:
         self.output_dir = Path(output_dir) if output_dir is not None else None
         self.record_request = list(record) if record else None
         self.record_every = int(record_every)
-        self.slave_factory = slave_factory or _default_factory
+        if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
+            from .worker import slave_factory_for
+            slave_factory = slave_factory_for(system, isolate, step_timeout)
+        self.slave_factory = slave_factory
         if feedthrough not in FEEDTHROUGH:
             raise ValueError(f"feedthrough must be one of {FEEDTHROUGH}, got {feedthrough!r}")
         self.feedthrough = feedthrough
@@ -573,6 +577,7 @@ class Execution:
             "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
             "parameters": {k: str(v) for k, v in self.parameters.items()},
             "terminated_by": getattr(self, "terminated_by", None),
+            "isolated": getattr(self.slave_factory, "isolated", {}),
             "error": None if e is None else {"message": str(e), "type": type(e).__name__,
                                               "component": e.component, "variable": e.variable, "time": e.time},
         }

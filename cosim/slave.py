@@ -27,6 +27,7 @@ import logging
 import os
 import shutil
 import tempfile
+import zipfile
 from abc import ABC, abstractmethod
 from ctypes import POINTER, byref, c_double, c_int, c_uint
 from dataclasses import dataclass, field
@@ -38,6 +39,7 @@ import numpy as np
 from .units import Unit, unit_from_fmpy
 
 __all__ = ["CosimError", "SlaveError", "FMIStatusError", "Variable", "FMUDescription", "describe_fmu",
+           "check_model_description",
            "Slave", "FMUSlave", "KINDS", "STATUS_NAMES"]
 
 log = logging.getLogger("cosim.slave")
@@ -165,9 +167,15 @@ def _float(x) -> float | None:
 def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     """Read an FMI 2.0 Co-Simulation FMU's modelDescription (cached on path and modification time).
 
-    Raises SlaveError if the file is missing, is not FMI 2.0 or has no Co-Simulation interface.
+    The archive is checked first (:func:`cosim.safety.check_archive`: paths, links, size, a
+    truncated or corrupt archive), the modelDescription.xml screened and parsed without DTDs or
+    entities (:func:`cosim.safety.parse_xml`) and checked (:func:`check_model_description`) before
+    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has no Co-Simulation
+    interface or is inconsistent, UnsafeInputError (a CosimError) if it is refused as unsafe.
     """
     import fmpy
+    from lxml import etree
+    from .safety import UnsafeInputError, check_archive, parse_xml, read_member
 
     p = Path(path).resolve()
     if not p.exists():
@@ -176,10 +184,34 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     key = (str(p), st.st_mtime, st.st_size)
     if key in _description_cache:
         return _description_cache[key]
+    if p.is_dir():
+        xml_path = p / "modelDescription.xml"
+        if not xml_path.is_file():
+            raise SlaveError(f"{p}: no modelDescription.xml in this folder")
+        data = xml_path.read_bytes()
+    elif p.suffix.lower() == ".xml":
+        data = p.read_bytes()
+    else:
+        if not zipfile.is_zipfile(p):
+            raise UnsafeInputError(f"{p}: not an FMU: not a zip archive (or a truncated or corrupt one)")
+        data = read_member(p, "modelDescription.xml", infos=check_archive(p))
+        if data is None:
+            raise SlaveError(f"{p}: not an FMU: the archive has no modelDescription.xml")
+    where = f"{p}: modelDescription.xml"
     try:
-        md = fmpy.read_model_description(str(p), validate=True)
+        root = parse_xml(data, where)
+    except etree.XMLSyntaxError as e:
+        raise SlaveError(f"{where}: not well-formed XML: {e}") from None
+    check_model_description(root, str(p))
+    fd, tmp = tempfile.mkstemp(prefix="cosim-md-", suffix=".xml")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        md = fmpy.read_model_description(tmp, validate=True)
     except Exception as e:  # FMPy raises plain Exception/ValidationError
         raise SlaveError(f"cannot read the modelDescription of {p}: {e}") from e
+    finally:
+        os.unlink(tmp)
     if md.fmiVersion != "2.0":
         raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported (FMI 2.0 Co-Simulation only)")
     if md.coSimulation is None:
@@ -218,6 +250,68 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         units=units)
     _description_cache[key] = desc
     return desc
+
+
+_TYPE_TAGS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+              "String": "String"}
+
+
+def check_model_description(root, where: str) -> None:
+    """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
+
+    Refused (SlaveError, naming the variables): a root other than fmiModelDescription; an FMI
+    version other than 2.0; no CoSimulation element or no modelIdentifier; no guid; a
+    ScalarVariable without a name, a type element or a valid valueReference; variables of the same
+    base type (Integer and Enumeration share one) with the same valueReference unless they form a
+    valid FMI 2.0 alias set: at most one of them has a start value and at most one of them can be
+    set (causality input or parameter), since one value would then be written under two names.
+    """
+    tag = root.tag if isinstance(root.tag, str) else ""
+    if tag != "fmiModelDescription":
+        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
+    version = root.get("fmiVersion")
+    if version != "2.0":
+        raise SlaveError(f"{where}: FMI version {version!r} is not supported (FMI 2.0 Co-Simulation only)")
+    cs = root.find("CoSimulation")
+    if cs is None:
+        other = " (it has ModelExchange only)" if root.find("ModelExchange") is not None else ""
+        raise SlaveError(f"{where}: the FMU has no Co-Simulation interface{other}")
+    if not cs.get("modelIdentifier"):
+        raise SlaveError(f"{where}: the CoSimulation element has no modelIdentifier")
+    if not root.get("guid"):
+        raise SlaveError(f"{where}: the modelDescription has no guid")
+    sets: dict[tuple[str, int], list] = {}
+    for i, sv in enumerate(root.iterfind("ModelVariables/ScalarVariable"), start=1):
+        name = sv.get("name")
+        if not name:
+            raise SlaveError(f"{where}: ScalarVariable number {i} has no name")
+        types = [c for c in sv if isinstance(c.tag, str) and c.tag in _TYPE_TAGS]
+        if len(types) != 1:
+            raise SlaveError(f"{where}: variable '{name}' must have exactly one type element "
+                             f"(Real, Integer, Boolean, String or Enumeration)")
+        text = sv.get("valueReference")
+        try:
+            vr = int(text)
+        except (TypeError, ValueError):
+            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
+        if not 0 <= vr < 2 ** 32:
+            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+        base = _TYPE_TAGS[types[0].tag]
+        sets.setdefault((base, vr), []).append((name, sv.get("causality") or "local",
+                                                sv.get("variability") or "continuous",
+                                                types[0].get("start") is not None))
+    for (base, vr), members in sets.items():
+        if len(members) < 2:
+            continue
+        names = ", ".join(f"'{m[0]}'" for m in members)
+        with_start = [m[0] for m in members if m[1:] and m[3] and m[2] != "constant"]
+        settable = [m[0] for m in members if m[1] in ("input", "parameter", "structuralParameter")]
+        if len(with_start) > 1 or len(settable) > 1:
+            why = (f"{len(with_start)} of them have start values" if len(with_start) > 1 else
+                   f"{len(settable)} of them can be set ({', '.join(settable)})")
+            raise SlaveError(f"{where}: duplicate value reference: {base} variables {names} all have "
+                             f"valueReference {vr}, and {why}; an alias set may have at most one (the "
+                             f"modelDescription is inconsistent)")
 
 
 # ---- the slave interface ---------------------------------------------------------------------------
@@ -344,8 +438,8 @@ class FMUSlave(Slave):
     _next_env = 1
 
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None):
-        from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
+        from .safety import safe_extract
 
         self.name = name
         self.description = description or describe_fmu(path)
@@ -356,9 +450,17 @@ class FMUSlave(Slave):
         self._state = "created"
         self._unzip = tempfile.mkdtemp(prefix=f"cosim-{_safe(name)}-")
         try:
-            extract(self.description.path, self._unzip)
+            safe_extract(self.description.path, self._unzip)
+            self._check_extracted_guid()
             self._fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self._unzip,
                                   modelIdentifier=self.description.model_identifier, instanceName=name)
+        except CosimError as e:
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            e.component = e.component or name
+            if not e.message.startswith("component "):
+                e.message = f"component '{name}': {e.message}"
+                e.args = (e.message,)
+            raise
         except Exception as e:
             shutil.rmtree(self._unzip, ignore_errors=True)
             raise SlaveError(f"component '{name}': cannot load FMU {self.description.path}: {e}", name) from e
@@ -372,6 +474,17 @@ class FMUSlave(Slave):
         self._names_by_vr: dict[tuple[str, int], str] = {}
         for v in self.description.variables.values():
             self._names_by_vr.setdefault((v.kind, v.vr), v.name)
+
+    def _check_extracted_guid(self) -> None:
+        """The extracted modelDescription must be the one that was checked (same guid): the file may
+        have been replaced between the check and the extraction."""
+        from .safety import parse_xml
+        md = Path(self._unzip) / "modelDescription.xml"
+        guid = parse_xml(md, f"{self.description.path}: modelDescription.xml").get("guid") if md.is_file() else None
+        if guid != self.description.guid:
+            raise SlaveError(f"component '{self.name}': GUID mismatch: the FMU {self.description.path} now has "
+                             f"guid {guid!r} but {self.description.guid!r} when it was checked (the file "
+                             f"changed during the run's preparation)", self.name)
 
     # ---- logging and errors
     def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
@@ -424,7 +537,11 @@ class FMUSlave(Slave):
             self._fmu.instantiate(visible=False, callbacks=self._cb, loggingOn=logging_on)
         except Exception as e:
             detail = " | ".join(self._log)
-            raise SlaveError(f"component '{self.name}': fmi2Instantiate failed ({e})"
+            hint = ""
+            if "guid" in detail.lower():
+                hint = (f"; GUID mismatch: the FMU's binary does not accept the modelDescription's guid "
+                        f"{self.description.guid} (the archive mixes files of different builds)")
+            raise SlaveError(f"component '{self.name}': fmi2Instantiate failed ({e})" + hint
                              + (f"; FMU log: {detail}" if detail else ""), self.name) from e
         self._comp = self._fmu.component
         self._state = "instantiated"

@@ -37,9 +37,10 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any, Iterable
 
+from .safety import UnsafeInputError
 from .slave import CosimError
 
-__all__ = ["SystemStructureError", "Connector", "ParameterValue", "Component", "Connection",
+__all__ = ["SystemStructureError", "UnsafeSystemFileError", "Connector", "ParameterValue", "Component", "Connection",
            "SystemStructure", "read_ssp", "NS", "parse_endpoint"]
 
 NS = {
@@ -49,8 +50,11 @@ NS = {
     "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
     "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "wc": "http://wetclutch.org/SSP/CosimAnnotations",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: the type of this master's own component annotation (``wc:Isolation``; libcosim ignores it)
+WC_ANNOTATION = "org.wetclutch.cosim"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
 
@@ -88,6 +92,8 @@ class Component:
     parameters: dict[str, ParameterValue] = field(default_factory=dict)
     step_size_hint: float | None = None      # seconds (osp:StepSizeHint)
     base_dir: Path | None = None
+    isolate: bool | None = None              # run in its own worker process (wc:Isolation process)
+    step_timeout: float | None = None        # seconds per FMI call when isolated (wc:Isolation timeout)
 
     @property
     def path(self) -> Path:
@@ -158,20 +164,10 @@ atexit.register(_cleanup_tempdirs)
 
 
 def _safe_extract(archive: Path, target: Path) -> None:
-    """Extract a zip archive refusing absolute paths, '..' and links that leave ``target``."""
-    target = target.resolve()
-    with zipfile.ZipFile(archive) as zf:
-        for info in zf.infolist():
-            name = info.filename
-            if name.startswith(("/", "\\")) or ":" in name or "\\" in name:
-                raise SystemStructureError(f"{archive}: illegal path {name!r} in the archive")
-            dest = (target / name).resolve()
-            if dest != target and target not in dest.parents:
-                raise SystemStructureError(f"{archive}: path {name!r} leaves the extraction folder")
-            mode = (info.external_attr >> 16) & 0o170000
-            if mode == 0o120000:
-                raise SystemStructureError(f"{archive}: symbolic link {name!r} in the archive is not allowed")
-        zf.extractall(target)
+    """Extract a zip archive by the checked extraction of :mod:`cosim.safety` (absolute paths, '..',
+    links, duplicates and oversized or corrupt archives are refused with UnsafeInputError)."""
+    from .safety import safe_extract
+    safe_extract(archive, target)
 
 
 @dataclass
@@ -239,7 +235,7 @@ class SystemStructure:
                              nsmap={k: NS[k] for k in ("ssd", "ssc", "ssv", "osp")},
                              attrib={"version": "1.0", "name": self.name})
         system = etree.SubElement(root, f"{{{NS['ssd']}}}System", name=self.name)
-        if self.description:
+        if self.description is not None:
             system.set("description", self.description)
         elements = etree.SubElement(system, f"{{{NS['ssd']}}}Elements")
         used = self._used_connectors()
@@ -280,10 +276,20 @@ class SystemStructure:
                     te = etree.SubElement(pe, f"{{{NS['ssv']}}}{pv.type}", value=_literal(pv.value, pv.type))
                     if pv.type == "Real" and pv.unit:
                         te.set("unit", pv.unit)
+            anns = None
             if comp.step_size_hint is not None:
                 anns = etree.SubElement(ce, f"{{{NS['ssd']}}}Annotations")
                 ann = etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type=OSP_ANNOTATION)
                 etree.SubElement(ann, f"{{{NS['osp']}}}StepSizeHint", value=repr(float(comp.step_size_hint)))
+            if comp.isolate is not None or comp.step_timeout is not None:
+                if anns is None:
+                    anns = etree.SubElement(ce, f"{{{NS['ssd']}}}Annotations")
+                ann = etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type=WC_ANNOTATION)
+                iso = etree.SubElement(ann, f"{{{NS['wc']}}}Isolation", nsmap={"wc": NS["wc"]})
+                if comp.isolate is not None:
+                    iso.set("process", "true" if comp.isolate else "false")
+                if comp.step_timeout is not None:
+                    iso.set("timeout", repr(float(comp.step_timeout)))
         if self.connections:
             conns = etree.SubElement(system, f"{{{NS['ssd']}}}Connections")
             for con in self.connections:
@@ -415,12 +421,35 @@ def _float_attr(el, name: str, where: str) -> float | None:
         raise SystemStructureError(f"{where}: attribute {name}={v!r} is not a number") from None
 
 
+def _starts_like_zip(p: Path) -> bool:
+    try:
+        with open(p, "rb") as fh:
+            return fh.read(2) == b"PK"
+    except OSError:
+        return False
+
+
+class UnsafeSystemFileError(SystemStructureError, UnsafeInputError):
+    """A system file or archive refused by :mod:`cosim.safety` (a SystemStructureError and an
+    UnsafeInputError)."""
+
+
 def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure:
     """Read a system from a ``.ssp`` archive, a folder with ``SystemStructure.ssd``, or an ``.ssd`` file.
 
     ``validate``: also check the .ssd against the SSP 1.0 schema shipped with FMPy (problems are
-    added to ``warnings``).
+    added to ``warnings``). Archives are extracted and XML files screened and parsed by
+    :mod:`cosim.safety`; what it refuses raises :class:`UnsafeSystemFileError`.
     """
+    try:
+        return _read_ssp(path, validate)
+    except UnsafeSystemFileError:
+        raise
+    except UnsafeInputError as e:
+        raise UnsafeSystemFileError(e.message, e.component, e.variable, e.time) from None
+
+
+def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure:
     from lxml import etree
 
     p = Path(path)
@@ -430,7 +459,7 @@ def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure
         ssd = p / "SystemStructure.ssd"
         if not ssd.is_file():
             raise SystemStructureError(f"{p}: no SystemStructure.ssd in this folder")
-    elif zipfile.is_zipfile(p):
+    elif zipfile.is_zipfile(p) or p.suffix.lower() == ".ssp" or _starts_like_zip(p):
         tmp = tempfile.mkdtemp(prefix="cosim-ssp-")
         _tempdirs.append(tmp)
         _safe_extract(p, Path(tmp))
@@ -439,11 +468,11 @@ def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure
             raise SystemStructureError(f"{p}: the archive has no SystemStructure.ssd")
     else:
         ssd = p
+    from .safety import parse_xml
     try:
-        tree = etree.parse(str(ssd))
+        root = parse_xml(ssd)
     except etree.XMLSyntaxError as e:
         raise SystemStructureError(f"{ssd}: not well-formed XML: {e}") from e
-    root = tree.getroot()
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise SystemStructureError(f"{ssd}: the root element is not ssd:SystemStructureDescription")
     base = ssd.parent.resolve()
@@ -491,6 +520,8 @@ def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure
                 hint = ann.find("osp:StepSizeHint", NS)
                 if hint is not None:
                     comp.step_size_hint = _float_attr(hint, "value", f"component '{name}' osp:StepSizeHint")
+            elif ann.get("type") == WC_ANNOTATION:
+                _read_isolation(ann, comp)
         system.components.append(comp)
     # system-level bindings: names "Component.variable"
     for b in sys_el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
@@ -542,6 +573,25 @@ def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure
     return system
 
 
+def _read_isolation(ann, comp: Component) -> None:
+    """``<wc:Isolation process="true|false" timeout="seconds"/>`` in an org.wetclutch.cosim annotation."""
+    iso = ann.find("wc:Isolation", NS)
+    if iso is None:
+        return
+    where = f"component '{comp.name}' wc:Isolation"
+    process = iso.get("process")
+    if process is not None:
+        if process.strip().lower() not in ("true", "false", "1", "0"):
+            raise SystemStructureError(f"{where}: process={process!r} is not true or false", comp.name)
+        comp.isolate = process.strip().lower() in ("true", "1")
+    timeout = _float_attr(iso, "timeout", where)
+    if timeout is not None:
+        if not (timeout > 0 and math.isfinite(timeout)):
+            raise SystemStructureError(f"{where}: timeout={iso.get('timeout')!r} must be a positive number of "
+                                       f"seconds", comp.name)
+        comp.step_timeout = timeout
+
+
 def _read_binding(b, base: Path, out: dict[str, ParameterValue], where: str, warnings: list[str]) -> None:
     from lxml import etree
 
@@ -554,6 +604,11 @@ def _read_binding(b, base: Path, out: dict[str, ParameterValue], where: str, war
         f = (base / src) if not Path(src).is_absolute() else Path(src)
         if not f.is_file():
             raise SystemStructureError(f"{where}: parameter file {src} not found (looked in {base})")
+        from .safety import parse_xml
+        try:
+            parse_xml(f)                # screened first: FMPy parses with a plain parser
+        except etree.XMLSyntaxError as e:
+            raise SystemStructureError(f"{where}: parameter file {src}: not well-formed XML: {e}") from e
         try:
             pset = read_ssv(str(f), validate=False)
         except Exception as e:

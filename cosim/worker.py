@@ -1,0 +1,598 @@
+"""Out-of-process FMUs: :class:`WorkerSlave` runs one FMU in its own worker process.
+
+A crashing (segfault, abort, exit) or hanging FMU then ends the run with an error naming the
+component, the FMI call and the simulation time, and the master process lives on to write its
+results (the run's partial time series and ``run.json``).
+
+Design:
+
+* ``WorkerSlave(name, path, description, timeout=60.0)`` starts ``python -m cosim.worker FD``
+  (a plain subprocess; no fork of the master) and talks to it over a Unix socket pair with
+  :mod:`multiprocessing.connection` framing and pickled messages. The worker holds an ordinary
+  :class:`cosim.slave.FMUSlave` and answers one message per call.
+* The hot path is one round trip per step: ``write_inputs`` copies the master's input buffers
+  into a pending bytes block (no message), ``do_step`` sends it with the step and the worker sets
+  the inputs, steps and returns the outputs, which ``read_outputs`` then copies into the master's
+  buffers without a message. A ``read_outputs`` after new inputs (feedthrough refresh,
+  initialization) costs one round trip.
+* Every call waits at most ``timeout`` seconds (``startup_timeout`` for starting the worker and
+  for fmi2Instantiate). A call that takes longer kills the worker (SIGKILL) and raises
+  :class:`WorkerTimeoutError`; a worker that dies (the socket closes: segfault, abort, exit)
+  raises :class:`WorkerCrashError` with its exit status or signal and the first lines of what it
+  wrote to stderr (Python's faulthandler names the call). Both are :class:`WorkerError`, an
+  :class:`cosim.slave.FMIStatusError` with status fmi2Fatal and its time set, so the master
+  treats them as a fatal FMU error: it stops, records nothing more, and writes what it has.
+* The worker dies with the master (``PR_SET_PDEATHSIG`` on Linux) and exits when the socket closes.
+
+:func:`slave_factory_for` chooses per component: the SSP annotation
+``<ssc:Annotation type="org.wetclutch.cosim"><wc:Isolation process="true" timeout="10"/>``
+(see :mod:`cosim.system`), or the run's ``isolate`` option (``"all"`` or component names) with
+``step_timeout``.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time as _time
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from .slave import KINDS, CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError
+
+__all__ = ["WorkerSlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError", "slave_factory_for",
+           "DEFAULT_STEP_TIMEOUT", "DEFAULT_STARTUP_TIMEOUT"]
+
+log = logging.getLogger("cosim.worker")
+
+#: seconds one FMI call of an isolated FMU may take
+DEFAULT_STEP_TIMEOUT = 60.0
+#: seconds for starting a worker (Python, numpy, FMPy, loading the FMU) and for fmi2Instantiate
+DEFAULT_STARTUP_TIMEOUT = 60.0
+
+_ORDER = tuple(KINDS)                  # Real, Integer, Boolean: the layout of the input/output blocks
+_FUNCTION = {"instantiate": "fmi2Instantiate", "setup": "fmi2SetupExperiment",
+             "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
+             "set": "fmi2Set*", "get": "fmi2Get*", "bind": "bind", "step": "fmi2DoStep",
+             "sync": "fmi2Get* (outputs)", "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate",
+             "free_state": "fmi2FreeFMUstate", "terminate": "fmi2Terminate", "free": "fmi2FreeInstance",
+             "load": "loading the FMU", "log": "reading the FMU log"}
+
+
+class WorkerError(FMIStatusError):
+    """The worker process of an isolated FMU failed (crash or time-out); fatal for that FMU."""
+
+    def __init__(self, message: str, component: str, function: str, time: float | None,
+                 returncode: int | None = None, fmu_log: Sequence[str] = ()):
+        super().__init__(message, component, function, 4, None, time, fmu_log)
+        self.returncode = returncode
+
+    def at_time(self, time: float, where: str = "") -> "FMIStatusError":
+        return self
+
+
+class WorkerCrashError(WorkerError):
+    """The worker process died (segfault, abort, exit) during a call."""
+
+
+class WorkerTimeoutError(WorkerError):
+    """A call did not return within its time-out; the worker process was killed."""
+
+
+def _signal_name(rc: int) -> str:
+    try:
+        return signal.Signals(-rc).name
+    except ValueError:
+        return f"signal {-rc}"
+
+
+class WorkerSlave(Slave):
+    """One FMU in its own worker process (see the module docstring)."""
+
+    def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None,
+                 timeout: float | None = None, startup_timeout: float | None = None):
+        from .slave import describe_fmu
+        from multiprocessing.connection import Connection
+
+        self.name = name
+        self.description = description or describe_fmu(path)
+        self.path = str(path)
+        self.timeout = float(timeout if timeout is not None else DEFAULT_STEP_TIMEOUT)
+        self.startup_timeout = max(self.timeout, float(startup_timeout if startup_timeout is not None
+                                                       else DEFAULT_STARTUP_TIMEOUT))
+        self._dead: WorkerError | None = None
+        self._log: list[str] = []
+        self._pending: bytes | None = None
+        self._fresh = False
+        self._t = 0.0
+        self._in: list[tuple[str, np.ndarray]] = []
+        self._out: list[tuple[str, np.ndarray]] = []
+        self._out_bytes = 0
+        self._terminated = False
+        self.calls = 0
+        parent, child = socket.socketpair()
+        fd, self._stderr_path = tempfile.mkstemp(prefix=f"cosim-worker-{_safe(name)}-", suffix=".log")
+        self._stderr = os.fdopen(fd, "w+b")
+        env = dict(os.environ)
+        pkg_root = str(Path(__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = pkg_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        env.setdefault("PYTHONFAULTHANDLER", "1")
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "cosim.worker", str(child.fileno())], pass_fds=(child.fileno(),),
+                stdin=subprocess.DEVNULL, stdout=self._stderr, stderr=self._stderr, env=env, close_fds=True)
+        except OSError as e:
+            parent.close()
+            child.close()
+            raise SlaveError(f"component '{name}': cannot start the worker process: {e}", name) from e
+        child.close()
+        self._conn = Connection(parent.detach())
+        unzip = self._call("load", name, self.path, self.description, timeout=self.startup_timeout)
+        from .slave import _remove_at_exit
+        _remove_at_exit(unzip)        # also when the worker is killed
+
+    # ---- the pipe
+    def _call(self, op: str, *args, timeout: float | None = None, time: float | None = None):
+        if self._dead is not None:
+            raise self._dead
+        msg = pickle.dumps((op, self._pending, args), protocol=pickle.HIGHEST_PROTOCOL)
+        self._pending = None
+        self.calls += 1
+        t = self._t if time is None else time
+        try:
+            self._conn.send_bytes(msg)
+            if not self._conn.poll(self.timeout if timeout is None else timeout):
+                self._kill()
+                limit = self.timeout if timeout is None else timeout
+                raise self._set_dead(WorkerTimeoutError(
+                    f"component '{self.name}': {self._what(op)} did not return within {limit:g} s at "
+                    f"t = {t:.9g} s{self._step_text(op, args)}; the FMU's worker process was killed "
+                    f"(time-out per call: --step-timeout or wc:Isolation timeout)",
+                    self.name, _FUNCTION.get(op, op), t, self._proc.returncode, self._log))
+            data = self._conn.recv_bytes()
+        except (EOFError, OSError):
+            raise self._crashed(op, args, t) from None
+        status, payload = pickle.loads(data)
+        if status == 0:
+            return payload
+        raise self._decode(payload)
+
+    def _what(self, op: str) -> str:
+        return _FUNCTION.get(op, op)
+
+    @staticmethod
+    def _step_text(op: str, args) -> str:
+        if op == "step":
+            return f" (step from t = {args[0]:.9g} s by h = {args[1]:.9g} s)"
+        return ""
+
+    def _crashed(self, op: str, args, t: float) -> WorkerError:
+        rc = None
+        try:
+            rc = self._proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self._kill()
+            rc = self._proc.returncode
+        if rc is None:
+            how = "closed its pipe"
+        elif rc < 0:
+            how = f"died of {_signal_name(rc)}" + (" (a crash in the FMU's code)" if -rc in (
+                signal.SIGSEGV, signal.SIGBUS, signal.SIGILL, signal.SIGFPE, signal.SIGABRT) else "")
+        else:
+            how = f"exited with status {rc}"
+        detail = self._stderr_tail()
+        return self._set_dead(WorkerCrashError(
+            f"component '{self.name}': the FMU's worker process {how} during {self._what(op)} at "
+            f"t = {t:.9g} s{self._step_text(op, args)}" + (f"; worker stderr: {detail}" if detail else ""),
+            self.name, _FUNCTION.get(op, op), t, rc, self._log))
+
+    def _set_dead(self, e: WorkerError) -> WorkerError:
+        self._dead = e
+        try:
+            self._conn.close()
+        except OSError:
+            pass
+        return e
+
+    def _kill(self) -> None:
+        if self._proc.poll() is None:
+            try:
+                self._proc.kill()
+            except OSError:
+                pass
+        try:
+            self._proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            pass
+
+    def _stderr_tail(self, n: int = 4) -> str:
+        try:
+            self._stderr.flush()
+            text = Path(self._stderr_path).read_text(errors="replace")
+        except OSError:
+            return ""
+        lines = [l.strip() for l in text.splitlines() if l.strip()]
+        fatal = [i for i, l in enumerate(lines) if l.startswith("Fatal Python error")]
+        if fatal:
+            i = fatal[0]
+            frames = [l for l in lines[i:] if l.startswith("File ")]
+            return " | ".join([lines[i]] + frames[:2])
+        return " | ".join(lines[-n:])
+
+    def _decode(self, payload: dict) -> CosimError:
+        self._log = list(payload.get("fmu_log") or self._log)
+        kind = payload.get("type")
+        if kind == "FMIStatusError":
+            return FMIStatusError(payload["message"], payload["component"] or self.name, payload["function"],
+                                  payload["status"], payload.get("variable"), payload.get("time"),
+                                  payload.get("fmu_log") or ())
+        if payload.get("cosim"):
+            cls = SlaveError if kind != "CosimError" else CosimError
+            return cls(payload["message"], payload.get("component") or self.name, payload.get("variable"),
+                       payload.get("time"))
+        return SlaveError(f"component '{self.name}': the worker failed: {kind}: {payload['message']}",
+                          self.name)
+
+    # ---- lifecycle
+    def instantiate(self, logging_on: bool = False) -> None:
+        self._call("instantiate", logging_on, timeout=self.startup_timeout)
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        self._t = float(start_time)
+        self._call("setup", start_time, stop_time, tolerance)
+
+    def enter_initialization_mode(self) -> None:
+        self._fresh = False
+        self._call("enter")
+
+    def exit_initialization_mode(self) -> None:
+        self._fresh = False
+        self._call("exit")
+
+    def terminate(self) -> None:
+        if self._dead is None and not self._terminated:
+            self._terminated = True
+            self._call("terminate")
+
+    def free(self) -> None:
+        if self._dead is None:
+            try:
+                self._call("free", timeout=min(self.timeout, 10.0))
+            except CosimError as e:
+                log.debug("component '%s': freeing in the worker: %s", self.name, e)
+        try:
+            if self._dead is None:
+                self._conn.close()
+            self._proc.wait(timeout=5.0)
+        except (OSError, subprocess.TimeoutExpired):
+            self._kill()
+        if self._dead is None:
+            self._dead = WorkerError(f"component '{self.name}': the worker process was stopped", self.name,
+                                     "free", self._t)
+        self._forward_stderr()
+
+    def _forward_stderr(self) -> None:
+        try:
+            self._stderr.close()
+            text = Path(self._stderr_path).read_text(errors="replace")
+            os.unlink(self._stderr_path)
+        except OSError:
+            return
+        logger = logging.getLogger(f"cosim.fmu.{self.name}")
+        for line in text.splitlines()[-50:]:
+            if line.strip():
+                logger.info("worker: %s", line)
+
+    def __del__(self):
+        proc = getattr(self, "_proc", None)
+        if proc is not None and proc.poll() is None:
+            try:
+                proc.kill()
+                proc.wait(timeout=1.0)
+            except Exception:
+                pass
+
+    # ---- generic access
+    def set_values(self, kind: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
+        if len(vrs):
+            self._fresh = False
+            self._call("set", kind, [int(r) for r in vrs], list(values))
+
+    def get_values(self, kind: str, vrs: Sequence[int]) -> list:
+        if not len(vrs):
+            return []
+        return self._call("get", kind, [int(r) for r in vrs])
+
+    # ---- the hot path
+    def bind(self, inputs, outputs) -> None:
+        self._bound = (inputs, outputs)
+        spec_in, spec_out = {}, {}
+        self._in, self._out = [], []
+        for table, spec, target in ((inputs, spec_in, self._in), (outputs, spec_out, self._out)):
+            for kind in _ORDER:
+                if kind not in table:
+                    continue
+                vrs, buf = table[kind]
+                if len(vrs) == 0:
+                    continue
+                if buf.dtype != KINDS[kind] or not buf.flags["C_CONTIGUOUS"] or len(buf) != len(vrs):
+                    raise ValueError(f"{self.name}: {kind} buffer must be a contiguous {KINDS[kind]} array "
+                                     f"of length {len(vrs)}")
+                spec[kind] = [int(r) for r in vrs]
+                target.append((kind, buf))
+        self._out_bytes = sum(b.nbytes for _, b in self._out)
+        self._call("bind", spec_in, spec_out)
+
+    def write_inputs(self) -> None:
+        if self._in:
+            self._pending = b"".join(buf.tobytes() for _, buf in self._in) if len(self._in) > 1 \
+                else self._in[0][1].tobytes()
+            self._fresh = False
+
+    def _store(self, data: bytes) -> None:
+        off = 0
+        for kind, buf in self._out:
+            n = buf.nbytes
+            buf[:] = np.frombuffer(data, dtype=buf.dtype, count=len(buf), offset=off)
+            off += n
+
+    def do_step(self, t: float, h: float) -> bool:
+        self._t = t
+        ok, data = self._call("step", t, h, time=t)
+        if ok:
+            self._outputs = data
+            self._fresh = True
+            self._t = t + h
+        return ok
+
+    def read_outputs(self) -> None:
+        if not self._out:
+            return
+        if not self._fresh:
+            self._outputs = self._call("sync")
+            self._fresh = True
+        self._store(self._outputs)
+
+    # ---- FMU state
+    def get_state(self) -> Any:
+        return self._call("get_state")
+
+    def set_state(self, state: Any) -> None:
+        self._fresh = False
+        self._call("set_state", state)
+
+    def free_state(self, state: Any) -> None:
+        if state is not None and self._dead is None:
+            self._call("free_state", state)
+
+    def recent_log(self) -> list[str]:
+        if self._dead is None:
+            try:
+                self._log = self._call("log")
+            except CosimError:
+                pass
+        return list(self._log)
+
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
+    def __repr__(self) -> str:
+        return f"WorkerSlave({self.name!r}, {self.path!r}, pid {self._proc.pid})"
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40]
+
+
+# ---- choosing the slave per component -------------------------------------------------------------------
+
+class _Factory:
+    """``f(name, path, description) -> Slave``: a WorkerSlave for the isolated components."""
+
+    def __init__(self, isolated: dict[str, float]):
+        self.isolated = isolated
+
+    def __call__(self, name: str, path, description) -> Slave:
+        if name in self.isolated:
+            return WorkerSlave(name, path, description, timeout=self.isolated[name])
+        return FMUSlave(name, path, description)
+
+
+def slave_factory_for(system, isolate: str | Iterable[str] | None = None,
+                      step_timeout: float | None = None) -> _Factory:
+    """The slave factory of a run of ``system``: which components run in a worker process.
+
+    A component is isolated if its SSP annotation says ``process="true"``, or ``isolate`` is
+    ``"all"`` (or ``True``), or names it (an iterable or a comma-separated string; ``"none"``
+    isolates nothing, not even annotated components). Its per-call time-out is ``step_timeout``
+    if given, else the annotation's ``timeout``, else :data:`DEFAULT_STEP_TIMEOUT`.
+    """
+    from .system import SystemStructureError
+
+    names = [c.name for c in system.components]
+    if step_timeout is not None and not float(step_timeout) > 0:
+        raise ValueError(f"the step time-out must be positive, got {step_timeout!r}")
+    chosen: set[str] = set()
+    none = False
+    if isolate is True or (isinstance(isolate, str) and isolate.strip().lower() == "all"):
+        chosen = set(names)
+    elif isinstance(isolate, str) and isolate.strip().lower() == "none":
+        none = True
+    elif isolate:
+        items = [x.strip() for x in (isolate.split(",") if isinstance(isolate, str) else isolate)]
+        items = [x for x in items if x]
+        unknown = [x for x in items if x not in names]
+        if unknown:
+            raise SystemStructureError(f"--isolate names unknown component(s) {', '.join(unknown)} "
+                                       f"(components: {', '.join(names)})", unknown[0])
+        chosen = set(items)
+    isolated: dict[str, float] = {}
+    for c in system.components:
+        if none:
+            break
+        if c.name in chosen or getattr(c, "isolate", None):
+            if c.name not in chosen and getattr(c, "isolate", None) is False:
+                continue
+            timeout = step_timeout if step_timeout is not None else getattr(c, "step_timeout", None)
+            isolated[c.name] = float(timeout if timeout is not None else DEFAULT_STEP_TIMEOUT)
+    if step_timeout is not None and not isolated:
+        log.warning("--step-timeout applies to isolated components only (--isolate or wc:Isolation), and "
+                    "none is isolated")
+    return _Factory(isolated)
+
+
+# ---- the worker process ------------------------------------------------------------------------------------
+
+def _encode(e: BaseException) -> dict:
+    d = {"type": type(e).__name__, "message": str(e)}
+    if isinstance(e, CosimError):
+        d.update(cosim=True, component=e.component, variable=e.variable, time=e.time)
+        if isinstance(e, FMIStatusError):
+            d.update(type="FMIStatusError", function=e.function, status=e.status, fmu_log=e.fmu_log)
+    else:
+        import traceback
+        tb = traceback.extract_tb(e.__traceback__)
+        if tb:
+            d["message"] = f"{e} (at {Path(tb[-1].filename).name}:{tb[-1].lineno} in {tb[-1].name})"
+    return d
+
+
+class _Worker:
+    def __init__(self):
+        self.slave: FMUSlave | None = None
+        self.ins: list[np.ndarray] = []
+        self.outs: list[np.ndarray] = []
+        self.out_block = b""
+        self.states: dict[int, Any] = {}
+
+    def apply(self, pending: bytes) -> None:
+        off = 0
+        for buf in self.ins:
+            buf[:] = np.frombuffer(pending, dtype=buf.dtype, count=len(buf), offset=off)
+            off += buf.nbytes
+        self.slave.write_inputs()
+
+    def outputs(self) -> bytes:
+        self.slave.read_outputs()
+        outs = self.outs
+        if len(outs) == 1:
+            return outs[0].tobytes()
+        return b"".join(b.tobytes() for b in outs)
+
+    def handle(self, op: str, args):
+        s = self.slave
+        if op == "step":
+            t, h = args
+            if not s.do_step(t, h):
+                return False, None
+            return True, self.outputs()
+        if op == "sync":
+            return self.outputs()
+        if op == "load":
+            name, path, desc = args
+            self.slave = FMUSlave(name, path, desc)
+            return self.slave._unzip
+        if op == "instantiate":
+            return s.instantiate(*args)
+        if op == "setup":
+            return s.setup_experiment(*args)
+        if op == "enter":
+            return s.enter_initialization_mode()
+        if op == "exit":
+            return s.exit_initialization_mode()
+        if op == "set":
+            return s.set_values(*args)
+        if op == "get":
+            return s.get_values(*args)
+        if op == "bind":
+            spec_in, spec_out = args
+            ins, outs = {}, {}
+            self.ins, self.outs = [], []
+            for spec, table, lst in ((spec_in, ins, self.ins), (spec_out, outs, self.outs)):
+                for kind in _ORDER:
+                    if kind in spec:
+                        vrs = np.array(spec[kind], dtype=np.uint32)
+                        buf = np.zeros(len(vrs), dtype=KINDS[kind])
+                        table[kind] = (vrs, buf)
+                        lst.append(buf)
+            return s.bind(ins, outs)
+        if op == "get_state":
+            st = s.get_state()
+            key = id(st)
+            self.states[key] = st
+            return key
+        if op == "set_state":
+            return s.set_state(self.states[args[0]])
+        if op == "free_state":
+            return s.free_state(self.states.pop(args[0], None))
+        if op == "terminate":
+            return s.terminate()
+        if op == "free":
+            if s is not None:
+                s.free()
+            return None
+        if op == "log":
+            return s.recent_log() if s is not None else []
+        raise ValueError(f"unknown worker call {op!r}")
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL)          # PR_SET_PDEATHSIG
+        except Exception:
+            pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m cosim.worker FD``: serve one FMU over the socket ``FD`` until it closes."""
+    import faulthandler
+    from multiprocessing.connection import Connection
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    faulthandler.enable()
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)        # Ctrl-C is the master's to handle
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    conn = Connection(int(argv[0]))
+    w = _Worker()
+    op = None
+    while True:
+        try:
+            msg = conn.recv_bytes()
+        except (EOFError, OSError):
+            break
+        op, pending, args = pickle.loads(msg)
+        try:
+            if pending is not None:
+                w.apply(pending)
+            reply = (0, w.handle(op, args))
+        except BaseException as e:        # noqa: BLE001 - everything goes back to the master
+            reply = (1, _encode(e))
+        try:
+            conn.send_bytes(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
+        except (EOFError, OSError):
+            break
+        if op == "free":
+            break
+    if w.slave is not None and op != "free":
+        try:
+            w.slave.free()
+        except Exception:
+            pass
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
