@@ -144,19 +144,7 @@ class Driveline(_DrivelineStates):
         """(omega_t_dot, omega_o_dot, T_cl, T_br) in the modes (mc, mb)."""
         a11 = self._a11
         a12 = self._a12
-        fc = u[1]
-        fb = u[2]
-        q1 = u[0]
-        q2 = -self._T_fo
-        T_cl = T_br = 0.0
-        if mc != LOCKED:
-            T_cl = (self._gain_cl * fc if fc > 0.0 else 0.0) * mc
-            q1 -= a12 * T_cl
-            q2 += a12 * T_cl
-        if mb != LOCKED:
-            T_br = (self._gain_br * fb if fb > 0.0 else 0.0) * mb
-            q1 -= a11 * T_br
-            q2 -= a12 * T_br
+        q1, q2, T_cl, T_br = self._apply_slipping_torques(u[0], -self._T_fo, u, mc, mb)
         J11 = self._J11
         J12 = self._J12
         J22 = self._J22
@@ -350,20 +338,8 @@ class Gearset(_GearsetStates):
         """(omega_t_dot, T_out, T_cl, T_br): with the output acceleration prescribed by u[4]."""
         a11 = self._a11
         a12 = self._a12
-        fc = u[1]
-        fb = u[2]
         wdo = u[4]
-        q1 = u[0]
-        q2 = 0.0
-        T_cl = T_br = 0.0
-        if mc != LOCKED:
-            T_cl = (self._gain_cl * fc if fc > 0.0 else 0.0) * mc
-            q1 -= a12 * T_cl
-            q2 += a12 * T_cl
-        if mb != LOCKED:
-            T_br = (self._gain_br * fb if fb > 0.0 else 0.0) * mb
-            q1 -= a11 * T_br
-            q2 -= a12 * T_br
+        q1, q2, T_cl, T_br = self._apply_slipping_torques(u[0], 0.0, u, mc, mb)
         J11 = self._J11
         J12 = self._J12
         if mc != LOCKED and mb != LOCKED:

@@ -214,6 +214,24 @@ class PlanetaryFrictionBlock(Block):
         return (self._gain_cl * fc if fc > 0.0 else 0.0,
                 self._gain_br * fb if fb > 0.0 else 0.0)
 
+    def _apply_slipping_torques(self, q1, q2, u, mc, mb):
+        """Add the torques of the slipping elements to the generalized forces (M-3):
+        returns (Q1, Q2, T_cl, T_br), with T = capacity * slip direction for a slipping
+        element and 0 for a locked one (its constraint torque comes from the KKT solve)."""
+        a12 = self._a12
+        fc = u[1]
+        fb = u[2]
+        T_cl = T_br = 0.0
+        if mc != LOCKED:
+            T_cl = (self._gain_cl * fc if fc > 0.0 else 0.0) * mc
+            q1 -= a12 * T_cl
+            q2 += a12 * T_cl
+        if mb != LOCKED:
+            T_br = (self._gain_br * fb if fb > 0.0 else 0.0) * mb
+            q1 -= self._a11 * T_br
+            q2 -= a12 * T_br
+        return q1, q2, T_cl, T_br
+
     def _tie_up_error(self, t=None) -> BlockError:
         when = "" if t is None else f" at t = {t:.9g} s"
         return BlockError(f"block '{self.name}' ({type(self).__name__}): tie-up{when}: clutch C and "
