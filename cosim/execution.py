@@ -253,11 +253,10 @@ class Execution:
             sources.append((self.coupling.Y[kind], i))
             units.append(var.unit.name if var.unit is not None else "")
             types.append(kind)
-        self._finite_cols = [(self.coupling.Y[k], np.array([self.coupling.position[(c, v.name)][1]
-                                                             for c, v in self.record_vars if v.kind == k],
-                                                            dtype=np.intp), [f"{c}.{v.name}" for c, v in
-                                                                             self.record_vars if v.kind == k])
-                             for k in ("Real",)]
+        # every Real output the master reads (connected or recorded) is checked for NaN/Inf
+        reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
+        self._finite_cols = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
+                              [name for _, name in reals])]
         self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
                                            keep_in_memory=self.keep_in_memory)
         self.status = "prepared"
@@ -479,6 +478,7 @@ class Execution:
         progress = self.progress
         k = self.k
         next_check = k + 1000
+        check_between = self.check_finite and every > 1
         last_progress = _time.perf_counter()
         try:
             while k < n:
@@ -487,6 +487,9 @@ class Execution:
                     if step(k) is not None:
                         self._terminated(k)
                         return
+                    if check_between and k + 1 < kend:
+                        self.k = k + 1
+                        self._check_finite(time_of(k + 1))   # stop at the step that made it
                 k = kend
                 self.k = k
                 t = time_of(k)

@@ -172,6 +172,13 @@ def test_non_finite_output(c_fmus, tmp_path, isolate, crash_mode, fault_mode, va
     assert table.time[-1] == pytest.approx(0.021) and not np.isfinite(table["C.x"][-1])
 
 
+def test_non_finite_output_is_caught_between_recording_instants(c_fmus, tmp_path):
+    """Every output the master reads (connected or recorded) is checked at every step, also
+    between two recording instants: the run stops at the step that produced the NaN."""
+    with pytest.raises(NonFiniteError, match=r"component 'C': output 'x' is nan at t = 0.021 s"):
+        run(hostile_system(c_fmus, 0, 5), output_dir=tmp_path, record=["A.x", "C.x"], record_every=10)
+
+
 # ---- hostile archives -----------------------------------------------------------------------------------
 
 def rezip(src: Path, dst: Path, replace: dict | None = None, extra=(), drop=()) -> Path:
