@@ -97,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
+    from .sweep import add_sweep_parser
+    add_sweep_parser(sub)
     return p
 
 
@@ -115,6 +117,9 @@ def main(argv=None) -> int:
             return _info(args)
         if args.command == "validate":
             return _validate(args)
+        if args.command == "sweep":
+            from .sweep import run_sweep_command
+            return run_sweep_command(args)
         return _run(args)
     except CosimError as e:
         print(f"cosim: error: {e}", file=sys.stderr)

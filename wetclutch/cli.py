@@ -26,7 +26,7 @@ import cosim
 from blocks import BlockError, SimulationError, nominal_parameters
 from blocks.parameters import NOMINAL_FILE
 
-from . import accuracy, cosimulation, report, scenarios, systems
+from . import accuracy, cosimulation, report, robustness, scenarios, systems
 
 ENGINES = ("cosim", "monolithic")
 
@@ -99,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="results folder (default: results/accuracy-<timestamp>/)")
     acc.add_argument("--fmu-dir", type=Path, default=systems.FMU_DIR, metavar="DIR")
     acc.add_argument("--quiet", "-q", action="store_true")
+    robustness.add_robustness_parser(sub)
     sysp = sub.add_parser("systems", help="write the SSP files of systems/ anew from wetclutch/systems.py")
     sysp.add_argument("--fmu-dir", type=Path, default=systems.FMU_DIR, metavar="DIR")
     return parser
@@ -257,6 +258,8 @@ def main(argv=None) -> int:
         return list_parameters()
     if args.command == "accuracy":
         return run_accuracy(args)
+    if args.command == "robustness":
+        return robustness.run_robustness_command(args)
     if args.command == "systems":
         for path in systems.write_systems(fmu_dir=args.fmu_dir):
             print(f"wrote {path}")
