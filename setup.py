@@ -1,0 +1,20 @@
+"""Compiled helpers of the pure-Python packages (everything else is declared in pyproject.toml).
+
+Each extension is optional: it speeds up a hot loop that also exists in Python, and the
+project installs and runs without a C compiler (slower). Only extensions whose sources
+exist are declared.
+"""
+from pathlib import Path
+
+from setuptools import Extension, setup
+
+HERE = Path(__file__).resolve().parent
+
+#: module name -> C sources, relative to this file
+NATIVE = {
+    "blocks.native._hydraulic": ["blocks/native/hydraulic.c"],
+    "cosim.native._loop": ["cosim/native/loop.c"],
+}
+
+setup(ext_modules=[Extension(name, sources, optional=True, extra_compile_args=["-O2"])
+                   for name, sources in NATIVE.items() if all((HERE / s).is_file() for s in sources)])
