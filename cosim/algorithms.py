@@ -44,6 +44,11 @@ __all__ = ["Coupling", "Algorithm", "Jacobi", "GaussSeidel", "gauss_seidel_order
 
 ALGORITHMS = ("jacobi", "gauss-seidel")
 EXTRAPOLATIONS = ("hold", "linear")
+#: feedthrough refresh: relative change of the inputs below which the sweeps stop, and their bound.
+#: 1e-6 is orders of magnitude below the coupling error of a fixed-step co-simulation (the
+#: co-simulated downshift's KPIs agree to 1e-8 with 1e-12; docs/performance.md)
+DEFAULT_REFRESH_TOLERANCE = 1e-6
+DEFAULT_REFRESH_SWEEPS = 50
 
 
 @dataclass
@@ -231,13 +236,23 @@ class _FeedthroughRefresh:
     with an output that depends directly on a connected input (ModelStructure ``dependencies``)
     gets its inputs from the published values and its outputs are read again (FMI 2.0 allows
     fmi2SetReal/fmi2GetReal between steps; the outputs reflect the new inputs). Sweeps in a
-    topological order of the feedthrough graph, repeated until no input changes by more than
-    ``tol`` (relative): an algebraic loop (Gearset.output_torque -> Vehicle.driveshaft_acceleration
-    -> Gearset.output_acceleration) is solved by fixed-point iteration. A sampled component due at
+    topological order of the feedthrough graph (Gauss-Seidel: a component sees the outputs
+    refreshed before it in the same sweep), repeated until no input changes by more than ``tol``
+    relative to its size (``|u_new - u_old| <= tol (1 + |u_old|)``) or ``max_sweeps`` were made:
+    an algebraic loop (Gearset.output_torque -> Vehicle.driveshaft_acceleration ->
+    Gearset.output_acceleration) is solved by fixed-point iteration. A sampled component due at
     ``t`` then samples y(t), as in the monolithic model, instead of its inputs of the step before.
+
+    ``sweeps`` counts the sweeps made, ``calls`` the components refreshed (one fmi2Set + one
+    fmi2Get per kind each).
     """
 
-    def __init__(self, c: "Coupling", base_step: float, tol: float = 1e-12, max_sweeps: int = 50):
+    def __init__(self, c: "Coupling", base_step: float, tol: float = DEFAULT_REFRESH_TOLERANCE,
+                 max_sweeps: int = DEFAULT_REFRESH_SWEEPS, period: int = 1):
+        if not tol >= 0.0:
+            raise ValueError(f"the feedthrough tolerance must be >= 0, got {tol!r}")
+        if int(max_sweeps) < 1:
+            raise ValueError(f"the feedthrough sweeps must be at least 1, got {max_sweeps!r}")
         names = [io.name for io in c.io]
         deps: dict[str, set] = {n: set() for n in names}
         for link in c.links:
@@ -246,26 +261,37 @@ class _FeedthroughRefresh:
                 deps[link.src_component].update(d)
         edges = [(l.src_component, l.dst_component) for l in c.links if l.dst.name in deps[l.dst_component]]
         order = [n for n in gauss_seidel_order(names, edges) if deps[n]]
-        self.c, self.tol, self.max_sweeps = c, tol, max_sweeps
-        self.entries = []
+        self.c, self.tol, self.max_sweeps = c, float(tol), int(max_sweeps)
+        entries = []
         for n in order:
             io = c.io[c.index[n]]
-            self.entries.append((io.multiple, c.slaves[io.index], _Gather(c, [io], base_step, None),
-                                 io.in_slices["Real"]))
+            sl = io.in_slices["Real"]
+            entries.append((io.multiple, c.slaves[io.index], _Gather(c, [io], base_step, None),
+                            c.U["Real"][sl]))
+        # the entries due at each phase of the step-multiple period (k % multiple == 0)
+        self._due = [[e[1:] for e in entries if p % e[0] == 0] for p in range(max(1, int(period)))]
         self.sweeps = 0
+        self.calls = 0
 
     def __call__(self, k1: int, t1: float) -> None:
-        at = [e for e in self.entries if k1 % e[0] == 0]
-        U = self.c.U["Real"]
+        due = self._due[k1 % len(self._due)]
+        if not due:
+            return
+        tol = self.tol
         for sweep in range(self.max_sweeps):
             changed = False
-            for m, s, gather, sl in at:
-                old = U[sl].copy()
+            for s, gather, view in due:
+                old = view.tolist()
                 gather(t1)
-                if sweep == 0 or np.any(np.abs(U[sl] - old) > self.tol * (1.0 + np.abs(old))):
-                    changed = True
-                    s.write_inputs()
-                    s.read_outputs()
+                for a, b in zip(old, view.tolist()):
+                    if abs(b - a) > tol * (1.0 + abs(a)):
+                        break
+                else:
+                    continue    # its outputs were read with these inputs (at the end of its step)
+                changed = True
+                s.write_inputs()
+                s.read_outputs()
+                self.calls += 1
             self.sweeps += 1
             if not changed:
                 return
@@ -281,7 +307,8 @@ class Algorithm:
     name = "algorithm"
 
     def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold",
-                 refresh: bool = True):
+                 refresh: bool = True, refresh_tolerance: float = DEFAULT_REFRESH_TOLERANCE,
+                 refresh_sweeps: int = DEFAULT_REFRESH_SWEEPS):
         if extrapolation not in EXTRAPOLATIONS:
             raise ValueError(f"extrapolation must be one of {EXTRAPOLATIONS}, got {extrapolation!r}")
         self.c = coupling
@@ -304,7 +331,8 @@ class Algorithm:
         # publishing bookkeeping for linear extrapolation
         self._pub = [(io.out_slices["Real"], io.out_slices["Real"].stop > io.out_slices["Real"].start)
                      for io in coupling.io]
-        self.refresh = _FeedthroughRefresh(coupling, self.h) if refresh else None
+        self.refresh = _FeedthroughRefresh(coupling, self.h, refresh_tolerance, refresh_sweeps,
+                                           self.period) if refresh else None
 
     def time(self, k: int) -> float:
         """The time of base step ``k`` (see __init__)."""
@@ -343,8 +371,8 @@ class Jacobi(Algorithm):
     name = "jacobi"
 
     def __init__(self, coupling: Coupling, start_time: float, base_step: float, extrapolation: str = "hold",
-                 refresh: bool = True):
-        super().__init__(coupling, start_time, base_step, extrapolation, refresh)
+                 refresh: bool = True, **refresh_options):
+        super().__init__(coupling, start_time, base_step, extrapolation, refresh, **refresh_options)
         ex = set(i for i, l in enumerate(coupling.links) if l.kind == "Real") if self.linear else None
         self._phases = []
         for p in range(self.period):
@@ -385,8 +413,8 @@ class GaussSeidel(Algorithm):
     name = "gauss-seidel"
 
     def __init__(self, coupling: Coupling, start_time: float, base_step: float, order: Sequence[str],
-                 extrapolation: str = "hold", refresh: bool = True):
-        super().__init__(coupling, start_time, base_step, extrapolation, refresh)
+                 extrapolation: str = "hold", refresh: bool = True, **refresh_options):
+        super().__init__(coupling, start_time, base_step, extrapolation, refresh, **refresh_options)
         names = [io.name for io in coupling.io]
         if sorted(order) != sorted(names):
             missing = set(names) - set(order)

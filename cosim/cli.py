@@ -14,6 +14,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from .algorithms import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE
+
 __all__ = ["main", "build_parser"]
 
 
@@ -82,6 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "refresh: at each communication point re-read the outputs that depend directly "
                          "on inputs after setting those inputs, until consistent (sampled components then "
                          "see the values of their sample instant; algebraic loops are solved)")
+    pr.add_argument("--feedthrough-tolerance", type=float, default=DEFAULT_REFRESH_TOLERANCE, metavar="TOL",
+                    help="refresh: stop sweeping when no input changes by more than TOL (1 + |u|) "
+                         f"(default {DEFAULT_REFRESH_TOLERANCE:g})")
+    pr.add_argument("--feedthrough-sweeps", type=int, default=DEFAULT_REFRESH_SWEEPS, metavar="N",
+                    help=f"refresh: at most N sweeps per communication point (default {DEFAULT_REFRESH_SWEEPS})")
     pr.add_argument("--initialization", choices=("fixed-point", "libcosim"), default="fixed-point",
                     help="fixed-point: propagate outputs to inputs until nothing changes (default); "
                          "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
@@ -271,7 +278,8 @@ def _run(args) -> int:
                    algorithm=args.algorithm, order=order, extrapolation=args.extrapolation,
                    parameters=_params(args.param), output_dir=output, record=args.record,
                    record_every=args.record_every, initialization=args.initialization,
-                   feedthrough=args.feedthrough,
+                   feedthrough=args.feedthrough, feedthrough_tolerance=args.feedthrough_tolerance,
+                   feedthrough_sweeps=args.feedthrough_sweeps,
                    init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress(),
                    isolate=args.isolate, step_timeout=args.step_timeout)

@@ -34,7 +34,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .algorithms import ALGORITHMS, EXTRAPOLATIONS, Coupling, GaussSeidel, Jacobi, gauss_seidel_order
+from .algorithms import (ALGORITHMS, DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE, EXTRAPOLATIONS, Coupling,
+                         GaussSeidel, Jacobi, gauss_seidel_order)
 from .observers import TimeSeries, TimeSeriesRecorder
 from .slave import CosimError, FMIStatusError, FMUSlave, KINDS, Slave
 from .system import SystemStructure, SystemStructureError, check_system, parse_endpoint, read_ssp
@@ -109,7 +110,9 @@ class Execution:
     exchange of the outputs of the last step, as libcosim does; "refresh": at each communication
     point the outputs that depend directly on inputs are read again after their inputs were set,
     until consistent, so a sampled component samples the values of that instant and an algebraic
-    loop is solved),
+    loop is solved), ``feedthrough_tolerance`` (the refresh sweeps stop when no input changes by
+    more than this, relative: ``|du| <= tol (1 + |u|)``; default 1e-6), ``feedthrough_sweeps``
+    (their bound, default 50),
     ``check_finite`` (stop on a NaN/Inf recorded value), ``progress`` (``f(fraction, t)``, called
     about every 0.2 s of wall time).
     """
@@ -120,7 +123,8 @@ class Execution:
                  parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
                  record: Sequence[str] | None = None, record_every: int = 1,
                  slave_factory: Callable[..., Slave] | None = None, initialization: str = "fixed-point",
-                 feedthrough: str = "none",
+                 feedthrough: str = "none", feedthrough_tolerance: float = DEFAULT_REFRESH_TOLERANCE,
+                 feedthrough_sweeps: int = DEFAULT_REFRESH_SWEEPS,
                  init_max_iterations: int = 100,
                  init_tolerance: float = 1e-10, check_finite: bool = True,
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
@@ -151,6 +155,12 @@ class Execution:
         if feedthrough not in FEEDTHROUGH:
             raise ValueError(f"feedthrough must be one of {FEEDTHROUGH}, got {feedthrough!r}")
         self.feedthrough = feedthrough
+        if not float(feedthrough_tolerance) >= 0.0:
+            raise ValueError(f"feedthrough_tolerance must be >= 0, got {feedthrough_tolerance!r}")
+        if int(feedthrough_sweeps) < 1:
+            raise ValueError(f"feedthrough_sweeps must be at least 1, got {feedthrough_sweeps!r}")
+        self.refresh_options = {"refresh_tolerance": float(feedthrough_tolerance),
+                                "refresh_sweeps": int(feedthrough_sweeps)}
         if initialization not in INITIALIZATIONS:
             raise ValueError(f"initialization must be one of {INITIALIZATIONS}, got {initialization!r}")
         self.initialization = initialization
@@ -241,10 +251,10 @@ class Execution:
         self.coupling.bind()
         if self.algorithm_name == "jacobi":
             self.algorithm = Jacobi(self.coupling, self.t0, self.h, self.extrapolation,
-                                    refresh=self.feedthrough == "refresh")
+                                    refresh=self.feedthrough == "refresh", **self.refresh_options)
         else:
             self.algorithm = GaussSeidel(self.coupling, self.t0, self.h, self.order, self.extrapolation,
-                                         refresh=self.feedthrough == "refresh")
+                                         refresh=self.feedthrough == "refresh", **self.refresh_options)
         # ---- recorder
         cols, sources, units, types = [], [], [], []
         for comp, var in self.record_vars:
@@ -565,6 +575,9 @@ class Execution:
             "algorithm": self.algorithm_name,
             "order": getattr(self, "order", None) if self.algorithm_name == "gauss-seidel" else None,
             "extrapolation": self.extrapolation,
+            "feedthrough": self.feedthrough,
+            "feedthrough_tolerance": self.refresh_options["refresh_tolerance"],
+            "feedthrough_sweeps_made": getattr(getattr(self.algorithm, "refresh", None), "sweeps", None),
             "start_time": getattr(self, "t0", None),
             "stop_time": getattr(self, "stop", None),
             "end_time": end_time,

@@ -59,7 +59,7 @@ import tomllib
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -72,7 +72,7 @@ log = logging.getLogger("cosim.sweep")
 DESIGNS = ("grid", "random", "one-at-a-time")
 DISTRIBUTIONS = ("uniform", "normal")
 RUN_OPTIONS = ("step_size", "start_time", "stop_time", "algorithm", "order", "extrapolation", "feedthrough",
-               "record_every", "initialization", "init_max_iterations", "init_tolerance", "check_finite")
+               "feedthrough_tolerance", "feedthrough_sweeps", "record_every", "initialization", "init_max_iterations", "init_tolerance", "check_finite")
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
 #: the fixed columns of the results table (then the factors, then the KPIs)

@@ -39,7 +39,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time as _time
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
