@@ -400,6 +400,10 @@ class FlatSystem:
             x += x0
         return x
 
+    def constant_slots(self) -> list[int]:
+        """The signal slots that hold constants (the defaults of unconnected inputs)."""
+        return list(self._constants)
+
     def set_external_inputs(self, values: Mapping[str, float]) -> None:
         for name, v in values.items():
             try:

@@ -1,6 +1,7 @@
 """Gearset FMU: two-speed planetary with clutch C and brake B (stick-slip), without the
 vehicle inertia, which belongs to the Vehicle (ARCHITECTURE.md, the driveline split)."""
 from blocks.library.gearset import Gearset as GearsetBlock
+from blocks.kernels import leaf_kernel
 from fmu.adapter import ComponentSlave
 
 
@@ -11,3 +12,8 @@ class Gearset(ComponentSlave):
     @staticmethod
     def build(parameters):
         return GearsetBlock("Gearset", parameters)
+
+    @staticmethod
+    def kernel(flat, averaged_slots):
+        # one block with external inputs: its derivatives and indicators called directly
+        return leaf_kernel(flat, averaged_slots)

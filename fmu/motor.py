@@ -1,5 +1,6 @@
 """Motor FMU: electric motor at constant power with a torque cap (50 % throttle)."""
 from blocks.library.motor import Motor as MotorBlock
+from blocks.kernels import leaf_kernel
 from fmu.adapter import ComponentSlave
 
 
@@ -9,3 +10,8 @@ class Motor(ComponentSlave):
     @staticmethod
     def build(parameters):
         return MotorBlock("Motor", parameters)
+
+    @staticmethod
+    def kernel(flat, averaged_slots):
+        # one block with external inputs: its derivatives and indicators called directly
+        return leaf_kernel(flat, averaged_slots)
