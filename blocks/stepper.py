@@ -28,6 +28,12 @@ arithmetic.
   step just taken, integrated as quadrature states appended to the states
   (left out of the error norm), e.g. ringing pack forces that a sampled
   output would alias.
+* **Compiled sub-steps**: a kernel may bring the whole sub-step loop in
+  compiled code (``Kernel.native_integrate``, e.g. the hydraulic unit's,
+  ``blocks/native/hydraulic.c``). It runs up to the end of the step or up to
+  the sub-step that would cross an event indicator, which the Python loop
+  then takes, so events are located and handled here on both paths and the
+  results, statistics and step-size guess are those of the Python loop.
 """
 from __future__ import annotations
 
@@ -71,6 +77,18 @@ class Kernel:
     * ``solver(J, h)`` (optional, with ``jacobian``): a function r -> k solving
       (I/(h/2) - J) k = r for this J (e.g. by elimination for the Jacobian's sparsity);
     * ``event_indicators(t, y)`` (optional): the flattened system's indicators.
+    * ``native_integrate(t, y, t_end, h_guess, rtol, atol, max_substeps)`` (optional, None or
+      absent: not used): the stepper's adaptive sub-step loop (:meth:`Stepper._integrate`'s
+      Python loop: the same RODAS3, error norm, step-size control, rejection, underflow and
+      sub-step limit) in compiled code, for the kernel's ``rhs``, ``jacobian``, ``solver`` and
+      ``event_indicators`` and the block modes as they are at the call. ``y`` and ``atol`` are
+      as in the stepper (states + quadrature states; one atol per state), ``h_guess`` the
+      stepper's step-size guess (0: none). It returns ``(status, t, y, h, h_guess, n_substeps,
+      n_rejected, n_rhs, n_jacobians)``: ``h_guess`` as the Python loop would leave it, the
+      counts of this call, and status 0: reached ``t_end``; 1: the next sub-step, of size ``h``,
+      would take an indicator from > 0 to <= 0: ``t``, ``y`` are its start and the stepper takes
+      that sub-step itself (locating the event); 2: step size underflow at ``t`` (``h`` the
+      rejected size); 3: more than ``max_substeps`` sub-steps at ``t``.
     """
 
     def prepare(self) -> None: ...
@@ -84,7 +102,8 @@ class Stepper:
     ``averaged`` lists signal slots reported as step averages. ``rtol`` and the
     per-state ``atol`` (default: the states' declared ``abs_tol``) control the
     sub-step size. ``kernel`` (a :class:`Kernel`) replaces the flattened system's
-    right-hand side (and the difference-quotient Jacobian) inside the step.
+    right-hand side (and the difference-quotient Jacobian) inside the step, and with a
+    ``native_integrate`` the Python sub-step loop except at events.
     """
 
     def __init__(self, flat: FlatSystem, *, rtol: float = 1e-6, atol: Sequence[float] | None = None,
@@ -117,16 +136,20 @@ class Stepper:
         self._analytic = False
         self._kernel_events = False
         self._kernel_solver = False
+        self._native = None
         if kernel is not None:
             self.set_kernel(kernel)
 
     def set_kernel(self, kernel) -> None:
-        """Use ``kernel`` (see :class:`Kernel`) for the right-hand side, and for the Jacobian
-        and the event indicators where it provides them; None: the flattened system."""
+        """Use ``kernel`` (see :class:`Kernel`) for the right-hand side, and for the Jacobian,
+        the event indicators and the sub-step loop where it provides them; None: the flattened
+        system."""
         self._kernel = kernel
         self._analytic = kernel is not None and callable(getattr(kernel, "jacobian", None))
         self._kernel_events = kernel is not None and callable(getattr(kernel, "event_indicators", None))
         self._kernel_solver = self._analytic and callable(getattr(kernel, "solver", None))
+        native = getattr(kernel, "native_integrate", None) if kernel is not None else None
+        self._native = native if callable(native) else None
 
     # ------------------------------------------------------------ lifecycle
     def initialize(self, t0: float) -> None:
@@ -169,8 +192,8 @@ class Stepper:
     # ------------------------------------------------------------ stepping
     def advance(self, h: float) -> None:
         """Integrate from ``self.t`` to ``self.t + h`` with the inputs held."""
-        if not h > 0.0:
-            raise StepperError(f"step size {h!r} must be positive")
+        if not (h > 0.0 and math.isfinite(h)):     # an infinite step would never end
+            raise StepperError(f"step size {h!r} must be positive and finite")
         t0, t_end = self.t, self.t + h
         for leaf, period in self._periods:
             k_next = math.floor(t0 / period + 1e-9) + 1
@@ -364,10 +387,52 @@ class Stepper:
 
     def _integrate(self, t, x, t_end):
         """Adaptive sub-steps from t toward t_end; stop early at the first state event.
-        Returns (t, x, event index or None)."""
+        Returns (t, x, event index or None).
+
+        With a kernel's ``native_integrate`` the sub-steps run in compiled code up to t_end
+        or up to the sub-step that would cross an event indicator; that one sub-step is then
+        taken here in Python (:meth:`_substeps`), which locates the event, so events are
+        located and handled by the same code on both paths (:meth:`advance` calls again for
+        the rest of the step). The sub-step limit applies to one call, compiled and Python
+        sub-steps together."""
+        if self._native is None:
+            return self._substeps(t, x, t_end)
+        t, x, h, done = self._native_substeps(t, x, t_end)
+        if h is None:
+            return t_end, x, None
+        return self._substeps(t, x, t_end, h=h, done=done, only_one=True)
+
+    def _native_substeps(self, t, x, t_end):
+        """The kernel's compiled sub-steps from t toward t_end: (t, x, h, sub-steps taken) with
+        h None at t_end, else the size of the sub-step that crosses an indicator from (t, x).
+        Counts the work in :attr:`stats` and keeps the step-size guess as the Python loop would;
+        underflow and the sub-step limit raise :class:`StepperError` as there."""
+        status, t, x, h, self.h_guess, n_sub, n_rej, n_rhs, n_jac = self._native(
+            t, x, t_end, self.h_guess, self.rtol, self._atol, self.max_substeps)
+        stats = self.stats
+        stats.n_substeps += n_sub
+        stats.n_rejected += n_rej
+        stats.n_rhs += n_rhs
+        stats.n_jacobians += n_jac
+        if status == 0:
+            return t, x, None, n_sub
+        if status == 1:
+            return t, x, h, n_sub
+        if status == 2:
+            raise _underflow(t, h)
+        if status == 3:
+            raise self._too_many_substeps(t)
+        raise StepperError(f"the kernel's native_integrate returned the unknown status {status!r}")
+
+    def _substeps(self, t, x, t_end, h=None, done=0, only_one=False):
+        """The Python sub-step loop of :meth:`_integrate` from t toward t_end: the first
+        sub-step tries ``h`` (default: the step-size guess, else the whole span), ``done``
+        sub-steps of this call are already taken (for the limit), ``only_one``: return after
+        one accepted sub-step. Returns (t, x, event index or None)."""
         span = t_end - t
-        h = self.h_guess if self.h_guess > 0.0 else span
-        substeps = 0
+        if h is None:
+            h = self.h_guess if self.h_guess > 0.0 else span
+        substeps = done
         isfinite = math.isfinite
         g0 = self._indicators(t, x) if self.flat.n_events else None
         while t < t_end - 1e-15 * max(1.0, abs(t_end)):
@@ -380,15 +445,17 @@ class Stepper:
                 lu = self._factor(J, h)
                 y_new, err = self._rodas3(t, x, f0, lu, h)
                 e = self._error_norm(x, y_new, err)
-                if e <= 1.0 and all(isfinite(v) for v in y_new):
+                finite = all(isfinite(v) for v in y_new)
+                if e <= 1.0 and finite:
                     break
                 self.stats.n_rejected += 1
-                h *= 0.2 if not isfinite(e) else max(0.2, 0.9 * e ** (-1.0 / 3.0))
+                # a non-finite solution shrinks hard even where its error estimate is small
+                h *= 0.2 if not (isfinite(e) and finite) else max(0.2, 0.9 * e ** (-1.0 / 3.0))
                 if h < 1e-14 * max(1.0, abs(t)):
-                    raise StepperError(f"step size underflow at t = {t:.9g} s (sub-step {h:.3g} s)")
+                    raise _underflow(t, h)
             substeps += 1
             if substeps > self.max_substeps:
-                raise StepperError(f"more than {self.max_substeps} sub-steps in one step at t = {t:.9g} s")
+                raise self._too_many_substeps(t)
             if g0 is not None:
                 g1 = self._indicators(t + h, y_new)
                 crossed = [i for i, (a, b) in enumerate(zip(g0, g1)) if a > 0.0 >= b]
@@ -401,7 +468,13 @@ class Stepper:
             t, x = t + h, y_new
             self.h_guess = h * min(5.0, max(0.2, 0.9 * (max(e, 1e-10)) ** (-1.0 / 3.0)))
             h = self.h_guess
+            if only_one:
+                return t, x, None
         return t_end, x, None
+
+    def _too_many_substeps(self, t: float) -> StepperError:
+        """The error of a call of :meth:`_integrate` beyond ``max_substeps`` at sub-step start t [s]."""
+        return StepperError(f"more than {self.max_substeps} sub-steps in one step at t = {t:.9g} s")
 
     def _locate(self, t, x, f0, J, h, g0, crossed, lu, y_full):
         """Earliest crossing among ``crossed`` by an Illinois search on the sub-step
@@ -452,6 +525,11 @@ class Stepper:
         self._sampled_at = state["sampled_at"]
         self._pre_sample_memory = copy.deepcopy(state["pre_sample_memory"])
         self.flat.set_memory(state["memory"])
+
+
+def _underflow(t: float, h: float) -> StepperError:
+    """The error of a sub-step at t [s] rejected down to the size h [s] (below 1e-14 relative)."""
+    return StepperError(f"step size underflow at t = {t:.9g} s (sub-step {h:.3g} s)")
 
 
 def _is_multiple(t: float, period: float) -> bool:

@@ -4,11 +4,19 @@ Each FMU carries in its ``resources/`` everything of this project it needs:
 the ``blocks`` package (with the nominal parameter set) and the ``fmu``
 adapter, copied from wherever they are imported from, so a built FMU runs
 where Python 3 with numpy and scipy is installed, without this project.
+
+The copy of ``blocks`` includes its compiled extensions (``blocks/native``, built by
+``pip install .`` into site-packages or by ``python setup.py build_ext --inplace`` next to
+their sources) for the interpreter that builds the FMUs, the one that runs them in-process.
+Where an extension is missing (no compiler) or older than its source, the FMUs are built all
+the same and run its Python fallback (same results, slower); the build logs a warning.
 """
 from __future__ import annotations
 
+import logging
 import shutil
 import tempfile
+from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 
 import blocks
@@ -27,6 +35,13 @@ COMPONENTS = {
 
 PACKAGES = {"blocks": Path(blocks.__file__).parent, "fmu": Path(fmu.__file__).parent}
 
+#: compiled extensions an FMU should carry: (package, module path in it, its C source there,
+#: what runs without it)
+EXTENSIONS = [("blocks", "native/_hydraulic", "native/hydraulic.c",
+               "the HydraulicUnit integrates in Python (same results, several times slower)")]
+
+log = logging.getLogger(__name__)
+
 
 class BuildError(RuntimeError):
     """An FMU could not be built; the message names it."""
@@ -39,7 +54,30 @@ def _stage_packages(staging: Path) -> dict[str, Path]:
         dest = staging / name
         shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "shim", "shim.py"))
         out[name] = dest
+    _check_extensions(out)
     return out
+
+
+#: slack of the "older than its source" check [s]: ``build_ext --inplace`` copies the built
+#: extension with its modification time truncated to whole seconds
+_MTIME_SLACK = 2.0
+
+
+def _check_extensions(staged: dict[str, Path]) -> None:
+    """Log a warning for each compiled extension that is not among the staged files for this
+    interpreter (any of its extension suffixes), or older than its C source next to it."""
+    for package, module, source, without in EXTENSIONS:
+        root = staged[package]
+        candidates = (root / f"{module}{suffix}" for suffix in EXTENSION_SUFFIXES)
+        found = [path for path in candidates if path.is_file()]
+        c_source = PACKAGES[package] / source
+        if not found:
+            log.warning("%s.%s is not built: %s. Build it with a C compiler: pip install . "
+                        "(or python setup.py build_ext --inplace in a checkout)",
+                        package, module.replace("/", "."), without)
+        elif c_source.is_file() and found[0].stat().st_mtime + _MTIME_SLACK < c_source.stat().st_mtime:
+            log.warning("%s is older than %s: the FMUs carry a stale build (python setup.py "
+                        "build_ext --inplace)", found[0].name, c_source)
 
 
 def build(names: list[str] | None = None, out: str | Path = "build/fmus") -> list[Path]:

@@ -20,5 +20,8 @@ class HydraulicUnit(ComponentSlave):
 
     @staticmethod
     def kernel(flat, averaged_slots):
-        # fused right-hand side with an analytic Jacobian (blocks/library/hydraulic_fast.py)
+        """The fused right-hand side with an analytic Jacobian (blocks/library/hydraulic_fast.py),
+        with its sub-steps in compiled code where blocks.native._hydraulic is built (packed in
+        the FMU's resources by fmu/build.py), else in Python with the same results. To compare
+        both in one process: ``stepper.set_kernel(kernel_for(flat, averaged_slots, native=False))``."""
         return kernel_for(flat, averaged_slots)

@@ -16,25 +16,59 @@ The step-averaged outputs may be any of the piston's pack forces
 (``clutch_normal_force``, ``brake_normal_force``); :func:`kernel_for` returns None
 for a system or a choice of averaged outputs it does not know, and the stepper
 then works on the flattened system.
+
+**Compiled sub-steps.** Where the extension :mod:`blocks.native._hydraulic` is built
+(``blocks/native/hydraulic.c``), the kernel also offers ``native_integrate``: the
+stepper's whole sub-step loop (RODAS3, error control, event detection) with these
+formulas in C, bit-identical to the Python path on x86-64. ``native=False`` (or an
+extension that is not built, or built from another constants layout) leaves
+``native_integrate`` None and the stepper runs its Python loop with the methods below,
+which stay the reference. The C code gets every constant from :meth:`HydraulicKernel.prepare`
+(one tuple, :data:`CONSTANT_NAMES`) and the contact mode per call, so tuned parameters,
+events and restored states apply to both paths alike.
 """
 from __future__ import annotations
 
 import math
+import warnings
 
+from .. import native as extensions
 from .hydraulics import Chamber, OnOffValve, Piston, SupplyLine
 
-__all__ = ["HydraulicKernel", "kernel_for"]
+__all__ = ["CONSTANT_NAMES", "HydraulicKernel", "kernel_for"]
+
+#: the layout of the constants tuple that :meth:`HydraulicKernel.prepare` builds for the
+#: compiled loop (each name is the kernel attribute ``_<name>``, the lift-off hysteresis the
+#: piston's ``LIFT_OFF_HYSTERESIS``); the extension reports the layout it was compiled for
+CONSTANT_NAMES = ("gin", "gout", "r", "p0v", "A_c", "V0", "beta", "A_b", "m", "c", "k", "x0", "h",
+                  "k_non", "c_non", "delta", "lift_off_hysteresis", "Q_p", "c_s", "p_k", "w", "rs",
+                  "p0s", "gain")
 
 
-def kernel_for(flat, averaged=()) -> "HydraulicKernel | None":
-    """A :class:`HydraulicKernel` for ``flat`` if it is the hydraulic unit, else None."""
+def kernel_for(flat, averaged=(), native: bool = True) -> "HydraulicKernel | None":
+    """A :class:`HydraulicKernel` for ``flat`` if it is the hydraulic unit, else None;
+    ``native``: use the compiled sub-step loop where it is built."""
     kinds = [type(leaf.block) for leaf in flat.leaves]
     if kinds != [OnOffValve, Chamber, Piston, SupplyLine]:
         return None
     try:
-        return HydraulicKernel(flat, averaged)
+        return HydraulicKernel(flat, averaged, native=native)
     except ValueError:
         return None
+
+
+def _native_module():
+    """The compiled loop if it is built for this interpreter and for :data:`CONSTANT_NAMES`
+    (a stale build from another layout is not used: a RuntimeWarning, Python instead), else None."""
+    module = extensions.hydraulic()
+    if module is None:
+        return None
+    if tuple(getattr(module, "CONSTANT_NAMES", ())) != CONSTANT_NAMES:
+        warnings.warn(f"{module.__file__} was built for another constants layout than "
+                      "blocks/library/hydraulic_fast.py: rebuild it (python setup.py build_ext "
+                      "--inplace); integrating in Python", RuntimeWarning, stacklevel=3)
+        return None
+    return module
 
 
 def _ss(d: float, r: float) -> tuple[float, float]:
@@ -47,9 +81,12 @@ def _ss(d: float, r: float) -> tuple[float, float]:
 
 
 class HydraulicKernel:
-    """See the module docstring; the interface is :class:`blocks.stepper.Kernel`."""
+    """See the module docstring; the interface is :class:`blocks.stepper.Kernel`.
 
-    def __init__(self, flat, averaged=()):
+    ``native``: offer the compiled sub-step loop as ``native_integrate`` if the extension is
+    available (else, and with ``native=False``, ``native_integrate`` is None)."""
+
+    def __init__(self, flat, averaged=(), native: bool = True):
         self.flat = flat
         self.valve, self.chamber, self.piston, self.supply = (leaf.block for leaf in flat.leaves)
         names = flat.signal_names
@@ -65,9 +102,19 @@ class HydraulicKernel:
         self._duty_slot = flat.leaves[0].input_slots[0]
         if flat.n_states != 4 or flat.n_events != 2:
             raise ValueError("not the hydraulic unit's layout")
+        self._which = tuple(self._avg)
+        self._native = _native_module() if native else None
+        if self._native is not None and len(self._which) > self._native.MAX_AVERAGED:
+            self._native = None    # more averaged outputs than the C arrays hold (repeated slots)
+        self._modes = self._native.MODES if self._native is not None else None
+        #: the compiled sub-step loop (:meth:`_native_integrate`), or None: see the module docstring
+        self.native_integrate = self._native_integrate if self._native is not None else None
         self.prepare()
 
     def prepare(self) -> None:
+        """Read the constants from the blocks and the duty cycle (clipped to [0, 1]) from the
+        signals, held over the step: the single source of the constants of both paths (the
+        attributes for the Python methods, the tuple ``_constants`` for the compiled loop)."""
         v, c, p, s = self.valve, self.chamber, self.piston, self.supply
         tau = self.flat.signals[self._duty_slot]
         tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)
@@ -81,6 +128,12 @@ class HydraulicKernel:
         self._h, self._k_non, self._c_non, self._delta = p._h, p._k_non, p._c_non, p._delta
         self._Q_p, self._c_s, self._p_k, self._w = s._Q_p, s._c_s, s._p_k, s._w
         self._rs, self._p0s, self._gain = s._dp_reg, s._p0, s._gain
+        self._lift_off_hysteresis = p.LIFT_OFF_HYSTERESIS
+        # the same constants for the compiled loop, in the order of CONSTANT_NAMES
+        self._constants = (self._gin, self._gout, self._r, self._p0v, self._A_c, self._V0, self._beta,
+                           self._A_b, self._m, self._c, self._k, self._x0, self._h, self._k_non,
+                           self._c_non, self._delta, self._lift_off_hysteresis, self._Q_p, self._c_s,
+                           self._p_k, self._w, self._rs, self._p0s, self._gain)
 
     # ---------------------------------------------------------------- pieces
     def _forces(self, x_c: float, v: float):
@@ -203,3 +256,11 @@ class HydraulicKernel:
 
     def event_indicators(self, t: float, y) -> list:
         return list(self.piston.event_indicators(t, y[1:3], None))
+
+    # ---------------------------------------------------------------- compiled
+    def _native_integrate(self, t: float, y: list, t_end: float, h_guess: float, rtol: float,
+                          atol, max_substeps: int) -> tuple:
+        """The stepper's sub-step loop in C (:class:`blocks.stepper.Kernel`), with the constants
+        of the last :meth:`prepare` and the piston's current contact mode."""
+        return self._native.integrate(self._constants, self._modes[self.piston.memory["contact"]],
+                                      self._which, t, y, t_end, h_guess, rtol, atol, max_substeps)
