@@ -78,13 +78,17 @@ class CosimRun:
 
 # ---------------------------------------------------------------------------- the FMUs
 def sources_digest() -> str:
-    """SHA-256 over the files the FMUs are made of (blocks/ and fmu/ sources and data)."""
+    """SHA-256 over the files the FMUs are made of (blocks/ and fmu/ sources and data), and
+    the names of the compiled extensions packed with them (an FMU built before
+    ``blocks.native`` was compiled runs the pure-Python path: it is rebuilt once it is)."""
     from fmu.build import PACKAGES
     h = hashlib.sha256()
     for root in PACKAGES.values():
         for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".c") and p.is_file()):
             h.update(str(path.relative_to(root.parent)).encode())
             h.update(path.read_bytes())
+        for path in sorted(root.rglob("*.so")):
+            h.update(str(path.relative_to(root.parent)).encode())
     return h.hexdigest()
 
 
