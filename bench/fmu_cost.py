@@ -32,7 +32,9 @@ NO_KERNEL: set = set()
 def _inner(name):
     """The FMU's Python object (ours: a fmu.adapter.ComponentSlave) by its instance name; only
     the type is looked at first (attribute access on arbitrary objects, e.g. a ctypes library,
-    can crash)."""
+    can crash). A freed slave of an earlier run in the same process may not be collected yet
+    (reference cycles): collect first, so only live slaves are found."""
+    gc.collect()
     for o in gc.get_objects():
         if any(c.__name__ == "ComponentSlave" for c in type(o).__mro__) and o.instance_name == name:
             return o
