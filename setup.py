@@ -13,6 +13,7 @@ HERE = Path(__file__).resolve().parent
 #: module name -> C sources, relative to this file
 NATIVE = {
     "blocks.native._hydraulic": ["blocks/native/hydraulic.c"],
+    "blocks.native._stepper": ["blocks/native/stepper.c"],
     "cosim.native._loop": ["cosim/native/loop.c"],
 }
 
