@@ -1,12 +1,16 @@
-"""Master overhead: chains of N trivial FMUs, our Jacobi and Gauss-Seidel against libcosim on the
-same SSP and against the bare FMPy loop (set inputs, doStep, get outputs; no master logic).
+"""Master overhead: chains of N trivial FMUs, our Jacobi and Gauss-Seidel (the compiled stepping
+loop of cosim.native and the Python loop) against libcosim on the same SSP and against the bare
+FMPy loop (set inputs, doStep, get outputs; no master logic).
 
     .venv/bin/python bench/master_overhead.py [--steps 10000] [--sizes 1,10,50] [--repeat 3]
 
 Chain: G1.y -> G2.u -> ... -> GN.u (y = k u). Only the stepping loop is timed (after
 instantiation and initialization), the same number of steps for every engine; ours records
-the last output (one column), libcosim has no observer, the bare loop keeps nothing.
-Figures: microseconds per FMU step (wall / (steps * N)), minimum of --repeat runs.
+the last output (one column) at every step and runs with its defaults, so the NaN/Inf check of
+every output read at every step (on by default) is part of what is measured; libcosim has no
+observer, the bare loop keeps nothing. Figures: microseconds per FMU step (wall / (steps * N)),
+minimum of --repeat runs. Build the compiled loop first (python setup.py build_ext --inplace);
+without it the native columns are not measured.
 """
 from __future__ import annotations
 
@@ -32,10 +36,11 @@ def chain_ssp(fmu: Path, n: int, steps: int, folder: Path) -> Path:
     return folder
 
 
-def ours(ssp: Path, n: int, steps: int, algorithm: str):
+def ours(ssp: Path, n: int, steps: int, algorithm: str, native: bool):
     from cosim.execution import Execution
-    ex = Execution(ssp, step_size=H, algorithm=algorithm, record=[f"G{n}.y"], check_finite=False)
+    ex = Execution(ssp, step_size=H, algorithm=algorithm, record=[f"G{n}.y"], native=native)
     ex.prepare()
+    assert ex.engine == ("native" if native else "python")
     ex.initialize()
     t0 = now()
     ex.step(steps)
@@ -107,6 +112,11 @@ def main(argv=None) -> int:
     print(machine())
     print(f"{args.steps} steps of {H:g} s; us per FMU step = wall / (steps * N), min of {args.repeat} runs")
     fmus = {"c": ("C gain", c_gain()), "python": ("pythonfmu gain", py_gain())}
+    from cosim.native import extension
+    native = extension()[0] is not None
+    if not native:
+        print(f"no compiled loop: {extension()[1]}", file=sys.stderr)
+    nan = float("nan")
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-chain-") as tmp:
         for kind in args.kinds.split(","):
@@ -115,18 +125,24 @@ def main(argv=None) -> int:
                 ssp = chain_ssp(fmu, n, args.steps, Path(tmp) / f"{kind}{n}")
                 per = lambda dt: dt / (args.steps * n) * 1e6  # noqa: E731
                 bare = per(best_of(args.repeat, lambda: bare_fmpy(fmu, n, args.steps))[0])
-                jac = per(best_of(args.repeat, lambda: ours(ssp, n, args.steps, "jacobi"))[0])
-                gs = per(best_of(args.repeat, lambda: ours(ssp, n, args.steps, "gauss-seidel"))[0])
+                ours_us = {}
+                for alg in ("jacobi", "gauss-seidel"):
+                    for engine in ((True, False) if native else (False,)):
+                        ours_us[alg, engine] = per(best_of(args.repeat,
+                                                           lambda: ours(ssp, n, args.steps, alg, engine))[0])
+                jn, jp = ours_us.get(("jacobi", True), nan), ours_us["jacobi", False]
+                gn, gp = ours_us.get(("gauss-seidel", True), nan), ours_us["gauss-seidel", False]
                 if args.no_libcosim:
-                    lib = float("nan")
+                    lib = nan
                 else:
                     lib = per(best_of(args.repeat, lambda: libcosim(ssp, n, args.steps))[0])
-                rows.append([label, n, bare, jac, gs, lib, jac / bare, gs / bare, jac / lib, gs / lib])
-                print(f"  {label} N={n}: bare {bare:.2f}, jacobi {jac:.2f}, gauss-seidel {gs:.2f}, "
-                      f"libcosim {lib:.2f} us", file=sys.stderr)
-    print(table(["FMU", "N", "bare FMPy us", "Jacobi us", "GS us", "libcosim us",
-                 "Jacobi/bare", "GS/bare", "Jacobi/libcosim", "GS/libcosim"], rows,
-                "master cost per FMU step (target: ours/bare <= 1.5, ours/libcosim < 1 at N = 10)"))
+                rows.append([label, n, jn, jp, gn, gp, bare, lib, jn / lib, gn / lib, jp / lib, jp / jn, jn / bare])
+                print(f"  {label} N={n}: jacobi native {jn:.2f} / python {jp:.2f}, gauss-seidel native "
+                      f"{gn:.2f} / python {gp:.2f}, bare {bare:.2f}, libcosim {lib:.2f} us", file=sys.stderr)
+    print(table(["FMU", "N", "Jacobi native us", "Jacobi Python us", "GS native us", "GS Python us",
+                 "bare FMPy us", "libcosim us", "Jac native/libcosim", "GS native/libcosim",
+                 "Jac Python/libcosim", "Jac Python/native", "Jac native/bare"], rows,
+                "master cost per FMU step, NaN/Inf check on (target: ours/libcosim < 1 at N = 10)"))
     return 0
 
 

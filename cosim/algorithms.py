@@ -28,6 +28,13 @@ a whole number of nanoseconds).
 
 :func:`gauss_seidel_order` gives the default order: a topological order of the connection graph
 with the fewest feedback connections cut, ties broken by file order.
+
+The compiled stepping loop (:mod:`cosim.native`) runs these algorithms from the objects built
+here: :mod:`cosim.native.plan` translates ``Jacobi._phases``, ``GaussSeidel._entries``,
+``_FeedthroughRefresh._due`` and each :class:`_Gather`'s ``parts``/``tr`` into its program, and
+``cosim/native/loop.c`` repeats :meth:`Jacobi.step`, :meth:`GaussSeidel.step` and
+:meth:`_FeedthroughRefresh.__call__` operation by operation. A change of the schedule here needs
+the same change there (``tests/test_cosim_native.py`` compares both bit for bit).
 """
 from __future__ import annotations
 

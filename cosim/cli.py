@@ -15,6 +15,7 @@ from datetime import datetime
 from pathlib import Path
 
 from .algorithms import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE
+from .native import ENGINES
 
 __all__ = ["main", "build_parser"]
 
@@ -101,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--step-timeout", type=float, metavar="SECONDS",
                     help="time-out of each FMI call of an isolated FMU (default: the annotation's timeout, "
                          "else 60 s)")
+    pr.add_argument("--engine", choices=("auto", "native", "python"), default="auto",
+                    help="the stepping loop: native, the compiled loop of cosim.native (same results bit for "
+                         "bit, much less overhead per FMU step); python, the reference; auto (default): native "
+                         "when the extension is built and the run allows it (in-process FMUs, hold "
+                         "extrapolation), else python. run.json records the engine that ran")
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
@@ -282,11 +288,12 @@ def _run(args) -> int:
                    feedthrough_sweeps=args.feedthrough_sweeps,
                    init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress(),
-                   isolate=args.isolate, step_timeout=args.step_timeout)
+                   isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine])
     ex.prepare()
     if args.verbose:
         print(f"algorithm: {ex.algorithm.describe()}, extrapolation {args.extrapolation}, base step "
               f"{ex.h:g} s, {ex.n_steps} steps from {ex.t0:g} s to {ex.t0 + ex.n_steps * ex.h:g} s")
+        print(f"stepping loop: {ex.engine}" + (f" ({ex.engine_note})" if ex.engine_note else ""))
         if args.algorithm == "gauss-seidel":
             print(f"order: {', '.join(ex.order)}")
         multiples = {k: v for k, v in ex.multiples.items() if v != 1}

@@ -17,6 +17,8 @@
    every ``record_every`` base steps and at the end; a slave that reports it has terminated
    (fmi2Discard with fmi2Terminated) ends the run cleanly at that time; any other fmi2Discard,
    fmi2Error or fmi2Fatal stops it with an error naming component, function, variable(s) and time.
+   The loop runs compiled (:mod:`cosim.native`, option ``native``) where it can, else in Python;
+   both give the same results bit for bit.
 5. **Results**: ``timeseries.csv`` and ``timeseries.parquet`` written as the run goes, and
    ``run.json`` (status, error, run time, algorithm, order, conversions) at the end, also after a
    failure, so the results up to the failure are on disk.
@@ -40,8 +42,8 @@ from .observers import TimeSeries, TimeSeriesRecorder
 from .slave import CosimError, FMIStatusError, FMUSlave, KINDS, Slave
 from .system import SystemStructure, SystemStructureError, check_system, parse_endpoint, read_ssp
 
-__all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "count_steps",
-           "INITIALIZATIONS"]
+__all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
+           "count_steps", "INITIALIZATIONS"]
 
 INITIALIZATIONS = ("fixed-point", "libcosim")
 FEEDTHROUGH = ("refresh", "none")
@@ -55,6 +57,10 @@ class InitializationError(CosimError):
 
 class NonFiniteError(CosimError):
     """An output became NaN or infinite."""
+
+
+class NativeEngineError(CosimError):
+    """``native=True`` was asked for, and the compiled stepping loop cannot run this system."""
 
 
 def count_steps(start: float, stop: float, h: float) -> int:
@@ -114,7 +120,10 @@ class Execution:
     more than this, relative: ``|du| <= tol (1 + |u|)``; default 1e-6), ``feedthrough_sweeps``
     (their bound, default 50),
     ``check_finite`` (stop on a NaN/Inf recorded value), ``progress`` (``f(fraction, t)``, called
-    about every 0.2 s of wall time).
+    about every 0.2 s of wall time), ``native`` (the stepping loop: ``"auto"``, the default, runs the
+    compiled loop of :mod:`cosim.native` when the extension is importable and the run allows it, else
+    Python; ``True`` requires it and raises :class:`NativeEngineError` saying why it cannot run;
+    ``False`` runs Python, the reference; both give the same results bit for bit).
     """
 
     def __init__(self, system: SystemStructure | str | os.PathLike, *, step_size: float | None = None,
@@ -128,7 +137,8 @@ class Execution:
                  init_max_iterations: int = 100,
                  init_tolerance: float = 1e-10, check_finite: bool = True,
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
-                 isolate: str | Sequence[str] | None = None, step_timeout: float | None = None):
+                 isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
+                 native: bool | str = "auto"):
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
@@ -167,6 +177,12 @@ class Execution:
         self.init_max_iterations = int(init_max_iterations)
         self.init_tolerance = float(init_tolerance)
         self.check_finite = check_finite
+        if native not in (True, False, "auto"):
+            raise ValueError(f"native must be True, False or 'auto', got {native!r}")
+        self.native = native
+        self.engine: str | None = None          # "native" or "python", chosen in prepare
+        self.engine_note: str | None = None     # why the compiled loop does not run (auto, False)
+        self._native = None
         self.progress = progress
         self.keep_in_memory = keep_in_memory
         self._step_size = step_size
@@ -267,9 +283,29 @@ class Execution:
         reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
         self._finite_cols = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
                               [name for _, name in reals])]
+        self._record_sources = sources
         self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
                                            keep_in_memory=self.keep_in_memory)
+        self._choose_engine()
         self.status = "prepared"
+
+    def _choose_engine(self) -> None:
+        """``engine``: "native" when the compiled loop can run this execution (and ``native`` allows
+        it), else "python"; ``engine_note`` says why not. ``native=True``: NativeEngineError."""
+        if self.native is False:
+            self.engine, self.engine_note = "python", "native=False"
+            return
+        from .native.plan import unsupported
+        why = unsupported(self)
+        if why is None:
+            self.engine, self.engine_note = "native", None
+        elif self.native is True:
+            self._free_all()
+            raise NativeEngineError(f"the compiled stepping loop (native=True, --engine native) cannot run "
+                                    f"this system: {why}; use native='auto' or False (--engine auto|python)")
+        else:
+            self.engine, self.engine_note = "python", why
+        log.debug("stepping loop: %s%s", self.engine, f" ({why})" if why else "")
 
     def _record_list(self, rep) -> list[tuple[str, Any]]:
         descs = rep.descriptions
@@ -480,6 +516,9 @@ class Execution:
         self._loop(min(self.n_steps, self.k + n))
 
     def _loop(self, until: int | None = None) -> None:
+        if self.engine == "native":
+            self._native_loop(until)
+            return
         n = self.n_steps if until is None else until
         step = self.algorithm.step
         time_of = self.algorithm.time
@@ -522,6 +561,44 @@ class Execution:
             if progress is not None:
                 progress(1.0, time_of(self.k))
 
+    def _native_loop(self, until: int | None = None) -> None:
+        """The stepping loop of ``_loop`` in C (:mod:`cosim.native`), in calls of at most
+        ``CHUNK`` base steps: the same steps, rows, checks, errors and termination."""
+        from .native.plan import CHUNK, NativeLoop
+        if self._native is None:
+            self._native = NativeLoop(self)
+        loop = self._native
+        module = loop.module
+        n = self.n_steps if until is None else until
+        time_of = self.algorithm.time
+        progress = self.progress
+        last_progress = _time.perf_counter()
+        k = self.k
+        try:
+            while k < n:
+                code = loop.run(k, n, min(n, k + CHUNK), self.record_every, self.check_finite)
+                k = self.k = loop.k
+                if code == module.TERMINATED:
+                    self._terminated(k)
+                    return
+                if code == module.NONFINITE:
+                    self._check_finite(time_of(k))
+                if progress is not None:
+                    now = _time.perf_counter()
+                    if now - last_progress > 0.2:
+                        last_progress = now
+                        progress(k / self.n_steps, time_of(k))
+        except FMIStatusError as e:
+            self.k = k = loop.k
+            raise e.at_time(time_of(k), f"base step {k}") from None
+        except BaseException:
+            self.k = loop.k
+            raise
+        if self.k >= self.n_steps:
+            self.status = "completed"
+            if progress is not None:
+                progress(1.0, time_of(self.k))
+
     def _terminated(self, k: int) -> None:
         t = self.algorithm.time(k)
         self.k = k
@@ -553,6 +630,7 @@ class Execution:
                 self.recorder.close()
             except Exception as e:  # keep the original error
                 log.error("writing the results failed: %s", e)
+        self._native = None            # it points into the FMUs freed next
         self._terminate_all()
         self._free_all()
         info = self.info(end_time)
@@ -573,6 +651,8 @@ class Execution:
             "system": self.system.name,
             "source": str(self.system.source_file) if self.system.source_file else None,
             "algorithm": self.algorithm_name,
+            "engine": self.engine,
+            "engine_note": self.engine_note,
             "order": getattr(self, "order", None) if self.algorithm_name == "gauss-seidel" else None,
             "extrapolation": self.extrapolation,
             "feedthrough": self.feedthrough,

@@ -672,6 +672,17 @@ class FMUSlave(Slave):
             if st:
                 self._check_batch(_GET[kind], st, kind, vrs)
 
+    def _writer_status(self, j: int, st: int) -> None:
+        """The status ``st`` of the ``j``-th batch of ``write_inputs`` (for the compiled loop,
+        :mod:`cosim.native`, which calls the same fmi2Set* functions): what write_inputs does."""
+        f, vr, n, ptr, kind, vrs, buf = self._writers[j]
+        self._check_batch(_SET[kind], st, kind, vrs, buf.tolist())
+
+    def _reader_status(self, j: int, st: int) -> None:
+        """The status ``st`` of the ``j``-th batch of ``read_outputs`` (see _writer_status)."""
+        f, vr, n, ptr, kind, vrs, buf = self._readers[j]
+        self._check_batch(_GET[kind], st, kind, vrs)
+
     def do_step(self, t: float, h: float) -> bool:
         st = self._do_step_f(self._comp, t, h, 1)
         if st == 0:

@@ -1,0 +1,57 @@
+"""The compiled stepping loop of the master (optional CPython extension ``cosim.native._loop``).
+
+What is compiled, and why
+-------------------------
+For cheap FMUs the master's cost per FMU step is Python: three ctypes calls (fmi2SetReal,
+fmi2DoStep, fmi2GetReal, each ~0.7-1 us from Python), the gathers, the recorder's row and the
+NaN/Inf check. ``_loop`` (``loop.c``) runs many base steps per Python call and calls the FMUs'
+fmi2 functions through their C function pointers, so an FMU step costs what its three C calls
+cost. It is the whole stepping loop of :class:`cosim.execution.Execution` for the in-process
+FMUs: Jacobi and Gauss-Seidel (with its order), step multiples and their phases, hold
+extrapolation, the linear transformations of the connections, the feedthrough refresh
+(tolerance, bound of sweeps, skipping the components whose inputs did not change), the
+recording rows and the NaN/Inf check of every Real output at every step.
+
+It repeats the Python path operation by operation (:mod:`cosim.native.plan` writes its program
+from the Python algorithm objects themselves), so results are bit for bit those of the Python
+path, which stays the reference; the tests compare both with ``numpy.array_equal``.
+
+When it runs
+------------
+``Execution(..., native="auto")`` (the default) uses it when the extension is importable and
+the run allows it; ``native=True`` requires it (an error says why not); ``native=False`` runs
+Python. It does not run (:func:`cosim.native.plan.unsupported` gives the reason) with linear
+extrapolation, with a slave that is not an in-process :class:`cosim.slave.FMUSlave` (an
+isolated component in a worker process, a test or timing wrapper) or when the communication
+points in nanoseconds would overflow 64-bit integers. ``run.json`` records the engine that ran.
+
+Statuses other than fmi2OK are handled by :class:`cosim.slave.FMUSlave`'s own handlers, called
+back from C at the point where the Python path calls them, so errors, warnings, termination and
+partial results are those of the Python path.
+
+Building
+--------
+``setup.py`` declares the extension as optional: ``pip install .`` builds it where a C compiler
+is present, ``python setup.py build_ext --inplace`` next to its source for an editable checkout.
+Without it everything runs in Python (slower, same results).
+"""
+from __future__ import annotations
+
+from types import ModuleType
+
+__all__ = ["extension", "ENGINES"]
+
+#: values of Execution's ``native`` option and what ``cosim run --engine`` maps to them
+ENGINES = {"auto": "auto", "native": True, "python": False}
+
+_import_error: str | None = None
+
+
+def extension() -> tuple[ModuleType | None, str | None]:
+    """``(cosim.native._loop, None)``, or ``(None, why it is not available)``."""
+    try:
+        from . import _loop
+    except ImportError as e:
+        return None, (f"the extension cosim.native._loop is not built or does not load ({e}); build it with "
+                      f"'python setup.py build_ext --inplace' (or pip install with a C compiler)")
+    return _loop, None

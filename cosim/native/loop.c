@@ -1,0 +1,582 @@
+/*
+ * cosim.native._loop -- the compiled stepping loop of the co-simulation master.
+ *
+ * A Loop object is built once per run from a "program": a flat int64 array (and a few doubles)
+ * that cosim/native/plan.py writes from the Python algorithm objects (cosim/algorithms.py:
+ * Jacobi._phases, GaussSeidel._entries, _FeedthroughRefresh._due, the _Gather objects) and the
+ * FMUSlave ctypes preparations (cosim/slave.py: _writers, _readers, _do_step_f). Loop.run then
+ * advances many base steps per call, calling the FMUs' fmi2 functions through their C function
+ * pointers, with the same operations in the same order as the Python path, so the results are
+ * bit for bit the same:
+ *
+ *   gather   U[j] = Y[src[j]] per kind, then U = U * factor, then U = U + offset (two roundings,
+ *            as numpy.multiply and numpy.add make them; no fused multiply-add, see the pragma);
+ *   step     fmi2Set* per kind, fmi2DoStep(t_k, t_{k+m} - t_k, fmi2True), fmi2Get* per kind;
+ *   time     t_k = (t0_ns + k h_ns) / 1e9 from int64 nanoseconds, or (t0 + k h) / 1.0;
+ *   refresh  the sweeps of _FeedthroughRefresh.__call__, skipping a component whose Real inputs
+ *            did not change by more than tol (1 + |u_old|);
+ *   record   a row [t, values...] into the recorder's block at every record_every-th base step
+ *            and at the stop bound; then every Real output is checked for NaN/Inf.
+ *
+ * A status other than fmi2OK calls the Python handler on_status(slave, op, j, status, t, h) at
+ * the point where the Python path calls FMUSlave's own handlers (op 0: the j-th fmi2Set*, 1: the
+ * j-th fmi2Get*, 2: fmi2DoStep). It logs a warning and returns True (the loop goes on exactly as
+ * the Python path does), returns False for fmi2Discard with fmi2Terminated (the loop returns
+ * TERMINATED), or raises (the exception leaves run() with Loop.k the base step that failed).
+ * Calling back at that point, rather than returning to Python and resuming in the middle of a
+ * step, keeps one code path for the statuses and needs no resumable state machine in C.
+ *
+ * The GIL is held throughout (the FMUs may call back into Python: their logger, pythonfmu);
+ * run() returns at its bound (the caller keeps it to about a thousand base steps), when the
+ * recorder's block is full, at a termination or a non-finite value, and it checks for signals
+ * (Ctrl-C) at every base step.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <structmember.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
+#endif
+
+#define PROGRAM_VERSION 1
+
+enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2 };
+enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3 };
+enum { KIND_REAL = 0, KIND_INT32 = 1 };
+
+typedef int (*set_fn)(void *, const unsigned int *, size_t, const void *);
+typedef int (*get_fn)(void *, const unsigned int *, size_t, void *);
+typedef int (*step_fn)(void *, double, double, int);
+
+typedef struct { void *fn; const unsigned int *vr; size_t n; void *buf; } Batch;
+typedef struct { void *comp; step_fn dostep; int nw, nr; Batch w[3], r[3]; } Slave;
+typedef struct { int kind; const void *y; void *u; const int64_t *src; Py_ssize_t n; } Take;
+typedef struct { double *u; const double *f, *o; Py_ssize_t n; } Transform;
+typedef struct { int ntake, ntr; Take *take; Transform *tr; } Gather;
+typedef struct { int slave, m; } Stepping;
+typedef struct { int gather, nstep, nread; Stepping *step; int *read; } Phase;
+typedef struct { int slave, m, gather; } Entry;
+typedef struct { int slave, gather; double *u; Py_ssize_t n; } Due;
+typedef struct { int ndue; Due *due; } Due_phase;
+typedef struct { int kind; const void *p; } Cell;
+
+typedef struct {
+    PyObject_HEAD
+    /* time */
+    int ns;
+    int64_t tn, hn;
+    double t0, h, div;
+    /* the system */
+    int nslaves, ngathers;
+    Slave *slaves;
+    Gather *gathers;
+    int gauss_seidel;
+    int nphases;             /* Jacobi: period of the phase table; Gauss-Seidel: entries */
+    Phase *phases;
+    Entry *entries;
+    int nrefresh;            /* phases of the refresh table (0: no refresh) */
+    Due_phase *refresh;
+    int max_sweeps;
+    double tol;
+    double *scratch;         /* old inputs of one refreshed component */
+    int nfinite;
+    const double **finite;
+    int ncols;               /* recorded values after the time column */
+    Cell *cols;
+    PyObject *on_status;
+    /* allocations */
+    void **blocks;
+    Py_ssize_t nblocks;
+    /* results of the last run(), read by Python */
+    long long k, rows, slave, sweeps, calls;
+} Loop;
+
+/* ---- program reading ------------------------------------------------------------------------- */
+
+typedef struct { const int64_t *p; Py_ssize_t n, i; } Reader;
+
+static int next(Reader *r, int64_t *out) {
+    if (r->i >= r->n) {
+        PyErr_SetString(PyExc_ValueError, "cosim.native._loop: the program ends early");
+        return -1;
+    }
+    *out = r->p[r->i++];
+    return 0;
+}
+
+static int next_int(Reader *r, int *out, int64_t lo, int64_t hi, const char *what) {
+    int64_t v;
+    if (next(r, &v) < 0) return -1;
+    if (v < lo || v > hi) {
+        PyErr_Format(PyExc_ValueError, "cosim.native._loop: %s out of range: %lld", what, (long long)v);
+        return -1;
+    }
+    *out = (int)v;
+    return 0;
+}
+
+static int next_ptr(Reader *r, void **out) {
+    int64_t v;
+    if (next(r, &v) < 0) return -1;
+    *out = (void *)(intptr_t)v;
+    return 0;
+}
+
+static void *alloc(Loop *L, Py_ssize_t count, size_t size) {
+    void *p, **grown;
+    if (count <= 0) count = 1;
+    p = PyMem_Calloc((size_t)count, size);
+    grown = p ? PyMem_Realloc(L->blocks, (size_t)(L->nblocks + 1) * sizeof(void *)) : NULL;
+    if (!grown) {
+        PyMem_Free(p);
+        PyErr_NoMemory();
+        return NULL;
+    }
+    L->blocks = grown;
+    L->blocks[L->nblocks++] = p;
+    return p;
+}
+
+static int read_batches(Reader *r, Batch *b, int *count) {
+    if (next_int(r, count, 0, 3, "batches") < 0) return -1;
+    for (int j = 0; j < *count; j++) {
+        int64_t n;
+        if (next_ptr(r, &b[j].fn) < 0 || next_ptr(r, (void **)&b[j].vr) < 0 || next(r, &n) < 0
+            || next_ptr(r, &b[j].buf) < 0)
+            return -1;
+        b[j].n = (size_t)n;
+    }
+    return 0;
+}
+
+static int read_slaves(Loop *L, Reader *r) {
+    if (!(L->slaves = alloc(L, L->nslaves, sizeof(Slave)))) return -1;
+    for (int i = 0; i < L->nslaves; i++) {
+        Slave *s = &L->slaves[i];
+        if (next_ptr(r, &s->comp) < 0 || next_ptr(r, (void **)&s->dostep) < 0
+            || read_batches(r, s->w, &s->nw) < 0 || read_batches(r, s->r, &s->nr) < 0)
+            return -1;
+    }
+    return 0;
+}
+
+static int read_gathers(Loop *L, Reader *r) {
+    if (!(L->gathers = alloc(L, L->ngathers, sizeof(Gather)))) return -1;
+    for (int g = 0; g < L->ngathers; g++) {
+        Gather *G = &L->gathers[g];
+        int64_t n;
+        if (next_int(r, &G->ntake, 0, 1 << 20, "takes") < 0 || !(G->take = alloc(L, G->ntake, sizeof(Take))))
+            return -1;
+        for (int j = 0; j < G->ntake; j++) {
+            Take *t = &G->take[j];
+            if (next_int(r, &t->kind, 0, 1, "kind") < 0 || next_ptr(r, (void **)&t->y) < 0
+                || next_ptr(r, &t->u) < 0 || next_ptr(r, (void **)&t->src) < 0 || next(r, &n) < 0)
+                return -1;
+            t->n = (Py_ssize_t)n;
+        }
+        if (next_int(r, &G->ntr, 0, 1 << 20, "transformations") < 0
+            || !(G->tr = alloc(L, G->ntr, sizeof(Transform))))
+            return -1;
+        for (int j = 0; j < G->ntr; j++) {
+            Transform *t = &G->tr[j];
+            if (next_ptr(r, (void **)&t->u) < 0 || next_ptr(r, (void **)&t->f) < 0
+                || next_ptr(r, (void **)&t->o) < 0 || next(r, &n) < 0)
+                return -1;
+            t->n = (Py_ssize_t)n;
+        }
+    }
+    return 0;
+}
+
+static int read_gather_id(Loop *L, Reader *r, int *g, int none_ok) {
+    return next_int(r, g, none_ok ? -1 : 0, L->ngathers - 1, "gather");
+}
+
+static int read_jacobi(Loop *L, Reader *r) {
+    if (!(L->phases = alloc(L, L->nphases, sizeof(Phase)))) return -1;
+    for (int p = 0; p < L->nphases; p++) {
+        Phase *P = &L->phases[p];
+        if (read_gather_id(L, r, &P->gather, 1) < 0 || next_int(r, &P->nstep, 0, L->nslaves, "steps") < 0
+            || !(P->step = alloc(L, P->nstep, sizeof(Stepping))))
+            return -1;
+        for (int j = 0; j < P->nstep; j++)
+            if (next_int(r, &P->step[j].slave, 0, L->nslaves - 1, "slave") < 0
+                || next_int(r, &P->step[j].m, 1, INT32_MAX, "multiple") < 0)
+                return -1;
+        if (next_int(r, &P->nread, 0, L->nslaves, "reads") < 0 || !(P->read = alloc(L, P->nread, sizeof(int))))
+            return -1;
+        for (int j = 0; j < P->nread; j++)
+            if (next_int(r, &P->read[j], 0, L->nslaves - 1, "slave") < 0) return -1;
+    }
+    return 0;
+}
+
+static int read_gauss_seidel(Loop *L, Reader *r) {
+    if (!(L->entries = alloc(L, L->nphases, sizeof(Entry)))) return -1;
+    for (int j = 0; j < L->nphases; j++) {
+        Entry *e = &L->entries[j];
+        if (next_int(r, &e->slave, 0, L->nslaves - 1, "slave") < 0 || next_int(r, &e->m, 1, INT32_MAX, "multiple") < 0
+            || read_gather_id(L, r, &e->gather, 0) < 0)
+            return -1;
+    }
+    return 0;
+}
+
+static int read_refresh(Loop *L, Reader *r) {
+    Py_ssize_t widest = 1;
+    if (!(L->refresh = alloc(L, L->nrefresh, sizeof(Due_phase)))) return -1;
+    for (int p = 0; p < L->nrefresh; p++) {
+        Due_phase *R = &L->refresh[p];
+        if (next_int(r, &R->ndue, 0, L->nslaves, "refreshed components") < 0
+            || !(R->due = alloc(L, R->ndue, sizeof(Due))))
+            return -1;
+        for (int j = 0; j < R->ndue; j++) {
+            Due *d = &R->due[j];
+            int64_t n;
+            if (next_int(r, &d->slave, 0, L->nslaves - 1, "slave") < 0 || read_gather_id(L, r, &d->gather, 0) < 0
+                || next_ptr(r, (void **)&d->u) < 0 || next(r, &n) < 0)
+                return -1;
+            d->n = (Py_ssize_t)n;
+            if (d->n > widest) widest = d->n;
+        }
+    }
+    return (L->scratch = alloc(L, widest, sizeof(double))) ? 0 : -1;
+}
+
+static int read_cells(Loop *L, Reader *r) {
+    if (next_int(r, &L->nfinite, 0, INT32_MAX, "checked outputs") < 0
+        || !(L->finite = alloc(L, L->nfinite, sizeof(double *))))
+        return -1;
+    for (int j = 0; j < L->nfinite; j++)
+        if (next_ptr(r, (void **)&L->finite[j]) < 0) return -1;
+    if (next_int(r, &L->ncols, 0, INT32_MAX, "recorded columns") < 0 || !(L->cols = alloc(L, L->ncols, sizeof(Cell))))
+        return -1;
+    for (int j = 0; j < L->ncols; j++)
+        if (next_int(r, &L->cols[j].kind, 0, 1, "kind") < 0 || next_ptr(r, (void **)&L->cols[j].p) < 0) return -1;
+    return 0;
+}
+
+/* header: version, ns, tn, hn, nslaves, ngathers, gauss_seidel, nphases, nrefresh, max_sweeps;
+ * doubles: t0, h, div, tol */
+static int read_program(Loop *L, Reader *r, const double *d) {
+    int version;
+    if (next_int(r, &version, PROGRAM_VERSION, PROGRAM_VERSION, "program version") < 0
+        || next_int(r, &L->ns, 0, 1, "time mode") < 0 || next(r, &L->tn) < 0 || next(r, &L->hn) < 0
+        || next_int(r, &L->nslaves, 0, INT32_MAX, "slaves") < 0
+        || next_int(r, &L->ngathers, 0, INT32_MAX, "gathers") < 0
+        || next_int(r, &L->gauss_seidel, 0, 1, "algorithm") < 0
+        || next_int(r, &L->nphases, 1, INT32_MAX, "phases") < 0
+        || next_int(r, &L->nrefresh, 0, INT32_MAX, "refresh phases") < 0
+        || next_int(r, &L->max_sweeps, 1, INT32_MAX, "sweeps") < 0)
+        return -1;
+    L->t0 = d[0];
+    L->h = d[1];
+    L->div = d[2];
+    L->tol = d[3];
+    if (read_slaves(L, r) < 0 || read_gathers(L, r) < 0) return -1;
+    if ((L->gauss_seidel ? read_gauss_seidel(L, r) : read_jacobi(L, r)) < 0) return -1;
+    if (read_refresh(L, r) < 0 || read_cells(L, r) < 0) return -1;
+    if (r->i != r->n) {
+        PyErr_SetString(PyExc_ValueError, "cosim.native._loop: the program has trailing data");
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- the step --------------------------------------------------------------------------------- */
+
+static inline double time_of(const Loop *L, int64_t k) {
+    if (L->ns) return (double)(L->tn + k * L->hn) / L->div;
+    return (L->t0 + (double)k * L->h) / L->div;
+}
+
+/* 1 go on, 0 terminated (fmi2DoStep only), -1 the handler raised */
+static int on_status(Loop *L, int slave, int op, int j, int status, double t, double h) {
+    PyObject *r = PyObject_CallFunction(L->on_status, "iiiidd", slave, op, j, status, t, h);
+    int go;
+    if (!r) return -1;
+    go = PyObject_IsTrue(r);
+    Py_DECREF(r);
+    return go;
+}
+
+static int write_inputs(Loop *L, int i) {
+    const Slave *s = &L->slaves[i];
+    for (int j = 0; j < s->nw; j++) {
+        const Batch *b = &s->w[j];
+        int st = ((set_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        if (st && on_status(L, i, OP_SET, j, st, 0.0, 0.0) < 0) return -1;
+    }
+    return 0;
+}
+
+static int read_outputs(Loop *L, int i) {
+    const Slave *s = &L->slaves[i];
+    for (int j = 0; j < s->nr; j++) {
+        const Batch *b = &s->r[j];
+        int st = ((get_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        if (st && on_status(L, i, OP_GET, j, st, 0.0, 0.0) < 0) return -1;
+    }
+    return 0;
+}
+
+/* 1 done, 0 terminated, -1 error */
+static int do_step(Loop *L, int i, double t, double h) {
+    const Slave *s = &L->slaves[i];
+    int st = s->dostep(s->comp, t, h, 1);
+    if (st == 0) return 1;
+    return on_status(L, i, OP_STEP, 0, st, t, h);
+}
+
+static void gather(const Loop *L, int g) {
+    const Gather *G = &L->gathers[g];
+    for (int j = 0; j < G->ntake; j++) {
+        const Take *t = &G->take[j];
+        if (t->kind == KIND_REAL) {
+            const double *y = t->y;
+            double *u = t->u;
+            for (Py_ssize_t a = 0; a < t->n; a++) u[a] = y[t->src[a]];
+        } else {
+            const int32_t *y = t->y;
+            int32_t *u = t->u;
+            for (Py_ssize_t a = 0; a < t->n; a++) u[a] = y[t->src[a]];
+        }
+    }
+    for (int j = 0; j < G->ntr; j++) {
+        const Transform *t = &G->tr[j];
+        for (Py_ssize_t a = 0; a < t->n; a++) t->u[a] = t->u[a] * t->f[a];
+        for (Py_ssize_t a = 0; a < t->n; a++) t->u[a] = t->u[a] + t->o[a];
+    }
+}
+
+/* _FeedthroughRefresh.__call__ at base step k1 */
+static int refresh(Loop *L, int64_t k1) {
+    const Due_phase *R = &L->refresh[k1 % L->nrefresh];
+    if (!R->ndue) return 0;
+    for (int sweep = 0; sweep < L->max_sweeps; sweep++) {
+        int changed = 0;
+        for (int j = 0; j < R->ndue; j++) {
+            const Due *d = &R->due[j];
+            int differs = 0;
+            memcpy(L->scratch, d->u, (size_t)d->n * sizeof(double));
+            gather(L, d->gather);
+            for (Py_ssize_t a = 0; a < d->n; a++) {
+                double old = L->scratch[a], now = d->u[a];
+                if (fabs(now - old) > L->tol * (1.0 + fabs(old))) {
+                    differs = 1;
+                    break;
+                }
+            }
+            if (!differs) continue;      /* its outputs were read with these inputs */
+            changed = 1;
+            if (write_inputs(L, d->slave) < 0 || read_outputs(L, d->slave) < 0) return -1;
+            L->calls++;
+        }
+        L->sweeps++;
+        if (!changed) return 0;
+    }
+    return 0;
+}
+
+/* Jacobi.step: 1 done, 0 terminated (L->slave), -1 error */
+static int step_jacobi(Loop *L, int64_t k) {
+    const Phase *P = &L->phases[k % L->nphases];
+    double t = time_of(L, k);
+    if (P->gather >= 0) gather(L, P->gather);
+    for (int j = 0; j < P->nstep; j++) {
+        int i = P->step[j].slave, r;
+        if (write_inputs(L, i) < 0) return -1;
+        r = do_step(L, i, t, time_of(L, k + P->step[j].m) - t);
+        if (r <= 0) {
+            L->slave = i;
+            return r;
+        }
+    }
+    for (int j = 0; j < P->nread; j++)
+        if (read_outputs(L, P->read[j]) < 0) return -1;
+    if (L->nrefresh && refresh(L, k + 1) < 0) return -1;
+    return 1;
+}
+
+/* GaussSeidel.step: 1 done, 0 terminated (L->slave), -1 error */
+static int step_gauss_seidel(Loop *L, int64_t k) {
+    double t = time_of(L, k);
+    for (int j = 0; j < L->nphases; j++) {
+        const Entry *e = &L->entries[j];
+        int r;
+        if (k % e->m) continue;
+        gather(L, e->gather);
+        if (write_inputs(L, e->slave) < 0) return -1;
+        r = do_step(L, e->slave, t, time_of(L, k + e->m) - t);
+        if (r <= 0) {
+            L->slave = e->slave;
+            return r;
+        }
+        if ((e->m == 1 || !L->nrefresh) && read_outputs(L, e->slave) < 0) return -1;
+    }
+    if (L->nrefresh) {
+        for (int j = 0; j < L->nphases; j++) {
+            const Entry *e = &L->entries[j];
+            if (e->m > 1 && (k + 1) % e->m == 0 && read_outputs(L, e->slave) < 0) return -1;
+        }
+        if (refresh(L, k + 1) < 0) return -1;
+    }
+    return 1;
+}
+
+static void record_row(const Loop *L, double *row, int64_t k) {
+    row[0] = time_of(L, k);
+    for (int j = 0; j < L->ncols; j++) {
+        const Cell *c = &L->cols[j];
+        row[j + 1] = c->kind == KIND_REAL ? *(const double *)c->p : (double)*(const int32_t *)c->p;
+    }
+}
+
+static int all_finite(const Loop *L) {
+    for (int j = 0; j < L->nfinite; j++)
+        if (!isfinite(*L->finite[j])) return 0;
+    return 1;
+}
+
+/* ---- the Python type -------------------------------------------------------------------------- */
+
+static PyObject *Loop_run(Loop *L, PyObject *args) {
+    long long k, stop, end, every;
+    int check;
+    unsigned long long row_addr;
+    Py_ssize_t free_rows;
+    double *rows;
+    if (!PyArg_ParseTuple(args, "LLLLpKn:run", &k, &stop, &end, &every, &check, &row_addr, &free_rows))
+        return NULL;
+    if (every < 1 || free_rows < 1 || !row_addr || end > stop) {
+        PyErr_SetString(PyExc_ValueError, "run(k, stop, end, every, check, row address, free rows): bad bounds");
+        return NULL;
+    }
+    rows = (double *)(uintptr_t)row_addr;
+    L->rows = 0;
+    L->slave = -1;
+    while (k < end) {
+        int r;
+        L->k = k;
+        if (PyErr_CheckSignals() < 0) return NULL;
+        r = L->gauss_seidel ? step_gauss_seidel(L, k) : step_jacobi(L, k);
+        if (r < 0) return NULL;
+        if (r == 0) return PyLong_FromLong(TERMINATED);
+        k++;
+        L->k = k;
+        if (k % every == 0 || k == stop) {
+            record_row(L, rows + L->rows * (L->ncols + 1), k);
+            L->rows++;
+        }
+        if (check && !all_finite(L)) return PyLong_FromLong(NONFINITE);
+        if (L->rows == free_rows && k < end) return PyLong_FromLong(BLOCK_FULL);
+    }
+    return PyLong_FromLong(DONE);
+}
+
+static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
+    static char *names[] = {"program", "doubles", "on_status", NULL};
+    PyObject *program, *doubles, *handler;
+    Py_buffer pb, db;
+    Reader r;
+    int rc;
+    if (L->nblocks) {
+        PyErr_SetString(PyExc_TypeError, "a Loop is initialized once");
+        return -1;
+    }
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO:Loop", names, &program, &doubles, &handler)) return -1;
+    if (!PyCallable_Check(handler)) {
+        PyErr_SetString(PyExc_TypeError, "on_status must be callable");
+        return -1;
+    }
+    if (PyObject_GetBuffer(program, &pb, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return -1;
+    if (PyObject_GetBuffer(doubles, &db, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        PyBuffer_Release(&pb);
+        return -1;
+    }
+    if (pb.itemsize != 8 || !pb.format || (strcmp(pb.format, "q") && strcmp(pb.format, "l"))
+        || db.itemsize != 8 || !db.format || strcmp(db.format, "d") || db.len < 4 * 8) {
+        PyErr_SetString(PyExc_TypeError, "Loop(program, doubles, on_status): an int64 and a float64 array");
+        rc = -1;
+    } else {
+        r.p = pb.buf;
+        r.n = pb.len / 8;
+        r.i = 0;
+        rc = read_program(L, &r, db.buf);
+    }
+    PyBuffer_Release(&pb);
+    PyBuffer_Release(&db);
+    if (rc == 0) {
+        Py_INCREF(handler);
+        L->on_status = handler;
+    }
+    return rc;
+}
+
+static void Loop_dealloc(Loop *L) {
+    for (Py_ssize_t j = 0; j < L->nblocks; j++) PyMem_Free(L->blocks[j]);
+    PyMem_Free(L->blocks);
+    Py_XDECREF(L->on_status);
+    Py_TYPE(L)->tp_free((PyObject *)L);
+}
+
+static PyMethodDef Loop_methods[] = {
+    {"run", (PyCFunction)Loop_run, METH_VARARGS,
+     "run(k, stop, end, every, check, row_address, free_rows) -> code\n\n"
+     "Advance from base step k toward end (<= stop). A row is written at every base step that is a\n"
+     "multiple of every, and at stop, to row_address (free_rows rows of 1 + columns doubles); every\n"
+     "Real output is checked for NaN/Inf after each step if check. Returns DONE (k reached end),\n"
+     "BLOCK_FULL, TERMINATED (Loop.slave terminated in step Loop.k) or NONFINITE (after step\n"
+     "Loop.k - 1). Loop.k is the next base step (on an exception: the step that failed),\n"
+     "Loop.rows the rows written."},
+    {NULL, NULL, 0, NULL}};
+
+static PyMemberDef Loop_members[] = {
+    {"k", T_LONGLONG, offsetof(Loop, k), READONLY, "the base step reached (or the one that failed)"},
+    {"rows", T_LONGLONG, offsetof(Loop, rows), READONLY, "rows written by the last run()"},
+    {"slave", T_LONGLONG, offsetof(Loop, slave), READONLY, "the slave that terminated (-1: none)"},
+    {"sweeps", T_LONGLONG, offsetof(Loop, sweeps), READONLY, "feedthrough refresh sweeps made"},
+    {"calls", T_LONGLONG, offsetof(Loop, calls), READONLY, "components refreshed"},
+    {NULL, 0, 0, 0, NULL}};
+
+static PyTypeObject LoopType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "cosim.native._loop.Loop",
+    .tp_basicsize = sizeof(Loop),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Loop(program, doubles, on_status): the compiled stepping loop of one run "
+              "(see cosim/native/plan.py).",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Loop_init,
+    .tp_dealloc = (destructor)Loop_dealloc,
+    .tp_methods = Loop_methods,
+    .tp_members = Loop_members,
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT,
+    .m_name = "_loop",
+    .m_doc = "The compiled stepping loop of the co-simulation master (see cosim.native).",
+    .m_size = -1,
+};
+
+PyMODINIT_FUNC PyInit__loop(void) {
+    PyObject *m;
+    if (PyType_Ready(&LoopType) < 0 || !(m = PyModule_Create(&module))) return NULL;
+    Py_INCREF(&LoopType);
+    if (PyModule_AddObject(m, "Loop", (PyObject *)&LoopType) < 0
+        || PyModule_AddIntConstant(m, "PROGRAM_VERSION", PROGRAM_VERSION) < 0
+        || PyModule_AddIntConstant(m, "DONE", DONE) < 0 || PyModule_AddIntConstant(m, "BLOCK_FULL", BLOCK_FULL) < 0
+        || PyModule_AddIntConstant(m, "TERMINATED", TERMINATED) < 0
+        || PyModule_AddIntConstant(m, "NONFINITE", NONFINITE) < 0
+        || PyModule_AddIntConstant(m, "OP_SET", OP_SET) < 0 || PyModule_AddIntConstant(m, "OP_GET", OP_GET) < 0
+        || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
