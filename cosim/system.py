@@ -767,11 +767,19 @@ def parse_value(text: Any, var) -> Any:
     return text
 
 
+#: the largest step multiple (base steps per step of a component)
+MAX_STEP_MULTIPLE = 2 ** 31 - 1
+
+
 def step_multiple(hint: float | None, base_step: float) -> int:
     """The step multiple of a component: its ``osp:StepSizeHint`` in base steps (at least 1)."""
     if hint is None or hint <= 0:
         return 1
-    return max(1, int(math.floor(hint / base_step + 1e-6)))
+    ratio = hint / base_step
+    if not ratio <= MAX_STEP_MULTIPLE:
+        raise ValueError(f"the step size hint {hint!r} s is more than {MAX_STEP_MULTIPLE} base steps of "
+                         f"{base_step!r} s")
+    return max(1, int(math.floor(ratio + 1e-6)))
 
 
 def check_system(system: SystemStructure, overrides: dict[str, Any] | None = None,
@@ -976,7 +984,11 @@ def check_system(system: SystemStructure, overrides: dict[str, Any] | None = Non
             rep.errors.append(Problem(f"the base step must be positive, got {rep.base_step!r}"))
         else:
             for comp in system.components:
-                m = step_multiple(comp.step_size_hint, rep.base_step)
+                try:
+                    m = step_multiple(comp.step_size_hint, rep.base_step)
+                except ValueError as e:
+                    rep.errors.append(Problem(f"component '{comp.name}': {e}", comp.name))
+                    continue
                 rep.step_multiples[comp.name] = m
                 if comp.step_size_hint is not None and not math.isclose(m * rep.base_step, comp.step_size_hint,
                                                                         rel_tol=1e-6):

@@ -294,3 +294,14 @@ def test_python_assembly_errors(c_fmus):
     with pytest.raises(SystemStructureError, match="COMPONENT.VARIABLE"):
         s.connect("A", "B.u")
     assert set(NS) >= {"ssd", "ssc", "ssv", "osp"}
+
+
+def test_a_step_multiple_beyond_the_integer_range_is_an_error_naming_the_component(c_fmus):
+    from cosim.system import step_multiple
+    assert step_multiple(1e-3, 1e-4) == 10
+    with pytest.raises(ValueError, match="more than"):
+        step_multiple(1.0, 5e-324)
+    s = SystemStructure(name="tiny", start_time=0.0, stop_time=1.0, base_step=5e-324)
+    s.add_component("Slow", c_fmus["gain"], step_size_hint=1e-3)
+    rep = check_system(s)
+    assert any("component 'Slow'" in str(e) and "base steps" in str(e) for e in rep.errors)
