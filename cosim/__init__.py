@@ -9,17 +9,19 @@ It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wet
 
 See docs/cosim.md and the modules: ``system`` (SSP read/write, checks), ``slave`` (FMU instances),
 ``algorithms`` (Jacobi, Gauss-Seidel, ordering), ``execution`` (initialization, stepping),
-``observers`` (CSV/Parquet recording), ``units``, ``cli`` (the ``cosim`` command).
+``observers`` (CSV/Parquet recording), ``units``, ``native`` (the compiled stepping loop),
+``cli`` (the ``cosim`` command).
 """
 from .slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
 from .system import (Component, Connection, Connector, ParameterValue, SystemCheck, SystemStructure,
                      SystemStructureError, check_system, read_ssp)
 from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
-from .execution import Execution, InitializationError, NonFiniteError, RunResult, run
+from .execution import Execution, InitializationError, NativeEngineError, NonFiniteError, RunResult, run
 from .observers import TimeSeries, TimeSeriesRecorder, read_timeseries
 
 __all__ = [
     "CosimError", "SlaveError", "FMIStatusError", "SystemStructureError", "InitializationError", "NonFiniteError",
+    "NativeEngineError",
     "FMUDescription", "Variable", "describe_fmu", "Slave", "FMUSlave",
     "SystemStructure", "Component", "Connection", "Connector", "ParameterValue", "SystemCheck", "check_system",
     "read_ssp", "Coupling", "Jacobi", "GaussSeidel", "gauss_seidel_order",

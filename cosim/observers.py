@@ -137,6 +137,22 @@ class TimeSeriesRecorder:
         if self._n == self.block_rows or (_time.perf_counter() - self._last_flush) > self.flush_seconds:
             self.flush()
 
+    def free_rows(self) -> np.ndarray:
+        """The free rows of the current block (a C-contiguous float64 view, at least one row):
+        a writer that fills rows itself (``time`` then the columns) calls :meth:`commit` after."""
+        return self._block[self._n:]
+
+    def commit(self, rows: int) -> None:
+        """``rows`` rows written into :meth:`free_rows` are part of the results (flushed as
+        :meth:`record` flushes)."""
+        if rows <= 0:
+            return
+        if self._n + rows > self.block_rows:
+            raise ValueError(f"commit of {rows} rows: only {self.block_rows - self._n} were free")
+        self._n += rows
+        if self._n == self.block_rows or (_time.perf_counter() - self._last_flush) > self.flush_seconds:
+            self.flush()
+
     def flush(self) -> None:
         """Write the buffered rows to disk (CSV append, one Parquet row group)."""
         n = self._n

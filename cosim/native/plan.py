@@ -32,7 +32,6 @@ address * nfinite, ncols, (kind, address) * ncols``. kind 0 is float64, 1 int32.
 from __future__ import annotations
 
 import ctypes
-import time as _time
 
 import numpy as np
 
@@ -148,34 +147,22 @@ def _status_handler(slaves):
 
 
 class _RowSink:
-    """Rows written by the compiled loop straight into the current block of a
-    :class:`cosim.observers.TimeSeriesRecorder`.
-
-    Uses the recorder's block (``_block``, ``_n``, ``block_rows``: rows of ``time`` and the
-    columns, float64) and repeats what ``TimeSeriesRecorder.record`` does after appending a row:
-    flush when the block is full or older than ``flush_seconds`` (here after each call into C).
-    A public reserve/commit method of the recorder would make this independent of its internals.
-    """
+    """Rows written by the compiled loop straight into the free rows of a
+    :class:`cosim.observers.TimeSeriesRecorder` (``free_rows`` / ``commit``)."""
 
     def __init__(self, recorder):
-        block = recorder._block
-        if block.dtype != np.float64 or not block.flags["C_CONTIGUOUS"]:
-            raise RuntimeError("the recorder's block must be a C-contiguous float64 array")
+        rows = recorder.free_rows()
+        if rows.dtype != np.float64 or not rows.flags["C_CONTIGUOUS"]:
+            raise RuntimeError("the recorder's rows must be a C-contiguous float64 array")
         self.recorder = recorder
-        self.width = block.shape[1]
 
     def free(self) -> tuple[int, int]:
         """Address of the first free row of the block, and the free rows (at least one)."""
-        r = self.recorder
-        return r._block.ctypes.data + r._n * self.width * 8, r.block_rows - r._n
+        rows = self.recorder.free_rows()
+        return rows.ctypes.data, rows.shape[0]
 
     def commit(self, rows: int) -> None:
-        if not rows:
-            return
-        r = self.recorder
-        r._n += rows
-        if r._n == r.block_rows or (_time.perf_counter() - r._last_flush) > r.flush_seconds:
-            r.flush()
+        self.recorder.commit(rows)
 
 
 class _Program:
