@@ -32,6 +32,10 @@ What the adapter adds to pythonfmu (all in this one module):
   ``ModelStructure`` outputs with their exact ``dependencies`` from the declared
   direct feedthrough, ``InitialUnknowns``, ``DefaultExperiment``,
   ``canGetAndSetFMUstate``/``canSerializeFMUstate``.
+* **A value cache in the C front end** (:class:`_FrontEndCache`): inputs set and
+  up-to-date values read are served by the FMU's front end without entering Python;
+  every entry point first takes the inputs stored there and afterwards writes its
+  values back (``$FMU_VALUE_CACHE=0`` switches it off).
 * **Errors as FMI statuses**: a parameter outside its range is refused at
   ``fmi2SetReal`` (fmi2Error, the message names it); a NaN or infinite input, a
   step that does not fit a sampled block's period, or a failed integration
@@ -39,7 +43,11 @@ What the adapter adds to pythonfmu (all in this one module):
 """
 from __future__ import annotations
 
+import _ctypes
+import ctypes
+import functools
 import math
+import os
 from pathlib import Path
 from typing import Any, ClassVar, Iterable, Sequence
 from xml.etree.ElementTree import Element, SubElement
@@ -88,6 +96,141 @@ class _ParameterGroup:
             raise
 
 
+class _NoCache:
+    """No front-end cache (pythonfmu's own library, a host that copied the library elsewhere,
+    an older front end, ``$FMU_VALUE_CACHE=0``): every call reaches the model, as before."""
+
+    @staticmethod
+    def pull(signals: list) -> bool:
+        return False
+
+    @staticmethod
+    def push(signals: list, outputs: list | None) -> None:
+        pass
+
+
+_NO_CACHE = _NoCache()
+
+
+class _FrontEndCache:
+    """The value cache of the FMU's C front end (``fmu/shim/fmi2_front.c``, section "the
+    value cache"): memory the front end owns, one double per input and output, from which it
+    serves fmi2SetReal of inputs and fmi2GetReal of up-to-date values without calling Python.
+
+    The model's side: :meth:`pull` at the start of each entry point takes the inputs the
+    front end stored since (they are newer than the model's); :meth:`push` at its end writes
+    back the inputs and, when they are up to date, the outputs, which makes the cache valid
+    again. Layout: ``struct Shared`` of the C source, four int32 (abi, pending, pushed,
+    outputs_fresh), then the doubles; read and written through memoryviews (no numpy, no
+    ctypes call: plain loops over precomputed (index, signal slot) pairs).
+    """
+
+    ABI = 1
+    _PENDING, _PUSHED, _FRESH = 1, 2, 3   # int32 fields after abi
+    _HEADER_BYTES = 16
+
+    def __init__(self, address: int, inputs: list[tuple[int, int]], outputs: list[tuple[int, int]]):
+        n = len(inputs) + len(outputs)
+        self._flags = memoryview((ctypes.c_int32 * 4).from_address(address)).cast("B").cast("i")
+        self._values = memoryview((ctypes.c_double * n).from_address(address + self._HEADER_BYTES)).cast("B").cast("d")
+        self._inputs = inputs
+        self._outputs = outputs
+
+    @classmethod
+    def attach(cls, slave: "ComponentSlave") -> "_FrontEndCache | _NoCache":
+        """Attach to the front end constructing ``slave`` (inside its fmi2Instantiate or fmi2Reset),
+        or the null cache when there is none.
+
+        The front end is the host's loaded ``resources/../binaries/linux64/<model identifier>.so``,
+        opened with RTLD_NOLOAD (a copy that is not loaded is never loaded a second time) and
+        closed again at once: the host's dlclose must still unload it, as without the cache."""
+        if not slave.resources or not hasattr(os, "RTLD_NOLOAD"):
+            return _NO_CACHE
+        path = Path(slave.resources).parent / "binaries" / "linux64" / f"{slave.modelName}.so"
+        try:
+            library = ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        except OSError:            # not loaded from there: pythonfmu's own library, or a copy elsewhere
+            return _NO_CACHE
+        try:
+            return cls._call_attach(library, *cls._table(slave)) or _NO_CACHE
+        except Exception:
+            # the cache only saves time: it must never fail the instantiation. A front end that
+            # attached a cache the model then does not use is never pushed to, so it stays
+            # invalid and passes every call on.
+            return _NO_CACHE
+        finally:
+            _ctypes.dlclose(library._handle)
+
+    @classmethod
+    def _call_attach(cls, library, inputs, outputs, deps) -> "_FrontEndCache | None":
+        try:
+            attach = library.fmuFrontEndCacheAttach
+        except AttributeError:     # a front end from before the cache
+            return None
+        attach.restype = ctypes.c_void_p
+        attach.argtypes = [ctypes.c_int32, ctypes.c_size_t, ctypes.POINTER(ctypes.c_uint32),
+                           ctypes.POINTER(ctypes.c_int32), ctypes.c_size_t, ctypes.POINTER(ctypes.c_int32)]
+        order = inputs + outputs
+        vrs = (ctypes.c_uint32 * len(order))(*(vr for vr, _ in order))
+        is_input = (ctypes.c_int32 * len(order))(*([1] * len(inputs) + [0] * len(outputs)))
+        flat_deps = (ctypes.c_int32 * (2 * len(deps)))(*(i for pair in deps for i in pair))
+        address = attach(cls.ABI, len(order), vrs, is_input, len(deps), flat_deps)
+        if not address:   # not made by this front end, switched off or refused: fmuFrontEndCacheInfo says why
+            return None
+        return cls(address, [(i, slot) for i, (_, slot) in enumerate(inputs)],
+                   [(len(inputs) + j, slot) for j, (_, slot) in enumerate(outputs)])
+
+    @staticmethod
+    def _table(slave: "ComponentSlave"):
+        """([(vr, signal slot)] of the inputs, the same of the outputs, [(output index, input
+        index)] into inputs + outputs): the ModelStructure dependencies, from output_dependencies."""
+        inputs = [(vr, k[1]) for vr, k in slave._kinds.items() if k[0] == "input"]
+        outputs = [(vr, k[1]) for vr, k in slave._kinds.items() if k[0] == "output"]
+        index = {slave.vars[vr].name: i for i, (vr, _) in enumerate(inputs)}
+        deps = [(len(inputs) + j, index[name]) for j, (vr, _) in enumerate(outputs)
+                for name in sorted(slave.output_dependencies(slave.vars[vr].name))]
+        return inputs, outputs, deps
+
+    def pull(self, signals: list) -> bool:
+        """Take the inputs the front end stored since the last call; True when there were any."""
+        if not self._flags[self._PENDING]:
+            return False
+        values = self._values
+        for index, slot in self._inputs:
+            signals[slot] = values[index]
+        self._flags[self._PENDING] = 0
+        return True
+
+    def push(self, signals: list, outputs: list | None) -> None:
+        """Write back the inputs and, unless None (not up to date), the outputs' signal list."""
+        values = self._values
+        for index, slot in self._inputs:
+            values[index] = signals[slot]
+        if outputs is not None:
+            for index, slot in self._outputs:
+                values[index] = outputs[slot]
+        flags = self._flags
+        flags[self._FRESH] = outputs is not None
+        flags[self._PUSHED] = 1
+
+
+def _synced(method):
+    """An entry point that pythonfmu calls: the model first takes the inputs the front end's
+    value cache holds for it, and afterwards writes its values back (not when it raised: the
+    cache then stays invalid and the next calls reach the model)."""
+
+    @functools.wraps(method)
+    def entry(self, *args, **kwargs):
+        if self._cache.pull(self.flat.signals):
+            self._dirty = True
+        result = method(self, *args, **kwargs)
+        fresh = not (self._dirty or self._needs_init)
+        self._cache.push(self.flat.signals, self._outputs if fresh else None)
+        return result
+
+    return entry
+
+
 class ComponentSlave(Fmi2Slave):
     """A block or system as an FMI 2.0 CS slave; subclasses define :meth:`build`."""
 
@@ -105,6 +248,8 @@ class ComponentSlave(Fmi2Slave):
     #: the log category that announces the end of the simulation; the FMU's C front end
     #: then answers fmi2GetBooleanStatus(fmi2Terminated) with true
     TERMINATED_CATEGORY = "logTerminated"
+    #: the C front end's value cache (replaced by the attached one in __init__)
+    _cache: "_FrontEndCache | _NoCache" = _NO_CACHE
     log_categories = {**Fmi2Slave.log_categories,
                       TERMINATED_CATEGORY: "The model asks the master to end the simulation (fmi2Terminated)."}
 
@@ -136,6 +281,9 @@ class ComponentSlave(Fmi2Slave):
         self._register_ports()
         self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots,
                                kernel=self.kernel(self.flat, self._averaged_slots))
+        # last: from here the front end answers with these start values (no output known yet)
+        self._cache = _FrontEndCache.attach(self)
+        self._cache.push(self.flat.signals, None)
 
     def _parameter_set(self) -> dict[str, float]:
         """The nominal set packed in this FMU's resources (all FMUs of a process share one
@@ -242,6 +390,7 @@ class ComponentSlave(Fmi2Slave):
             self._dirty = False
 
     # fast batch access: one refresh per call, no per-variable getter dispatch
+    @_synced
     def get_real(self, vrs: Sequence[int]) -> list[float]:
         out = []
         refreshed = False
@@ -258,6 +407,7 @@ class ComponentSlave(Fmi2Slave):
                 out.append(float(self.vars[vr].getter()))
         return out
 
+    @_synced
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         """Set inputs and parameters. A refused value (out of range, a fixed parameter
         after initialization, an output) is not applied and logged with status
@@ -283,18 +433,22 @@ class ComponentSlave(Fmi2Slave):
         self._dirty = True
 
     # ------------------------------------------------------------ FMI life cycle
+    @_synced
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._t_start = float(start_time)
         self._needs_init = True
 
+    @_synced
     def enter_initialization_mode(self):
         self._mode = "initialization"
         self._needs_init = True
 
+    @_synced
     def exit_initialization_mode(self):
         self._refresh()
         self._mode = "stepping"
 
+    @_synced
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             self._refresh()
@@ -322,12 +476,14 @@ class ComponentSlave(Fmi2Slave):
         return True
 
     # ------------------------------------------------------------ state capture
+    @_synced
     def _get_fmu_state(self) -> dict:
         return {"stepper": self.stepper.get_state(), "signals": list(self.flat.signals),
                 "parameters": {name: g.value() for name, g in self._parameter_groups.items()},
                 "rtol": self._rtol, "mode": self._mode, "t_start": self._t_start,
                 "needs_init": self._needs_init}
 
+    @_synced
     def _set_fmu_state(self, state: dict) -> None:
         for name, value in state["parameters"].items():
             self._parameter_groups[name].apply(value)

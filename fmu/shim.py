@@ -7,7 +7,9 @@ a built FMU:
 
 * ``binaries/linux64/<id>.so``: the front end (no libpython dependency); on the first
   ``fmi2Instantiate`` it reuses the process's interpreter or loads and initializes a
-  libpython, then forwards every ``fmi2*`` call,
+  libpython, then forwards every ``fmi2*`` call but those its value cache answers
+  (``fmi2SetReal`` of inputs, ``fmi2GetReal`` of up-to-date values: the model's adapter
+  attaches to it, ``fmu.adapter._FrontEndCache``),
 * ``binaries/linux64/<id>_pythonfmu.so``: pythonfmu's own library, unchanged,
 * ``resources/python_env.txt``: the building interpreter's libpython, home
   (``sys.base_prefix``), version, the ``sys.path`` entries that hold the required
