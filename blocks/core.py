@@ -291,13 +291,33 @@ class Block:
     # ------------------------------------------------------------- state capture
     def get_memory(self) -> dict[str, Any]:
         """A deep copy of the discrete memory (for save/restore by a host)."""
-        return copy.deepcopy(self.memory)
+        return copy_memory(self.memory)
 
     def set_memory(self, memory: Mapping[str, Any]) -> None:
-        self.memory = copy.deepcopy(dict(memory))
+        self.memory = copy_memory(dict(memory))
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r})"
+
+
+_ATOMS = frozenset((float, int, bool, str, type(None)))
+
+
+def copy_memory(value: Any) -> Any:
+    """A deep copy of a block's memory: dicts, lists and tuples copied, numbers, strings and
+    None shared (immutable), anything else by :func:`copy.deepcopy`. Memory holds plain
+    values, so this is a deep copy at a fraction of deepcopy's cost (no memo): a sampled
+    block's memory is saved and restored at every re-sampling of an instant."""
+    kind = type(value)
+    if kind in _ATOMS:
+        return value
+    if kind is dict:
+        return {k: copy_memory(v) for k, v in value.items()}
+    if kind is list:
+        return [copy_memory(v) for v in value]
+    if kind is tuple:
+        return tuple([copy_memory(v) for v in value])
+    return copy.deepcopy(value)
 
 
 class SampledBlock(Block):

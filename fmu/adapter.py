@@ -47,6 +47,7 @@ import _ctypes
 import ctypes
 import functools
 import math
+import operator
 import os
 from pathlib import Path
 from typing import Any, ClassVar, Iterable, Sequence
@@ -279,6 +280,9 @@ class ComponentSlave(Fmi2Slave):
         self._rtol = self.default_rtol
         self._register_parameters()
         self._register_ports()
+        # the values the finite checks of do_step look at (tuples, whatever their number)
+        self._input_values = _values_getter(list(self.flat.external_inputs.values()))
+        self._output_values = _values_getter(list(self._output_slots.values()))
         self.stepper = Stepper(self.flat, rtol=self._rtol, averaged=self._averaged_slots,
                                kernel=self.kernel(self.flat, self._averaged_slots))
         # last: from here the front end answers with these start values (no output known yet)
@@ -451,10 +455,14 @@ class ComponentSlave(Fmi2Slave):
     @_synced
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            self._refresh()
-            bad = [n for n, s in self.flat.external_inputs.items() if not math.isfinite(self.flat.signals[s])]
-            if bad:
-                raise BlockError(f"input(s) {', '.join(bad)} not finite at t = {current_time:.9g} s")
+            if self._needs_init:
+                self._refresh()
+            # no refresh of the outputs before the step otherwise: advance() samples the blocks
+            # due at the start with the current inputs, and the outputs are computed after it
+            if not math.isfinite(sum(self._input_values(self.flat.signals))):
+                bad = [n for n, s in self.flat.external_inputs.items() if not math.isfinite(self.flat.signals[s])]
+                if bad:
+                    raise BlockError(f"input(s) {', '.join(bad)} not finite at t = {current_time:.9g} s")
             if abs(current_time - self.stepper.t) > 1e-9 * max(1.0, step_size):
                 raise BlockError(f"doStep at t = {current_time:.12g} s, but the FMU is at "
                                  f"t = {self.stepper.t:.12g} s")
@@ -466,10 +474,11 @@ class ComponentSlave(Fmi2Slave):
             self.stepper.advance(step_size)
             self._dirty = True
             self._refresh()
-            bad = [n for n, s in self._output_slots.items() if not math.isfinite(self._outputs[s])]
-            if bad:
-                raise BlockError(f"output(s) {', '.join(bad)} not finite after the step to "
-                                 f"t = {self.stepper.t:.9g} s")
+            if not math.isfinite(sum(self._output_values(self._outputs))):
+                bad = [n for n, s in self._output_slots.items() if not math.isfinite(self._outputs[s])]
+                if bad:
+                    raise BlockError(f"output(s) {', '.join(bad)} not finite after the step to "
+                                     f"t = {self.stepper.t:.9g} s")
         except BlockError as exc:
             self.log(f"{self.instance_name}: {exc}", Fmi2Status.error)
             return False
@@ -543,6 +552,15 @@ class ComponentSlave(Fmi2Slave):
         if output in self.averaged_outputs:
             return set()
         return self.flat.external_dependencies(self._output_slots[output])
+
+
+def _values_getter(slots: Sequence[int]):
+    """``f(list) -> tuple`` of the items at ``slots`` (an empty tuple for none)."""
+    if not slots:
+        return lambda values: ()
+    if len(slots) == 1:
+        return lambda values, i=slots[0]: (values[i],)
+    return operator.itemgetter(*slots)
 
 
 class _Range:
