@@ -30,22 +30,37 @@ arithmetic.
   output would alias.
 * **Compiled sub-steps**: a kernel may bring the whole sub-step loop in
   compiled code (``Kernel.native_integrate``, e.g. the hydraulic unit's,
-  ``blocks/native/hydraulic.c``). It runs up to the end of the step or up to
-  the sub-step that would cross an event indicator, which the Python loop
+  ``blocks/native/hydraulic.c``); any other stepper runs it in the generic
+  compiled loop (``blocks/native/stepper.c``, where it is built), which calls
+  back into Python only for the model (the right-hand side, the event
+  indicators, an analytic Jacobian) and does the rest (difference Jacobian,
+  LU, stages, error norm, step-size control) in C in the Python code's
+  floating-point operation order. Either runs up to the end of the step or up
+  to the sub-step that would cross an event indicator, which the Python loop
   then takes, so events are located and handled here on both paths and the
-  results, statistics and step-size guess are those of the Python loop.
+  results and step-size guess are bit for bit those of the Python loop (the
+  statistics too with the generic loop; a kernel's own loop counts the
+  announced sub-step's work twice). A kernel with its own ``solver`` and no
+  ``native_integrate`` stays in Python: the C LU would not round as its
+  solver does. ``native=False`` (or :data:`NATIVE` False at construction)
+  runs everything in Python, the reference.
 """
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
+from . import native as extensions
 from .core import BlockError
 from .system import FlatSystem
+
+#: the default of ``Stepper(native=None)``: compiled sub-steps where they are available
+NATIVE = True
 
 
 class StepperError(BlockError):
@@ -88,7 +103,9 @@ class Kernel:
       counts of this call, and status 0: reached ``t_end``; 1: the next sub-step, of size ``h``,
       would take an indicator from > 0 to <= 0: ``t``, ``y`` are its start and the stepper takes
       that sub-step itself (locating the event); 2: step size underflow at ``t`` (``h`` the
-      rejected size); 3: more than ``max_substeps`` sub-steps at ``t``.
+      rejected size); 3: more than ``max_substeps`` sub-steps at ``t``. Without it the stepper
+      runs its generic compiled loop with ``rhs``, ``jacobian`` and ``event_indicators`` as
+      callbacks (see the module docstring), unless the kernel has a ``solver``.
     """
 
     def prepare(self) -> None: ...
@@ -103,12 +120,13 @@ class Stepper:
     per-state ``atol`` (default: the states' declared ``abs_tol``) control the
     sub-step size. ``kernel`` (a :class:`Kernel`) replaces the flattened system's
     right-hand side (and the difference-quotient Jacobian) inside the step, and with a
-    ``native_integrate`` the Python sub-step loop except at events.
+    ``native_integrate`` the Python sub-step loop except at events. ``native``: use compiled
+    sub-steps where available (None: :data:`NATIVE`); see :attr:`native`.
     """
 
     def __init__(self, flat: FlatSystem, *, rtol: float = 1e-6, atol: Sequence[float] | None = None,
                  averaged: Sequence[int] = (), max_substeps: int = 100_000, max_events: int = 100,
-                 kernel=None):
+                 kernel=None, native: bool | None = None):
         self.flat = flat
         self.rtol = float(rtol)
         n = flat.n_states
@@ -132,13 +150,20 @@ class Stepper:
         self._sampled_at: float | None = None
         self._pre_sample_memory: dict | None = None
         self._periods = [(leaf, leaf.block.sample_period) for leaf in flat.sampled]
-        self._kernel = None
-        self._analytic = False
-        self._kernel_events = False
-        self._kernel_solver = False
-        self._native = None
-        if kernel is not None:
-            self.set_kernel(kernel)
+        self._use_native = NATIVE if native is None else bool(native)
+        self.set_kernel(kernel)
+
+    @property
+    def native(self) -> bool:
+        """Whether the sub-steps run compiled where they can (the kernel's ``native_integrate``,
+        else the generic loop of ``blocks.native._stepper`` where it is built and applies); set it
+        to switch from the next step on (e.g. to compare with the Python path in one process)."""
+        return self._use_native
+
+    @native.setter
+    def native(self, on: bool) -> None:
+        self._use_native = bool(on)
+        self.set_kernel(self._kernel)
 
     def set_kernel(self, kernel) -> None:
         """Use ``kernel`` (see :class:`Kernel`) for the right-hand side, and for the Jacobian,
@@ -148,8 +173,25 @@ class Stepper:
         self._analytic = kernel is not None and callable(getattr(kernel, "jacobian", None))
         self._kernel_events = kernel is not None and callable(getattr(kernel, "event_indicators", None))
         self._kernel_solver = self._analytic and callable(getattr(kernel, "solver", None))
-        native = getattr(kernel, "native_integrate", None) if kernel is not None else None
-        self._native = native if callable(native) else None
+        #: the model as the sub-step loops call it: dx/dt (+ averaged outputs), indicators
+        self._model_rhs = kernel.rhs if kernel is not None else self._system_rhs
+        self._model_indicators = kernel.event_indicators if self._kernel_events else self._system_indicators
+        self._native = self._compiled_loop(kernel)
+
+    def _compiled_loop(self, kernel):
+        """The compiled sub-step loop for ``kernel`` (the ``native_integrate`` signature of
+        :class:`Kernel`), or None: the Python loop."""
+        if not self._use_native or self.flat.n_states == 0:    # nothing to integrate
+            return None
+        own = getattr(kernel, "native_integrate", None) if kernel is not None else None
+        if callable(own):
+            return own
+        module = None if self._kernel_solver else extensions.stepper()
+        if module is None:
+            return None
+        flat = self.flat
+        return functools.partial(module.integrate, self._model_rhs, kernel.jacobian if self._analytic else None,
+                                 self._model_indicators if flat.n_events else None, flat.n_events, self._scale)
 
     # ------------------------------------------------------------ lifecycle
     def initialize(self, t0: float) -> None:
@@ -248,13 +290,13 @@ class Stepper:
         raise StepperError(f"more than {self.max_events} events at t = {self.t:.9g} s: the model chatters")
 
     def _rhs(self, t: float, y: list) -> list:
-        """dx/dt of the states and, appended, the averaged outputs (quadrature states)."""
+        """dx/dt of the states and, appended, the averaged outputs (quadrature states), counted."""
         self.stats.n_rhs += 1
-        kernel = self._kernel
-        if kernel is not None:
-            return kernel.rhs(t, y)
-        n = self.flat.n_states
-        dx = self.flat.derivatives(t, y[:n])
+        return self._model_rhs(t, y)
+
+    def _system_rhs(self, t: float, y: list) -> list:
+        """The flattened system's right-hand side (without a kernel)."""
+        dx = self.flat.derivatives(t, y[:self.flat.n_states])
         if self.averaged:
             sig = self.flat.signals
             dx = dx + [sig[s] for s in self.averaged]
@@ -379,17 +421,19 @@ class Stepper:
         return math.sqrt(s / n)
 
     def _indicators(self, t, y):
-        kernel = self._kernel
+        return self._model_indicators(t, y)
+
+    def _system_indicators(self, t, y):
+        """The flattened system's event indicators at the states of y (without the kernel's)."""
         n = self.flat.n_states
-        if kernel is not None and self._kernel_events:
-            return kernel.event_indicators(t, y)
         return self.flat.event_indicators(t, y[:n] if len(y) > n else y)
 
     def _integrate(self, t, x, t_end):
         """Adaptive sub-steps from t toward t_end; stop early at the first state event.
         Returns (t, x, event index or None).
 
-        With a kernel's ``native_integrate`` the sub-steps run in compiled code up to t_end
+        With a compiled loop (the kernel's ``native_integrate`` or the generic one, see
+        :meth:`_compiled_loop`) the sub-steps run in compiled code up to t_end
         or up to the sub-step that would cross an event indicator; that one sub-step is then
         taken here in Python (:meth:`_substeps`), which locates the event, so events are
         located and handled by the same code on both paths (:meth:`advance` calls again for
@@ -403,7 +447,7 @@ class Stepper:
         return self._substeps(t, x, t_end, h=h, done=done, only_one=True)
 
     def _native_substeps(self, t, x, t_end):
-        """The kernel's compiled sub-steps from t toward t_end: (t, x, h, sub-steps taken) with
+        """The compiled sub-steps from t toward t_end: (t, x, h, sub-steps taken) with
         h None at t_end, else the size of the sub-step that crosses an indicator from (t, x).
         Counts the work in :attr:`stats` and keeps the step-size guess as the Python loop would;
         underflow and the sub-step limit raise :class:`StepperError` as there."""
@@ -422,7 +466,7 @@ class Stepper:
             raise _underflow(t, h)
         if status == 3:
             raise self._too_many_substeps(t)
-        raise StepperError(f"the kernel's native_integrate returned the unknown status {status!r}")
+        raise StepperError(f"the compiled sub-step loop returned the unknown status {status!r}")
 
     def _substeps(self, t, x, t_end, h=None, done=0, only_one=False):
         """The Python sub-step loop of :meth:`_integrate` from t toward t_end: the first

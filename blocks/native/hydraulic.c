@@ -2,8 +2,9 @@
  * blocks.native._hydraulic: the hydraulic unit's RODAS3 sub-step loop in C.
  *
  * The same computation as the Python path of blocks/stepper.py (Stepper._integrate,
- * _rodas3, _error_norm) with the kernel of blocks/library/hydraulic_fast.py
- * (HydraulicKernel.rhs, .jacobian, .solver, .event_indicators), for the flattened
+ * _rodas3, _error_norm: the loop in rodas3.h, shared with blocks.native._stepper) with the
+ * kernel of blocks/library/hydraulic_fast.py (HydraulicKernel.rhs, .jacobian, .solver,
+ * .event_indicators) plugged into it, for the flattened
  * hydraulic unit: states y = (p_c [Pa], x_c [m], v [m/s], p_s [Pa]) followed by
  * n_avg quadrature states (time integrals [N.s] of the pack forces F_C or F_B).
  * Pressures are gauge pressures, x_c is positive toward brake pack B (see
@@ -33,6 +34,8 @@
 #elif defined(__GNUC__)
 #pragma GCC optimize("fp-contract=off")
 #endif
+
+#include "rodas3.h"
 
 /* ------------------------------------------------------------------ layout */
 
@@ -73,9 +76,6 @@ static const char *const CONSTANT_NAMES[N_CONST] = {
 
 /* contact modes of the piston (Piston.memory["contact"]) */
 enum { MODE_FREE = 0, MODE_C = 1, MODE_B = 2 };
-
-/* integrate() statuses */
-enum { STATUS_DONE = 0, STATUS_EVENT = 1, STATUS_UNDERFLOW = 2, STATUS_TOO_MANY = 3 };
 
 #define N_STATES 4
 #define MAX_AVG 8
@@ -300,204 +300,63 @@ static void solve(const Solver *S, const double *r, double *k)
         k[N_STATES + i] = S->g * (r[N_STATES + i] + S->quad[i][0] * k1 + S->quad[i][1] * k2);
 }
 
-/* --------------------------------------------------------------- the stepper */
+/* ------------------------------------------------ the model for the shared loop */
 
+/* The model and the factors of its iteration matrix, the context of the Rodas3Model. */
 typedef struct {
-    long substeps, rejected, rhs, jacobians;
-} Counts;
+    Model model;
+    Solver solver;
+} Unit;
 
-/* Stepper._rodas3: one step of size h from y (f0 = rhs(y)); y_new and the error estimate err. */
-static void rodas3(const Model *m, const double *y, const double *f0, const Solver *S, double h,
-                   double *y_new, double *err, Counts *counts)
+/* The right-hand side, Jacobian and indicators of the hydraulic unit do not depend on t (the
+ * inputs are held over a step) and cannot fail. */
+static int unit_rhs(void *ctx, double t, const double *y, double *f)
 {
-    int n = N_STATES + m->n_avg;
-    double k1[MAX_Y], k2[MAX_Y], k3[MAX_Y], r[MAX_Y], y3[MAX_Y], y4[MAX_Y], f[MAX_Y], d12[MAX_Y];
-    double ih = 1.0 / h;
-    double c2 = 4.0 * ih;
-    double c3 = (8.0 / 3.0) * ih;
-    int i;
-    solve(S, f0, k1);
-    for (i = 0; i < n; i++)
-        r[i] = f0[i] + c2 * k1[i];
-    solve(S, r, k2);
-    for (i = 0; i < n; i++)
-        y3[i] = y[i] + 2.0 * k1[i];
-    rhs(m, y3, f);
-    counts->rhs++;
-    for (i = 0; i < n; i++) {
-        d12[i] = (k1[i] - k2[i]) * ih;
-        r[i] = f[i] + d12[i];
-    }
-    solve(S, r, k3);
-    for (i = 0; i < n; i++)
-        y4[i] = y3[i] + k3[i];
-    rhs(m, y4, f);
-    counts->rhs++;
-    for (i = 0; i < n; i++)
-        r[i] = f[i] + d12[i] - c3 * k3[i];
-    solve(S, r, err);
-    for (i = 0; i < n; i++)
-        y_new[i] = y4[i] + err[i];
+    (void)t;
+    rhs(&((Unit *)ctx)->model, y, f);
+    return 0;
 }
 
-/* Stepper._error_norm: RMS of the scaled error over the 4 states (not the quadrature states). */
-static double error_norm(const double *y, const double *y_new, const double *err, double rtol,
-                         const double *atol)
+static int unit_jacobian(void *ctx, double t, const double *y, const double *f0, double *J, Counts *counts)
 {
-    double s = 0.0;
-    for (int i = 0; i < N_STATES; i++) {
-        double a = fabs(y[i]), b = fabs(y_new[i]);
-        double big = b > a ? b : a;              /* Python's max(a, b) */
-        double r = err[i] / (atol[i] + rtol * big);
-        s += r * r;
-    }
-    return sqrt(s / N_STATES);
+    (void)t, (void)f0, (void)counts;
+    jacobian(&((Unit *)ctx)->model, y, (double (*)[N_STATES])J);
+    return 0;
 }
 
-static int all_finite(const double *y, int n)
+static void unit_factor(void *ctx, const double *J, double h)
 {
-    for (int i = 0; i < n; i++)
-        if (!isfinite(y[i]))
-            return 0;
-    return 1;
+    Unit *u = ctx;
+    factor((const double (*)[N_STATES])J, u->model.n_avg, h, &u->solver);
 }
 
-/* Python's max(a, b) and min(a, b) for floats (the first argument unless the second
- * compares greater / smaller, so a NaN second argument gives the first). */
-static double py_max(double a, double b) { return b > a ? b : a; }
-static double py_min(double a, double b) { return b < a ? b : a; }
+static void unit_solve(void *ctx, const double *r, double *k)
+{
+    solve(&((Unit *)ctx)->solver, r, k);
+}
 
-/* Stepper._integrate's adaptive sub-step loop from *t toward t_end with the state x (4 + n_avg
- * values, updated in place). *h_guess is the stepper's step-size guess (in: as saved, out: as
- * the Python loop leaves it). On STATUS_EVENT, *t and x are the start of the sub-step that would
- * cross an indicator and *h its size (after any rejections); on STATUS_UNDERFLOW *h is the
- * rejected size and *t the sub-step's start; on STATUS_TOO_MANY *t is the sub-step's start. */
+static int unit_indicators(void *ctx, double t, const double *y, double *g)
+{
+    (void)t;
+    indicators(&((Unit *)ctx)->model, y, g);
+    return 0;
+}
+
+/* Stepper._integrate's sub-step loop (rodas3.h) for the hydraulic unit m, x of 4 + n_avg values. */
 static int integrate_loop(const Model *m, double *t_io, double *x, double t_end, double *h_guess,
                           double *h_out, double rtol, const double *atol, long max_substeps,
                           Counts *counts)
 {
-    int n = N_STATES + m->n_avg;
-    double t = *t_io;
-    double span = t_end - t;
-    double h = *h_guess > 0.0 ? *h_guess : span;
-    double end = t_end - 1e-15 * py_max(1.0, fabs(t_end));
-    double J[MAX_Y][N_STATES], f0[MAX_Y], y_new[MAX_Y], err[MAX_Y], g0[2], g1[2];
-    Solver S;
-    long substeps = 0;
-    indicators(m, x, g0);
-    while (t < end) {
-        h = py_min(h, t_end - t);
-        if (t + h > t_end - 1e-12 * span)
-            h = t_end - t;
-        rhs(m, x, f0);
-        counts->rhs++;
-        jacobian(m, x, J);
-        counts->jacobians++;
-        double e;
-        for (;;) {
-            factor((const double (*)[N_STATES])J, m->n_avg, h, &S);
-            rodas3(m, x, f0, &S, h, y_new, err, counts);
-            e = error_norm(x, y_new, err, rtol, atol);
-            int finite = all_finite(y_new, n);
-            if (e <= 1.0 && finite)
-                break;
-            counts->rejected++;
-            h *= (!isfinite(e) || !finite) ? 0.2 : py_max(0.2, 0.9 * pow(e, -1.0 / 3.0));
-            if (h < 1e-14 * py_max(1.0, fabs(t))) {
-                *t_io = t;
-                *h_out = h;
-                return STATUS_UNDERFLOW;
-            }
-        }
-        substeps++;
-        if (substeps > max_substeps) {
-            *t_io = t;
-            *h_out = h;
-            return STATUS_TOO_MANY;
-        }
-        indicators(m, y_new, g1);
-        if ((g0[0] > 0.0 && 0.0 >= g1[0]) || (g0[1] > 0.0 && 0.0 >= g1[1])) {
-            *t_io = t;
-            *h_out = h;
-            return STATUS_EVENT;       /* the sub-step is the Python stepper's to take */
-        }
-        g0[0] = g1[0];
-        g0[1] = g1[1];
-        counts->substeps++;
-        t = t + h;
-        memcpy(x, y_new, sizeof(double) * n);
-        *h_guess = h * py_min(5.0, py_max(0.2, 0.9 * pow(py_max(e, 1e-10), -1.0 / 3.0)));
-        h = *h_guess;
-    }
-    *t_io = t_end;
-    *h_out = h;
-    return STATUS_DONE;
+    Unit unit = {.model = *m};
+    Rodas3Model md = {N_STATES, N_STATES + m->n_avg, 2, &unit,
+                      unit_rhs, unit_jacobian, unit_factor, unit_solve, unit_indicators};
+    double buffer[RODAS3_WORK_DOUBLES(N_STATES, MAX_Y, 2)];
+    Rodas3Work w;
+    rodas3_work_init(&w, buffer, md.n, md.m, md.n_events);
+    return rodas3_integrate(&md, &w, t_io, x, t_end, h_guess, h_out, rtol, atol, max_substeps, counts);
 }
 
 /* ------------------------------------------------------------ argument parsing */
-
-/* A finite float from obj, or -1 with TypeError/ValueError naming `what`. */
-static int get_double(PyObject *obj, const char *what, double *out, int finite)
-{
-    double v = PyFloat_AsDouble(obj);
-    if (v == -1.0 && PyErr_Occurred()) {
-        PyErr_Format(PyExc_TypeError, "%s must be a float, not %.100s", what, Py_TYPE(obj)->tp_name);
-        return -1;
-    }
-    if (finite && !isfinite(v)) {
-        PyErr_Format(PyExc_ValueError, "%s must be finite, not %R", what, obj);
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
-/* n floats from a list or tuple, or -1 with TypeError/ValueError naming `what`. */
-static int get_doubles(PyObject *obj, const char *what, Py_ssize_t n, double *out, int finite)
-{
-    if (!PyList_Check(obj) && !PyTuple_Check(obj)) {
-        PyErr_Format(PyExc_TypeError, "%s must be a list or tuple of %zd floats, not %.100s", what, n,
-                     Py_TYPE(obj)->tp_name);
-        return -1;
-    }
-    Py_ssize_t len = PySequence_Fast_GET_SIZE(obj);
-    if (len != n) {
-        PyErr_Format(PyExc_ValueError, "%s has %zd values, expected %zd", what, len, n);
-        return -1;
-    }
-    PyObject **items = PySequence_Fast_ITEMS(obj);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *item = items[i];
-        double v = PyFloat_CheckExact(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
-        if (v == -1.0 && PyErr_Occurred()) {
-            PyErr_Format(PyExc_TypeError, "%s[%zd] must be a float, not %.100s", what, i,
-                         Py_TYPE(item)->tp_name);
-            return -1;
-        }
-        if (finite && !isfinite(v)) {
-            PyErr_Format(PyExc_ValueError, "%s[%zd] must be finite, not %R", what, i, item);
-            return -1;
-        }
-        out[i] = v;
-    }
-    return 0;
-}
-
-/* An int from obj (an int or an object with __index__), or -1 with TypeError naming `what`;
- * *overflow is +1 or -1 (and *out LONG_MAX or LONG_MIN) if it does not fit a C long. */
-static int get_long(PyObject *obj, const char *what, long *out, int *overflow)
-{
-    PyObject *index = PyNumber_Index(obj);
-    long v = index != NULL ? PyLong_AsLongAndOverflow(index, overflow) : -1;
-    Py_XDECREF(index);
-    if (index == NULL || (v == -1 && PyErr_Occurred())) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_TypeError, "%s must be an int, not %.100s", what, Py_TYPE(obj)->tp_name);
-        return -1;
-    }
-    *out = *overflow > 0 ? LONG_MAX : (*overflow < 0 ? LONG_MIN : v);
-    return 0;
-}
 
 /* The model from (constants: tuple of N_CONST floats, mode: 0/1/2, which: tuple of 0/1). */
 static int get_model(PyObject *constants, PyObject *mode, PyObject *which, Model *m)
@@ -545,32 +404,6 @@ static int get_model(PyObject *constants, PyObject *mode, PyObject *which, Model
     return 0;
 }
 
-static int check_nargs(const char *name, Py_ssize_t nargs, Py_ssize_t expected, const char *signature)
-{
-    if (nargs != expected) {
-        PyErr_Format(PyExc_TypeError, "%s%s takes %zd positional arguments (%zd given)", name, signature,
-                     expected, nargs);
-        return -1;
-    }
-    return 0;
-}
-
-static PyObject *list_of(const double *v, int n)
-{
-    PyObject *list = PyList_New(n);
-    if (list == NULL)
-        return NULL;
-    for (int i = 0; i < n; i++) {
-        PyObject *f = PyFloat_FromDouble(v[i]);
-        if (f == NULL) {
-            Py_DECREF(list);
-            return NULL;
-        }
-        PyList_SET_ITEM(list, i, f);
-    }
-    return list;
-}
-
 /* ------------------------------------------------------------------ exported */
 
 #define INTEGRATE_SIGNATURE \
@@ -614,6 +447,8 @@ static PyObject *py_integrate(PyObject *self, PyObject *const *args, Py_ssize_t 
     }
     Counts counts = {0, 0, 0, 0};
     int status = integrate_loop(&m, &t, x, t_end, &h_guess, &h, rtol, atol, max_substeps, &counts);
+    if (status == RODAS3_ERROR)
+        return NULL;                  /* a zero error scale: ZeroDivisionError, as in Python */
     PyObject *y = list_of(x, N_STATES + m.n_avg);
     if (y == NULL)
         return NULL;
