@@ -16,6 +16,12 @@ NATIVE = {
     "blocks.native._stepper": ["blocks/native/stepper.c"],
     "cosim.native._loop": ["cosim/native/loop.c"],
 }
+#: headers the sources include (a change rebuilds them)
+HEADERS = {
+    "blocks.native._hydraulic": ["blocks/native/rodas3.h"],
+    "blocks.native._stepper": ["blocks/native/rodas3.h"],
+}
 
-setup(ext_modules=[Extension(name, sources, optional=True, extra_compile_args=["-O2"])
+setup(ext_modules=[Extension(name, sources, depends=HEADERS.get(name, []), optional=True,
+                             extra_compile_args=["-O2"])
                    for name, sources in NATIVE.items() if all((HERE / s).is_file() for s in sources)])

@@ -37,8 +37,10 @@ PACKAGES = {"blocks": Path(blocks.__file__).parent, "fmu": Path(fmu.__file__).pa
 
 #: compiled extensions an FMU should carry: (package, module path in it, its C source there,
 #: what runs without it)
-EXTENSIONS = [("blocks", "native/_hydraulic", "native/hydraulic.c",
-               "the HydraulicUnit integrates in Python (same results, several times slower)")]
+EXTENSIONS = [("blocks", "native/_hydraulic", ("native/hydraulic.c", "native/rodas3.h"),
+               "the HydraulicUnit integrates in Python (same results, several times slower)"),
+              ("blocks", "native/_stepper", ("native/stepper.c", "native/rodas3.h"),
+               "the other components integrate in Python (same results, two to three times slower)")]
 
 log = logging.getLogger(__name__)
 
@@ -65,19 +67,21 @@ _MTIME_SLACK = 2.0
 
 def _check_extensions(staged: dict[str, Path]) -> None:
     """Log a warning for each compiled extension that is not among the staged files for this
-    interpreter (any of its extension suffixes), or older than its C source next to it."""
-    for package, module, source, without in EXTENSIONS:
+    interpreter (any of its extension suffixes), or older than one of its C sources next to it."""
+    for package, module, sources, without in EXTENSIONS:
         root = staged[package]
         candidates = (root / f"{module}{suffix}" for suffix in EXTENSION_SUFFIXES)
         found = [path for path in candidates if path.is_file()]
-        c_source = PACKAGES[package] / source
         if not found:
             log.warning("%s.%s is not built: %s. Build it with a C compiler: pip install . "
                         "(or python setup.py build_ext --inplace in a checkout)",
                         package, module.replace("/", "."), without)
-        elif c_source.is_file() and found[0].stat().st_mtime + _MTIME_SLACK < c_source.stat().st_mtime:
+            continue
+        built = found[0].stat().st_mtime + _MTIME_SLACK
+        newer = [c for c in (PACKAGES[package] / s for s in sources) if c.is_file() and built < c.stat().st_mtime]
+        if newer:
             log.warning("%s is older than %s: the FMUs carry a stale build (python setup.py "
-                        "build_ext --inplace)", found[0].name, c_source)
+                        "build_ext --inplace)", found[0].name, ", ".join(map(str, newer)))
 
 
 def build(names: list[str] | None = None, out: str | Path = "build/fmus") -> list[Path]:

@@ -84,7 +84,7 @@ def sources_digest() -> str:
     from fmu.build import PACKAGES
     h = hashlib.sha256()
     for root in PACKAGES.values():
-        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".c") and p.is_file()):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".c", ".h") and p.is_file()):
             h.update(str(path.relative_to(root.parent)).encode())
             h.update(path.read_bytes())
         for path in sorted(root.rglob("*.so")):
