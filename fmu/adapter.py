@@ -276,6 +276,8 @@ class ComponentSlave(Fmi2Slave):
         self._dirty = True
         self._outputs: list[float] = []
         self._kinds: dict[int, tuple] = {}
+        #: batches of output value references read before -> their signal slots
+        self._output_reads: dict[tuple, list[int]] = {}
         self._meta: dict[int, tuple] = {}
         self._rtol = self.default_rtol
         self._register_parameters()
@@ -396,6 +398,14 @@ class ComponentSlave(Fmi2Slave):
     # fast batch access: one refresh per call, no per-variable getter dispatch
     @_synced
     def get_real(self, vrs: Sequence[int]) -> list[float]:
+        key = tuple(vrs)
+        slots = self._output_reads.get(key)
+        if slots is not None:          # outputs only, a request seen before (a master's batch)
+            self._refresh()
+            outputs = self._outputs
+            return [outputs[s] for s in slots]
+        if len(self._output_reads) < 64 and all(self._kinds.get(vr, ("",))[0] == "output" for vr in key):
+            self._output_reads[key] = [self._kinds[vr][1] for vr in key]
         out = []
         refreshed = False
         for vr in vrs:
