@@ -208,6 +208,8 @@ class FlatSystem:
         self.n_states = self.leaves[-1].state_slice.stop if self.leaves else 0
         self.n_events = self.leaves[-1].event_slice.stop if self.leaves else 0
         self.sampled = [lf for lf in self.leaves if isinstance(lf.block, SampledBlock)]
+        #: the blocks that can ask to end a run (they override Block.finished)
+        self._finishers = [lf.block for lf in self.leaves if type(lf.block).finished is not Block.finished]
         self._schedule = self._make_schedule()
         self.signals: list[float] = [0.0] * len(self.signal_names)
         for slot, value in self._constants.items():
@@ -466,7 +468,11 @@ class FlatSystem:
             leaf.block.sample(t, leaf.get_inputs(sig))
 
     def finished(self, t: float) -> bool:
-        return any(leaf.block.finished(t) for leaf in self.leaves)
+        """True when a block asks the run to end (Block.finished)."""
+        for block in self._finishers:
+            if block.finished(t):
+                return True
+        return False
 
     # ---------------------------------------------------------- state capture
     def get_memory(self) -> dict[str, Any]:
