@@ -1,7 +1,9 @@
 """FMU cost: per-doStep wall time of each of our five FMUs inside the co-simulated downshift,
 at 1e-4 s and 1e-3 s, with the internal RODAS3 sub-steps and right-hand-side evaluations per
-call, and for the HydraulicUnit the same without its kernel (generic stepper, Jacobian by
-differences) measured in the same run.
+call, with the compiled integrators (``blocks.native``: the HydraulicUnit's own loop, the
+generic RODAS3 driver for the others) and with everything in Python (``stepper.native =
+False``, the same kernels), measured one after the other in the same process; the results of
+both are bit-identical (checked).
 
     .venv/bin/python bench/fmu_cost.py [--steps 1e-4,1e-3] [--profile]
 
@@ -19,6 +21,7 @@ import sys
 from collections import defaultdict
 
 import common  # noqa: F401
+import numpy as np
 from common import machine, now, our_fmus, table
 
 from cosim.slave import FMUSlave
@@ -26,7 +29,7 @@ from cosim.slave import FMUSlave
 TIMES: dict = defaultdict(float)
 CALLS: dict = defaultdict(int)
 STATS: dict = {}
-NO_KERNEL: set = set()
+PYTHON_ONLY: list = [False]
 
 
 def _inner(name):
@@ -44,10 +47,9 @@ def _inner(name):
 class TimedSlave(FMUSlave):
     def exit_initialization_mode(self):
         super().exit_initialization_mode()
-        if self.name in NO_KERNEL:
-            obj = _inner(self.name)
-            obj.stepper.set_kernel(None)
         self._inner = _inner(self.name)
+        if PYTHON_ONLY[0]:
+            self._inner.stepper.native = False
         if self._inner is not None:
             self._stats0 = dict(self._inner.stepper.stats.as_dict())
 
@@ -77,10 +79,12 @@ class TimedSlave(FMUSlave):
         super().free()
 
 
-def run(fmu_dir, h, no_kernel=()):
+def run(fmu_dir, h, python_only=False):
+    """The downshift through timing slaves (the master's Python loop: the compiled one does not
+    run subclassed slaves); (wall s, result, {FMU: figures})."""
     from cosim.execution import Execution
     from wetclutch.cosimulation import DOWNSHIFT_COLUMNS, _record, load_system
-    TIMES.clear(); CALLS.clear(); STATS.clear(); NO_KERNEL.clear(); NO_KERNEL.update(no_kernel)
+    TIMES.clear(); CALLS.clear(); STATS.clear(); PYTHON_ONLY[0] = python_only
     structure = load_system("downshift", fmu_dir)
     ex = Execution(structure, step_size=h, feedthrough="refresh", record=_record(structure, DOWNSHIFT_COLUMNS),
                    slave_factory=lambda name, path, desc: TimedSlave(name, path, desc))
@@ -110,20 +114,18 @@ def main(argv=None) -> int:
     rows = []
     for h in [float(s) for s in args.steps.split(",")]:
         wall, res, out = run(fmu_dir, h)
-        wall_g, _, out_g = run(fmu_dir, h, no_kernel={"HydraulicUnit"})
-        total = sum(o["step_us"] * o["calls"] for o in out.values()) * 1e-6
+        wall_p, res_p, out_p = run(fmu_dir, h, python_only=True)
+        same = all(np.array_equal(res[c], res_p[c], equal_nan=True) for c in res.columns)
         for name, o in out.items():
-            rows.append([f"{h:g}", name, o["calls"], o["step_us"], o["step_us"] * o["calls"] * 1e-6 / wall,
-                         o["substeps"], o["rhs"], o["jac"], o["io_us"], o["io_per_step"]])
-        g = out_g["HydraulicUnit"]
-        rows.append([f"{h:g}", "HydraulicUnit (no kernel)", g["calls"], g["step_us"],
-                     g["step_us"] * g["calls"] * 1e-6 / wall_g, g["substeps"], g["rhs"], g["jac"], g["io_us"],
-                     g["io_per_step"]])
-        print(f"  h={h:g}: run {wall:.2f} s ({res.status}, {res.steps if hasattr(res, 'steps') else ''}), "
-              f"doSteps {total:.2f} s; HydraulicUnit without kernel: run {wall_g:.2f} s; "
-              f"speed-up of its doStep {g['step_us'] / out['HydraulicUnit']['step_us']:.2f}x", file=sys.stderr)
-    print(table(["step s", "FMU", "doSteps", "doStep us", "share of run", "sub-steps/call", "RHS/call",
-                 "Jacobians/call", "get/set us", "get/set per step"], rows,
+            p = out_p[name]
+            rows.append([f"{h:g}", name, o["calls"], o["step_us"], p["step_us"], p["step_us"] / o["step_us"],
+                         o["step_us"] * o["calls"] * 1e-6 / wall, o["substeps"], o["rhs"], o["jac"],
+                         o["io_us"], o["io_per_step"]])
+        print(f"  h={h:g}: run {wall:.2f} s compiled, {wall_p:.2f} s Python ({res.status}); "
+              f"results bit-identical: {same}", file=sys.stderr)
+    print(table(["step s", "FMU", "doSteps", "doStep us", "doStep us (Python)", "Python/compiled",
+                 "share of run", "sub-steps/call", "RHS/call", "Jacobians/call", "get/set us",
+                 "get/set per step"], rows,
                 "per-doStep cost inside the co-simulated downshift (feedthrough refresh)"))
     if args.profile:
         import cProfile
