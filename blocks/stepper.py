@@ -214,6 +214,8 @@ class Stepper:
     def sample(self, t: float) -> None:
         """Sample the blocks due at ``t`` with the current inputs (again from the
         pre-sample memory if they were already sampled at this instant)."""
+        if not self._periods:      # no sampled block (most components: at every refresh)
+            return
         due = self.due_at(t)
         if not due:
             return

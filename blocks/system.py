@@ -364,14 +364,24 @@ class FlatSystem:
                     groups[-1][1].append(j)
                 else:
                     groups.append((idx, [j]))
-        schedule = []
-        for idx, js in groups:
-            leaf = self.leaves[idx]
-            schedule.append((leaf, [(j, leaf.output_slots[j]) for j in js]))
         conv_after: dict[int, list] = {}
         for dst, src, f, o in self._conversions:
             conv_after.setdefault(src, []).append((dst, src, f, o))
-        return schedule, conv_after
+        # per group: (leaf, its outputs' (index, slot) pairs, the span (first, end) of slots
+        # when they are all the block's outputs on consecutive slots (stored by one slice
+        # assignment), the unit conversions fed by the stored slots (applied after them: they
+        # write converted input slots, never an output slot)
+        schedule = []
+        for idx, js in groups:
+            leaf = self.leaves[idx]
+            stores = [(j, leaf.output_slots[j]) for j in js]
+            first = stores[0][1]
+            whole = js == list(range(len(leaf.block.output_specs)))
+            span = ((first, first + len(stores)) if whole and all(slot == first + j for j, slot in stores)
+                    else None)
+            convs = [c for _, slot in stores for c in conv_after.get(slot, ())]
+            schedule.append((leaf, leaf.state_slice, stores, span, convs))
+        return schedule
 
     def _report_loop(self, deps):
         """Find one cycle among the outputs Kahn's algorithm could not order; raise naming it."""
@@ -417,15 +427,15 @@ class FlatSystem:
     def evaluate(self, t: float, x: Sequence[float]) -> list[float]:
         """Compute every output at (t, x) into :attr:`signals` and return it (x: a list of floats)."""
         sig = self.signals
-        schedule, conv_after = self._schedule
-        for leaf, stores in schedule:
-            sl = leaf.state_slice
+        for leaf, sl, stores, span, convs in self._schedule:
             y = leaf.block.outputs(t, x[sl], leaf.get_inputs(sig))
-            for j, slot in stores:
-                sig[slot] = y[j]
-                if slot in conv_after:
-                    for dst, src, f, o in conv_after[slot]:
-                        sig[dst] = f * sig[src] + o
+            if span is not None and len(y) == span[1] - span[0]:
+                sig[span[0]:span[1]] = y
+            else:
+                for j, slot in stores:
+                    sig[slot] = y[j]
+            for dst, src, f, o in convs:
+                sig[dst] = f * sig[src] + o
         return sig
 
     def derivatives(self, t: float, x: Sequence[float]) -> list[float]:

@@ -49,6 +49,7 @@ import functools
 import math
 import operator
 import os
+import struct
 from pathlib import Path
 from typing import Any, ClassVar, Iterable, Sequence
 from xml.etree.ElementTree import Element, SubElement
@@ -122,8 +123,9 @@ class _FrontEndCache:
     front end stored since (they are newer than the model's); :meth:`push` at its end writes
     back the inputs and, when they are up to date, the outputs, which makes the cache valid
     again. Layout: ``struct Shared`` of the C source, four int32 (abi, pending, pushed,
-    outputs_fresh), then the doubles; read and written through memoryviews (no numpy, no
-    ctypes call: plain loops over precomputed (index, signal slot) pairs).
+    outputs_fresh), then the doubles, the inputs' first; the flags are read and written
+    through a memoryview, the doubles with precompiled :class:`struct.Struct` s (one C call
+    for all of them; no numpy, no ctypes call).
     """
 
     ABI = 1
@@ -132,10 +134,15 @@ class _FrontEndCache:
 
     def __init__(self, address: int, inputs: list[tuple[int, int]], outputs: list[tuple[int, int]]):
         n = len(inputs) + len(outputs)
+        if [i for i, _ in inputs + outputs] != list(range(n)):
+            raise ValueError("the cache holds the inputs, then the outputs, in order")
         self._flags = memoryview((ctypes.c_int32 * 4).from_address(address)).cast("B").cast("i")
-        self._values = memoryview((ctypes.c_double * n).from_address(address + self._HEADER_BYTES)).cast("B").cast("d")
-        self._inputs = inputs
-        self._outputs = outputs
+        self._values = memoryview((ctypes.c_double * n).from_address(address + self._HEADER_BYTES)).cast("B")
+        self._input_slots = [slot for _, slot in inputs]
+        self._input_values = _values_getter(self._input_slots)
+        self._output_values = _values_getter([slot for _, slot in outputs])
+        self._inputs_struct = struct.Struct(f"={len(inputs)}d")
+        self._all_struct = struct.Struct(f"={n}d")
 
     @classmethod
     def attach(cls, slave: "ComponentSlave") -> "_FrontEndCache | _NoCache":
@@ -196,20 +203,17 @@ class _FrontEndCache:
         """Take the inputs the front end stored since the last call; True when there were any."""
         if not self._flags[self._PENDING]:
             return False
-        values = self._values
-        for index, slot in self._inputs:
-            signals[slot] = values[index]
+        for slot, value in zip(self._input_slots, self._inputs_struct.unpack_from(self._values)):
+            signals[slot] = value
         self._flags[self._PENDING] = 0
         return True
 
     def push(self, signals: list, outputs: list | None) -> None:
         """Write back the inputs and, unless None (not up to date), the outputs' signal list."""
-        values = self._values
-        for index, slot in self._inputs:
-            values[index] = signals[slot]
-        if outputs is not None:
-            for index, slot in self._outputs:
-                values[index] = outputs[slot]
+        if outputs is None:
+            self._inputs_struct.pack_into(self._values, 0, *self._input_values(signals))
+        else:
+            self._all_struct.pack_into(self._values, 0, *self._input_values(signals), *self._output_values(outputs))
         flags = self._flags
         flags[self._FRESH] = outputs is not None
         flags[self._PUSHED] = 1
