@@ -11,7 +11,9 @@ time series (``timeseries.csv``; the co-simulation also ``timeseries.parquet`` a
 master's ``run.json``), ``kpis.json`` (a ``kpis`` object and a ``run`` object with run time
 and solver statistics) and PNG plots, and prints the KPI table. A co-simulated run also runs
 the monolithic reference (unless ``--no-reference``) for the overlay figure and the table's
-reference column.
+reference column; it is kept in ``build/cache/references/`` and taken from there while the
+model, the parameters and the libraries are unchanged (``wetclutch.reference_cache``;
+``--fresh-reference`` runs it anew).
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ import cosim
 from blocks import BlockError, SimulationError, nominal_parameters
 from blocks.parameters import NOMINAL_FILE
 
-from . import accuracy, cosimulation, report, robustness, scenarios, systems
+from . import accuracy, cosimulation, reference_cache, report, robustness, scenarios, systems
 
 ENGINES = ("cosim", "monolithic")
 
@@ -83,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="cosim: where the FMUs are built and found (default: build/fmus)")
         p.add_argument("--no-reference", action="store_true",
                        help="cosim: do not run the monolithic reference (no overlay figure)")
+        p.add_argument("--fresh-reference", action="store_true",
+                       help="cosim: run the monolithic reference anew instead of taking it from "
+                            "build/cache/references (kept there while the model, the parameters "
+                            "and the libraries are unchanged)")
         p.add_argument("--quiet", "-q", action="store_true", help="print no progress, only the KPI table")
         p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     sub.add_parser("parameters", help="list the nominal parameter set (SI units)",
@@ -202,10 +208,10 @@ def _run_cosim(args) -> int:
                      "master": run.result.info})
     reference = None
     if not args.no_reference:
-        if log:
-            log("running the monolithic reference for comparison")
-        reference = scenarios.SCENARIOS[args.command](overrides)
+        reference, cached = reference_cache.load_or_run(args.command, overrides, fresh=args.fresh_reference,
+                                                        log=log)
         run_info["reference_wall_time_s"] = reference.result.stats.wall_time_s
+        run_info["reference_from_cache"] = cached
     _write_outputs(folder, None, run.kpis, run_info)
     if not args.no_plots:
         if args.command == "downshift":

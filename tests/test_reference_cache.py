@@ -1,0 +1,91 @@
+"""The cache of the monolithic reference runs (wetclutch.reference_cache): a reference is run
+once per model, parameters and libraries, taken from the cache afterwards, and run anew for
+anything that changes it."""
+import json
+
+import numpy as np
+import pytest
+
+from wetclutch import reference_cache, scenarios
+
+
+@pytest.fixture
+def counted(monkeypatch, charging_reference):
+    """SCENARIOS['charging'] replaced by a counter returning the real reference run: the
+    cache must give back that run, and call the solver only when it has to."""
+    calls = []
+
+    def run(overrides):
+        calls.append(dict(overrides))
+        return charging_reference
+
+    monkeypatch.setitem(scenarios.SCENARIOS, "charging", run)
+    return calls
+
+
+def _same_run(a, b):
+    assert a.kpis == b.kpis
+    assert a.table.keys() == b.table.keys()
+    for key in a.table:
+        np.testing.assert_array_equal(a.table[key], b.table[key], err_msg=key)
+
+
+def test_second_call_comes_from_the_cache(counted, charging_reference, tmp_path):
+    run, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    assert not cached and counted == [{}]
+    again, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    assert cached and counted == [{}]          # the solver did not run again
+    _same_run(again, charging_reference)
+    assert [p.suffix for p in tmp_path.iterdir()] == [".pickle"]   # no temporary file left
+
+
+def test_other_overrides_and_fresh_run_anew(counted, tmp_path):
+    reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    _, cached = reference_cache.load_or_run("charging", {"bulk_modulus": 1.2e8}, cache_dir=tmp_path)
+    assert not cached and counted[-1] == {"bulk_modulus": 1.2e8}
+    _, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, fresh=True)
+    assert not cached and len(counted) == 3
+    assert reference_cache.reference_key("charging", {"bulk_modulus": 1.2e8}) != \
+        reference_cache.reference_key("charging", {"bulk_modulus": 1.3e8})
+
+
+def test_a_changed_source_changes_the_key(monkeypatch, tmp_path):
+    src = tmp_path / "blocks"
+    src.mkdir()
+    (src / "model.py").write_text("K = 1.0\n")
+    monkeypatch.setattr(reference_cache, "_SOURCE_ROOTS", (src,))
+    before = reference_cache.reference_key("charging", {})
+    (src / "model.py").write_text("K = 2.0\n")
+    assert reference_cache.reference_key("charging", {}) != before
+    (src / "notes.txt").write_text("not a source")
+    (src / "model.py").write_text("K = 1.0\n")
+    assert reference_cache.reference_key("charging", {}) == before
+
+
+def test_a_damaged_cache_file_is_run_anew_and_replaced(counted, charging_reference, tmp_path):
+    reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    (path,) = tmp_path.iterdir()
+    path.write_bytes(path.read_bytes()[:100])       # truncated
+    messages = []
+    run, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, log=messages.append)
+    assert not cached and len(counted) == 2
+    assert any("cannot read the cached reference" in m and str(path) in m for m in messages)
+    _, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    assert cached and len(counted) == 2
+
+
+def test_an_unknown_scenario_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="no scenario 'upshift'.*downshift"):
+        reference_cache.load_or_run("upshift", {}, cache_dir=tmp_path)
+
+
+def test_cli_reports_where_its_reference_came_from(built_fmus, counted, monkeypatch, tmp_path):
+    from wetclutch import cli
+    monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")
+    fmu_dir = str(next(iter(built_fmus.values())).parent)
+    for i, expected in enumerate([False, True]):
+        out = tmp_path / f"run{i}"
+        assert cli.main(["charging", "--quiet", "--no-plots", "--fmu-dir", fmu_dir, "--output", str(out)]) == 0
+        info = json.loads((out / "kpis.json").read_text())["run"]
+        assert info["reference_from_cache"] is expected
+    assert len(counted) == 1

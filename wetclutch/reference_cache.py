@@ -1,0 +1,98 @@
+"""The monolithic reference runs of the ``wetclutch`` command, kept between runs.
+
+A co-simulated ``wetclutch downshift`` (or ``charging``) compares its KPIs and trajectories
+with the monolithic reference (:data:`wetclutch.scenarios.SCENARIOS`: SciPy Radau at the
+tolerances of MODEL.md section 13, about 10 s for the downshift, ten times the co-simulation).
+That run gives the same result every time for the same model, parameters and libraries, so
+the command keeps it in ``build/cache/references/<key>.pickle`` and takes it from there the
+next time. The key is a SHA-256 of the scenario, its ``--set`` overrides, the model's sources
+(the ``.py``, ``.toml``, ``.c`` and ``.h`` files of ``blocks/`` and ``wetclutch/``) and the
+versions of Python, NumPy and SciPy: a change to any of them runs the reference anew. A cache
+file that cannot be read (truncated, written by another version) is run anew and replaced.
+The cache is a build output (``/build/`` is ignored by git); deleting it is always safe.
+
+``wetclutch downshift --engine monolithic`` always runs the solver: it is the reference run
+itself, timed.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import platform
+import tempfile
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy
+import scipy
+
+from . import scenarios, systems
+
+__all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
+
+CACHE_DIR = systems.PROJECT_ROOT / "build" / "cache" / "references"
+#: the packages whose sources the reference runs are made of
+_SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "wetclutch")
+_SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h")
+
+
+def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
+    """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values)."""
+    h = hashlib.sha256()
+    h.update(json.dumps({"scenario": scenario, "overrides": {k: float(v) for k, v in sorted(overrides.items())},
+                         "python": platform.python_version(), "numpy": numpy.__version__,
+                         "scipy": scipy.__version__}, sort_keys=True).encode())
+    for root in _SOURCE_ROOTS:
+        for path in sorted(p for p in root.rglob("*") if p.suffix in _SOURCE_SUFFIXES and p.is_file()):
+            h.update(str(path.relative_to(root.parent)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def load_or_run(scenario: str, overrides: Mapping[str, float] | None = None, *,
+                cache_dir: str | Path | None = None, fresh: bool = False,
+                log: Callable[[str], None] | None = None) -> tuple["scenarios.ScenarioRun", bool]:
+    """The reference run of ``scenario`` (a key of :data:`scenarios.SCENARIOS`) with
+    ``overrides``: (run, True) from the cache, or (run, False) run now and stored (``fresh``:
+    always run now). ``cache_dir``: default :data:`CACHE_DIR`. Exceptions of the run itself
+    pass through; nothing is stored then."""
+    if scenario not in scenarios.SCENARIOS:
+        raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
+    overrides = dict(overrides or {})
+    path = Path(CACHE_DIR if cache_dir is None else cache_dir) / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
+    if not fresh and path.is_file():
+        try:
+            with open(path, "rb") as f:
+                run = pickle.load(f)
+            if isinstance(run, scenarios.ScenarioRun) and run.name == scenario:
+                if log:
+                    log(f"the monolithic reference from the cache ({path})")
+                return run, True
+        except Exception as exc:  # a damaged or foreign file: run anew, replace it
+            if log:
+                log(f"cannot read the cached reference {path} ({type(exc).__name__}: {exc}); running it anew")
+    if log:
+        log("running the monolithic reference for comparison (kept for the next runs)")
+    run = scenarios.SCENARIOS[scenario](overrides)
+    _store(path, run, log)
+    return run, False
+
+
+def _store(path: Path, run, log) -> None:
+    """Write ``run`` to ``path`` atomically (a temporary file, then renamed); a cache that
+    cannot be written is reported and skipped: the run itself is not lost."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                pickle.dump(run, f, protocol=pickle.HIGHEST_PROTOCOL)
+            os.replace(tmp, path)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+    except OSError as exc:
+        if log:
+            log(f"cannot keep the reference in {path.parent} ({exc}); it is run again next time")
