@@ -651,16 +651,15 @@ def run_sweep(sweep: Sweep | str | os.PathLike, output: str | os.PathLike | None
                 f = client.submit(execute_run, t, key=f"run-{t['run_id']}-{session}", pure=False, retries=1)
                 by_key[f.key] = t
                 futures.append(f)
-            for f in as_completed(futures):
+            queue = as_completed(futures)
+            for f in queue:
                 t = by_key[f.key]
-                if f.status == "finished":
-                    row = f.result()
-                else:
-                    try:
-                        exc = f.exception()
-                    except Exception as e:     # cancelled, lost scheduler
-                        exc = e
-                    row = failed_row(t, "worker died or task failed: " + _error_text(exc))
+                row = _row_of(f, t)
+                if row is None:
+                    # it had finished, but its result was lost with its worker before it was read:
+                    # the scheduler computes it again elsewhere; wait for it again
+                    queue.add(f)
+                    continue
                 f.release()
                 store.append(row)
                 computed += 1
@@ -685,6 +684,27 @@ def run_sweep(sweep: Sweep | str | os.PathLike, output: str | os.PathLike | None
     else:
         store.compact()
     return _write_report(store, out, tasks, skipped, computed, t0, interrupted)
+
+
+def _row_of(future, task: Mapping) -> dict | None:
+    """The result row of a future that ``as_completed`` returned: its run's row; a failed row for
+    a task that failed (its worker died ``allowed-failures + 1`` times: ``KilledWorker``) or was
+    cancelled; None when it is not done after all (a result lost with its worker is being
+    computed again)."""
+    if future.status == "finished":
+        try:
+            return future.result()
+        except Exception as exc:       # lost between the status and the read
+            if future.status not in ("error", "cancelled"):
+                return None
+            return failed_row(task, "worker died or task failed: " + _error_text(exc))
+    if future.status not in ("error", "cancelled"):
+        return None
+    try:
+        exc = future.exception()
+    except Exception as e:             # cancelled, lost scheduler
+        exc = e
+    return failed_row(task, "worker died or task failed: " + _error_text(exc))
 
 
 def _write_report(store: ResultStore, out: Path, tasks, skipped, computed, t0, interrupted) -> SweepReport:
