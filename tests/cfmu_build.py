@@ -86,6 +86,18 @@ def c_fmus(tmp_path_factory) -> dict[str, Path]:
 
 # ---- example systems of C FMUs (SystemStructure objects; write them with .write_ssd) ----------------------
 
+def gain_loop_system(fmus: dict[str, Path]):
+    """G1.u = G2.y + 1, G2.u = G1.y: an algebraic loop, y1 = k1 (k2 y1 + 1) = 4 for k1 = 2,
+    k2 = 0.25 (the fixed-point iteration contracts by k1 k2 = 0.5 per sweep)."""
+    from cosim.system import SystemStructure
+    s = SystemStructure(name="loop", start_time=0.0, stop_time=0.003, base_step=1e-3)
+    s.add_component("G1", fmus["gain"], parameters={"k": 2.0})
+    s.add_component("G2", fmus["gain"], parameters={"k": 0.25})
+    s.connect("G2.y", "G1.u", offset=1.0)
+    s.connect("G1.y", "G2.u")
+    return s
+
+
 def chain_system(fmus: dict[str, Path], stop_time: float = 0.05, base_step: float = 1e-3):
     """Integrator A (x0 = 1, u = 1: x = 1 + t) -> Gain G (k = 3, every 2 base steps) -> Integrator B
     through a LinearTransformation (factor 2, offset 0.5), and B.x fed back into a second gain H."""

@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import c_fmus, chain_system, gain_loop_system  # noqa: F401
 
 from cosim import Execution, gauss_seidel_order, run
 from cosim.algorithms import feedback_count
@@ -96,23 +96,11 @@ def test_feedthrough_refresh_gives_the_outputs_of_the_instant(c_fmus, algorithm)
         assert g[k] == pytest.approx(3.0 * a[last], rel=1e-14), k
 
 
-def _gain_loop(fmus):
-    """G1.u = G2.y + 1, G2.u = G1.y: an algebraic loop, y1 = k1 (k2 y1 + 1) = 4 for k1 = 2,
-    k2 = 0.25 (the fixed-point iteration contracts by k1 k2 = 0.5 per sweep)."""
-    from cosim.system import SystemStructure
-    s = SystemStructure(name="loop", start_time=0.0, stop_time=0.003, base_step=1e-3)
-    s.add_component("G1", fmus["gain"], parameters={"k": 2.0})
-    s.add_component("G2", fmus["gain"], parameters={"k": 0.25})
-    s.connect("G2.y", "G1.u", offset=1.0)
-    s.connect("G1.y", "G2.u")
-    return s
-
-
 def test_feedthrough_refresh_solves_an_algebraic_loop_to_its_tolerance(c_fmus):
     """libcosim's initialization leaves the loop unsolved; the refresh at the first communication
     point iterates it to the tolerance, or stops after the bound of sweeps."""
     def y1(**kw):
-        r = run(_gain_loop(c_fmus), record=["G1.y"], feedthrough="refresh", initialization="libcosim", **kw)
+        r = run(gain_loop_system(c_fmus), record=["G1.y"], feedthrough="refresh", initialization="libcosim", **kw)
         return r["G1.y"]
     assert abs(y1(feedthrough_sweeps=1)[0] - 4.0) > 0.1          # initialization did not solve it
     assert y1(feedthrough_tolerance=1e-13)[1] == pytest.approx(4.0, rel=1e-11)

@@ -14,7 +14,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from cfmu_build import COMMON, FMI_HEADERS, c_fmus, chain_system, oscillator_system, vehicle_system  # noqa: F401
+from cfmu_build import (COMMON, FMI_HEADERS, c_fmus, chain_system, gain_loop_system,  # noqa: F401
+                        oscillator_system, vehicle_system)
 
 import fmpy
 from cosim import Execution, FMIStatusError, NonFiniteError, SystemStructure, read_timeseries, run
@@ -47,15 +48,6 @@ def assert_same(py, nat):
     for key in ("rows", "feedthrough_sweeps_made", "terminated_by", "steps"):
         assert nat.info[key] == py.info[key], key
 
-
-def _gain_loop(fmus):
-    """G1.u = G2.y + 1, G2.u = G1.y: an algebraic loop (tests/test_cosim_algorithms.py)."""
-    s = SystemStructure(name="loop", start_time=0.0, stop_time=0.003, base_step=1e-3)
-    s.add_component("G1", fmus["gain"], parameters={"k": 2.0})
-    s.add_component("G2", fmus["gain"], parameters={"k": 0.25})
-    s.connect("G2.y", "G1.u", offset=1.0)
-    s.connect("G1.y", "G2.u")
-    return s
 
 
 # ---- the same results ------------------------------------------------------------------------------------
@@ -102,7 +94,7 @@ def test_more_rows_than_one_block(c_fmus):
                                      {"feedthrough_tolerance": 1e-3}, {"feedthrough_tolerance": 0.0}])
 @needs_native
 def test_feedthrough_refresh_on_an_algebraic_loop(c_fmus, algorithm, options):
-    py, nat = both(lambda: _gain_loop(c_fmus), algorithm=algorithm, feedthrough="refresh",
+    py, nat = both(lambda: gain_loop_system(c_fmus), algorithm=algorithm, feedthrough="refresh",
                    initialization="libcosim", **options)
     assert_same(py, nat)
     assert nat.info["feedthrough_sweeps_made"] > 0

@@ -414,15 +414,22 @@ def test_uncached_runs_are_bit_identical(name, built_fmus, downshift_reference):
     assert info["get_served"] >= 2 * n                # the repeated set's and the after-step reads
 
 
-def test_pythonfmu_library_alone_runs_uncached(built_fmus, downshift_reference):
-    """Without the front end (pythonfmu's library loaded directly) the model finds no cache to
-    attach to, runs as before and loads no front end."""
+def _gearset_unzipped(built_fmus, downshift_reference, prefix):
+    """50 steps of the Gearset's recorded inputs, their reads through the cached front end, and
+    the FMU unzipped anew (for a host that loads it its own way): (n, inputs, reads, model
+    description, folder)."""
     path = built_fmus["Gearset"]
     n = 50
     inputs = fr.recorded_inputs(downshift_reference, "Gearset", STEP, n)
     expected, _ = refresh_run(path, inputs, n, True)
     md = read_model_description(str(path))
-    unzipped = extract(str(path), tempfile.mkdtemp(prefix="cache_alone_"))
+    return n, inputs, expected, md, extract(str(path), tempfile.mkdtemp(prefix=prefix))
+
+
+def test_pythonfmu_library_alone_runs_uncached(built_fmus, downshift_reference):
+    """Without the front end (pythonfmu's library loaded directly) the model finds no cache to
+    attach to, runs as before and loads no front end."""
+    n, inputs, expected, md, unzipped = _gearset_unzipped(built_fmus, downshift_reference, "cache_alone_")
     try:
         fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, instanceName="alone",
                         modelIdentifier=md.coSimulation.modelIdentifier + "_pythonfmu")
@@ -439,12 +446,7 @@ def test_front_end_copied_elsewhere_runs_uncached(built_fmus, downshift_referenc
     """A host that loads the front end from a copy outside the FMU's folder: the model does
     not find it at resources/../binaries/linux64 (and loads nothing there), runs uncached and
     as before."""
-    path = built_fmus["Gearset"]
-    n = 50
-    inputs = fr.recorded_inputs(downshift_reference, "Gearset", STEP, n)
-    expected, _ = refresh_run(path, inputs, n, True)
-    md = read_model_description(str(path))
-    unzipped = extract(str(path), tempfile.mkdtemp(prefix="cache_fmu_"))
+    n, inputs, expected, md, unzipped = _gearset_unzipped(built_fmus, downshift_reference, "cache_fmu_")
     elsewhere = tempfile.mkdtemp(prefix="cache_copy_")
     try:
         shutil.copytree(Path(unzipped) / "binaries", Path(elsewhere) / "binaries")

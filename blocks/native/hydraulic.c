@@ -29,12 +29,8 @@
 #include <Python.h>
 #include <math.h>
 
-#if defined(__clang__)
-#pragma clang fp contract(off)
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#endif
-
+/* before any formula of this file: rodas3.h switches floating-point contraction off for
+ * everything after it (bit-identity with the Python path) */
 #include "rodas3.h"
 
 /* ------------------------------------------------------------------ layout */
