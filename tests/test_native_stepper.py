@@ -338,6 +338,43 @@ def test_a_bad_right_hand_side_is_named(result, error, words):
     assert words in str(info.value)
 
 
+class _Clears:
+    """A number whose conversion to float empties the list that holds it (Python code running
+    in the middle of the C code's reading of that list)."""
+
+    def __init__(self, owner: list):
+        self.owner = owner
+
+    def __float__(self):
+        self.owner.clear()
+        return 0.0
+
+
+@needs_ext
+def test_a_list_emptied_while_it_is_read_is_an_error_not_a_crash():
+    """The items are held, and the length checked, across each conversion: a list changed by a
+    conversion raises RuntimeError (reading on through the freed item array crashed)."""
+    y = [0.0] * 2000
+    y[0] = _Clears(y)
+    with pytest.raises(RuntimeError, match="y changed size while its values were read"):
+        EXT.integrate(lambda t, y: [0.0] * len(y), None, None, 0, [1.0], 0.0, y, 1e-3, 0.0, 1e-6, [1e-8], 10)
+
+    def rhs(t, y):
+        out = [0.0] * len(y)
+        out[0] = _Clears(out)
+        return out
+    with pytest.raises(RuntimeError, match=r"rhs\(t, y\) changed size while its values were read"):
+        EXT.integrate(rhs, None, None, 0, [1.0], 0.0, [1.0] + [0.0] * 2000, 1e-3, 0.0, 1e-6, [1e-8], 10)
+
+    def jacobian(t, y):
+        rows = [[0.0] * len(y) for _ in y]
+        rows[0][0] = _Clears(rows)
+        return rows
+    with pytest.raises(RuntimeError, match="changed size while its rows were read"):
+        EXT.integrate(lambda t, y: [0.0] * len(y), jacobian, None, 0, [1.0, 1.0, 1.0], 0.0, [1.0] * 3, 1e-3,
+                      0.0, 1e-6, [1e-8] * 3, 10)
+
+
 @needs_ext
 @pytest.mark.parametrize("index, value, error, words", [
     (0, None, TypeError, "rhs must be callable"),

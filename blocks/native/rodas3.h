@@ -272,19 +272,27 @@ static int get_doubles(PyObject *obj, const char *what, Py_ssize_t n, double *ou
         PyErr_Format(PyExc_ValueError, "%s has %zd values, expected %zd", what, len, n);
         return -1;
     }
-    PyObject **items = PySequence_Fast_ITEMS(obj);
     for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *item = items[i];
-        double v = PyFloat_CheckExact(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
+        /* the item is held, and the list's length checked again, because converting anything
+         * but a float may run Python code (__float__, __index__) that changes the list */
+        PyObject *item = PySequence_Fast_GET_ITEM(obj, i);
+        Py_INCREF(item);
+        double v = PyFloat_Check(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
+        int status = 0;
         if (v == -1.0 && PyErr_Occurred()) {
             PyErr_Format(PyExc_TypeError, "%s[%zd] must be a float, not %.100s", what, i,
                          Py_TYPE(item)->tp_name);
-            return -1;
-        }
-        if (finite && !isfinite(v)) {
+            status = -1;
+        } else if (PySequence_Fast_GET_SIZE(obj) != n) {
+            PyErr_Format(PyExc_RuntimeError, "%s changed size while its values were read", what);
+            status = -1;
+        } else if (finite && !isfinite(v)) {
             PyErr_Format(PyExc_ValueError, "%s[%zd] must be finite, not %R", what, i, item);
-            return -1;
+            status = -1;
         }
+        Py_DECREF(item);
+        if (status < 0)
+            return -1;
         out[i] = v;
     }
     return 0;

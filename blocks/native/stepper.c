@@ -81,19 +81,25 @@ static int values_of(PyObject *result, const char *what, int n, double *out)
         Py_DECREF(seq);
         return -1;
     }
-    PyObject **items = PySequence_Fast_ITEMS(seq);
-    for (int i = 0; i < n; i++) {
-        PyObject *item = items[i];
+    int status = 0;
+    for (int i = 0; status == 0 && i < n; i++) {
+        /* held, and the length checked again: converting a non-float may run Python code that
+         * changes the list (get_doubles in rodas3.h) */
+        PyObject *item = PySequence_Fast_GET_ITEM(seq, i);
+        Py_INCREF(item);
         double v = PyFloat_Check(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
         if (v == -1.0 && PyErr_Occurred()) {
             PyErr_Format(PyExc_TypeError, "%s[%d] is a %.100s, not a float", what, i, Py_TYPE(item)->tp_name);
-            Py_DECREF(seq);
-            return -1;
+            status = -1;
+        } else if (PySequence_Fast_GET_SIZE(seq) != n) {
+            PyErr_Format(PyExc_RuntimeError, "%s changed size while its values were read", what);
+            status = -1;
         }
+        Py_DECREF(item);
         out[i] = v;
     }
     Py_DECREF(seq);
-    return 0;
+    return status;
 }
 
 /* m rows of n floats (a sequence of sequences) into J, row-major, or -1 naming `what`. */
@@ -112,7 +118,15 @@ static int rows_of(PyObject *obj, const char *what, int m, int n, double *J)
     for (int i = 0; status == 0 && i < m; i++) {
         char name[80];
         snprintf(name, sizeof name, "%.60s[%d]", what, i);
-        status = values_of(PySequence_Fast_GET_ITEM(rows, i), name, n, J + (size_t)i * n);
+        if (PySequence_Fast_GET_SIZE(rows) != m) {     /* changed by a conversion of a row before */
+            PyErr_Format(PyExc_RuntimeError, "%s changed size while its rows were read", what);
+            status = -1;
+            break;
+        }
+        PyObject *row = PySequence_Fast_GET_ITEM(rows, i);
+        Py_INCREF(row);
+        status = values_of(row, name, n, J + (size_t)i * n);
+        Py_DECREF(row);
     }
     Py_DECREF(rows);
     return status;
