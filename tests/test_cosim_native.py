@@ -10,6 +10,7 @@ import ctypes
 import json
 import logging
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -388,6 +389,44 @@ def test_an_error_from_set_real(c_fmus):
     assert_same(py, nat)
     assert str(nat.error) == str(py.error) and nat.status == "failed"
     assert "component 'H': fmi2SetReal returned fmi2Error for variable u at t = 0.02 s (base step 20)" in str(nat.error)
+
+
+THREADLOG_RUN = """
+import logging, sys
+from cosim import SystemStructure, run
+logging.basicConfig(level=logging.DEBUG, format="%(message)s")
+s = SystemStructure(name="t", start_time=0.0, stop_time=0.01, base_step=1e-3)
+s.add_component("T", sys.argv[1], parameters={"k": 3.0})
+r = run(s, native=True, record=["T.y"])
+print("engine", r.info["engine"], "status", r.status, "steps", r.steps)
+"""
+
+
+@needs_native
+def test_an_fmu_logging_from_its_own_thread_does_not_deadlock(c_fmus):
+    """The compiled loop releases the GIL while the FMUs step (as ctypes does around each call):
+    an FMU whose doStep waits for a thread of its own that calls the host's logger (FMPy's
+    logger is a Python callback) runs, instead of waiting forever for the GIL."""
+    done = subprocess.run([sys.executable, "-c", THREADLOG_RUN, str(c_fmus["threadlog"])],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "engine native status completed steps 10" in done.stdout
+    assert done.stderr.count("from a thread of the FMU") == 10
+
+
+def test_loop_refuses_to_run_without_its_program():
+    """Loop.run on a Loop that was never initialized, or whose program was refused, raises
+    instead of dividing by zero or following null pointers."""
+    from cosim.native import _loop
+    rows = np.zeros((4, 1))
+    blank = _loop.Loop.__new__(_loop.Loop)
+    with pytest.raises(RuntimeError, match="program was not read"):
+        blank.run(0, 1, 1, 1, False, rows.ctypes.data, 4)
+    refused = _loop.Loop.__new__(_loop.Loop)
+    with pytest.raises((TypeError, ValueError)):
+        refused.__init__(np.zeros(3, dtype=np.int64), np.zeros(4), lambda *a: True)
+    with pytest.raises(RuntimeError, match="program was not read"):
+        refused.run(0, 1, 1, 1, False, rows.ctypes.data, 4)
 
 
 # ---- choosing the engine ---------------------------------------------------------------------------------

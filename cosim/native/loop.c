@@ -26,8 +26,11 @@
  * Calling back at that point, rather than returning to Python and resuming in the middle of a
  * step, keeps one code path for the statuses and needs no resumable state machine in C.
  *
- * The GIL is held throughout (the FMUs may call back into Python: their logger, pythonfmu);
- * run() returns at its bound (the caller keeps it to about a thousand base steps), when the
+ * The GIL is released while a base step runs (the gathers, the FMUs' fmi2 calls, the refresh:
+ * no Python object is touched), as ctypes releases it around each call on the Python path: an
+ * FMU may call its logger, or enter Python (pythonfmu), from this thread or from threads of its
+ * own, and those take the GIL with PyGILState_Ensure; on_status takes it the same way. run()
+ * returns at its bound (the caller keeps it to about a thousand base steps), when the
  * recorder's block is full, at a termination or a non-finite value, and it checks for signals
  * (Ctrl-C) at every base step.
  */
@@ -88,6 +91,7 @@ typedef struct {
     int ncols;               /* recorded values after the time column */
     Cell *cols;
     PyObject *on_status;
+    int ready;               /* the program was read: run() may go */
     /* allocations */
     void **blocks;
     Py_ssize_t nblocks;
@@ -294,13 +298,17 @@ static inline double time_of(const Loop *L, int64_t k) {
     return (L->t0 + (double)k * L->h) / L->div;
 }
 
-/* 1 go on, 0 terminated (fmi2DoStep only), -1 the handler raised */
+/* 1 go on, 0 terminated (fmi2DoStep only), -1 the handler raised (its exception stays set in
+ * this thread's state). Called without the GIL, from inside a base step. */
 static int on_status(Loop *L, int slave, int op, int j, int status, double t, double h) {
+    PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *r = PyObject_CallFunction(L->on_status, "iiiidd", slave, op, j, status, t, h);
-    int go;
-    if (!r) return -1;
-    go = PyObject_IsTrue(r);
-    Py_DECREF(r);
+    int go = -1;
+    if (r) {
+        go = PyObject_IsTrue(r);
+        Py_DECREF(r);
+    }
+    PyGILState_Release(gil);
     return go;
 }
 
@@ -452,7 +460,11 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
     double *rows;
     if (!PyArg_ParseTuple(args, "LLLLpKn:run", &k, &stop, &end, &every, &check, &row_addr, &free_rows))
         return NULL;
-    if (every < 1 || free_rows < 1 || !row_addr || end > stop) {
+    if (!L->ready) {
+        PyErr_SetString(PyExc_RuntimeError, "run() on a Loop whose program was not read");
+        return NULL;
+    }
+    if (k < 0 || every < 1 || free_rows < 1 || !row_addr || end > stop) {
         PyErr_SetString(PyExc_ValueError, "run(k, stop, end, every, check, row address, free rows): bad bounds");
         return NULL;
     }
@@ -463,7 +475,9 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
         int r;
         L->k = k;
         if (PyErr_CheckSignals() < 0) return NULL;
+        Py_BEGIN_ALLOW_THREADS
         r = L->gauss_seidel ? step_gauss_seidel(L, k) : step_jacobi(L, k);
+        Py_END_ALLOW_THREADS
         if (r < 0) return NULL;
         if (r == 0) return PyLong_FromLong(TERMINATED);
         k++;
@@ -513,6 +527,7 @@ static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
     if (rc == 0) {
         Py_INCREF(handler);
         L->on_status = handler;
+        L->ready = 1;
     }
     return rc;
 }
