@@ -396,8 +396,8 @@ import logging, sys
 from cosim import SystemStructure, run
 logging.basicConfig(level=logging.DEBUG, format="%(message)s")
 s = SystemStructure(name="t", start_time=0.0, stop_time=0.01, base_step=1e-3)
-s.add_component("T", sys.argv[1], parameters={"k": 3.0})
-r = run(s, native=True, record=["T.y"])
+s.add_component("T", sys.argv[1], parameters={"crash_mode": 6})
+r = run(s, native=True, record=["T.x"])
 print("engine", r.info["engine"], "status", r.status, "steps", r.steps)
 """
 
@@ -407,7 +407,7 @@ def test_an_fmu_logging_from_its_own_thread_does_not_deadlock(c_fmus):
     """The compiled loop releases the GIL while the FMUs step (as ctypes does around each call):
     an FMU whose doStep waits for a thread of its own that calls the host's logger (FMPy's
     logger is a Python callback) runs, instead of waiting forever for the GIL."""
-    done = subprocess.run([sys.executable, "-c", THREADLOG_RUN, str(c_fmus["threadlog"])],
+    done = subprocess.run([sys.executable, "-c", THREADLOG_RUN, str(c_fmus["hostile"])],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert "engine native status completed steps 10" in done.stdout

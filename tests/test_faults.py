@@ -1,7 +1,8 @@
 """The fault table (issue 8): crashing, hanging and failing FMUs, hostile archives and XML.
 
 Every hostile artifact is built here, in fixtures, from the C test FMUs of tests/cfmus/
-(``hostile`` crashes on request: crash_mode 1 segfault, 2 hang, 3 abort, 4 exit(3), 5 Inf).
+(``hostile`` crashes on request: crash_mode 1 segfault, 2 hang, 3 abort, 4 exit(3), 5 Inf; 6, which
+logs from a thread of its own, is tests/test_cosim_native.py's).
 Each test asserts the message the user gets and what is on disk afterwards. docs/reliability.md
 has the same table in prose.
 """

@@ -17,7 +17,7 @@
     <!-- 4 --><ScalarVariable name="x0" valueReference="3" causality="parameter" variability="fixed" description="x at the start time"><Real start="0" unit="m"/></ScalarVariable>
     <!-- 5 --><ScalarVariable name="fault_mode" valueReference="0" causality="parameter" variability="fixed" description="0 none, 1 error, 2 fatal, 3 discard, 4 terminate, 5 NaN"><Integer start="0"/></ScalarVariable>
     <!-- 6 --><ScalarVariable name="step_count" valueReference="1" causality="output" variability="discrete" initial="calculated" description="number of steps taken"><Integer/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="crash_mode" valueReference="2" causality="parameter" variability="fixed" description="0 none, 1 segfault, 2 hang, 3 abort, 4 exit(3), 5 Inf output"><Integer start="0"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="crash_mode" valueReference="2" causality="parameter" variability="fixed" description="0 none, 1 segfault, 2 hang, 3 abort, 4 exit(3), 5 Inf output, 6 log from a thread of its own"><Integer start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
