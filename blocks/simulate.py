@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .core import Block, BlockError
 from .system import FlatSystem, System, flatten
@@ -149,6 +148,10 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
     ``abs_tol`` (``default_atol`` where none is declared). ``progress(t, stop_time)``
     is called after each interval. Raises :class:`SimulationError` carrying the
     partial result on failure."""
+    # imported here, not with the module: every FMU imports blocks and never integrates with SciPy
+    # (scipy.integrate is 0.4 s of an FMU's load, in every host process)
+    from scipy.integrate import solve_ivp
+
     if not (stop_time > 0 and math.isfinite(stop_time)):
         raise ValueError(f"stop_time must be a positive number of seconds, got {stop_time!r}")
     if not (output_step > 0):
