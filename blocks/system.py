@@ -367,18 +367,18 @@ class FlatSystem:
         conv_after: dict[int, list] = {}
         for dst, src, f, o in self._conversions:
             conv_after.setdefault(src, []).append((dst, src, f, o))
-        # per group: (leaf, its outputs' (index, slot) pairs, the span (first, end) of slots
-        # when they are all the block's outputs on consecutive slots (stored by one slice
-        # assignment), the unit conversions fed by the stored slots (applied after them: they
-        # write converted input slots, never an output slot)
+        # per group: (leaf, its state slice, its outputs' (index, slot) pairs, the span (first,
+        # end, count) of slots when they are all the block's outputs on consecutive slots (stored
+        # by one slice assignment), the unit conversions fed by the stored slots (applied after
+        # them: they write converted input slots, never an output slot)
         schedule = []
         for idx, js in groups:
             leaf = self.leaves[idx]
             stores = [(j, leaf.output_slots[j]) for j in js]
             first = stores[0][1]
             whole = js == list(range(len(leaf.block.output_specs)))
-            span = ((first, first + len(stores)) if whole and all(slot == first + j for j, slot in stores)
-                    else None)
+            span = ((first, first + len(stores), len(stores))
+                    if whole and all(slot == first + j for j, slot in stores) else None)
             convs = [c for _, slot in stores for c in conv_after.get(slot, ())]
             schedule.append((leaf, leaf.state_slice, stores, span, convs))
         return schedule
@@ -429,7 +429,7 @@ class FlatSystem:
         sig = self.signals
         for leaf, sl, stores, span, convs in self._schedule:
             y = leaf.block.outputs(t, x[sl], leaf.get_inputs(sig))
-            if span is not None and len(y) == span[1] - span[0]:
+            if span is not None and len(y) == span[2]:
                 sig[span[0]:span[1]] = y
             else:
                 for j, slot in stores:

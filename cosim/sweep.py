@@ -694,10 +694,8 @@ def _row_of(future, task: Mapping) -> dict | None:
     if future.status == "finished":
         try:
             return future.result()
-        except Exception as exc:       # lost between the status and the read
-            if future.status not in ("error", "cancelled"):
-                return None
-            return failed_row(task, "worker died or task failed: " + _error_text(exc))
+        except Exception:              # lost, failed or cancelled between the status and the read
+            pass
     if future.status not in ("error", "cancelled"):
         return None
     try:

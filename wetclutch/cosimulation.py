@@ -77,16 +77,26 @@ class CosimRun:
 
 
 # ---------------------------------------------------------------------------- the FMUs
+#: the files of a package that make what it computes (code, data, compiled sources)
+SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h")
+
+
+def hash_sources(h, roots) -> None:
+    """Feed ``h`` (a hashlib object) with the path and bytes of each source file under ``roots``."""
+    for root in roots:
+        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()):
+            h.update(str(path.relative_to(root.parent)).encode())
+            h.update(path.read_bytes())
+
+
 def sources_digest() -> str:
     """SHA-256 over the files the FMUs are made of (blocks/ and fmu/ sources and data), and
     the names of the compiled extensions packed with them (an FMU built before
     ``blocks.native`` was compiled runs the pure-Python path: it is rebuilt once it is)."""
     from fmu.build import PACKAGES
     h = hashlib.sha256()
+    hash_sources(h, PACKAGES.values())
     for root in PACKAGES.values():
-        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".c", ".h") and p.is_file()):
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(path.read_bytes())
         for path in sorted(root.rglob("*.so")):
             h.update(str(path.relative_to(root.parent)).encode())
     return h.hexdigest()

@@ -29,13 +29,13 @@ import numpy
 import scipy
 
 from . import scenarios, systems
+from .cosimulation import hash_sources
 
 __all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
 
 CACHE_DIR = systems.PROJECT_ROOT / "build" / "cache" / "references"
 #: the packages whose sources the reference runs are made of
 _SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "wetclutch")
-_SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h")
 
 
 def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
@@ -44,10 +44,7 @@ def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
     h.update(json.dumps({"scenario": scenario, "overrides": {k: float(v) for k, v in sorted(overrides.items())},
                          "python": platform.python_version(), "numpy": numpy.__version__,
                          "scipy": scipy.__version__}, sort_keys=True).encode())
-    for root in _SOURCE_ROOTS:
-        for path in sorted(p for p in root.rglob("*") if p.suffix in _SOURCE_SUFFIXES and p.is_file()):
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(path.read_bytes())
+    hash_sources(h, _SOURCE_ROOTS)
     return h.hexdigest()
 
 
