@@ -259,6 +259,36 @@ static int get_double(PyObject *obj, const char *what, double *out, int finite)
     return 0;
 }
 
+/* Item i of the list or tuple seq, which holds n items, as a double: 0, or -1 with TypeError
+ * (its message in the style of an argument, "what[i] must be a float, not str", or of a
+ * callback's result, "what[i] is a str, not a float"), ValueError (not finite, when asked) or
+ * RuntimeError. The item is held, and seq's length checked again, across the conversion:
+ * converting anything but a float may run Python code (__float__, __index__) that changes seq. */
+static int seq_double(PyObject *seq, Py_ssize_t i, Py_ssize_t n, const char *what, int finite, int result,
+                      double *out)
+{
+    PyObject *item = PySequence_Fast_GET_ITEM(seq, i);
+    Py_INCREF(item);
+    double v = PyFloat_Check(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
+    int status = 0;
+    if (v == -1.0 && PyErr_Occurred()) {
+        if (result)
+            PyErr_Format(PyExc_TypeError, "%s[%zd] is a %.100s, not a float", what, i, Py_TYPE(item)->tp_name);
+        else
+            PyErr_Format(PyExc_TypeError, "%s[%zd] must be a float, not %.100s", what, i, Py_TYPE(item)->tp_name);
+        status = -1;
+    } else if (PySequence_Fast_GET_SIZE(seq) != n) {
+        PyErr_Format(PyExc_RuntimeError, "%s changed size while its values were read", what);
+        status = -1;
+    } else if (finite && !isfinite(v)) {
+        PyErr_Format(PyExc_ValueError, "%s[%zd] must be finite, not %R", what, i, item);
+        status = -1;
+    }
+    Py_DECREF(item);
+    *out = v;
+    return status;
+}
+
 /* n floats from a list or tuple, or -1 with TypeError/ValueError naming `what`. */
 static int get_doubles(PyObject *obj, const char *what, Py_ssize_t n, double *out, int finite)
 {
@@ -272,29 +302,9 @@ static int get_doubles(PyObject *obj, const char *what, Py_ssize_t n, double *ou
         PyErr_Format(PyExc_ValueError, "%s has %zd values, expected %zd", what, len, n);
         return -1;
     }
-    for (Py_ssize_t i = 0; i < n; i++) {
-        /* the item is held, and the list's length checked again, because converting anything
-         * but a float may run Python code (__float__, __index__) that changes the list */
-        PyObject *item = PySequence_Fast_GET_ITEM(obj, i);
-        Py_INCREF(item);
-        double v = PyFloat_Check(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
-        int status = 0;
-        if (v == -1.0 && PyErr_Occurred()) {
-            PyErr_Format(PyExc_TypeError, "%s[%zd] must be a float, not %.100s", what, i,
-                         Py_TYPE(item)->tp_name);
-            status = -1;
-        } else if (PySequence_Fast_GET_SIZE(obj) != n) {
-            PyErr_Format(PyExc_RuntimeError, "%s changed size while its values were read", what);
-            status = -1;
-        } else if (finite && !isfinite(v)) {
-            PyErr_Format(PyExc_ValueError, "%s[%zd] must be finite, not %R", what, i, item);
-            status = -1;
-        }
-        Py_DECREF(item);
-        if (status < 0)
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (seq_double(obj, i, n, what, finite, 0, &out[i]) < 0)
             return -1;
-        out[i] = v;
-    }
     return 0;
 }
 

@@ -82,22 +82,8 @@ static int values_of(PyObject *result, const char *what, int n, double *out)
         return -1;
     }
     int status = 0;
-    for (int i = 0; status == 0 && i < n; i++) {
-        /* held, and the length checked again: converting a non-float may run Python code that
-         * changes the list (get_doubles in rodas3.h) */
-        PyObject *item = PySequence_Fast_GET_ITEM(seq, i);
-        Py_INCREF(item);
-        double v = PyFloat_Check(item) ? PyFloat_AS_DOUBLE(item) : PyFloat_AsDouble(item);
-        if (v == -1.0 && PyErr_Occurred()) {
-            PyErr_Format(PyExc_TypeError, "%s[%d] is a %.100s, not a float", what, i, Py_TYPE(item)->tp_name);
-            status = -1;
-        } else if (PySequence_Fast_GET_SIZE(seq) != n) {
-            PyErr_Format(PyExc_RuntimeError, "%s changed size while its values were read", what);
-            status = -1;
-        }
-        Py_DECREF(item);
-        out[i] = v;
-    }
+    for (int i = 0; status == 0 && i < n; i++)
+        status = seq_double(seq, i, n, what, 0, 1, &out[i]);
     Py_DECREF(seq);
     return status;
 }
