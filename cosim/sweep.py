@@ -4,7 +4,7 @@ A sweep is described by a TOML file (see docs/sweeps.md)::
 
     name = "oscillator"
     system = "oscillator/SystemStructure.ssd"   # relative to the sweep file
-    kpi = "cosim.sweep:final_values"           # module:function(table) -> dict
+    kpi = "final_values"                       # built-in, cosim.kpis entry point or PATH.py:FUNCTION
     record = ["M1.x", "M2.x"]
 
     [run]                                       # options of cosim.run
@@ -44,16 +44,20 @@ flattened with ``.``); this module imports no application code.
 """
 from __future__ import annotations
 
+import sys
+
+if __name__ == "__main__":      # python -m cosim.sweep: never import from the working directory
+    from cosim.plugins import drop_working_directory
+    drop_working_directory()
+
 import argparse
 import hashlib
-import importlib
 import itertools
 import json
 import logging
 import math
 import os
 import socket
-import sys
 import time as _time
 import tomllib
 import uuid
@@ -62,6 +66,10 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+
+from .errors import CosimError
+from .plugins import PluginError, check_plugin, load_plugin
+from .sweep_guard import SweepInterrupted, remove_stale_temporaries, stop_on_signals, write_parquet_atomic
 
 __all__ = ["Factor", "Sweep", "SweepError", "SweepReport", "ResultStore", "read_sweep", "run_sweep", "write_sweep",
            "execute_run", "final_values", "make_client", "add_sweep_parser", "run_sweep_command",
@@ -75,6 +83,8 @@ RUN_OPTIONS = ("step_size", "start_time", "stop_time", "algorithm", "order", "ex
                "feedthrough_tolerance", "feedthrough_sweeps", "record_every", "initialization", "init_max_iterations", "init_tolerance", "check_finite")
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
+STATUS_INTERRUPTED = "interrupted"   # a run stopped by a signal on its worker: never in the table, run again
+KPI_GROUP = "cosim.kpis"             # the entry-point group of KPI functions
 #: the fixed columns of the results table (then the factors, then the KPIs)
 BASE_COLUMNS = ("run_id", "index", "status", "error", "end_time", "steps", "wall_time_s", "worker")
 
@@ -145,7 +155,7 @@ class Sweep:
     """A parsed sweep (see the module docstring for the file)."""
 
     system: str                                  # path of the system (.ssp, folder, .ssd), absolute
-    kpi: str | None = None                       # "module:function"
+    kpi: str | None = None                       # built-in, entry point, "PATH.py:FUNCTION" (absolute)
     name: str = "sweep"
     record: list[str] | None = None
     run: dict = field(default_factory=dict)      # cosim.run options
@@ -201,8 +211,11 @@ class Sweep:
                 save_timeseries=bool(d.get("save_timeseries", False)), source=source)
         if s.design == "random" and s.samples < 1:
             raise SweepError("[design] kind = \"random\" needs samples >= 1")
-        if s.kpi is not None and ":" not in s.kpi:
-            raise SweepError(f"kpi {s.kpi!r}: give module:function")
+        if s.kpi is not None:
+            try:
+                s.kpi = check_plugin(s.kpi, KPI_GROUP, builtins=KPI_BUILTINS, base_dir=base, key="kpi")
+            except PluginError as e:
+                raise SweepError(str(e)) from None
         return s
 
     # ---- the runs
@@ -357,22 +370,6 @@ def run_id(parameters: Mapping, settings: Mapping | None = None) -> str:
 
 
 # ---------------------------------------------------------------------------- one run (on a worker)
-_KPI_CACHE: dict[str, Callable] = {}
-
-
-def load_function(name: str) -> Callable:
-    """``module:function`` -> the function."""
-    if name not in _KPI_CACHE:
-        module, _, attr = name.partition(":")
-        if not module or not attr:
-            raise SweepError(f"{name!r}: give module:function")
-        fn = importlib.import_module(module)
-        for part in attr.split("."):
-            fn = getattr(fn, part)
-        _KPI_CACHE[name] = fn
-    return _KPI_CACHE[name]
-
-
 def final_values(table: Mapping[str, np.ndarray]) -> dict:
     """A generic KPI function: the last, minimum and maximum value of every column."""
     out = {}
@@ -383,6 +380,10 @@ def final_values(table: Mapping[str, np.ndarray]) -> dict:
         a = np.asarray(values, dtype=float)
         out[name] = {"final": float(a[-1]), "min": float(np.min(a)), "max": float(np.max(a))}
     return out
+
+
+#: the built-in KPI functions (a sweep file's kpi: these, a cosim.kpis entry point or PATH.py:FUNCTION)
+KPI_BUILTINS = {"final_values": final_values, "cosim.sweep:final_values": final_values}
 
 
 def flatten(d: Mapping, prefix: str = "") -> dict:
@@ -425,10 +426,13 @@ def execute_run(task: Mapping) -> dict:
         row["steps"] = int(result.steps)
         if result.status == "failed":
             row["error"] = _error_text(result.error) if result.error is not None else "failed"
+        elif result.status == STATUS_INTERRUPTED:
+            row["status"] = STATUS_INTERRUPTED
+            row["error"] = f"interrupted by {result.info.get('signal', 'a signal')} at t = {result.end_time:g} s"
         else:
             if task.get("kpi"):
                 table = result.table.to_dict() if result.table is not None else {}
-                values = load_function(task["kpi"])(table)
+                values = load_plugin(task["kpi"], KPI_GROUP, builtins=KPI_BUILTINS, key="kpi")(table)
                 if not isinstance(values, Mapping):
                     raise SweepError(f"the KPI function {task['kpi']} returned {type(values).__name__}, not a dict")
                 kpis = flatten(values)
@@ -471,14 +475,8 @@ class ResultStore:
 
     def append(self, row: Mapping) -> Path:
         import pyarrow as pa
-        import pyarrow.parquet as pq
-        name = f"{_time.time_ns():020d}-{row['run_id']}.parquet"
-        tmp = self.parts / (name + ".tmp")
-        pq.write_table(pa.Table.from_pylist([dict(row)]), tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        final = self.parts / name
-        os.replace(tmp, final)
+        final = write_parquet_atomic(pa.Table.from_pylist([dict(row)]),
+                                     self.parts / f"{_time.time_ns():020d}-{row['run_id']}.parquet")
         self._written += 1
         if self.compact_every and self._written % self.compact_every == 0:
             self.compact()
@@ -521,16 +519,10 @@ class ResultStore:
 
     def compact(self) -> Path:
         """Merge the parts into ``results.parquet`` (atomically) and remove them."""
-        import pyarrow.parquet as pq
         files = self._part_files()
         if not files and self.path.is_file():
             return self.path
-        t = self.table(files)
-        tmp = self.folder / "results.parquet.tmp"
-        pq.write_table(t, tmp)
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
+        write_parquet_atomic(self.table(files), self.path)
         for f in files:
             f.unlink(missing_ok=True)
         return self.path
@@ -557,7 +549,9 @@ class SweepReport:
     def __str__(self) -> str:
         s = (f"{self.ok + self.failed}/{self.total} runs in {self.output / 'results.parquet'}: {self.ok} ok, "
              f"{self.failed} failed ({self.computed} run now, {self.skipped} already done; {self.wall_time_s:.1f} s)")
-        return s + ("; interrupted: run again to resume" if self.interrupted else "")
+        missing = self.total - self.ok - self.failed
+        return s + ("; interrupted: run again to resume" if self.interrupted else
+                    f"; {missing} stopped by a signal on their worker: run again to resume" if missing else "")
 
 
 def make_client(scheduler: str | None = None, workers: int | None = None, allowed_failures: int = 1):
@@ -595,10 +589,7 @@ def _preflight(sweep: Sweep, tasks: Sequence[Mapping]) -> None:
     rep = check_system(system, overrides=dict(tasks[0]["parameters"]), base_step=sweep.run.get("step_size"))
     rep.raise_if_errors()
     if sweep.kpi:
-        try:
-            load_function(sweep.kpi)
-        except Exception as e:
-            raise SweepError(f"kpi {sweep.kpi!r}: {_error_text(e)}") from None
+        load_plugin(sweep.kpi, KPI_GROUP, builtins=KPI_BUILTINS, source=sweep.source, key="kpi")
 
 
 def default_output(sweep: Sweep) -> Path:
@@ -614,76 +605,89 @@ def run_sweep(sweep: Sweep | str | os.PathLike, output: str | os.PathLike | None
     ``client``: an existing ``dask.distributed.Client`` (else one is made by :func:`make_client`
     from ``scheduler``/``workers`` and closed at the end). ``retry_failed``: run again the runs
     recorded as failed. ``on_result(row)`` is called after each row is written. On
-    ``KeyboardInterrupt`` the runs in flight are cancelled, the table is compacted and the
-    interrupt is raised again (a later call resumes).
+    ``KeyboardInterrupt`` (SIGTERM and SIGHUP too: :class:`SweepInterrupted`) the runs in flight are
+    cancelled, the table is compacted and the interrupt is raised again (a later call resumes). A
+    run stopped by a signal on its worker (status ``interrupted``) is submitted once more, then left
+    to a later call; it is never a row.
     """
-    if not isinstance(sweep, Sweep):
-        sweep = read_sweep(sweep)
-    out = Path(output) if output is not None else default_output(sweep)
-    out.mkdir(parents=True, exist_ok=True)
-    store = ResultStore(out)
-    tasks = sweep.tasks(out)
-    (out / "sweep.json").write_text(json.dumps({
-        "name": sweep.name, "source": sweep.source, "settings": _canonical(sweep.settings()),
-        "parameters": _canonical(sweep.parameters), "design": sweep.design, "samples": sweep.samples,
-        "seed": sweep.seed, "factors": [f.__dict__ for f in sweep.factors],
-        "runs": [{"run_id": t["run_id"], "index": t["index"], "factors": _canonical(t["factors"])} for t in tasks],
-    }, indent=1, default=str) + "\n")
-    done = store.done(include_failed=not retry_failed)
-    pending = [t for t in tasks if t["run_id"] not in done]
-    skipped = len(tasks) - len(pending)
-    t0 = _time.perf_counter()
-    computed = 0
-    interrupted = False
-    if pending:
-        _preflight(sweep, pending)
-        own = client is None
-        cluster = None
-        if own:
-            client, cluster = make_client(scheduler, workers, allowed_failures)
-        bar = _progress_bar(len(tasks), skipped, progress, store)
-        futures = []
-        try:
-            from dask.distributed import as_completed
-            session = uuid.uuid4().hex[:8]
-            by_key = {}
-            for t in pending:
-                f = client.submit(execute_run, t, key=f"run-{t['run_id']}-{session}", pure=False, retries=1)
-                by_key[f.key] = t
-                futures.append(f)
-            queue = as_completed(futures)
-            for f in queue:
-                t = by_key[f.key]
-                row = _row_of(f, t)
-                if row is None:
-                    # it had finished, but its result was lost with its worker before it was read:
-                    # the scheduler computes it again elsewhere; wait for it again
-                    queue.add(f)
-                    continue
-                f.release()
-                store.append(row)
-                computed += 1
-                bar.update(row["status"])
-                if on_result is not None:
-                    on_result(row)
-        except KeyboardInterrupt:
-            interrupted = True
-            raise
-        finally:
-            if interrupted or computed < len(pending):
-                try:
-                    client.cancel(futures)
-                except Exception:
-                    pass
-            bar.close()
+    with stop_on_signals():
+        if not isinstance(sweep, Sweep):
+            sweep = read_sweep(sweep)
+        out = Path(output) if output is not None else default_output(sweep)
+        out.mkdir(parents=True, exist_ok=True)
+        store = ResultStore(out)
+        for f in remove_stale_temporaries(store.parts) + remove_stale_temporaries(out):
+            log.info("removed %s, left by a sweep that did not finish", f)
+        tasks = sweep.tasks(out)
+        (out / "sweep.json").write_text(json.dumps({
+            "name": sweep.name, "source": sweep.source, "settings": _canonical(sweep.settings()),
+            "parameters": _canonical(sweep.parameters), "design": sweep.design, "samples": sweep.samples,
+            "seed": sweep.seed, "factors": [f.__dict__ for f in sweep.factors],
+            "runs": [{"run_id": t["run_id"], "index": t["index"], "factors": _canonical(t["factors"])} for t in tasks],
+        }, indent=1, default=str) + "\n")
+        done = store.done(include_failed=not retry_failed)
+        pending = [t for t in tasks if t["run_id"] not in done]
+        skipped = len(tasks) - len(pending)
+        t0 = _time.perf_counter()
+        computed = 0
+        interrupted = False
+        if pending:
+            _preflight(sweep, pending)
+            own = client is None
+            cluster = None
             if own:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+                client, cluster = make_client(scheduler, workers, allowed_failures)
+            bar = _Bar(len(tasks), skipped, progress, store)
+            futures = []
+            try:
+                from dask.distributed import as_completed
+                session = uuid.uuid4().hex[:8]
+                by_key = {}
+
+                def submit(t, attempt=""):
+                    f = client.submit(execute_run, t, key=f"run-{t['run_id']}-{session}{attempt}", pure=False, retries=1)
+                    by_key[f.key] = t
+                    futures.append(f)
+                    return f
+
+                queue = as_completed([submit(t) for t in pending])
+                for f in queue:
+                    t = by_key[f.key]
+                    row = _row_of(f, t)
+                    if row is None:
+                        # it had finished, but its result was lost with its worker before it was read:
+                        # the scheduler computes it again elsewhere; wait for it again
+                        queue.add(f)
+                        continue
+                    f.release()
+                    if row["status"] == STATUS_INTERRUPTED:     # not a result: once more, else a later call
+                        log.warning("run %s: %s", t["run_id"], row["error"])
+                        if not f.key.endswith("-again"):
+                            queue.add(submit(t, "-again"))
+                        continue
+                    store.append(row)
+                    computed += 1
+                    bar.update(row["status"])
+                    if on_result is not None:
+                        on_result(row)
+            except KeyboardInterrupt:
+                interrupted = True
+                raise
+            finally:
+                if interrupted or computed < len(pending):
+                    try:
+                        client.cancel(futures)
+                    except Exception:
+                        pass
+                bar.close()
+                if own:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+                store.compact()
+        else:
             store.compact()
-    else:
-        store.compact()
-    return _write_report(store, out, tasks, skipped, computed, t0, interrupted)
+        return _write_report(store, out, tasks, skipped, computed, t0, interrupted)
 
 
 def _row_of(future, task: Mapping) -> dict | None:
@@ -741,10 +745,6 @@ class _Bar:
             self.bar.close()
 
 
-def _progress_bar(total, initial, enabled, store) -> _Bar:
-    return _Bar(total, initial, enabled, store)
-
-
 # ---------------------------------------------------------------------------- CLI
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     """The ``sweep`` subcommand (``cosim sweep FILE ...``)."""
@@ -766,8 +766,11 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_sweep_command(args) -> int:
     """``cosim sweep``: 0 when every run of the sweep is in the table (ok or failed), 1 on an
-    error of the sweep file or system, 130 when interrupted."""
+    error of the sweep file or system, 128 + the signal when interrupted (SIGINT 130, SIGTERM 143,
+    SIGHUP 129), 75 (EX_TEMPFAIL) when runs stopped by a signal on their workers are left to do."""
     logging.getLogger("distributed").setLevel(logging.WARNING)   # not the cluster's start/stop chatter
+    # the local workers start as `python -c ...`: not with the working directory first on their sys.path
+    os.environ["PYTHONSAFEPATH"] = "1"
     try:
         sweep = read_sweep(args.sweep_file)
         out = args.output or default_output(sweep)
@@ -783,21 +786,15 @@ def run_sweep_command(args) -> int:
             return 0
         rep = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
                         retry_failed=args.retry_failed, progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print("cosim sweep: interrupted; the finished runs are in the table, run the same command to resume",
-              file=sys.stderr)
-        return 130
-    except (SweepError, OSError) as e:
+    except KeyboardInterrupt as e:
+        print(f"cosim sweep: {e if isinstance(e, SweepInterrupted) else 'interrupted'}; the finished runs are in "
+              "the table, run the same command to resume", file=sys.stderr)
+        return getattr(e, "exit_status", 130)
+    except (SweepError, OSError, CosimError) as e:
         print(f"cosim sweep: error: {e}", file=sys.stderr)
         return 1
-    except Exception as e:
-        from .slave import CosimError
-        if isinstance(e, CosimError):
-            print(f"cosim sweep: error: {e}", file=sys.stderr)
-            return 1
-        raise
     print(rep)
-    return 0
+    return 0 if rep.complete else 75
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -148,7 +148,7 @@ def test_worker_killed_mid_sweep(osc_dir, client, tmp_path, monkeypatch):
     # the module's workers were started before the variable was set: a cluster of its own
     c, cluster = sw.make_client(workers=2)
     try:
-        s = sw.read_sweep(write_sweep(osc_dir, kpi="test_sweep:kill_kpis"))
+        s = sw.read_sweep(write_sweep(osc_dir, kpi=f"{Path(__file__).resolve()}:kill_kpis"))   # an explicit file
         rep = sw.run_sweep(s, tmp_path / "out", client=c, progress=False)
     finally:
         c.close()
