@@ -8,6 +8,9 @@ FMUs and SSP archives come from strangers. Everything the master opens goes thro
   members; at most :data:`MAX_MEMBERS` members and :data:`MAX_ARCHIVE_BYTES` uncompressed bytes in
   all (counted while extracting too, so headers that lie do not help). A truncated or corrupt
   archive (no central directory, bad CRC, short data) is refused with a clear message.
+* :func:`refuse_special`: a path that is a FIFO, a socket or a device (``/dev/zero``) is refused
+  before anything opens it (reading one hangs or never ends); :func:`check_archive` and
+  :func:`parse_xml` call it on the paths they are given.
 * :func:`screen_xml` / :func:`parse_xml`: an XML document (``modelDescription.xml``, ``.ssd``,
   ``.ssv``) is refused if it declares a DOCTYPE or an ENTITY (an FMI or SSP file has no use for a
   DTD, and FMPy parses with lxml's default parser, which expands internal entities), is larger
@@ -26,7 +29,7 @@ from pathlib import Path, PurePosixPath
 
 from .slave import CosimError
 
-__all__ = ["UnsafeInputError", "MAX_ARCHIVE_BYTES", "MAX_MEMBERS", "MAX_XML_BYTES", "check_archive",
+__all__ = ["UnsafeInputError", "MAX_ARCHIVE_BYTES", "MAX_MEMBERS", "MAX_XML_BYTES", "refuse_special", "check_archive",
            "safe_extract", "read_member", "screen_xml", "parse_xml", "xml_parser"]
 
 #: total uncompressed size of an archive that is extracted (bytes); override with COSIM_MAX_ARCHIVE_BYTES
@@ -41,6 +44,25 @@ _CHUNK = 1 << 20
 
 class UnsafeInputError(CosimError):
     """An archive or XML file was refused: unsafe (paths, links, DTDs, entities), too large, or corrupt."""
+
+
+_SPECIAL = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"),
+            (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"))
+
+
+def refuse_special(path: str | os.PathLike, what: str = "") -> None:
+    """Raise UnsafeInputError if ``path`` (links followed) exists and is neither a regular file nor a
+    folder: a FIFO, socket or device is never opened. ``what`` names the use (``"an FMU"``); a missing
+    path is left to the caller's own message."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return
+    kind = next((text for test, text in _SPECIAL if test(mode)), f"a special file (mode {stat.S_IFMT(mode):o})")
+    raise UnsafeInputError(f"{path} is {kind}, not a regular file; refused{' as ' + what if what else ''} "
+                           f"before reading it (only regular files and folders are read)")
 
 
 # ---- archives ----------------------------------------------------------------------------------------
@@ -76,6 +98,7 @@ def check_archive(archive: str | os.PathLike, *, max_total: int | None = None,
     """
     max_total = MAX_ARCHIVE_BYTES if max_total is None else max_total
     max_members = MAX_MEMBERS if max_members is None else max_members
+    refuse_special(archive, "an archive")
     try:
         with zipfile.ZipFile(archive) as zf:
             infos = zf.infolist()
@@ -231,6 +254,7 @@ def parse_xml(source: bytes | str | os.PathLike, where: str | None = None):
     else:
         p = Path(source)
         where = where or str(p)
+        refuse_special(p, "an XML document")
         try:
             size = p.stat().st_size
             if size > MAX_XML_BYTES:

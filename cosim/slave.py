@@ -24,9 +24,8 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 import os
-import shutil
-import tempfile
 import zipfile
 from abc import ABC, abstractmethod
 from ctypes import POINTER, byref, c_double, c_int, c_uint
@@ -36,6 +35,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .errors import CosimError
+from .tempdirs import TEMP
 from .units import Unit, unit_from_fmpy
 
 __all__ = ["CosimError", "SlaveError", "FMIStatusError", "Variable", "FMUDescription", "describe_fmu",
@@ -48,21 +49,6 @@ STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal"
 
 #: variable types that the master exchanges, with the numpy dtype of their buffers
 KINDS = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
-
-
-class CosimError(Exception):
-    """Base class of the master's errors. ``component``, ``variable`` and ``time`` when known."""
-
-    def __init__(self, message: str, component: str | None = None, variable: str | None = None,
-                 time: float | None = None):
-        super().__init__(message)
-        self.message = message
-        self.component = component
-        self.variable = variable
-        self.time = time
-
-    def __str__(self) -> str:
-        return self.message
 
 
 class SlaveError(CosimError):
@@ -175,9 +161,10 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     """
     import fmpy
     from lxml import etree
-    from .safety import UnsafeInputError, check_archive, parse_xml, read_member
+    from .safety import UnsafeInputError, check_archive, parse_xml, read_member, refuse_special
 
     p = Path(path).resolve()
+    refuse_special(p, "an FMU")
     if not p.exists():
         raise SlaveError(f"FMU file not found: {p}")
     st = p.stat()
@@ -203,7 +190,7 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     except etree.XMLSyntaxError as e:
         raise SlaveError(f"{where}: not well-formed XML: {e}") from None
     check_model_description(root, str(p))
-    fd, tmp = tempfile.mkstemp(prefix="cosim-md-", suffix=".xml")
+    fd, tmp = TEMP.mkstemp("md", suffix=".xml")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -211,7 +198,7 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     except Exception as e:  # FMPy raises plain Exception/ValidationError
         raise SlaveError(f"cannot read the modelDescription of {p}: {e}") from e
     finally:
-        os.unlink(tmp)
+        TEMP.remove(tmp)
     if md.fmiVersion != "2.0":
         raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported (FMI 2.0 Co-Simulation only)")
     if md.coSimulation is None:
@@ -431,7 +418,8 @@ _SET = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetB
 class FMUSlave(Slave):
     """An FMI 2.0 Co-Simulation FMU in this process, loaded with FMPy.
 
-    ``FMUSlave(name, path)`` extracts the FMU to a temporary folder (removed at process exit) and
+    ``FMUSlave(name, path)`` extracts the FMU to a temporary folder (``cosim-<pid>-<name>-...``,
+    :data:`cosim.tempdirs.TEMP`: removed at once if loading fails, else at process exit) and
     loads its shared library; ``instantiate`` creates the instance named ``name``.
     """
 
@@ -448,21 +436,21 @@ class FMUSlave(Slave):
         self._comp = None
         self._fatal = False
         self._state = "created"
-        self._unzip = tempfile.mkdtemp(prefix=f"cosim-{_safe(name)}-")
+        self._unzip = TEMP.mkdtemp(name)
         try:
             safe_extract(self.description.path, self._unzip)
             self._check_extracted_guid()
             self._fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self._unzip,
                                   modelIdentifier=self.description.model_identifier, instanceName=name)
         except CosimError as e:
-            shutil.rmtree(self._unzip, ignore_errors=True)
+            TEMP.remove(self._unzip)
             e.component = e.component or name
             if not e.message.startswith("component "):
                 e.message = f"component '{name}': {e.message}"
                 e.args = (e.message,)
             raise
         except Exception as e:
-            shutil.rmtree(self._unzip, ignore_errors=True)
+            TEMP.remove(self._unzip)
             raise SlaveError(f"component '{name}': cannot load FMU {self.description.path}: {e}", name) from e
         self._f = self._fmu._functions
         self._env = FMUSlave._next_env
@@ -548,7 +536,18 @@ class FMUSlave(Slave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
-        self._call("fmi2SetupExperiment", self._comp, tolerance is not None, tolerance or 0.0,
+        """fmi2SetupExperiment: times [s]; ``tolerance`` (relative, > 0 and finite) given to the FMU
+        with toleranceDefined = fmi2True, None: toleranceDefined = fmi2False."""
+        tol = 0.0
+        if tolerance is not None:
+            try:
+                tol = float(tolerance)
+            except (TypeError, ValueError):
+                tol = math.nan
+            if not 0.0 < tol < math.inf:
+                raise SlaveError(f"component '{self.name}': the solver tolerance {tolerance!r} for "
+                                 f"fmi2SetupExperiment must be a positive finite number", self.name)
+        self._call("fmi2SetupExperiment", self._comp, tolerance is not None, tol,
                    start_time, stop_time is not None, stop_time if stop_time is not None else 0.0)
 
     def enter_initialization_mode(self) -> None:
@@ -581,7 +580,7 @@ class FMUSlave(Slave):
         # The extraction folder is removed at process exit, not now: FMUs that embed Python
         # (pythonfmu) share one interpreter per process, and its module cache keeps pointing
         # into the first extraction of a module (resources found via __file__ would vanish).
-        _remove_at_exit(self._unzip)
+        TEMP.register(self._unzip)
 
     # ---- generic access
     def _names(self, kind: str, vrs: Sequence[int]) -> list[str]:
@@ -734,23 +733,3 @@ class FMUSlave(Slave):
 
     def __repr__(self) -> str:
         return f"FMUSlave({self.name!r}, {self.description.path!r})"
-
-
-_cleanup_dirs: list[str] = []
-
-
-def _cleanup() -> None:
-    for d in _cleanup_dirs:
-        shutil.rmtree(d, ignore_errors=True)
-
-
-def _remove_at_exit(path: str) -> None:
-    if not _cleanup_dirs:
-        import atexit
-        atexit.register(_cleanup)
-    _cleanup_dirs.append(path)
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40]
-

@@ -17,6 +17,9 @@ reads it:
 * ``ssd:ParameterBindings``: inline ``ssd:ParameterValues/ssv:ParameterSet`` and ``.ssv`` files
   (``source``), with ``prefix``; system-level bindings name ``Component.variable``,
 * the per-component step multiple as the OSP annotation ``osp:StepSizeHint value="seconds"``,
+* this master's annotations (type ``org.wetclutch.cosim``): ``wc:Isolation process timeout``
+  (:mod:`cosim.worker`) and ``wc:Solver tolerance`` (the relative tolerance given to the FMU in
+  ``fmi2SetupExperiment``), each in an ``ssc:Annotation`` of its own,
 * ``ssd:Connection`` with an optional ``ssc:LinearTransformation factor offset``,
 * ``ssd:DefaultExperiment startTime stopTime`` with the base step as
   ``osp:Algorithm/osp:FixedStepAlgorithm baseStepSize``.
@@ -27,11 +30,9 @@ reader.
 """
 from __future__ import annotations
 
-import atexit
 import math
 import os
 import shutil
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -39,6 +40,7 @@ from typing import Any, Iterable
 
 from .safety import UnsafeInputError
 from .slave import CosimError
+from .tempdirs import TEMP
 
 __all__ = ["SystemStructureError", "UnsafeSystemFileError", "Connector", "ParameterValue", "Component", "Connection",
            "SystemStructure", "read_ssp", "NS", "parse_endpoint"]
@@ -53,7 +55,8 @@ NS = {
     "wc": "http://wetclutch.org/SSP/CosimAnnotations",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
-#: the type of this master's own component annotation (``wc:Isolation``; libcosim ignores it)
+#: the type of this master's own component annotations (``wc:Isolation``, ``wc:Solver``, one per
+#: ssc:Annotation; libcosim ignores them)
 WC_ANNOTATION = "org.wetclutch.cosim"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
@@ -94,6 +97,7 @@ class Component:
     base_dir: Path | None = None
     isolate: bool | None = None              # run in its own worker process (wc:Isolation process)
     step_timeout: float | None = None        # seconds per FMI call when isolated (wc:Isolation timeout)
+    tolerance: float | None = None           # relative solver tolerance for fmi2SetupExperiment (wc:Solver)
 
     @property
     def path(self) -> Path:
@@ -150,17 +154,6 @@ def parse_endpoint(text: str) -> tuple[str, str]:
     if not sep or not comp or not var:
         raise SystemStructureError(f"{text!r} is not of the form COMPONENT.VARIABLE")
     return comp, var
-
-
-_tempdirs: list[str] = []
-
-
-def _cleanup_tempdirs() -> None:
-    for d in _tempdirs:
-        shutil.rmtree(d, ignore_errors=True)
-
-
-atexit.register(_cleanup_tempdirs)
 
 
 def _safe_extract(archive: Path, target: Path) -> None:
@@ -281,15 +274,19 @@ class SystemStructure:
                 anns = etree.SubElement(ce, f"{{{NS['ssd']}}}Annotations")
                 ann = etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type=OSP_ANNOTATION)
                 etree.SubElement(ann, f"{{{NS['osp']}}}StepSizeHint", value=repr(float(comp.step_size_hint)))
-            if comp.isolate is not None or comp.step_timeout is not None:
+            wc = {}           # this master's annotations: one element each (the SSP schema's rule)
+            if comp.isolate is not None:
+                wc[("Isolation", "process")] = "true" if comp.isolate else "false"
+            if comp.step_timeout is not None:
+                wc[("Isolation", "timeout")] = repr(float(comp.step_timeout))
+            if comp.tolerance is not None:
+                wc[("Solver", "tolerance")] = repr(float(comp.tolerance))
+            for tag in dict.fromkeys(t for t, _ in wc):
                 if anns is None:
                     anns = etree.SubElement(ce, f"{{{NS['ssd']}}}Annotations")
                 ann = etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type=WC_ANNOTATION)
-                iso = etree.SubElement(ann, f"{{{NS['wc']}}}Isolation", nsmap={"wc": NS["wc"]})
-                if comp.isolate is not None:
-                    iso.set("process", "true" if comp.isolate else "false")
-                if comp.step_timeout is not None:
-                    iso.set("timeout", repr(float(comp.step_timeout)))
+                etree.SubElement(ann, f"{{{NS['wc']}}}{tag}", nsmap={"wc": NS["wc"]},
+                                 attrib={a: v for (t, a), v in wc.items() if t == tag})
         if self.connections:
             conns = etree.SubElement(system, f"{{{NS['ssd']}}}Connections")
             for con in self.connections:
@@ -351,8 +348,8 @@ class SystemStructure:
     def write_ssp(self, target: str | os.PathLike) -> Path:
         """Write a ``.ssp`` archive: SystemStructure.ssd with the FMUs under ``resources/``."""
         target = Path(target)
-        with tempfile.TemporaryDirectory() as tmp:
-            tmp = Path(tmp)
+        tmp = Path(TEMP.mkdtemp("write_ssp"))
+        try:
             copy = self.copy()
             (tmp / "resources").mkdir()
             names: dict[Path, str] = {}
@@ -372,6 +369,8 @@ class SystemStructure:
                 zf.write(tmp / "SystemStructure.ssd", "SystemStructure.ssd")
                 for name in names.values():
                     zf.write(tmp / "resources" / name, f"resources/{name}")
+        finally:
+            TEMP.remove(tmp)
         return target
 
 
@@ -411,16 +410,6 @@ def _q(ns: str, tag: str) -> str:
     return f"{{{NS[ns]}}}{tag}"
 
 
-def _float_attr(el, name: str, where: str) -> float | None:
-    v = el.get(name)
-    if v is None:
-        return None
-    try:
-        return float(v)
-    except ValueError:
-        raise SystemStructureError(f"{where}: attribute {name}={v!r} is not a number") from None
-
-
 def _starts_like_zip(p: Path) -> bool:
     try:
         with open(p, "rb") as fh:
@@ -434,41 +423,60 @@ class UnsafeSystemFileError(SystemStructureError, UnsafeInputError):
     UnsafeInputError)."""
 
 
-def read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure:
-    """Read a system from a ``.ssp`` archive, a folder with ``SystemStructure.ssd``, or an ``.ssd`` file.
+def read_ssp(path: str | os.PathLike, *, validate: bool = False,
+             allow_external_sources: bool = False) -> SystemStructure:
+    """Read a system from a ``.ssp`` archive, a folder with ``SystemStructure.ssd``, an ``.ssd`` file,
+    or a lone ``.fmu`` (:func:`cosim.lone_fmu.lone_fmu_system`: one component named after the file,
+    no connections, no experiment times).
 
     ``validate``: also check the .ssd against the SSP 1.0 schema shipped with FMPy (problems are
     added to ``warnings``). Archives are extracted and XML files screened and parsed by
-    :mod:`cosim.safety`; what it refuses raises :class:`UnsafeSystemFileError`.
+    :mod:`cosim.safety`; what it refuses raises :class:`UnsafeSystemFileError`, as does a path that
+    is a FIFO, socket or device. Inside an ``.ssp`` archive, an FMU or ``.ssv`` source that resolves
+    outside the extracted archive is refused unless ``allow_external_sources``.
     """
     try:
-        return _read_ssp(path, validate)
+        return _read_ssp(path, validate, allow_external_sources)
     except UnsafeSystemFileError:
         raise
     except UnsafeInputError as e:
         raise UnsafeSystemFileError(e.message, e.component, e.variable, e.time) from None
 
 
-def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructure:
-    from lxml import etree
+def _read_ssp(path: str | os.PathLike, validate: bool, allow_external_sources: bool) -> SystemStructure:
+    from .safety import refuse_special
 
     p = Path(path)
+    refuse_special(p, "a system")
     if not p.exists():
         raise SystemStructureError(f"system file not found: {p}")
     if p.is_dir():
         ssd = p / "SystemStructure.ssd"
         if not ssd.is_file():
             raise SystemStructureError(f"{p}: no SystemStructure.ssd in this folder")
-    elif zipfile.is_zipfile(p) or p.suffix.lower() == ".ssp" or _starts_like_zip(p):
-        tmp = tempfile.mkdtemp(prefix="cosim-ssp-")
-        _tempdirs.append(tmp)
-        _safe_extract(p, Path(tmp))
-        ssd = Path(tmp) / "SystemStructure.ssd"
+        return _parse_ssd(ssd, p, validate, None)
+    if p.suffix.lower() == ".fmu":
+        from .lone_fmu import lone_fmu_system
+        return lone_fmu_system(p)
+    if not (zipfile.is_zipfile(p) or p.suffix.lower() == ".ssp" or _starts_like_zip(p)):
+        return _parse_ssd(p, p, validate, None)
+    tmp = Path(TEMP.mkdtemp("ssp"))
+    try:
+        _safe_extract(p, tmp)
+        ssd = tmp / "SystemStructure.ssd"
         if not ssd.is_file():
             raise SystemStructureError(f"{p}: the archive has no SystemStructure.ssd")
-    else:
-        ssd = p
+        return _parse_ssd(ssd, p, validate, None if allow_external_sources else (p, tmp.resolve()))
+    except BaseException:
+        TEMP.remove(tmp)
+        raise
+
+
+def _parse_ssd(ssd: Path, path: Path, validate: bool, archive: tuple[Path, Path] | None) -> SystemStructure:
+    """Parse ``ssd`` (read from ``path``); ``archive``: see :func:`cosim.ssd_values.check_inside`."""
+    from lxml import etree
     from .safety import parse_xml
+    from .ssd_values import check_inside, float_attr, read_experiment, read_isolation, read_solver, seconds_attr
     try:
         root = parse_xml(ssd)
     except etree.XMLSyntaxError as e:
@@ -506,6 +514,7 @@ def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructur
         if system.has_component(name):
             raise SystemStructureError(f"{ssd}: component name '{name}' appears twice", name)
         comp = Component(name=name, source=source, base_dir=base)
+        check_inside(archive, comp.path, f"component '{name}'", source, name)
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             t, unit = None, None
             for child in c:
@@ -514,19 +523,21 @@ def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructur
                     t, unit = ln, child.get("unit")
             comp.connectors.append(Connector(c.get("name"), c.get("kind"), t, unit))
         for b in el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            _read_binding(b, base, comp.parameters, f"component '{name}'", warnings)
+            _read_binding(b, base, comp.parameters, f"component '{name}'", warnings, archive)
         for ann in el.findall("ssd:Annotations/ssc:Annotation", NS):
             if ann.get("type") == OSP_ANNOTATION:
                 hint = ann.find("osp:StepSizeHint", NS)
                 if hint is not None:
-                    comp.step_size_hint = _float_attr(hint, "value", f"component '{name}' osp:StepSizeHint")
+                    comp.step_size_hint = seconds_attr(hint, "value", f"{ssd}: component '{name}' "
+                                                        f"osp:StepSizeHint", positive=True)
             elif ann.get("type") == WC_ANNOTATION:
-                _read_isolation(ann, comp)
+                read_isolation(ann, comp, ssd)
+                read_solver(ann, comp, ssd)
         system.components.append(comp)
     # system-level bindings: names "Component.variable"
     for b in sys_el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
         values: dict[str, ParameterValue] = {}
-        _read_binding(b, base, values, f"system '{system.name}'", warnings)
+        _read_binding(b, base, values, f"system '{system.name}'", warnings, archive)
         origins = sorted({pv.origin for pv in values.values()})
         if origins:
             warnings.append(f"system-level parameter binding ({'; '.join(origins)}): libcosim ignores parameter "
@@ -548,8 +559,8 @@ def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructur
             lt = c.find("ssd:LinearTransformation", NS)   # as FMPy's reader expects it
         factor = offset = None
         if lt is not None:
-            factor = _float_attr(lt, "factor", f"connection {se}.{sc} -> {ee}.{ec}")
-            offset = _float_attr(lt, "offset", f"connection {se}.{sc} -> {ee}.{ec}")
+            factor = float_attr(lt, "factor", f"{ssd}: connection {se}.{sc} -> {ee}.{ec}")
+            offset = float_attr(lt, "offset", f"{ssd}: connection {se}.{sc} -> {ee}.{ec}")
             factor = 1.0 if factor is None else factor
             offset = 0.0 if offset is None else offset
         for other in ("ssc:BooleanMappingTransformation", "ssc:IntegerMappingTransformation",
@@ -557,42 +568,12 @@ def _read_ssp(path: str | os.PathLike, validate: bool = False) -> SystemStructur
             if c.find(other, NS) is not None:
                 raise SystemStructureError(f"connection {se}.{sc} -> {ee}.{ec}: {other} is not supported")
         system.connections.append(Connection(se, sc, ee, ec, factor, offset))
-    de = root.find("ssd:DefaultExperiment", NS)
-    if de is not None:
-        system.start_time = _float_attr(de, "startTime", "DefaultExperiment")
-        system.stop_time = _float_attr(de, "stopTime", "DefaultExperiment")
-        for ann in de.findall("ssd:Annotations/ssc:Annotation", NS):
-            if ann.get("type") == OSP_ANNOTATION:
-                fs = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
-                if fs is not None:
-                    system.base_step = _float_attr(fs, "baseStepSize", "osp:FixedStepAlgorithm")
-    if system.base_step is None:
-        fsm = sys_el.find("ssd:SimulationInformation/ssd:FixedStepMaster", NS)
-        if fsm is not None:
-            system.base_step = _float_attr(fsm, "stepSize", "FixedStepMaster")
+    read_experiment(root, sys_el, system, ssd)
     return system
 
 
-def _read_isolation(ann, comp: Component) -> None:
-    """``<wc:Isolation process="true|false" timeout="seconds"/>`` in an org.wetclutch.cosim annotation."""
-    iso = ann.find("wc:Isolation", NS)
-    if iso is None:
-        return
-    where = f"component '{comp.name}' wc:Isolation"
-    process = iso.get("process")
-    if process is not None:
-        if process.strip().lower() not in ("true", "false", "1", "0"):
-            raise SystemStructureError(f"{where}: process={process!r} is not true or false", comp.name)
-        comp.isolate = process.strip().lower() in ("true", "1")
-    timeout = _float_attr(iso, "timeout", where)
-    if timeout is not None:
-        if not (timeout > 0 and math.isfinite(timeout)):
-            raise SystemStructureError(f"{where}: timeout={iso.get('timeout')!r} must be a positive number of "
-                                       f"seconds", comp.name)
-        comp.step_timeout = timeout
-
-
-def _read_binding(b, base: Path, out: dict[str, ParameterValue], where: str, warnings: list[str]) -> None:
+def _read_binding(b, base: Path, out: dict[str, ParameterValue], where: str, warnings: list[str],
+                  archive: tuple[Path, Path] | None = None) -> None:
     from lxml import etree
 
     prefix = b.get("prefix") or ""
@@ -602,6 +583,10 @@ def _read_binding(b, base: Path, out: dict[str, ParameterValue], where: str, war
         # a .ssv file: FMPy's reader (fmpy.ssp.ssd.read_ssv) serves here
         from fmpy.ssp.ssd import read_ssv
         f = (base / src) if not Path(src).is_absolute() else Path(src)
+        from .safety import refuse_special
+        from .ssd_values import check_inside
+        check_inside(archive, f.resolve(), f"{where}: parameter file", src, None)
+        refuse_special(f, f"a parameter file ({where})")
         if not f.is_file():
             raise SystemStructureError(f"{where}: parameter file {src} not found (looked in {base})")
         from .safety import parse_xml

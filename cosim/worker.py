@@ -38,12 +38,12 @@ import signal
 import socket
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from .tempdirs import TEMP
 from .slave import KINDS, CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError
 
 __all__ = ["WorkerSlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError", "slave_factory_for",
@@ -117,7 +117,7 @@ class WorkerSlave(Slave):
         self._terminated = False
         self.calls = 0
         parent, child = socket.socketpair()
-        fd, self._stderr_path = tempfile.mkstemp(prefix=f"cosim-worker-{_safe(name)}-", suffix=".log")
+        fd, self._stderr_path = TEMP.mkstemp(f"worker_{name}", suffix=".log")
         self._stderr = os.fdopen(fd, "w+b")
         env = dict(os.environ)
         pkg_root = str(Path(__file__).resolve().parent.parent)
@@ -130,12 +130,17 @@ class WorkerSlave(Slave):
         except OSError as e:
             parent.close()
             child.close()
+            self._stderr.close()
+            TEMP.remove(self._stderr_path)
             raise SlaveError(f"component '{name}': cannot start the worker process: {e}", name) from e
         child.close()
         self._conn = Connection(parent.detach())
-        unzip = self._call("load", name, self.path, self.description, timeout=self.startup_timeout)
-        from .slave import _remove_at_exit
-        _remove_at_exit(unzip)        # also when the worker is killed
+        try:
+            unzip = self._call("load", name, self.path, self.description, timeout=self.startup_timeout)
+        except CosimError:
+            self.free()               # stops the worker, removes the stderr log
+            raise
+        TEMP.register(unzip)          # also when the worker is killed
 
     # ---- the pipe
     def _call(self, op: str, *args, timeout: float | None = None, time: float | None = None):
@@ -245,6 +250,7 @@ class WorkerSlave(Slave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
+        """As :meth:`cosim.slave.FMUSlave.setup_experiment` (the worker's FMUSlave checks ``tolerance``)."""
         self._t = float(start_time)
         self._call("setup", start_time, stop_time, tolerance)
 
@@ -282,9 +288,10 @@ class WorkerSlave(Slave):
         try:
             self._stderr.close()
             text = Path(self._stderr_path).read_text(errors="replace")
-            os.unlink(self._stderr_path)
         except OSError:
             return
+        finally:
+            TEMP.remove(self._stderr_path)
         logger = logging.getLogger(f"cosim.fmu.{self.name}")
         for line in text.splitlines()[-50:]:
             if line.strip():
@@ -386,10 +393,6 @@ class WorkerSlave(Slave):
 
     def __repr__(self) -> str:
         return f"WorkerSlave({self.name!r}, {self.path!r}, pid {self._proc.pid})"
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)[:40]
 
 
 # ---- choosing the slave per component -------------------------------------------------------------------

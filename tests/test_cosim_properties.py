@@ -44,15 +44,17 @@ def parameter_values(draw):
 @st.composite
 def systems(draw, base_dir):
     names = draw(st.lists(ident, min_size=1, max_size=5, unique=True))
+    start = draw(st.none() | st.floats(min_value=0.0, max_value=1e6))
+    stop = draw(st.none() | positive.map(lambda d: (start or 0.0) + d).filter(lambda t: t > (start or 0.0)))
     s = SystemStructure(name=draw(ident), description=draw(st.none() | xml_text), base_dir=base_dir,
-                        start_time=draw(st.none() | finite), stop_time=draw(st.none() | finite),
-                        base_step=draw(st.none() | positive))
+                        start_time=start, stop_time=stop, base_step=draw(st.none() | positive))
     for n in names:
         c = s.add_component(n, f"fmus/{draw(ident)}.fmu")
         c.base_dir = base_dir
         c.step_size_hint = draw(st.none() | positive)
         c.isolate = draw(st.none() | st.booleans())
         c.step_timeout = draw(st.none() | positive)
+        c.tolerance = draw(st.none() | positive)
         for pname, pv in draw(st.dictionaries(ident, parameter_values(), max_size=4)).items():
             c.parameters[pname] = pv
     # connections with every end declared as a connector (as write_ssd would declare them)
@@ -86,7 +88,8 @@ def assert_same(a: SystemStructure, b: SystemStructure):
     assert [c.name for c in a.components] == [c.name for c in b.components]
     for ca, cb in zip(a.components, b.components):
         assert ca.path == cb.path
-        assert (ca.step_size_hint, ca.isolate, ca.step_timeout) == (cb.step_size_hint, cb.isolate, cb.step_timeout)
+        assert (ca.step_size_hint, ca.isolate, ca.step_timeout, ca.tolerance) == \
+            (cb.step_size_hint, cb.isolate, cb.step_timeout, cb.tolerance)
         assert [(x.name, x.kind, x.type, x.unit) for x in ca.connectors] == \
             [(x.name, x.kind, x.type, x.unit) for x in cb.connectors]
         assert set(ca.parameters) == set(cb.parameters)
@@ -130,6 +133,7 @@ BASE = """<?xml version="1.0" encoding="UTF-8"?>
         <ssd:Annotations>
           <ssc:Annotation type="com.opensimulationplatform"><osp:StepSizeHint value="0.01"/></ssc:Annotation>
           <ssc:Annotation type="org.wetclutch.cosim"><wc:Isolation process="true" timeout="5"/></ssc:Annotation>
+          <ssc:Annotation type="org.wetclutch.cosim"><wc:Solver tolerance="1e-6"/></ssc:Annotation>
         </ssd:Annotations>
       </ssd:Component>
       <ssd:Component name="B" source="b.fmu"/>
@@ -149,8 +153,8 @@ BASE = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 # (attribute occurrence in BASE, a value that must be refused)
-NUMERIC = ['value="0.01"', 'timeout="5"', 'factor="2"', 'offset="1"', 'startTime="0"', 'stopTime="1"',
-           'baseStepSize="0.001"']
+NUMERIC = ['value="0.01"', 'timeout="5"', 'tolerance="1e-6"', 'factor="2"', 'offset="1"', 'startTime="0"',
+           'stopTime="1"', 'baseStepSize="0.001"']
 
 
 def _read(tmp_path, text: bytes | str):
@@ -162,7 +166,7 @@ def _read(tmp_path, text: bytes | str):
 def test_base_is_valid(tmp_path):
     s = _read(tmp_path, BASE)
     a = s.component("A")
-    assert (a.isolate, a.step_timeout, a.step_size_hint) == (True, 5.0, 0.01)
+    assert (a.isolate, a.step_timeout, a.step_size_hint, a.tolerance) == (True, 5.0, 0.01, 1e-6)
     assert s.connections[0].factor == 2.0 and s.base_step == 0.001
 
 
@@ -194,6 +198,48 @@ def test_non_numeric_attributes_raise(tmp_path, which, value):
         _read(tmp_path, bad)
 
 
+@pytest.mark.parametrize("which", NUMERIC)
+@pytest.mark.parametrize("value", ["INF", "-inf", "nan", "1e999"])
+def test_non_finite_numbers_raise_naming_file_and_attribute(tmp_path, which, value):
+    """Issue 14 item 7: today's OverflowError deep in a run is a one-line error when reading."""
+    name = which.split("=")[0]
+    with pytest.raises(SystemStructureError) as info:
+        _read(tmp_path, BASE.replace(which, f'{name}="{value}"', 1))
+    msg = str(info.value)
+    assert f"{name}={value!r}" in msg and "\n" not in msg
+    assert msg.startswith(f"{tmp_path / 'SystemStructure.ssd'}: ")
+
+
+@pytest.mark.parametrize("old,new,text", [
+    ('stopTime="1"', 'stopTime="-1"', "DefaultExperiment: stopTime='-1' is not after startTime='0'"),
+    ('stopTime="1"', 'stopTime="0"', "DefaultExperiment: stopTime='0' is not after startTime='0'"),
+    ('baseStepSize="0.001"', 'baseStepSize="0"', "osp:FixedStepAlgorithm: attribute baseStepSize='0' must be a "
+                                                 "positive finite number of seconds"),
+    ('baseStepSize="0.001"', 'baseStepSize="-1e-3"', "osp:FixedStepAlgorithm: attribute baseStepSize='-1e-3' must "
+                                                    "be a positive"),
+    ('<osp:StepSizeHint value="0.01"/>', '<osp:StepSizeHint value="-0.01"/>',
+     "component 'A' osp:StepSizeHint: attribute value='-0.01' must be a positive"),
+])
+def test_bad_experiment_times_and_steps_raise(tmp_path, old, new, text):
+    with pytest.raises(SystemStructureError) as info:
+        _read(tmp_path, BASE.replace(old, new, 1))
+    assert str(info.value).startswith(f"{tmp_path / 'SystemStructure.ssd'}: {text}")
+
+
+def test_a_negative_start_time_is_allowed(tmp_path):
+    """FMI and SSP allow an experiment that starts before 0."""
+    system = _read(tmp_path, BASE.replace('startTime="0"', 'startTime="-0.5"', 1))
+    assert system.start_time == -0.5
+
+
+def test_fixed_step_master_step_size_checked(tmp_path):
+    text = BASE.replace('baseStepSize="0.001"', 'other="1"').replace(
+        "<ssd:Connections>", '<ssd:SimulationInformation><ssd:FixedStepMaster description="m" stepSize="INF"/>'
+                             '</ssd:SimulationInformation><ssd:Connections>', 1)
+    with pytest.raises(SystemStructureError, match=r"FixedStepMaster: attribute stepSize='INF' is not a finite"):
+        _read(tmp_path, text)
+
+
 def _is_number(v: str) -> bool:
     try:
         float(v)
@@ -209,6 +255,8 @@ INVALID = [
      "not supported"),
     ('process="true"', 'process="maybe"', "is not true or false"),
     ('timeout="5"', 'timeout="-1"', "must be a positive number"),
+    ('tolerance="1e-6"', 'tolerance="0"', r"component 'A' wc:Solver: tolerance='0' must be a positive finite number"),
+    ('tolerance="1e-6"', 'tolerance="-1e-6"', r"component 'A' wc:Solver: tolerance='-1e-6' must be a positive"),
     ('startElement="A" ', "", "connections to the system's own connectors"),
     ("<ssd:System ", "<ssd:Systems ", "no ssd:System element"),
     ("<ssd:SystemStructureDescription", "<ssd:Other", "root element"),

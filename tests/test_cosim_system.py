@@ -305,3 +305,45 @@ def test_a_step_multiple_beyond_the_integer_range_is_an_error_naming_the_compone
     s.add_component("Slow", c_fmus["gain"], step_size_hint=1e-3)
     rep = check_system(s)
     assert any("component 'Slow'" in str(e) and "base steps" in str(e) for e in rep.errors)
+
+
+# ---- a lone FMU as the system (issue 14 item 2) -----------------------------------------------------------
+
+@pytest.mark.parametrize("file_name,component", [("probe.fmu", "probe"), ("My.Probe.FMU", "My_Probe")])
+def test_a_lone_fmu_is_a_one_component_system(c_fmus, tmp_path, file_name, component):
+    fmu = tmp_path / file_name
+    fmu.write_bytes(c_fmus["tolerance_probe"].read_bytes())
+    s = read_ssp(fmu, validate=True)
+    assert [c.name for c in s.components] == [component]
+    c = s.components[0]
+    assert c.source == str(fmu.resolve()) and c.path == fmu.resolve()
+    assert (s.name, s.connections, s.start_time, s.stop_time, s.base_step) == (component, [], None, None, None)
+    assert s.source_file == fmu.resolve() and s.warnings == []
+    assert check_system(s).ok
+
+
+def test_a_lone_fmu_that_is_no_fmu(tmp_path):
+    fmu = tmp_path / "fake.fmu"
+    fmu.write_text("not a zip")
+    rep = check_system(read_ssp(fmu))
+    assert [str(e) for e in rep.errors] == [f"component 'fake': {fmu}: not an FMU: not a zip archive (or a "
+                                            f"truncated or corrupt one)"]
+
+
+# ---- the per-component solver tolerance (issue 14 item 5, wc:Solver) ---------------------------------------
+
+def test_tolerance_annotation_written_and_read_back(c_fmus, tmp_path):
+    from lxml import etree
+    s = chain_system(c_fmus)
+    s.component("G").tolerance = 1e-6
+    s.component("B").tolerance = 2.5e-9
+    s.component("B").isolate = True
+    path = s.write_ssd(tmp_path / "tol")
+    root = etree.parse(str(path)).getroot()
+    solvers = root.findall(".//ssd:Component/ssd:Annotations/ssc:Annotation[@type='org.wetclutch.cosim']/wc:Solver", NS)
+    assert [(el.getparent().getparent().getparent().get("name"), el.get("tolerance")) for el in solvers] == \
+        [("G", "1e-06"), ("B", "2.5e-09")]
+    back = read_ssp(path.parent, validate=True)
+    assert back.warnings == []                                     # valid against the SSP schema
+    assert [(c.name, c.tolerance, c.isolate) for c in back.components] == \
+        [("A", None, None), ("G", 1e-6, None), ("B", 2.5e-9, True), ("H", None, None)]

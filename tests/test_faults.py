@@ -374,14 +374,171 @@ def test_safe_parser_never_expands(tmp_path):
 
 
 def test_libcosim_reads_the_isolation_annotation(c_fmus, tmp_path):
-    """libcosim ignores the org.wetclutch.cosim annotation (the file stays portable)."""
+    """libcosim ignores the org.wetclutch.cosim annotations (the file stays portable)."""
     pytest.importorskip("libcosimpy")
     from libcosimpy.CosimExecution import CosimExecution
     s = chain_system(c_fmus, stop_time=0.01)
     s.component("B").isolate = True
     s.component("B").step_timeout = 5.0
+    s.component("G").tolerance = 1e-6                             # wc:Solver: ignored by libcosim too
     path = s.write_ssd(tmp_path / "iso")
     ex = CosimExecution.from_ssp_file(str(path.parent), int(1e6))
     assert sorted(i.name.decode() for i in ex.slave_infos()) == ["A", "B", "G", "H"]
     assert ex.simulate_until(int(1e7))
     assert read_ssp(path, validate=True).warnings == []           # valid against the SSP schema
+
+
+# ---- special files (issue 13 item 6): refused before anything reads them ---------------------------------
+
+def bounded(code: str, tmp_path, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh interpreter, at most ``timeout`` s and 4 GiB of address space: a read
+    of /dev/zero or an open of a FIFO that hangs fails the test fast instead of taking the machine."""
+    import resource
+    import textwrap
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 1024 ** 3, 4 * 1024 ** 3))
+
+    root = Path(__file__).resolve().parent.parent
+    env = {**__import__("os").environ, "PYTHONPATH": str(root)}
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=timeout, preexec_fn=limit, env=env, cwd=tmp_path)
+
+
+@pytest.fixture
+def fifo(tmp_path):
+    import os
+    p = tmp_path / "pipe.fmu"
+    os.mkfifo(p)
+    return p
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_special_file_as_fmu_source(c_fmus, tmp_path, fifo, kind):
+    source = fifo if kind == "fifo" else Path("/dev/zero")
+    what = "a FIFO (named pipe)" if kind == "fifo" else "a character device"
+    s = SystemStructure(name="special", start_time=0.0, stop_time=0.01, base_step=1e-3)
+    s.add_component("A", c_fmus["integrator"])
+    s.add_component("Z", source)
+    folder = s.write_ssd(tmp_path / "sys").parent
+    r = bounded(f"""
+        from cosim import CosimError, check_system, read_ssp, run
+        s = read_ssp({str(folder)!r})
+        print("check:", "; ".join(str(e) for e in check_system(s).errors))
+        try:
+            run(s, output_dir={str(tmp_path / "out")!r})
+        except CosimError as e:
+            print("run:", e)
+        """, tmp_path)
+    expected = f"component 'Z': {source} is {what}, not a regular file; refused as an FMU before reading it"
+    lines = r.stdout.splitlines()
+    assert r.returncode == 0 and len(lines) == 2, r.stdout + r.stderr
+    assert lines[0].startswith(f"check: {expected}") and lines[1].startswith("run: ") and expected in lines[1]
+    meta = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert meta["status"] == "failed" and expected in meta["error"]["message"]
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev_zero"])
+def test_special_file_as_the_system(tmp_path, fifo, kind):
+    source = str(fifo if kind == "fifo" else "/dev/zero")
+    what = "a FIFO (named pipe)" if kind == "fifo" else "a character device"
+    r = bounded(f"""
+        import sys
+        from cosim.cli import main
+        sys.exit(main(["run", {source!r}, "--output", "out"]))
+        """, tmp_path)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.strip().splitlines() == [f"cosim: error: {source} is {what}, not a regular file; refused as a "
+                                             f"system before reading it (only regular files and folders are read)"]
+    from cosim.system import UnsafeSystemFileError
+    import re
+    with pytest.raises(UnsafeSystemFileError, match=re.escape(f"{source} is {what}")):   # and no hang in process
+        read_ssp(source)
+
+
+def test_special_file_as_parameter_file_or_archive(ssd_dir, fifo, tmp_path):
+    text = ssd_dir.read_text().replace("<ssd:ParameterBindings>", f'<ssd:ParameterBindings><ssd:ParameterBinding '
+                                       f'source="{fifo}"/>', 1)
+    assert text != ssd_dir.read_text()
+    ssd_dir.write_text(text)
+    with pytest.raises(UnsafeInputError, match=r"pipe.fmu is a FIFO \(named pipe\), not a regular file; refused "
+                                               r"as a parameter file \(component '\w+'\)"):
+        read_ssp(ssd_dir)
+    with pytest.raises(UnsafeInputError, match="is a FIFO"):
+        safe_extract(fifo, tmp_path / "x")
+    with pytest.raises(UnsafeInputError, match="is a FIFO"):
+        parse_xml(fifo)
+
+
+def test_refuse_special_names_what_the_path_is(tmp_path, fifo):
+    import socket
+    from cosim.safety import refuse_special
+    sock_path = tmp_path / "s.sock"
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(sock_path))
+    try:
+        for path, kind in ((sock_path, "a socket"), (fifo, "a FIFO (named pipe)"), ("/dev/null", "a character device")):
+            with pytest.raises(UnsafeInputError) as info:
+                refuse_special(path, "an FMU")
+            assert str(info.value) == (f"{path} is {kind}, not a regular file; refused as an FMU before reading it "
+                                       f"(only regular files and folders are read)")
+    finally:
+        sock.close()
+    (tmp_path / "f").write_text("x")
+    for ok in (tmp_path / "f", tmp_path, tmp_path / "missing"):     # regular, folder, missing: the caller's
+        refuse_special(ok)
+
+
+# ---- an .ssp archive may load only what it holds (issue 13 item 7) -------------------------------------------
+
+def ssp_with_source(good: Path, target: Path, source: str, component: str = "A") -> Path:
+    """``good`` with the source of ``component`` replaced by ``source``."""
+    ssd = zipfile.ZipFile(good).read("SystemStructure.ssd").decode()
+    old = f'name="{component}" source="'
+    i = ssd.index(old) + len(old)
+    j = ssd.index('"', i)
+    return rezip(good, target, replace={"SystemStructure.ssd": (ssd[:i] + source + ssd[j:]).encode()})
+
+
+@pytest.mark.parametrize("how", ["relative", "absolute", "file_url"])
+def test_ssp_source_outside_the_archive_refused(ssd_dir, c_fmus, tmp_path, how):
+    good = read_ssp(ssd_dir).write_ssp(tmp_path / "good.ssp")
+    outside = tmp_path / "x" / "Motor.fmu"
+    outside.parent.mkdir()
+    outside.write_bytes(c_fmus["integrator"].read_bytes())
+    source = {"relative": "../../../../../../../../.." + str(outside), "absolute": str(outside),
+              "file_url": "file://" + str(outside)}[how]
+    bad = ssp_with_source(good, tmp_path / "bad.ssp", source)
+    with pytest.raises(UnsafeInputError) as info:
+        read_ssp(bad)
+    e = info.value
+    assert isinstance(e, SystemStructureError) and e.component == "A"
+    assert str(e) == (f"{bad}: component 'A': source {source!r} resolves to {outside}, outside the archive; refused "
+                      f"(an .ssp archive may load only the files it holds; --allow-external-sources / "
+                      f"allow_external_sources=True permits it)")
+    allowed = read_ssp(bad, allow_external_sources=True)
+    assert allowed.component("A").path == outside
+    out = tmp_path / "out"
+    run(allowed, output_dir=out)                                  # and it runs, when allowed
+    assert json.loads((out / "run.json").read_text())["status"] == "completed"
+
+
+def test_ssp_parameter_file_outside_the_archive_refused(ssd_dir, tmp_path):
+    good = read_ssp(ssd_dir).write_ssp(tmp_path / "good.ssp")
+    ssv = tmp_path / "host.ssv"
+    ssv.write_text('<?xml version="1.0"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+                   'SystemStructureParameterValues" version="1.0" name="p"><ssv:Parameters/></ssv:ParameterSet>')
+    ssd = zipfile.ZipFile(good).read("SystemStructure.ssd").decode()
+    text = ssd.replace("<ssd:ParameterBindings>", f'<ssd:ParameterBindings><ssd:ParameterBinding source="{ssv}"/>', 1)
+    bad = rezip(good, tmp_path / "bad.ssp", replace={"SystemStructure.ssd": text.encode()})
+    with pytest.raises(UnsafeInputError, match=r"parameter file: source '.*host.ssv' resolves to .*, outside the "
+                                               r"archive; refused"):
+        read_ssp(bad)
+    assert read_ssp(bad, allow_external_sources=True).components
+
+
+def test_folder_systems_keep_sources_outside(ssd_dir, c_fmus, tmp_path):
+    """A folder system or a loose .ssd may point anywhere (the project's systems use ../../build/fmus)."""
+    s = read_ssp(ssd_dir)
+    assert all(ssd_dir.parent.resolve() not in c.path.parents for c in s.components)
+    assert read_ssp(ssd_dir.parent).component("A").path == c_fmus["integrator"].resolve()
