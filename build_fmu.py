@@ -2,10 +2,13 @@
 
     python build_fmu.py [--out DIR] [NAME ...]
 
-Builds HydraulicUnit, Gearset, ShiftController, Motor and Vehicle by default
-into build/fmus/, prints what it built, and exits non-zero with a message on
-failure. Each FMU is self-contained: it runs where Python 3 with numpy and
-scipy is installed, without this project (see the README's import guide).
+Builds HydraulicUnit, Gearset, ShiftController, Motor and Vehicle, and the
+vendor C FMU vehicle_kmh (fmu/vendor/) by default into build/fmus/, prints what
+it built, and exits non-zero with a message on failure. Each component FMU is
+self-contained: it runs where Python 3 with numpy and scipy is installed,
+without this project (see the README's import guide). A C compiler is needed.
+Several builds into one folder may run at once: they take turns (a lock file
+in the folder) and every FMU is moved into place whole.
 """
 from __future__ import annotations
 
@@ -17,23 +20,26 @@ ROOT = Path(__file__).resolve().parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from fmu.build import COMPONENTS, BuildError, build  # noqa: E402
+from fmu.build import BuildError, all_names, build  # noqa: E402
 
 DEFAULT_OUT = ROOT / "build" / "fmus"
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0],
-                                     epilog=f"FMUs: {', '.join(COMPONENTS)}")
+                                     epilog=f"FMUs: {', '.join(all_names())}")
     parser.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
                         help="output folder (default: build/fmus)")
     args = parser.parse_args(argv)
     try:
-        for path in build(args.names, args.out):
+        for path in build(args.names, args.out, log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr)):
             print(f"built {path}")
     except BuildError as exc:
         print(f"build_fmu.py: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the output folder cannot be made or written
+        print(f"build_fmu.py: cannot build into {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     return 0
 

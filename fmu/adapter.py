@@ -11,7 +11,7 @@ build its model and which outputs are step averages::
         def build(parameters):
             return hydraulic_unit("HydraulicUnit", parameters)
 
-What the adapter adds to pythonfmu (all in this one module):
+What the adapter adds to pythonfmu (here, and in fmu/tolerance.py, fmu/unit_definitions.py):
 
 * **Variables from the block's declarations**: every parameter becomes an FMI
   parameter named by its nominal-set key (one FMI parameter for all blocks of
@@ -30,7 +30,7 @@ What the adapter adds to pythonfmu (all in this one module):
 * **A complete modelDescription**: ``UnitDefinitions`` with SI base-unit
   exponents, a unit on every Real, min/max/nominal, descriptions,
   ``ModelStructure`` outputs with their exact ``dependencies`` from the declared
-  direct feedthrough, ``InitialUnknowns``, ``DefaultExperiment``,
+  direct feedthrough, ``InitialUnknowns``, ``DefaultExperiment`` (with the tolerance),
   ``canGetAndSetFMUstate``/``canSerializeFMUstate``.
 * **A value cache in the C front end** (:class:`_FrontEndCache`): inputs set and
   up-to-date values read are served by the FMU's front end without entering Python;
@@ -59,6 +59,9 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from blocks import Block, BlockError, System, flatten, load_parameter_set, nominal_parameters, parse_unit
 from blocks.stepper import Stepper
+
+from fmu.tolerance import DEFAULT_RTOL, RANGE, check_rtol, experiment_rtol
+from fmu.unit_definitions import insert_unit_definitions
 
 GENERATION_NOTE = "Built from the wetclutch-cosim block library with pythonfmu"
 
@@ -247,8 +250,8 @@ class ComponentSlave(Fmi2Slave):
     #: communication step of the DefaultExperiment [s]
     default_step: ClassVar[float] = 1e-4
     default_stop: ClassVar[float] = 1.5
-    #: default relative tolerance of the internal integrator
-    default_rtol: ClassVar[float] = 1e-6
+    #: default relative tolerance of the internal integrator (fmu/tolerance.py: which one is used)
+    default_rtol: ClassVar[float] = DEFAULT_RTOL
 
     #: the log category that announces the end of the simulation; the FMU's C front end
     #: then answers fmi2GetBooleanStatus(fmi2Terminated) with true
@@ -270,10 +273,10 @@ class ComponentSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.default_stop,
-                                                    step_size=self.default_step)
         self.model = self.build(self._parameter_set())
         self.flat = flatten(self.model, allow_external_inputs=True)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=self.default_stop, step_size=self.default_step,
+                                                    tolerance=self.default_rtol if self.flat.n_states else None)
         self._t_start = 0.0
         self._mode = "instantiated"      # -> "initialization" -> "stepping"
         self._needs_init = True
@@ -283,7 +286,7 @@ class ComponentSlave(Fmi2Slave):
         #: batches of output value references read before -> their signal slots
         self._output_reads: dict[tuple, list[int]] = {}
         self._meta: dict[int, tuple] = {}
-        self._rtol = self.default_rtol
+        self._rtol, self._rtol_bound = self.default_rtol, False   # bound: set by the host
         self._register_parameters()
         self._register_ports()
         # the values the finite checks of do_step look at (tuples, whatever their number)
@@ -335,7 +338,7 @@ class ComponentSlave(Fmi2Slave):
                        variability=Fmi2Variability.fixed,
                        description="relative tolerance of the internal RODAS3 integrator [1]",
                        getter=lambda: self._rtol, setter=self._set_rtol)
-            self._register(var, ("solver",), "1", _Range(1e-12, 1e-2, None))
+            self._register(var, ("solver",), "1", _Range(*RANGE, None))
 
     def _register_ports(self) -> None:
         root = self.model
@@ -377,9 +380,11 @@ class ComponentSlave(Fmi2Slave):
             self._needs_init = True
 
     def _set_rtol(self, value: float) -> None:
-        if not (1e-12 <= value <= 1e-2):
-            raise BlockError(f"solver_relative_tolerance = {value!r} is outside [1e-12, 1e-2]")
-        self._rtol = self.stepper.rtol = float(value)
+        try:
+            self._rtol = self.stepper.rtol = check_rtol(value)
+        except ValueError as exc:
+            raise BlockError(str(exc)) from None
+        self._rtol_bound = True
 
     def _set_input(self, slot: int, value: float) -> None:
         self.flat.signals[slot] = float(value)
@@ -455,6 +460,11 @@ class ComponentSlave(Fmi2Slave):
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._t_start = float(start_time)
         self._needs_init = True
+        if tolerance is not None and self.flat.n_states and not self._rtol_bound:
+            rtol, warning = experiment_rtol(tolerance)
+            if warning:
+                self.log(f"{self.instance_name}: {warning}", Fmi2Status.warning)
+            self._rtol = self.stepper.rtol = self._rtol if rtol is None else rtol
 
     @_synced
     def enter_initialization_mode(self):
@@ -503,7 +513,7 @@ class ComponentSlave(Fmi2Slave):
     def _get_fmu_state(self) -> dict:
         return {"stepper": self.stepper.get_state(), "signals": list(self.flat.signals),
                 "parameters": {name: g.value() for name, g in self._parameter_groups.items()},
-                "rtol": self._rtol, "mode": self._mode, "t_start": self._t_start,
+                "rtol": self._rtol, "rtol_bound": self._rtol_bound, "mode": self._mode, "t_start": self._t_start,
                 "needs_init": self._needs_init}
 
     @_synced
@@ -513,7 +523,8 @@ class ComponentSlave(Fmi2Slave):
         self._rtol = self.stepper.rtol = state["rtol"]
         self.flat.signals[:] = state["signals"]
         self.stepper.set_state(state["stepper"])
-        self._mode, self._t_start, self._needs_init = state["mode"], state["t_start"], state["needs_init"]
+        self._mode, self._t_start, self._needs_init, self._rtol_bound = (state["mode"], state["t_start"],
+                                                                        state["needs_init"], state["rtol_bound"])
         self._dirty = True
 
     # ------------------------------------------------------------ model description
@@ -538,7 +549,7 @@ class ComponentSlave(Fmi2Slave):
                 for attr, value in (("min", rng.min), ("max", rng.max), ("nominal", rng.nominal)):
                     if value is not None:
                         real.set(attr, repr(float(value)))  # round-trips exactly
-        _insert_unit_definitions(root, units)
+        insert_unit_definitions(root, units)
         self._write_model_structure(root)
         return root
 
@@ -599,19 +610,3 @@ def _output_spec(system: System, name: str):
     child, port = system.exposed_outputs[name]
     node = system.children[child]
     return node.output_specs[port] if isinstance(node, Block) else _output_spec(node, port)
-
-
-def _insert_unit_definitions(root: Element, units: dict) -> None:
-    """UnitDefinitions right after the CoSimulation element (FMI 2.0 element order)."""
-    defs = Element("UnitDefinitions")
-    for name in sorted(units):
-        unit = units[name]
-        u = SubElement(defs, "Unit", name=name)
-        attrs = {b: str(e) for b, e in unit.base_unit_exponents().items()}
-        if unit.factor != 1.0:
-            attrs["factor"] = repr(unit.factor)
-        if unit.offset != 0.0:
-            attrs["offset"] = repr(unit.offset)
-        SubElement(u, "BaseUnit", attrs)
-    position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, defs)

@@ -10,19 +10,37 @@ The copy of ``blocks`` includes its compiled extensions (``blocks/native``, buil
 their sources) for the interpreter that builds the FMUs, the one that runs them in-process.
 Where an extension is missing (no compiler) or older than its source, the FMUs are built all
 the same and run its Python fallback (same results, slower); the build logs a warning.
+
+Besides the five component FMUs, the vendor C FMUs of ``fmu/vendor/`` are built with the
+system C compiler (:mod:`fmu.cfmu`): ``vehicle_kmh.fmu``, the vehicle of the
+``downshift-native-vehicle`` system.
+
+Builds into one folder are safe to start together (several ``build_fmu.py`` or
+``wetclutch`` runs): everything that writes there (the builds, the ``.sources.sha256`` stamp)
+and the freshness check run under one ``flock`` on ``<folder>/.build.lock``
+(:func:`fmu.filelock.exclusive_lock`, never stale after ``kill -9``); each FMU is built in a
+private folder ``<folder>/.building-<pid>-*`` and moved into place with ``os.replace``, so an
+FMU under its final name is always whole. A builder killed mid-build leaves its private
+folder, which the next build removes.
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import logging
+import os
 import shutil
 import tempfile
 from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
+from typing import Callable
 
 import blocks
 
 import fmu
 from fmu import shim
+from fmu.cfmu import VENDOR_DIR, CFmuError, compile_c_fmu
+from fmu.filelock import exclusive_lock
 
 #: FMU model name -> the thin script in fmu/ that pythonfmu builds
 COMPONENTS = {
@@ -33,7 +51,21 @@ COMPONENTS = {
     "Vehicle": "vehicle.py",
 }
 
+#: vendor C FMU name -> its source folder (``<name>.c``, ``modelDescription.xml``)
+VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
+
 PACKAGES = {"blocks": Path(blocks.__file__).parent, "fmu": Path(fmu.__file__).parent}
+#: what of ``fmu/`` only builds FMUs and is left out of their resources
+BUILD_ONLY = ("build.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor")
+
+#: the stamp of a built folder: the digest of the sources its FMUs were built from
+STAMP = ".sources.sha256"
+#: the lock file that serializes the builds into a folder
+LOCK = ".build.lock"
+#: prefix of a builder's private folder inside the FMU folder
+WORK_PREFIX = ".building-"
+#: the files of a package that make what it computes (code, data, compiled sources, model descriptions)
+SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h", ".xml")
 
 #: compiled extensions an FMU should carry: (package, module path in it, its C source there,
 #: what runs without it)
@@ -54,7 +86,7 @@ def _stage_packages(staging: Path) -> dict[str, Path]:
     out = {}
     for name, source in PACKAGES.items():
         dest = staging / name
-        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "shim", "shim.py"))
+        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY))
         out[name] = dest
     _check_extensions(out)
     return out
@@ -84,27 +116,138 @@ def _check_extensions(staged: dict[str, Path]) -> None:
                         "build_ext --inplace)", found[0].name, ", ".join(map(str, newer)))
 
 
-def build(names: list[str] | None = None, out: str | Path = "build/fmus") -> list[Path]:
-    """Build the named FMUs (all by default) into ``out``; return their paths."""
+
+# ---------------------------------------------------------------------------- freshness
+def hash_sources(h, roots) -> None:
+    """Feed ``h`` (a hashlib object) with the path and bytes of each source file under ``roots``
+    (files with a suffix in :data:`SOURCE_SUFFIXES`, in sorted order, paths relative to each
+    root's parent)."""
+    for root in map(Path, roots):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()):
+            h.update(str(path.relative_to(root.parent)).encode())
+            h.update(path.read_bytes())
+
+
+def sources_digest() -> str:
+    """SHA-256 (hex) over the files the FMUs are made of (``blocks/`` and ``fmu/`` sources and
+    data, the vendor C FMUs among them), and the names of the compiled extensions packed with
+    them (an FMU built before ``blocks.native`` was compiled runs the pure-Python path: it is
+    rebuilt once it is)."""
+    h = hashlib.sha256()
+    hash_sources(h, PACKAGES.values())
+    for root in PACKAGES.values():
+        for path in sorted(root.rglob("*.so")):
+            h.update(str(path.relative_to(root.parent)).encode())
+    return h.hexdigest()
+
+
+def all_names() -> list[str]:
+    """Every FMU :func:`build` makes: the components, then the vendor C FMUs."""
+    return [*COMPONENTS, *VENDOR_FMUS]
+
+
+def fmu_paths(out_dir: str | Path) -> dict[str, Path]:
+    """{name: ``out_dir/<name>.fmu``} for every FMU of :func:`all_names`."""
+    return {name: Path(out_dir) / f"{name}.fmu" for name in all_names()}
+
+
+def ensure_built(out_dir: str | Path, log: Callable[[str], None] | None = None) -> dict[str, Path]:
+    """Build every FMU into ``out_dir`` if one is missing or the sources changed since the
+    folder's stamp was written; return {name: path} (:func:`fmu_paths`). The check, the build
+    and the stamp run under the folder's lock: of several processes started together one
+    builds, the others wait and find the FMUs fresh. ``log`` is told when a build starts and
+    when the lock is held by another process for more than a second."""
+    out_dir = Path(out_dir)
+    paths = fmu_paths(out_dir)
+    with contextlib.ExitStack() as held:
+        try:
+            held.enter_context(exclusive_lock(out_dir / LOCK, wait_message=log))
+        except OSError as exc:      # a folder this process may read but not write: fresh, or refused
+            if _fresh(out_dir, sources_digest(), paths):
+                return paths
+            raise BuildError(f"the FMUs in {out_dir} are missing or older than their sources, and the "
+                             f"folder cannot be written ({exc.strerror or exc})") from exc
+        digest = sources_digest()
+        if _fresh(out_dir, digest, paths):
+            return paths
+        if log:
+            log(f"building the FMUs into {out_dir} (missing or older than their sources)")
+        _build_locked(all_names(), out_dir)
+        _write_stamp(out_dir, digest)
+    return paths
+
+
+def _fresh(out_dir: Path, digest: str, paths: dict[str, Path]) -> bool:
+    """The folder's stamp is ``digest`` and every FMU is there."""
+    stamp = out_dir / STAMP
+    return stamp.is_file() and stamp.read_text().strip() == digest and all(p.is_file() for p in paths.values())
+
+
+# ---------------------------------------------------------------------------- building
+def build(names: list[str] | None = None, out: str | Path = "build/fmus",
+          log: Callable[[str], None] | None = None) -> list[Path]:
+    """Build the named FMUs (all by default: :func:`all_names`) into ``out`` under its lock;
+    return their paths. Building all of them also writes the folder's stamp."""
+    names = list(names or all_names())
+    unknown = [n for n in names if n not in COMPONENTS and n not in VENDOR_FMUS]
+    if unknown:
+        raise BuildError(f"unknown FMU name(s) {', '.join(unknown)}; choose from {', '.join(all_names())}")
+    out = Path(out)
+    with exclusive_lock(out / LOCK, wait_message=log):
+        digest = sources_digest()
+        built = _build_locked(names, out)
+        if set(names) == set(all_names()):
+            _write_stamp(out, digest)
+    return built
+
+
+def _build_locked(names: list[str], out: Path) -> list[Path]:
+    """Build ``names`` into ``out`` (its lock held): in a private folder, each FMU moved into
+    place by ``os.replace``. Private folders of earlier builders (killed mid-build) go first."""
+    for stale in out.glob(WORK_PREFIX + "*"):
+        if stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f"{WORK_PREFIX}{os.getpid()}-", dir=out))
+    built = []
+    try:
+        staged = None
+        for name in names:
+            if name in VENDOR_FMUS:
+                made = _build_vendor(name, work)
+            else:
+                staged = staged or _stage_packages(work / "staging")
+                made = _build_component(name, staged, work)
+            final = out / f"{name}.fmu"
+            os.replace(made, final)
+            built.append(final)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return built
+
+
+def _build_component(name: str, staged: dict[str, Path], work: Path) -> Path:
     from pythonfmu import FmuBuilder
 
-    names = list(names or COMPONENTS)
-    unknown = [n for n in names if n not in COMPONENTS]
-    if unknown:
-        raise BuildError(f"unknown FMU name(s) {', '.join(unknown)}; choose from {', '.join(COMPONENTS)}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    built = []
-    with tempfile.TemporaryDirectory(prefix="wetclutch_fmu_") as tmp:
-        staged = _stage_packages(Path(tmp))
-        for name in names:
-            script = staged["fmu"] / COMPONENTS[name]
-            try:
-                path = FmuBuilder.build_FMU(script, dest=out / f"{name}.fmu",
-                                            project_files=[staged["blocks"], staged["fmu"]])
-                shim.pack(path)  # C front end: loads in any FMI host (fmu/shim.py)
-            except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
-                raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
-                                 f"{type(exc).__name__}: {exc}") from exc
-            built.append(Path(path))
-    return built
+    script = staged["fmu"] / COMPONENTS[name]
+    try:
+        path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
+                                    project_files=[staged["blocks"], staged["fmu"]])
+        return shim.pack(path)  # C front end: loads in any FMI host (fmu/shim.py)
+    except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
+        raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
+                         f"{type(exc).__name__}: {exc}") from exc
+
+
+def _build_vendor(name: str, work: Path) -> Path:
+    try:
+        return compile_c_fmu(VENDOR_FMUS[name], work / f"{name}.fmu")
+    except CFmuError as exc:
+        raise BuildError(f"building {name} from {VENDOR_FMUS[name]} failed: {exc}") from exc
+
+
+def _write_stamp(out: Path, digest: str) -> None:
+    tmp = out / f"{WORK_PREFIX}{os.getpid()}{STAMP}"
+    tmp.write_text(digest + "\n")
+    os.replace(tmp, out / STAMP)

@@ -13,7 +13,10 @@ a built FMU:
 * ``binaries/linux64/<id>_pythonfmu.so``: pythonfmu's own library, unchanged,
 * ``resources/python_env.txt``: the building interpreter's libpython, home
   (``sys.base_prefix``), version, the ``sys.path`` entries that hold the required
-  modules (numpy, scipy) and those modules, one ``key=value`` a line.
+  modules (numpy, scipy) and those modules, one ``key=value`` a line,
+* ``resources/fmi_variables.txt``: the FMU's variables from its modelDescription.xml,
+  ``<type> <valueReference> <causality> <variability> <name>`` a line, against which the
+  front end checks fmi2Get/Set<Type> (``fmu/shim/fmi2_states.h``: the FMI 2.0 state machine).
 
 Other platforms' binaries are left as pythonfmu built them.
 """
@@ -34,8 +37,11 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
+#: the headers it includes from its folder
+HEADERS = (SOURCE.parent / "fmi2_states.h",)
 PLATFORM_DIR = "binaries/linux64"
 ENV_FILE = "resources/python_env.txt"
+VARIABLES_FILE = "resources/fmi_variables.txt"
 INNER_SUFFIX = "_pythonfmu.so"
 #: modules the FMUs need in the host's Python (checked by the front end at start-up)
 REQUIRED_MODULES = ("numpy", "scipy")
@@ -45,15 +51,16 @@ class ShimError(RuntimeError):
     """The front end could not be compiled or packed; the message says why."""
 
 
-def c_compiler() -> list[str]:
-    """The system C compiler: $CC, else the one Python was built with, else cc/gcc/clang."""
+def c_compiler(purpose: str = "the FMU front end binaries/linux64/<id>.so") -> list[str]:
+    """The system C compiler: $CC, else the one Python was built with, else cc/gcc/clang.
+    ``purpose`` (what is compiled) goes into the error when there is none."""
     candidates = [os.environ.get("CC", ""), (sysconfig.get_config_var("CC") or "").split(" ")[0],
                   "cc", "gcc", "clang"]
     for cand in candidates:
         if cand and shutil.which(cand.split()[0]):
             return cand.split()
-    raise ShimError("no C compiler found (tried $CC, cc, gcc, clang): the FMU front end "
-                    "binaries/linux64/<id>.so is compiled at build time; install gcc or set CC")
+    raise ShimError(f"no C compiler found (tried $CC, cc, gcc, clang): {purpose} is compiled at "
+                    "build time; install gcc (Debian: apt-get install gcc) or set CC")
 
 
 @functools.lru_cache(maxsize=None)
@@ -73,7 +80,10 @@ def compile_front_end() -> Path:
     """The compiled front end (compiled once per process and source version)."""
     if sys.platform != "linux":
         raise ShimError(f"the C front end is built for Linux only, not {sys.platform}")
-    return _compiled(hashlib.sha256(SOURCE.read_bytes()).hexdigest())
+    h = hashlib.sha256()
+    for path in (SOURCE, *HEADERS):
+        h.update(path.read_bytes())
+    return _compiled(h.hexdigest())
 
 
 def libpython() -> str:
@@ -130,6 +140,24 @@ def env_text(env: dict[str, object] | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the FMI type of each variable element (an Enumeration is read and set as an Integer)
+_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+def variables_text(description: bytes) -> str:
+    """The lines of ``resources/fmi_variables.txt`` for a modelDescription.xml (its bytes)."""
+    root = ElementTree.fromstring(description)
+    lines = ["# The FMU's variables, read by binaries/linux64/<id>.so (the FMU's C front end):",
+             "# type valueReference causality variability name"]
+    for sv in root.iter("ScalarVariable"):
+        kind = next((_TYPES[child.tag] for child in sv if child.tag in _TYPES), None)
+        if kind is None:
+            raise ShimError(f"modelDescription.xml: variable {sv.get('name')!r} has no type element")
+        lines.append(f"{kind} {int(sv.get('valueReference'))} {sv.get('causality', 'local')} "
+                     f"{sv.get('variability', 'continuous')} {sv.get('name')}")
+    return "\n".join(lines) + "\n"
+
+
 def model_identifier(archive: zipfile.ZipFile) -> str:
     root = ElementTree.fromstring(archive.read("modelDescription.xml"))
     cs = root.find("CoSimulation")
@@ -159,14 +187,16 @@ def pack(fmu_path: str | os.PathLike, front_end: str | os.PathLike | None = None
         pythonfmu_lib = src.read(original)
         inner_info = zipfile.ZipInfo(inner, original.date_time)
         inner_info.external_attr, inner_info.compress_type = original.external_attr, zipfile.ZIP_DEFLATED
+        variables = variables_text(src.read("modelDescription.xml"))
         tmp = fmu_path.with_name(fmu_path.name + ".tmp")
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
-                if item.filename in (lib, inner, ENV_FILE):
+                if item.filename in (lib, inner, ENV_FILE, VARIABLES_FILE):
                     continue
                 dst.writestr(item, src.read(item))
             dst.write(front, lib)
             dst.writestr(inner_info, pythonfmu_lib)
             dst.writestr(ENV_FILE, text)
+            dst.writestr(VARIABLES_FILE, variables)
     os.replace(tmp, fmu_path)
     return fmu_path

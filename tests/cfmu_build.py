@@ -1,8 +1,10 @@
 """Build the hand-written C FMUs of tests/cfmus/ into FMI 2.0 Co-Simulation .fmu archives.
 
 Each directory of tests/cfmus/ (except ``common``) holds one FMU: ``<name>.c`` and its
-``modelDescription.xml``. They are compiled with ``gcc -shared -fPIC`` against the FMI 2.0
-headers that FMPy ships (``<fmpy>/c-code``) and zipped with the model description.
+``modelDescription.xml``; the vendor FMUs of fmu/vendor/ (``vehicle_kmh``, which
+fmu.build also builds for the ``downshift-native-vehicle`` system) are built with them.
+They are compiled by :func:`fmu.cfmu.compile_c_fmu` (warnings as errors) against the FMI
+2.0 headers that FMPy ships (``<fmpy>/c-code``) and ``fmu/vendor/cfmu.h``.
 
 Use from a test module::
 
@@ -18,49 +20,40 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import tempfile
-import zipfile
 from pathlib import Path
 
 import pytest
 
-import fmpy
+from fmu.build import VENDOR_FMUS
+from fmu.cfmu import COMMON_HEADER, CFmuError, compile_c_fmu, fmi_headers
 
 CFMU_DIR = Path(__file__).resolve().parent / "cfmus"
-FMI_HEADERS = Path(fmpy.__file__).resolve().parent / "c-code"
-COMMON = CFMU_DIR / "common"
+FMI_HEADERS = fmi_headers()
+#: the folder of cfmu.h (the scaffolding the C FMUs include)
+COMMON = COMMON_HEADER.parent
 
 _built: dict[str, Path] = {}
 
 
+def sources() -> dict[str, Path]:
+    """{name: source folder} of the C FMUs: tests/cfmus/* and the vendor FMUs."""
+    found = {p.name: p for p in CFMU_DIR.iterdir()
+             if p.is_dir() and p.name != "common" and (p / "modelDescription.xml").is_file()}
+    return dict(sorted({**found, **VENDOR_FMUS}.items()))
+
+
 def names() -> list[str]:
-    """The FMUs that tests/cfmus/ defines."""
-    return sorted(p.name for p in CFMU_DIR.iterdir()
-                  if p.is_dir() and p.name != "common" and (p / "modelDescription.xml").is_file())
+    """The C FMUs the tests use."""
+    return list(sources())
 
 
 def build_fmu(name: str, out_dir: str | os.PathLike) -> Path:
-    """Compile tests/cfmus/<name>/<name>.c and zip it into <out_dir>/<name>.fmu."""
-    src_dir = CFMU_DIR / name
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"cfmu-{name}-") as tmp:
-        lib_dir = Path(tmp) / "binaries" / fmpy.platform
-        lib_dir.mkdir(parents=True)
-        lib = lib_dir / (name + fmpy.sharedLibraryExtension)
-        cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror",
-               f"-I{FMI_HEADERS}", f"-I{COMMON}", "-o", str(lib), str(src_dir / f"{name}.c"), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"compiling C FMU {name} failed:\n{' '.join(cmd)}\n{proc.stderr}")
-        fmu = out_dir / f"{name}.fmu"
-        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.write(src_dir / "modelDescription.xml", "modelDescription.xml")
-            zf.write(lib, f"binaries/{fmpy.platform}/{lib.name}")
-            zf.write(src_dir / f"{name}.c", f"sources/{name}.c")
-            zf.write(COMMON / "cfmu.h", "sources/cfmu.h")
-    return fmu
+    """Compile the C FMU ``name`` and zip it into <out_dir>/<name>.fmu."""
+    try:
+        return compile_c_fmu(sources()[name], Path(out_dir) / f"{name}.fmu", strict=True)
+    except CFmuError as exc:
+        raise RuntimeError(f"building the C FMU {name} failed: {exc}") from exc
 
 
 def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:

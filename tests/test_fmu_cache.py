@@ -292,7 +292,7 @@ def test_a_tunable_parameter_set_while_stepping_reaches_the_outputs(built_fmus, 
 def test_a_refused_set_real_logs_and_returns_fmi2Error(built_fmus):
     """A parameter out of range, an output, an unknown value reference: refused with an
     fmi2Error message and status, as without the cache; the inputs set before (pending in the
-    cache) still reach the model."""
+    cache) still reach the model, those of a refused call do not."""
     path = built_fmus["Vehicle"]
     rows = {}
     for cached in (True, False):
@@ -309,7 +309,8 @@ def test_a_refused_set_real_logs_and_returns_fmi2Error(built_fmus):
                 assert any(m.status == FMI_ERROR and text in m.message for m in inst.messages[n0:]), text
             rows[cached] = bits(inst.get(["acceleration", "driveshaft_acceleration", "driveshaft_torque",
                                           "vehicle_mass"]))
-            assert inst.get(["driveshaft_torque"]) == [950.0]      # the mixed call's input applied
+            # the front end refuses the whole mixed call before any value is applied
+            assert inst.get(["driveshaft_torque"]) == [900.0]
     assert rows[True] == rows[False]
 
 
@@ -367,8 +368,12 @@ def test_reset_attaches_anew(built_fmus):
             if cached:
                 info = cache_info(inst.fmu)
                 assert info["attached"] == 1 and info["set_served"] == 0 and info["pending"] == 0
+            inst.fmu.setupExperiment(startTime=0.0)
+            inst.fmu.enterInitializationMode()     # FMI 2.0: values are read from here on
             got = [inst.get(["driveshaft_torque"])]
-            inst.initialize(0.0, {"driveshaft_torque": 100.0})
+            assert got[0] == [float(inst.variables["driveshaft_torque"].start)]
+            inst.set({"driveshaft_torque": 100.0})
+            inst.fmu.exitInitializationMode()
             for k in range(5):
                 inst.fmu.doStep(k * STEP, STEP)
                 got.append(inst.get(["driveshaft_speed", "acceleration"]))

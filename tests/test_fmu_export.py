@@ -491,10 +491,12 @@ def test_out_of_range_parameter_is_refused_and_not_applied(name, built_fmus, des
             assert any(m.status == FMI_ERROR for m in messages), f"{param} = {value}: no error logged"
             assert inst.get([param])[0] == before, f"{param} = {value} was applied"
 
-        param, _, value = limits[0]
-        refused(param, value)                          # instantiated
+        param, _, value = limits[0]                    # instantiated (FMI 2.0: no reads yet)
+        status, messages = _try_set(inst, param, value)
+        assert status in (0, FMI_ERROR) and any(m.status == FMI_ERROR for m in messages), (param, value)
         inst.fmu.setupExperiment(startTime=0.0)
         inst.fmu.enterInitializationMode()
+        assert inst.get([param])[0] == float(inst.variables[param].start), f"{param} = {value} was applied"
         for param, _, value in limits:                 # initialization mode
             refused(param, value)
         inst.fmu.exitInitializationMode()

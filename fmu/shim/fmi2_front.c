@@ -35,6 +35,10 @@
  * Value cache: fmi2SetReal of inputs and fmi2GetReal of up-to-date inputs and outputs are
  * served from memory shared with the model's adapter, without entering Python (section
  * "the value cache" below; $FMU_VALUE_CACHE=0 switches it off).
+ *
+ * State machine: every call is first checked against the FMI 2.0 Co-Simulation state of the
+ * instance, and fmi2Get/Set<Type> against the FMU's variables; a call that is not allowed
+ * returns fmi2Error with a logged message naming the call and the state (fmi2_states.h).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -86,6 +90,8 @@ typedef struct {
 #define ENV_PATH "FMU_PYTHONPATH"
 #define ENV_FILE "python_env.txt"
 #define MIN_MINOR 11 /* Python 3.11 or newer */
+
+#include "fmi2_states.h"
 
 /* ------------------------------------------------------------------ the wrapped library */
 #define FMI2_FUNCTIONS(X)                                                                        \
@@ -635,7 +641,10 @@ static int ensure_ready(const char *resource_uri) {
     }
     if (usable) {
         char err[PATH_MAX + 512];
-        if (load_inner(resources, err, sizeof err)) ready = 1;
+        if (load_inner(resources, err, sizeof err)) {
+            read_variables(resources);
+            ready = 1;
+        }
         else { snprintf(failure, sizeof failure, "%s", err); broken = 1; }
     }
 done:
@@ -655,6 +664,8 @@ typedef struct {
     char categories[MAX_CATEGORIES][64];
     volatile int error_logged;            /* a message with status >= fmi2Error in this call */
     volatile int terminated;              /* the slave logged in category TERMINATED_CATEGORY */
+    int state;                            /* the FMI 2.0 state (fmi2_states.h) */
+    char name[256];                       /* the instance name, for the front end's messages */
     struct Cache *cache;                  /* the value cache, when the model attached one */
     char cache_note[256];                 /* why there is none */
     char cache_info[512];                 /* fmuFrontEndCacheInfo's answer */
@@ -1014,6 +1025,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     }
     c->callbacks.logger = front_logger;
     c->callbacks.componentEnvironment = c;
+    c->state = ST_INSTANTIATED;
+    snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
     c->logging_on = loggingOn ? 1 : 0;
     creating = c;                          /* the model's constructor may attach a value cache */
     c->inner = inner.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &c->callbacks,
@@ -1036,11 +1049,38 @@ EXPORT void fmi2FreeInstance(fmi2Component component) {
     free(c);
 }
 
+/* a refused call: fmi2Error, with the reason logged (the call had no effect) */
+static fmi2Status refuse(Instance *c, const char *call, const char *why) {
+    char message[1024];
+    snprintf(message, sizeof message, "%s: %s refused: %s", c->name, call, why);
+    if (c->host_logger) forward_text(c->host_logger, c->host_env, c->name, fmi2Error, "logStatusError", message);
+    return fmi2Error;
+}
+
+/* 1 when the instance's state allows the call; else it is refused (0) */
+static int allowed(Instance *c, const char *call, int states) {
+    if (c->state & states) return 1;
+    char why[512], list[256];
+    if (c->state == ST_FATAL) {
+        snprintf(why, sizeof why, "the instance is in state fatal (an earlier call returned fmi2Fatal): it "
+                 "can only be freed (fmi2FreeInstance)");
+    } else if (!states) {
+        snprintf(why, sizeof why, "not allowed in state %s: FMI 2.0 allows it in stepInProgress, which this FMU "
+                 "never enters (its fmi2DoStep completes before it returns)", state_name(c->state));
+    } else {
+        state_list(states, list, sizeof list);
+        snprintf(why, sizeof why, "not allowed in state %s (FMI 2.0 allows it in %s)", state_name(c->state), list);
+    }
+    refuse(c, call, why);
+    return 0;
+}
+
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, size_t nCategories,
                                       const fmi2String categories[]) {
     /* kept here: pythonfmu keeps logging everything, so refusals are always seen */
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi2Error;
     c->logging_on = loggingOn ? 1 : 0;
     c->n_categories = 0;
     for (size_t i = 0; i < nCategories && categories; i++) {
@@ -1065,30 +1105,74 @@ static fmi2Status end_call(Instance *c, fmi2Status status) {
     return status;
 }
 
-#define FORWARD(name, params, args)                      \
-    EXPORT fmi2Status name params {                      \
-        Instance *c = (Instance *)component;             \
-        if (!c) return fmi2Error;                        \
-        begin_call(c);                                   \
-        return end_call(c, inner.name args);             \
+/* a call that moves the instance to state `next` when it succeeds (0: stays) */
+static fmi2Status transition(Instance *c, fmi2Status status, int next) {
+    if (status <= fmi2Warning && next) c->state = next;
+    else c->state = state_after(c->state, status);
+    return status;
+}
+
+/* a call that reads or writes values (or asks for something optional): a refusal of the
+ * model (fmi2Error) has no effect on the state; only fmi2Fatal does */
+static fmi2Status keep_state(Instance *c, fmi2Status status) {
+    if (status == fmi2Fatal) c->state = ST_FATAL;
+    return status;
+}
+
+/* fmi2Get/Set<Type>: the state and the value references first */
+static int values_ok(Instance *c, const char *call, int type, int set, const fmi2ValueReference vr[], size_t nvr) {
+    if (!allowed(c, call, set ? ST_SETTABLE : ST_READABLE)) return 0;
+    char why[512];
+    if (values_allowed(type, set, c->state, vr, nvr, why, sizeof why)) return 1;
+    refuse(c, call, why);
+    return 0;
+}
+
+#define FORWARD(name, states, next, params, args)                \
+    EXPORT fmi2Status name params {                              \
+        Instance *c = (Instance *)component;                     \
+        if (!c) return fmi2Error;                                \
+        if (!allowed(c, #name, states)) return fmi2Error;        \
+        begin_call(c);                                           \
+        return transition(c, end_call(c, inner.name args), next); \
+    }
+
+#define FORWARD_VALUES(name, type, set, params, args)                              \
+    EXPORT fmi2Status name params {                                                \
+        Instance *c = (Instance *)component;                                       \
+        if (!c) return fmi2Error;                                                  \
+        if (!values_ok(c, #name, type, set, vr, nvr)) return fmi2Error;            \
+        begin_call(c);                                                             \
+        return keep_state(c, end_call(c, inner.name args));                        \
+    }
+
+#define FORWARD_OPTIONAL(name, states, params, args)             \
+    EXPORT fmi2Status name params {                              \
+        Instance *c = (Instance *)component;                     \
+        if (!c) return fmi2Error;                                \
+        if (!allowed(c, #name, states)) return fmi2Error;        \
+        begin_call(c);                                           \
+        return keep_state(c, end_call(c, inner.name args));      \
     }
 
 EXPORT fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                               const fmi2Real value[]) {
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
+    if (!values_ok(c, "fmi2SetReal", VT_REAL, 1, vr, nvr)) return fmi2Error;
     if (cache_set(c->cache, vr, nvr, value)) return fmi2OK;
     begin_call(c);
-    return end_call(c, inner.fmi2SetReal(c->inner, vr, nvr, value));
+    return keep_state(c, end_call(c, inner.fmi2SetReal(c->inner, vr, nvr, value)));
 }
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                               fmi2Real value[]) {
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
+    if (!values_ok(c, "fmi2GetReal", VT_REAL, 0, vr, nvr)) return fmi2Error;
     if (cache_get(c->cache, vr, nvr, value)) return fmi2OK;
     begin_call(c);
-    return end_call(c, inner.fmi2GetReal(c->inner, vr, nvr, value));
+    return keep_state(c, end_call(c, inner.fmi2GetReal(c->inner, vr, nvr, value)));
 }
 
 /* pythonfmu resets by building a new Python object: the old cache goes (with any pending
@@ -1096,70 +1180,196 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference 
 EXPORT fmi2Status fmi2Reset(fmi2Component component) {
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2Reset", ST_ANY_BUT_FATAL)) return fmi2Error;
     cache_detach(c, "the model attached no value cache again after fmi2Reset");
     begin_call(c);
     creating = c;
     fmi2Status status = inner.fmi2Reset(c->inner);
     creating = NULL;
-    return end_call(c, status);
+    status = transition(c, end_call(c, status), ST_INSTANTIATED);
+    if (c->state == ST_INSTANTIATED) c->terminated = 0;
+    return status;
 }
 
-FORWARD(fmi2SetupExperiment, (fmi2Component component, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                              fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime),
+FORWARD(fmi2SetupExperiment, ST_INSTANTIATED, 0,
+        (fmi2Component component, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+         fmi2Boolean stopTimeDefined, fmi2Real stopTime),
         (c->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
-FORWARD(fmi2EnterInitializationMode, (fmi2Component component), (c->inner))
-FORWARD(fmi2ExitInitializationMode, (fmi2Component component), (c->inner))
-FORWARD(fmi2Terminate, (fmi2Component component), (c->inner))
-FORWARD(fmi2GetInteger, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2Integer value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2GetBoolean, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2Boolean value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2GetString, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                        fmi2String value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2SetInteger, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2Integer value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2SetBoolean, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2Boolean value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2SetString, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                        const fmi2String value[]), (c->inner, vr, nvr, value))
-FORWARD(fmi2GetFMUstate, (fmi2Component component, fmi2FMUstate *state), (c->inner, state))
-FORWARD(fmi2SetFMUstate, (fmi2Component component, fmi2FMUstate state), (c->inner, state))
-FORWARD(fmi2FreeFMUstate, (fmi2Component component, fmi2FMUstate *state), (c->inner, state))
-FORWARD(fmi2SerializedFMUstateSize, (fmi2Component component, fmi2FMUstate state, size_t *size),
-        (c->inner, state, size))
-FORWARD(fmi2SerializeFMUstate, (fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
-        (c->inner, state, bytes, size))
-FORWARD(fmi2DeSerializeFMUstate, (fmi2Component component, const fmi2Byte bytes[], size_t size,
-                                  fmi2FMUstate *state), (c->inner, bytes, size, state))
-FORWARD(fmi2GetDirectionalDerivative, (fmi2Component component, const fmi2ValueReference unknown[],
-                                       size_t nUnknown, const fmi2ValueReference known[], size_t nKnown,
-                                       const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
-        (c->inner, unknown, nUnknown, known, nKnown, dvKnown, dvUnknown))
-FORWARD(fmi2SetRealInputDerivatives, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                      const fmi2Integer order[], const fmi2Real value[]),
-        (c->inner, vr, nvr, order, value))
-FORWARD(fmi2GetRealOutputDerivatives, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], fmi2Real value[]),
-        (c->inner, vr, nvr, order, value))
-FORWARD(fmi2DoStep, (fmi2Component component, fmi2Real currentCommunicationPoint,
-                     fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint),
-        (c->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
-FORWARD(fmi2CancelStep, (fmi2Component component), (c->inner))
-FORWARD(fmi2GetStatus, (fmi2Component component, const fmi2StatusKind s, fmi2Status *value),
-        (c->inner, s, value))
-FORWARD(fmi2GetRealStatus, (fmi2Component component, const fmi2StatusKind s, fmi2Real *value),
-        (c->inner, s, value))
-FORWARD(fmi2GetIntegerStatus, (fmi2Component component, const fmi2StatusKind s, fmi2Integer *value),
-        (c->inner, s, value))
+FORWARD(fmi2EnterInitializationMode, ST_INSTANTIATED, ST_INIT, (fmi2Component component), (c->inner))
+FORWARD(fmi2ExitInitializationMode, ST_INIT, ST_STEP_COMPLETE, (fmi2Component component), (c->inner))
+FORWARD(fmi2Terminate, ST_STEP_COMPLETE | ST_STEP_FAILED, ST_TERMINATED, (fmi2Component component), (c->inner))
+FORWARD_VALUES(fmi2GetInteger, VT_INTEGER, 0, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                               fmi2Integer value[]), (c->inner, vr, nvr, value))
+FORWARD_VALUES(fmi2GetBoolean, VT_BOOLEAN, 0, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                               fmi2Boolean value[]), (c->inner, vr, nvr, value))
+FORWARD_VALUES(fmi2GetString, VT_STRING, 0, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                             fmi2String value[]), (c->inner, vr, nvr, value))
+FORWARD_VALUES(fmi2SetInteger, VT_INTEGER, 1, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                               const fmi2Integer value[]), (c->inner, vr, nvr, value))
+FORWARD_VALUES(fmi2SetBoolean, VT_BOOLEAN, 1, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                               const fmi2Boolean value[]), (c->inner, vr, nvr, value))
+FORWARD_VALUES(fmi2SetString, VT_STRING, 1, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                             const fmi2String value[]), (c->inner, vr, nvr, value))
+
+/* ---- FMU states, wrapped with the instance's state (fmi2_states.h) */
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2GetFMUstate", ST_ANY_BUT_FATAL)) return fmi2Error;
+    if (!state) return refuse(c, "fmi2GetFMUstate", "the FMUstate pointer is NULL");
+    WrappedState *w = unwrap(*state);
+    if (*state && !w) return refuse(c, "fmi2GetFMUstate", "*FMUstate is neither NULL nor an FMU state of this FMU");
+    fmi2FMUstate inner_state = w ? w->inner : NULL;
+    begin_call(c);
+    fmi2Status status = end_call(c, inner.fmi2GetFMUstate(c->inner, &inner_state));
+    if (status <= fmi2Warning) {
+        if (!w && !(w = calloc(1, sizeof *w))) {
+            inner.fmi2FreeFMUstate(c->inner, &inner_state);
+            return refuse(c, "fmi2GetFMUstate", "out of memory");
+        }
+        w->magic = STATE_MAGIC;
+        w->inner = inner_state;
+        w->state = c->state;
+        w->terminated = c->terminated;
+        *state = w;
+    }
+    return transition(c, status, 0);
+}
+
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2SetFMUstate", ST_ANY_BUT_FATAL)) return fmi2Error;
+    WrappedState *w = unwrap(state);
+    if (!w) return refuse(c, "fmi2SetFMUstate", "the FMUstate is not an FMU state of this FMU");
+    begin_call(c);
+    fmi2Status status = transition(c, end_call(c, inner.fmi2SetFMUstate(c->inner, w->inner)), w->state);
+    if (status <= fmi2Warning) c->terminated = w->terminated;
+    return status;
+}
+
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2FreeFMUstate", ST_ANY_BUT_FATAL)) return fmi2Error;
+    if (!state || !*state) return fmi2OK;
+    WrappedState *w = unwrap(*state);
+    if (!w) return refuse(c, "fmi2FreeFMUstate", "the FMUstate is not an FMU state of this FMU");
+    begin_call(c);
+    fmi2Status status = end_call(c, inner.fmi2FreeFMUstate(c->inner, &w->inner));
+    w->magic = 0;
+    free(w);
+    *state = NULL;
+    return transition(c, status, 0);
+}
+
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2SerializedFMUstateSize", ST_ANY_BUT_FATAL)) return fmi2Error;
+    WrappedState *w = unwrap(state);
+    if (!w || !size) return refuse(c, "fmi2SerializedFMUstateSize", "not an FMU state of this FMU, or size is NULL");
+    begin_call(c);
+    fmi2Status status = end_call(c, inner.fmi2SerializedFMUstateSize(c->inner, w->inner, size));
+    if (status <= fmi2Warning) *size += STATE_HEADER;
+    return transition(c, status, 0);
+}
+
+static void put_le32(fmi2Byte *at, uint32_t v) {
+    for (int i = 0; i < 4; i++) at[i] = (fmi2Byte)((v >> (8 * i)) & 0xffu);
+}
+
+static uint32_t get_le32(const fmi2Byte *at) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; i++) v |= (uint32_t)(unsigned char)at[i] << (8 * i);
+    return v;
+}
+
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2SerializeFMUstate", ST_ANY_BUT_FATAL)) return fmi2Error;
+    WrappedState *w = unwrap(state);
+    if (!w || !bytes || size < STATE_HEADER)
+        return refuse(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU, or the buffer is too small");
+    put_le32(bytes, STATE_MAGIC);
+    put_le32(bytes + 4, (uint32_t)w->state);
+    put_le32(bytes + 8, (uint32_t)w->terminated);
+    begin_call(c);
+    return transition(c, end_call(c, inner.fmi2SerializeFMUstate(c->inner, w->inner, bytes + STATE_HEADER,
+                                                                  size - STATE_HEADER)), 0);
+}
+
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
+                                          fmi2FMUstate *state) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2DeSerializeFMUstate", ST_ANY_BUT_FATAL)) return fmi2Error;
+    if (!state || !bytes || size < STATE_HEADER || get_le32(bytes) != STATE_MAGIC
+        || !((int)get_le32(bytes + 4) & ST_ANY_BUT_FATAL) || __builtin_popcount(get_le32(bytes + 4)) != 1)
+        return refuse(c, "fmi2DeSerializeFMUstate", "the bytes are not an FMU state serialized by this FMU");
+    WrappedState *w = calloc(1, sizeof *w);
+    if (!w) return refuse(c, "fmi2DeSerializeFMUstate", "out of memory");
+    begin_call(c);
+    fmi2Status status = end_call(c, inner.fmi2DeSerializeFMUstate(c->inner, bytes + STATE_HEADER,
+                                                                  size - STATE_HEADER, &w->inner));
+    if (status > fmi2Warning) {
+        free(w);
+        return transition(c, status, 0);
+    }
+    w->magic = STATE_MAGIC;
+    w->state = (int32_t)get_le32(bytes + 4);
+    w->terminated = (int32_t)get_le32(bytes + 8) != 0;
+    *state = w;
+    return transition(c, status, 0);
+}
+
+FORWARD_OPTIONAL(fmi2GetDirectionalDerivative, ST_READABLE,
+                 (fmi2Component component, const fmi2ValueReference unknown[], size_t nUnknown,
+                  const fmi2ValueReference known[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
+                 (c->inner, unknown, nUnknown, known, nKnown, dvKnown, dvUnknown))
+FORWARD_OPTIONAL(fmi2SetRealInputDerivatives, ST_SETTABLE,
+                 (fmi2Component component, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                  const fmi2Real value[]), (c->inner, vr, nvr, order, value))
+FORWARD_OPTIONAL(fmi2GetRealOutputDerivatives, ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR,
+                 (fmi2Component component, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                  fmi2Real value[]), (c->inner, vr, nvr, order, value))
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
+                             fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2DoStep", ST_STEP_COMPLETE)) return fmi2Error;
+    begin_call(c);
+    fmi2Status status = end_call(c, inner.fmi2DoStep(c->inner, currentCommunicationPoint, communicationStepSize,
+                                                     noSetFMUStatePriorToCurrentPoint));
+    return transition(c, status, status == fmi2Discard ? ST_STEP_FAILED : ST_STEP_COMPLETE);
+}
+
+EXPORT fmi2Status fmi2CancelStep(fmi2Component component) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    allowed(c, "fmi2CancelStep", 0);
+    return fmi2Error;
+}
+
+#define ST_STATUS (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)
+FORWARD_OPTIONAL(fmi2GetStatus, ST_STATUS, (fmi2Component component, const fmi2StatusKind s, fmi2Status *value),
+                 (c->inner, s, value))
+FORWARD_OPTIONAL(fmi2GetRealStatus, ST_STATUS, (fmi2Component component, const fmi2StatusKind s, fmi2Real *value),
+                 (c->inner, s, value))
+FORWARD_OPTIONAL(fmi2GetIntegerStatus, ST_STATUS,
+                 (fmi2Component component, const fmi2StatusKind s, fmi2Integer *value), (c->inner, s, value))
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value) {
     Instance *c = (Instance *)component;
     if (!c || !value) return fmi2Error;
+    if (!allowed(c, "fmi2GetBooleanStatus", ST_STATUS)) return fmi2Error;
     if (s == fmi2Terminated) {            /* answered here: pythonfmu does not know the status */
         *value = c->terminated ? fmi2True : fmi2False;
         return fmi2OK;
     }
     begin_call(c);
-    return end_call(c, inner.fmi2GetBooleanStatus(c->inner, s, value));
+    return keep_state(c, end_call(c, inner.fmi2GetBooleanStatus(c->inner, s, value)));
 }
-FORWARD(fmi2GetStringStatus, (fmi2Component component, const fmi2StatusKind s, fmi2String *value),
-        (c->inner, s, value))
+FORWARD_OPTIONAL(fmi2GetStringStatus, ST_STATUS, (fmi2Component component, const fmi2StatusKind s, fmi2String *value),
+                 (c->inner, s, value))
