@@ -9,21 +9,27 @@ It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wet
 
 See docs/cosim.md and the modules: ``system`` (SSP read/write, checks), ``slave`` (FMU instances),
 ``algorithms`` (Jacobi, Gauss-Seidel, ordering), ``execution`` (initialization, stepping),
-``observers`` (CSV/Parquet recording), ``units``, ``native`` (the compiled stepping loop),
-``cli`` (the ``cosim`` command).
+``experiment`` (start, stop, step, tolerances and their fallbacks), ``lifecycle`` (signals, an FMU
+calling exit()), ``provenance`` (run.json), ``observers`` (CSV/Parquet recording), ``units``,
+``native`` (the compiled stepping loop), ``cli`` (the ``cosim`` command).
 """
+from .plugins import drop_working_directory as _drop_working_directory
+
+_drop_working_directory()   # python -m cosim...: nothing is imported from the working directory
+
 from .slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
 from .system import (Component, Connection, Connector, ParameterValue, SystemCheck, SystemStructure,
                      SystemStructureError, check_system, read_ssp)
 from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
-from .execution import Execution, InitializationError, NativeEngineError, NonFiniteError, RunResult, run
-from .observers import TimeSeries, TimeSeriesRecorder, read_timeseries
+from .execution import (Execution, InitializationError, NativeEngineError, NonFiniteError, RunInterrupted, RunResult,
+                        run)
+from .observers import RecordingError, TimeSeries, TimeSeriesRecorder, read_timeseries
 
 __all__ = [
     "CosimError", "SlaveError", "FMIStatusError", "SystemStructureError", "InitializationError", "NonFiniteError",
-    "NativeEngineError",
+    "NativeEngineError", "RecordingError",
     "FMUDescription", "Variable", "describe_fmu", "Slave", "FMUSlave",
     "SystemStructure", "Component", "Connection", "Connector", "ParameterValue", "SystemCheck", "check_system",
     "read_ssp", "Coupling", "Jacobi", "GaussSeidel", "gauss_seidel_order",
-    "Execution", "RunResult", "run", "TimeSeries", "TimeSeriesRecorder", "read_timeseries",
+    "Execution", "RunResult", "RunInterrupted", "run", "TimeSeries", "TimeSeriesRecorder", "read_timeseries",
 ]

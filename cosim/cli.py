@@ -1,23 +1,75 @@
 """The ``cosim`` command: ``cosim info FMU``, ``cosim validate SYSTEM``, ``cosim run SYSTEM``.
 
-``SYSTEM`` is a ``.ssp`` archive, a folder holding ``SystemStructure.ssd``, or an ``.ssd`` file.
-Exit status: 0 success, 1 a failed check or run (the message names component, variable and time),
-2 a usage error.
+``SYSTEM`` is a ``.ssp`` archive, a folder holding ``SystemStructure.ssd``, an ``.ssd`` file, or a
+lone ``.fmu``. Exit status: 0 success, 1 a failed check or run (the message names component,
+variable and time), 2 a usage error (one line ``cosim: error: ...``), 128 + the signal's number
+for a run stopped by SIGINT (130), SIGTERM (143) or SIGHUP (129).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import logging
+import math
+import signal
 import sys
 import time
-from datetime import datetime
 from pathlib import Path
 
 from .algorithms import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE
+from .lifecycle import exit_code
 from .native import ENGINES
 
 __all__ = ["main", "build_parser"]
+
+EXPERIMENT_HELP = ("Each of start, stop, base step and tolerance is taken from the command line, else the "
+                   "system file (DefaultExperiment, osp:FixedStepAlgorithm baseStepSize, the component's "
+                   "tolerance annotation), else the FMUs' DefaultExperiment (the latest startTime, the earliest "
+                   "stopTime, the smallest stepSize; each FMU's own tolerance), else start 0 s and the tolerance "
+                   "undefined; the run prints and run.json records where each value came from. Without "
+                   "connections (a lone FMU) every output is recorded. SIGINT, SIGTERM and SIGHUP stop the run "
+                   "at the next base step with its results kept (run.json status interrupted, exit 128 + signal).")
+ALLOW_EXTERNAL_HELP = ("let an .ssp archive's components load FMUs from outside the archive (refused by "
+                       "default: the archive could run any FMU of this machine)")
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line, ``cosim: error: ...``, exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"cosim: error: {message} (see '{self.prog} --help')\n")
+
+
+def _finite(positive: bool):
+    """An argparse type: a finite float (``positive``: > 0)."""
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+        if positive and not x > 0.0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be positive")
+        return x
+    return parse
+
+
+def _tolerances(items) -> tuple[float | None, dict[str, float]]:
+    """``--tolerance TOL`` (every FMU) and ``--tolerance COMPONENT=TOL`` (repeatable)."""
+    every, per = None, {}
+    check = _finite(True)
+    for item in items or ():
+        name, sep, value = item.rpartition("=")
+        try:
+            tol = check(value.strip())
+        except argparse.ArgumentTypeError as e:
+            raise ValueError(f"--tolerance {item!r}: {e}") from None
+        if sep:
+            per[name.strip()] = tol
+        else:
+            every = tol
+    return every, per
 
 
 def _params(items) -> dict[str, str]:
@@ -31,10 +83,10 @@ def _params(items) -> dict[str, str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="cosim",
         description="Fixed-step FMI 2.0 Co-Simulation master (FMPy underneath) for SSP 1.0 systems.",
-        epilog="SYSTEM is a .ssp archive, a folder holding SystemStructure.ssd, or a .ssd file. "
+        epilog="SYSTEM is a .ssp archive, a folder holding SystemStructure.ssd, a .ssd file or a lone .fmu. "
                "See docs/cosim.md.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -53,19 +105,31 @@ def build_parser() -> argparse.ArgumentParser:
                                     "with the ssc:LinearTransformation that fixes it), parameter bindings, "
                                     "step size hints. Exit status 1 if there are errors.")
     pv.add_argument("system")
-    pv.add_argument("--step-size", type=float, help="base step [s] (default: the file's baseStepSize)")
+    pv.add_argument("--step-size", type=_finite(True), help="base step [s] (default: the file's baseStepSize)")
     pv.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE", help="parameter override")
     pv.add_argument("--write-fixed", metavar="PATH",
                     help="write a copy of the system with every declared-unit conversion as an explicit "
                          "ssc:LinearTransformation (a folder, an .ssd file or an .ssp archive), e.g. for libcosim")
+    pv.add_argument("--allow-external-sources", action="store_true", help=ALLOW_EXTERNAL_HELP)
 
-    pr = sub.add_parser("run", help="run a system and record its time series",
+    pr = sub.add_parser("run", help="run a system (or a lone FMU) and record its time series",
                         description="Run a system with a fixed base step and write timeseries.csv, "
-                                    "timeseries.parquet and run.json into the output folder.")
+                                    "timeseries.parquet and run.json into the output folder.",
+                        epilog=EXPERIMENT_HELP)
     pr.add_argument("system")
-    pr.add_argument("--stop-time", type=float, help="stop time [s] (default: DefaultExperiment stopTime)")
-    pr.add_argument("--start-time", type=float, help="start time [s] (default: DefaultExperiment startTime or 0)")
-    pr.add_argument("--step-size", type=float, help="base step [s] (default: osp:FixedStepAlgorithm baseStepSize)")
+    pr.add_argument("--stop-time", type=_finite(False), metavar="T",
+                    help="stop time [s] (default: the system's DefaultExperiment stopTime, else the earliest "
+                         "FMU DefaultExperiment stopTime)")
+    pr.add_argument("--start-time", type=_finite(False), metavar="T0",
+                    help="start time [s] (default: the system's DefaultExperiment startTime, else the latest "
+                         "FMU DefaultExperiment startTime, else 0)")
+    pr.add_argument("--step-size", type=_finite(True), metavar="H",
+                    help="base step [s] (default: osp:FixedStepAlgorithm baseStepSize, else the smallest FMU "
+                         "DefaultExperiment stepSize)")
+    pr.add_argument("--tolerance", action="append", metavar="TOL|COMPONENT=TOL",
+                    help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
+                         "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
+                         "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
     pr.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
                     help="co-simulation algorithm (default jacobi)")
     pr.add_argument("--order", metavar="A,B,...",
@@ -75,7 +139,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="input extrapolation (default hold; linear: to the middle of the consumer's step)")
     pr.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE",
                     help="set a parameter or start value (repeatable; overrides the file's bindings)")
-    pr.add_argument("--output", metavar="DIR", help="results folder (default results/<system>-<timestamp>/)")
+    pr.add_argument("--output", metavar="DIR",
+                    help="results folder (default: a new results/<system>-<timestamp>[-N]/); a folder holding "
+                         "an earlier run's results is refused unless --overwrite")
+    pr.add_argument("--overwrite", action="store_true",
+                    help="reuse an --output folder that holds an earlier run's results (they are removed first)")
     pr.add_argument("--record", action="append", metavar="COMPONENT.VAR",
                     help="variable to record (repeatable; COMPONENT.* for all its outputs, * for all "
                          "outputs; default: every connected output)")
@@ -107,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "bit, much less overhead per FMU step); python, the reference; auto (default): native "
                          "when the extension is built and the run allows it (in-process FMUs, hold "
                          "extrapolation), else python. run.json records the engine that ran")
+    pr.add_argument("--allow-external-sources", action="store_true", help=ALLOW_EXTERNAL_HELP)
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
@@ -124,6 +193,7 @@ def main(argv=None) -> int:
     root.handlers[:] = [handler]
     root.setLevel(level)
     root.propagate = False
+    from .outputs import OutputDirError
     from .slave import CosimError
     try:
         if args.command == "info":
@@ -134,12 +204,18 @@ def main(argv=None) -> int:
             from .sweep import run_sweep_command
             return run_sweep_command(args)
         return _run(args)
+    except OutputDirError as e:           # a usage error: the folder cannot be used
+        print(f"cosim: error: {e}", file=sys.stderr)
+        return 2
     except CosimError as e:
         print(f"cosim: error: {e}", file=sys.stderr)
         return 1
-    except ValueError as e:
+    except ValueError as e:               # a usage error: a bad value
         print(f"cosim: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:             # a second Ctrl-C, or one outside a run
+        print("cosim: interrupted (SIGINT)", file=sys.stderr)
+        return exit_code(signal.SIGINT)
 
 
 def _info(args) -> int:
@@ -194,7 +270,7 @@ def _info(args) -> int:
 
 def _validate(args) -> int:
     from .system import check_system, read_ssp
-    system = read_ssp(args.system, validate=True)
+    system = read_ssp(args.system, validate=True, allow_external_sources=args.allow_external_sources)
     rep = check_system(system, overrides=_params(args.param), base_step=args.step_size)
     print(f"system '{system.name}' ({args.system}): {len(system.components)} components, "
           f"{len(system.connections)} connections")
@@ -203,14 +279,12 @@ def _validate(args) -> int:
         m = rep.step_multiples.get(c.name)
         print(f"  component {c.name}: {c.source}" + (f" ({d.model_name})" if d else " (not loaded)")
               + (f", every {m} base step{'s' if m != 1 else ''}" if m else ""))
-    de = []
-    if system.start_time is not None:
-        de.append(f"start {system.start_time:g} s")
-    if system.stop_time is not None:
-        de.append(f"stop {system.stop_time:g} s")
-    if rep.base_step is not None:
-        de.append(f"base step {rep.base_step:g} s")
-    print(f"  experiment: {', '.join(de) or 'none given'}")
+    from .experiment import resolve_experiment
+    exp = resolve_experiment(system, rep.descriptions, step=args.step_size)
+    de = [f"{what} {_describe(value, exp.origins[key])}" for what, key, value in
+          (("start", "start", exp.start), ("stop", "stop", exp.stop), ("base step", "step", exp.step))
+          if value is not None]
+    print(f"  experiment: {', '.join(de)}")
     for link in rep.links:
         how = {"ssp": f"LinearTransformation from the file (factor={link.factor!r}, offset={link.offset!r})",
                "units": f"converted by declared units (factor={link.factor!r}, offset={link.offset!r})",
@@ -271,12 +345,36 @@ class _Progress:
                 self.stream.flush()
 
 
-def _run(args) -> int:
+def _describe(value: float | None, origin: str, unit: str = " s") -> str:
+    """``0.001 s (system file x.ssd)``; a value given by the caller is from the command line here."""
+    shown = "not defined" if value is None else f"{value:g}{unit}"
+    if origin.startswith("given"):
+        origin = "command line" + origin[len("given"):]
+    return shown if origin in ("default", "not defined") else f"{shown} ({origin})"
+
+
+def _summary(ex) -> None:
+    """What the run will do: the experiment with where each value came from, the tolerances, the
+    recorded variables."""
+    exp = ex.experiment
+    print(f"experiment: start {_describe(ex.t0, exp.origins['start'])}, stop {_describe(ex.stop, exp.origins['stop'])}"
+          f", base step {_describe(ex.h, exp.origins['step'])}, {ex.n_steps} steps")
+    tols = ex.tolerances
+    if len({v for v in tols.values()}) == 1:
+        print(f"tolerance: {_describe(*next(iter(tols.values())), unit='')}")
+    else:
+        print("tolerance: " + ", ".join(f"{c} {_describe(*v, unit='')}" for c, v in tols.items()))
+    names = [f"{c}.{v.name}" for c, v in ex.record_vars]
+    why = ("as asked" if ex.record_request else
+           "every connected output" if ex.check.links else "every output: nothing is connected")
+    shown = ", ".join(names[:12]) + (f" and {len(names) - 12} more" if len(names) > 12 else "")
+    print(f"recording {len(names)} variable{'s' if len(names) != 1 else ''} ({why}): {shown or '-'}")
+
+
+def _prepare(args, system, output: Path):
+    """The Execution of ``cosim run``, prepared (checks done, slaves created)."""
     from .execution import Execution
-    from .system import read_ssp
-    system = read_ssp(args.system)
-    output = Path(args.output) if args.output else \
-        Path("results") / f"{system.name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    tolerance, tolerances = _tolerances(args.tolerance)
     order = [x.strip() for x in args.order.split(",") if x.strip()] if args.order else None
     if order and args.algorithm != "gauss-seidel":
         print("cosim: note: --order applies to --algorithm gauss-seidel only", file=sys.stderr)
@@ -288,8 +386,25 @@ def _run(args) -> int:
                    feedthrough_sweeps=args.feedthrough_sweeps,
                    init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress(),
-                   isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine])
+                   isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
+                   tolerance=tolerance, tolerances=tolerances)
     ex.prepare()
+    return ex
+
+
+def _run(args) -> int:
+    from .outputs import claim_results_dir, new_results_dir
+    from .system import read_ssp
+    system = read_ssp(args.system, allow_external_sources=args.allow_external_sources)
+    existed = bool(args.output) and Path(args.output).is_dir()
+    output = (claim_results_dir(args.output, overwrite=args.overwrite) if args.output
+              else new_results_dir("results", system.name))
+    try:
+        ex = _prepare(args, system, output)
+    except BaseException:
+        if not existed and output.is_dir() and not any(output.iterdir()):
+            output.rmdir()                 # nothing ran: no empty results folder is left behind
+        raise
     if args.verbose:
         print(f"algorithm: {ex.algorithm.describe()}, extrapolation {args.extrapolation}, base step "
               f"{ex.h:g} s, {ex.n_steps} steps from {ex.t0:g} s to {ex.t0 + ex.n_steps * ex.h:g} s")
@@ -299,11 +414,18 @@ def _run(args) -> int:
         multiples = {k: v for k, v in ex.multiples.items() if v != 1}
         if multiples:
             print("step multiples: " + ", ".join(f"{k} x{v}" for k, v in multiples.items()))
-        print(f"recording {len(ex.record_vars)} variables every {args.record_every} base step(s) into {output}")
+        print(f"recording every {args.record_every} base step(s) into {output}")
         isolated = getattr(ex.slave_factory, "isolated", {})
         if isolated:
             print("isolated (worker processes): " + ", ".join(f"{k} (time-out {v:g} s)" for k, v in isolated.items()))
+    if not args.quiet:
+        _summary(ex)
     result = ex.run(raise_errors=False)
+    if result.status == "interrupted":
+        signame = result.info["signal"]
+        print(f"cosim: interrupted by {signame} at t = {result.end_time:.9g} s ({result.steps} steps, "
+              f"{result.info['rows']} rows); results up to it are in {output}", file=sys.stderr)
+        return exit_code(signal.Signals[signame])
     if result.error is not None:
         print(f"cosim: error: {result.error}", file=sys.stderr)
         print(f"cosim: results up to t = {result.end_time:.9g} s are in {output}", file=sys.stderr)

@@ -20,8 +20,14 @@
    The loop runs compiled (:mod:`cosim.native`, option ``native``) where it can, else in Python;
    both give the same results bit for bit.
 5. **Results**: ``timeseries.csv`` and ``timeseries.parquet`` written as the run goes, and
-   ``run.json`` (status, error, run time, algorithm, order, conversions) at the end, also after a
-   failure, so the results up to the failure are on disk.
+   ``run.json`` (status, error, run time, algorithm, order, conversions, where the experiment's
+   values came from, the tolerance each FMU was given, package versions and each FMU's guid and
+   sha256) at the end, also after a failure, so the results up to the failure are on disk.
+
+The experiment (start, stop, base step, tolerances) falls back to the FMUs' DefaultExperiments
+(:mod:`cosim.experiment`). A SIGINT, SIGTERM or SIGHUP stops the run before its next base step
+with status ``interrupted``; an in-process FMU calling ``exit()`` is reported before the process
+ends (:mod:`cosim.lifecycle`).
 """
 from __future__ import annotations
 
@@ -36,14 +42,18 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .algebraic import algebraic_loops
 from .algorithms import (ALGORITHMS, DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE, EXTRAPOLATIONS, Coupling,
                          GaussSeidel, Jacobi, gauss_seidel_order)
-from .observers import TimeSeries, TimeSeriesRecorder
+from .experiment import check_value, resolve_experiment, resolve_tolerances
+from .lifecycle import StopRequest, exit_guard, exit_report, stop_on_signals
+from .observers import RecordingError, TimeSeries, TimeSeriesRecorder
+from .provenance import provenance, run_record
 from .slave import CosimError, FMIStatusError, FMUSlave, KINDS, Slave
 from .system import SystemStructure, SystemStructureError, check_system, parse_endpoint, read_ssp
 
 __all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
-           "count_steps", "INITIALIZATIONS"]
+           "RunInterrupted", "count_steps", "INITIALIZATIONS"]
 
 INITIALIZATIONS = ("fixed-point", "libcosim")
 FEEDTHROUGH = ("refresh", "none")
@@ -63,9 +73,21 @@ class NativeEngineError(CosimError):
     """``native=True`` was asked for, and the compiled stepping loop cannot run this system."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT, SIGTERM or SIGHUP (``raise_errors=True``); its results are written.
+    ``signal`` is the signal's name, ``result`` the :class:`RunResult` (status ``interrupted``)."""
+
+    def __init__(self, result: "RunResult"):
+        super().__init__(f"run interrupted by {result.info['signal']} at t = {result.end_time:.9g} s")
+        self.signal = result.info["signal"]
+        self.result = result
+
+
 def count_steps(start: float, stop: float, h: float) -> int:
     """Base steps from ``start`` to ``stop``: (stop - start) / h rounded up, with a 1e-9 step tolerance."""
     x = (stop - start) / h
+    if not math.isfinite(x):
+        raise SystemStructureError(f"{stop!r} s - {start!r} s is not a finite number of base steps of {h!r} s")
     n = round(x)
     if abs(x - n) <= 1e-9 * max(1.0, abs(x)):
         return int(n)
@@ -76,7 +98,7 @@ def count_steps(start: float, stop: float, h: float) -> int:
 class RunResult:
     """The outcome of a run: status, times, the recorded table, the results folder, the error."""
 
-    status: str                          # completed, terminated, failed
+    status: str                          # completed, terminated, interrupted, failed
     start_time: float
     end_time: float
     steps: int
@@ -105,13 +127,18 @@ class Execution:
     """A co-simulation run (see the module docstring).
 
     ``system``: a SystemStructure or a path (.ssp, folder, .ssd). Options:
-    ``step_size`` (base step, s; default the file's osp:FixedStepAlgorithm baseStepSize),
-    ``start_time``/``stop_time`` (default the file's DefaultExperiment),
+    ``step_size`` (base step, s; default the file's osp:FixedStepAlgorithm baseStepSize, else the
+    smallest FMU DefaultExperiment stepSize), ``start_time``/``stop_time`` (s; default the file's
+    DefaultExperiment, else the FMUs': the latest start, the earliest stop), ``tolerance`` (relative
+    tolerance given to every FMU's fmi2SetupExperiment) and ``tolerances`` ({component: tolerance},
+    which take precedence over it); default the component's annotation, else the FMU's
+    DefaultExperiment tolerance, else undefined; see :mod:`cosim.experiment`),
     ``algorithm`` ("jacobi" or "gauss-seidel"), ``order`` (Gauss-Seidel order, component names),
     ``extrapolation`` ("hold" or "linear"), ``parameters`` ({"Component.variable": value}),
     ``output_dir`` (None: nothing written), ``record`` (["Component.variable", "Component.*", "*"];
-    default: every connected output), ``record_every`` (base steps), ``slave_factory``
-    (``f(name, path, description) -> Slave``), ``initialization`` ("fixed-point" or "libcosim"),
+    default: every connected output, every output when nothing is connected), ``record_every``
+    (base steps), ``slave_factory`` (``f(name, path, description) -> Slave``),
+    ``initialization`` ("fixed-point" or "libcosim"),
     ``init_max_iterations``, ``init_tolerance``, ``feedthrough`` ("none", the default: plain
     exchange of the outputs of the last step, as libcosim does; "refresh": at each communication
     point the outputs that depend directly on inputs are read again after their inputs were set,
@@ -138,7 +165,8 @@ class Execution:
                  init_tolerance: float = 1e-10, check_finite: bool = True,
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
                  isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
-                 native: bool | str = "auto"):
+                 native: bool | str = "auto", tolerance: float | None = None,
+                 tolerances: dict[str, float] | None = None):
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
@@ -185,9 +213,18 @@ class Execution:
         self._native = None
         self.progress = progress
         self.keep_in_memory = keep_in_memory
-        self._step_size = step_size
-        self._start_time = start_time
-        self._stop_time = stop_time
+        try:          # finite (a step and a tolerance positive), so that nothing later overflows
+            self._step_size, self._start_time, self._stop_time, self._tolerance = (
+                None if v is None else check_value(name, v, "given", positive=positive) for name, v, positive in
+                (("step size", step_size, True), ("start time", start_time, False),
+                 ("stop time", stop_time, False), ("tolerance", tolerance, True)))
+        except SystemStructureError as e:
+            raise ValueError(str(e)) from None
+        self._tolerances = dict(tolerances or {})
+        self.tolerances: dict[str, tuple[float | None, str]] = {}
+        self.experiment = None
+        self.provenance: dict | None = None       # package versions, FMU guids and sha256 (prepare)
+        self._stop_request = StopRequest()
         self.slaves: list[Slave] = []
         self.coupling: Coupling | None = None
         self.algorithm = None
@@ -206,28 +243,28 @@ class Execution:
         system = self.system
         rep = check_system(system, overrides=self.parameters, base_step=self._step_size)
         self.check = rep
+        self.provenance = provenance(system, rep.descriptions)
         for w in rep.warnings:
             log.warning("%s", w)
         for n in rep.notes:
             log.info("%s", n)
-        if rep.base_step is None:
-            steps = [d.default_step for d in rep.descriptions.values() if d.default_step]
-            if not steps:
-                rep.errors.append(_problem("no base step: give a step size or osp:FixedStepAlgorithm "
-                                           "baseStepSize in the DefaultExperiment"))
-            else:
-                rep.base_step = min(steps)
-                log.warning("no base step given; using the smallest FMU default step %g s", rep.base_step)
-                rep2 = check_system(system, overrides=self.parameters, base_step=rep.base_step)
-                rep.step_multiples = rep2.step_multiples
+        exp = self.experiment = resolve_experiment(system, rep.descriptions, start=self._start_time,
+                                                   stop=self._stop_time, step=self._step_size)
+        if exp.step is None:
+            rep.errors.append(_problem("no base step: give a step size (--step-size), osp:FixedStepAlgorithm "
+                                       "baseStepSize in the system's DefaultExperiment, or an FMU with a "
+                                       "DefaultExperiment stepSize"))
+        elif exp.step != rep.base_step:
+            rep.base_step = exp.step
+            rep.step_multiples = check_system(system, overrides=self.parameters, base_step=exp.step).step_multiples
+        if exp.stop is None:
+            rep.errors.append(_problem("no stop time: give one (--stop-time), DefaultExperiment stopTime in the "
+                                       "system, or an FMU with a DefaultExperiment stopTime"))
         rep.raise_if_errors()
-        self.h = float(rep.base_step)
-        self.t0 = float(self._start_time if self._start_time is not None else
-                        (system.start_time if system.start_time is not None else 0.0))
-        stop = self._stop_time if self._stop_time is not None else system.stop_time
-        if stop is None:
-            raise SystemStructureError("no stop time: give one or set DefaultExperiment stopTime")
-        self.stop = float(stop)
+        self.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances)
+        self.h = float(exp.step)
+        self.t0 = float(exp.start)
+        self.stop = float(exp.stop)
         if not self.stop > self.t0:
             raise SystemStructureError(f"the stop time {self.stop!r} must be after the start time {self.t0!r}")
         self.n_steps = count_steps(self.t0, self.stop, self.h)
@@ -255,14 +292,20 @@ class Execution:
             self.order = list(self.order_request)
         else:
             self.order = gauss_seidel_order(names, edges)
-        # ---- slaves
+        # ---- slaves (freed again if anything below fails)
         self.slaves = []
+        self.slaves_freed = False
         try:
             for comp in system.components:
                 self.slaves.append(self.slave_factory(comp.name, comp.path, rep.descriptions[comp.name]))
-        except Exception:
+            self._bind(rep, published)
+        except BaseException:
             self._free_all()
             raise
+        self.status = "prepared"
+
+    def _bind(self, rep, published) -> None:
+        """Couple the slaves, make the algorithm and the recorder, choose the stepping loop."""
         self.coupling = Coupling(self.slaves, rep.links, self.multiples, published)
         self.coupling.bind()
         if self.algorithm_name == "jacobi":
@@ -287,7 +330,6 @@ class Execution:
         self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
                                            keep_in_memory=self.keep_in_memory)
         self._choose_engine()
-        self.status = "prepared"
 
     def _choose_engine(self) -> None:
         """``engine``: "native" when the compiled loop can run this execution (and ``native`` allows
@@ -321,7 +363,7 @@ class Execution:
             sources = {(l.src_component, l.src.name) for l in rep.links}
             for comp in self.system.components:
                 for v in descs[comp.name].variables.values():
-                    if (comp.name, v.name) in sources:
+                    if (comp.name, v.name) in sources or (not sources and v.causality == "output"):
                         add(comp.name, v)
             return out
         for item in self.record_request:
@@ -359,7 +401,7 @@ class Execution:
             for s in self.slaves:
                 s.instantiate()
             for s in self.slaves:
-                s.setup_experiment(t0, self.stop)
+                s.setup_experiment(t0, self.stop, tolerance=self.tolerances.get(s.name, (None,))[0])
             for s in self.slaves:
                 by_kind: dict[str, tuple[list, list]] = {}
                 for var, value in self.check.parameters.get(s.name, []):
@@ -486,27 +528,32 @@ class Execution:
         """Prepare, initialize and step to the stop time; write the results; return a RunResult.
 
         Errors stop the run; the results up to that time and ``run.json`` are written, then the
-        error is raised (``raise_errors``) or returned in the result.
+        error is raised (``raise_errors``) or returned in the result. SIGINT, SIGTERM and SIGHUP
+        (main thread) stop it before the next base step: status ``interrupted``,
+        ``info["signal"]`` the signal's name; :class:`RunInterrupted` is raised if ``raise_errors``.
         """
         wall0 = _time.perf_counter()
-        try:
-            if self.status == "created":
-                self.prepare()
-            if self.status == "prepared":
-                self.initialize()
-            self._loop()
-        except CosimError as e:
-            self.status = "failed"
-            self.error = e
-        except BaseException:
-            self.status = "failed"
+        with stop_on_signals(self._stop_request), exit_guard(lambda status: exit_report(self, status)):
+            try:
+                if self.status == "created":
+                    self.prepare()
+                if self.status == "prepared":
+                    self.initialize()
+                self._loop()
+            except CosimError as e:
+                self.status = "failed"
+                self.error = e
+            except BaseException:       # a second signal (KeyboardInterrupt), or a bug
+                self.status = "interrupted" if self._stop_request.signum is not None else "failed"
+                self._wall = _time.perf_counter() - wall0
+                self._finish()
+                raise
             self._wall = _time.perf_counter() - wall0
-            self._finish()
-            raise
-        self._wall = _time.perf_counter() - wall0
-        result = self._finish()
+            result = self._finish()
         if self.error is not None and raise_errors:
             raise self.error
+        if self.status == "interrupted" and raise_errors:
+            raise RunInterrupted(result)
         return result
 
     def step(self, n: int = 1) -> None:
@@ -529,10 +576,14 @@ class Execution:
         next_check = k + 1000
         check_between = self.check_finite and every > 1
         last_progress = _time.perf_counter()
+        stop = self._stop_request
         try:
             while k < n:
                 kend = min((k // every + 1) * every, n)
                 for k in range(k, kend):
+                    if stop.signum is not None:
+                        self._interrupted(k)
+                        return
                     if step(k) is not None:
                         self._terminated(k)
                         return
@@ -574,12 +625,19 @@ class Execution:
         progress = self.progress
         last_progress = _time.perf_counter()
         k = self.k
+        stop = self._stop_request
         try:
             while k < n:
+                if stop.signum is not None:
+                    self._interrupted(k)
+                    return
                 code = loop.run(k, n, min(n, k + CHUNK), self.record_every, self.check_finite)
                 k = self.k = loop.k
                 if code == module.TERMINATED:
                     self._terminated(k)
+                    return
+                if code == module.STOPPED:
+                    self._interrupted(k)
                     return
                 if code == module.NONFINITE:
                     self._check_finite(time_of(k))
@@ -610,6 +668,16 @@ class Execution:
         if self.algorithm_name == "jacobi" and self.recorder.last_time != t:
             self.recorder.record(t)
 
+    def _interrupted(self, k: int) -> None:
+        """A stop signal arrived: the run ends before base step ``k``, whose time is recorded."""
+        t = self.algorithm.time(k)
+        self.k = k
+        self.status = "interrupted"
+        log.warning("%s: the run stops at t = %.9g s (base step %d of %d)", self._stop_request.name, t, k,
+                    self.n_steps)
+        if self.recorder.last_time != t:
+            self.recorder.record(t)
+
     def _check_finite(self, t: float) -> None:
         for arr, idx, names in self._finite_cols:
             if len(idx):
@@ -628,55 +696,42 @@ class Execution:
         if self.recorder is not None:
             try:
                 self.recorder.close()
-            except Exception as e:  # keep the original error
+            except Exception as e:  # a run that went well fails by it; else keep the original error
                 log.error("writing the results failed: %s", e)
+                if self.error is None:
+                    self.status = "failed"
+                    self.error = e if isinstance(e, CosimError) else RecordingError(str(e))
         self._native = None            # it points into the FMUs freed next
         self._terminate_all()
         self._free_all()
         info = self.info(end_time)
         if self.output_dir is not None:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
-            with open(self.output_dir / "run.json", "w") as fh:
-                json.dump(info, fh, indent=2, default=str)
+            self._write_run_json(info)
         return RunResult(self.status if self.status != "initialized" else "stopped",
                          getattr(self, "t0", 0.0), end_time, self.k,
                          self.recorder.table() if self.recorder is not None else None,
                          self.output_dir, self.error, info)
 
+    def _write_run_json(self, info: dict) -> None:
+        """``run.json`` written whole or not at all (temporary name, then ``os.replace``); a failure
+        (a full disk) fails a run that had no error, with the reason."""
+        path = self.output_dir / "run.json"
+        tmp = path.with_name(f"run.json.{os.getpid()}.tmp")
+        try:
+            self.output_dir.mkdir(parents=True, exist_ok=True)
+            with open(tmp, "w") as fh:
+                json.dump(info, fh, indent=2, default=str)
+            os.replace(tmp, path)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            log.error("cannot write %s: %s", path, e.strerror or e)
+            if self.error is None:
+                self.status = "failed"
+                self.error = RecordingError(f"cannot write {path}: {e.strerror or e}")
+
     def info(self, end_time: float | None = None) -> dict:
-        rep = self.check
-        e = self.error
-        return {
-            "status": self.status,
-            "system": self.system.name,
-            "source": str(self.system.source_file) if self.system.source_file else None,
-            "algorithm": self.algorithm_name,
-            "engine": self.engine,
-            "engine_note": self.engine_note,
-            "order": getattr(self, "order", None) if self.algorithm_name == "gauss-seidel" else None,
-            "extrapolation": self.extrapolation,
-            "feedthrough": self.feedthrough,
-            "feedthrough_tolerance": self.refresh_options["refresh_tolerance"],
-            "feedthrough_sweeps_made": getattr(getattr(self.algorithm, "refresh", None), "sweeps", None),
-            "start_time": getattr(self, "t0", None),
-            "stop_time": getattr(self, "stop", None),
-            "end_time": end_time,
-            "base_step": getattr(self, "h", None),
-            "steps": self.k,
-            "step_multiples": getattr(self, "multiples", None),
-            "record_every": self.record_every,
-            "rows": self.recorder.rows if self.recorder is not None else 0,
-            "initialization": self.initialization,
-            "initialization_iterations": self.init_iterations,
-            "wall_time_s": self._wall,
-            "unit_conversions": [str(n) for n in rep.notes] if rep is not None else [],
-            "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
-            "parameters": {k: str(v) for k, v in self.parameters.items()},
-            "terminated_by": getattr(self, "terminated_by", None),
-            "isolated": getattr(self.slave_factory, "isolated", {}),
-            "error": None if e is None else {"message": str(e), "type": type(e).__name__,
-                                              "component": e.component, "variable": e.variable, "time": e.time},
-        }
+        """What ``run.json`` holds (:func:`cosim.provenance.run_record`)."""
+        return run_record(self, end_time)
 
     def _terminate_all(self) -> None:
         for s in self.slaves:
@@ -686,6 +741,8 @@ class Execution:
                 pass
 
     def _free_all(self) -> None:
+        if getattr(self, "slaves_freed", False):
+            return
         for s in self.slaves:
             try:
                 s.free()
@@ -697,78 +754,6 @@ class Execution:
 def _problem(msg: str):
     from .system import Problem
     return Problem(msg)
-
-
-def algebraic_loops(check) -> list[list[str]]:
-    """Cycles of ``component.variable`` through connections and direct feedthrough (output depends on
-    input inside an FMU). One cycle per strongly connected component."""
-    graph: dict[str, set[str]] = {}
-    for l in check.links:
-        a = f"{l.src_component}.{l.src.name}"
-        b = f"{l.dst_component}.{l.dst.name}"
-        graph.setdefault(a, set()).add(b)
-        d = check.descriptions[l.dst_component]
-        for out in d.outputs:
-            deps = out.depends_on
-            if deps is None or l.dst.name in deps:
-                graph.setdefault(b, set()).add(f"{l.dst_component}.{out.name}")
-    # Tarjan
-    index, low, on, stack, sccs = {}, {}, set(), [], []
-    counter = [0]
-
-    def strong(v):
-        index[v] = low[v] = counter[0]
-        counter[0] += 1
-        stack.append(v)
-        on.add(v)
-        for w in sorted(graph.get(v, ())):
-            if w not in index:
-                strong(w)
-                low[v] = min(low[v], low[w])
-            elif w in on:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                on.discard(w)
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1 or v in graph.get(v, ()):
-                sccs.append(set(comp))
-
-    import sys
-    old = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old, 10000))
-    try:
-        for v in sorted(graph):
-            if v not in index:
-                strong(v)
-    finally:
-        sys.setrecursionlimit(old)
-    cycles = []
-    for scc in sccs:
-        start = min(scc)
-        parent = {start: None}
-        queue = [start]
-        end = None
-        while queue and end is None:
-            v = queue.pop(0)
-            for w in sorted(graph.get(v, ())):
-                if w == start:
-                    end = v
-                    break
-                if w in scc and w not in parent:
-                    parent[w] = v
-                    queue.append(w)
-        path = []
-        v = end
-        while v is not None:
-            path.append(v)
-            v = parent[v]
-        cycles.append(path[::-1])
-    return cycles
 
 
 def run(system: SystemStructure | str | os.PathLike, **options) -> RunResult:

@@ -494,6 +494,8 @@ class FMUSlave(Slave):
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
         if status == 4:
             self._fatal = True
+        elif status == 3:               # FMI 2.0 state "error": no fmi2Terminate, only reset or free
+            self._state = "error"
         var = ", ".join(variables)
         msg = f"component '{self.name}': {function} returned {label}"
         if var:

@@ -46,10 +46,6 @@ from __future__ import annotations
 
 import sys
 
-if __name__ == "__main__":      # python -m cosim.sweep: never import from the working directory
-    from cosim.plugins import drop_working_directory
-    drop_working_directory()
-
 import argparse
 import hashlib
 import itertools

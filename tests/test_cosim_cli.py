@@ -79,7 +79,8 @@ def test_run(c_fmus, tmp_path, capsys):
     assert table.columns == ["time", "A.x", "G.y", "B.x"] and table["A.x"][0] == 2.0
     assert (out_dir / "timeseries.csv").is_file() and json.loads((out_dir / "run.json").read_text())["order"]
     rc = main(["run", str(tmp_path / "chain"), "--stop-time", "0.02", "--step-size", "0.002",
-               "--extrapolation", "linear", "--record", "H.y", "--record-every", "2", "--output", str(out_dir)])
+               "--extrapolation", "linear", "--record", "H.y", "--record-every", "2", "--output", str(out_dir),
+               "--overwrite"])
     assert rc == 0
     table = read_timeseries(out_dir)
     assert table.columns == ["time", "H.y"] and len(table) == 6

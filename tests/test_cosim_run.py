@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system, vehicle_system  # noqa: F401
+from cfmu_build import c_fmus, chain_system, gain_loop_system, vehicle_system  # noqa: F401
 
 from cosim import (CosimError, Execution, FMIStatusError, FMUSlave, InitializationError, NonFiniteError,
                    SystemStructure, SystemStructureError, read_timeseries, run)
@@ -33,10 +33,11 @@ def test_integrator_analytic(c_fmus, tmp_path):
     schema = pq.read_schema(tmp_path / "timeseries.parquet")
     assert str(schema.field("A.step_count").type) == "int64"
     csv = (tmp_path / "timeseries.csv").read_text().splitlines()
-    assert csv[0] == "# units: s,m," and csv[1] == "time,A.x,A.step_count"
+    assert csv[0] == "time,A.x,A.step_count"                  # the header first (pandas.read_csv)
     assert read_timeseries(tmp_path / "timeseries.csv").data.shape == (1001, 3)
     info = json.loads((tmp_path / "run.json").read_text())
     assert info["status"] == "completed" and info["steps"] == 1000 and info["error"] is None
+    assert info["units"] == {"time": "s", "A.x": "m", "A.step_count": ""}
 
 
 def _chain_expected(alg, n, h=1e-3):
@@ -191,7 +192,7 @@ def test_errors_before_the_run(c_fmus, tmp_path):
         run(s)
     assert (e.value.component, e.value.variable) == ("H", "gain")
     with pytest.raises(SystemStructureError, match="no stop time"):
-        s = chain_system(c_fmus)
+        s = gain_loop_system(c_fmus)          # the gain FMU has no DefaultExperiment
         s.stop_time = None
         run(s)
 
@@ -336,7 +337,7 @@ def test_recorder_writes_as_it_goes(tmp_path):
         I[0] = k
         rec.record(k * 0.1)
     lines = (tmp_path / "timeseries.csv").read_text().splitlines()
-    assert len(lines) == 2 + 8                    # two blocks of 4 on disk before close
+    assert len(lines) == 1 + 8                    # the header and two blocks of 4 on disk before close
     assert lines[-1] == "0.70000000000000007,7,14,7"
     rec.close()
     t = read_timeseries(tmp_path)

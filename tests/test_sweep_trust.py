@@ -115,7 +115,7 @@ def test_python_m_in_the_sweep_folder_imports_nothing_from_it(osc_system, tmp_pa
     folder.mkdir()
     markers = tmp_path / "markers"
     markers.mkdir()
-    for name in ("mykpi", "dask", "tqdm", "multiprocessing"):
+    for name in ("mykpi", "dask", "tqdm", "multiprocessing", "numpy"):
         shadow_module(folder / f"{name}.py", markers / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONSAFEPATH")}
     bad = write(folder, osc_system, "mykpi:kpis", name="bad.toml")

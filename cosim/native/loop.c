@@ -32,7 +32,16 @@
  * own, and those take the GIL with PyGILState_Ensure; on_status takes it the same way. run()
  * returns at its bound (the caller keeps it to about a thousand base steps), when the
  * recorder's block is full, at a termination or a non-finite value, and it checks for signals
- * (Ctrl-C) at every base step.
+ * at every base step: it runs the Python signal handlers (PyErr_CheckSignals), then returns
+ * STOPPED before the step when request_stop() was called (cosim.lifecycle's SIGINT, SIGTERM and
+ * SIGHUP handlers call it), so an interrupted run ends between two whole base steps.
+ *
+ * The exit guard: set_exit_callback(f) registers (once, with on_exit) a C hook that, when the
+ * process ends through exit() while f is set (an FMU's code calling exit() inside a call), takes
+ * the GIL and calls f(status) so the master can say which component and call did it and keep its
+ * results; Python's own exit never calls f (it is cleared when the run ends, and the hook does
+ * nothing once the interpreter is finalized). busy_slave and busy_op tell which slave and which
+ * fmi2 call the loop is in (-1 when none).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -40,6 +49,8 @@
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+#include <signal.h>
+#include <stdlib.h>
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
@@ -48,7 +59,7 @@
 #define PROGRAM_VERSION 1
 
 enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2 };
-enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3 };
+enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
 enum { KIND_REAL = 0, KIND_INT32 = 1 };
 
 typedef int (*set_fn)(void *, const unsigned int *, size_t, const void *);
@@ -97,7 +108,13 @@ typedef struct {
     Py_ssize_t nblocks;
     /* results of the last run(), read by Python */
     long long k, rows, slave, sweeps, calls;
+    /* where the loop is, for the exit guard: slave and op of the fmi2 call in progress (-1: none) */
+    long long busy_slave, busy_op;
 } Loop;
+
+static volatile sig_atomic_t stop_requested = 0;
+static PyObject *exit_callback = NULL;
+static int exit_hook_registered = 0;
 
 /* ---- program reading ------------------------------------------------------------------------- */
 
@@ -316,7 +333,10 @@ static int write_inputs(Loop *L, int i) {
     const Slave *s = &L->slaves[i];
     for (int j = 0; j < s->nw; j++) {
         const Batch *b = &s->w[j];
-        int st = ((set_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        int st;
+        L->busy_slave = i;
+        L->busy_op = OP_SET;
+        st = ((set_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
         if (st && on_status(L, i, OP_SET, j, st, 0.0, 0.0) < 0) return -1;
     }
     return 0;
@@ -326,7 +346,10 @@ static int read_outputs(Loop *L, int i) {
     const Slave *s = &L->slaves[i];
     for (int j = 0; j < s->nr; j++) {
         const Batch *b = &s->r[j];
-        int st = ((get_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        int st;
+        L->busy_slave = i;
+        L->busy_op = OP_GET;
+        st = ((get_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
         if (st && on_status(L, i, OP_GET, j, st, 0.0, 0.0) < 0) return -1;
     }
     return 0;
@@ -335,7 +358,10 @@ static int read_outputs(Loop *L, int i) {
 /* 1 done, 0 terminated, -1 error */
 static int do_step(Loop *L, int i, double t, double h) {
     const Slave *s = &L->slaves[i];
-    int st = s->dostep(s->comp, t, h, 1);
+    int st;
+    L->busy_slave = i;
+    L->busy_op = OP_STEP;
+    st = s->dostep(s->comp, t, h, 1);
     if (st == 0) return 1;
     return on_status(L, i, OP_STEP, 0, st, t, h);
 }
@@ -471,13 +497,16 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
     rows = (double *)(uintptr_t)row_addr;
     L->rows = 0;
     L->slave = -1;
+    L->busy_slave = L->busy_op = -1;
     while (k < end) {
         int r;
         L->k = k;
         if (PyErr_CheckSignals() < 0) return NULL;
+        if (stop_requested) return PyLong_FromLong(STOPPED);
         Py_BEGIN_ALLOW_THREADS
         r = L->gauss_seidel ? step_gauss_seidel(L, k) : step_jacobi(L, k);
         Py_END_ALLOW_THREADS
+        L->busy_slave = L->busy_op = -1;
         if (r < 0) return NULL;
         if (r == 0) return PyLong_FromLong(TERMINATED);
         k++;
@@ -490,6 +519,47 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
         if (L->rows == free_rows && k < end) return PyLong_FromLong(BLOCK_FULL);
     }
     return PyLong_FromLong(DONE);
+}
+
+/* ---- stop requests and the exit guard ----------------------------------------------------------- */
+
+static PyObject *request_stop(PyObject *self, PyObject *arg) {
+    (void)self;
+    stop_requested = PyObject_IsTrue(arg) ? 1 : 0;
+    Py_RETURN_NONE;
+}
+
+static void exit_hook(int status, void *unused) {
+    PyObject *cb = exit_callback;
+    PyGILState_STATE gil;
+    (void)unused;
+    if (!cb || !Py_IsInitialized()) return;
+    exit_callback = NULL;          /* once */
+    gil = PyGILState_Ensure();
+    PyObject *r = PyObject_CallFunction(cb, "i", status);
+    if (!r) PyErr_Clear();
+    Py_XDECREF(r);
+    Py_DECREF(cb);
+    PyGILState_Release(gil);
+}
+
+static PyObject *set_exit_callback(PyObject *self, PyObject *cb) {
+    (void)self;
+    if (cb != Py_None && !PyCallable_Check(cb)) {
+        PyErr_SetString(PyExc_TypeError, "set_exit_callback(f): f must be callable or None");
+        return NULL;
+    }
+    if (!exit_hook_registered) {
+        if (on_exit(exit_hook, NULL) != 0) {
+            PyErr_SetString(PyExc_RuntimeError, "on_exit() failed");
+            return NULL;
+        }
+        exit_hook_registered = 1;
+    }
+    Py_XDECREF(exit_callback);
+    exit_callback = cb == Py_None ? NULL : cb;
+    Py_XINCREF(exit_callback);
+    Py_RETURN_NONE;
 }
 
 static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
@@ -545,8 +615,8 @@ static PyMethodDef Loop_methods[] = {
      "Advance from base step k toward end (<= stop). A row is written at every base step that is a\n"
      "multiple of every, and at stop, to row_address (free_rows rows of 1 + columns doubles); every\n"
      "Real output is checked for NaN/Inf after each step if check. Returns DONE (k reached end),\n"
-     "BLOCK_FULL, TERMINATED (Loop.slave terminated in step Loop.k) or NONFINITE (after step\n"
-     "Loop.k - 1). Loop.k is the next base step (on an exception: the step that failed),\n"
+     "BLOCK_FULL, TERMINATED (Loop.slave terminated in step Loop.k), NONFINITE (after step\n"
+     "Loop.k - 1) or STOPPED (request_stop(True) was called; step Loop.k not begun). Loop.k is the next base step (on an exception: the step that failed),\n"
      "Loop.rows the rows written."},
     {NULL, NULL, 0, NULL}};
 
@@ -556,6 +626,8 @@ static PyMemberDef Loop_members[] = {
     {"slave", T_LONGLONG, offsetof(Loop, slave), READONLY, "the slave that terminated (-1: none)"},
     {"sweeps", T_LONGLONG, offsetof(Loop, sweeps), READONLY, "feedthrough refresh sweeps made"},
     {"calls", T_LONGLONG, offsetof(Loop, calls), READONLY, "components refreshed"},
+    {"busy_slave", T_LONGLONG, offsetof(Loop, busy_slave), READONLY, "the slave in an fmi2 call (-1: none)"},
+    {"busy_op", T_LONGLONG, offsetof(Loop, busy_op), READONLY, "that call: OP_SET, OP_GET, OP_STEP (-1: none)"},
     {NULL, 0, 0, 0, NULL}};
 
 static PyTypeObject LoopType = {
@@ -572,8 +644,17 @@ static PyTypeObject LoopType = {
     .tp_members = Loop_members,
 };
 
+static PyMethodDef module_methods[] = {
+    {"request_stop", request_stop, METH_O,
+     "request_stop(flag): while flag is true, Loop.run returns STOPPED before its next base step"},
+    {"set_exit_callback", set_exit_callback, METH_O,
+     "set_exit_callback(f): call f(status) if the process ends through exit() while f is set\n"
+     "(an FMU calling exit()); None clears it"},
+    {NULL, NULL, 0, NULL}};
+
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT,
+    .m_methods = module_methods,
     .m_name = "_loop",
     .m_doc = "The compiled stepping loop of the co-simulation master (see cosim.native).",
     .m_size = -1,
@@ -588,6 +669,7 @@ PyMODINIT_FUNC PyInit__loop(void) {
         || PyModule_AddIntConstant(m, "DONE", DONE) < 0 || PyModule_AddIntConstant(m, "BLOCK_FULL", BLOCK_FULL) < 0
         || PyModule_AddIntConstant(m, "TERMINATED", TERMINATED) < 0
         || PyModule_AddIntConstant(m, "NONFINITE", NONFINITE) < 0
+        || PyModule_AddIntConstant(m, "STOPPED", STOPPED) < 0
         || PyModule_AddIntConstant(m, "OP_SET", OP_SET) < 0 || PyModule_AddIntConstant(m, "OP_GET", OP_GET) < 0
         || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0) {
         Py_DECREF(m);

@@ -55,6 +55,9 @@ def unsupported(execution) -> str | None:
     module, why = extension()
     if module is None:
         return why
+    if not hasattr(module, "STOPPED"):
+        return ("the extension cosim.native._loop is older than its source loop.c; rebuild it with "
+                "'python setup.py build_ext --inplace'")
     if execution.extrapolation != "hold":
         return f"{execution.extrapolation} extrapolation runs in Python only"
     for s in execution.slaves:

@@ -1,0 +1,108 @@
+"""What ``run.json`` says: how the run went and what produced it.
+
+``run_record(execution, end_time)`` is the whole record (status, error, times and where they came
+from, tolerances, algorithm, engine, signal, ...) with its ``provenance`` entry,
+``provenance(system, descriptions)``: ``{"packages": {...}, "fmus": {component: {...}}}``, the
+versions of Python, numpy, scipy, fmpy, pyarrow, lxml and this project
+(``wetclutch-cosim``; ``None`` for one that is not installed), and per component the FMU file,
+its ``guid`` and model name and the sha256 of the ``.fmu`` file as it was when the run was prepared
+(None for a component whose FMU was not loaded), so a result can be traced to the exact archive
+that made it.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import stat
+from importlib import metadata
+from pathlib import Path
+from typing import Mapping
+
+__all__ = ["run_record", "provenance", "package_versions", "sha256_of"]
+
+#: the distributions whose versions are recorded (besides Python itself)
+PACKAGES = ("numpy", "scipy", "fmpy", "pyarrow", "lxml")
+#: this project's distribution name (see pyproject.toml)
+PROJECT = "wetclutch-cosim"
+
+
+def package_versions() -> dict[str, str | None]:
+    """``{"python": "3.11.x", "numpy": ..., ..., "wetclutch-cosim": ...}``; None where not installed."""
+    out: dict[str, str | None] = {"python": platform.python_version()}
+    for name in PACKAGES + (PROJECT,):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def sha256_of(path: str | Path, chunk: int = 1 << 20) -> str | None:
+    """The hex sha256 of a regular file, read in ``chunk`` bytes; None for anything else (a FIFO or
+    a device is never read: opened without blocking, checked with fstat)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        h = hashlib.sha256()
+        while block := fh.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def provenance(system, descriptions: Mapping) -> dict:
+    """``run.json``'s ``provenance`` entry (see the module docstring)."""
+    fmus = {}
+    for comp in system.components:
+        d = descriptions.get(comp.name)
+        path = Path(d.path) if d is not None else comp.path
+        try:
+            digest = sha256_of(path) if d is not None else None     # only an FMU that was loaded
+        except OSError as e:
+            digest = f"unreadable: {e.strerror or e}"
+        fmus[comp.name] = {"path": str(path), "guid": d.guid if d is not None else None,
+                           "model_name": d.model_name if d is not None else None, "sha256": digest}
+    return {"packages": package_versions(), "fmus": fmus}
+
+
+def run_record(ex, end_time: float | None = None) -> dict:
+    """The content of ``run.json`` for the :class:`cosim.execution.Execution` ``ex`` (see docs/cosim.md)."""
+    rep = ex.check
+    e = ex.error
+    return {
+        "status": ex.status,
+        "system": ex.system.name,
+        "source": str(ex.system.source_file) if ex.system.source_file else None,
+        "algorithm": ex.algorithm_name,
+        "engine": ex.engine,
+        "engine_note": ex.engine_note,
+        "order": getattr(ex, "order", None) if ex.algorithm_name == "gauss-seidel" else None,
+        "extrapolation": ex.extrapolation,
+        "feedthrough": ex.feedthrough,
+        "feedthrough_tolerance": ex.refresh_options["refresh_tolerance"],
+        "feedthrough_sweeps_made": getattr(getattr(ex.algorithm, "refresh", None), "sweeps", None),
+        "signal": ex._stop_request.name if ex.status == "interrupted" else None,
+        "start_time": getattr(ex, "t0", None),
+        "stop_time": getattr(ex, "stop", None),
+        "experiment_origins": ex.experiment.origins if ex.experiment is not None else None,
+        "tolerances": {name: {"tolerance": tol, "origin": origin} for name, (tol, origin) in ex.tolerances.items()},
+        "end_time": end_time,
+        "base_step": getattr(ex, "h", None),
+        "steps": ex.k,
+        "step_multiples": getattr(ex, "multiples", None),
+        "record_every": ex.record_every,
+        "rows": ex.recorder.rows if ex.recorder is not None else 0,
+        "initialization": ex.initialization,
+        "initialization_iterations": ex.init_iterations,
+        "wall_time_s": ex._wall,
+        "unit_conversions": [str(n) for n in rep.notes] if rep is not None else [],
+        "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
+        "parameters": {k: str(v) for k, v in ex.parameters.items()},
+        "terminated_by": getattr(ex, "terminated_by", None),
+        "isolated": getattr(ex.slave_factory, "isolated", {}),
+        "error": None if e is None else {"message": str(e), "type": type(e).__name__,
+                                          "component": e.component, "variable": e.variable, "time": e.time},
+        "units": ex.recorder.units if ex.recorder is not None else {},
+        "provenance": ex.provenance or provenance(ex.system, rep.descriptions if rep is not None else {}),
+    }
