@@ -96,12 +96,13 @@ class Result:
         return self.units[self.aliases.get(name, name)]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the table as CSV: a ``# units:`` comment line, the header, the rows."""
+        """Write the table as CSV: the header (the first line, so any CSV reader takes it with
+        no options), then the rows; the units are :attr:`units` (the ``wetclutch`` command
+        also writes them to ``run.json`` and the Parquet field metadata)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("w", newline="") as fh:
-            fh.write("# units: " + ",".join(self.units[c] for c in self.columns) + "\n")
-            writer = csv.writer(fh)
+            writer = csv.writer(fh, lineterminator="\n")
             writer.writerow(self.columns)
             for row in self.data:
                 writer.writerow([repr(float(v)) for v in row])

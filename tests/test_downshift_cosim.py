@@ -4,7 +4,6 @@ import shutil
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus  # noqa: F401
 
 import cosim
 from wetclutch import cosimulation, systems
@@ -14,10 +13,10 @@ def _fmu_dir(built_fmus):
     return next(iter(built_fmus.values())).parent
 
 
-def test_committed_systems_are_what_the_generator_writes(built_fmus, c_fmus, tmp_path):
+def test_committed_systems_are_what_the_generator_writes(built_fmus, tmp_path):
     fmus = tmp_path / "build" / "fmus"
     fmus.mkdir(parents=True)
-    for path in list(built_fmus.values()) + [c_fmus["vehicle_kmh"]]:
+    for path in _fmu_dir(built_fmus).glob("*.fmu"):   # ours and the vendor vehicle built beside them
         shutil.copy(path, fmus / path.name)
     written = systems.write_systems(tmp_path / "systems", fmus)
     for path in written:
@@ -25,8 +24,7 @@ def test_committed_systems_are_what_the_generator_writes(built_fmus, c_fmus, tmp
         assert committed.read_text() == path.read_text(), f"{committed} is stale: run 'wetclutch systems'"
 
 
-def test_systems_validate(built_fmus, c_fmus):
-    shutil.copy(c_fmus["vehicle_kmh"], _fmu_dir(built_fmus))
+def test_systems_validate(built_fmus):
     for name in systems.NAMES:
         rep = cosim.check_system(cosimulation.load_system(name, _fmu_dir(built_fmus)))
         assert rep.ok, (name, rep.errors)
@@ -62,8 +60,7 @@ def test_cosim_downshift_jerk_and_motor_speed_targets(cosim_downshift, downshift
     assert np.max(np.abs(w[m] - np.interp(t[m], ref["time"], ref["motor_speed"]))) <= 1.0
 
 
-def test_native_vehicle_gives_the_same_kpis(built_fmus, c_fmus, cosim_downshift):
-    shutil.copy(c_fmus["vehicle_kmh"], _fmu_dir(built_fmus))
+def test_native_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
     native = cosimulation.run_downshift_cosim(fmu_dir=_fmu_dir(built_fmus), system="downshift-native-vehicle")
     for key in ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3"):
         assert native.kpis[key] == pytest.approx(cosim_downshift.kpis[key], rel=0.005), key
@@ -86,7 +83,8 @@ def test_cli_cosim_charging_writes_results(built_fmus, tmp_path, capsys):
         assert (out / name).is_file(), name
     assert cli.main(["charging", "--quiet", "--no-reference", "--fmu-dir", str(_fmu_dir(built_fmus)),
                      "--output", str(tmp_path / "bad"), "--set", "HydraulicUnit.no_such=1"]) == 2
-    assert "component 'HydraulicUnit' has no variable 'no_such'" in capsys.readouterr().err
+    assert "component 'HydraulicUnit' has no parameter 'no_such'" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()          # refused before anything ran or was written
 
 
 def test_downshift_ssp_runs_the_same_in_libcosim(built_fmus, tmp_path):

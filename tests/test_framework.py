@@ -261,9 +261,9 @@ def test_result_writes_csv_with_units(tmp_path):
     r = simulate(s, 0.1, output_step=0.05)
     path = r.to_csv(tmp_path / "out" / "timeseries.csv")
     lines = path.read_text().splitlines()
-    assert lines[0] == "# units: s,m,m,m,m"
-    assert lines[1] == "time,s.c.y,s.lag.y,s.lag.u,s.lag.state.x"
-    data = np.loadtxt(path, delimiter=",", skiprows=2)
+    assert lines[0] == "time,s.c.y,s.lag.y,s.lag.u,s.lag.state.x"   # the header first, as CSV readers expect
+    assert [r.units[c] for c in ("time", "s.c.y", "s.lag.y", "s.lag.u", "s.lag.state.x")] == ["s", "m", "m", "m", "m"]
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
     assert np.array_equal(data, r.data)
 
 

@@ -401,7 +401,7 @@ def test_building_without_the_extension_warns(tmp_path, caplog):
 
 def test_the_fmus_are_rebuilt_when_the_c_source_changes(tmp_path, monkeypatch):
     from fmu import build as fmu_build
-    from wetclutch.cosimulation import sources_digest
+    from fmu.build import sources_digest
     copy = {name: tmp_path / name for name in fmu_build.PACKAGES}
     for name, source in fmu_build.PACKAGES.items():
         shutil.copytree(source, copy[name], ignore=shutil.ignore_patterns("__pycache__"))

@@ -36,7 +36,7 @@ def test_second_call_comes_from_the_cache(counted, charging_reference, tmp_path)
     again, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
     assert cached and counted == [{}]          # the solver did not run again
     _same_run(again, charging_reference)
-    assert [p.suffix for p in tmp_path.iterdir()] == [".pickle"]   # no temporary file left
+    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".lock", ".pickle"]   # no temporary file left
 
 
 def test_other_overrides_and_fresh_run_anew(counted, tmp_path):
@@ -64,7 +64,7 @@ def test_a_changed_source_changes_the_key(monkeypatch, tmp_path):
 
 def test_a_damaged_cache_file_is_run_anew_and_replaced(counted, charging_reference, tmp_path):
     reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
-    (path,) = tmp_path.iterdir()
+    (path,) = tmp_path.glob("*.pickle")
     path.write_bytes(path.read_bytes()[:100])       # truncated
     messages = []
     run, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, log=messages.append)
@@ -89,3 +89,38 @@ def test_cli_reports_where_its_reference_came_from(built_fmus, counted, monkeypa
         info = json.loads((out / "kpis.json").read_text())["run"]
         assert info["reference_from_cache"] is expected
     assert len(counted) == 1
+
+
+_SLOW_REFERENCE = """
+import json, sys, time
+from pathlib import Path
+from wetclutch import reference_cache, scenarios
+
+def slow(overrides):
+    with open(sys.argv[2], "a") as f:
+        f.write("computed\\n")
+    time.sleep(1.5)
+    return scenarios.ScenarioRun("charging", None, {}, {"value": 1.0}, {}, dict(overrides))
+
+scenarios.SCENARIOS["charging"] = slow
+run, cached = reference_cache.load_or_run("charging", {}, cache_dir=sys.argv[1])
+print(json.dumps({"cached": cached, "kpis": run.kpis}))
+"""
+
+
+def test_two_runs_wanting_the_same_reference_compute_it_once(tmp_path):
+    """Started together, the second waits for the first (the reference's lock) and takes what it
+    stored: one computation, one pickle, no temporary file left."""
+    import subprocess
+    import sys
+    script = tmp_path / "slow.py"
+    script.write_text(_SLOW_REFERENCE)
+    cache, calls = tmp_path / "cache", tmp_path / "calls.txt"
+    procs = [subprocess.Popen([sys.executable, str(script), str(cache), str(calls)], stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    results = [json.loads(p.communicate(timeout=120)[0]) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0]
+    assert calls.read_text() == "computed\n"
+    assert sorted(r["cached"] for r in results) == [False, True]
+    assert all(r["kpis"] == {"value": 1.0} for r in results)
+    assert sorted(p.suffix for p in cache.iterdir()) == [".lock", ".pickle"]

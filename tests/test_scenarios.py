@@ -62,15 +62,21 @@ def test_downshift_brake_torque_reverses_at_lock(downshift):
 
 
 def test_block_qualified_override_changes_one_block_only():
-    params, qualified = scenarios.split_overrides({"controller.bulk_modulus": 1.2e8, "pump_speed": 40.0},
-                                                  scenarios.nominal_parameters())
-    system = scenarios.build_downshift(params)
-    scenarios.apply_qualified(system, qualified)
+    system, params = scenarios.build("downshift", {"controller.bulk_modulus": 1.2e8, "pump_speed": 40.0})
     assert system.children["controller"].bulk_modulus == 1.2e8
     assert system.children["hydraulics"].children["chamber"].bulk_modulus == 1.0e8
-    assert system.children["hydraulics"].children["supply"].pump_speed == 40.0
-    with pytest.raises(ParameterError, match=r"no block 'nope' in the downshift system"):
-        scenarios.apply_qualified(system, {"nope.x": 1.0})
+    assert system.children["hydraulics"].children["supply"].pump_speed == 40.0 == params["pump_speed"]
+    with pytest.raises(ParameterError, match=r"no component or block 'nope' in the downshift scenario"):
+        scenarios.build("downshift", {"nope.x": 1.0})
+
+
+def test_component_qualified_override_sets_the_blocks_of_that_component():
+    """HydraulicUnit.bulk_modulus (the co-simulation's name) is the hydraulics subsystem's oil
+    in the monolithic model: chamber and supply line, not the controller's design model."""
+    system, params = scenarios.build("downshift", {"HydraulicUnit.bulk_modulus": 1.2e8})
+    hydraulics = system.children["hydraulics"].children
+    assert hydraulics["chamber"].bulk_modulus == 1.2e8 and hydraulics["supply"].bulk_modulus == 1.2e8
+    assert system.children["controller"].bulk_modulus == 1.0e8 == params["bulk_modulus"]
 
 
 def test_cli_charging_writes_timeseries_and_kpis(tmp_path, capsys):
@@ -81,7 +87,7 @@ def test_cli_charging_writes_timeseries_and_kpis(tmp_path, capsys):
     assert payload["run"]["status"] == "ok" and payload["run"]["solver"]["n_rhs"] > 0
     assert payload["kpis"]["piston_travel_time_s"] == pytest.approx(0.21, abs=0.01)
     lines = (out / "timeseries.csv").read_text().splitlines()
-    assert lines[0].startswith("# units: s,") and lines[1].startswith("time,")
+    assert lines[0].startswith("time,charging.duty.y,")       # the header first, no comment
     assert "piston_travel_time_s" in capsys.readouterr().out
 
 
@@ -91,7 +97,7 @@ def test_cli_refuses_a_bad_parameter_with_its_name(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "parameter 'pump_speed' = -5" in err and "below its minimum" in err
     assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--set", "no_such_parameter=1"]) == 2
-    assert "unknown parameter(s) no_such_parameter" in capsys.readouterr().err
+    assert "--set no_such_parameter: not a key of the nominal set" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["charging", "--set", "pump_speed"])
 
@@ -105,5 +111,7 @@ def test_cli_failed_run_keeps_partial_results(tmp_path, capsys, monkeypatch):
     assert "simulation failed: t = 0.000" in capsys.readouterr().err
     payload = json.loads((out / "kpis.json").read_text())
     assert payload["run"]["status"] == "failed" and "more than 0 events" in payload["run"]["error"]
-    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=2, ndmin=2)
+    data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
     assert data.shape[0] >= 3 and data[-1, 0] < 1e-3
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "failed" and run["rows"] == data.shape[0] and run["units"]["time"] == "s"

@@ -125,6 +125,8 @@ def format_table(study: dict) -> str:
 
 def plot_study(study: dict, out: Path) -> Path:
     """Errors against the step (log-log), one line per configuration."""
+    import matplotlib
+    matplotlib.use("Agg")             # files only, whatever the display
     import matplotlib.pyplot as plt
     panels = [("energy_residual_J", "energy residual [J]"),
               ("max_error_motor_speed", "max motor speed error [rad/s]"),

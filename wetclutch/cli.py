@@ -6,31 +6,69 @@
     wetclutch accuracy                       # co-simulation against the reference, by step
     wetclutch parameters
 
-Each run writes into ``--output DIR`` (default ``results/<scenario>-<timestamp>/``) the
-time series (``timeseries.csv``; the co-simulation also ``timeseries.parquet`` and the
-master's ``run.json``), ``kpis.json`` (a ``kpis`` object and a ``run`` object with run time
-and solver statistics) and PNG plots, and prints the KPI table. A co-simulated run also runs
-the monolithic reference (unless ``--no-reference``) for the overlay figure and the table's
-reference column; it is kept in ``build/cache/references/`` and taken from there while the
-model, the parameters and the libraries are unchanged (``wetclutch.reference_cache``;
-``--fresh-reference`` runs it anew).
+Each run writes into ``--output DIR`` (claimed: refused when a file or holding an earlier run's
+results, unless ``--overwrite``; default a new ``results/<scenario>-<timestamp>[-N]/``) the time
+series (``timeseries.csv``, the header its first line, and ``timeseries.parquet``, units in its
+field metadata), ``run.json`` (the master's, or the monolithic solver's; with the units),
+``kpis.json`` (a ``kpis`` object and a ``run`` object with run time and solver statistics) and
+PNG plots, and prints the KPI table. A co-simulated run also runs the monolithic reference
+(unless ``--no-reference``) for the overlay figure and the table's reference column; it is kept
+in ``build/cache/references/`` and taken from there while the model, the parameters and the
+libraries are unchanged (``wetclutch.reference_cache``; ``--fresh-reference`` runs it anew).
+Usage errors (a bad value, an unknown ``--set`` name, an unusable output folder) are one line
+on stderr and exit code 2, before anything runs.
 """
 from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import json
+import math
+import signal
 import sys
 import time
 from pathlib import Path
 
 import cosim
-from blocks import BlockError, SimulationError, nominal_parameters
+from blocks import BlockError, ParameterError, SimulationError, nominal_parameters
 from blocks.parameters import NOMINAL_FILE
+from cosim.outputs import claim_results_dir, new_results_dir
+from fmu.build import BuildError
 
-from . import accuracy, cosimulation, reference_cache, report, robustness, scenarios, systems
+from . import accuracy, cosimulation, reference_cache, report, results, robustness, scenarios, systems
+from . import overrides as override_model
 
 ENGINES = ("cosim", "monolithic")
+
+EXAMPLES = """\
+examples:
+  wetclutch downshift
+  wetclutch downshift --set HydraulicUnit.bulk_modulus=1.2e8
+  wetclutch downshift --set controller.bulk_modulus=1e8 --no-plots
+  wetclutch downshift --engine monolithic --set hydraulics.chamber.bulk_modulus=1.2e8 --no-plots
+  wetclutch charging --set bulk_modulus=1.2e8
+  wetclutch parameters
+"""
+PARAMETERS_HELP = """\
+parameters (--set NAME=VALUE, SI units, the same meaning in both engines):
+  NAME            a key of the nominal set ('wetclutch parameters'): every block or
+                  component that uses it, the controller's design model included
+  COMPONENT.NAME  one component of the co-simulation: ShiftController, HydraulicUnit,
+                  Gearset, Vehicle, Motor; the monolithic run sets the blocks that make it
+  BLOCK.NAME      one block or subsystem of the monolithic model: controller, hydraulics,
+                  hydraulics.chamber, ..., motor, driveline; the co-simulation sets the FMU
+                  parameter that sets exactly those blocks
+  HydraulicUnit.bulk_modulus (or hydraulics.bulk_modulus) changes the plant, not the
+  controller's design model; controller.bulk_modulus (or ShiftController.bulk_modulus)
+  changes the design model only; bulk_modulus changes both. A name is checked before
+  anything runs (wetclutch/overrides.py).
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line (exit 2), not the usage text and the error."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _parse_set(text: str) -> tuple[str, float]:
@@ -38,36 +76,55 @@ def _parse_set(text: str) -> tuple[str, float]:
     if not eq or not name.strip():
         raise argparse.ArgumentTypeError(f"'{text}' is not of the form NAME=VALUE")
     try:
-        return name.strip(), float(value)
+        number = float(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}': value '{value}' is not a number") from None
+    if not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"'{text}': value '{value}' is not finite")
+    return name.strip(), number
+
+
+def _positive(text: str) -> float:
+    """A finite number > 0 (a step size [s], a tolerance [1])."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"'{text}' must be a finite number > 0")
+    return value
+
+
+def _positives(text: str) -> list[float]:
+    return [_positive(v) for v in text.split(",")]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="wetclutch",
+    parser = _Parser(
+        prog="wetclutch", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Wet-clutch shift study of a two-speed planetary EV transmission "
                     "(sliding-mode controlled 2->1 downshift, hydraulic charging test).",
-        epilog="Parameters: NAME is a key of the nominal set (all blocks using it, see "
-               "'wetclutch parameters') or BLOCK.NAME for one block only, e.g. "
-               "--set controller.bulk_modulus=1e8 changes the controller's design model but "
-               "not the plant.")
+        epilog=EXAMPLES + "\n" + PARAMETERS_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, helptext in (("downshift", "the complete 2nd-to-1st downshift under the sliding-mode "
                                          "controller (MODEL.md sections 6-12)"),
                            ("charging", "the full-duty step test of the hydraulic unit from rest "
                                         "(MODEL.md section 11)")):
-        p = sub.add_parser(name, help=helptext, description=helptext)
+        p = sub.add_parser(name, help=helptext, description=helptext, epilog=PARAMETERS_HELP,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         p.add_argument("--engine", choices=ENGINES, default="cosim",
                        help="cosim: the FMUs through the co-simulation master (default); "
                             "monolithic: the stiff SciPy reference")
         p.add_argument("--output", "-o", type=Path, metavar="DIR",
-                       help="results folder (default: results/<scenario>-<timestamp>/)")
+                       help="results folder, created (default: a new results/<scenario>-<timestamp>[-N]/); "
+                            "refused when it is a file or holds an earlier run's results, unless --overwrite")
+        p.add_argument("--overwrite", action="store_true",
+                       help="with --output: remove an earlier run's result files from the folder first")
         p.add_argument("--set", dest="overrides", action="append", type=_parse_set, default=[],
-                       metavar="NAME=VALUE", help="override a parameter (SI units); repeatable")
-        p.add_argument("--rtol", type=float, default=scenarios.REFERENCE_RTOL,
+                       metavar="NAME=VALUE", help="override a parameter (SI units); repeatable; NAME below")
+        p.add_argument("--rtol", type=_positive, default=scenarios.REFERENCE_RTOL,
                        help="monolithic: relative tolerance of the solver (default: %(default)g, MODEL.md 13)")
-        p.add_argument("--step-size", type=float, default=cosimulation.DEFAULT_STEP,
+        p.add_argument("--step-size", type=_positive, default=cosimulation.DEFAULT_STEP,
                        help="cosim: communication step [s] (default: %(default)g)")
         if name == "downshift":
             p.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=cosimulation.DEFAULT_ALGORITHM,
@@ -98,11 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Run the co-simulated downshift for each communication step, with "
                                      "Jacobi (hold and linear) and Gauss-Seidel, and compare its KPIs and "
                                      "trajectories with the monolithic reference.")
-    acc.add_argument("--steps", type=lambda s: [float(v) for v in s.split(",")],
+    acc.add_argument("--steps", type=_positives,
                      default=list(accuracy.DEFAULT_STEPS), metavar="H1,H2,...",
                      help="communication steps [s] (default: 1e-3,5e-4,1e-4,5e-5)")
     acc.add_argument("--output", "-o", type=Path, metavar="DIR",
-                     help="results folder (default: results/accuracy-<timestamp>/)")
+                     help="results folder (default: a new results/accuracy-<timestamp>[-N]/)")
+    acc.add_argument("--overwrite", action="store_true",
+                     help="with --output: remove an earlier run's result files from the folder first")
     acc.add_argument("--fmu-dir", type=Path, default=systems.FMU_DIR, metavar="DIR")
     acc.add_argument("--quiet", "-q", action="store_true")
     robustness.add_robustness_parser(sub)
@@ -124,31 +183,51 @@ class _Progress:
             print(f"[{self.label}] t = {t:.3f} / {stop:.3f} s", file=sys.stderr, flush=True)
 
 
-def _write_outputs(folder: Path, result, kpi_values: dict, run_info: dict) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    if result is not None and len(result):
-        result.to_csv(folder / "timeseries.csv")
-    payload = {"kpis": scenarios.finite_or_none(kpi_values), "run": run_info}
-    (folder / "kpis.json").write_text(json.dumps(payload, indent=2) + "\n")
+def _usage_error(args, exc) -> int:
+    print(f"wetclutch {args.command}: {exc}", file=sys.stderr)
+    return 2
+
+
+def _check_overrides(args, overrides: dict[str, float]) -> None:
+    """Refuse (ParameterError, one line) what an engine of this command cannot apply, before
+    anything runs: the co-simulation's names, and the monolithic model built with them (names,
+    and the values' ranges as its blocks, of which the FMUs are made, check them)."""
+    if args.engine == "cosim":
+        override_model.for_cosim(args.command, overrides)
+        if args.no_reference:
+            try:
+                override_model.for_monolithic(args.command, overrides)
+            except ParameterError:
+                return      # a name of the co-simulation alone and no reference to run: the FMUs check the values
+    scenarios.build(args.command, overrides)
+
+
+def _claim_folder(args, started: _dt.datetime) -> Path:
+    """The results folder: ``--output`` claimed (cosim.outputs.claim_results_dir), else a new
+    ``results/<command>-<timestamp>[-N]``; OutputDirError (one line) when it cannot be."""
+    if args.output is not None:
+        return claim_results_dir(args.output, overwrite=args.overwrite)
+    return new_results_dir(Path("results"), args.command, now=started)
 
 
 def run_scenario(args) -> int:
-    if args.engine == "monolithic":
-        return _run_monolithic(args)
-    return _run_cosim(args)
-
-
-def _folder(args, started) -> Path:
-    return args.output or Path("results") / f"{args.command}-{started:%Y%m%d-%H%M%S}"
-
-
-def _run_monolithic(args) -> int:
     started = _dt.datetime.now()
-    folder = _folder(args, started)
     overrides = dict(args.overrides)
-    progress = None if args.quiet else _Progress(args.command)
+    try:
+        _check_overrides(args, overrides)
+        folder = _claim_folder(args, started)
+    except (BlockError, cosim.CosimError) as exc:
+        return _usage_error(args, exc)
     run_info = {"scenario": args.command, "engine": args.engine, "started": started.isoformat(timespec="seconds"),
-                "overrides": overrides, "rtol": args.rtol}
+                "overrides": overrides}
+    if args.engine == "monolithic":
+        return _run_monolithic(args, overrides, folder, run_info)
+    return _run_cosim(args, overrides, folder, run_info)
+
+
+def _run_monolithic(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
+    progress = None if args.quiet else _Progress(args.command)
+    run_info["rtol"] = args.rtol
     if not args.quiet:
         print(f"[{args.command}] running on the {args.engine} engine; results in {folder}", file=sys.stderr)
     try:
@@ -157,16 +236,19 @@ def _run_monolithic(args) -> int:
         run_info.update({"status": "failed", "error": str(exc)})
         if exc.result is not None:
             run_info["solver"] = exc.result.stats.as_dict()
-        _write_outputs(folder, exc.result, {}, run_info)
+        results.write_monolithic(folder, exc.result, run_info)
+        results.write_kpis(folder, {}, run_info)
         print(f"wetclutch {args.command}: simulation failed: {exc}\n"
               f"the results up to the failure are in {folder}", file=sys.stderr)
         return 1
-    except BlockError as exc:
-        print(f"wetclutch {args.command}: {exc}", file=sys.stderr)
-        return 2
     run_info.update({"status": "ok", "wall_time_s": run.result.stats.wall_time_s,
                      "solver": run.result.stats.as_dict(), "n_samples": len(run.result)})
-    _write_outputs(folder, run.result, run.kpis, run_info)
+    try:
+        results.write_monolithic(folder, run.result, run_info)
+    except cosim.CosimError as exc:           # RecordingError: disk full, I/O error
+        print(f"wetclutch {args.command}: {exc}", file=sys.stderr)
+        return 1
+    results.write_kpis(folder, run.kpis, run_info)
     if not args.no_plots:
         plot = report.plot_downshift if args.command == "downshift" else report.plot_charging
         plot(run.table, folder)
@@ -175,18 +257,14 @@ def _run_monolithic(args) -> int:
     return 0
 
 
-def _run_cosim(args) -> int:
-    started = _dt.datetime.now()
-    folder = _folder(args, started)
-    overrides = dict(args.overrides)
+def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
     log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
     progress = None if args.quiet else _CosimProgress(args.command)
     config = {"step_size": args.step_size}
     if args.command == "downshift":
         config.update(algorithm=args.algorithm, extrapolation=args.extrapolation, feedthrough=args.feedthrough,
                       order=args.order, system=args.system)
-    run_info = {"scenario": args.command, "engine": "cosim", "started": started.isoformat(timespec="seconds"),
-                "overrides": overrides, **config}
+    run_info.update(config)
     if log:
         log(f"co-simulating ({', '.join(f'{k} {v}' for k, v in config.items() if v is not None)}); "
             f"results in {folder}")
@@ -195,14 +273,20 @@ def _run_cosim(args) -> int:
     try:
         run = runner(overrides, fmu_dir=args.fmu_dir, output_dir=folder, progress=progress, log=log, **config)
     except BlockError as exc:
-        print(f"wetclutch {args.command}: {exc}", file=sys.stderr)
-        return 2
-    except (cosim.CosimError, FileNotFoundError) as exc:
+        return _usage_error(args, exc)
+    except (cosim.CosimError, BuildError, FileNotFoundError) as exc:
         run_info.update({"status": "failed", "error": str(exc)})
-        _write_outputs(folder, None, {}, run_info)
+        results.write_kpis(folder, {}, run_info)
         print(f"wetclutch {args.command}: co-simulation failed: {exc}\n"
               f"the results up to the failure are in {folder}", file=sys.stderr)
         return 1
+    except cosim.RunInterrupted as exc:     # SIGINT, SIGTERM, SIGHUP: the master stopped and wrote its files
+        name = exc.signal
+        run_info.update({"status": "interrupted", "signal": name, "end_time_s": exc.result.end_time})
+        results.write_kpis(folder, {}, run_info)
+        print(f"wetclutch {args.command}: interrupted by {name} at t = {exc.result.end_time:.4f} s; "
+              f"the results up to it are in {folder}", file=sys.stderr)
+        return 128 + int(signal.Signals[name])
     run_info.update({"status": "ok", "master_status": run.result.status, "end_time_s": run.result.end_time,
                      "wall_time_s": time.perf_counter() - wall0, "steps": run.result.steps,
                      "master": run.result.info})
@@ -212,7 +296,7 @@ def _run_cosim(args) -> int:
                                                         log=log)
         run_info["reference_wall_time_s"] = reference.result.stats.wall_time_s
         run_info["reference_from_cache"] = cached
-    _write_outputs(folder, None, run.kpis, run_info)
+    results.write_kpis(folder, run.kpis, run_info)
     if not args.no_plots:
         if args.command == "downshift":
             report.plot_downshift(run.table, folder, title="co-simulated downshift")
@@ -238,7 +322,11 @@ class _CosimProgress(_Progress):
 
 def run_accuracy(args) -> int:
     started = _dt.datetime.now()
-    folder = args.output or Path("results") / f"accuracy-{started:%Y%m%d-%H%M%S}"
+    try:
+        folder = (claim_results_dir(args.output, overwrite=args.overwrite) if args.output is not None
+                  else new_results_dir(Path("results"), "accuracy", now=started))
+    except cosim.CosimError as exc:
+        return _usage_error(args, exc)
     log = None if args.quiet else (lambda m: print(f"[accuracy] {m}", file=sys.stderr, flush=True))
     study = accuracy.run_study(args.steps, fmu_dir=args.fmu_dir, out_dir=folder, log=log)
     print(accuracy.format_table(study))

@@ -7,7 +7,6 @@ made of (``blocks/``, ``fmu/``) changed since they were built (a digest in
 """
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
@@ -18,6 +17,7 @@ import cosim
 from blocks import ParameterError, nominal_parameters, with_overrides
 
 from . import kpis, systems
+from .overrides import for_cosim
 
 #: canonical KPI signal -> co-simulation column(s) (a tuple is summed)
 DOWNSHIFT_COLUMNS: dict[str, str | tuple[str, ...]] = {
@@ -77,45 +77,11 @@ class CosimRun:
 
 
 # ---------------------------------------------------------------------------- the FMUs
-#: the files of a package that make what it computes (code, data, compiled sources)
-SOURCE_SUFFIXES = (".py", ".toml", ".c", ".h")
-
-
-def hash_sources(h, roots) -> None:
-    """Feed ``h`` (a hashlib object) with the path and bytes of each source file under ``roots``."""
-    for root in roots:
-        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()):
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(path.read_bytes())
-
-
-def sources_digest() -> str:
-    """SHA-256 over the files the FMUs are made of (blocks/ and fmu/ sources and data), and
-    the names of the compiled extensions packed with them (an FMU built before
-    ``blocks.native`` was compiled runs the pure-Python path: it is rebuilt once it is)."""
-    from fmu.build import PACKAGES
-    h = hashlib.sha256()
-    hash_sources(h, PACKAGES.values())
-    for root in PACKAGES.values():
-        for path in sorted(root.rglob("*.so")):
-            h.update(str(path.relative_to(root.parent)).encode())
-    return h.hexdigest()
-
-
 def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None) -> dict[str, Path]:
-    """Build the component FMUs into ``fmu_dir`` if one is missing or the sources changed."""
-    from fmu.build import COMPONENTS, build
-    fmu_dir = Path(fmu_dir)
-    stamp = fmu_dir / ".sources.sha256"
-    digest = sources_digest()
-    paths = {name: fmu_dir / f"{name}.fmu" for name in COMPONENTS}
-    fresh = stamp.is_file() and stamp.read_text().strip() == digest and all(p.is_file() for p in paths.values())
-    if not fresh:
-        if log:
-            log(f"building the FMUs into {fmu_dir} (missing or older than their sources)")
-        build(out=fmu_dir)
-        stamp.write_text(digest + "\n")
-    return paths
+    """Build the FMUs the systems use (our five and the vendor C vehicle) into ``fmu_dir`` if one is
+    missing or the sources changed: :func:`fmu.build.ensure_built` (under the folder's lock)."""
+    from fmu.build import ensure_built
+    return ensure_built(fmu_dir, log)
 
 
 def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemStructure":
@@ -136,7 +102,8 @@ def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemSt
 # ---------------------------------------------------------------------------- parameters
 def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str, float]) -> dict[str, float]:
     """``--set`` overrides as master parameters: ``COMPONENT.NAME`` for one component, a
-    nominal key for every component whose FMU has a parameter of that name."""
+    nominal key for every component whose FMU has a parameter of that name (a block name is
+    translated to its component first: :func:`wetclutch.overrides.for_cosim`)."""
     global_ = {k: v for k, v in overrides.items() if "." not in k}
     with_overrides(nominal_parameters(), global_)  # refuses unknown keys, naming them
     out: dict[str, float] = {}
@@ -203,7 +170,7 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     overrides = dict(overrides or {})
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
-    params = component_parameters(structure, overrides)
+    params = component_parameters(structure, for_cosim("downshift", overrides))
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
                        feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
                        record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress)
@@ -224,7 +191,7 @@ def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_siz
     overrides = dict(overrides or {})
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
-    params = component_parameters(structure, overrides)
+    params = component_parameters(structure, for_cosim("charging", overrides))
     result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
                        output_dir=output_dir, record=_record(structure, CHARGING_COLUMNS), progress=progress)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})

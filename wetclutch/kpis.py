@@ -22,7 +22,8 @@ Conventions
 
 Public names: :data:`SIGNALS`, :data:`PHASES`, :data:`DOWNSHIFT_COLUMNS`,
 :data:`CHARGING_COLUMNS`, :class:`MissingColumnError`, :func:`downshift_kpis`,
-:func:`charging_kpis`, :func:`from_prefixed`, :func:`brake_lock_time`, :func:`jerk_traces`.
+:func:`charging_kpis`, :func:`from_prefixed`, :func:`brake_lock_time`, :func:`jerk_traces`,
+:func:`butter_lowpass`, :func:`lfilter` (the jerk filter, as SciPy's, with numpy alone).
 The definition of every KPI key is in ``docs/kpis.md``.
 """
 
@@ -32,7 +33,6 @@ import math
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
-from scipy import signal as _signal
 
 __all__ = [
     "SIGNALS",
@@ -48,6 +48,8 @@ __all__ = [
     "from_prefixed",
     "brake_lock_time",
     "jerk_traces",
+    "butter_lowpass",
+    "lfilter",
 ]
 
 #: Canonical column names of a result table: ``name -> (unit, description)``, SI units.
@@ -324,11 +326,50 @@ def _jerk_grid(t: np.ndarray, a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return tg, np.interp(tg, t, a)
 
 
+def butter_lowpass(order: int, cutoff_hz: float, fs_hz: float) -> Tuple[np.ndarray, np.ndarray]:
+    """(b, a) of the digital Butterworth low-pass of ``order`` with its -3 dB point at
+    ``cutoff_hz`` [Hz] for the sampling rate ``fs_hz`` [Hz]: ``scipy.signal.butter(order,
+    cutoff_hz, fs=fs_hz)``, computed as SciPy computes it (the analog prototype's poles, the
+    pre-warped cut-off, the bilinear transform, the polynomials by ``numpy.poly``) without
+    importing scipy.signal (1.9 s of the command's start; tests/test_jerk_filter.py checks it
+    against SciPy)."""
+    m = np.arange(-order + 1, order, 2)
+    poles = -np.exp(1j * np.pi * m / (2 * order))          # analog prototype, cut-off 1 rad/s
+    fs = 2.0                                                 # SciPy's normalised design rate
+    warped = 2.0 * fs * math.tan(math.pi * (2.0 * cutoff_hz / fs_hz) / fs)
+    poles = warped * poles
+    gain = warped ** order
+    fs2 = 2.0 * fs
+    z_poles = (fs2 + poles) / (fs2 - poles)
+    z_gain = gain * np.real(1.0 / np.prod(fs2 - poles))
+    return z_gain * np.poly(-np.ones(order)), np.real(np.poly(z_poles))
+
+
+def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.ndarray:
+    """``scipy.signal.lfilter(b, a, x)`` for a 1-D ``x`` from rest: the direct form II
+    transposed, in the same order of operations (``a[0]`` normalised to 1)."""
+    a0 = float(a[0])
+    b = [float(v) / a0 for v in b]
+    a = [float(v) / a0 for v in a]
+    n = max(len(a), len(b))
+    b += [0.0] * (n - len(b))
+    a += [0.0] * (n - len(a))
+    z = [0.0] * n
+    b0, bs, as_ = b[0], b[1:], a[1:]
+    out = np.empty(len(x))
+    for i, xi in enumerate(np.asarray(x, dtype=float).tolist()):
+        yi = z[0] + b0 * xi
+        for k in range(n - 1):
+            z[k] = z[k + 1] + xi * bs[k] - yi * as_[k]
+        out[i] = yi
+    return out
+
+
 def _filtered_jerk(a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """MODEL.md 12.3 (ii), exactly: causal 2nd-order Butterworth at 10 Hz, fs = 1e4, started
     at rest on a[0], then the central-difference derivative."""
-    b, a_ = _signal.butter(JERK_FILTER_ORDER, JERK_FILTER_CUTOFF_HZ, fs=1.0 / JERK_STEP)
-    a_f = _signal.lfilter(b, a_, a - a[0]) + a[0]
+    b, a_ = butter_lowpass(JERK_FILTER_ORDER, JERK_FILTER_CUTOFF_HZ, 1.0 / JERK_STEP)
+    a_f = lfilter(b, a_, a - a[0]) + a[0]
     return a_f, np.gradient(a_f, JERK_STEP)
 
 

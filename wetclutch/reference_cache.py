@@ -9,13 +9,19 @@ next time. The key is a SHA-256 of the scenario, its ``--set`` overrides, the mo
 (the ``.py``, ``.toml``, ``.c`` and ``.h`` files of ``blocks/`` and ``wetclutch/``) and the
 versions of Python, NumPy and SciPy: a change to any of them runs the reference anew. A cache
 file that cannot be read (truncated, written by another version) is run anew and replaced.
-The cache is a build output (``/build/`` is ignored by git); deleting it is always safe.
+Runs started together share the work: a reference is looked up, computed and stored under an
+exclusive lock of its own (``<key>.lock``, ``fmu.filelock``: released when its process ends,
+also by ``kill -9``), so a second run that wants the same reference waits for the first and
+reads what it stored; each file is written under a temporary name and moved into place with
+``os.replace``, so a reader never sees half a file. The cache is a build output (``/build/``
+is ignored by git); deleting it is always safe.
 
 ``wetclutch downshift --engine monolithic`` always runs the solver: it is the reference run
 itself, timed.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -28,8 +34,11 @@ from typing import Callable, Mapping
 import numpy
 import scipy
 
+from fmu.filelock import exclusive_lock
+
 from . import scenarios, systems
-from .cosimulation import hash_sources
+from fmu.build import hash_sources
+from .overrides import canonical
 
 __all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
 
@@ -39,9 +48,11 @@ _SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "wetclu
 
 
 def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
-    """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values)."""
+    """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values), by
+    what they mean to the monolithic model (:func:`wetclutch.overrides.canonical`:
+    ``HydraulicUnit.bulk_modulus`` and ``hydraulics.bulk_modulus`` share a reference)."""
     h = hashlib.sha256()
-    h.update(json.dumps({"scenario": scenario, "overrides": {k: float(v) for k, v in sorted(overrides.items())},
+    h.update(json.dumps({"scenario": scenario, "overrides": canonical(scenario, overrides),
                          "python": platform.python_version(), "numpy": numpy.__version__,
                          "scipy": scipy.__version__}, sort_keys=True).encode())
     hash_sources(h, _SOURCE_ROOTS)
@@ -59,22 +70,39 @@ def load_or_run(scenario: str, overrides: Mapping[str, float] | None = None, *,
         raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
     overrides = dict(overrides or {})
     path = Path(CACHE_DIR if cache_dir is None else cache_dir) / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
-    if not fresh and path.is_file():
+    # one process computes a reference at a time; another one that wants the same waits, then reads it
+    wait = (lambda m: log(f"{m} (it computes the same reference)")) if log else None
+    with contextlib.ExitStack() as held:
         try:
-            with open(path, "rb") as f:
-                run = pickle.load(f)
-            if isinstance(run, scenarios.ScenarioRun) and run.name == scenario:
-                if log:
-                    log(f"the monolithic reference from the cache ({path})")
-                return run, True
-        except Exception as exc:  # a damaged or foreign file: run anew, replace it
+            held.enter_context(exclusive_lock(path.with_suffix(".lock"), wait_message=wait))
+        except OSError as exc:
             if log:
-                log(f"cannot read the cached reference {path} ({type(exc).__name__}: {exc}); running it anew")
-    if log:
-        log("running the monolithic reference for comparison (kept for the next runs)")
-    run = scenarios.SCENARIOS[scenario](overrides)
-    _store(path, run, log)
+                log(f"cannot use the reference cache {path.parent} ({exc.strerror or exc}); running the reference")
+            return scenarios.SCENARIOS[scenario](overrides), False
+        if not fresh and path.is_file():
+            run = _load(path, scenario, log)
+            if run is not None:
+                return run, True
+        if log:
+            log("running the monolithic reference for comparison (kept for the next runs)")
+        run = scenarios.SCENARIOS[scenario](overrides)
+        _store(path, run, log)
     return run, False
+
+
+def _load(path: Path, scenario: str, log) -> "scenarios.ScenarioRun | None":
+    """The run cached in ``path``, or None (reported) when it cannot be read."""
+    try:
+        with open(path, "rb") as f:
+            run = pickle.load(f)
+        if isinstance(run, scenarios.ScenarioRun) and run.name == scenario:
+            if log:
+                log(f"the monolithic reference from the cache ({path})")
+            return run
+    except Exception as exc:  # a damaged or foreign file: run anew, replace it
+        if log:
+            log(f"cannot read the cached reference {path} ({type(exc).__name__}: {exc}); running it anew")
+    return None
 
 
 def _store(path: Path, run, log) -> None:

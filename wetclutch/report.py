@@ -1,20 +1,19 @@
 """KPI table and plots of a downshift or charging run, from the canonical table of :mod:`wetclutch.kpis`.
 
-Plots are PNG files (matplotlib, Agg backend) with time on the x axis, units on every axis and
-the shift phases shaded.
+Plots are PNG files (matplotlib's Agg canvas, no pyplot) with time on the x axis, units on every
+axis and the shift phases shaded. matplotlib is imported by the first plot, not with this module
+(0.4 s of the command's start, also when it writes no plots); each figure is drawn once, on
+fixed margins, with its legends beside the axes (no layout pass, no search for a free corner:
+docs/performance.md).
 """
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Mapping, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from . import kpis as kpi_module  # noqa: E402
+from . import kpis as kpi_module
 
 PHASE_COLOURS = {0: "#fde0dd", 1: "#e0ecf4", 2: "#f7fcb9", 3: "#e5f5e0", 4: "#efedf5"}
 PHASE_LABELS = kpi_module.PHASES
@@ -74,8 +73,23 @@ def _shade_phases(ax, t: np.ndarray, phase: np.ndarray | None) -> None:
                     ha="center", va="bottom", fontsize=8)
 
 
+#: figure margins [in]: left (y labels), right (the legends beside the axes), top (title and
+#: phase labels), bottom (x label), and the height of one panel
+_LEFT, _RIGHT, _TOP, _BOTTOM, _PANEL = 0.85, 1.95, 0.6, 0.5, 2.1
+_WIDTH = 10.0
+
+
 def _figure(t, phase, panels: Sequence[tuple[str, list[tuple[str, np.ndarray, dict]]]], title: str, path: Path):
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.4 * len(panels) + 0.6), sharex=True, squeeze=False)
+    """One PNG of ``panels`` (y label, curves (label, y, style)) against ``t`` [s], phases shaded."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    height = _TOP + _BOTTOM + _PANEL * len(panels)
+    fig = Figure(figsize=(_WIDTH, height))
+    FigureCanvasAgg(fig)
+    fig.subplots_adjust(left=_LEFT / _WIDTH, right=1 - _RIGHT / _WIDTH, top=1 - _TOP / height,
+                        bottom=_BOTTOM / height, hspace=0.25)
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)
     for ax, (ylabel, curves) in zip(axes[:, 0], panels):
         _shade_phases(ax, t, phase)
         for label, y, style in curves:
@@ -84,12 +98,10 @@ def _figure(t, phase, panels: Sequence[tuple[str, list[tuple[str, np.ndarray, di
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         if len(curves) > 1:
-            ax.legend(fontsize=8, loc="best")
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(title, y=0.995)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.suptitle(title, y=1 - 0.12 / height)
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     return path
 
 

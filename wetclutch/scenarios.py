@@ -1,9 +1,9 @@
 """The charging and downshift scenarios, built from the component library and run monolithically.
 
-Each scenario builds its system, applies parameter overrides, simulates it,
-maps the result onto the canonical signal names of :mod:`wetclutch.kpis` and
-computes its KPIs from that table alone, so that a co-simulated run can feed
-the very same KPI code.
+Each scenario builds its system, applies parameter overrides (:mod:`wetclutch.overrides`,
+the names both engines understand), simulates it, maps the result onto the canonical signal
+names of :mod:`wetclutch.kpis` and computes its KPIs from that table alone, so that a
+co-simulated run can feed the very same KPI code.
 """
 from __future__ import annotations
 
@@ -13,15 +13,14 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from blocks import (Block, ParameterError, Result, System, flatten, nominal_parameters, simulate,
-                    with_overrides)
+from blocks import Block, Result, System, simulate
 from blocks.library.control import ShiftController
 from blocks.library.gearset import Driveline
 from blocks.library.hydraulics import hydraulic_unit
 from blocks.library.motor import Motor
 from blocks.library.sources import constant
 
-from . import kpis
+from . import kpis, overrides as override_model
 
 #: MODEL.md section 13: relative tolerance of the reference solver
 REFERENCE_RTOL = 1e-8
@@ -37,30 +36,6 @@ class ScenarioRun:
     kpis: dict
     parameters: dict[str, float]
     overrides: dict[str, float] = field(default_factory=dict)
-
-
-def split_overrides(overrides: Mapping[str, float], base: Mapping[str, float]) -> tuple[dict, dict]:
-    """Split ``--set`` overrides into nominal-set keys (all blocks that use them)
-    and block-qualified ones (``block.parameter``: that block only)."""
-    global_, qualified = {}, {}
-    for name, value in overrides.items():
-        (qualified if "." in name else global_)[name] = float(value)
-    return with_overrides(base, global_), qualified
-
-
-def apply_qualified(system: System, qualified: Mapping[str, float]) -> None:
-    """Set ``path.parameter`` overrides on the leaf at ``path`` (relative to ``system``).
-
-    The parameter may be named by the block's own name for it or by its nominal-set key."""
-    leaves = {lf.path[len(system.name) + 1:]: lf.block for lf in flatten(system, allow_external_inputs=True).leaves}
-    for name, value in qualified.items():
-        path, _, pname = name.rpartition(".")
-        block = leaves.get(path)
-        if block is None:
-            raise ParameterError(f"--set {name}: no block '{path}' in the {system.name} system "
-                                 f"(blocks: {', '.join(sorted(leaves))})")
-        by_key = {spec.key: n for n, spec in block.parameter_specs.items() if spec.key}
-        block.set_parameter(by_key.get(pname, pname), value)
 
 
 def build_downshift(parameters: Mapping[str, float]) -> System:
@@ -138,12 +113,21 @@ def canonical_table(result: Result, columns: Mapping[str, str]) -> dict[str, np.
     return table
 
 
+def build(name: str, overrides: Mapping[str, float] | None = None) -> tuple[System, dict[str, float]]:
+    """The system of scenario ``name`` with ``overrides`` applied (:mod:`wetclutch.overrides`:
+    nominal keys, ``COMPONENT.NAME``, ``BLOCK.NAME``) and the parameter set it was built from
+    (the nominal set with the nominal keys overridden). Raises ParameterError (one line) for an
+    unknown name or a value out of range."""
+    params, per_block = override_model.for_monolithic(name, overrides or {})
+    system = {"downshift": build_downshift, "charging": build_charging}[name](params)
+    override_model.apply(system, per_block)
+    return system, params
+
+
 def run_downshift(overrides: Mapping[str, float] | None = None, *, rtol: float = REFERENCE_RTOL,
                   progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
     """The monolithic downshift reference (MODEL.md sections 6-13)."""
-    params, qualified = split_overrides(overrides or {}, nominal_parameters())
-    system = build_downshift(params)
-    apply_qualified(system, qualified)
+    system, params = build("downshift", overrides)
     stop = params["hard_stop_time"]
     result = simulate(system, stop, rtol=rtol, output_step=1e-4, progress=progress)
     table = canonical_table(result, DOWNSHIFT_COLUMNS)
@@ -155,9 +139,7 @@ def run_charging(overrides: Mapping[str, float] | None = None, *, stop_time: flo
                  rtol: float = REFERENCE_RTOL,
                  progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
     """The full-duty step test of the hydraulic unit from rest (MODEL.md section 11)."""
-    params, qualified = split_overrides(overrides or {}, nominal_parameters())
-    system = build_charging(params)
-    apply_qualified(system, qualified)
+    system, params = build("charging", overrides)
     result = simulate(system, stop_time, rtol=rtol, output_step=1e-4, progress=progress)
     table = canonical_table(result, CHARGING_COLUMNS)
     values = kpis.charging_kpis(table, free_travel=params["free_travel"],

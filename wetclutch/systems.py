@@ -22,7 +22,7 @@ from cosim import SystemStructure
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS_DIR = PROJECT_ROOT / "systems"
 FMU_DIR = PROJECT_ROOT / "build" / "fmus"
-#: the vendor vehicle FMU of the native-vehicle system (built from tests/cfmus/vehicle_kmh)
+#: the vendor vehicle FMU of the native-vehicle system (built by fmu.build from fmu/vendor/vehicle_kmh)
 NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
 
 NAMES = ("downshift", "charging", "downshift-native-vehicle")
