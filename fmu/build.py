@@ -1,9 +1,10 @@
 """Build the component FMUs with pythonfmu (the code behind ``build_fmu.py``).
 
-Each FMU carries in its ``resources/`` everything of this project it needs:
-the ``blocks`` package (with the nominal parameter set) and the ``fmu``
-adapter, copied from wherever they are imported from, so a built FMU runs
-where Python 3 with numpy and scipy is installed, without this project.
+Each FMU carries in its ``resources/`` everything of this project it needs
+(:data:`PACKAGES`): the ``blocks`` package (with the nominal parameter set), the
+``siunits`` units table it declares its units with, and the ``fmu`` adapter, copied
+from wherever they are imported from, so a built FMU runs where Python 3 with numpy
+and scipy is installed, without this project.
 
 The copy of ``blocks`` includes its compiled extensions (``blocks/native``, built by
 ``pip install .`` into site-packages or by ``python setup.py build_ext --inplace`` next to
@@ -36,6 +37,7 @@ from pathlib import Path
 from typing import Callable
 
 import blocks
+import siunits
 
 import fmu
 from fmu import shim
@@ -54,7 +56,9 @@ COMPONENTS = {
 #: vendor C FMU name -> its source folder (``<name>.c``, ``modelDescription.xml``)
 VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
 
-PACKAGES = {"blocks": Path(blocks.__file__).parent, "fmu": Path(fmu.__file__).parent}
+#: the packages of this project packed into every component FMU (and hashed by :func:`sources_digest`)
+PACKAGES = {"blocks": Path(blocks.__file__).parent, "siunits": Path(siunits.__file__).parent,
+            "fmu": Path(fmu.__file__).parent}
 #: what of ``fmu/`` only builds FMUs and is left out of their resources
 BUILD_ONLY = ("build.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor")
 
@@ -129,10 +133,10 @@ def hash_sources(h, roots) -> None:
 
 
 def sources_digest() -> str:
-    """SHA-256 (hex) over the files the FMUs are made of (``blocks/`` and ``fmu/`` sources and
-    data, the vendor C FMUs among them), and the names of the compiled extensions packed with
-    them (an FMU built before ``blocks.native`` was compiled runs the pure-Python path: it is
-    rebuilt once it is)."""
+    """SHA-256 (hex) over the files the FMUs are made of (the sources and data of
+    :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the names of the compiled
+    extensions packed with them (an FMU built before ``blocks.native`` was compiled runs the
+    pure-Python path: it is rebuilt once it is)."""
     h = hashlib.sha256()
     hash_sources(h, PACKAGES.values())
     for root in PACKAGES.values():
@@ -233,7 +237,7 @@ def _build_component(name: str, staged: dict[str, Path], work: Path) -> Path:
     script = staged["fmu"] / COMPONENTS[name]
     try:
         path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
-                                    project_files=[staged["blocks"], staged["fmu"]])
+                                    project_files=list(staged.values()))
         return shim.pack(path)  # C front end: loads in any FMI host (fmu/shim.py)
     except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
         raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "

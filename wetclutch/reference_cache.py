@@ -44,7 +44,7 @@ __all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
 
 CACHE_DIR = systems.PROJECT_ROOT / "build" / "cache" / "references"
 #: the packages whose sources the reference runs are made of
-_SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "wetclutch")
+_SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "siunits", systems.PROJECT_ROOT / "wetclutch")
 
 
 def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
