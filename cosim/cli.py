@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from .algorithms import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE
+from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings_text
 from .lifecycle import exit_code
 from .native import ENGINES
 
@@ -27,7 +28,11 @@ EXPERIMENT_HELP = ("Each of start, stop, base step and tolerance is taken from t
                    "tolerance annotation), else the FMUs' DefaultExperiment (the latest startTime, the earliest "
                    "stopTime, the smallest stepSize; each FMU's own tolerance), else start 0 s and the tolerance "
                    "undefined; the run prints and run.json records where each value came from. Without "
-                   "connections (a lone FMU) every output is recorded. SIGINT, SIGTERM and SIGHUP stop the run "
+                   "connections (a lone FMU) every output is recorded. The run settings (algorithm, order, "
+                   "extrapolation, feedthrough with its tolerance and sweeps, initialization and its bound, a "
+                   "tolerance for all FMUs) come from the command line, else the system file's wc:RunSettings "
+                   "annotation, else the master's defaults; run.json records each with its origin (settings), "
+                   "and warns where plain exchange is used by default on outputs with direct feedthrough. SIGINT, SIGTERM and SIGHUP stop the run "
                    "at the next base step with its results kept (run.json status interrupted, exit 128 + signal).")
 ALLOW_EXTERNAL_HELP = ("let an .ssp archive's components load FMUs from outside the archive (refused by "
                        "default: the archive could run any FMU of this machine)")
@@ -91,10 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    pi = sub.add_parser("info", help="describe an FMU: capabilities, default experiment, variables",
+    pi = sub.add_parser("info", help="describe an FMU (capabilities, default experiment, variables) or a system",
                         description="Describe an FMU: FMI version, capabilities, default experiment and its "
-                                    "variables with causality, type, unit and start value.")
-    pi.add_argument("fmu", help="the .fmu file")
+                                    "variables with causality, type, unit and start value; or a system (.ssp, "
+                                    "folder, .ssd): its components and the run settings it carries.")
+    pi.add_argument("fmu", help="the .fmu file, or a system")
     pi.add_argument("--json", action="store_true", help="print JSON")
     pi.add_argument("--causality", action="append",
                     help="only variables of this causality (repeatable: input, output, parameter, local ...)")
@@ -130,13 +136,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
                          "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
                          "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
-    pr.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default="jacobi",
-                    help="co-simulation algorithm (default jacobi)")
+    pr.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"),
+                    help="co-simulation algorithm (default: the system's wc:RunSettings, else jacobi)")
     pr.add_argument("--order", metavar="A,B,...",
                     help="Gauss-Seidel order, every component once (default: topological order of the "
                          "connection graph with the fewest feedback connections, ties in file order)")
-    pr.add_argument("--extrapolation", choices=("hold", "linear"), default="hold",
-                    help="input extrapolation (default hold; linear: to the middle of the consumer's step)")
+    pr.add_argument("--extrapolation", choices=("hold", "linear"),
+                    help="input extrapolation (default: the system's wc:RunSettings, else hold; linear: to the "
+                         "middle of the consumer's step)")
     pr.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE",
                     help="set a parameter or start value (repeatable; overrides the file's bindings)")
     pr.add_argument("--output", metavar="DIR",
@@ -148,20 +155,21 @@ def build_parser() -> argparse.ArgumentParser:
                     help="variable to record (repeatable; COMPONENT.* for all its outputs, * for all "
                          "outputs; default: every connected output)")
     pr.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N base steps (default 1)")
-    pr.add_argument("--feedthrough", choices=("none", "refresh"), default="none",
-                    help="none: exchange the outputs of the last step, as libcosim does (default); "
+    pr.add_argument("--feedthrough", choices=("none", "refresh"),
+                    help="none: exchange the outputs of the last step, as libcosim does (the master's default "
+                         "when the system's wc:RunSettings does not say); "
                          "refresh: at each communication point re-read the outputs that depend directly "
                          "on inputs after setting those inputs, until consistent (sampled components then "
                          "see the values of their sample instant; algebraic loops are solved)")
-    pr.add_argument("--feedthrough-tolerance", type=float, default=DEFAULT_REFRESH_TOLERANCE, metavar="TOL",
+    pr.add_argument("--feedthrough-tolerance", type=_finite(False), metavar="TOL",
                     help="refresh: stop sweeping when no input changes by more than TOL (1 + |u|) "
                          f"(default {DEFAULT_REFRESH_TOLERANCE:g})")
-    pr.add_argument("--feedthrough-sweeps", type=int, default=DEFAULT_REFRESH_SWEEPS, metavar="N",
+    pr.add_argument("--feedthrough-sweeps", type=int, metavar="N",
                     help=f"refresh: at most N sweeps per communication point (default {DEFAULT_REFRESH_SWEEPS})")
-    pr.add_argument("--initialization", choices=("fixed-point", "libcosim"), default="fixed-point",
+    pr.add_argument("--initialization", choices=("fixed-point", "libcosim"),
                     help="fixed-point: propagate outputs to inputs until nothing changes (default); "
                          "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
-    pr.add_argument("--max-init-iterations", type=int, default=100, metavar="N",
+    pr.add_argument("--max-init-iterations", type=int, metavar="N",
                     help="bound of the initialization fixed-point iteration (default 100)")
     pr.add_argument("--isolate", metavar="all|none|COMPONENT,...",
                     help="run these components' FMUs each in its own worker process, so that a crash or a "
@@ -176,6 +184,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "when the extension is built and the run allows it (in-process FMUs, hold "
                          "extrapolation), else python. run.json records the engine that ran")
     pr.add_argument("--allow-external-sources", action="store_true", help=ALLOW_EXTERNAL_HELP)
+    pr.add_argument("--estimate-error", action="store_true",
+                    help="run again at half the base step and report, per recorded output, the largest "
+                         "difference relative to its range and the Richardson estimate of this run's error "
+                         "(in the summary and run.json error_estimate)")
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
@@ -220,6 +232,12 @@ def main(argv=None) -> int:
 
 def _info(args) -> int:
     from .slave import describe_fmu
+    if not str(args.fmu).lower().endswith(".fmu"):       # a system: its components and run settings
+        from .system import read_ssp
+        system = read_ssp(args.fmu)
+        print(f"system '{system.name}' ({args.fmu}): " + ", ".join(f"{c.name} ({c.source})" for c in system.components))
+        print(f"  run settings: {settings_text(resolve_run_settings(system, {}))}")
+        return 0
     d = describe_fmu(args.fmu)
     variables = [v for v in d.variables.values() if not args.causality or v.causality in args.causality]
     if args.json:
@@ -285,6 +303,7 @@ def _validate(args) -> int:
           (("start", "start", exp.start), ("stop", "stop", exp.stop), ("base step", "step", exp.step))
           if value is not None]
     print(f"  experiment: {', '.join(de)}")
+    print(f"  run settings: {settings_text(resolve_run_settings(system, {}))}")
     for link in rep.links:
         how = {"ssp": f"LinearTransformation from the file (factor={link.factor!r}, offset={link.offset!r})",
                "units": f"converted by declared units (factor={link.factor!r}, offset={link.offset!r})",
@@ -308,6 +327,9 @@ def _validate(args) -> int:
             target = Path(args.write_fixed)
             path = fixed.write_ssp(target) if target.suffix.lower() == ".ssp" else fixed.write_ssd(target)
             print(f"wrote {path} with {len(rep.suggestions)} explicit LinearTransformation(s)")
+            cannot = libcosim_cannot_honour(fixed.run_settings)
+            if cannot:
+                print(f"libcosim cannot honour: {'; '.join(cannot)}")
     print("valid" if rep.ok else f"{len(rep.errors)} error(s)")
     return 0 if rep.ok else 1
 
@@ -346,11 +368,9 @@ class _Progress:
 
 
 def _describe(value: float | None, origin: str, unit: str = " s") -> str:
-    """``0.001 s (system file x.ssd)``; a value given by the caller is from the command line here."""
+    """``0.001 s (system file)``; a value of the last fallback without its origin."""
     shown = "not defined" if value is None else f"{value:g}{unit}"
-    if origin.startswith("given"):
-        origin = "command line" + origin[len("given"):]
-    return shown if origin in ("default", "not defined") else f"{shown} ({origin})"
+    return shown if origin in ("master default", "not defined") else f"{shown} ({origin})"
 
 
 def _summary(ex) -> None:
@@ -364,6 +384,9 @@ def _summary(ex) -> None:
         print(f"tolerance: {_describe(*next(iter(tols.values())), unit='')}")
     else:
         print("tolerance: " + ", ".join(f"{c} {_describe(*v, unit='')}" for c, v in tols.items()))
+    print("settings: " + settings_text(ex.settings))
+    for w in ex.accuracy_warnings:
+        print(f"warning: {w}")
     names = [f"{c}.{v.name}" for c, v in ex.record_vars]
     why = ("as asked" if ex.record_request else
            "every connected output" if ex.check.links else "every output: nothing is connected")
@@ -372,24 +395,24 @@ def _summary(ex) -> None:
 
 
 def _prepare(args, system, output: Path):
-    """The Execution of ``cosim run``, prepared (checks done, slaves created)."""
+    """The Execution of ``cosim run``, prepared (checks done, slaves created), and its options."""
     from .execution import Execution
     tolerance, tolerances = _tolerances(args.tolerance)
     order = [x.strip() for x in args.order.split(",") if x.strip()] if args.order else None
-    if order and args.algorithm != "gauss-seidel":
-        print("cosim: note: --order applies to --algorithm gauss-seidel only", file=sys.stderr)
-    ex = Execution(system, step_size=args.step_size, start_time=args.start_time, stop_time=args.stop_time,
+    options = dict(step_size=args.step_size, start_time=args.start_time, stop_time=args.stop_time,
                    algorithm=args.algorithm, order=order, extrapolation=args.extrapolation,
                    parameters=_params(args.param), output_dir=output, record=args.record,
                    record_every=args.record_every, initialization=args.initialization,
                    feedthrough=args.feedthrough, feedthrough_tolerance=args.feedthrough_tolerance,
-                   feedthrough_sweeps=args.feedthrough_sweeps,
-                   init_max_iterations=args.max_init_iterations,
+                   feedthrough_sweeps=args.feedthrough_sweeps, init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
-                   tolerance=tolerance, tolerances=tolerances)
+                   tolerance=tolerance, tolerances=tolerances, given_by="command line")
+    ex = Execution(system, **options)
+    if ex.order_request and ex.algorithm_name != "gauss-seidel":
+        print("cosim: note: --order applies to --algorithm gauss-seidel only", file=sys.stderr)
     ex.prepare()
-    return ex
+    return ex, options
 
 
 def _run(args) -> int:
@@ -400,16 +423,16 @@ def _run(args) -> int:
     output = (claim_results_dir(args.output, overwrite=args.overwrite) if args.output
               else new_results_dir("results", system.name))
     try:
-        ex = _prepare(args, system, output)
+        ex, options = _prepare(args, system, output)
     except BaseException:
         if not existed and output.is_dir() and not any(output.iterdir()):
             output.rmdir()                 # nothing ran: no empty results folder is left behind
         raise
     if args.verbose:
-        print(f"algorithm: {ex.algorithm.describe()}, extrapolation {args.extrapolation}, base step "
+        print(f"algorithm: {ex.algorithm.describe()}, extrapolation {ex.extrapolation}, base step "
               f"{ex.h:g} s, {ex.n_steps} steps from {ex.t0:g} s to {ex.t0 + ex.n_steps * ex.h:g} s")
         print(f"stepping loop: {ex.engine}" + (f" ({ex.engine_note})" if ex.engine_note else ""))
-        if args.algorithm == "gauss-seidel":
+        if ex.algorithm_name == "gauss-seidel":
             print(f"order: {', '.join(ex.order)}")
         multiples = {k: v for k, v in ex.multiples.items() if v != 1}
         if multiples:
@@ -421,6 +444,9 @@ def _run(args) -> int:
     if not args.quiet:
         _summary(ex)
     result = ex.run(raise_errors=False)
+    if args.estimate_error and result.status in ("completed", "terminated"):
+        from .error_estimate import estimate_after, print_estimate
+        print_estimate(estimate_after(ex, result, options), quiet=args.quiet)
     if result.status == "interrupted":
         signame = result.info["signal"]
         print(f"cosim: interrupted by {signame} at t = {result.end_time:.9g} s ({result.steps} steps, "

@@ -43,9 +43,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .algebraic import algebraic_loops
-from .algorithms import (ALGORITHMS, DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE, EXTRAPOLATIONS, Coupling,
-                         GaussSeidel, Jacobi, gauss_seidel_order)
+from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
+from .accuracy_warnings import plain_exchange_warnings
 from .experiment import check_value, resolve_experiment, resolve_tolerances
+from .run_settings import FEEDTHROUGH, INITIALIZATIONS, resolve_run_settings  # noqa: F401 (exported)
 from .lifecycle import StopRequest, exit_guard, exit_report, stop_on_signals
 from .observers import RecordingError, TimeSeries, TimeSeriesRecorder
 from .provenance import provenance, run_record
@@ -55,8 +56,6 @@ from .system import SystemStructure, SystemStructureError, check_system, parse_e
 __all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
            "RunInterrupted", "count_steps", "INITIALIZATIONS"]
 
-INITIALIZATIONS = ("fixed-point", "libcosim")
-FEEDTHROUGH = ("refresh", "none")
 
 log = logging.getLogger("cosim")
 
@@ -150,19 +149,21 @@ class Execution:
     about every 0.2 s of wall time), ``native`` (the stepping loop: ``"auto"``, the default, runs the
     compiled loop of :mod:`cosim.native` when the extension is importable and the run allows it, else
     Python; ``True`` requires it and raises :class:`NativeEngineError` saying why it cannot run;
-    ``False`` runs Python, the reference; both give the same results bit for bit).
+    ``False`` runs Python, the reference; both give the same results bit for bit). The run settings
+    (``algorithm`` ... ``init_tolerance``, ``tolerance``) default to None, "not given": the system
+    file's ``wc:RunSettings``, else the master's default named here (:mod:`cosim.run_settings`);
+    ``given_by`` is the origin recorded for those given ("command line", "sweep file"; "caller").
     """
 
     def __init__(self, system: SystemStructure | str | os.PathLike, *, step_size: float | None = None,
-                 start_time: float | None = None, stop_time: float | None = None, algorithm: str = "jacobi",
-                 order: Sequence[str] | None = None, extrapolation: str = "hold",
+                 start_time: float | None = None, stop_time: float | None = None, algorithm: str | None = None,
+                 order: Sequence[str] | None = None, extrapolation: str | None = None,
                  parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
                  record: Sequence[str] | None = None, record_every: int = 1,
-                 slave_factory: Callable[..., Slave] | None = None, initialization: str = "fixed-point",
-                 feedthrough: str = "none", feedthrough_tolerance: float = DEFAULT_REFRESH_TOLERANCE,
-                 feedthrough_sweeps: int = DEFAULT_REFRESH_SWEEPS,
-                 init_max_iterations: int = 100,
-                 init_tolerance: float = 1e-10, check_finite: bool = True,
+                 slave_factory: Callable[..., Slave] | None = None, initialization: str | None = None,
+                 feedthrough: str | None = None, feedthrough_tolerance: float | None = None,
+                 feedthrough_sweeps: int | None = None, init_max_iterations: int | None = None,
+                 init_tolerance: float | None = None, check_finite: bool = True, given_by: str = "caller",
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
                  isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
                  native: bool | str = "auto", tolerance: float | None = None,
@@ -170,18 +171,18 @@ class Execution:
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
-        algorithm = algorithm.lower().replace("_", "-")
-        if algorithm in ("gs", "gaussseidel"):
-            algorithm = "gauss-seidel"
-        if algorithm not in ALGORITHMS:
-            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {algorithm!r}")
-        if extrapolation not in EXTRAPOLATIONS:
-            raise ValueError(f"extrapolation must be one of {EXTRAPOLATIONS}, got {extrapolation!r}")
+        self.given_by = given_by       # the origin of the options given here ("command line", "sweep file")
+        self.settings = resolve_run_settings(system, dict(
+            algorithm=algorithm, order=order, extrapolation=extrapolation, feedthrough=feedthrough,
+            feedthrough_tolerance=feedthrough_tolerance, feedthrough_sweeps=feedthrough_sweeps,
+            initialization=initialization, init_max_iterations=init_max_iterations, init_tolerance=init_tolerance,
+            tolerance=tolerance), given_by)
+        v = self.settings.values
         if record_every < 1:
             raise ValueError("record_every must be at least 1")
-        self.algorithm_name = algorithm
-        self.order_request = list(order) if order else None
-        self.extrapolation = extrapolation
+        self.algorithm_name = v["algorithm"]
+        self.order_request = v["order"]
+        self.extrapolation = v["extrapolation"]
         self.parameters = dict(parameters or {})
         self.output_dir = Path(output_dir) if output_dir is not None else None
         self.record_request = list(record) if record else None
@@ -190,20 +191,12 @@ class Execution:
             from .worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
         self.slave_factory = slave_factory
-        if feedthrough not in FEEDTHROUGH:
-            raise ValueError(f"feedthrough must be one of {FEEDTHROUGH}, got {feedthrough!r}")
-        self.feedthrough = feedthrough
-        if not float(feedthrough_tolerance) >= 0.0:
-            raise ValueError(f"feedthrough_tolerance must be >= 0, got {feedthrough_tolerance!r}")
-        if int(feedthrough_sweeps) < 1:
-            raise ValueError(f"feedthrough_sweeps must be at least 1, got {feedthrough_sweeps!r}")
-        self.refresh_options = {"refresh_tolerance": float(feedthrough_tolerance),
-                                "refresh_sweeps": int(feedthrough_sweeps)}
-        if initialization not in INITIALIZATIONS:
-            raise ValueError(f"initialization must be one of {INITIALIZATIONS}, got {initialization!r}")
-        self.initialization = initialization
-        self.init_max_iterations = int(init_max_iterations)
-        self.init_tolerance = float(init_tolerance)
+        self.feedthrough = v["feedthrough"]
+        self.refresh_options = {"refresh_tolerance": v["feedthrough_tolerance"],
+                                "refresh_sweeps": v["feedthrough_sweeps"]}
+        self.initialization = v["initialization"]
+        self.init_max_iterations = v["init_max_iterations"]
+        self.init_tolerance = v["init_tolerance"]
         self.check_finite = check_finite
         if native not in (True, False, "auto"):
             raise ValueError(f"native must be True, False or 'auto', got {native!r}")
@@ -249,7 +242,7 @@ class Execution:
         for n in rep.notes:
             log.info("%s", n)
         exp = self.experiment = resolve_experiment(system, rep.descriptions, start=self._start_time,
-                                                   stop=self._stop_time, step=self._step_size)
+                                                   stop=self._stop_time, step=self._step_size, given_by=self.given_by)
         if exp.step is None:
             rep.errors.append(_problem("no base step: give a step size (--step-size), osp:FixedStepAlgorithm "
                                        "baseStepSize in the system's DefaultExperiment, or an FMU with a "
@@ -261,7 +254,8 @@ class Execution:
             rep.errors.append(_problem("no stop time: give one (--stop-time), DefaultExperiment stopTime in the "
                                        "system, or an FMU with a DefaultExperiment stopTime"))
         rep.raise_if_errors()
-        self.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances)
+        self.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances, self.given_by,
+                                             system.run_settings.get("tolerance"))
         self.h = float(exp.step)
         self.t0 = float(exp.start)
         self.stop = float(exp.stop)
@@ -272,6 +266,7 @@ class Execution:
             log.warning("stop time %g s is not a whole number of base steps of %g s; the run ends at %.12g s",
                         self.stop, self.h, self.t0 + self.n_steps * self.h)
         self.multiples = dict(rep.step_multiples)
+        self.accuracy_warnings = plain_exchange_warnings(self)
         names = [c.name for c in system.components]
         # ---- what to record
         self.record_vars = self._record_list(rep)
@@ -759,4 +754,7 @@ def _problem(msg: str):
 def run(system: SystemStructure | str | os.PathLike, **options) -> RunResult:
     """Run a system (see :class:`Execution` for the options) and return its :class:`RunResult`."""
     raise_errors = options.pop("raise_errors", True)
+    if options.pop("estimate_error", False):        # and again at half the step: cosim.error_estimate
+        from .error_estimate import run_with_estimate
+        return run_with_estimate(system, raise_errors=raise_errors, **options)
     return Execution(system, **options).run(raise_errors=raise_errors)

@@ -12,11 +12,14 @@ base step   the caller (``--step-size``); the system's ``osp:FixedStepAlgorithm 
             DefaultExperiments; else an error
 tolerance   per component: the caller's value for that component (``--tolerance C=TOL``); the
             caller's value for all (``--tolerance TOL``); the component's SSP annotation; the
-            FMU's DefaultExperiment ``tolerance``; else undefined (``fmi2SetupExperiment`` is
-            called with ``toleranceDefined = fmi2False``)
+            system's ``wc:RunSettings tolerance``; the FMU's DefaultExperiment ``tolerance``; else
+            undefined (``fmi2SetupExperiment`` is called with ``toleranceDefined = fmi2False``)
 ==========  ==============================================================================
 
-Times are in seconds; a tolerance is relative (dimensionless). Every value must be finite (a
+The origin of a value the caller gave is the caller's label (``given_by``: "command line", "sweep
+file", "caller"), of the system's values "system file", of the last fallback "master default"; the
+other run settings follow the same rule (:mod:`cosim.run_settings`). Times are in seconds; a
+tolerance is relative (dimensionless). Every value must be finite (a
 step and a tolerance also positive), so no later computation overflows.
 """
 from __future__ import annotations
@@ -25,6 +28,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
+from .run_settings import ORIGIN_DEFAULT, ORIGIN_SYSTEM
 from .system import SystemStructure, SystemStructureError
 
 __all__ = ["Experiment", "resolve_experiment", "resolve_tolerances", "check_value"]
@@ -54,10 +58,6 @@ def check_value(name: str, value, origin: str, *, positive: bool = False) -> flo
     return x
 
 
-def _source_name(system: SystemStructure) -> str:
-    return f"system file {system.source_file}" if system.source_file else "system"
-
-
 def _from_fmus(descriptions: Mapping, attr: str, pick) -> tuple[float, str] | None:
     found = [(getattr(d, attr), name) for name, d in descriptions.items() if getattr(d, attr) is not None]
     if not found:
@@ -67,11 +67,10 @@ def _from_fmus(descriptions: Mapping, attr: str, pick) -> tuple[float, str] | No
 
 
 def resolve_experiment(system: SystemStructure, descriptions: Mapping, *, start: float | None = None,
-                       stop: float | None = None, step: float | None = None) -> Experiment:
+                       stop: float | None = None, step: float | None = None, given_by: str = "caller") -> Experiment:
     """The run's start, stop and base step [s] (see the module docstring); ``descriptions`` maps
     component names to their :class:`cosim.slave.FMUDescription`. ``stop``/``step`` stay None when
     nothing gives them (the caller reports it with its other checks)."""
-    sysname = _source_name(system)
     values: dict[str, float | None] = {}
     origins: dict[str, str] = {}
     for key, given, in_system, attr, pick, default in (
@@ -79,11 +78,11 @@ def resolve_experiment(system: SystemStructure, descriptions: Mapping, *, start:
             ("stop", stop, system.stop_time, "default_stop", min, None),
             ("step", step, system.base_step, "default_step", min, None)):
         if given is not None:
-            value, origin = given, "given"
+            value, origin = given, given_by
         elif in_system is not None:
-            value, origin = in_system, sysname
+            value, origin = in_system, ORIGIN_SYSTEM
         else:
-            value, origin = _from_fmus(descriptions, attr, pick) or (default, "default")
+            value, origin = _from_fmus(descriptions, attr, pick) or (default, ORIGIN_DEFAULT)
         if value is not None:
             value = check_value({"start": "start time", "stop": "stop time", "step": "base step"}[key], value,
                                 origin, positive=key == "step")
@@ -93,9 +92,11 @@ def resolve_experiment(system: SystemStructure, descriptions: Mapping, *, start:
 
 
 def resolve_tolerances(system: SystemStructure, descriptions: Mapping, tolerance: float | None = None,
-                       per_component: Mapping[str, float] | None = None) -> dict[str, tuple[float | None, str]]:
+                       per_component: Mapping[str, float] | None = None, given_by: str = "caller",
+                       system_tolerance: float | None = None) -> dict[str, tuple[float | None, str]]:
     """``{component: (relative tolerance or None, origin)}``: what each FMU's
-    ``fmi2SetupExperiment`` is given (see the module docstring). ValueError for a component
+    ``fmi2SetupExperiment`` is given (see the module docstring); ``system_tolerance``: the system's
+    ``wc:RunSettings tolerance``. ValueError for a component
     ``per_component`` names that the system does not have."""
     per_component = dict(per_component or {})
     names = [c.name for c in system.components]
@@ -107,11 +108,13 @@ def resolve_tolerances(system: SystemStructure, descriptions: Mapping, tolerance
         d = descriptions.get(comp.name)
         annotated = comp.tolerance
         if comp.name in per_component:
-            value, origin = per_component[comp.name], f"given for {comp.name}"
+            value, origin = per_component[comp.name], f"{given_by} for {comp.name}"
         elif tolerance is not None:
-            value, origin = tolerance, "given"
+            value, origin = tolerance, given_by
         elif annotated is not None:
-            value, origin = annotated, f"annotation of component {comp.name} in {_source_name(system)}"
+            value, origin = annotated, f"annotation of component {comp.name} in {ORIGIN_SYSTEM}"
+        elif system_tolerance is not None:
+            value, origin = system_tolerance, ORIGIN_SYSTEM
         elif d is not None and d.default_tolerance is not None:
             value, origin = d.default_tolerance, "DefaultExperiment of the FMU"
         else:

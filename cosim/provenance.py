@@ -1,7 +1,9 @@
 """What ``run.json`` says: how the run went and what produced it.
 
 ``run_record(execution, end_time)`` is the whole record (status, error, times and where they came
-from, tolerances, algorithm, engine, signal, ...) with its ``provenance`` entry,
+from, every run setting with its origin (``settings``), the warnings of plain exchange
+(``accuracy_warnings``), the ``error_estimate`` of ``--estimate-error``, tolerances, algorithm,
+engine, signal, ...) with its ``provenance`` entry,
 ``provenance(system, descriptions)``: ``{"packages": {...}, "fmus": {component: {...}}}``, the
 versions of Python, numpy, scipy, fmpy, pyarrow, lxml and this project
 (``wetclutch-cosim``; ``None`` for one that is not installed), and per component the FMU file,
@@ -19,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["run_record", "provenance", "package_versions", "sha256_of"]
+__all__ = ["run_record", "settings_record", "provenance", "package_versions", "sha256_of"]
 
 #: the distributions whose versions are recorded (besides Python itself)
 PACKAGES = ("numpy", "scipy", "fmpy", "pyarrow", "lxml")
@@ -66,6 +68,17 @@ def provenance(system, descriptions: Mapping) -> dict:
     return {"packages": package_versions(), "fmus": fmus}
 
 
+def settings_record(ex) -> dict:
+    """``{setting: {"value": ..., "origin": ...}}``: every run setting (:mod:`cosim.run_settings`) and
+    the experiment's start, stop and base step [s] (:mod:`cosim.experiment`), each with its origin."""
+    out = ex.settings.record()
+    exp = ex.experiment
+    if exp is not None:
+        for key, name in (("start_time", "start"), ("stop_time", "stop"), ("base_step", "step")):
+            out[key] = {"value": getattr(exp, name), "origin": exp.origins[name]}
+    return out
+
+
 def run_record(ex, end_time: float | None = None) -> dict:
     """The content of ``run.json`` for the :class:`cosim.execution.Execution` ``ex`` (see docs/cosim.md)."""
     rep = ex.check
@@ -86,6 +99,9 @@ def run_record(ex, end_time: float | None = None) -> dict:
         "start_time": getattr(ex, "t0", None),
         "stop_time": getattr(ex, "stop", None),
         "experiment_origins": ex.experiment.origins if ex.experiment is not None else None,
+        "settings": settings_record(ex),
+        "accuracy_warnings": getattr(ex, "accuracy_warnings", []),
+        "error_estimate": getattr(ex, "error_estimate", None),
         "tolerances": {name: {"tolerance": tol, "origin": origin} for name, (tol, origin) in ex.tolerances.items()},
         "end_time": end_time,
         "base_step": getattr(ex, "h", None),

@@ -76,7 +76,8 @@ log = logging.getLogger("cosim.sweep")
 DESIGNS = ("grid", "random", "one-at-a-time")
 DISTRIBUTIONS = ("uniform", "normal")
 RUN_OPTIONS = ("step_size", "start_time", "stop_time", "algorithm", "order", "extrapolation", "feedthrough",
-               "feedthrough_tolerance", "feedthrough_sweeps", "record_every", "initialization", "init_max_iterations", "init_tolerance", "check_finite")
+               "feedthrough_tolerance", "feedthrough_sweeps", "record_every", "initialization", "init_max_iterations",
+               "init_tolerance", "check_finite", "tolerance", "estimate_error")   # else the system's (cosim.run_settings)
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
 STATUS_INTERRUPTED = "interrupted"   # a run stopped by a signal on its worker: never in the table, run again
@@ -409,6 +410,7 @@ def _error_text(e: BaseException) -> str:
 
 def execute_run(task: Mapping) -> dict:
     """Run one task of :meth:`Sweep.tasks` and return its row (never raises for a failed run)."""
+    from .error_estimate import estimate_columns
     from .execution import run as cosim_run
     t0 = _time.perf_counter()
     row = {"run_id": task["run_id"], "index": int(task["index"]), "status": STATUS_FAILED, "error": None,
@@ -417,7 +419,7 @@ def execute_run(task: Mapping) -> dict:
     try:
         options = dict(task.get("run") or {})
         result = cosim_run(task["system"], parameters=dict(task["parameters"]), record=task.get("record"),
-                           output_dir=task.get("output_dir"), raise_errors=False, **options)
+                           output_dir=task.get("output_dir"), raise_errors=False, given_by="sweep file", **options)
         row["end_time"] = float(result.end_time)
         row["steps"] = int(result.steps)
         if result.status == "failed":
@@ -432,6 +434,7 @@ def execute_run(task: Mapping) -> dict:
                 if not isinstance(values, Mapping):
                     raise SweepError(f"the KPI function {task['kpi']} returned {type(values).__name__}, not a dict")
                 kpis = flatten(values)
+            kpis.update(estimate_columns(result.info))          # [run] estimate_error = true
             row["status"] = STATUS_OK
     except Exception as e:      # a failed run is a result, never an exception of the task
         row["error"] = _error_text(e)

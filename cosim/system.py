@@ -19,7 +19,8 @@ reads it:
 * the per-component step multiple as the OSP annotation ``osp:StepSizeHint value="seconds"``,
 * this master's annotations (type ``org.wetclutch.cosim``): ``wc:Isolation process timeout``
   (:mod:`cosim.worker`) and ``wc:Solver tolerance`` (the relative tolerance given to the FMU in
-  ``fmi2SetupExperiment``), each in an ``ssc:Annotation`` of its own,
+  ``fmi2SetupExperiment``), each in an ``ssc:Annotation`` of its own, and ``wc:RunSettings`` on the
+  DefaultExperiment (how the system is meant to be run: :mod:`cosim.run_settings`),
 * ``ssd:Connection`` with an optional ``ssc:LinearTransformation factor offset``,
 * ``ssd:DefaultExperiment startTime stopTime`` with the base step as
   ``osp:Algorithm/osp:FixedStepAlgorithm baseStepSize``.
@@ -177,6 +178,7 @@ class SystemStructure:
     base_dir: Path | None = None          # folder of the .ssd (sources are relative to it)
     source_file: Path | None = None       # the file it was read from
     warnings: list[str] = field(default_factory=list)
+    run_settings: dict[str, Any] = field(default_factory=dict)   # wc:RunSettings (cosim.run_settings)
 
     # ---- assembling in Python
     def component(self, name: str) -> Component:
@@ -223,7 +225,7 @@ class SystemStructure:
     def to_xml(self, base_dir: Path | None = None, descriptions: dict | None = None) -> bytes:
         """The SystemStructure.ssd text; sources are written relative to ``base_dir`` where possible."""
         from lxml import etree
-
+        from .run_settings import write_run_settings
         root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription",
                              nsmap={k: NS[k] for k in ("ssd", "ssc", "ssv", "osp")},
                              attrib={"version": "1.0", "name": self.name})
@@ -297,7 +299,7 @@ class SystemStructure:
                     etree.SubElement(cel, f"{{{NS['ssc']}}}LinearTransformation",
                                      factor=repr(float(1.0 if con.factor is None else con.factor)),
                                      offset=repr(float(0.0 if con.offset is None else con.offset)))
-        if self.start_time is not None or self.stop_time is not None or self.base_step is not None:
+        if any(v is not None for v in (self.start_time, self.stop_time, self.base_step)) or self.run_settings:
             de = etree.SubElement(root, f"{{{NS['ssd']}}}DefaultExperiment")
             if self.start_time is not None:
                 de.set("startTime", repr(float(self.start_time)))
@@ -308,6 +310,7 @@ class SystemStructure:
                 ann = etree.SubElement(anns, f"{{{NS['ssc']}}}Annotation", type=OSP_ANNOTATION)
                 alg = etree.SubElement(ann, f"{{{NS['osp']}}}Algorithm")
                 etree.SubElement(alg, f"{{{NS['osp']}}}FixedStepAlgorithm", baseStepSize=repr(float(self.base_step)))
+            write_run_settings(de, self.run_settings)
         return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
     def _used_connectors(self) -> dict[str, list[str]]:
@@ -477,6 +480,7 @@ def _parse_ssd(ssd: Path, path: Path, validate: bool, archive: tuple[Path, Path]
     from lxml import etree
     from .safety import parse_xml
     from .ssd_values import check_inside, float_attr, read_experiment, read_isolation, read_solver, seconds_attr
+    from .run_settings import read_run_settings
     try:
         root = parse_xml(ssd)
     except etree.XMLSyntaxError as e:
@@ -569,6 +573,7 @@ def _parse_ssd(ssd: Path, path: Path, validate: bool, archive: tuple[Path, Path]
                 raise SystemStructureError(f"connection {se}.{sc} -> {ee}.{ec}: {other} is not supported")
         system.connections.append(Connection(se, sc, ee, ec, factor, offset))
     read_experiment(root, sys_el, system, ssd)
+    read_run_settings(root, system, ssd)
     return system
 
 

@@ -48,6 +48,12 @@ def systems(draw, base_dir):
     stop = draw(st.none() | positive.map(lambda d: (start or 0.0) + d).filter(lambda t: t > (start or 0.0)))
     s = SystemStructure(name=draw(ident), description=draw(st.none() | xml_text), base_dir=base_dir,
                         start_time=start, stop_time=stop, base_step=draw(st.none() | positive))
+    s.run_settings = draw(st.fixed_dictionaries({}, optional={      # wc:RunSettings (issue 19)
+        "algorithm": st.sampled_from(["jacobi", "gauss-seidel"]), "extrapolation": st.sampled_from(["hold", "linear"]),
+        "feedthrough": st.sampled_from(["none", "refresh"]), "order": st.just(list(names)),
+        "feedthrough_tolerance": st.floats(0.0, 1.0), "feedthrough_sweeps": st.integers(1, 1000),
+        "initialization": st.sampled_from(["fixed-point", "libcosim"]), "init_max_iterations": st.integers(1, 1000),
+        "init_tolerance": st.floats(0.0, 1.0), "tolerance": positive}))
     for n in names:
         c = s.add_component(n, f"fmus/{draw(ident)}.fmu")
         c.base_dir = base_dir
@@ -85,6 +91,7 @@ def _normal(value, type_):
 def assert_same(a: SystemStructure, b: SystemStructure):
     assert (a.name, a.description, a.start_time, a.stop_time, a.base_step) == \
         (b.name, b.description, b.start_time, b.stop_time, b.base_step)
+    assert a.run_settings == b.run_settings
     assert [c.name for c in a.components] == [c.name for c in b.components]
     for ca, cb in zip(a.components, b.components):
         assert ca.path == cb.path

@@ -50,8 +50,8 @@ def test_tolerance_from_the_command_line(c_fmus, tmp_path, capsys):
     table = read_timeseries(out)
     assert np.all(table["tolerance_probe.tolerance"] == 1e-7) and np.all(table["tolerance_probe.stop_time"] == 0.1)
     info = json.loads((out / "run.json").read_text())
-    assert info["tolerances"]["tolerance_probe"] == {"tolerance": 1e-7, "origin": "given"}
-    assert info["experiment_origins"]["stop"] == "given"
+    assert info["tolerances"]["tolerance_probe"] == {"tolerance": 1e-7, "origin": "command line"}
+    assert info["experiment_origins"]["stop"] == "command line"
 
 
 def test_tolerance_per_component_annotation_and_default(c_fmus, tmp_path, capsys):
@@ -62,12 +62,12 @@ def test_tolerance_per_component_annotation_and_default(c_fmus, tmp_path, capsys
     ssd = s.write_ssd(tmp_path / "probes")
     out = tmp_path / "out"
     assert main(["run", str(ssd), "--output", str(out), "--tolerance", "P=1e-8"]) == 0
-    assert ("tolerance: P 1e-08 (command line for P), Q 0.0001 (annotation of component Q in system file "
+    assert ("tolerance: P 1e-08 (command line for P), Q 0.0001 (annotation of component Q in system file), R 1e-05 (DefaultExperiment of the FMU)"
             in capsys.readouterr().out)
     table = read_timeseries(out)
     assert [table[f"{c}.tolerance"][-1] for c in "PQR"] == [1e-8, 1e-4, 1e-5]
     info = json.loads((out / "run.json").read_text())
-    assert [info["tolerances"][c]["origin"] for c in "PR"] == ["given for P", "DefaultExperiment of the FMU"]
+    assert [info["tolerances"][c]["origin"] for c in "PR"] == ["command line for P", "DefaultExperiment of the FMU"]
     assert info["tolerances"]["Q"]["origin"].startswith("annotation of component Q")
     # the command line's value for all FMUs comes before the annotation, a per-component one before it
     r = run(ssd, tolerance=1e-3, tolerances={"R": 1e-9})

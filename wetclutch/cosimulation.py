@@ -54,14 +54,12 @@ CHARGING_COLUMNS = {
     "piston_position": "HydraulicUnit.piston_position",
     "piston_velocity": "HydraulicUnit.piston_velocity",
 }
-#: the default configuration of the co-simulated downshift (docs/accuracy.md says why)
-DEFAULT_STEP = 1e-4
-DEFAULT_ALGORITHM = "jacobi"
-DEFAULT_EXTRAPOLATION = "hold"
-#: re-read direct-feedthrough outputs at each communication point after their inputs were set:
-#: the controller then samples the plant of its sample instant (no hidden one-period delay) and
-#: the Gearset-Vehicle loop through the output acceleration is solved (docs/accuracy.md)
-DEFAULT_FEEDTHROUGH = "refresh"
+#: the default configuration of the co-simulated downshift: what the system files carry
+#: (:data:`wetclutch.systems.RUN_SETTINGS`, their base step; docs/accuracy.md says why)
+DEFAULT_STEP = systems.BASE_STEP
+DEFAULT_ALGORITHM = systems.RUN_SETTINGS["algorithm"]
+DEFAULT_EXTRAPOLATION = systems.RUN_SETTINGS["extrapolation"]
+DEFAULT_FEEDTHROUGH = systems.RUN_SETTINGS["feedthrough"]
 
 
 @dataclass
@@ -159,14 +157,16 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     return kpis.from_prefixed(raw, columns)
 
 
-def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
-                        algorithm: str = DEFAULT_ALGORITHM, extrapolation: str = DEFAULT_EXTRAPOLATION,
-                        feedthrough: str = DEFAULT_FEEDTHROUGH, order=None, system: str = "downshift", fmu_dir: str | Path | None = None,
+def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float | None = None,
+                        algorithm: str | None = None, extrapolation: str | None = None,
+                        feedthrough: str | None = None, order=None, system: str = "downshift",
+                        fmu_dir: str | Path | None = None,
                         output_dir: str | Path | None = None,
                         progress: Callable[[float, float], None] | None = None,
                         log: Callable[[str], None] | None = None) -> CosimRun:
     """The downshift co-simulated through ``cosim`` (the run ends when the controller reports
-    that the shift is over: fmi2Terminated at lock + 0.15 s, or at the 1.5 s hard stop)."""
+    that the shift is over: fmi2Terminated at lock + 0.15 s, or at the 1.5 s hard stop). The step
+    [s], algorithm, extrapolation and feedthrough not given (None) are the system file's."""
     overrides = dict(overrides or {})
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
@@ -177,12 +177,14 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
     table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])
-    config = {"system": system, "step_size": step_size, "algorithm": algorithm, "extrapolation": extrapolation,
-              "feedthrough": feedthrough, "order": list(order) if order else None}
+    info = result.info
+    config = {"system": system, "step_size": info["base_step"], "algorithm": info["algorithm"],
+              "extrapolation": info["extrapolation"], "feedthrough": info["feedthrough"],
+              "order": list(order) if order else None}
     return CosimRun("downshift", result, table, values, nominal, config)
 
 
-def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float = DEFAULT_STEP,
+def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float | None = None,
                        stop_time: float = 0.4, fmu_dir: str | Path | None = None,
                        output_dir: str | Path | None = None,
                        progress: Callable[[float, float], None] | None = None,
@@ -198,5 +200,6 @@ def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_siz
     table = _canonical(result, structure, CHARGING_COLUMNS, nominal)
     values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],
                                 steady_pressure=nominal["system_pressure"])
-    return CosimRun("charging", result, table, values, nominal, {"system": "charging", "step_size": step_size})
+    return CosimRun("charging", result, table, values, nominal, {"system": "charging",
+                                                                 "step_size": result.info["base_step"]})
 

@@ -8,6 +8,10 @@
   FMU that declares ``driveshaft_speed`` in rpm and ``vehicle_speed`` in km/h; the master
   converts by the declared units (one ``source`` differs, nothing else).
 
+Each carries the settings it is meant to be run with (:data:`RUN_SETTINGS`, the ``wc:RunSettings``
+annotation of :mod:`cosim.run_settings`), so ``cosim run``, ``cosim sweep`` and the Python API run
+it as ``wetclutch downshift`` does.
+
 The files refer to the FMUs in ``build/fmus/`` by relative paths, so they run from the
 checkout in our master and in libcosim (``CosimExecution.from_ssp_file``). They are written by
 :func:`write_systems` (``wetclutch systems``), and a test checks the committed files are what
@@ -28,6 +32,10 @@ NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
 NAMES = ("downshift", "charging", "downshift-native-vehicle")
 BASE_STEP = 1e-4
 CONTROLLER_PERIOD = 1e-3
+#: how the systems are meant to be run (their wc:RunSettings, docs/accuracy.md says why): Jacobi with
+#: zero-order hold and the feedthrough refresh, so that the 1 ms controller samples the plant of its
+#: sample instant and the Gearset-Vehicle loop through the output acceleration is solved
+RUN_SETTINGS = {"algorithm": "jacobi", "extrapolation": "hold", "feedthrough": "refresh"}
 
 
 def _fmu(fmu_dir: Path, name: str) -> Path:
@@ -37,7 +45,7 @@ def _fmu(fmu_dir: Path, name: str) -> Path:
 def downshift_structure(fmu_dir: Path = FMU_DIR, vehicle: Path | None = None,
                         name: str = "downshift") -> SystemStructure:
     """The co-simulated downshift (connection table of ARCHITECTURE.md)."""
-    s = SystemStructure(name=name, start_time=0.0, stop_time=1.5, base_step=BASE_STEP)
+    s = SystemStructure(name=name, start_time=0.0, stop_time=1.5, base_step=BASE_STEP, run_settings=dict(RUN_SETTINGS))
     s.add_component("ShiftController", _fmu(fmu_dir, "ShiftController"), step_size_hint=CONTROLLER_PERIOD)
     s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"))
     s.add_component("Gearset", _fmu(fmu_dir, "Gearset"))
@@ -64,7 +72,8 @@ def downshift_structure(fmu_dir: Path = FMU_DIR, vehicle: Path | None = None,
 
 def charging_structure(fmu_dir: Path = FMU_DIR) -> SystemStructure:
     """The bench step test: the hydraulic unit alone, duty cycle 1 from rest."""
-    s = SystemStructure(name="charging", start_time=0.0, stop_time=0.4, base_step=BASE_STEP)
+    s = SystemStructure(name="charging", start_time=0.0, stop_time=0.4, base_step=BASE_STEP,
+                        run_settings=dict(RUN_SETTINGS))
     s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"), parameters={"duty_cycle": 1.0})
     return s
 
