@@ -33,7 +33,7 @@ PYTHON_ONLY: list = [False]
 
 
 def _inner(name):
-    """The FMU's Python object (ours: a fmu.adapter.ComponentSlave) by its instance name; only
+    """The FMU's Python object (ours: a fmu.component_slave.ComponentSlave) by its instance name; only
     the type is looked at first (attribute access on arbitrary objects, e.g. a ctypes library,
     can crash). A freed slave of an earlier run in the same process may not be collected yet
     (reference cycles): collect first, so only live slaves are found."""

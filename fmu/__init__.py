@@ -1,7 +1,10 @@
 """FMI 2.0 Co-Simulation export of the component library (pythonfmu).
 
-``adapter.py`` turns a block or system into a pythonfmu slave (with ``tolerance.py``, the
-integrator's tolerance, and ``unit_definitions.py``); ``hydraulic_unit.py``, ``gearset.py``,
+Packed into every component FMU: ``component_slave.py`` (the runtime slave: a block or
+system as a pythonfmu slave) with ``variables.py`` (its variable table: kind, slot, unit,
+range of each Real, the FMI parameter names), ``value_cache.py`` (the value cache shared with
+the C front end), ``model_description.py`` (the modelDescription.xml it writes) and
+``tolerance.py`` (the integrator's tolerance); ``hydraulic_unit.py``, ``gearset.py``,
 ``shift_controller.py``, ``motor.py`` and ``vehicle.py`` are the thin scripts pythonfmu builds
 into the component FMUs. Build side (not packed into the FMUs): ``build.py`` builds them and
 the vendor C FMUs of ``vendor/`` (``cfmu.py``), ``shim.py`` packs the C front end

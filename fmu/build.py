@@ -238,7 +238,7 @@ def _build_component(name: str, staged: dict[str, Path], work: Path) -> Path:
     try:
         path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
                                     project_files=list(staged.values()))
-        return shim.pack(path)  # C front end: loads in any FMI host (fmu/shim.py)
+        return shim.pack(path, shim.compile_front_end(work))  # C front end (fmu/shim.py), compiled once into work
     except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
         raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
                          f"{type(exc).__name__}: {exc}") from exc

@@ -2,7 +2,7 @@
 vehicle inertia, which belongs to the Vehicle (ARCHITECTURE.md, the driveline split)."""
 from blocks.library.gearset import Gearset as GearsetBlock
 from blocks.kernels import leaf_kernel
-from fmu.adapter import ComponentSlave
+from fmu.component_slave import ComponentSlave
 
 
 class Gearset(ComponentSlave):

@@ -6,7 +6,7 @@ the packs ring at about 10.7 kHz and a sampled force would alias (ARCHITECTURE.m
 """
 from blocks.library.hydraulic_fast import kernel_for
 from blocks.library.hydraulics import hydraulic_unit
-from fmu.adapter import ComponentSlave
+from fmu.component_slave import ComponentSlave
 
 
 class HydraulicUnit(ComponentSlave):

@@ -1,7 +1,7 @@
 """Motor FMU: electric motor at constant power with a torque cap (50 % throttle)."""
 from blocks.library.motor import Motor as MotorBlock
 from blocks.kernels import leaf_kernel
-from fmu.adapter import ComponentSlave
+from fmu.component_slave import ComponentSlave
 
 
 class Motor(ComponentSlave):

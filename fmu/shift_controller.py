@@ -1,7 +1,7 @@
 """ShiftController FMU: the sliding-mode downshift controller sampled at its own period
 (1 ms nominal), zero-order hold; it carries its own design-model parameters."""
 from blocks.library.control import ShiftController as ShiftControllerBlock
-from fmu.adapter import ComponentSlave
+from fmu.component_slave import ComponentSlave
 
 
 class ShiftController(ComponentSlave):

@@ -8,8 +8,8 @@ a built FMU:
 * ``binaries/linux64/<id>.so``: the front end (no libpython dependency); on the first
   ``fmi2Instantiate`` it reuses the process's interpreter or loads and initializes a
   libpython, then forwards every ``fmi2*`` call but those its value cache answers
-  (``fmi2SetReal`` of inputs, ``fmi2GetReal`` of up-to-date values: the model's adapter
-  attaches to it, ``fmu.adapter._FrontEndCache``),
+  (``fmi2SetReal`` of inputs, ``fmi2GetReal`` of up-to-date values: the model's slave
+  attaches to it, :mod:`fmu.value_cache`),
 * ``binaries/linux64/<id>_pythonfmu.so``: pythonfmu's own library, unchanged,
 * ``resources/python_env.txt``: the building interpreter's libpython, home
   (``sys.base_prefix``), version, the ``sys.path`` entries that hold the required
@@ -22,8 +22,7 @@ Other platforms' binaries are left as pythonfmu built them.
 """
 from __future__ import annotations
 
-import atexit
-import functools
+import contextlib
 import hashlib
 import importlib
 import os
@@ -63,27 +62,27 @@ def c_compiler(purpose: str = "the FMU front end binaries/linux64/<id>.so") -> l
                     "build time; install gcc (Debian: apt-get install gcc) or set CC")
 
 
-@functools.lru_cache(maxsize=None)
-def _compiled(digest: str) -> Path:
-    out_dir = Path(tempfile.mkdtemp(prefix="fmu_front_end_"))
-    atexit.register(shutil.rmtree, out_dir, True)
-    out = out_dir / "fmi2_front.so"
-    cmd = [*c_compiler(), "-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC",
-           "-fvisibility=hidden", "-o", str(out), str(SOURCE), "-ldl", "-lpthread"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 or not out.is_file():
-        raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-    return out
-
-
-def compile_front_end() -> Path:
-    """The compiled front end (compiled once per process and source version)."""
+def compile_front_end(out_dir: str | os.PathLike) -> Path:
+    """The front end compiled into ``out_dir`` as ``fmi2_front-<source digest>.so`` (compiled
+    unless that file is there: a builder that packs several FMUs compiles once into its work
+    folder, which it owns and removes)."""
     if sys.platform != "linux":
         raise ShimError(f"the C front end is built for Linux only, not {sys.platform}")
     h = hashlib.sha256()
     for path in (SOURCE, *HEADERS):
         h.update(path.read_bytes())
-    return _compiled(h.hexdigest())
+    out = Path(out_dir) / f"fmi2_front-{h.hexdigest()[:16]}.so"
+    if out.is_file():
+        return out
+    tmp = out.with_name(f".{out.name}.{os.getpid()}")
+    cmd = [*c_compiler(), "-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC",
+           "-fvisibility=hidden", "-o", str(tmp), str(SOURCE), "-ldl", "-lpthread"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or not tmp.is_file():
+        tmp.unlink(missing_ok=True)
+        raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+    os.replace(tmp, out)
+    return out
 
 
 def libpython() -> str:
@@ -167,12 +166,20 @@ def model_identifier(archive: zipfile.ZipFile) -> str:
 
 
 def pack(fmu_path: str | os.PathLike, front_end: str | os.PathLike | None = None) -> Path:
-    """Put the C front end into a pythonfmu FMU (in place); return its path.
+    """Put the C front end into a pythonfmu FMU (in place); return its path. ``front_end``: a
+    compiled one (:func:`compile_front_end`), else it is compiled into a temporary folder for
+    this call.
 
     Packing an FMU that already has the front end replaces it and keeps pythonfmu's library.
     """
     fmu_path = Path(fmu_path)
-    front = Path(front_end) if front_end else compile_front_end()
+    with contextlib.ExitStack() as stack:
+        if front_end is None:
+            front_end = compile_front_end(stack.enter_context(tempfile.TemporaryDirectory(prefix="fmu_front_end_")))
+        return _pack(fmu_path, Path(front_end))
+
+
+def _pack(fmu_path: Path, front: Path) -> Path:
     text = env_text()
     with zipfile.ZipFile(fmu_path) as src:
         ident = model_identifier(src)

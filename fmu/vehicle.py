@@ -1,7 +1,7 @@
 """Vehicle FMU: longitudinal dynamics with final drive and road load (the Vehicle port contract)."""
 from blocks.library.vehicle import Vehicle as VehicleBlock
 from blocks.kernels import leaf_kernel
-from fmu.adapter import ComponentSlave
+from fmu.component_slave import ComponentSlave
 
 
 class Vehicle(ComponentSlave):

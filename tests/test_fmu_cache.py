@@ -1,5 +1,5 @@
 """The value cache of the FMUs' C front end (fmu/shim/fmi2_front.c, "the value cache";
-the model's side: fmu/adapter.py, _FrontEndCache).
+the model's side: fmu/value_cache.py).
 
 fmi2SetReal of inputs and fmi2GetReal of up-to-date values are served by the front end
 without entering Python; everything else reaches the model as before. Each test runs the

@@ -140,7 +140,7 @@ def _fmu_rows(cls, native, inputs, h, steps):
     fmu.stepper.native = native
     assert (fmu.stepper._native is not None) == native
     vrs = {v.name: vr for vr, v in fmu.vars.items()}
-    outs = [vr for vr, kind in fmu._kinds.items() if kind[0] == "output"]
+    outs = [vr for vr, _ in fmu.variables.slots("output")]
     fmu.setup_experiment(0.0)
     fmu.enter_initialization_mode()
     fmu.exit_initialization_mode()

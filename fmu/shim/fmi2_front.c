@@ -742,7 +742,7 @@ static void log_host(const fmi2CallbackFunctions *functions, fmi2String name, fm
  * they change (the feedthrough refresh reads the outputs again after setting inputs until
  * they agree). So the front end keeps the model's inputs and outputs (not its parameters:
  * their setters check and log) in memory it shares with the model's adapter
- * (fmu/adapter.py, _FrontEndCache):
+ * (fmu/value_cache.py, FrontEndCache):
  *
  *  - fmi2SetReal of cached inputs only, while the cache is valid, is served here: a value
  *    bitwise equal to the stored one changes nothing; another is stored, the inputs are
@@ -773,7 +773,7 @@ static void log_host(const fmi2CallbackFunctions *functions, fmi2String name, fm
 #define CACHE_ENV "FMU_VALUE_CACHE"
 #define CACHE_MAX_VR (1u << 20)    /* bounds the vr -> slot table */
 
-typedef struct {                   /* shared with fmu/adapter.py (_FrontEndCache): keep in step */
+typedef struct {                   /* shared with fmu/value_cache.py (FrontEndCache): keep in step */
     int32_t abi;                   /* CACHE_ABI */
     int32_t pending;               /* front end: inputs stored that the model has not taken; adapter: 0 once taken */
     int32_t pushed;                /* front end: 0 before a call; adapter: 1 when it wrote its values back */
