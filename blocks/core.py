@@ -48,15 +48,9 @@ import copy
 import math
 from typing import Any, Iterable, Mapping, Sequence
 
+from .errors import BlockError, ParameterError
+from .parameters import catalog_entry
 from .units import Unit, UnitError, parse_unit
-
-
-class BlockError(ValueError):
-    """Bad block definition or bad value, with a message naming block and variable."""
-
-
-class ParameterError(BlockError):
-    """A parameter value is unknown, non-finite or outside its declared range."""
 
 
 class _Variable:
@@ -84,22 +78,46 @@ class _Variable:
 
 
 class Parameter(_Variable):
-    """A block parameter with SI unit, default, optional range and description.
+    """A block parameter with SI unit, default, range and description.
 
-    ``key`` names the entry of the nominal parameter set (``blocks/data``) that
-    supplies the default; without it, ``default`` is used. ``tunable`` says the
-    value may change during a run (exported as a tunable FMI parameter); the
-    others are fixed once the run starts.
+    With ``key`` the parameter is the catalog entry of that name
+    (``blocks/data/nominal.toml``, :mod:`blocks.parameters`): unit, range and description come
+    from the catalog, and the value from the parameter mapping a block is built with; give no
+    ``unit``, ``default`` or ``description`` then. ``min``/``max`` with a key narrow the
+    catalog's range for this block, inside it and only with a ``reason`` (stated in the code);
+    widening it is a :class:`BlockError` at the declaration.
+
+    Without ``key``: a block's own option, with ``unit``, ``default`` and optional range.
+    ``tunable`` says the value may change during a run (exported as a tunable FMI parameter);
+    the others are fixed once the run starts.
     """
 
     kind = "parameter"
 
-    def __init__(self, unit: str, default: float | None = None, *, key: str | None = None,
-                 min: float | None = None, max: float | None = None, description: str = "",
-                 tunable: bool = False, nominal: float | None = None):
-        super().__init__(unit, description=description, min=min, max=max, nominal=nominal)
+    def __init__(self, unit: str | None = None, default: float | None = None, *, key: str | None = None,
+                 min: float | None = None, max: float | None = None, reason: str = "",
+                 description: str = "", tunable: bool = False, nominal: float | None = None):
+        if key is None:
+            if unit is None:
+                raise BlockError("parameter declared without a unit (and without a catalog key)")
+            if reason:
+                raise BlockError("parameter without a catalog key declared with a range reason: "
+                                 "a reason explains a narrowed catalog range")
+            super().__init__(unit, description=description, min=min, max=max, nominal=nominal)
+        else:
+            entry = catalog_entry(key)
+            given = [n for n, v in (("unit", unit), ("default", default), ("description", description))
+                     if v not in (None, "")]
+            if given:
+                raise BlockError(f"parameter with catalog key '{key}' declared with {', '.join(given)}: "
+                                 f"these come from the catalog")
+            lo, hi = _narrowed(entry, min, max, reason)
+            symbol = f", {entry.symbol}" if entry.symbol != "-" else ""
+            super().__init__(entry.unit, description=f"{entry.description} [{entry.unit}]{symbol}",
+                             min=lo, max=hi, nominal=nominal)
         self.default = default
         self.key = key
+        self.reason = reason
         self.tunable = tunable
 
     def __get__(self, instance, owner):
@@ -125,6 +143,25 @@ class Parameter(_Variable):
         if self.max is not None and v > self.max:
             raise ParameterError(f"{where} = {v:g} {unit} is above its maximum {self.max:g} {unit}")
         return v
+
+
+def _narrowed(entry, lo: float | None, hi: float | None, reason: str) -> tuple[float, float]:
+    """The range of a parameter with catalog ``entry``: the catalog's, or narrowed by ``lo``/``hi``
+    (inside the catalog's range, with a ``reason``); else a :class:`BlockError` naming the key."""
+    where = f"parameter with catalog key '{entry.key}'"
+    if (lo is not None or hi is not None) and not reason.strip():
+        raise BlockError(f"{where}: a narrowed range needs a reason")
+    if lo is not None and not entry.min <= lo <= entry.max:
+        raise BlockError(f"{where}: min {lo:g} {entry.unit} lies outside the catalog's range "
+                         f"[{entry.min:g}, {entry.max:g}]: a block may narrow a range, never widen it")
+    if hi is not None and not entry.min <= hi <= entry.max:
+        raise BlockError(f"{where}: max {hi:g} {entry.unit} lies outside the catalog's range "
+                         f"[{entry.min:g}, {entry.max:g}]: a block may narrow a range, never widen it")
+    lo = entry.min if lo is None else lo
+    hi = entry.max if hi is None else hi
+    if lo > hi:
+        raise BlockError(f"{where}: min {lo:g} is above max {hi:g}")
+    return lo, hi
 
 
 class Input(_Variable):

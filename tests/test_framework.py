@@ -105,14 +105,16 @@ def test_parameter_out_of_range_names_block_and_parameter():
 
 def test_parameters_from_a_set_by_key_and_overrides(tmp_path):
     class Spring(Block):
-        stiffness = Parameter("N/m", key="return_spring_stiffness", min=0.0)
+        stiffness = Parameter(key="return_spring_stiffness")
     base = load_parameter_set()
     assert Spring("s", base).stiffness == 1.8445e6
     assert Spring("s", with_overrides(base, {"return_spring_stiffness": 2e6})).stiffness == 2e6
     with pytest.raises(ParameterError, match="unknown parameter.*no_such_key"):
         with_overrides(base, {"no_such_key": 1.0})
     bad = tmp_path / "bad.toml"
-    bad.write_text("[a]\nx = 1\n[b]\nx = 2\n")
+    entry = ('value = 1.0\nunit = "m"\nmin = 0.0\nmax = 2.0\nsymbol = "x"\ndescription = "d"\n'
+             'source = "s"\nrange_basis = "r"\n')
+    bad.write_text(f"[a.x]\n{entry}[b.x]\n{entry}")
     with pytest.raises(ParameterError, match=r"bad.toml: key 'x' appears in two sections"):
         load_parameter_set(bad)
 

@@ -253,8 +253,10 @@ def test_piston_memory_round_trip(piston):
 def test_unphysical_parameters_are_refused():
     with pytest.raises(ParameterError, match="piston_outer_radius"):
         Piston("p", P, piston_outer_radius=0.08)
+    # each value inside its catalog range, together no pressure area left: A_c = 8.17e-3 m2 of a
+    # 10 mm wide annulus, seal friction 2 pi mu_seal b_c (R1c + R2c) = 9.80e-3 m2
     with pytest.raises(ParameterError, match="A_b"):
-        Piston("p", P, seal_friction_coefficient=1.0, seal_width=0.5)
+        Piston("p", P, piston_inner_radius=0.125, seal_friction_coefficient=0.3, seal_width=0.02)
     with pytest.raises(ParameterError, match="piston_mass"):
         Piston("p", P, piston_mass=-1.0)
     with pytest.raises(ParameterError, match="pump_volumetric_efficiency"):

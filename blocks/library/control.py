@@ -36,7 +36,6 @@ gauge pressures; tracking errors are reference minus measurement.
 """
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 from ..core import BlockError, Input, Output, Parameter, SampledBlock
@@ -148,10 +147,6 @@ def paper_position_duty(model: DesignModel, ref_position: float, ref_velocity: f
 
 
 # ----------------------------------------------------------------------------- the block
-def _P(unit, key, lo=None, hi=None, description="", tunable=False):
-    return Parameter(unit, key=key, min=lo, max=hi, description=description, tunable=tunable)
-
-
 class ShiftController(SampledBlock):
     """Sliding-mode controller of the wet-clutch 2->1 downshift (MODEL.md sections 6-9).
 
@@ -175,8 +170,9 @@ class ShiftController(SampledBlock):
       (a0) and (d).
 
     The design-model parameters (hydraulics, friction, driveline, vehicle, motor) are the
-    controller's own copy, read from the nominal keys, so a model-mismatch study can change
-    the plant without changing the controller.
+    controller's own copy, declared from the catalog like the plant's (same unit and range)
+    and read from the nominal keys, so a model-mismatch study can change the plant without
+    changing the controller.
 
     ``self.memory`` (plain values only; deep-copy it to save/restore the whole state):
 
@@ -222,28 +218,22 @@ class ShiftController(SampledBlock):
                                                "m in (b) (M-14), m/s2 with M-13; 0 in (a0), (d)")
 
     # ---------------------------------------------------------------- controller parameters
-    sample_period = _P("s", "sample_period", 1e-6, 0.1, "controller sample period T_s (ZOH)")
-    breakaway_pressure_margin = _P("Pa", "breakaway_pressure_margin", 0.0, 1e6,
-                                   "pre-fill target above p_bk (M-16)", True)
-    prefill_slip_threshold = _P("rad/s", "prefill_slip_threshold", 0.0, 100.0,
-                                "clutch slip |omega_m - omega_o| that ends (a0)", True)
-    lock_speed_threshold = _P("rad/s", "lock_speed_threshold", 0.0, 100.0,
-                              "estimated ring speed at or below which the brake counts as locked", True)
-    phase_a_duration = _P("s", "phase_a_duration", 1e-4, 10.0, "T_a, duration of (a)")
-    phase_a_target_speed = _P("rad/s", "phase_a_target_speed", 0.0, 2000.0, "omega_a, motor speed at the end of (a)")
-    phase_b_duration = _P("s", "phase_b_duration", 1e-4, 10.0, "T_b, duration of the (b) reference and time fallback")
-    brake_capacity_reserve = _P("1", "brake_capacity_reserve", 0.0, 10.0,
-                                "lambda_h, brake capacity at lock relative to the holding torque (M-19)")
-    phase_c_fallback = _P("s", "phase_c_fallback", 0.0, 10.0, "time after t_c0 + T_c of the (c)->(d) fallback")
-    speed_surface_slope = _P("1/s", "speed_surface_slope", 0.0, 1e5, "c_a = c_c', speed surface slope (M-12)", True)
-    speed_reaching_gain = _P("1/s", "speed_reaching_gain", 0.0, 1e5, "k_a = k_c', speed reaching gain (M-12)", True)
-    speed_reaching_switch = _P("rad/s3", "speed_reaching_switch", 0.0, 1e6,
-                               "eps_a = eps_c, speed switching gain (M-12)", True)
-    position_reaching_gain = _P("1/s", "position_reaching_gain", 0.0, 1e5, "k_b, reaching gain of M-14", True)
-    position_reaching_switch = _P("m/s", "position_reaching_switch", 0.0, 1.0,
-                                  "eps_b, switching gain of M-14", True)
-    end_after_lock = _P("s", "end_after_lock", 0.0, 100.0, "the run ends this long after brake lock")
-    hard_stop_time = _P("s", "hard_stop_time", 0.0, 1e4, "the run ends here; no lock by then = failed shift")
+    sample_period = Parameter(key="sample_period")
+    breakaway_pressure_margin = Parameter(key="breakaway_pressure_margin", tunable=True)
+    prefill_slip_threshold = Parameter(key="prefill_slip_threshold", tunable=True)
+    lock_speed_threshold = Parameter(key="lock_speed_threshold", tunable=True)
+    phase_a_duration = Parameter(key="phase_a_duration")
+    phase_a_target_speed = Parameter(key="phase_a_target_speed")
+    phase_b_duration = Parameter(key="phase_b_duration")
+    brake_capacity_reserve = Parameter(key="brake_capacity_reserve")
+    phase_c_fallback = Parameter(key="phase_c_fallback")
+    speed_surface_slope = Parameter(key="speed_surface_slope", tunable=True)
+    speed_reaching_gain = Parameter(key="speed_reaching_gain", tunable=True)
+    speed_reaching_switch = Parameter(key="speed_reaching_switch", tunable=True)
+    position_reaching_gain = Parameter(key="position_reaching_gain", tunable=True)
+    position_reaching_switch = Parameter(key="position_reaching_switch", tunable=True)
+    end_after_lock = Parameter(key="end_after_lock")
+    hard_stop_time = Parameter(key="hard_stop_time")
     # options without a nominal key (documented, default = MODEL.md nominal design)
     speed_boundary_layer = Parameter("rad/s2", 0.0, min=0.0, max=1e6, tunable=True,
                                      description="boundary layer phi of sat(s/phi) in M-12; 0 = pure sign (nominal)")
@@ -261,41 +251,40 @@ class ShiftController(SampledBlock):
                                      description="c_x of the optional position term of M-13 (0 = paper)")
 
     # ---------------------------------------------------------------- design model (own copy)
-    piston_inner_radius = _P("m", "piston_inner_radius", 1e-4, 10.0, "R1c, piston inner radius")
-    piston_outer_radius = _P("m", "piston_outer_radius", 1e-4, 10.0, "R2c, piston outer radius")
-    seal_friction_coefficient = _P("1", "seal_friction_coefficient", 0.0, 1.0, "mu_seal")
-    seal_width = _P("m", "seal_width", 0.0, 1.0, "b_c, seal ring width")
-    dead_volume = _P("m3", "dead_volume", 1e-9, 1.0, "V0, chamber volume at x_c = 0")
-    piston_mass = _P("kg", "piston_mass", 1e-3, 1e3, "m_c (paper law M-13 only)")
-    return_spring_stiffness = _P("N/m", "return_spring_stiffness", 1.0, 1e10, "k_c")
-    return_spring_preload = _P("m", "return_spring_preload", 0.0, 1.0, "x_c0, spring compression at x_c = 0")
-    free_travel = _P("m", "free_travel", 1e-6, 0.1, "h_p, piston travel from pack C to pack B")
-    piston_damping = _P("N.s/m", "piston_damping", 0.0, 1e7, "c_c (paper law M-13 only)")
-    oil_density = _P("kg/m3", "oil_density", 100.0, 3000.0, "rho")
-    bulk_modulus = _P("Pa", "bulk_modulus", 1e5, 1e11, "beta_e, effective bulk modulus")
-    valve_flow_area = _P("m2", "valve_flow_area", 1e-10, 1e-2, "CdAd of the on-off valve")
-    sqrt_regularisation_pressure = _P("Pa", "sqrt_regularisation_pressure", 1e-3, 1e6,
-                                      "Delta p_r of the regularised square root")
-    drain_pressure = _P("Pa", "drain_pressure", -1e5, 1e6, "p0 (gauge)")
-    disk_inner_radius = _P("m", "disk_inner_radius", 1e-4, 10.0, "R1, friction disk inner radius")
-    disk_outer_radius = _P("m", "disk_outer_radius", 1e-4, 10.0, "R2, friction disk outer radius")
-    friction_coefficient = _P("1", "friction_coefficient", 1e-4, 2.0, "mu (static = kinetic)")
-    clutch_friction_pairs = _P("1", "clutch_friction_pairs", 1.0, 100.0, "z_cl")
-    brake_friction_pairs = _P("1", "brake_friction_pairs", 1.0, 100.0, "z_br")
-    teeth_ratio = _P("1", "teeth_ratio", 1.01, 20.0, "k = Z_ring/Z_sun")
-    motor_rotor_inertia = _P("kg.m2", "motor_rotor_inertia", 0.0, 100.0, "J1")
-    sun_inertia = _P("kg.m2", "sun_inertia", 0.0, 100.0, "Js")
-    ring_inertia = _P("kg.m2", "ring_inertia", 0.0, 100.0, "Jr")
-    planet_spin_inertia = _P("kg.m2", "planet_spin_inertia", 0.0, 100.0, "Jp (all planets)")
-    planet_mass = _P("kg", "planet_mass", 0.0, 1e3, "m_pl (all planets)")
-    carrier_radius = _P("m", "carrier_radius", 0.0, 10.0, "r_c")
-    carrier_inertia = _P("kg.m2", "carrier_inertia", 0.0, 100.0, "Jc (carrier + output shaft)")
-    vehicle_mass = _P("kg", "vehicle_mass", 1.0, 1e6, "m_v")
-    wheel_radius = _P("m", "wheel_radius", 0.01, 10.0, "r_w")
-    final_drive_ratio = _P("1", "final_drive_ratio", 0.01, 100.0, "i0")
-    road_load_torque = _P("N.m", "road_load_torque", -1e6, 1e6, "T_f at the wheels (E-14)")
-    rated_power = _P("W", "rated_power", 1.0, 1e7, "P_m, motor power at the throttle setting")
-    torque_max = _P("N.m", "torque_max", 1.0, 1e6, "T_m,max, motor torque cap")
+    piston_inner_radius = Parameter(key="piston_inner_radius")
+    piston_outer_radius = Parameter(key="piston_outer_radius")
+    seal_friction_coefficient = Parameter(key="seal_friction_coefficient")
+    seal_width = Parameter(key="seal_width")
+    dead_volume = Parameter(key="dead_volume")
+    piston_mass = Parameter(key="piston_mass")
+    return_spring_stiffness = Parameter(key="return_spring_stiffness")
+    return_spring_preload = Parameter(key="return_spring_preload")
+    free_travel = Parameter(key="free_travel")
+    piston_damping = Parameter(key="piston_damping")
+    oil_density = Parameter(key="oil_density")
+    bulk_modulus = Parameter(key="bulk_modulus")
+    valve_flow_area = Parameter(key="valve_flow_area")
+    sqrt_regularisation_pressure = Parameter(key="sqrt_regularisation_pressure")
+    drain_pressure = Parameter(key="drain_pressure")
+    disk_inner_radius = Parameter(key="disk_inner_radius")
+    disk_outer_radius = Parameter(key="disk_outer_radius")
+    friction_coefficient = Parameter(key="friction_coefficient")
+    clutch_friction_pairs = Parameter(key="clutch_friction_pairs")
+    brake_friction_pairs = Parameter(key="brake_friction_pairs")
+    teeth_ratio = Parameter(key="teeth_ratio")
+    motor_rotor_inertia = Parameter(key="motor_rotor_inertia")
+    sun_inertia = Parameter(key="sun_inertia")
+    ring_inertia = Parameter(key="ring_inertia")
+    planet_spin_inertia = Parameter(key="planet_spin_inertia")
+    planet_mass = Parameter(key="planet_mass")
+    carrier_radius = Parameter(key="carrier_radius")
+    carrier_inertia = Parameter(key="carrier_inertia")
+    vehicle_mass = Parameter(key="vehicle_mass")
+    wheel_radius = Parameter(key="wheel_radius")
+    final_drive_ratio = Parameter(key="final_drive_ratio")
+    road_load_torque = Parameter(key="road_load_torque")
+    rated_power = Parameter(key="rated_power")
+    torque_max = Parameter(key="torque_max")
 
     # ---------------------------------------------------------------- setup
     def setup(self):

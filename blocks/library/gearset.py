@@ -28,21 +28,6 @@ __all__ = ["Driveline", "Gearset"]
 _ALL_DRIVELINE_INPUTS = ("motor_torque", "clutch_normal_force", "brake_normal_force")
 
 
-def _wheel_radius():
-    return Parameter("m", key="wheel_radius", min=0.05, max=3.0, description="tyre rolling radius [m], r_w")
-
-
-def _final_drive_ratio():
-    return Parameter("1", key="final_drive_ratio", min=0.1, max=50.0,
-                     description="final drive ratio, output shaft / wheel speed [-], i0")
-
-
-def _initial_vehicle_speed():
-    return Parameter("m/s", key="initial_vehicle_speed", min=0.0, max=100.0,
-                     description="vehicle speed at t = 0 [m/s], v0 "
-                                 "(2nd gear: omega_t = omega_o = v0 i0 / r_w)")
-
-
 class _DrivelineStates(PlanetaryFrictionBlock):
     """The states of :class:`Driveline`, declared on a base class so that the outputs of the
     same names can be declared on the subclass (one class attribute holds one declaration)."""
@@ -77,13 +62,11 @@ class Driveline(_DrivelineStates):
     LOCKED, brake SLIPPING(+1).
     """
 
-    vehicle_mass = Parameter("kg", key="vehicle_mass", min=0.0, max=1.0e5,
-                             description="vehicle mass [kg], m_v (J2 = m_v r_w^2 / i0^2)")
-    road_load_torque = Parameter("N.m", key="road_load_torque", min=-1.0e5, max=1.0e5,
-                                 description="road-load torque at the wheels [N.m], T_f (T_fo = T_f / i0)")
-    wheel_radius = _wheel_radius()
-    final_drive_ratio = _final_drive_ratio()
-    initial_vehicle_speed = _initial_vehicle_speed()
+    vehicle_mass = Parameter(key="vehicle_mass")
+    road_load_torque = Parameter(key="road_load_torque")
+    wheel_radius = Parameter(key="wheel_radius")
+    final_drive_ratio = Parameter(key="final_drive_ratio")
+    initial_vehicle_speed = Parameter(key="initial_vehicle_speed")
 
     motor_speed = Output("rad/s", description="motor (sun) speed [rad/s], omega_t")
     motor_acceleration = Output("rad/s2", depends_on=_ALL_DRIVELINE_INPUTS,
@@ -274,9 +257,9 @@ class Gearset(_GearsetStates):
     inertias (eq. 6 with J2 = 0).
     """
 
-    wheel_radius = _wheel_radius()
-    final_drive_ratio = _final_drive_ratio()
-    initial_vehicle_speed = _initial_vehicle_speed()
+    wheel_radius = Parameter(key="wheel_radius")
+    final_drive_ratio = Parameter(key="final_drive_ratio")
+    initial_vehicle_speed = Parameter(key="initial_vehicle_speed")
 
     output_speed = Input("rad/s", description="output shaft speed from the vehicle [rad/s], omega_o")
     output_acceleration = Input("rad/s2", description="output shaft angular acceleration from the vehicle "

@@ -34,37 +34,6 @@ def _require(block: Block, condition: bool, message: str) -> None:
         raise ParameterError(f"block '{block.name}' ({type(block).__name__}): {message}")
 
 
-# ------------------------------------------------------------------ shared parameter declarations
-def _density():
-    return Parameter("kg/m3", key="oil_density", min=1.0, max=2.0e4,
-                     description="oil density [kg/m3], rho")
-
-
-def _bulk_modulus():
-    return Parameter("Pa", key="bulk_modulus", min=1.0e5, max=1.0e11,
-                     description="effective bulk modulus of oil and hose [Pa], beta_e")
-
-
-def _dp_reg():
-    return Parameter("Pa", key="sqrt_regularisation_pressure", min=1.0e-6, max=1.0e6,
-                     description="regularisation pressure of the signed square root [Pa], Delta p_r")
-
-
-def _drain_pressure():
-    return Parameter("Pa", key="drain_pressure", min=-1.0e5, max=1.0e7,
-                     description="drain (sump) gauge pressure [Pa], p0")
-
-
-def _inner_radius():
-    return Parameter("m", key="piston_inner_radius", min=0.0, max=10.0,
-                     description="piston inner radius [m], R1c")
-
-
-def _outer_radius():
-    return Parameter("m", key="piston_outer_radius", min=1.0e-6, max=10.0,
-                     description="piston outer radius [m], R2c")
-
-
 # ===================================================================== on-off valve
 _VALVE_INPUTS = ("duty_cycle", "supply_pressure", "chamber_pressure")
 
@@ -87,11 +56,10 @@ class OnOffValve(Block):
     of all three inputs; the block has no state.
     """
 
-    flow_area = Parameter("m2", key="valve_flow_area", min=0.0, max=1.0,
-                          description="discharge coefficient times orifice area [m2], CdAd")
-    oil_density = _density()
-    sqrt_regularisation_pressure = _dp_reg()
-    drain_pressure = _drain_pressure()
+    flow_area = Parameter(key="valve_flow_area")
+    oil_density = Parameter(key="oil_density")
+    sqrt_regularisation_pressure = Parameter(key="sqrt_regularisation_pressure")
+    drain_pressure = Parameter(key="drain_pressure")
 
     duty_cycle = Input("1", default=0.0, min=0.0, max=1.0,
                        description="PWM duty cycle [1], tau in 0..1 (clipped), 1 = chamber on supply")
@@ -143,11 +111,10 @@ class Chamber(_ChamberState):
     (it does for any x_c > -V0/A_c = -3.5 mm nominally).
     """
 
-    piston_inner_radius = _inner_radius()
-    piston_outer_radius = _outer_radius()
-    dead_volume = Parameter("m3", key="dead_volume", min=1.0e-12, max=1.0,
-                            description="chamber volume at x_c = 0 [m3], V0")
-    bulk_modulus = _bulk_modulus()
+    piston_inner_radius = Parameter(key="piston_inner_radius")
+    piston_outer_radius = Parameter(key="piston_outer_radius")
+    dead_volume = Parameter(key="dead_volume")
+    bulk_modulus = Parameter(key="bulk_modulus")
 
     flow = Input("m3/s", description="net oil flow into the chamber [m3/s], Q_c")
     piston_position = Input("m", description="piston position, + toward pack B [m], x_c")
@@ -211,28 +178,18 @@ class Piston(_PistonStates):
     downshift, where the piston only moves toward +x or rests.
     """
 
-    piston_inner_radius = _inner_radius()
-    piston_outer_radius = _outer_radius()
-    seal_friction_coefficient = Parameter("1", key="seal_friction_coefficient", min=0.0, max=1.0,
-                                          description="seal friction coefficient [1], mu_seal")
-    seal_width = Parameter("m", key="seal_width", min=0.0, max=1.0,
-                           description="seal ring width [m], b_c")
-    piston_mass = Parameter("kg", key="piston_mass", min=1.0e-6, max=1.0e4,
-                            description="piston mass [kg], m_c")
-    piston_damping = Parameter("N.s/m", key="piston_damping", min=0.0, max=1.0e8,
-                               description="viscous damping of piston and seals [N.s/m], c_c")
-    return_spring_stiffness = Parameter("N/m", key="return_spring_stiffness", min=0.0, max=1.0e10,
-                                        description="return spring stiffness [N/m], k_c")
-    return_spring_preload = Parameter("m", key="return_spring_preload", min=0.0, max=1.0,
-                                      description="return spring compression at x_c = 0 [m], x_c0")
-    free_travel = Parameter("m", key="free_travel", min=1.0e-9, max=1.0,
-                            description="gap between contact with pack C and pack B [m], h_p")
-    pack_stiffness = Parameter("N/m", key="pack_stiffness", min=1.0, max=1.0e14,
-                               description="disk pack compression stiffness [N/m], k_non")
-    pack_damping_ratio = Parameter("1", key="pack_damping_ratio", min=0.0, max=10.0,
-                                   description="damping ratio of the pack contact [1], zeta_non")
-    pack_damping_ramp = Parameter("m", key="pack_damping_ramp", min=1.0e-15, max=1.0e-3,
-                                  description="penetration over which the contact damping ramps in [m], delta_c")
+    piston_inner_radius = Parameter(key="piston_inner_radius")
+    piston_outer_radius = Parameter(key="piston_outer_radius")
+    seal_friction_coefficient = Parameter(key="seal_friction_coefficient")
+    seal_width = Parameter(key="seal_width")
+    piston_mass = Parameter(key="piston_mass")
+    piston_damping = Parameter(key="piston_damping")
+    return_spring_stiffness = Parameter(key="return_spring_stiffness")
+    return_spring_preload = Parameter(key="return_spring_preload")
+    free_travel = Parameter(key="free_travel")
+    pack_stiffness = Parameter(key="pack_stiffness")
+    pack_damping_ratio = Parameter(key="pack_damping_ratio")
+    pack_damping_ramp = Parameter(key="pack_damping_ramp")
 
     chamber_pressure = Input("Pa", description="chamber gauge pressure [Pa], p_c")
 
@@ -373,30 +330,20 @@ class SupplyLine(_SupplyState):
     :meth:`initial_state`. Outputs depend on the state only.
     """
 
-    bulk_modulus = _bulk_modulus()
-    supply_volume = Parameter("m3", key="supply_volume", min=1.0e-9, max=10.0,
-                              description="supply line volume (hose, galleries, filter) [m3], V_y")
-    pump_speed = Parameter("rev/s", key="pump_speed", min=0.0, max=1.0e3,
-                           description="pump speed [rev/s], n_p")
-    pump_displacement = Parameter("m3/rev", key="pump_displacement", min=0.0, max=1.0e-2,
-                                  description="pump displacement [m3/rev], V_p")
-    pump_volumetric_efficiency = Parameter("1", key="pump_volumetric_efficiency", min=0.0, max=1.0,
-                                           description="pump volumetric efficiency [1], xi")
-    relief_cracking_pressure = Parameter("Pa", key="relief_cracking_pressure", min=0.0, max=1.0e9,
-                                         description="relief valve cracking pressure [Pa], p_k")
-    relief_discharge_coefficient = Parameter("1", key="relief_discharge_coefficient", min=0.0, max=1.0,
-                                             description="relief valve discharge coefficient [1], C_ds")
-    relief_seat_diameter = Parameter("m", key="relief_seat_diameter", min=1.0e-6, max=1.0,
-                                     description="relief valve seat diameter [m], d_s")
-    relief_cone_half_angle = Parameter("rad", key="relief_cone_half_angle", min=1.0e-3, max=0.5 * math.pi,
-                                       description="relief poppet cone half angle [rad], alpha_s")
-    relief_spring_stiffness = Parameter("N/m", key="relief_spring_stiffness", min=1.0e-3, max=1.0e10,
-                                        description="relief valve spring stiffness [N/m], k_s")
-    relief_smoothing_pressure = Parameter("Pa", key="relief_smoothing_pressure", min=1.0e-6, max=1.0e6,
-                                          description="softplus width of (p_s - p_k)+ [Pa]")
-    oil_density = _density()
-    sqrt_regularisation_pressure = _dp_reg()
-    drain_pressure = _drain_pressure()
+    bulk_modulus = Parameter(key="bulk_modulus")
+    supply_volume = Parameter(key="supply_volume")
+    pump_speed = Parameter(key="pump_speed")
+    pump_displacement = Parameter(key="pump_displacement")
+    pump_volumetric_efficiency = Parameter(key="pump_volumetric_efficiency")
+    relief_cracking_pressure = Parameter(key="relief_cracking_pressure")
+    relief_discharge_coefficient = Parameter(key="relief_discharge_coefficient")
+    relief_seat_diameter = Parameter(key="relief_seat_diameter")
+    relief_cone_half_angle = Parameter(key="relief_cone_half_angle")
+    relief_spring_stiffness = Parameter(key="relief_spring_stiffness")
+    relief_smoothing_pressure = Parameter(key="relief_smoothing_pressure")
+    oil_density = Parameter(key="oil_density")
+    sqrt_regularisation_pressure = Parameter(key="sqrt_regularisation_pressure")
+    drain_pressure = Parameter(key="drain_pressure")
 
     supply_flow = Input("m3/s", description="flow drawn by the on-off valve toward the chamber [m3/s], Q_in")
 

@@ -26,10 +26,8 @@ class Motor(_MotorStates):
     integrated as a state (the energy-balance KPI of MODEL.md 12).
     """
 
-    rated_power = Parameter("W", key="rated_power", min=0.0, max=1.0e7,
-                            description="constant power at the throttle setting [W], P_m")
-    torque_max = Parameter("N.m", key="torque_max", min=1.0e-6, max=1.0e5,
-                           description="torque cap [N.m], T_m,max")
+    rated_power = Parameter(key="rated_power")
+    torque_max = Parameter(key="torque_max")
 
     speed = Input("rad/s", description="motor (rotor) speed [rad/s], omega, positive forward")
     acceleration = Input("rad/s2", description="motor angular acceleration [rad/s2], omega_dot")

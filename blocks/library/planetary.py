@@ -134,32 +134,19 @@ class PlanetaryFrictionBlock(Block):
     """
 
     # ---------------------------------------------------------------- parameters
-    teeth_ratio = Parameter("1", key="teeth_ratio", min=1.05, max=20.0,
-                            description="ring/sun teeth ratio [-], k = Z_ring/Z_sun (1st-gear ratio 1 + k)")
-    motor_rotor_inertia = Parameter("kg.m2", key="motor_rotor_inertia", min=0.0, max=100.0,
-                                    description="motor rotor inertia [kg.m2], J1")
-    sun_inertia = Parameter("kg.m2", key="sun_inertia", min=0.0, max=100.0,
-                            description="sun gear + clutch hub inertia [kg.m2], Js")
-    ring_inertia = Parameter("kg.m2", key="ring_inertia", min=0.0, max=100.0,
-                             description="ring gear + clutch drum + brake hub inertia [kg.m2], Jr")
-    planet_spin_inertia = Parameter("kg.m2", key="planet_spin_inertia", min=0.0, max=10.0,
-                                    description="spin inertia of all planets about their axes [kg.m2], Jp")
-    planet_mass = Parameter("kg", key="planet_mass", min=0.0, max=1000.0,
-                            description="mass of all planets [kg], m_pl")
-    carrier_radius = Parameter("m", key="carrier_radius", min=0.0, max=1.0,
-                               description="radius of the planet axes on the carrier [m], r_c")
-    carrier_inertia = Parameter("kg.m2", key="carrier_inertia", min=0.0, max=100.0,
-                                description="carrier + output shaft inertia [kg.m2], Jc")
-    friction_coefficient = Parameter("1", key="friction_coefficient", min=0.0, max=1.0,
-                                     description="friction coefficient of C and B [-], mu (static = kinetic)")
-    clutch_friction_pairs = Parameter("1", key="clutch_friction_pairs", min=0.0, max=100.0,
-                                      description="number of friction pairs of clutch C [-], z_cl")
-    brake_friction_pairs = Parameter("1", key="brake_friction_pairs", min=0.0, max=100.0,
-                                     description="number of friction pairs of brake B [-], z_br")
-    disk_inner_radius = Parameter("m", key="disk_inner_radius", min=0.0, max=1.0,
-                                  description="friction disk inner radius [m], R1")
-    disk_outer_radius = Parameter("m", key="disk_outer_radius", min=0.0, max=1.0,
-                                  description="friction disk outer radius [m], R2")
+    teeth_ratio = Parameter(key="teeth_ratio")
+    motor_rotor_inertia = Parameter(key="motor_rotor_inertia")
+    sun_inertia = Parameter(key="sun_inertia")
+    ring_inertia = Parameter(key="ring_inertia")
+    planet_spin_inertia = Parameter(key="planet_spin_inertia")
+    planet_mass = Parameter(key="planet_mass")
+    carrier_radius = Parameter(key="carrier_radius")
+    carrier_inertia = Parameter(key="carrier_inertia")
+    friction_coefficient = Parameter(key="friction_coefficient")
+    clutch_friction_pairs = Parameter(key="clutch_friction_pairs")
+    brake_friction_pairs = Parameter(key="brake_friction_pairs")
+    disk_inner_radius = Parameter(key="disk_inner_radius")
+    disk_outer_radius = Parameter(key="disk_outer_radius")
     slip_event_offset = Parameter("rad/s", 1e-10, min=0.0, max=1e-3,
                                   description="zero-slip event offset [rad/s]: the zero-slip event fires at "
                                               "dir * slip = -offset (numerical; keeps the indicator "

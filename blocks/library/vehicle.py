@@ -39,16 +39,11 @@ class Vehicle(_VehicleStates):
     speeds, the work and the energy depend on the state only.
     """
 
-    vehicle_mass = Parameter("kg", key="vehicle_mass", min=1.0, max=1.0e5,
-                             description="vehicle mass [kg], m_v")
-    wheel_radius = Parameter("m", key="wheel_radius", min=0.05, max=3.0,
-                             description="tyre rolling radius [m], r_w")
-    final_drive_ratio = Parameter("1", key="final_drive_ratio", min=0.1, max=50.0,
-                                  description="final drive ratio, output shaft / wheel speed [-], i0")
-    road_load_torque = Parameter("N.m", key="road_load_torque", min=-1.0e5, max=1.0e5,
-                                 description="road-load torque at the wheels [N.m], T_f (> 0 resisting)")
-    initial_vehicle_speed = Parameter("m/s", key="initial_vehicle_speed", min=0.0, max=100.0,
-                                      description="vehicle speed at t = 0 [m/s], v0")
+    vehicle_mass = Parameter(key="vehicle_mass")
+    wheel_radius = Parameter(key="wheel_radius")
+    final_drive_ratio = Parameter(key="final_drive_ratio")
+    road_load_torque = Parameter(key="road_load_torque")
+    initial_vehicle_speed = Parameter(key="initial_vehicle_speed")
 
     driveshaft_torque = Input("N.m", description="torque delivered by the transmission output shaft [N.m], "
                                                  "positive driving")
