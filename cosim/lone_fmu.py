@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .system import Component, SystemStructure
+from .system_model import Component, SystemStructure
 
 __all__ = ["lone_fmu_system", "component_name"]
 

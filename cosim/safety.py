@@ -17,7 +17,8 @@ FMUs and SSP archives come from strangers. Everything the master opens goes thro
   than :data:`MAX_XML_BYTES`, and is then parsed by a parser that loads no DTD, resolves no
   entities and reads nothing from the network.
 
-Every refusal is an :class:`UnsafeInputError` (a :class:`cosim.slave.CosimError`).
+Every refusal is an :class:`UnsafeInputError` (a :class:`cosim.errors.CosimError`, defined in
+:mod:`cosim.errors` and re-exported here).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ import zipfile
 import zlib
 from pathlib import Path, PurePosixPath
 
-from .slave import CosimError
+from .errors import UnsafeInputError
 
 __all__ = ["UnsafeInputError", "MAX_ARCHIVE_BYTES", "MAX_MEMBERS", "MAX_XML_BYTES", "refuse_special", "check_archive",
            "safe_extract", "read_member", "screen_xml", "parse_xml", "xml_parser"]
@@ -40,10 +41,6 @@ MAX_MEMBERS = int(os.environ.get("COSIM_MAX_ARCHIVE_MEMBERS", "100000"))
 MAX_XML_BYTES = int(os.environ.get("COSIM_MAX_XML_BYTES", str(512 * 1024 ** 2)))
 
 _CHUNK = 1 << 20
-
-
-class UnsafeInputError(CosimError):
-    """An archive or XML file was refused: unsafe (paths, links, DTDs, entities), too large, or corrupt."""
 
 
 _SPECIAL = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISSOCK, "a socket"),

@@ -1,24 +1,27 @@
 """Slaves: one FMU instance behind an array-batched interface.
 
 :class:`Slave` is the interface the algorithms use. It is deliberately coarse and array-based
-so that a later implementation can run the FMU in a worker process without any change to the
-algorithms:
+so that another implementation runs the FMU in a worker process (:class:`cosim.worker.WorkerSlave`,
+``--isolate``) without any change to the algorithms:
 
 * lifecycle: ``instantiate``, ``setup_experiment``, ``enter_initialization_mode``,
   ``exit_initialization_mode``, ``terminate``, ``free``;
 * generic access by type and value-reference lists (parameters, start values; not the hot path):
   ``set_values(kind, vrs, values)``, ``get_values(kind, vrs)``;
 * the hot path, bound once to numpy arrays owned by the master (:meth:`Slave.bind`):
-  ``write_inputs()`` pushes the bound input arrays into the FMU, ``do_step(t, h)`` advances it,
-  ``read_outputs()`` pulls the bound output variables into the output arrays;
+  ``write_inputs()`` pushes the bound input arrays into the FMU, ``do_step(t, h)`` advances it
+  (times in seconds), ``read_outputs()`` pulls the bound output variables into the output arrays;
 * FMU state: ``get_state``, ``set_state``, ``free_state``.
 
 :class:`FMUSlave` implements it in-process over FMPy (``fmpy.fmi2.FMU2Slave``): the value
 references and buffer pointers are ctypes objects prepared once in ``bind``, each hot-path call is
-one FMI call per variable type with its status checked, and nothing is allocated per step.
+one FMI call per variable type with its status checked, and nothing is allocated per step. Its
+FMU's log messages reach it through :data:`cosim.fmi_logging.LOG_ROUTER`.
 
-:func:`describe_fmu` reads a modelDescription (FMPy's ``read_model_description``) into a small
-picklable :class:`FMUDescription` that the system checks use without instantiating the FMU.
+This module also re-exports, from where they live, the names first defined here:
+:func:`describe_fmu`, :class:`FMUDescription`, :class:`Variable`, :func:`check_model_description`
+(:mod:`cosim.fmu_description`), :data:`STATUS_NAMES` (:mod:`cosim.fmi_logging`) and the error types
+:class:`CosimError`, :class:`SlaveError`, :class:`FMIStatusError` (:mod:`cosim.errors`).
 """
 from __future__ import annotations
 
@@ -26,279 +29,25 @@ import collections
 import logging
 import math
 import os
-import zipfile
 from abc import ABC, abstractmethod
 from ctypes import POINTER, byref, c_double, c_int, c_uint
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import CosimError
+from .errors import CosimError, FMIStatusError, SlaveError
+from .fmi_logging import LOG_ROUTER, STATUS_NAMES, status_name
+from .fmu_description import FMUDescription, Variable, check_model_description, describe_fmu
+from .safety import parse_xml, safe_extract
 from .tempdirs import TEMP
-from .units import Unit, unit_from_fmpy
 
 __all__ = ["CosimError", "SlaveError", "FMIStatusError", "Variable", "FMUDescription", "describe_fmu",
            "check_model_description",
            "Slave", "FMUSlave", "KINDS", "STATUS_NAMES"]
 
-log = logging.getLogger("cosim.slave")
-
-STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
-
 #: variable types that the master exchanges, with the numpy dtype of their buffers
 KINDS = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
-
-
-class SlaveError(CosimError):
-    """A slave could not be created or used (missing file, bad FMU, instantiation failure)."""
-
-
-class FMIStatusError(SlaveError):
-    """An FMI function returned fmi2Discard, fmi2Error, fmi2Fatal or fmi2Pending."""
-
-    def __init__(self, message: str, component: str, function: str, status: int,
-                 variable: str | None = None, time: float | None = None, fmu_log: Sequence[str] = ()):
-        super().__init__(message, component, variable, time)
-        self.function = function
-        self.status = status
-        self.fmu_log = list(fmu_log)
-
-    @property
-    def fatal(self) -> bool:
-        return self.status == 4
-
-    def at_time(self, time: float, where: str = "") -> "FMIStatusError":
-        """The same error with the simulation time put into its message (at its ``[time]`` mark)."""
-        if self.time is not None:
-            return self
-        stamp = f"at t = {time:.9g} s" + (f" ({where})" if where else "")
-        msg = self.message.replace("[time]", stamp) if "[time]" in self.message else f"{self.message} {stamp}"
-        return FMIStatusError(msg, self.component, self.function, self.status, self.variable, time, self.fmu_log)
-
-
-# ---- model description ---------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Variable:
-    """One FMU variable, as the master needs it."""
-
-    name: str
-    vr: int
-    type: str                       # Real, Integer, Boolean, String, Enumeration
-    causality: str
-    variability: str
-    initial: str | None
-    start: str | None
-    unit: Unit | None
-    description: str | None = None
-    depends_on: tuple[str, ...] | None = None   # outputs: inputs it depends on directly (None: unknown)
-
-    @property
-    def kind(self) -> str:
-        """The buffer kind used to exchange it: Real, Integer (also Enumeration), Boolean, String."""
-        return "Integer" if self.type == "Enumeration" else self.type
-
-    @property
-    def settable_before_init(self) -> bool:
-        """Whether the variable may be set before fmi2EnterInitializationMode (FMI 2.0 table 4.2.4)."""
-        if self.variability == "constant":
-            return False
-        return self.causality == "input" or self.initial in ("exact", "approx")
-
-
-@dataclass
-class FMUDescription:
-    """What the master reads from a modelDescription.xml."""
-
-    path: str
-    model_name: str
-    fmi_version: str
-    guid: str
-    model_identifier: str
-    generation_tool: str | None
-    description: str | None
-    variables: dict[str, Variable]
-    default_start: float | None = None
-    default_stop: float | None = None
-    default_step: float | None = None
-    default_tolerance: float | None = None
-    can_get_set_state: bool = False
-    can_handle_variable_step: bool = False
-    can_interpolate_inputs: bool = False
-    max_output_derivative_order: int = 0
-    instantiate_once_per_process: bool = False
-    units: dict[str, Unit] = field(default_factory=dict)
-
-    def variable(self, name: str) -> Variable | None:
-        return self.variables.get(name)
-
-    @property
-    def inputs(self) -> list[Variable]:
-        return [v for v in self.variables.values() if v.causality == "input"]
-
-    @property
-    def outputs(self) -> list[Variable]:
-        return [v for v in self.variables.values() if v.causality == "output"]
-
-
-_description_cache: dict[tuple[str, float, int], FMUDescription] = {}
-
-
-def _float(x) -> float | None:
-    return float(x) if x not in (None, "") else None
-
-
-def describe_fmu(path: str | os.PathLike) -> FMUDescription:
-    """Read an FMI 2.0 Co-Simulation FMU's modelDescription (cached on path and modification time).
-
-    The archive is checked first (:func:`cosim.safety.check_archive`: paths, links, size, a
-    truncated or corrupt archive), the modelDescription.xml screened and parsed without DTDs or
-    entities (:func:`cosim.safety.parse_xml`) and checked (:func:`check_model_description`) before
-    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has no Co-Simulation
-    interface or is inconsistent, UnsafeInputError (a CosimError) if it is refused as unsafe.
-    """
-    import fmpy
-    from lxml import etree
-    from .safety import UnsafeInputError, check_archive, parse_xml, read_member, refuse_special
-
-    p = Path(path).resolve()
-    refuse_special(p, "an FMU")
-    if not p.exists():
-        raise SlaveError(f"FMU file not found: {p}")
-    st = p.stat()
-    key = (str(p), st.st_mtime, st.st_size)
-    if key in _description_cache:
-        return _description_cache[key]
-    if p.is_dir():
-        xml_path = p / "modelDescription.xml"
-        if not xml_path.is_file():
-            raise SlaveError(f"{p}: no modelDescription.xml in this folder")
-        data = xml_path.read_bytes()
-    elif p.suffix.lower() == ".xml":
-        data = p.read_bytes()
-    else:
-        if not zipfile.is_zipfile(p):
-            raise UnsafeInputError(f"{p}: not an FMU: not a zip archive (or a truncated or corrupt one)")
-        data = read_member(p, "modelDescription.xml", infos=check_archive(p))
-        if data is None:
-            raise SlaveError(f"{p}: not an FMU: the archive has no modelDescription.xml")
-    where = f"{p}: modelDescription.xml"
-    try:
-        root = parse_xml(data, where)
-    except etree.XMLSyntaxError as e:
-        raise SlaveError(f"{where}: not well-formed XML: {e}") from None
-    check_model_description(root, str(p))
-    fd, tmp = TEMP.mkstemp("md", suffix=".xml")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        md = fmpy.read_model_description(tmp, validate=True)
-    except Exception as e:  # FMPy raises plain Exception/ValidationError
-        raise SlaveError(f"cannot read the modelDescription of {p}: {e}") from e
-    finally:
-        TEMP.remove(tmp)
-    if md.fmiVersion != "2.0":
-        raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported (FMI 2.0 Co-Simulation only)")
-    if md.coSimulation is None:
-        raise SlaveError(f"{p}: the FMU has no Co-Simulation interface")
-    units = {}
-    for u in md.unitDefinitions:
-        units[u.name] = unit_from_fmpy(u.name, md.unitDefinitions)
-    deps: dict[str, tuple[str, ...] | None] = {}
-    for unknown in md.outputs:
-        if unknown.dependencies is None:
-            deps[unknown.variable.name] = None
-        else:
-            deps[unknown.variable.name] = tuple(v.name for v in unknown.dependencies if v.causality == "input")
-    variables: dict[str, Variable] = {}
-    for v in md.modelVariables:
-        unit_name = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
-        variables[v.name] = Variable(
-            name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality,
-            variability=v.variability, initial=v.initial, start=v.start,
-            unit=unit_from_fmpy(unit_name, md.unitDefinitions) if v.type == "Real" else None,
-            description=v.description,
-            depends_on=deps.get(v.name) if v.causality == "output" else None)
-    de = md.defaultExperiment
-    cs = md.coSimulation
-    desc = FMUDescription(
-        path=str(p), model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
-        model_identifier=cs.modelIdentifier, generation_tool=md.generationTool,
-        description=md.description, variables=variables,
-        default_start=_float(de.startTime) if de else None, default_stop=_float(de.stopTime) if de else None,
-        default_step=_float(de.stepSize) if de else None, default_tolerance=_float(de.tolerance) if de else None,
-        can_get_set_state=bool(cs.canGetAndSetFMUstate),
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        can_interpolate_inputs=bool(cs.canInterpolateInputs),
-        max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
-        instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
-        units=units)
-    _description_cache[key] = desc
-    return desc
-
-
-_TYPE_TAGS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
-              "String": "String"}
-
-
-def check_model_description(root, where: str) -> None:
-    """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
-
-    Refused (SlaveError, naming the variables): a root other than fmiModelDescription; an FMI
-    version other than 2.0; no CoSimulation element or no modelIdentifier; no guid; a
-    ScalarVariable without a name, a type element or a valid valueReference; variables of the same
-    base type (Integer and Enumeration share one) with the same valueReference unless they form a
-    valid FMI 2.0 alias set: at most one of them has a start value and at most one of them can be
-    set (causality input or parameter), since one value would then be written under two names.
-    """
-    tag = root.tag if isinstance(root.tag, str) else ""
-    if tag != "fmiModelDescription":
-        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
-    version = root.get("fmiVersion")
-    if version != "2.0":
-        raise SlaveError(f"{where}: FMI version {version!r} is not supported (FMI 2.0 Co-Simulation only)")
-    cs = root.find("CoSimulation")
-    if cs is None:
-        other = " (it has ModelExchange only)" if root.find("ModelExchange") is not None else ""
-        raise SlaveError(f"{where}: the FMU has no Co-Simulation interface{other}")
-    if not cs.get("modelIdentifier"):
-        raise SlaveError(f"{where}: the CoSimulation element has no modelIdentifier")
-    if not root.get("guid"):
-        raise SlaveError(f"{where}: the modelDescription has no guid")
-    sets: dict[tuple[str, int], list] = {}
-    for i, sv in enumerate(root.iterfind("ModelVariables/ScalarVariable"), start=1):
-        name = sv.get("name")
-        if not name:
-            raise SlaveError(f"{where}: ScalarVariable number {i} has no name")
-        types = [c for c in sv if isinstance(c.tag, str) and c.tag in _TYPE_TAGS]
-        if len(types) != 1:
-            raise SlaveError(f"{where}: variable '{name}' must have exactly one type element "
-                             f"(Real, Integer, Boolean, String or Enumeration)")
-        text = sv.get("valueReference")
-        try:
-            vr = int(text)
-        except (TypeError, ValueError):
-            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
-        if not 0 <= vr < 2 ** 32:
-            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
-        base = _TYPE_TAGS[types[0].tag]
-        sets.setdefault((base, vr), []).append((name, sv.get("causality") or "local",
-                                                sv.get("variability") or "continuous",
-                                                types[0].get("start") is not None))
-    for (base, vr), members in sets.items():
-        if len(members) < 2:
-            continue
-        names = ", ".join(f"'{m[0]}'" for m in members)
-        with_start = [m[0] for m in members if m[1:] and m[3] and m[2] != "constant"]
-        settable = [m[0] for m in members if m[1] in ("input", "parameter", "structuralParameter")]
-        if len(with_start) > 1 or len(settable) > 1:
-            why = (f"{len(with_start)} of them have start values" if len(with_start) > 1 else
-                   f"{len(settable)} of them can be set ({', '.join(settable)})")
-            raise SlaveError(f"{where}: duplicate value reference: {base} variables {names} all have "
-                             f"valueReference {vr}, and {why}; an alias set may have at most one (the "
-                             f"modelDescription is inconsistent)")
 
 
 # ---- the slave interface ---------------------------------------------------------------------------
@@ -369,46 +118,6 @@ class Slave(ABC):
         return []
 
 
-# ---- FMI logger routing -----------------------------------------------------------------------------
-# FMPy's native logger proxy formats the variadic message and calls ONE global Python logger; ours
-# dispatches on the componentEnvironment (the slave's id) and prints like FMPy for anything else.
-
-_slaves_by_env: dict[int, "FMUSlave"] = {}
-_logger_cb = None
-
-
-def _dispatch_log(env, instance_name, status, category, message):
-    try:
-        slave = _slaves_by_env.get(env or 0)
-        if slave is None:
-            label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
-            print(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
-            return
-        slave._on_log(status, category, message)
-    except Exception:  # never raise through C
-        pass
-
-
-def _callbacks(env: int):
-    """A fresh fmi2CallbackFunctions struct whose logger routes to the slave with id ``env``."""
-    global _logger_cb
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
-    if _logger_cb is None:
-        _logger_cb = fmi2CallbackLoggerTYPE(_dispatch_log)
-    cb = fmi2CallbackFunctions()
-    cb.logger = _logger_cb
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    cb.componentEnvironment = env
-    try:
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(byref(cb))
-    except Exception:  # no proxy: messages arrive unformatted
-        pass
-    return cb
-
 
 _CTYPES = {"Real": c_double, "Integer": c_int, "Boolean": c_int}
 _GET = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean"}
@@ -423,11 +132,8 @@ class FMUSlave(Slave):
     loads its shared library; ``instantiate`` creates the instance named ``name``.
     """
 
-    _next_env = 1
-
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None):
         from fmpy.fmi2 import FMU2Slave
-        from .safety import safe_extract
 
         self.name = name
         self.description = description or describe_fmu(path)
@@ -453,10 +159,8 @@ class FMUSlave(Slave):
             TEMP.remove(self._unzip)
             raise SlaveError(f"component '{name}': cannot load FMU {self.description.path}: {e}", name) from e
         self._f = self._fmu._functions
-        self._env = FMUSlave._next_env
-        FMUSlave._next_env += 1
-        self._cb = _callbacks(self._env)
-        _slaves_by_env[self._env] = self
+        self._env = LOG_ROUTER.register(self._on_log)
+        self._cb = LOG_ROUTER.callbacks(self._env)
         self._writers: list = []
         self._readers: list = []
         self._names_by_vr: dict[tuple[str, int], str] = {}
@@ -466,7 +170,6 @@ class FMUSlave(Slave):
     def _check_extracted_guid(self) -> None:
         """The extracted modelDescription must be the one that was checked (same guid): the file may
         have been replaced between the check and the extraction."""
-        from .safety import parse_xml
         md = Path(self._unzip) / "modelDescription.xml"
         guid = parse_xml(md, f"{self.description.path}: modelDescription.xml").get("guid") if md.is_file() else None
         if guid != self.description.guid:
@@ -474,11 +177,16 @@ class FMUSlave(Slave):
                              f"guid {guid!r} but {self.description.guid!r} when it was checked (the file "
                              f"changed during the run's preparation)", self.name)
 
+    @property
+    def unzip_dir(self) -> str:
+        """The folder the FMU was extracted to (removed at process exit: :data:`cosim.tempdirs.TEMP`)."""
+        return self._unzip
+
     # ---- logging and errors
     def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        label = status_name(status)
         self._log.append(f"[{label}{'/' + cat if cat else ''}] {text}")
         if status == 1:
             self._logger.warning("%s", text)
@@ -578,7 +286,7 @@ class FMUSlave(Slave):
             except Exception:
                 pass
             self._fmu = None
-        _slaves_by_env.pop(self._env, None)
+        LOG_ROUTER.unregister(self._env)
         # The extraction folder is removed at process exit, not now: FMUs that embed Python
         # (pythonfmu) share one interpreter per process, and its module cache keeps pointing
         # into the first extraction of a module (resources found via __file__ would vanish).
@@ -673,14 +381,21 @@ class FMUSlave(Slave):
             if st:
                 self._check_batch(_GET[kind], st, kind, vrs)
 
-    def _writer_status(self, j: int, st: int) -> None:
+    # ---- for the compiled loop (cosim.native), which calls the same FMI functions itself
+    def loop_handles(self) -> tuple:
+        """``(component, fmi2DoStep, writers, readers)`` for :mod:`cosim.native`: the fmi2Component
+        handle, the ctypes fmi2DoStep function, and per batch of ``write_inputs``/``read_outputs``
+        a tuple ``(function, vr array, n, buffer pointer, kind, vrs, buffer)`` (valid after ``bind``)."""
+        return self._comp, self._do_step_f, self._writers, self._readers
+
+    def writer_status(self, j: int, st: int) -> None:
         """The status ``st`` of the ``j``-th batch of ``write_inputs`` (for the compiled loop,
         :mod:`cosim.native`, which calls the same fmi2Set* functions): what write_inputs does."""
         f, vr, n, ptr, kind, vrs, buf = self._writers[j]
         self._check_batch(_SET[kind], st, kind, vrs, buf.tolist())
 
-    def _reader_status(self, j: int, st: int) -> None:
-        """The status ``st`` of the ``j``-th batch of ``read_outputs`` (see _writer_status)."""
+    def reader_status(self, j: int, st: int) -> None:
+        """The status ``st`` of the ``j``-th batch of ``read_outputs`` (see writer_status)."""
         f, vr, n, ptr, kind, vrs, buf = self._readers[j]
         self._check_batch(_GET[kind], st, kind, vrs)
 
@@ -688,9 +403,12 @@ class FMUSlave(Slave):
         st = self._do_step_f(self._comp, t, h, 1)
         if st == 0:
             return True
-        return self._step_status(st, t, h)
+        return self.step_status(st, t, h)
 
-    def _step_status(self, st: int, t: float, h: float) -> bool:
+    def step_status(self, st: int, t: float, h: float) -> bool:
+        """A non-OK status ``st`` of fmi2DoStep from ``t`` by ``h`` [s] (also for the compiled loop):
+        True on fmi2Warning, False if the FMU terminated (fmi2Discard with fmi2Terminated), else
+        raises FMIStatusError."""
         if st == 1:
             self._logger.warning("fmi2DoStep returned fmi2Warning at t = %.9g s", t)
             return True
@@ -732,6 +450,11 @@ class FMUSlave(Slave):
     def free_state(self, state) -> None:
         if state is not None and self._comp is not None:
             self._call("fmi2FreeFMUstate", self._comp, byref(state))
+
+    # the names the compiled loop (cosim/native/plan.py) calls until it uses the public ones above
+    _step_status = step_status
+    _writer_status = writer_status
+    _reader_status = reader_status
 
     def __repr__(self) -> str:
         return f"FMUSlave({self.name!r}, {self.description.path!r})"

@@ -1,4 +1,4 @@
-"""Checked values of a ``SystemStructure.ssd`` (the reading side of :mod:`cosim.system`).
+"""Checked values of a ``SystemStructure.ssd`` (the reading side of :mod:`cosim.ssp_read`).
 
 * numbers: finite (``INF``, ``nan`` and non-numbers are a :class:`SystemStructureError` naming the
   file, the element and the attribute); experiment times [s] >= 0 and a stop time after the start
@@ -13,8 +13,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .safety import UnsafeInputError
-from .system import NS, OSP_ANNOTATION, Component, SystemStructure, SystemStructureError
+from .errors import SystemStructureError, UnsafeInputError
+from .ssp_names import NS, OSP_ANNOTATION
+from .system_model import Component, SystemStructure
 
 
 __all__ = ["float_attr", "seconds_attr", "check_inside", "read_isolation", "read_solver", "read_experiment"]

@@ -20,13 +20,14 @@ Design:
   :class:`WorkerTimeoutError`; a worker that dies (the socket closes: segfault, abort, exit)
   raises :class:`WorkerCrashError` with its exit status or signal and the first lines of what it
   wrote to stderr (Python's faulthandler names the call). Both are :class:`WorkerError`, an
-  :class:`cosim.slave.FMIStatusError` with status fmi2Fatal and its time set, so the master
-  treats them as a fatal FMU error: it stops, records nothing more, and writes what it has.
+  :class:`cosim.errors.FMIStatusError` with status fmi2Fatal and its time set (the classes live
+  in :mod:`cosim.errors`), so the master treats them as a fatal FMU error: it stops, records
+  nothing more, and writes what it has.
 * The worker dies with the master (``PR_SET_PDEATHSIG`` on Linux) and exits when the socket closes.
 
 :func:`slave_factory_for` chooses per component: the SSP annotation
 ``<ssc:Annotation type="org.wetclutch.cosim"><wc:Isolation process="true" timeout="10"/>``
-(see :mod:`cosim.system`), or the run's ``isolate`` option (``"all"`` or component names) with
+(see :mod:`cosim.ssp_read`), or the run's ``isolate`` option (``"all"`` or component names) with
 ``step_timeout``.
 """
 from __future__ import annotations
@@ -44,7 +45,10 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from .tempdirs import TEMP
-from .slave import KINDS, CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError
+from .errors import (CosimError, FMIStatusError, SlaveError, SystemStructureError, WorkerCrashError, WorkerError,
+                     WorkerTimeoutError)
+from .fmu_description import FMUDescription, describe_fmu
+from .slave import KINDS, FMUSlave, Slave
 
 __all__ = ["WorkerSlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError", "slave_factory_for",
            "DEFAULT_STEP_TIMEOUT", "DEFAULT_STARTUP_TIMEOUT"]
@@ -65,26 +69,6 @@ _FUNCTION = {"instantiate": "fmi2Instantiate", "setup": "fmi2SetupExperiment",
              "load": "loading the FMU", "log": "reading the FMU log"}
 
 
-class WorkerError(FMIStatusError):
-    """The worker process of an isolated FMU failed (crash or time-out); fatal for that FMU."""
-
-    def __init__(self, message: str, component: str, function: str, time: float | None,
-                 returncode: int | None = None, fmu_log: Sequence[str] = ()):
-        super().__init__(message, component, function, 4, None, time, fmu_log)
-        self.returncode = returncode
-
-    def at_time(self, time: float, where: str = "") -> "FMIStatusError":
-        return self
-
-
-class WorkerCrashError(WorkerError):
-    """The worker process died (segfault, abort, exit) during a call."""
-
-
-class WorkerTimeoutError(WorkerError):
-    """A call did not return within its time-out; the worker process was killed."""
-
-
 def _signal_name(rc: int) -> str:
     try:
         return signal.Signals(-rc).name
@@ -97,7 +81,6 @@ class WorkerSlave(Slave):
 
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None,
                  timeout: float | None = None, startup_timeout: float | None = None):
-        from .slave import describe_fmu
         from multiprocessing.connection import Connection
 
         self.name = name
@@ -222,11 +205,11 @@ class WorkerSlave(Slave):
             text = Path(self._stderr_path).read_text(errors="replace")
         except OSError:
             return ""
-        lines = [l.strip() for l in text.splitlines() if l.strip()]
-        fatal = [i for i, l in enumerate(lines) if l.startswith("Fatal Python error")]
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
+        fatal = [i for i, line in enumerate(lines) if line.startswith("Fatal Python error")]
         if fatal:
             i = fatal[0]
-            frames = [l for l in lines[i:] if l.startswith("File ")]
+            frames = [line for line in lines[i:] if line.startswith("File ")]
             return " | ".join([lines[i]] + frames[:2])
         return " | ".join(lines[-n:])
 
@@ -418,7 +401,6 @@ def slave_factory_for(system, isolate: str | Iterable[str] | None = None,
     isolates nothing, not even annotated components). Its per-call time-out is ``step_timeout``
     if given, else the annotation's ``timeout``, else :data:`DEFAULT_STEP_TIMEOUT`.
     """
-    from .system import SystemStructureError
 
     names = [c.name for c in system.components]
     if step_timeout is not None and not float(step_timeout) > 0:
@@ -502,7 +484,7 @@ class _Worker:
         if op == "load":
             name, path, desc = args
             self.slave = FMUSlave(name, path, desc)
-            return self.slave._unzip
+            return self.slave.unzip_dir
         if op == "instantiate":
             return s.instantiate(*args)
         if op == "setup":

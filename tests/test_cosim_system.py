@@ -227,7 +227,7 @@ def test_units_convertible_incompatible_and_never_both(c_fmus):
     s = vehicle_system(c_fmus)
     rep = check_system(s)
     assert rep.ok
-    conv = {l.name: (l.factor, l.offset, l.origin) for l in rep.links}
+    conv = {link.name: (link.factor, link.offset, link.origin) for link in rep.links}
     assert conv["Vehicle.driveshaft_speed -> Cruise.shaft_speed"] == pytest.approx((0.10471975511965977, 0.0, "units"))
     assert conv["Vehicle.vehicle_speed -> Cruise.vehicle_speed"][:2] == pytest.approx((1 / 3.6, 0.0))
     assert conv["Cruise.torque -> Vehicle.driveshaft_torque"] == (1.0, 0.0, None)

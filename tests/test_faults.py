@@ -18,7 +18,7 @@ import pytest
 from cfmu_build import c_fmus, chain_system  # noqa: F401
 
 from cosim import (CosimError, FMIStatusError, NonFiniteError, SlaveError, SystemStructure,
-                   SystemStructureError, describe_fmu, read_ssp, read_timeseries, run)
+                   SystemStructureError, read_ssp, read_timeseries, run)
 from cosim.safety import UnsafeInputError, parse_xml, safe_extract
 from cosim.worker import WorkerCrashError, WorkerSlave, WorkerTimeoutError
 
@@ -212,7 +212,7 @@ def hostile_fmus(c_fmus, tmp_path):
     (d / "truncated.fmu").write_bytes(data[:len(data) // 2])
     corrupt = bytearray(data)
     with zipfile.ZipFile(src) as z:
-        info = z.getinfo(f"binaries/linux64/integrator.so")
+        info = z.getinfo("binaries/linux64/integrator.so")
         start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra) + 100
     corrupt[start:start + 64] = bytes(64)
     (d / "corrupt.fmu").write_bytes(bytes(corrupt))

@@ -1,0 +1,267 @@
+"""FMU descriptions: what the master reads from a modelDescription.xml, without instantiating the FMU.
+
+:func:`describe_fmu` checks the archive and the XML (:mod:`cosim.safety`), checks the
+modelDescription's consistency (:func:`check_model_description`: what FMPy does not check), reads
+it with FMPy (``fmpy.read_model_description``) and gives a small picklable :class:`FMUDescription`
+of :class:`Variable` s (units as :class:`cosim.units.Unit`; times in seconds). The system checks
+(:mod:`cosim.system_check`), the slaves (:mod:`cosim.slave`, :mod:`cosim.worker`) and the SSP
+writer use it.
+"""
+from __future__ import annotations
+
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import SlaveError, UnsafeInputError
+from .safety import check_archive, parse_xml, read_member, refuse_special
+from .tempdirs import TEMP
+from .units import Unit, unit_from_fmpy
+
+__all__ = ["Variable", "FMUDescription", "DescriptionCache", "DESCRIPTIONS", "describe_fmu",
+           "check_model_description"]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable, as the master needs it."""
+
+    name: str
+    vr: int
+    type: str                       # Real, Integer, Boolean, String, Enumeration
+    causality: str
+    variability: str
+    initial: str | None
+    start: str | None
+    unit: Unit | None
+    description: str | None = None
+    depends_on: tuple[str, ...] | None = None   # outputs: inputs it depends on directly (None: unknown)
+
+    @property
+    def kind(self) -> str:
+        """The buffer kind used to exchange it: Real, Integer (also Enumeration), Boolean, String."""
+        return "Integer" if self.type == "Enumeration" else self.type
+
+    @property
+    def settable_before_init(self) -> bool:
+        """Whether the variable may be set before fmi2EnterInitializationMode (FMI 2.0 table 4.2.4)."""
+        if self.variability == "constant":
+            return False
+        return self.causality == "input" or self.initial in ("exact", "approx")
+
+
+@dataclass
+class FMUDescription:
+    """What the master reads from a modelDescription.xml."""
+
+    path: str
+    model_name: str
+    fmi_version: str
+    guid: str
+    model_identifier: str
+    generation_tool: str | None
+    description: str | None
+    variables: dict[str, Variable]
+    default_start: float | None = None
+    default_stop: float | None = None
+    default_step: float | None = None
+    default_tolerance: float | None = None
+    can_get_set_state: bool = False
+    can_handle_variable_step: bool = False
+    can_interpolate_inputs: bool = False
+    max_output_derivative_order: int = 0
+    instantiate_once_per_process: bool = False
+    units: dict[str, Unit] = field(default_factory=dict)
+
+    def variable(self, name: str) -> Variable | None:
+        return self.variables.get(name)
+
+    @property
+    def inputs(self) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == "input"]
+
+    @property
+    def outputs(self) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == "output"]
+
+
+
+class DescriptionCache:
+    """The FMU descriptions read in this process, keyed by (resolved path, modification time [s],
+    size [bytes]): a file replaced or changed in place is read again, an unchanged one is not.
+
+    One per process, :data:`DESCRIPTIONS`, used by :func:`describe_fmu`; ``clear()`` forgets all."""
+
+    def __init__(self) -> None:
+        self._by_key: dict[tuple[str, float, int], FMUDescription] = {}
+
+    def get(self, key: tuple[str, float, int]) -> FMUDescription | None:
+        return self._by_key.get(key)
+
+    def put(self, key: tuple[str, float, int], description: FMUDescription) -> None:
+        self._by_key[key] = description
+
+    def clear(self) -> None:
+        self._by_key.clear()
+
+
+#: the descriptions read in this process (see :class:`DescriptionCache`)
+DESCRIPTIONS = DescriptionCache()
+
+
+def _float(x) -> float | None:
+    return float(x) if x not in (None, "") else None
+
+
+
+def describe_fmu(path: str | os.PathLike) -> FMUDescription:
+    """Read an FMI 2.0 Co-Simulation FMU's modelDescription (cached in :data:`DESCRIPTIONS`).
+
+    The archive is checked first (:func:`cosim.safety.check_archive`: paths, links, size, a
+    truncated or corrupt archive), the modelDescription.xml screened and parsed without DTDs or
+    entities (:func:`cosim.safety.parse_xml`) and checked (:func:`check_model_description`) before
+    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has no Co-Simulation
+    interface or is inconsistent, UnsafeInputError (a CosimError) if it is refused as unsafe.
+    """
+    import fmpy
+    from lxml import etree
+
+    p = Path(path).resolve()
+    refuse_special(p, "an FMU")
+    if not p.exists():
+        raise SlaveError(f"FMU file not found: {p}")
+    st = p.stat()
+    key = (str(p), st.st_mtime, st.st_size)
+    known = DESCRIPTIONS.get(key)
+    if known is not None:
+        return known
+    if p.is_dir():
+        xml_path = p / "modelDescription.xml"
+        if not xml_path.is_file():
+            raise SlaveError(f"{p}: no modelDescription.xml in this folder")
+        data = xml_path.read_bytes()
+    elif p.suffix.lower() == ".xml":
+        data = p.read_bytes()
+    else:
+        if not zipfile.is_zipfile(p):
+            raise UnsafeInputError(f"{p}: not an FMU: not a zip archive (or a truncated or corrupt one)")
+        data = read_member(p, "modelDescription.xml", infos=check_archive(p))
+        if data is None:
+            raise SlaveError(f"{p}: not an FMU: the archive has no modelDescription.xml")
+    where = f"{p}: modelDescription.xml"
+    try:
+        root = parse_xml(data, where)
+    except etree.XMLSyntaxError as e:
+        raise SlaveError(f"{where}: not well-formed XML: {e}") from None
+    check_model_description(root, str(p))
+    fd, tmp = TEMP.mkstemp("md", suffix=".xml")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        md = fmpy.read_model_description(tmp, validate=True)
+    except Exception as e:  # FMPy raises plain Exception/ValidationError
+        raise SlaveError(f"cannot read the modelDescription of {p}: {e}") from e
+    finally:
+        TEMP.remove(tmp)
+    if md.fmiVersion != "2.0":
+        raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported (FMI 2.0 Co-Simulation only)")
+    if md.coSimulation is None:
+        raise SlaveError(f"{p}: the FMU has no Co-Simulation interface")
+    units = {}
+    for u in md.unitDefinitions:
+        units[u.name] = unit_from_fmpy(u.name, md.unitDefinitions)
+    deps: dict[str, tuple[str, ...] | None] = {}
+    for unknown in md.outputs:
+        if unknown.dependencies is None:
+            deps[unknown.variable.name] = None
+        else:
+            deps[unknown.variable.name] = tuple(v.name for v in unknown.dependencies if v.causality == "input")
+    variables: dict[str, Variable] = {}
+    for v in md.modelVariables:
+        unit_name = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        variables[v.name] = Variable(
+            name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality,
+            variability=v.variability, initial=v.initial, start=v.start,
+            unit=unit_from_fmpy(unit_name, md.unitDefinitions) if v.type == "Real" else None,
+            description=v.description,
+            depends_on=deps.get(v.name) if v.causality == "output" else None)
+    de = md.defaultExperiment
+    cs = md.coSimulation
+    desc = FMUDescription(
+        path=str(p), model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
+        model_identifier=cs.modelIdentifier, generation_tool=md.generationTool,
+        description=md.description, variables=variables,
+        default_start=_float(de.startTime) if de else None, default_stop=_float(de.stopTime) if de else None,
+        default_step=_float(de.stepSize) if de else None, default_tolerance=_float(de.tolerance) if de else None,
+        can_get_set_state=bool(cs.canGetAndSetFMUstate),
+        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+        can_interpolate_inputs=bool(cs.canInterpolateInputs),
+        max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
+        instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
+        units=units)
+    DESCRIPTIONS.put(key, desc)
+    return desc
+
+
+_TYPE_TAGS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+              "String": "String"}
+
+
+def check_model_description(root, where: str) -> None:
+    """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
+
+    Refused (SlaveError, naming the variables): a root other than fmiModelDescription; an FMI
+    version other than 2.0; no CoSimulation element or no modelIdentifier; no guid; a
+    ScalarVariable without a name, a type element or a valid valueReference; variables of the same
+    base type (Integer and Enumeration share one) with the same valueReference unless they form a
+    valid FMI 2.0 alias set: at most one of them has a start value and at most one of them can be
+    set (causality input or parameter), since one value would then be written under two names.
+    """
+    tag = root.tag if isinstance(root.tag, str) else ""
+    if tag != "fmiModelDescription":
+        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
+    version = root.get("fmiVersion")
+    if version != "2.0":
+        raise SlaveError(f"{where}: FMI version {version!r} is not supported (FMI 2.0 Co-Simulation only)")
+    cs = root.find("CoSimulation")
+    if cs is None:
+        other = " (it has ModelExchange only)" if root.find("ModelExchange") is not None else ""
+        raise SlaveError(f"{where}: the FMU has no Co-Simulation interface{other}")
+    if not cs.get("modelIdentifier"):
+        raise SlaveError(f"{where}: the CoSimulation element has no modelIdentifier")
+    if not root.get("guid"):
+        raise SlaveError(f"{where}: the modelDescription has no guid")
+    sets: dict[tuple[str, int], list] = {}
+    for i, sv in enumerate(root.iterfind("ModelVariables/ScalarVariable"), start=1):
+        name = sv.get("name")
+        if not name:
+            raise SlaveError(f"{where}: ScalarVariable number {i} has no name")
+        types = [c for c in sv if isinstance(c.tag, str) and c.tag in _TYPE_TAGS]
+        if len(types) != 1:
+            raise SlaveError(f"{where}: variable '{name}' must have exactly one type element "
+                             f"(Real, Integer, Boolean, String or Enumeration)")
+        text = sv.get("valueReference")
+        try:
+            vr = int(text)
+        except (TypeError, ValueError):
+            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
+        if not 0 <= vr < 2 ** 32:
+            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+        base = _TYPE_TAGS[types[0].tag]
+        sets.setdefault((base, vr), []).append((name, sv.get("causality") or "local",
+                                                sv.get("variability") or "continuous",
+                                                types[0].get("start") is not None))
+    for (base, vr), members in sets.items():
+        if len(members) < 2:
+            continue
+        names = ", ".join(f"'{m[0]}'" for m in members)
+        with_start = [m[0] for m in members if m[1:] and m[3] and m[2] != "constant"]
+        settable = [m[0] for m in members if m[1] in ("input", "parameter", "structuralParameter")]
+        if len(with_start) > 1 or len(settable) > 1:
+            why = (f"{len(with_start)} of them have start values" if len(with_start) > 1 else
+                   f"{len(settable)} of them can be set ({', '.join(settable)})")
+            raise SlaveError(f"{where}: duplicate value reference: {base} variables {names} all have "
+                             f"valueReference {vr}, and {why}; an alias set may have at most one (the "
+                             f"modelDescription is inconsistent)")
+
