@@ -1,0 +1,172 @@
+"""Build the hand-written C FMUs of tests/cfmus_me/ into FMI 2.0 Model Exchange .fmu archives.
+
+Each directory of tests/cfmus_me/ (except ``common``) holds one FMU, ``<name>.c`` and its
+``modelDescription.xml``; the sources include ``common/cfmu_me.h`` (the ME scaffolding with the
+FMI 2.0 ME state machine) and the FMI headers that FMPy ships (``<fmpy>/c-code``). They are
+compiled with warnings as errors by :func:`compile_fmu`, which ``tests/cfmu3_build.py`` uses too.
+
+The FMUs and their known solutions (the tests in tests/test_cfmus_me.py check them against
+FMPy's own ME simulation):
+
+- ``bouncing_ball``: a state event (h = 0); bounce k at T_1 = sqrt(2 h0/g),
+  T_{k+1} = T_k + 2 e^k sqrt(2 g h0)/g
+- ``staircase``: time events (``nextEventTime``) at t = k T, y = k dy, x = integral of y
+- ``harmonic``: x'' = -w^2 x, x = x0 cos(w t) + v0/w sin(w t)
+- ``feedthrough``: y = k u (direct feedthrough), x' = u
+
+Use from a test module::
+
+    from cfmu_me_build import c_me_fmus     # session-scoped fixture: {name: Path to .fmu}
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fmu.cfmu import CFmuError, fmi_headers, platform_dir
+from fmu.shim import ShimError, c_compiler
+
+CFMU_ME_DIR = Path(__file__).resolve().parent / "cfmus_me"
+#: the ME scaffolding header the sources include
+ME_HEADER = CFMU_ME_DIR / "common" / "cfmu_me.h"
+
+_built: dict[str, Path] = {}
+
+
+def compile_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, header: Path, binaries: str) -> Path:
+    """Compile ``src_dir/<name>.c`` (``name`` = the folder's name) with ``header`` and zip it with
+    ``src_dir/modelDescription.xml`` into ``out``: the library in ``binaries/<binaries>/<name>.so``,
+    the C sources in ``sources/``. Returns ``out``. Warnings are errors; -O0, because these FMUs are
+    tiny and -O2 takes about three times as long to build (0.35 s against 1.2 s for gain3)."""
+    src_dir, out = Path(src_dir), Path(out)
+    name = src_dir.name
+    source, description = src_dir / f"{name}.c", src_dir / "modelDescription.xml"
+    for path in (source, description, header):
+        if not path.is_file():
+            raise CFmuError(f"{path} is missing")
+    try:
+        compiler = c_compiler(f"the C test FMU {name}")
+    except ShimError as exc:
+        raise CFmuError(str(exc)) from exc
+    suffix = platform_dir()[1]
+    with tempfile.TemporaryDirectory(prefix=f"cfmu-{name}-") as tmp:
+        lib = Path(tmp) / f"{name}{suffix}"
+        cmd = [*compiler, "-shared", "-fPIC", "-O0", "-Wall", "-Werror", f"-I{fmi_headers()}",
+               f"-I{header.parent}", "-o", str(lib), str(source), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not lib.is_file():
+            raise CFmuError(f"the compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.write(description, "modelDescription.xml")
+            zf.write(lib, f"binaries/{binaries}/{lib.name}")
+            zf.write(source, f"sources/{source.name}")
+            zf.write(header, f"sources/{header.name}")
+    return out
+
+
+def sources(root: Path = CFMU_ME_DIR) -> dict[str, Path]:
+    """{name: source folder} of the C FMUs in ``root`` (every folder but ``common``)."""
+    return dict(sorted((p.name, p) for p in root.iterdir()
+                       if p.is_dir() and p.name != "common" and (p / "modelDescription.xml").is_file()))
+
+
+def build_fmu(name: str, out_dir: str | os.PathLike) -> Path:
+    """Compile the C ME FMU ``name`` and zip it into <out_dir>/<name>.fmu."""
+    try:
+        return compile_fmu(sources()[name], Path(out_dir) / f"{name}.fmu", ME_HEADER, platform_dir()[0])
+    except CFmuError as exc:
+        raise RuntimeError(f"building the C ME FMU {name} failed: {exc}") from exc
+
+
+def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:
+    """Build every C ME FMU once per process; returns {name: path of the .fmu}."""
+    if not _built:
+        out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="cfmus-me-"))
+        for name in sources():
+            _built[name] = build_fmu(name, out_dir)
+    return dict(_built)
+
+
+@pytest.fixture(scope="session")
+def c_me_fmus(tmp_path_factory) -> dict[str, Path]:
+    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus_me/ (built once per session)."""
+    return build_all(tmp_path_factory.getbasetemp() / "cfmus_me")
+
+
+# ---- the known solutions (defaults = the FMUs' start values) ---------------------------------------------
+
+def bounce_times(n: int, h0: float = 1.0, g: float = 9.81, e: float = 0.8):
+    """The first ``n`` bounce times [s] of ``bouncing_ball`` dropped from rest at height h0 [m]."""
+    import numpy as np
+    v1 = np.sqrt(2.0 * g * h0)
+    flights = [np.sqrt(2.0 * h0 / g)] + [2.0 * e**k * v1 / g for k in range(1, n)]
+    return np.cumsum(flights)
+
+
+def bouncing_ball_exact(t, n: int = 10, h0: float = 1.0, g: float = 9.81, e: float = 0.8):
+    """(h [m], v [m/s]) of ``bouncing_ball`` at the times ``t`` [s] up to its ``n``-th bounce
+    after the last one (the value after the bounce at a bounce time)."""
+    import numpy as np
+    t = np.asarray(t, dtype=float)
+    starts = np.concatenate([[0.0], bounce_times(n, h0, g, e)])
+    k = np.searchsorted(starts, t, side="right") - 1
+    v_start = np.where(k == 0, 0.0, e**k * np.sqrt(2.0 * g * h0))
+    h_start = np.where(k == 0, h0, 0.0)
+    s = t - starts[k]
+    return h_start + v_start * s - 0.5 * g * s * s, v_start - g * s
+
+
+def staircase_exact(t, period: float = 0.25, dy: float = 1.0):
+    """(y, x [s]) of ``staircase`` at the times ``t`` [s] (the value after the step at a step time)."""
+    import numpy as np
+    t = np.asarray(t, dtype=float)
+    k = np.floor(t / period + 1e-9)
+    return k * dy, dy * (period * k * (k - 1) / 2 + k * (t - k * period))
+
+
+def harmonic_exact(t, w: float = 2.0, x0: float = 1.0, v0: float = 0.0):
+    """(x [m], v [m/s], amplitude [m]) of ``harmonic`` at the times ``t`` [s]."""
+    import numpy as np
+    t = np.asarray(t, dtype=float)
+    x = x0 * np.cos(w * t) + v0 / w * np.sin(w * t)
+    v = -x0 * w * np.sin(w * t) + v0 * np.cos(w * t)
+    return x, v, np.full_like(t, np.hypot(x0, v0 / w))
+
+
+# ---- FMPy's own ME simulation as the reference ------------------------------------------------------------
+
+def fmpy_me(fmu: str | os.PathLike, rtol: float, **kwargs):
+    """FMPy's ME simulation of ``fmu`` (CVODE BDF, atol = rtol x nominal, events recorded twice:
+    before and after); ``kwargs`` go to :func:`fmpy.simulate_fmu`."""
+    import fmpy
+    return fmpy.simulate_fmu(str(fmu), fmi_type="ModelExchange", solver="CVode",
+                             relative_tolerance=rtol, record_events=True, **kwargs)
+
+
+def event_times(result):
+    """The times [s] of the events of a result recorded with events (samples of equal time)."""
+    import numpy as np
+    t = result["time"]
+    return t[1:][np.diff(t) == 0.0]
+
+
+def close(a, b, nominal: float = 1.0, rel: float = 1e-6) -> bool:
+    """|a - b| <= rel max(|b|, nominal) at every sample (the ME issue's acceptance measure)."""
+    import numpy as np
+    a, b = np.asarray(a), np.asarray(b)
+    return bool(np.all(np.abs(a - b) <= rel * np.maximum(np.abs(b), nominal)))
+
+
+def away_from_events(t, events, margin: float = 1e-6):
+    """Mask of the samples ``t`` [s] more than ``margin`` [s] from every event time."""
+    import numpy as np
+    t = np.asarray(t, dtype=float)
+    if len(events) == 0:
+        return np.ones(t.shape, dtype=bool)
+    return np.min(np.abs(t[:, None] - np.asarray(events)[None, :]), axis=1) > margin
