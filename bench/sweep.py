@@ -81,7 +81,8 @@ def main() -> int:
                             "sweep_s": t_sweep, "mean_run_s": per_run, "identical_kpis": same})
         base = results[0]["sweep_s"]
         print(f"{args.system}: {n} runs at {step:g} s on {os.cpu_count()} CPUs")
-        print(f"{'workers':>7} {'sweep [s]':>10} {'speed-up':>9} {'run [s]':>8} {'start [s]':>9} {'ok':>4} {'same KPIs':>9}")
+        print(f"{'workers':>7} {'sweep [s]':>10} {'speed-up':>9} {'run [s]':>8} {'start [s]':>9} {'ok':>4} "
+              f"{'same KPIs':>9}")
         for r in results:
             r["speed_up"] = base / r["sweep_s"]
             print(f"{r['workers']:>7} {r['sweep_s']:>10.2f} {r['speed_up']:>9.2f} {r['mean_run_s']:>8.2f} "

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+import dask.distributed  # noqa: F401  (the sweep extra, part of .[test]: without it these tests fail, never skip)
+
 from cfmu_build import c_fmus, oscillator_system  # noqa: F401  (fixture)
 from cosim import plugins
 from cosim import sweep as sw

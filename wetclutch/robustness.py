@@ -23,13 +23,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from . import kpis, systems
-from .cosimulation import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, DEFAULT_FEEDTHROUGH, DEFAULT_STEP, DOWNSHIFT_COLUMNS
+from .cosimulation import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, DEFAULT_STEP, DOWNSHIFT_COLUMNS
 
 NOMINAL_FREE_TRAVEL = 4.0e-3
 KPI_FUNCTION = "wetclutch.robustness:downshift_sweep_kpis"
@@ -102,8 +103,8 @@ def study_sweep(output: str | Path, *, design: str = "random", samples: int = 50
         "system": str((system_dir / "SystemStructure.ssd").resolve()),
         "kpi": KPI_FUNCTION,
         "record": record_list(),
-        "run": {"step_size": float(step_size), "algorithm": DEFAULT_ALGORITHM, "extrapolation": DEFAULT_EXTRAPOLATION,
-                "feedthrough": DEFAULT_FEEDTHROUGH},
+        # the feedthrough refresh: the system file's run settings (wc:RunSettings)
+        "run": {"step_size": float(step_size), "algorithm": DEFAULT_ALGORITHM, "extrapolation": DEFAULT_EXTRAPOLATION},
         "design": {"kind": design, "samples": int(samples) if design == "random" else 0, "seed": int(seed),
                    "centre": True},
         "factors": fac,
@@ -332,6 +333,9 @@ def run_robustness_command(args) -> int:
         except KeyboardInterrupt:
             print("wetclutch robustness: interrupted; run the same command to resume")
             return 130
+        except sw.SweepError as e:           # also: the sweep extra (Dask) is not installed
+            print(f"wetclutch robustness: error: {e}", file=sys.stderr)
+            return 1
         print(rep)
     summary = analyse_folder(out, sweep)
     print(report_markdown(summary, {f.name: (f.high if f.distribution else max(abs(v) for v in f.values))
