@@ -7,10 +7,13 @@ It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wet
                  output_dir="results/chain")
     result["Vehicle.vehicle_speed"], result.time
 
-See docs/cosim.md and the modules: ``system`` (SSP read/write, checks), ``slave`` (FMU instances),
-``algorithms`` (Jacobi, Gauss-Seidel, ordering), ``execution`` (initialization, stepping),
+See docs/cosim.md and the modules: ``api`` (:func:`run`, its parameters in one table), ``system``
+(SSP read/write, checks), ``slave`` (FMU instances), ``algorithm`` (the Algorithm interface, Jacobi,
+Gauss-Seidel, ordering, the registry of names and plug-ins), ``initialization`` (fixed point,
+libcosim passes), ``observer`` (the Observer interface, recorder, progress, run.json),
+``execution`` (the run: checks, stepping, stop conditions),
 ``experiment`` (start, stop, step, tolerances and their fallbacks), ``lifecycle`` (signals, an FMU
-calling exit()), ``provenance`` (run.json), ``observers`` (CSV/Parquet recording), ``units``,
+calling exit()), ``provenance`` (run.json's content), ``units``,
 ``native`` (the compiled stepping loop), ``cli`` (the ``cosim`` command).
 """
 from .plugins import drop_working_directory as _drop_working_directory
@@ -20,16 +23,18 @@ _drop_working_directory()   # python -m cosim...: nothing is imported from the w
 from .slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
 from .system import (Component, Connection, Connector, ParameterValue, SystemCheck, SystemStructure,
                      SystemStructureError, check_system, read_ssp)
-from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
-from .execution import (Execution, InitializationError, NativeEngineError, NonFiniteError, RunInterrupted, RunResult,
-                        run)
-from .observers import RecordingError, TimeSeries, TimeSeriesRecorder, read_timeseries
+from .algorithm import Algorithm, AlgorithmSetup, Coupling, GaussSeidel, Jacobi, Option, gauss_seidel_order
+from .execution import Execution, InitializationError, NativeEngineError, NonFiniteError, RunInterrupted, RunResult
+from .api import run
+from .observer import (Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeries,
+                       TimeSeriesObserver, TimeSeriesRecorder, read_timeseries)
 
 __all__ = [
     "CosimError", "SlaveError", "FMIStatusError", "SystemStructureError", "InitializationError", "NonFiniteError",
     "NativeEngineError", "RecordingError",
     "FMUDescription", "Variable", "describe_fmu", "Slave", "FMUSlave",
     "SystemStructure", "Component", "Connection", "Connector", "ParameterValue", "SystemCheck", "check_system",
-    "read_ssp", "Coupling", "Jacobi", "GaussSeidel", "gauss_seidel_order",
+    "read_ssp", "Coupling", "Algorithm", "AlgorithmSetup", "Option", "Jacobi", "GaussSeidel", "gauss_seidel_order",
     "Execution", "RunResult", "RunInterrupted", "run", "TimeSeries", "TimeSeriesRecorder", "read_timeseries",
+    "Observer", "RunEvent", "TimeSeriesObserver", "ProgressObserver", "RunRecordObserver",
 ]

@@ -27,12 +27,12 @@ def plain_exchange_warnings(ex) -> list[str]:
         return []
     links = ex.check.links
     fed = {}                                     # component -> its connected inputs
-    for l in links:
-        fed.setdefault(l.dst_component, set()).add(l.dst.name)
+    for link in links:
+        fed.setdefault(link.dst_component, set()).add(link.dst.name)
     out = []
-    for comp in dict.fromkeys(l.src_component for l in links):
-        direct = sorted({f"{l.src.name} <- {u}" for l in links if l.src_component == comp
-                         for u in (l.src.depends_on or ()) if u in fed.get(comp, ())})
+    for comp in dict.fromkeys(link.src_component for link in links):
+        direct = sorted({f"{link.src.name} <- {u}" for link in links if link.src_component == comp
+                         for u in (link.src.depends_on or ()) if u in fed.get(comp, ())})
         if not direct:
             continue
         m = ex.multiples.get(comp, 1)

@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from .algorithms import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE
+from .algorithm.registry import add_algorithm_options, algorithm_in_argv
 from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings_text
 from .lifecycle import exit_code
 from .native import ENGINES
@@ -32,7 +32,8 @@ EXPERIMENT_HELP = ("Each of start, stop, base step and tolerance is taken from t
                    "extrapolation, feedthrough with its tolerance and sweeps, initialization and its bound, a "
                    "tolerance for all FMUs) come from the command line, else the system file's wc:RunSettings "
                    "annotation, else the master's defaults; run.json records each with its origin (settings), "
-                   "and warns where plain exchange is used by default on outputs with direct feedthrough. SIGINT, SIGTERM and SIGHUP stop the run "
+                   "and warns where plain exchange is used by default on outputs with direct feedthrough. "
+                   "SIGINT, SIGTERM and SIGHUP stop the run "
                    "at the next base step with its results kept (run.json status interrupted, exit 128 + signal).")
 ALLOW_EXTERNAL_HELP = ("let an .ssp archive's components load FMUs from outside the archive (refused by "
                        "default: the archive could run any FMU of this machine)")
@@ -87,7 +88,9 @@ def _params(items) -> dict[str, str]:
     return out
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
+    """The ``cosim`` parser; ``algorithm``: a plug-in named on the command line, whose own options
+    are added to ``cosim run`` (the built-in algorithms' always are)."""
     p = _Parser(
         prog="cosim",
         description="Fixed-step FMI 2.0 Co-Simulation master (FMPy underneath) for SSP 1.0 systems.",
@@ -136,14 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
                          "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
                          "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
-    pr.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"),
-                    help="co-simulation algorithm (default: the system's wc:RunSettings, else jacobi)")
-    pr.add_argument("--order", metavar="A,B,...",
-                    help="Gauss-Seidel order, every component once (default: topological order of the "
-                         "connection graph with the fewest feedback connections, ties in file order)")
-    pr.add_argument("--extrapolation", choices=("hold", "linear"),
-                    help="input extrapolation (default: the system's wc:RunSettings, else hold; linear: to the "
-                         "middle of the consumer's step)")
+    add_algorithm_options(pr, extra=algorithm)
     pr.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE",
                     help="set a parameter or start value (repeatable; overrides the file's bindings)")
     pr.add_argument("--output", metavar="DIR",
@@ -155,17 +151,6 @@ def build_parser() -> argparse.ArgumentParser:
                     help="variable to record (repeatable; COMPONENT.* for all its outputs, * for all "
                          "outputs; default: every connected output)")
     pr.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N base steps (default 1)")
-    pr.add_argument("--feedthrough", choices=("none", "refresh"),
-                    help="none: exchange the outputs of the last step, as libcosim does (the master's default "
-                         "when the system's wc:RunSettings does not say); "
-                         "refresh: at each communication point re-read the outputs that depend directly "
-                         "on inputs after setting those inputs, until consistent (sampled components then "
-                         "see the values of their sample instant; algebraic loops are solved)")
-    pr.add_argument("--feedthrough-tolerance", type=_finite(False), metavar="TOL",
-                    help="refresh: stop sweeping when no input changes by more than TOL (1 + |u|) "
-                         f"(default {DEFAULT_REFRESH_TOLERANCE:g})")
-    pr.add_argument("--feedthrough-sweeps", type=int, metavar="N",
-                    help=f"refresh: at most N sweeps per communication point (default {DEFAULT_REFRESH_SWEEPS})")
     pr.add_argument("--initialization", choices=("fixed-point", "libcosim"),
                     help="fixed-point: propagate outputs to inputs until nothing changes (default); "
                          "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
@@ -197,7 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(algorithm_in_argv(argv)).parse_args(argv)
     level = logging.WARNING if getattr(args, "quiet", False) else logging.INFO
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(levelname)s: %(message)s"))
@@ -206,6 +192,7 @@ def main(argv=None) -> int:
     root.setLevel(level)
     root.propagate = False
     from .outputs import OutputDirError
+    from .plugins import PluginError
     from .slave import CosimError
     try:
         if args.command == "info":
@@ -216,7 +203,7 @@ def main(argv=None) -> int:
             from .sweep import run_sweep_command
             return run_sweep_command(args)
         return _run(args)
-    except OutputDirError as e:           # a usage error: the folder cannot be used
+    except (OutputDirError, PluginError) as e:     # a usage error: the folder, an algorithm refused
         print(f"cosim: error: {e}", file=sys.stderr)
         return 2
     except CosimError as e:
@@ -387,8 +374,9 @@ def _summary(ex) -> None:
     print("settings: " + settings_text(ex.settings))
     for w in ex.accuracy_warnings:
         print(f"warning: {w}")
-    names = [f"{c}.{v.name}" for c, v in ex.record_vars]
-    why = ("as asked" if ex.record_request else
+    ts = ex.timeseries
+    names = [f"{c}.{v.name}" for c, v in ts.record_vars]
+    why = ("as asked" if ts.record_request else
            "every connected output" if ex.check.links else "every output: nothing is connected")
     shown = ", ".join(names[:12]) + (f" and {len(names) - 12} more" if len(names) > 12 else "")
     print(f"recording {len(names)} variable{'s' if len(names) != 1 else ''} ({why}): {shown or '-'}")
@@ -397,20 +385,28 @@ def _summary(ex) -> None:
 def _prepare(args, system, output: Path):
     """The Execution of ``cosim run``, prepared (checks done, slaves created), and its options."""
     from .execution import Execution
+    from .algorithm import algorithm_class
+    from .algorithm.registry import builtin_options
     tolerance, tolerances = _tolerances(args.tolerance)
-    order = [x.strip() for x in args.order.split(",") if x.strip()] if args.order else None
+    cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
+    builtin = builtin_options()
+    own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if o.name not in builtin}
     options = dict(step_size=args.step_size, start_time=args.start_time, stop_time=args.stop_time,
-                   algorithm=args.algorithm, order=order, extrapolation=args.extrapolation,
+                   algorithm=args.algorithm, order=args.order, extrapolation=args.extrapolation,
                    parameters=_params(args.param), output_dir=output, record=args.record,
                    record_every=args.record_every, initialization=args.initialization,
                    feedthrough=args.feedthrough, feedthrough_tolerance=args.feedthrough_tolerance,
                    feedthrough_sweeps=args.feedthrough_sweeps, init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else _Progress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
-                   tolerance=tolerance, tolerances=tolerances, given_by="command line")
+                   tolerance=tolerance, tolerances=tolerances, given_by="command line",
+                   algorithm_options={k: x for k, x in own.items() if x is not None})
     ex = Execution(system, **options)
-    if ex.order_request and ex.algorithm_name != "gauss-seidel":
-        print("cosim: note: --order applies to --algorithm gauss-seidel only", file=sys.stderr)
+    declared = {o.name for o in type(ex.algorithm).options}
+    for name in builtin:
+        if getattr(args, name, None) is not None and name not in declared:
+            print(f"cosim: note: --{name.replace('_', '-')} does not apply to --algorithm {ex.algorithm.name}",
+                  file=sys.stderr)
     ex.prepare()
     return ex, options
 
@@ -429,10 +425,10 @@ def _run(args) -> int:
             output.rmdir()                 # nothing ran: no empty results folder is left behind
         raise
     if args.verbose:
-        print(f"algorithm: {ex.algorithm.describe()}, extrapolation {ex.extrapolation}, base step "
+        print(f"algorithm: {ex.algorithm.describe()}, extrapolation {ex.settings.values['extrapolation']}, base step "
               f"{ex.h:g} s, {ex.n_steps} steps from {ex.t0:g} s to {ex.t0 + ex.n_steps * ex.h:g} s")
         print(f"stepping loop: {ex.engine}" + (f" ({ex.engine_note})" if ex.engine_note else ""))
-        if ex.algorithm_name == "gauss-seidel":
+        if ex.order:
             print(f"order: {', '.join(ex.order)}")
         multiples = {k: v for k, v in ex.multiples.items() if v != 1}
         if multiples:

@@ -48,7 +48,8 @@ def compare(coarse, fine, base_step: float, start_time: float, order: int = ORDE
         outputs[name] = {"max_difference": diff, "range": rng, "relative_difference": rel,
                          "estimated_error": factor * diff,
                          "estimated_relative_error": None if rel is None else factor * rel}
-    rated = [(v["estimated_relative_error"], k) for k, v in outputs.items() if v["estimated_relative_error"] is not None]
+    rated = [(v["estimated_relative_error"], k) for k, v in outputs.items()
+             if v["estimated_relative_error"] is not None]
     worst = max(rated) if rated else (None, None)
     return {"base_step": base_step, "half_step": half, "order": order, "richardson_factor": factor,
             "instants_compared": int(len(common)), "end_time_half_step": float(fine.end_time),
@@ -61,12 +62,13 @@ def estimate_after(ex, result, options: dict) -> dict:
     run's ``run.json``."""
     from .execution import Execution
     fine_options = {**options, "step_size": ex.h / 2.0, "start_time": ex.t0, "stop_time": ex.stop,
-                    "record_every": 2 * ex.record_every, "output_dir": None, "progress": None}
+                    "record_every": 2 * ex.record_every, "output_dir": None, "progress": None, "observers": ()}
     fine = Execution(ex.system, **fine_options).run(raise_errors=True)
     estimate = compare(result, fine, ex.h, ex.t0)
     ex.error_estimate = result.info["error_estimate"] = estimate
     if ex.output_dir is not None:
-        ex._write_run_json(ex.info(result.end_time))
+        from .observer.run_record import write_run_json
+        write_run_json(ex.output_dir, ex.info(result.end_time))
     return estimate
 
 

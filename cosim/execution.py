@@ -1,67 +1,59 @@
-"""Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors, results.
+"""Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors.
 
-:class:`Execution` runs a :class:`cosim.system.SystemStructure`:
+:class:`Execution` runs a :class:`cosim.system.SystemStructure` with an algorithm object
+(:class:`cosim.algorithm.Algorithm`, whose docstring gives the call order and who owns what), an
+initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cosim.observer.Observer`):
 
 1. **Checks** (:func:`cosim.system.check_system`): FMU files, connection endpoints, causality,
    types, units, parameter bindings; every problem is reported before anything is instantiated.
-2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`) and bound to
-   the master's arrays (:class:`cosim.algorithms.Coupling`).
+2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`, or worker
+   processes, :mod:`cosim.worker`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
+   ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
-   outputs propagated to inputs until a fixed point (at most ``init_max_iterations``; an error
-   naming the loop of direct-feedthrough connections when it does not converge); exit.
-   ``initialization="libcosim"`` makes exactly as many propagation passes as there are
-   components and accepts the result, as libcosim's fixed-step algorithm does (for cross-checks
-   on systems with algebraic loops, which those passes do not converge).
-4. **Stepping**: base step ``k`` (an integer; ``t_k`` from integer nanoseconds as libcosim
-   computes it, see :mod:`cosim.algorithms`) until ``stop_time``; recording
-   every ``record_every`` base steps and at the end; a slave that reports it has terminated
+   the strategy propagates outputs to inputs; exit; ``algorithm.initialize``; ``initialized``.
+4. **Stepping**: ``algorithm.step(k)`` for each base step until ``stop_time``; the observers get a
+   ``step`` every ``record_every`` base steps and at the end; a slave that reports it has terminated
    (fmi2Discard with fmi2Terminated) ends the run cleanly at that time; any other fmi2Discard,
    fmi2Error or fmi2Fatal stops it with an error naming component, function, variable(s) and time.
-   The loop runs compiled (:mod:`cosim.native`, option ``native``) where it can, else in Python;
-   both give the same results bit for bit.
-5. **Results**: ``timeseries.csv`` and ``timeseries.parquet`` written as the run goes, and
-   ``run.json`` (status, error, run time, algorithm, order, conversions, where the experiment's
-   values came from, the tolerance each FMU was given, package versions and each FMU's guid and
-   sha256) at the end, also after a failure, so the results up to the failure are on disk.
+   The loop runs compiled (:mod:`cosim.native`, option ``native``) where its capability check
+   (:func:`cosim.native.plan.unsupported`) allows, else in Python; both give the same results bit for bit.
+5. **End**: ``algorithm.finish``; the slaves terminated and freed; the observers get ``finished``
+   (the recorder closes its files, ``run.json`` is written), also after a failure.
 
 The experiment (start, stop, base step, tolerances) falls back to the FMUs' DefaultExperiments
 (:mod:`cosim.experiment`). A SIGINT, SIGTERM or SIGHUP stops the run before its next base step
 with status ``interrupted``; an in-process FMU calling ``exit()`` is reported before the process
-ends (:mod:`cosim.lifecycle`).
+ends (:mod:`cosim.lifecycle`). The public entry point is :func:`cosim.run` (:mod:`cosim.api`).
 """
 from __future__ import annotations
 
-import json
 import logging
 import math
 import os
 import time as _time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .algebraic import algebraic_loops
-from .algorithms import Coupling, GaussSeidel, Jacobi, gauss_seidel_order
 from .accuracy_warnings import plain_exchange_warnings
+from .algorithm import Algorithm, AlgorithmSetup, Coupling, algorithm_class
+from .errors import CosimError, FMIStatusError, SystemStructureError
 from .experiment import check_value, resolve_experiment, resolve_tolerances
-from .run_settings import FEEDTHROUGH, INITIALIZATIONS, resolve_run_settings  # noqa: F401 (exported)
+from .initialization import Initialization, InitializationError, initialization_for, warn_changed_on_exit
 from .lifecycle import StopRequest, exit_guard, exit_report, stop_on_signals
-from .observers import RecordingError, TimeSeries, TimeSeriesRecorder
+from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
 from .provenance import provenance, run_record
-from .slave import CosimError, FMIStatusError, FMUSlave, KINDS, Slave
-from .system import SystemStructure, SystemStructureError, check_system, parse_endpoint, read_ssp
+from .run_result import RunInterrupted, RunResult, count_steps
+from .run_settings import resolve_run_settings
+from .slave import KINDS, Slave
+from .system import Problem, SystemStructure, check_system, read_ssp
 
 __all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
-           "RunInterrupted", "count_steps", "INITIALIZATIONS"]
+           "RunInterrupted", "count_steps"]
 
 
 log = logging.getLogger("cosim")
-
-
-class InitializationError(CosimError):
-    """The initialization fixed point did not converge."""
 
 
 class NonFiniteError(CosimError):
@@ -72,131 +64,67 @@ class NativeEngineError(CosimError):
     """``native=True`` was asked for, and the compiled stepping loop cannot run this system."""
 
 
-class RunInterrupted(KeyboardInterrupt):
-    """A run stopped by SIGINT, SIGTERM or SIGHUP (``raise_errors=True``); its results are written.
-    ``signal`` is the signal's name, ``result`` the :class:`RunResult` (status ``interrupted``)."""
-
-    def __init__(self, result: "RunResult"):
-        super().__init__(f"run interrupted by {result.info['signal']} at t = {result.end_time:.9g} s")
-        self.signal = result.info["signal"]
-        self.result = result
-
-
-def count_steps(start: float, stop: float, h: float) -> int:
-    """Base steps from ``start`` to ``stop``: (stop - start) / h rounded up, with a 1e-9 step tolerance."""
-    x = (stop - start) / h
-    if not math.isfinite(x):
-        raise SystemStructureError(f"{stop!r} s - {start!r} s is not a finite number of base steps of {h!r} s")
-    n = round(x)
-    if abs(x - n) <= 1e-9 * max(1.0, abs(x)):
-        return int(n)
-    return int(math.ceil(x))
-
-
-@dataclass
-class RunResult:
-    """The outcome of a run: status, times, the recorded table, the results folder, the error."""
-
-    status: str                          # completed, terminated, interrupted, failed
-    start_time: float
-    end_time: float
-    steps: int
-    table: TimeSeries | None
-    output_dir: Path | None
-    error: CosimError | None = None
-    info: dict = field(default_factory=dict)
-
-    @property
-    def time(self) -> np.ndarray:
-        return self.table.time
-
-    @property
-    def columns(self) -> list[str]:
-        return self.table.columns
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.table[name]
-
-
-def _default_factory(name: str, path, description) -> Slave:
-    return FMUSlave(name, path, description)
-
-
 class Execution:
-    """A co-simulation run (see the module docstring).
+    """A co-simulation run (see the module docstring; the options are those of :func:`cosim.run`).
 
-    ``system``: a SystemStructure or a path (.ssp, folder, .ssd). Options:
-    ``step_size`` (base step, s; default the file's osp:FixedStepAlgorithm baseStepSize, else the
-    smallest FMU DefaultExperiment stepSize), ``start_time``/``stop_time`` (s; default the file's
-    DefaultExperiment, else the FMUs': the latest start, the earliest stop), ``tolerance`` (relative
-    tolerance given to every FMU's fmi2SetupExperiment) and ``tolerances`` ({component: tolerance},
-    which take precedence over it); default the component's annotation, else the FMU's
-    DefaultExperiment tolerance, else undefined; see :mod:`cosim.experiment`),
-    ``algorithm`` ("jacobi" or "gauss-seidel"), ``order`` (Gauss-Seidel order, component names),
-    ``extrapolation`` ("hold" or "linear"), ``parameters`` ({"Component.variable": value}),
-    ``output_dir`` (None: nothing written), ``record`` (["Component.variable", "Component.*", "*"];
-    default: every connected output, every output when nothing is connected), ``record_every``
-    (base steps), ``slave_factory`` (``f(name, path, description) -> Slave``),
-    ``initialization`` ("fixed-point" or "libcosim"),
-    ``init_max_iterations``, ``init_tolerance``, ``feedthrough`` ("none", the default: plain
-    exchange of the outputs of the last step, as libcosim does; "refresh": at each communication
-    point the outputs that depend directly on inputs are read again after their inputs were set,
-    until consistent, so a sampled component samples the values of that instant and an algebraic
-    loop is solved), ``feedthrough_tolerance`` (the refresh sweeps stop when no input changes by
-    more than this, relative: ``|du| <= tol (1 + |u|)``; default 1e-6), ``feedthrough_sweeps``
-    (their bound, default 50),
-    ``check_finite`` (stop on a NaN/Inf recorded value), ``progress`` (``f(fraction, t)``, called
-    about every 0.2 s of wall time), ``native`` (the stepping loop: ``"auto"``, the default, runs the
-    compiled loop of :mod:`cosim.native` when the extension is importable and the run allows it, else
-    Python; ``True`` requires it and raises :class:`NativeEngineError` saying why it cannot run;
-    ``False`` runs Python, the reference; both give the same results bit for bit). The run settings
-    (``algorithm`` ... ``init_tolerance``, ``tolerance``) default to None, "not given": the system
-    file's ``wc:RunSettings``, else the master's default named here (:mod:`cosim.run_settings`);
-    ``given_by`` is the origin recorded for those given ("command line", "sweep file"; "caller").
+    ``algorithm``: a name or plug-in spec (:mod:`cosim.algorithm.registry`), an
+    :class:`~cosim.algorithm.Algorithm` class, or an instance (its options are its own); None: the
+    system file's, else ``jacobi``. ``algorithm_options``: ``{name: value}`` of the options a
+    plug-in algorithm declares beyond the run settings. ``observers``: observers called beside the
+    default ones (the recorder of ``record``/``output_dir``, the ``progress`` callback, ``run.json``
+    in ``output_dir``). The run settings (``algorithm`` ... ``init_tolerance``, ``tolerance``)
+    default to None, "not given": the system file's ``wc:RunSettings``, else the master's default
+    (:mod:`cosim.run_settings`); ``given_by`` is the origin recorded for those given.
     """
 
     def __init__(self, system: SystemStructure | str | os.PathLike, *, step_size: float | None = None,
-                 start_time: float | None = None, stop_time: float | None = None, algorithm: str | None = None,
+                 start_time: float | None = None, stop_time: float | None = None,
+                 algorithm: str | Algorithm | type[Algorithm] | None = None,
                  order: Sequence[str] | None = None, extrapolation: str | None = None,
                  parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
                  record: Sequence[str] | None = None, record_every: int = 1,
-                 slave_factory: Callable[..., Slave] | None = None, initialization: str | None = None,
+                 slave_factory: Callable[..., Slave] | None = None,
+                 initialization: str | Initialization | None = None,
                  feedthrough: str | None = None, feedthrough_tolerance: float | None = None,
                  feedthrough_sweeps: int | None = None, init_max_iterations: int | None = None,
                  init_tolerance: float | None = None, check_finite: bool = True, given_by: str = "caller",
                  progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
                  isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
                  native: bool | str = "auto", tolerance: float | None = None,
-                 tolerances: dict[str, float] | None = None):
+                 tolerances: dict[str, float] | None = None, observers: Sequence[Observer] = (),
+                 algorithm_options: dict[str, Any] | None = None):
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
         self.given_by = given_by       # the origin of the options given here ("command line", "sweep file")
-        self.settings = resolve_run_settings(system, dict(
-            algorithm=algorithm, order=order, extrapolation=extrapolation, feedthrough=feedthrough,
-            feedthrough_tolerance=feedthrough_tolerance, feedthrough_sweeps=feedthrough_sweeps,
-            initialization=initialization, init_max_iterations=init_max_iterations, init_tolerance=init_tolerance,
-            tolerance=tolerance), given_by)
+        given = dict(algorithm=algorithm if isinstance(algorithm, str) else None, order=order,
+                     extrapolation=extrapolation, feedthrough=feedthrough, feedthrough_tolerance=feedthrough_tolerance,
+                     feedthrough_sweeps=feedthrough_sweeps,
+                     initialization=initialization if not isinstance(initialization, Initialization) else None,
+                     init_max_iterations=init_max_iterations, init_tolerance=init_tolerance, tolerance=tolerance)
+        if isinstance(algorithm, Algorithm):      # an instance: its options are its own
+            given.update({k: v for k, v in algorithm.option_values.items() if k in given and v is not None})
+        self.settings = resolve_run_settings(system, given, given_by)
+        if algorithm is not None and not isinstance(algorithm, str):
+            self.settings.values["algorithm"], self.settings.origins["algorithm"] = algorithm.name, given_by
+        self.algorithm = self._make_algorithm(algorithm, dict(algorithm_options or {}))
         v = self.settings.values
         if record_every < 1:
             raise ValueError("record_every must be at least 1")
         self.algorithm_name = v["algorithm"]
-        self.order_request = v["order"]
-        self.extrapolation = v["extrapolation"]
         self.parameters = dict(parameters or {})
         self.output_dir = Path(output_dir) if output_dir is not None else None
-        self.record_request = list(record) if record else None
         self.record_every = int(record_every)
         if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
             from .worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
         self.slave_factory = slave_factory
-        self.feedthrough = v["feedthrough"]
-        self.refresh_options = {"refresh_tolerance": v["feedthrough_tolerance"],
-                                "refresh_sweeps": v["feedthrough_sweeps"]}
+        if isinstance(initialization, Initialization):      # a strategy object: the caller's
+            v["initialization"], self.settings.origins["initialization"] = initialization.name, given_by
+            self.initializer = initialization
+        else:
+            self.initializer = initialization_for(v["initialization"], v["init_max_iterations"], v["init_tolerance"])
         self.initialization = v["initialization"]
-        self.init_max_iterations = v["init_max_iterations"]
-        self.init_tolerance = v["init_tolerance"]
         self.check_finite = check_finite
         if native not in (True, False, "auto"):
             raise ValueError(f"native must be True, False or 'auto', got {native!r}")
@@ -204,8 +132,7 @@ class Execution:
         self.engine: str | None = None          # "native" or "python", chosen in prepare
         self.engine_note: str | None = None     # why the compiled loop does not run (auto, False)
         self._native = None
-        self.progress = progress
-        self.keep_in_memory = keep_in_memory
+        self.observers = self._observers(record, keep_in_memory, progress, list(observers))
         try:          # finite (a step and a tolerance positive), so that nothing later overflows
             self._step_size, self._start_time, self._stop_time, self._tolerance = (
                 None if v is None else check_value(name, v, "given", positive=positive) for name, v, positive in
@@ -220,8 +147,6 @@ class Execution:
         self._stop_request = StopRequest()
         self.slaves: list[Slave] = []
         self.coupling: Coupling | None = None
-        self.algorithm = None
-        self.recorder: TimeSeriesRecorder | None = None
         self.check = None
         self.k = 0
         self.n_steps = 0
@@ -229,10 +154,61 @@ class Execution:
         self.status = "created"
         self.error: CosimError | None = None
         self._wall = 0.0
+        self._last_time: float | None = None      # the time of the last observed communication point
+        self._freed = False
+        self._set_up = False                      # algorithm.setup done (finish is due)
+
+    def _make_algorithm(self, algorithm, options: dict) -> Algorithm:
+        """The algorithm object: the one given, or its class (by name, plug-in spec or class) made
+        with the run settings among its options and ``options`` for the others."""
+        if isinstance(algorithm, Algorithm):
+            if options:
+                raise ValueError("algorithm_options apply to an algorithm given by name or class, "
+                                 "not to an instance (give them to its constructor)")
+            return algorithm
+        cls = algorithm_class(algorithm if algorithm is not None and not isinstance(algorithm, str)
+                              else self.settings.values["algorithm"], key="algorithm")
+        values = self.settings.values
+        made = {o.name: values[o.name] if o.name in values else options.pop(o.name, None) for o in cls.options}
+        if options:
+            raise ValueError(f"algorithm {cls.name}: unknown option(s) {', '.join(sorted(options))} "
+                             f"(its options: {', '.join(o.name for o in cls.options) or 'none'})")
+        return cls(**made)
+
+    def _observers(self, record, keep_in_memory: bool, progress, extra: list) -> list[Observer]:
+        """The default observers (recorder, progress, run.json last) around the caller's."""
+        out: list[Observer] = [TimeSeriesObserver(record, self.output_dir, keep_in_memory)]
+        if progress is not None:
+            out.append(ProgressObserver(progress))
+        out += extra
+        if self.output_dir is not None:
+            out.append(RunRecordObserver(self.output_dir))
+        return out
+
+    @property
+    def timeseries(self) -> TimeSeriesObserver | None:
+        """The first time-series observer (whose table the RunResult holds)."""
+        return next((o for o in self.observers if isinstance(o, TimeSeriesObserver)), None)
+
+    @property
+    def recorder(self):
+        ts = self.timeseries
+        return ts.recorder if ts is not None else None
+
+    @property
+    def order(self) -> list[str] | None:
+        """The Gauss-Seidel order that runs (None for an algorithm without one)."""
+        return getattr(self.algorithm, "order", None)
+
+    def _notify(self, kind: str, t: float, k: int = 0, fraction: float = 0.0, observers=None) -> None:
+        event = RunEvent(kind, t, k, self, fraction)
+        for o in (self.observers if observers is None else observers):
+            o.notify(event)
 
     # ---- preparation
     def prepare(self) -> None:
-        """Check the system and create, bind and order the slaves (nothing is instantiated yet)."""
+        """Check the system, create and bind the slaves, set up the algorithm and the observers
+        (nothing is instantiated yet)."""
         system = self.system
         rep = check_system(system, overrides=self.parameters, base_step=self._step_size)
         self.check = rep
@@ -244,15 +220,15 @@ class Execution:
         exp = self.experiment = resolve_experiment(system, rep.descriptions, start=self._start_time,
                                                    stop=self._stop_time, step=self._step_size, given_by=self.given_by)
         if exp.step is None:
-            rep.errors.append(_problem("no base step: give a step size (--step-size), osp:FixedStepAlgorithm "
-                                       "baseStepSize in the system's DefaultExperiment, or an FMU with a "
-                                       "DefaultExperiment stepSize"))
+            rep.errors.append(Problem("no base step: give a step size (--step-size), osp:FixedStepAlgorithm "
+                                      "baseStepSize in the system's DefaultExperiment, or an FMU with a "
+                                      "DefaultExperiment stepSize"))
         elif exp.step != rep.base_step:
             rep.base_step = exp.step
             rep.step_multiples = check_system(system, overrides=self.parameters, base_step=exp.step).step_multiples
         if exp.stop is None:
-            rep.errors.append(_problem("no stop time: give one (--stop-time), DefaultExperiment stopTime in the "
-                                       "system, or an FMU with a DefaultExperiment stopTime"))
+            rep.errors.append(Problem("no stop time: give one (--stop-time), DefaultExperiment stopTime in the "
+                                      "system, or an FMU with a DefaultExperiment stopTime"))
         rep.raise_if_errors()
         self.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances, self.given_by,
                                              system.run_settings.get("tolerance"))
@@ -267,30 +243,13 @@ class Execution:
                         self.stop, self.h, self.t0 + self.n_steps * self.h)
         self.multiples = dict(rep.step_multiples)
         self.accuracy_warnings = plain_exchange_warnings(self)
-        names = [c.name for c in system.components]
-        # ---- what to record
-        self.record_vars = self._record_list(rep)
+        self._check_grid()
         published: dict[str, list] = {}
-        for comp, var in self.record_vars:
-            published.setdefault(comp, []).append(var)
-        # ---- order
-        edges = [(l.src_component, l.dst_component) for l in rep.links]
-        if self.order_request:
-            unknown = [n for n in self.order_request if n not in names]
-            if unknown:
-                raise SystemStructureError(f"--order names unknown component(s) {', '.join(unknown)} "
-                                           f"(components: {', '.join(names)})", unknown[0])
-            missing = [n for n in names if n not in self.order_request]
-            if missing or len(set(self.order_request)) != len(self.order_request):
-                raise SystemStructureError(f"--order must name every component once; missing: "
-                                           f"{', '.join(missing) or 'none'}")
-            self.order = list(self.order_request)
-        else:
-            self.order = gauss_seidel_order(names, edges)
-        # ---- slaves (freed again if anything below fails)
+        for o in self.observers:
+            for comp, var in o.variables(self):
+                published.setdefault(comp, []).append(var)
         self.slaves = []
-        self.slaves_freed = False
-        try:
+        try:                                   # the slaves are freed again if anything below fails
             for comp in system.components:
                 self.slaves.append(self.slave_factory(comp.name, comp.path, rep.descriptions[comp.name]))
             self._bind(rep, published)
@@ -299,36 +258,33 @@ class Execution:
             raise
         self.status = "prepared"
 
+    def _check_grid(self) -> None:
+        """An algorithm without a uniform grid runs only with observers that do not need one."""
+        if self.algorithm.uniform_grid:
+            return
+        needs = [type(o).__name__ for o in self.observers if o.uniform_grid]
+        if needs or self.record_every > 1:
+            what = ", ".join(needs) if needs else f"record_every = {self.record_every}"
+            raise ValueError(f"algorithm {self.algorithm.name} has no uniform time grid; {what} needs one")
+
     def _bind(self, rep, published) -> None:
-        """Couple the slaves, make the algorithm and the recorder, choose the stepping loop."""
+        """Couple the slaves, set up the algorithm and the observers, choose the stepping loop."""
         self.coupling = Coupling(self.slaves, rep.links, self.multiples, published)
         self.coupling.bind()
-        if self.algorithm_name == "jacobi":
-            self.algorithm = Jacobi(self.coupling, self.t0, self.h, self.extrapolation,
-                                    refresh=self.feedthrough == "refresh", **self.refresh_options)
-        else:
-            self.algorithm = GaussSeidel(self.coupling, self.t0, self.h, self.order, self.extrapolation,
-                                         refresh=self.feedthrough == "refresh", **self.refresh_options)
-        # ---- recorder
-        cols, sources, units, types = [], [], [], []
-        for comp, var in self.record_vars:
-            kind, i = self.coupling.position[(comp, var.name)]
-            cols.append(f"{comp}.{var.name}")
-            sources.append((self.coupling.Y[kind], i))
-            units.append(var.unit.name if var.unit is not None else "")
-            types.append(kind)
+        names = [c.name for c in self.system.components]
+        edges = [(link.src_component, link.dst_component) for link in rep.links]
+        self.algorithm.setup(AlgorithmSetup(self.coupling, self.t0, self.h, self.n_steps, names, edges))
+        self._set_up = True
         # every Real output the master reads (connected or recorded) is checked for NaN/Inf
         reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
         self._finite_cols = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
                               [name for _, name in reals])]
-        self._record_sources = sources
-        self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
-                                           keep_in_memory=self.keep_in_memory)
+        self._notify("prepared", self.t0)
         self._choose_engine()
 
     def _choose_engine(self) -> None:
-        """``engine``: "native" when the compiled loop can run this execution (and ``native`` allows
-        it), else "python"; ``engine_note`` says why not. ``native=True``: NativeEngineError."""
+        """``engine``: "native" when the compiled loop's capability check accepts this execution (and
+        ``native`` allows it), else "python"; ``engine_note`` says why not. ``native=True``: NativeEngineError."""
         if self.native is False:
             self.engine, self.engine_note = "python", "native=False"
             return
@@ -344,50 +300,9 @@ class Execution:
             self.engine, self.engine_note = "python", why
         log.debug("stepping loop: %s%s", self.engine, f" ({why})" if why else "")
 
-    def _record_list(self, rep) -> list[tuple[str, Any]]:
-        descs = rep.descriptions
-        out: list[tuple[str, Any]] = []
-        seen = set()
-
-        def add(comp, var):
-            if (comp, var.name) not in seen and var.kind in KINDS:
-                seen.add((comp, var.name))
-                out.append((comp, var))
-
-        if self.record_request is None:
-            sources = {(l.src_component, l.src.name) for l in rep.links}
-            for comp in self.system.components:
-                for v in descs[comp.name].variables.values():
-                    if (comp.name, v.name) in sources or (not sources and v.causality == "output"):
-                        add(comp.name, v)
-            return out
-        for item in self.record_request:
-            if item in ("*", "*.*"):
-                for comp in self.system.components:
-                    for v in descs[comp.name].outputs:
-                        add(comp.name, v)
-                continue
-            comp, var = parse_endpoint(item)
-            if comp not in descs:
-                raise SystemStructureError(f"record {item}: no component named '{comp}'", comp, var)
-            d = descs[comp]
-            if var == "*":
-                for v in d.outputs:
-                    add(comp, v)
-                continue
-            v = d.variables.get(var)
-            if v is None:
-                from .system import _close
-                raise SystemStructureError(f"record {item}: component '{comp}' has no variable '{var}'"
-                                           f"{_close(var, d.variables)}", comp, var)
-            if v.kind not in KINDS:
-                raise SystemStructureError(f"record {item}: {v.type} variables cannot be recorded", comp, var)
-            add(comp, v)
-        return out
-
     # ---- initialization
     def initialize(self) -> None:
-        """Instantiate, set up, set parameters, iterate the initialization fixed point, exit."""
+        """Instantiate, set up, set parameters, run the initialization strategy, exit."""
         if self.status == "created":
             self.prepare()
         t0 = self.t0
@@ -407,41 +322,7 @@ class Execution:
                     s.set_values(kind, vrs, vals)
             for s in self.slaves:
                 s.enter_initialization_mode()
-            prev = {k: np.full(len(c.U[k]), np.nan if k == "Real" else -2 ** 31, dtype=c.U[k].dtype)
-                    for k in KINDS}
-            converged = False
-            it = 0
-            if self.initialization == "libcosim":
-                # as libcosim: N passes (N = number of components) of get, transfer, set; no check
-                for it in range(1, self._libcosim_passes() + 1):
-                    for s in self.slaves:
-                        s.read_outputs()
-                    for k in KINDS:
-                        prev[k][:] = c.U[k]
-                    c.gather_all()
-                    for s in self.slaves:
-                        s.write_inputs()
-                converged = True
-                if it > 1 and not self._same(prev, c.U):
-                    log.warning("initialization (libcosim passes): the inputs still changed in the last of "
-                                "%d passes; %s", it, self._loop_error(prev).message.split("; ", 1)[1])
-            else:
-                for it in range(1, self.init_max_iterations + 1):
-                    for s in self.slaves:
-                        s.read_outputs()
-                    c.gather_all()
-                    if it > 1 and self._same(prev, c.U):
-                        converged = True
-                        break
-                    if it == self.init_max_iterations:
-                        break                      # keep prev: _loop_error compares it with U
-                    for k in KINDS:
-                        prev[k][:] = c.U[k]
-                    for s in self.slaves:
-                        s.write_inputs()
-            self.init_iterations = it
-            if not converged:
-                raise self._loop_error(prev)
+            self.init_iterations = self.initializer.propagate(self.slaves, c, self.check, t0)
             for s in self.slaves:
                 s.read_outputs()           # with the inputs as last set
             before = {k: c.Y[k].copy() for k in KINDS}
@@ -449,83 +330,26 @@ class Execution:
                 s.exit_initialization_mode()
             for s in self.slaves:
                 s.read_outputs()
-            self._warn_changed_on_exit(before)
+            warn_changed_on_exit(c, before)
         except FMIStatusError as e:
             raise e.at_time(t0, "initialization") from None
-        self.algorithm.start()
+        self.algorithm.initialize()
         self.k = 0
-        self.recorder.record(self.algorithm.time(0))
+        t = self.algorithm.time(0)
+        self._notify("initialized", t, 0)
+        self._last_time = t
         self._check_finite(t0)
         self.status = "initialized"
 
-    def _libcosim_passes(self) -> int:
-        """libcosim's number of initialization passes: one per simulator and per function (it makes
-        each connection with a LinearTransformation a function)."""
-        n = getattr(self, "_passes", None)
-        if n is not None:
-            return n
-        return len(self.slaves) + sum(1 for l in self.check.links if l.origin == "ssp")
-
-    def _warn_changed_on_exit(self, before) -> None:
-        """Outputs that changed on fmi2ExitInitializationMode: inputs computed from them during
-        initialization are one step stale (libcosim behaves the same); say so."""
-        c = self.coupling
-        names = {}
-        for (comp, var), (kind, i) in c.position.items():
-            names[(kind, i)] = f"{comp}.{var}"
-        changed = []
-        for k in KINDS:
-            diff = np.flatnonzero(before[k] != c.Y[k])
-            for i in diff:
-                changed.append(f"{names.get((k, int(i)), '?')} ({before[k][i]:.6g} -> {c.Y[k][i]:.6g})")
-        if changed:
-            self.exit_changes = changed
-            log.warning("outputs changed on fmi2ExitInitializationMode: %s; the inputs fed from them were "
-                        "computed in initialization mode and are used for the first step (an FMU should give "
-                        "its outputs in initialization mode)", ", ".join(changed[:8]))
-
-    def _same(self, prev, U) -> bool:
-        for k in KINDS:
-            a, b = prev[k], U[k]
-            if not len(a):
-                continue
-            if k == "Real":
-                if not np.all(np.abs(a - b) <= self.init_tolerance * (1.0 + np.abs(b))):
-                    return False
-            elif not np.array_equal(a, b):
-                return False
-        return True
-
-    def _loop_error(self, prev) -> InitializationError:
-        c = self.coupling
-        changing = []
-        for k in KINDS:
-            names = c.input_names(k)
-            a, b = prev[k], c.U[k]
-            for i, nm in enumerate(names):
-                if k == "Real":
-                    if not abs(a[i] - b[i]) <= self.init_tolerance * (1.0 + abs(b[i])):
-                        changing.append((nm, float(a[i]), float(b[i])))
-                elif a[i] != b[i]:
-                    changing.append((nm, a[i], b[i]))
-        loops = algebraic_loops(self.check)
-        loop_text = "; ".join(" -> ".join(cyc + [cyc[0]]) for cyc in loops) if loops else "none found"
-        ch = ", ".join(f"{n} ({x:.9g} -> {y:.9g})" for n, x, y in changing[:6])
-        first = changing[0][0] if changing else None
-        comp, _, var = (first or "").partition(".")
-        return InitializationError(
-            f"initialization did not converge in {self.init_max_iterations} iterations; still changing: "
-            f"{ch or '?'}; algebraic loop(s) through direct feedthrough: {loop_text}",
-            comp or None, var or None, self.t0)
-
     # ---- stepping
     def run(self, raise_errors: bool = True) -> RunResult:
-        """Prepare, initialize and step to the stop time; write the results; return a RunResult.
+        """Prepare, initialize and step to the stop time; finish; return a RunResult.
 
-        Errors stop the run; the results up to that time and ``run.json`` are written, then the
-        error is raised (``raise_errors``) or returned in the result. SIGINT, SIGTERM and SIGHUP
-        (main thread) stop it before the next base step: status ``interrupted``,
-        ``info["signal"]`` the signal's name; :class:`RunInterrupted` is raised if ``raise_errors``.
+        Errors stop the run; the observers get ``finished`` (the results up to that time and
+        ``run.json`` are written), then the error is raised (``raise_errors``) or returned in the
+        result. SIGINT, SIGTERM and SIGHUP (main thread) stop it before the next base step: status
+        ``interrupted``, ``info["signal"]`` the signal's name; :class:`RunInterrupted` is raised if
+        ``raise_errors``.
         """
         wall0 = _time.perf_counter()
         with stop_on_signals(self._stop_request), exit_guard(lambda status: exit_report(self, status)):
@@ -557,6 +381,16 @@ class Execution:
             self.initialize()
         self._loop(min(self.n_steps, self.k + n))
 
+    def _observe(self, k: int, t: float, observers) -> None:
+        """A ``step`` event at communication point ``k``."""
+        event = RunEvent("step", t, k, self)
+        for o in observers:
+            o.notify(event)
+        self._last_time = t
+
+    def _progress(self, k: int, t: float) -> None:
+        self._notify("progress", t, k, k / self.n_steps)
+
     def _loop(self, until: int | None = None) -> None:
         if self.engine == "native":
             self._native_loop(until)
@@ -565,8 +399,7 @@ class Execution:
         step = self.algorithm.step
         time_of = self.algorithm.time
         every = self.record_every
-        record = self.recorder.record
-        progress = self.progress
+        notifiers = [o.notify for o in self.observers if o.every_step]
         k = self.k
         next_check = k + 1000
         check_between = self.check_finite and every > 1
@@ -588,24 +421,24 @@ class Execution:
                 k = kend
                 self.k = k
                 t = time_of(k)
-                record(t)
+                event = RunEvent("step", t, k, self)
+                for notify in notifiers:
+                    notify(event)
+                self._last_time = t
                 if self.check_finite:
                     self._check_finite(t)
                 if k >= next_check:
                     next_check = k + 1000
-                    if progress is not None:
-                        now = _time.perf_counter()
-                        if now - last_progress > 0.2:
-                            last_progress = now
-                            progress(k / self.n_steps, t)
+                    now = _time.perf_counter()
+                    if now - last_progress > 0.2:
+                        last_progress = now
+                        self._progress(k, t)
         except FMIStatusError as e:
             self.k = k
             raise e.at_time(time_of(k), f"base step {k}") from None
         self.k = k
         if self.k >= self.n_steps:
-            self.status = "completed"
-            if progress is not None:
-                progress(1.0, time_of(self.k))
+            self._completed()
 
     def _native_loop(self, until: int | None = None) -> None:
         """The stepping loop of ``_loop`` in C (:mod:`cosim.native`), in calls of at most
@@ -617,7 +450,6 @@ class Execution:
         module = loop.module
         n = self.n_steps if until is None else until
         time_of = self.algorithm.time
-        progress = self.progress
         last_progress = _time.perf_counter()
         k = self.k
         stop = self._stop_request
@@ -628,6 +460,7 @@ class Execution:
                     return
                 code = loop.run(k, n, min(n, k + CHUNK), self.record_every, self.check_finite)
                 k = self.k = loop.k
+                self._last_time = self.recorder.last_time
                 if code == module.TERMINATED:
                     self._terminated(k)
                     return
@@ -636,11 +469,10 @@ class Execution:
                     return
                 if code == module.NONFINITE:
                     self._check_finite(time_of(k))
-                if progress is not None:
-                    now = _time.perf_counter()
-                    if now - last_progress > 0.2:
-                        last_progress = now
-                        progress(k / self.n_steps, time_of(k))
+                now = _time.perf_counter()
+                if now - last_progress > 0.2:
+                    last_progress = now
+                    self._progress(k, time_of(k))
         except FMIStatusError as e:
             self.k = k = loop.k
             raise e.at_time(time_of(k), f"base step {k}") from None
@@ -648,9 +480,11 @@ class Execution:
             self.k = loop.k
             raise
         if self.k >= self.n_steps:
-            self.status = "completed"
-            if progress is not None:
-                progress(1.0, time_of(self.k))
+            self._completed()
+
+    def _completed(self) -> None:
+        self.status = "completed"
+        self._notify("progress", self.algorithm.time(self.k), self.k, 1.0)
 
     def _terminated(self, k: int) -> None:
         t = self.algorithm.time(k)
@@ -660,18 +494,18 @@ class Execution:
         self.terminated_by = who[0] if who else None
         log.info("component '%s' reported that it terminated (fmi2Discard, fmi2Terminated) at t = %.9g s; "
                  "the run ends there", self.terminated_by, t)
-        if self.algorithm_name == "jacobi" and self.recorder.last_time != t:
-            self.recorder.record(t)
+        if self.algorithm.consistent_at_termination and self._last_time != t:
+            self._observe(k, t, [o for o in self.observers if o.every_step])
 
     def _interrupted(self, k: int) -> None:
-        """A stop signal arrived: the run ends before base step ``k``, whose time is recorded."""
+        """A stop signal arrived: the run ends before base step ``k``, whose time is observed."""
         t = self.algorithm.time(k)
         self.k = k
         self.status = "interrupted"
         log.warning("%s: the run stops at t = %.9g s (base step %d of %d)", self._stop_request.name, t, k,
                     self.n_steps)
-        if self.recorder.last_time != t:
-            self.recorder.record(t)
+        if self._last_time != t:
+            self._observe(k, t, [o for o in self.observers if o.every_step])
 
     def _check_finite(self, t: float) -> None:
         for arr, idx, names in self._finite_cols:
@@ -685,44 +519,35 @@ class Execution:
 
     # ---- finishing
     def _finish(self) -> RunResult:
-        end_time = self.algorithm.time(self.k) if self.algorithm is not None else getattr(self, "t0", 0.0)
+        """The algorithm's ``finish``, the slaves terminated and freed, the observers' ``finished``
+        (an observer failing there fails a run that had no error), the RunResult."""
+        prepared = self._set_up
+        end_time = self.algorithm.time(self.k) if prepared else getattr(self, "t0", 0.0)
         if self.status == "failed" and self.error is not None and self.error.time is not None:
             end_time = self.error.time
-        if self.recorder is not None:
-            try:
-                self.recorder.close()
-            except Exception as e:  # a run that went well fails by it; else keep the original error
-                log.error("writing the results failed: %s", e)
-                if self.error is None:
-                    self.status = "failed"
-                    self.error = e if isinstance(e, CosimError) else RecordingError(str(e))
         self._native = None            # it points into the FMUs freed next
+        if prepared:
+            self._guarded(self.algorithm.finish)
         self._terminate_all()
         self._free_all()
-        info = self.info(end_time)
-        if self.output_dir is not None:
-            self._write_run_json(info)
+        event = RunEvent("finished", end_time, self.k, self)
+        for o in self.observers:
+            self._guarded(o.notify, event)
+        ts = self.timeseries
         return RunResult(self.status if self.status != "initialized" else "stopped",
                          getattr(self, "t0", 0.0), end_time, self.k,
-                         self.recorder.table() if self.recorder is not None else None,
-                         self.output_dir, self.error, info)
+                         ts.recorder.table() if ts is not None and ts.recorder is not None else None,
+                         self.output_dir, self.error, self.info(end_time))
 
-    def _write_run_json(self, info: dict) -> None:
-        """``run.json`` written whole or not at all (temporary name, then ``os.replace``); a failure
-        (a full disk) fails a run that had no error, with the reason."""
-        path = self.output_dir / "run.json"
-        tmp = path.with_name(f"run.json.{os.getpid()}.tmp")
+    def _guarded(self, call, *args) -> None:
+        """``call(*args)`` at the end of a run: a failure is logged and fails a run that had no error."""
         try:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
-            with open(tmp, "w") as fh:
-                json.dump(info, fh, indent=2, default=str)
-            os.replace(tmp, path)
-        except OSError as e:
-            tmp.unlink(missing_ok=True)
-            log.error("cannot write %s: %s", path, e.strerror or e)
+            call(*args)
+        except Exception as e:
+            log.error("%s", e)
             if self.error is None:
                 self.status = "failed"
-                self.error = RecordingError(f"cannot write {path}: {e.strerror or e}")
+                self.error = e if isinstance(e, CosimError) else RecordingError(str(e))
 
     def info(self, end_time: float | None = None) -> dict:
         """What ``run.json`` holds (:func:`cosim.provenance.run_record`)."""
@@ -736,25 +561,14 @@ class Execution:
                 pass
 
     def _free_all(self) -> None:
-        if getattr(self, "slaves_freed", False):
+        if self._freed:
             return
         for s in self.slaves:
             try:
                 s.free()
             except Exception:
                 pass
-        self.slaves_freed = True
+        self._freed = True
 
 
-def _problem(msg: str):
-    from .system import Problem
-    return Problem(msg)
-
-
-def run(system: SystemStructure | str | os.PathLike, **options) -> RunResult:
-    """Run a system (see :class:`Execution` for the options) and return its :class:`RunResult`."""
-    raise_errors = options.pop("raise_errors", True)
-    if options.pop("estimate_error", False):        # and again at half the step: cosim.error_estimate
-        from .error_estimate import run_with_estimate
-        return run_with_estimate(system, raise_errors=raise_errors, **options)
-    return Execution(system, **options).run(raise_errors=raise_errors)
+from .api import run  # noqa: E402  (the public entry point; kept here for ``from cosim.execution import run``)

@@ -17,7 +17,6 @@
 """
 from __future__ import annotations
 
-import json
 import os
 import signal
 import sys
@@ -169,8 +168,8 @@ def exit_report(execution, status: int) -> None:
             execution.recorder.close()
         out = execution.output_dir
         if out is not None:
-            with open(out / "run.json", "w") as fh:
-                json.dump(execution.info(t), fh, indent=2, default=str)
+            from .observer.run_record import write_run_json
+            write_run_json(out, execution.info(t))
             print(f"cosim: results up to t = {t:.9g} s are in {out}", file=sys.stderr, flush=True)
     finally:
         from .tempdirs import TEMP

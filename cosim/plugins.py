@@ -1,14 +1,15 @@
-"""Plug-ins named in a file (a sweep's KPI function; the same rule for any other plug-in group).
+"""Plug-ins named in a file or on a command line: one rule for every plug-in group.
 
-A file (a sweep file, later a system's master algorithm) names Python code in one of three
-forms, and in no other:
+The groups: ``cosim.kpis`` (a sweep's KPI function, :mod:`cosim.sweep`) and ``cosim.algorithms``
+(a master algorithm class, :mod:`cosim.algorithm.registry`: ``--algorithm``, ``algorithm=``, a
+sweep file, a system file's ``wc:RunSettings``). A name is one of three forms, and no other:
 
-* a **built-in** name of the caller (``final_values``);
-* an **entry point** of the group (``cosim.kpis``), by its name (``wetclutch.downshift``) or
-  by its value (``wetclutch.robustness:downshift_sweep_kpis``): code that an installed
-  distribution registered;
-* an **explicit file** ``PATH.py:FUNCTION`` (``PATH`` relative to the naming file's folder, or
-  absolute; a regular file), loaded under a private module name and never put on ``sys.path``.
+* a **built-in** name of the caller (``final_values``, ``jacobi``);
+* an **entry point** of the group, by its name (``wetclutch.downshift``) or by its value
+  (``wetclutch.robustness:downshift_sweep_kpis``): code that an installed distribution registered;
+* an **explicit file** ``PATH.py:FUNCTION`` or ``PATH.py:CLASS`` (``PATH`` relative to the naming
+  file's folder, or to the working directory on a command line, or absolute; a regular file),
+  loaded under a private module name and never put on ``sys.path``.
 
 Anything else (``subprocess:run``, ``os:system``, a module found on ``sys.path`` or in the
 working directory) is refused with a :class:`PluginError` naming the file, the key and the forms.
@@ -52,11 +53,13 @@ def _entry_point(spec: str, group: str):
         (ep for ep in eps if ep.value.replace(" ", "") == spec.replace(" ", "")), None)
 
 
-def check_plugin(spec: str, group: str, *, builtins=(), base_dir=None, source=None, key: str = "plugin") -> str:
+def check_plugin(spec: str, group: str, *, builtins=(), base_dir=None, source=None, key: str = "plugin",
+                 form: str = "FUNCTION") -> str:
     """The canonical form of ``spec`` (an explicit file made absolute), imports nothing.
 
     ``builtins``: the caller's built-in names; ``base_dir``: the folder of the naming file (for a
-    relative ``PATH.py``); ``source``, ``key``: the file and its key, for the message. Raises
+    relative ``PATH.py``); ``source``, ``key``: the file and its key, ``form``: what the file
+    names (``FUNCTION``, ``CLASS``), for the message. Raises
     :class:`PluginError` (one line) for anything but the three forms of the module docstring."""
     if not isinstance(spec, str):
         raise PluginError(f"{_where(source, key, spec)}: give a string")
@@ -80,10 +83,11 @@ def check_plugin(spec: str, group: str, *, builtins=(), base_dir=None, source=No
     raise PluginError(
         f"{_where(source, key, spec)} is not allowed: give a built-in ({', '.join(sorted(builtins)) or 'none'}), "
         f"an entry point of the group {group!r} ({', '.join(names) or 'none installed'}; by name or "
-        f"module:function), or a file PATH.py:FUNCTION (relative to the file's folder or absolute)")
+        f"module:{form.lower()}), or a file PATH.py:{form} (relative to the file's folder or absolute)")
 
 
-def load_plugin(spec: str, group: str, *, builtins=None, base_dir=None, source=None, key: str = "plugin"):
+def load_plugin(spec: str, group: str, *, builtins=None, base_dir=None, source=None, key: str = "plugin",
+                form: str = "FUNCTION"):
     """Resolve a plug-in named in a file: :func:`check_plugin`, then the object it names.
 
     ``builtins``: ``{name: object}`` of the caller. A built-in is returned as it is, an entry
@@ -96,7 +100,7 @@ def load_plugin(spec: str, group: str, *, builtins=None, base_dir=None, source=N
     cache_key = (group, spec, None if base_dir is None else os.fspath(base_dir))
     if isinstance(spec, str) and cache_key in _CACHE:
         return _CACHE[cache_key]
-    canonical = check_plugin(spec, group, builtins=builtins, base_dir=base_dir, source=source, key=key)
+    canonical = check_plugin(spec, group, builtins=builtins, base_dir=base_dir, source=source, key=key, form=form)
     ep = _entry_point(canonical, group)
     try:
         obj = ep.load() if ep is not None else _load_file(*_split(canonical))

@@ -83,18 +83,21 @@ def run_record(ex, end_time: float | None = None) -> dict:
     """The content of ``run.json`` for the :class:`cosim.execution.Execution` ``ex`` (see docs/cosim.md)."""
     rep = ex.check
     e = ex.error
+    v = ex.settings.values
+    alg = ex.algorithm
     return {
         "status": ex.status,
         "system": ex.system.name,
         "source": str(ex.system.source_file) if ex.system.source_file else None,
         "algorithm": ex.algorithm_name,
+        "algorithm_options": {k: x for k, x in alg.option_values.items() if k not in v},
         "engine": ex.engine,
         "engine_note": ex.engine_note,
-        "order": getattr(ex, "order", None) if ex.algorithm_name == "gauss-seidel" else None,
-        "extrapolation": ex.extrapolation,
-        "feedthrough": ex.feedthrough,
-        "feedthrough_tolerance": ex.refresh_options["refresh_tolerance"],
-        "feedthrough_sweeps_made": getattr(getattr(ex.algorithm, "refresh", None), "sweeps", None),
+        "order": ex.order,
+        "extrapolation": v["extrapolation"],
+        "feedthrough": v["feedthrough"],
+        "feedthrough_tolerance": v["feedthrough_tolerance"],
+        "feedthrough_sweeps_made": getattr(getattr(alg, "refresh", None), "sweeps", None),
         "signal": ex._stop_request.name if ex.status == "interrupted" else None,
         "start_time": getattr(ex, "t0", None),
         "stop_time": getattr(ex, "stop", None),

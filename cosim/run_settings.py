@@ -32,28 +32,28 @@ caller's label ("command line", "sweep file", "caller").
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from .algorithms import ALGORITHMS, DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE, EXTRAPOLATIONS
+from .algorithm.base import check_choice, check_number
+from .algorithm.registry import builtin_options, check_algorithm
 
 __all__ = ["SETTINGS", "ATTRIBUTES", "RunSettings", "check_setting", "resolve_run_settings", "read_run_settings",
            "write_run_settings", "ORIGIN_SYSTEM", "ORIGIN_DEFAULT", "LIBCOSIM", "libcosim_cannot_honour"]
 
 ORIGIN_SYSTEM = "system file"
 ORIGIN_DEFAULT = "master default"
-FEEDTHROUGH = ("none", "refresh")
 INITIALIZATIONS = ("fixed-point", "libcosim")
+
+#: the options of the built-in algorithms that are run settings (declared on the algorithms)
+_OPTIONS = {name: o for name, o in builtin_options().items() if o.setting}
+_ATTRIBUTE = {"feedthrough_tolerance": "feedthroughTolerance", "feedthrough_sweeps": "feedthroughSweeps"}
 
 #: Python name -> (attribute of wc:RunSettings, master default)
 SETTINGS: dict[str, tuple[str, Any]] = {
     "algorithm": ("algorithm", "jacobi"),
-    "order": ("order", None),
-    "extrapolation": ("extrapolation", "hold"),
-    "feedthrough": ("feedthrough", "none"),
-    "feedthrough_tolerance": ("feedthroughTolerance", DEFAULT_REFRESH_TOLERANCE),
-    "feedthrough_sweeps": ("feedthroughSweeps", DEFAULT_REFRESH_SWEEPS),
+    **{name: (_ATTRIBUTE.get(name, name), _OPTIONS[name].default)
+       for name in ("order", "extrapolation", "feedthrough", "feedthrough_tolerance", "feedthrough_sweeps")},
     "initialization": ("initialization", "fixed-point"),
     "init_max_iterations": ("maxInitIterations", 100),
     "init_tolerance": ("initTolerance", 1e-10),
@@ -65,48 +65,21 @@ LIBCOSIM = {"algorithm": "jacobi", "extrapolation": "hold", "feedthrough": "none
             "order": None, "tolerance": None}
 
 
-def _choice(value, choices, where):
-    text = str(value).strip().lower().replace("_", "-")
-    if text in ("gs", "gaussseidel"):
-        text = "gauss-seidel"
-    if text not in choices:
-        raise ValueError(f"{where} must be one of {', '.join(choices)}, got {value!r}")
-    return text
-
-
-def _number(value, where, *, integer=False, minimum=0.0, strict=False):
-    try:
-        x = int(value) if integer and not isinstance(value, float) else float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where} {value!r} is not a number") from None
-    if integer and x != int(x):
-        raise ValueError(f"{where} {value!r} is not a whole number")
-    if not math.isfinite(x) or x < minimum or (strict and x == minimum):
-        raise ValueError(f"{where} {value!r} must be a finite number {'>' if strict else '>='} {minimum:g}")
-    return int(x) if integer else float(x)
-
-
-def check_setting(key: str, value: Any, where: str) -> Any:
-    """``value`` of setting ``key`` checked and normalized (ValueError naming ``where``)."""
+def check_setting(key: str, value: Any, where: str, from_system: bool = False) -> Any:
+    """``value`` of setting ``key`` checked and normalized (ValueError naming ``where``); an
+    algorithm is a built-in or an entry point, or (not ``from_system``) a ``PATH.py:Class``."""
     if key == "algorithm":
-        return _choice(value, ALGORITHMS, where)
-    if key == "extrapolation":
-        return _choice(value, EXTRAPOLATIONS, where)
-    if key == "feedthrough":
-        return _choice(value, FEEDTHROUGH, where)
+        return check_algorithm(value, key=where, files=not from_system)
+    if key in _OPTIONS:
+        return _OPTIONS[key].check(value, where)
     if key == "initialization":
-        return _choice(value, INITIALIZATIONS, where)
-    if key == "order":
-        names = [x.strip() for x in (value.split(",") if isinstance(value, str) else value) if str(x).strip()]
-        if not names:
-            raise ValueError(f"{where} names no component")
-        return names
-    if key in ("feedthrough_sweeps", "init_max_iterations"):
-        return _number(value, where, integer=True, minimum=1)
+        return check_choice(value, INITIALIZATIONS, where)
+    if key == "init_max_iterations":
+        return check_number(value, where, integer=True, minimum=1)
     if key == "tolerance":
-        return _number(value, where, strict=True)
+        return check_number(value, where, strict=True)
     if key in SETTINGS:
-        return _number(value, where)
+        return check_number(value, where)
     raise ValueError(f"{where}: unknown run setting (known: {', '.join(SETTINGS)})")
 
 
@@ -137,7 +110,7 @@ def resolve_run_settings(system, given: Mapping[str, Any], given_by: str = "call
         else:
             out.values[key], out.origins[key] = default, ORIGIN_DEFAULT
             continue
-        out.values[key], out.origins[key] = check_setting(key, value, where), origin
+        out.values[key], out.origins[key] = check_setting(key, value, where, origin == ORIGIN_SYSTEM), origin
     return out
 
 
@@ -157,7 +130,7 @@ def read_run_settings(root, system, ssd) -> None:
                     hint = " (the base step is osp:FixedStepAlgorithm baseStepSize)" if attr == "baseStepSize" else ""
                     raise SystemStructureError(f"{where}: unknown attribute (known: {', '.join(ATTRIBUTES)}){hint}")
                 try:
-                    system.run_settings[ATTRIBUTES[attr]] = check_setting(ATTRIBUTES[attr], text, where)
+                    system.run_settings[ATTRIBUTES[attr]] = check_setting(ATTRIBUTES[attr], text, where, True)
                 except ValueError as e:
                     raise SystemStructureError(str(e)) from None
 

@@ -23,7 +23,7 @@ from cfmu_build import c_fmus  # noqa: F401
 
 from cosim import SystemStructure, read_timeseries, run
 from cosim.errors import CosimError
-from cosim import observers
+from cosim.observer import recorder as observers
 from cosim.observers import RecordingError, TimeSeriesRecorder
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -193,6 +193,7 @@ def test_output_folder_with_results_needs_overwrite(c_fmus, tmp_path, capsys):
     ssd = chain_system(c_fmus).write_ssd(tmp_path / "chain")
     out = tmp_path / "out"
     assert main(["run", str(ssd), "--output", str(out), "-q"]) == 0
+    capsys.readouterr()                     # the first run's warnings (plain exchange by default)
     assert main(["run", str(ssd), "--output", str(out), "--stop-time", "0.01", "-q"]) == 2
     err = capsys.readouterr().err
     assert err.strip().splitlines() == [f"cosim: error: results folder {out} holds an earlier run's results "
@@ -231,7 +232,7 @@ def test_usage_errors_are_one_line(c_fmus, tmp_path, capsys, extra, text):
 def test_non_finite_times_in_a_system_are_refused(c_fmus, tmp_path, capsys):
     s = chain_system(c_fmus)
     s.stop_time = float("inf")
-    with pytest.raises(SystemStructureError, match=r"stop time inf \(system\) is not finite"):
+    with pytest.raises(SystemStructureError, match=r"stop time inf \(system file\) is not finite"):
         run(s)
     with pytest.raises(ValueError, match=r"step size inf \(given\) is not finite"):
         run(chain_system(c_fmus), step_size=float("inf"))

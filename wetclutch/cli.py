@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import inspect
 import math
 import signal
 import sys
@@ -31,6 +32,7 @@ from pathlib import Path
 import cosim
 from blocks import BlockError, ParameterError, SimulationError, nominal_parameters
 from blocks.parameters import NOMINAL_FILE
+from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.outputs import claim_results_dir, new_results_dir
 from fmu.build import BuildError
 
@@ -99,7 +101,9 @@ def _positives(text: str) -> list[float]:
     return [_positive(v) for v in text.split(",")]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
+    """The ``wetclutch`` parser; ``downshift`` takes the master's algorithms and their options from
+    the registry (:mod:`cosim.algorithm.registry`), with those of a plug-in ``algorithm``."""
     parser = _Parser(
         prog="wetclutch", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Wet-clutch shift study of a two-speed planetary EV transmission "
@@ -127,15 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--step-size", type=_positive, default=cosimulation.DEFAULT_STEP,
                        help="cosim: communication step [s] (default: %(default)g)")
         if name == "downshift":
-            p.add_argument("--algorithm", choices=("jacobi", "gauss-seidel"), default=cosimulation.DEFAULT_ALGORITHM,
-                           help="cosim: master algorithm (default: %(default)s)")
-            p.add_argument("--extrapolation", choices=("hold", "linear"), default=cosimulation.DEFAULT_EXTRAPOLATION,
-                           help="cosim: input extrapolation of Jacobi (default: %(default)s)")
-            p.add_argument("--feedthrough", choices=("refresh", "none"), default=cosimulation.DEFAULT_FEEDTHROUGH,
-                           help="cosim: refresh direct-feedthrough outputs at each communication point "
-                                "(default: %(default)s; none: plain exchange, as libcosim)")
-            p.add_argument("--order", type=lambda s: s.split(","), metavar="A,B,...",
-                           help="cosim: Gauss-Seidel order of the components")
+            add_algorithm_options(p, default=cosimulation.DEFAULT_ALGORITHM, extra=algorithm, prefix="cosim: ")
+            p.set_defaults(extrapolation=cosimulation.DEFAULT_EXTRAPOLATION,
+                           feedthrough=cosimulation.DEFAULT_FEEDTHROUGH)
             p.add_argument("--system", default="downshift", choices=("downshift", "downshift-native-vehicle"),
                            help="cosim: the SSP system of systems/ (default: %(default)s)")
         p.add_argument("--fmu-dir", type=Path, default=systems.FMU_DIR, metavar="DIR",
@@ -257,18 +255,43 @@ def _run_monolithic(args, overrides: dict[str, float], folder: Path, run_info: d
     return 0
 
 
+def _algorithm_config(args, runner) -> dict:
+    """The master's algorithm and the options given for it (registry: cosim.algorithm.registry);
+    ValueError naming an option the co-simulation runner does not pass on."""
+    from cosim.algorithm import BUILTIN, algorithm_class
+    cls = algorithm_class(args.algorithm, key="--algorithm")
+    declared = options_of(list(BUILTIN.values()) + [cls])
+    config = {"algorithm": args.algorithm, "order": args.order, "extrapolation": args.extrapolation,
+              "feedthrough": args.feedthrough}
+    own = {name: getattr(args, name) for name, (o, _) in declared.items()
+           if not o.setting and getattr(args, name, None) is not None}
+    extra = {name: getattr(args, name) for name, (o, _) in declared.items()
+             if o.setting and name not in config and getattr(args, name, None) is not None}
+    if own:
+        extra["algorithm_options"] = own
+    accepts = inspect.signature(runner).parameters
+    refused = [name for name in extra if name not in accepts and not any(
+        p.kind is inspect.Parameter.VAR_KEYWORD for p in accepts.values())]
+    if refused:
+        raise ValueError(f"{', '.join(refused)}: not passed to the co-simulation by "
+                         f"{runner.__module__}.{runner.__name__}")
+    return {**config, **extra}
+
+
 def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
     log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
     progress = None if args.quiet else _CosimProgress(args.command)
+    runner = cosimulation.run_downshift_cosim if args.command == "downshift" else cosimulation.run_charging_cosim
     config = {"step_size": args.step_size}
     if args.command == "downshift":
-        config.update(algorithm=args.algorithm, extrapolation=args.extrapolation, feedthrough=args.feedthrough,
-                      order=args.order, system=args.system)
+        try:
+            config.update(_algorithm_config(args, runner), system=args.system)
+        except (cosim.CosimError, ValueError) as exc:
+            return _usage_error(args, exc)
     run_info.update(config)
     if log:
         log(f"co-simulating ({', '.join(f'{k} {v}' for k, v in config.items() if v is not None)}); "
             f"results in {folder}")
-    runner = cosimulation.run_downshift_cosim if args.command == "downshift" else cosimulation.run_charging_cosim
     wall0 = time.perf_counter()
     try:
         run = runner(overrides, fmu_dir=args.fmu_dir, output_dir=folder, progress=progress, log=log, **config)
@@ -347,7 +370,8 @@ def list_parameters() -> int:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(algorithm_in_argv(argv)).parse_args(argv)
     if args.command == "parameters":
         return list_parameters()
     if args.command == "accuracy":

@@ -19,11 +19,14 @@ path, which stays the reference; the tests compare both with ``numpy.array_equal
 When it runs
 ------------
 ``Execution(..., native="auto")`` (the default) uses it when the extension is importable and
-the run allows it; ``native=True`` requires it (an error says why not); ``native=False`` runs
-Python. It does not run (:func:`cosim.native.plan.unsupported` gives the reason) with linear
-extrapolation, with a slave that is not an in-process :class:`cosim.slave.FMUSlave` (an
-isolated component in a worker process, a test or timing wrapper) or when the communication
-points in nanoseconds would overflow 64-bit integers. ``run.json`` records the engine that ran.
+its capability check (:func:`cosim.native.plan.unsupported`) accepts the run; ``native=True``
+requires it (:class:`cosim.execution.NativeEngineError` says why not); ``native=False`` runs
+Python. It runs exactly the algorithm classes of :data:`cosim.native.plan.ALGORITHMS` (Jacobi
+and Gauss-Seidel; a subclass or a plug-in runs in Python) with hold extrapolation, exactly one
+:class:`cosim.observer.TimeSeriesObserver` (whose rows it writes) beside observers that want no
+``step`` events, and in-process :class:`cosim.slave.FMUSlave` s (not an isolated component in a
+worker process, a test or timing wrapper), while the communication points in nanoseconds fit
+64-bit integers. ``run.json`` records the engine that ran and, when it was not native, why.
 
 Statuses other than fmi2OK are handled by :class:`cosim.slave.FMUSlave`'s own handlers, called
 back from C at the point where the Python path calls them, so errors, warnings, termination and

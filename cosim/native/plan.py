@@ -9,12 +9,12 @@ paths do the same operations in the same order:
   length and the buffer address (a slice of the master's ``U``/``Y``), from ``_writers``,
   ``_readers`` and ``_do_step_f``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
-* per :class:`cosim.algorithms._Gather`: its takes (``Y``, the ``U`` view, the index array) and
+* per :class:`cosim.algorithm.coupling.Gather`: its takes (``Y``, the ``U`` view, the index array) and
   transformations (the ``U`` view, factor, offset);
 * Jacobi: the phase table ``Jacobi._phases`` (index ``k % period``: the gather, the stepping
   slaves with their multiples, the publishing slaves); Gauss-Seidel: ``GaussSeidel._entries`` in
   its order;
-* the feedthrough refresh: ``_FeedthroughRefresh._due`` (per phase the components due, their
+* the feedthrough refresh: ``FeedthroughRefresh._due`` (per phase the components due, their
   gathers and Real input views), its tolerance and bound of sweeps;
 * the addresses of every Real output the NaN/Inf check reads and of every recorded value.
 
@@ -35,11 +35,16 @@ import ctypes
 
 import numpy as np
 
-from ..algorithms import GaussSeidel, Jacobi, _Gather
+from ..algorithm import GaussSeidel, Jacobi
+from ..algorithm.coupling import Gather
+from ..observer import TimeSeriesObserver
 from ..slave import FMUSlave
 from . import extension
 
-__all__ = ["NativeLoop", "unsupported", "CHUNK"]
+__all__ = ["NativeLoop", "unsupported", "ALGORITHMS", "CHUNK"]
+
+#: the algorithms the compiled loop runs: exactly these classes (a subclass may step differently)
+ALGORITHMS = (Jacobi, GaussSeidel)
 
 #: base steps per call into C at most: progress reports, Ctrl-C and the recorder's time-based
 #: flush are handled between calls, at a cost of a few microseconds per call
@@ -51,20 +56,33 @@ _HOT_PATH = ("write_inputs", "read_outputs", "do_step", "_step_status", "_check_
 
 
 def unsupported(execution) -> str | None:
-    """Why the compiled loop cannot run this (prepared) execution, or None if it can."""
+    """Why the compiled loop cannot run this (prepared) execution, or None if it can: the
+    capability check. It runs the algorithms of :data:`ALGORITHMS` with hold extrapolation;
+    one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
+    that want no ``step`` events (``every_step = False``: progress, run.json), which are called
+    between its calls; in-process :class:`cosim.slave.FMUSlave` s."""
     module, why = extension()
     if module is None:
         return why
     if not hasattr(module, "STOPPED"):
         return ("the extension cosim.native._loop is older than its source loop.c; rebuild it with "
                 "'python setup.py build_ext --inplace'")
-    if execution.extrapolation != "hold":
-        return f"{execution.extrapolation} extrapolation runs in Python only"
+    alg = execution.algorithm
+    if type(alg) not in ALGORITHMS:
+        return (f"it runs the algorithms {', '.join(a.name for a in ALGORITHMS)}, not {alg.name} "
+                f"({type(alg).__module__}.{type(alg).__qualname__})")
+    if alg.extrapolation != "hold":
+        return f"{alg.extrapolation} extrapolation runs in Python only"
+    recorders = [o for o in execution.observers if type(o) is TimeSeriesObserver]
+    others = [type(o).__name__ for o in execution.observers if o.every_step and type(o) is not TimeSeriesObserver]
+    if others:
+        return f"the observer(s) {', '.join(others)} want every communication point, which the loop does not give"
+    if len(recorders) != 1:
+        return f"it writes the rows of exactly one TimeSeriesObserver, and this run has {len(recorders)}"
     for s in execution.slaves:
         reason = _slave_reason(s)
         if reason:
             return reason
-    alg = execution.algorithm
     if isinstance(alg._tn, int):
         reach = max(execution.multiples.values(), default=1) + execution.n_steps
         if abs(alg._tn) + reach * abs(alg._hn) >= 2 ** 63:
@@ -222,7 +240,7 @@ class _Program:
         """The Real outputs the NaN/Inf check reads, then the recorded values (kind, address)."""
         finite = [self.address(a) + int(i) * a.itemsize for a, idx, _ in execution._finite_cols for i in idx]
         self.put(len(finite), *finite)
-        sources = execution._record_sources
+        sources = execution.timeseries.sources
         self.put(len(sources))
         for arr, i in sources:
             self.put(_kind(arr), self.address(arr) + int(i) * arr.itemsize)
@@ -247,7 +265,7 @@ class _Program:
                 self.keep.append(vr)
                 self.put(_function(f), ctypes.addressof(vr), n, ctypes.cast(ptr, ctypes.c_void_p).value)
 
-    def _gather(self, g: _Gather) -> None:
+    def _gather(self, g: Gather) -> None:
         if g.ex is not None:
             raise RuntimeError("extrapolated gathers run in Python only")
         self.put(len(g.parts))
@@ -260,9 +278,9 @@ class _Program:
             self.put(self.address(view), self.address(f), self.address(o), len(view))
 
 
-def _gathers_of(alg) -> list[_Gather]:
+def _gathers_of(alg) -> list[Gather]:
     """Every _Gather the algorithm steps with, once each, in order of first use."""
-    found: dict[int, _Gather] = {}
+    found: dict[int, Gather] = {}
     if isinstance(alg, GaussSeidel):
         candidates = [g for _, _, _, g in alg._entries]
     else:

@@ -1,0 +1,86 @@
+"""Fixed-step Gauss-Seidel: the components step one after the other in ``order``.
+
+Each reads its outputs right after its step, so those after it are fed the values just produced.
+With ``extrapolation="linear"`` only the feedback connections (from a component at or after the
+consumer in the order, whose newest value is a step old) are extrapolated. The default order is
+:func:`cosim.algorithm.ordering.gauss_seidel_order`.
+
+The compiled loop (:mod:`cosim.native`) repeats :meth:`GaussSeidel.step` operation by operation
+from ``_entries``; a change here needs the same change in ``cosim/native/loop.c``.
+"""
+from __future__ import annotations
+
+from ..errors import SystemStructureError
+from .base import ORDER, AlgorithmSetup, FixedStepAlgorithm
+from .coupling import Gather
+from .ordering import gauss_seidel_order
+
+__all__ = ["GaussSeidel"]
+
+
+class GaussSeidel(FixedStepAlgorithm):
+    """Fixed-step Gauss-Seidel in a given order, with step multiples; linear extrapolation (if
+    asked) on the feedback connections only."""
+
+    name = "gauss-seidel"
+    options = (ORDER,) + FixedStepAlgorithm.options
+
+    def setup(self, setup: AlgorithmSetup) -> None:
+        super().setup(setup)
+        coupling = setup.coupling
+        names = setup.names
+        order = self.option_values["order"]
+        if order:
+            unknown = [n for n in order if n not in names]
+            if unknown:
+                raise SystemStructureError(f"--order names unknown component(s) {', '.join(unknown)} "
+                                           f"(components: {', '.join(names)})", unknown[0])
+            missing = [n for n in names if n not in order]
+            if missing or len(set(order)) != len(order):
+                raise SystemStructureError(f"--order must name every component once; missing: "
+                                           f"{', '.join(missing) or 'none'}")
+        self.order = list(order) if order else gauss_seidel_order(names, setup.edges)
+        rank = {n: r for r, n in enumerate(self.order)}
+        ex = None
+        if self.linear:
+            ex = set(i for i, link in enumerate(coupling.links)
+                     if link.kind == "Real" and rank[link.src_component] >= rank[link.dst_component])
+        self._entries = []
+        for n in self.order:
+            io = coupling.io[coupling.index[n]]
+            self._entries.append((io.index, io.multiple, coupling.slaves[io.index],
+                                  Gather(coupling, [io], self.h, ex)))
+
+    def step(self, k: int):
+        tn, hn, div = self._tn, self._hn, self._div
+        t = (tn + k * hn) / div
+        linear = self.linear
+        for i, m, s, gather in self._entries:
+            if k % m:
+                continue
+            gather(t)
+            s.write_inputs()
+            t1 = (tn + (k + m) * hn) / div
+            if not s.do_step(t, t1 - t):
+                return s
+            if m == 1 or self.refresh is None:
+                s.read_outputs()
+                if linear:
+                    self.published(i, t1)
+        if self.refresh is not None:
+            # a component with a step multiple publishes at the end of its step, as in Jacobi: read
+            # right after doStep, a sampled (ZOH) component would give f(y(t_k), t_{k+m}), and that
+            # value would be used over [t_k, t_{k+m})
+            t1 = (tn + (k + 1) * hn) / div
+            for i, m, s, gather in self._entries:
+                if m > 1 and (k + 1) % m == 0:
+                    s.read_outputs()
+                    if linear:
+                        self.published(i, t1)
+            self.refresh(k + 1, t1)
+        return None
+
+    def describe(self) -> str:
+        return f"gauss-seidel, order {', '.join(self.order)}"
+
+

@@ -1,0 +1,44 @@
+"""``run.json`` as an observer: written whole at the end of the run (:mod:`cosim.provenance`
+gives its content), also after a failure or an interruption."""
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+
+from .base import Observer, RunEvent
+from .recorder import RecordingError
+
+__all__ = ["RunRecordObserver", "write_run_json"]
+
+log = logging.getLogger("cosim")
+
+
+def write_run_json(folder: Path, info: dict) -> None:
+    """``folder/run.json`` written whole or not at all (temporary name, then ``os.replace``);
+    RecordingError naming the file when it cannot be (a full disk)."""
+    path = folder / "run.json"
+    tmp = path.with_name(f"run.json.{os.getpid()}.tmp")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "w") as fh:
+            json.dump(info, fh, indent=2, default=str)
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise RecordingError(f"cannot write {path}: {e.strerror or e}") from None
+
+
+class RunRecordObserver(Observer):
+    """Writes ``run.json`` into ``output_dir`` at ``finished`` (``execution.info(end time)``); put
+    it last, so that it records what the other observers did (rows, their failures)."""
+
+    every_step = False
+
+    def __init__(self, output_dir: str | os.PathLike):
+        self.output_dir = Path(output_dir)
+
+    def notify(self, event: RunEvent) -> None:
+        if event.kind == "finished":
+            write_run_json(self.output_dir, event.execution.info(event.time))

@@ -1,0 +1,101 @@
+"""The time-series recorder as an observer: which variables are recorded, and a row at each
+observed communication point into a :class:`cosim.observer.recorder.TimeSeriesRecorder`.
+
+``record``: ``["Component.variable", "Component.*", "*"]``; default (None) every connected
+output, every output when nothing is connected. ``output_dir=None`` keeps the rows in memory only.
+The compiled loop writes this observer's rows itself (:mod:`cosim.native.plan`), the same rows.
+"""
+from __future__ import annotations
+
+import os
+from typing import Any, Sequence
+
+from ..errors import SystemStructureError
+from ..slave import KINDS
+from ..system import close_matches, parse_endpoint
+from .base import Observer, RunEvent
+from .recorder import TimeSeriesRecorder
+
+__all__ = ["TimeSeriesObserver"]
+
+
+class TimeSeriesObserver(Observer):
+    """Records the chosen variables (module docstring); ``recorder`` is the
+    :class:`TimeSeriesRecorder` once the run is prepared, ``record_vars`` the ``(component,
+    Variable)`` pairs recorded, ``sources`` the ``(array, index)`` of each column."""
+
+    def __init__(self, record: Sequence[str] | None = None, output_dir: str | os.PathLike | None = None,
+                 keep_in_memory: bool = True):
+        self.record_request = list(record) if record else None
+        self.output_dir = output_dir
+        self.keep_in_memory = keep_in_memory
+        self.record_vars: list[tuple[str, Any]] = []
+        self.sources: list = []
+        self.recorder: TimeSeriesRecorder | None = None
+
+    def variables(self, execution) -> list[tuple[str, Any]]:
+        self.record_vars = _record_list(execution.system, execution.check, self.record_request)
+        return self.record_vars
+
+    def notify(self, event: RunEvent) -> None:
+        kind = event.kind
+        if kind == "step" or kind == "initialized":
+            self.recorder.record(event.time)
+        elif kind == "prepared":
+            self._open(event.execution.coupling)
+        elif kind == "finished" and self.recorder is not None:
+            self.recorder.close()
+
+    def _open(self, coupling) -> None:
+        cols, sources, units, types = [], [], [], []
+        for comp, var in self.record_vars:
+            kind, i = coupling.position[(comp, var.name)]
+            cols.append(f"{comp}.{var.name}")
+            sources.append((coupling.Y[kind], i))
+            units.append(var.unit.name if var.unit is not None else "")
+            types.append(kind)
+        self.sources = sources
+        self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
+                                           keep_in_memory=self.keep_in_memory)
+
+
+def _record_list(system, rep, request) -> list[tuple[str, Any]]:
+    """The ``(component, Variable)`` pairs of a record request (module docstring)."""
+    descs = rep.descriptions
+    out: list[tuple[str, Any]] = []
+    seen = set()
+
+    def add(comp, var):
+        if (comp, var.name) not in seen and var.kind in KINDS:
+            seen.add((comp, var.name))
+            out.append((comp, var))
+
+    if request is None:
+        sources = {(link.src_component, link.src.name) for link in rep.links}
+        for comp in system.components:
+            for v in descs[comp.name].variables.values():
+                if (comp.name, v.name) in sources or (not sources and v.causality == "output"):
+                    add(comp.name, v)
+        return out
+    for item in request:
+        if item in ("*", "*.*"):
+            for comp in system.components:
+                for v in descs[comp.name].outputs:
+                    add(comp.name, v)
+            continue
+        comp, var = parse_endpoint(item)
+        if comp not in descs:
+            raise SystemStructureError(f"record {item}: no component named '{comp}'", comp, var)
+        d = descs[comp]
+        if var == "*":
+            for v in d.outputs:
+                add(comp, v)
+            continue
+        v = d.variables.get(var)
+        if v is None:
+            raise SystemStructureError(f"record {item}: component '{comp}' has no variable '{var}'"
+                                       f"{close_matches(var, d.variables)}", comp, var)
+        if v.kind not in KINDS:
+            raise SystemStructureError(f"record {item}: {v.type} variables cannot be recorded", comp, var)
+        add(comp, v)
+    return out
