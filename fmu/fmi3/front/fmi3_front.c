@@ -1,0 +1,1211 @@
+/*
+ * FMI 3.0 front end of a pythonfmu3 FMU (Linux): the FMU's binaries/x86_64-linux/<id>.so.
+ *
+ * It does not link libpython; pythonfmu3's own library is packed beside it as
+ * <id>_pythonfmu3.so (it has undefined references to libpython, so a plain C host cannot load
+ * it). What the FMI 2.0 front end (fmu/shim/fmi2_front.c) does for pythonfmu, this does for
+ * pythonfmu3, with the same search for a Python (the section "Python" below is that file's):
+ *
+ * On the first fmi3InstantiateCoSimulation of the process the front end reuses the process's
+ * running interpreter, or loads a libpython ($FMU_LIBPYTHON, the one recorded at build time in
+ * resources/python_env.txt, the recorded soname, libpython3.{14..11}.so.1.0, next to the
+ * python3 on PATH) and initializes it with the recorded home and site directories; then it
+ * loads <id>_pythonfmu3.so and hands the fmi3 calls of a Co-Simulation FMU to it.
+ *
+ * What it adds to pythonfmu3's library:
+ *  - status: a message with status >= fmi3Error logged during a call that returned fmi3OK,
+ *    fmi3Warning or fmi3Discard makes the call return fmi3Error (the FMU's slave reports
+ *    refusals by logging them); the host's logger gets every message with status >= fmi3Error,
+ *    the others when it enabled logging for their category;
+ *  - fmi3EnterInitializationMode's start time and tolerance reach the model: pythonfmu3 drops
+ *    them, the slave asks for them (fmuFmi3FrontEndExperiment, from fmu/fmi3/front_end.py);
+ *  - fmi3DoStep's eventHandlingNeeded, earlyReturn, terminateSimulation and lastSuccessfulTime
+ *    are always written;
+ *  - the FMI 3.0 Co-Simulation state machine (instantiated, initialization mode, step mode,
+ *    terminated, error, fatal): a call not allowed in the instance's state, fmi3GetFloat64/
+ *    fmi3SetFloat64 of a variable that cannot be read or set there (the FMU's variables from
+ *    resources/fmi3_variables.txt), and every function this FMU does not provide (other variable
+ *    types, Model Exchange, Scheduled Execution, event mode, clocks, derivatives) return
+ *    fmi3Error with a logged message naming the call.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <wchar.h>
+
+#include "fmi3Functions.h"   /* the standard's header: every definition below is checked against it */
+
+#define EXPORT FMI3_Export
+#define ENV_LIBPYTHON "FMU_LIBPYTHON"
+#define ENV_HOME "FMU_PYTHONHOME"
+#define ENV_PATH "FMU_PYTHONPATH"
+#define ENV_FILE "python_env.txt"
+#define VARIABLES_FILE "fmi3_variables.txt"
+#define INNER_SUFFIX "_pythonfmu3.so"
+#define MIN_MINOR 11 /* Python 3.11 or newer */
+
+/* ------------------------------------------------------------------ the wrapped library */
+#define FMI3_FUNCTIONS(X) X(InstantiateCoSimulation) X(FreeInstance) X(SetDebugLogging)              \
+    X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) X(GetFloat64)          \
+    X(SetFloat64) X(DoStep) X(GetFMUState) X(SetFMUState) X(FreeFMUState) X(SerializedFMUStateSize)   \
+    X(SerializeFMUState) X(DeserializeFMUState)
+#define DECLARE_POINTER(name) fmi3##name##TYPE *name;
+static struct { FMI3_FUNCTIONS(DECLARE_POINTER) } inner;
+static void *inner_handle;
+
+/* ------------------------------------------------------------------ the FMU's variables */
+enum { CAUS_PARAMETER = 1, CAUS_INPUT = 2, CAUS_OUTPUT = 4, CAUS_OTHER = 8 };
+enum { VAR_FIXED = 1, VAR_TUNABLE = 2, VAR_CONTINUOUS = 4 };
+#define MAX_VR 4096
+static struct { int known, causality, variability; char name[128]; } variables[MAX_VR];
+
+static void read_variables(const char *resources);
+
+/* ------------------------------------------------------------------ states */
+enum { ST_INSTANTIATED = 1, ST_INIT = 2, ST_STEP = 4, ST_TERMINATED = 8, ST_ERROR = 16, ST_FATAL = 32 };
+#define ST_ANY_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
+#define ST_READABLE (ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
+
+static const char *state_name(int state) {
+    switch (state) {
+        case ST_INSTANTIATED: return "Instantiated";
+        case ST_INIT: return "Initialization Mode";
+        case ST_STEP: return "Step Mode";
+        case ST_TERMINATED: return "Terminated";
+        case ST_ERROR: return "error";
+        default: return "fatal";
+    }
+}
+
+static void state_list(int states, char *out, size_t size) {
+    out[0] = '\0';
+    for (int s = ST_INSTANTIATED; s <= ST_FATAL; s <<= 1) {
+        if (!(states & s)) continue;
+        size_t n = strlen(out);
+        snprintf(out + n, size - n, "%s%s", n ? ", " : "", state_name(s));
+    }
+}
+
+/* ------------------------------------------------------------------ Python (as in fmu/shim/fmi2_front.c) */
+/* ------------------------------------------------------------------ the Python C API used */
+typedef struct {
+    int (*Py_IsInitialized)(void);
+    const char *(*Py_GetVersion)(void);
+    void (*Py_InitializeEx)(int);
+    void (*Py_SetPythonHome)(const wchar_t *);          /* deprecated in 3.11, still there */
+    wchar_t *(*Py_DecodeLocale)(const char *, size_t *);
+    int (*PyRun_SimpleStringFlags)(const char *, void *);
+    void *(*PyEval_SaveThread)(void);
+    void *(*PySys_GetObject)(const char *);
+    const char *(*PyUnicode_AsUTF8)(void *);
+    /* PEP 741 (Python 3.14+): used once Py_SetPythonHome is gone (announced for 3.15) */
+    void *(*PyInitConfig_Create)(void);
+    void (*PyInitConfig_Free)(void *);
+    int (*PyInitConfig_SetStr)(void *, const char *, const char *);
+    int (*PyInitConfig_SetInt)(void *, const char *, long long);
+    int (*PyInitConfig_GetError)(void *, const char **);
+    int (*Py_InitializeFromInitConfig)(void *);
+} PyApi;
+
+/* ------------------------------------------------------------------ process-wide state */
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+static int ready;                  /* the interpreter and the pythonfmu3 library are usable */
+static int broken;                 /* an interpreter was initialized here but is unusable */
+static char failure[8192];         /* why not, once broken */
+static char info[4096];            /* what the front end did (fmuShimInfo, debug log) */
+static wchar_t *home_w;            /* kept alive: Py_SetPythonHome keeps the pointer */
+static void *main_tstate;          /* never restored: the interpreter is never finalized */
+
+typedef struct {
+    char libpython[PATH_MAX];
+    char home[2 * PATH_MAX + 2];
+    char version[16];              /* "3.11" */
+    char sitedirs[16384];          /* ':'-separated */
+    char require[512];             /* ','-separated module names */
+    int found;
+} Record;
+
+/* ------------------------------------------------------------------ small helpers */
+static void append(char *buf, size_t size, const char *fmt, ...) {
+    size_t n = strlen(buf);
+    if (n + 1 >= size) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf + n, size - n, fmt, ap);
+    va_end(ap);
+}
+
+static int is_file(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/* the directory of this library (binaries/x86_64-linux) and the model identifier (its stem) */
+static int own_location(char *dir, size_t dir_size, char *stem, size_t stem_size) {
+    Dl_info dl;
+    if (!dladdr((void *)&own_location, &dl) || !dl.dli_fname) return 0;
+    char path[PATH_MAX];
+    if (!realpath(dl.dli_fname, path)) snprintf(path, sizeof path, "%s", dl.dli_fname);
+    char *slash = strrchr(path, '/');
+    const char *base = slash ? slash + 1 : path;
+    snprintf(stem, stem_size, "%s", base);
+    char *dot = strstr(stem, ".so");
+    if (dot) *dot = '\0';
+    if (slash) { *slash = '\0'; snprintf(dir, dir_size, "%s", path); }
+    else snprintf(dir, dir_size, ".");
+    return 1;
+}
+
+/* the FMU's resources/ directory: beside our binaries/x86_64-linux/, else the host's path */
+static void resources_dir(const char *resource_path, char *out, size_t size) {
+    char dir[PATH_MAX], stem[256], probe[PATH_MAX + 64];
+    if (own_location(dir, sizeof dir, stem, sizeof stem)) {
+        snprintf(probe, sizeof probe, "%s/../../resources/" ENV_FILE, dir);
+        if (is_file(probe) || !resource_path || !resource_path[0]) {
+            snprintf(out, size, "%s/../../resources", dir);
+            return;
+        }
+    }
+    snprintf(out, size, "%s", resource_path && resource_path[0] ? resource_path : "resources");
+    size_t n = strlen(out);
+    while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
+}
+
+static void read_record(Record *rec, const char *resources, char *searched, size_t searched_size) {
+    memset(rec, 0, sizeof *rec);
+    char path[PATH_MAX + 64];
+    snprintf(path, sizeof path, "%s/" ENV_FILE, resources);
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        append(searched, searched_size, "  - the build record %s: %s\n", path, "cannot be read");
+        return;
+    }
+    rec->found = 1;
+    char line[PATH_MAX + 64];
+    while (fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        if (line[0] == '#' || !strchr(line, '=')) continue;
+        char *value = strchr(line, '=');
+        *value++ = '\0';
+        if (!strcmp(line, "libpython")) snprintf(rec->libpython, sizeof rec->libpython, "%s", value);
+        else if (!strcmp(line, "home")) snprintf(rec->home, sizeof rec->home, "%s", value);
+        else if (!strcmp(line, "version")) snprintf(rec->version, sizeof rec->version, "%s", value);
+        else if (!strcmp(line, "require")) snprintf(rec->require, sizeof rec->require, "%s", value);
+        else if (!strcmp(line, "sitedir") && value[0]) {
+            if (rec->sitedirs[0]) append(rec->sitedirs, sizeof rec->sitedirs, ":");
+            append(rec->sitedirs, sizeof rec->sitedirs, "%s", value);
+        }
+    }
+    fclose(f);
+}
+
+static int resolve_api(void *handle, PyApi *api) {
+    memset(api, 0, sizeof *api);
+#define SYM(name) *(void **)(&api->name) = dlsym(handle, #name)
+    SYM(Py_IsInitialized); SYM(Py_GetVersion); SYM(Py_InitializeEx); SYM(Py_SetPythonHome);
+    SYM(Py_DecodeLocale); SYM(PyRun_SimpleStringFlags); SYM(PyEval_SaveThread);
+    SYM(PySys_GetObject); SYM(PyUnicode_AsUTF8);
+    SYM(PyInitConfig_Create); SYM(PyInitConfig_Free); SYM(PyInitConfig_SetStr);
+    SYM(PyInitConfig_SetInt); SYM(PyInitConfig_GetError); SYM(Py_InitializeFromInitConfig);
+#undef SYM
+    return api->Py_IsInitialized && api->Py_GetVersion && api->Py_InitializeEx &&
+           api->Py_DecodeLocale && api->PyRun_SimpleStringFlags && api->PyEval_SaveThread &&
+           api->PySys_GetObject && api->PyUnicode_AsUTF8;
+}
+
+/* "3.11" from Py_GetVersion() ("3.11.7 (main, ...) [GCC ...]"); minor or -1 */
+static int version_of(const PyApi *api, char *out, size_t size) {
+    int major = 0, minor = -1;
+    if (sscanf(api->Py_GetVersion(), "%d.%d", &major, &minor) != 2 || major != 3) return -1;
+    snprintf(out, size, "%d.%d", major, minor);
+    return minor;
+}
+
+/* try one libpython; on success *handle and *api are set */
+static int try_library(const char *name, void **handle, PyApi *api, char *searched, size_t size) {
+    void *h = dlopen(name, RTLD_NOW | RTLD_GLOBAL);
+    if (!h) {
+        const char *err = dlerror();
+        append(searched, size, "  - %s: %s\n", name, err ? err : "cannot be loaded");
+        return 0;
+    }
+    char ver[16];
+    if (!resolve_api(h, api)) {
+        append(searched, size, "  - %s: not a libpython (Python C API symbols missing)\n", name);
+        dlclose(h);
+        return 0;
+    }
+    int minor = version_of(api, ver, sizeof ver);
+    if (minor < MIN_MINOR) {
+        append(searched, size, "  - %s: Python %s is too old (3.%d or newer is needed)\n", name,
+               api->Py_GetVersion(), MIN_MINOR);
+        dlclose(h);
+        return 0;
+    }
+    *handle = h;
+    return 1;
+}
+
+/* a prefix (home) above a libpython: <prefix>/lib/python3.X/os.py */
+static int home_above(const char *lib, const char *ver, char *home, size_t size) {
+    char path[PATH_MAX];
+    if (!realpath(lib, path)) return 0;
+    for (int up = 0; up < 4; up++) {
+        char *slash = strrchr(path, '/');
+        if (!slash || slash == path) break;
+        *slash = '\0';
+        char probe[PATH_MAX + 64];
+        snprintf(probe, sizeof probe, "%s/lib/python%s/os.py", path, ver);
+        if (is_file(probe)) { snprintf(home, size, "%s", path); return 1; }
+    }
+    return 0;
+}
+
+/* the file a loaded library came from (for a soname found by the loader) */
+static void loaded_path(void *symbol, char *out, size_t size) {
+    Dl_info dl;
+    if (symbol && dladdr(symbol, &dl) && dl.dli_fname) snprintf(out, size, "%s", dl.dli_fname);
+}
+
+static int find_library(const Record *rec, void **handle, PyApi *api, char *lib_used, size_t lib_size,
+                        char *searched, size_t size) {
+    const char *env = getenv(ENV_LIBPYTHON);
+    if (env && env[0]) {
+        append(searched, size, "  - $" ENV_LIBPYTHON " = %s (when it is set nothing else is tried)\n", env);
+        if (try_library(env, handle, api, searched, size)) { snprintf(lib_used, lib_size, "%s", env); return 1; }
+        return 0;
+    }
+    append(searched, size, "  - $" ENV_LIBPYTHON ": not set\n");
+    if (rec->libpython[0]) {
+        if (try_library(rec->libpython, handle, api, searched, size)) {
+            snprintf(lib_used, lib_size, "%s", rec->libpython);
+            return 1;
+        }
+    } else if (rec->found) {
+        append(searched, size, "  - the build record names no shared libpython (the building Python "
+                               "was statically linked)\n");
+    }
+    /* sonames through the dynamic loader: the recorded version first */
+    char soname[64];
+    if (rec->version[0]) {
+        snprintf(soname, sizeof soname, "libpython%s.so.1.0", rec->version);
+        if (try_library(soname, handle, api, searched, size)) {
+            loaded_path((void *)api->Py_GetVersion, lib_used, lib_size);
+            return 1;
+        }
+    }
+    for (int minor = 14; minor >= MIN_MINOR; minor--) {
+        char ver[16];
+        snprintf(ver, sizeof ver, "3.%d", minor);
+        if (!strcmp(ver, rec->version)) continue;
+        snprintf(soname, sizeof soname, "libpython%s.so.1.0", ver);
+        if (try_library(soname, handle, api, searched, size)) {
+            loaded_path((void *)api->Py_GetVersion, lib_used, lib_size);
+            return 1;
+        }
+    }
+    /* next to the python3 executables on PATH */
+    const char *path_env = getenv("PATH");
+    char *paths = strdup(path_env ? path_env : "");
+    int any_python = 0;
+    for (char *save = NULL, *d = strtok_r(paths, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
+        const char *names[] = {"python3", "python3.14", "python3.13", "python3.12", "python3.11"};
+        for (size_t i = 0; i < sizeof names / sizeof *names; i++) {
+            char exe[PATH_MAX + 32], real[PATH_MAX];
+            snprintf(exe, sizeof exe, "%s/%s", d, names[i]);
+            if (!is_file(exe) || access(exe, X_OK) || !realpath(exe, real)) continue;
+            char *slash = strrchr(real, '/');
+            if (!slash) continue;
+            *slash = '\0';               /* <prefix>/bin */
+            slash = strrchr(real, '/');
+            if (!slash) continue;
+            *slash = '\0';               /* <prefix> */
+            int found_lib = 0;
+            for (int minor = 14; minor >= MIN_MINOR; minor--) {
+                char lib[PATH_MAX + 64];
+                snprintf(lib, sizeof lib, "%s/lib/libpython3.%d.so.1.0", real, minor);
+                if (!is_file(lib)) continue;
+                found_lib = 1;
+                any_python = 1;
+                if (try_library(lib, handle, api, searched, size)) {
+                    snprintf(lib_used, lib_size, "%s", lib);
+                    free(paths);
+                    return 1;
+                }
+            }
+            if (!found_lib) {
+                any_python = 1;
+                append(searched, size, "  - %s (prefix %s): no lib/libpython3.X.so.1.0 beside it "
+                                       "(a statically linked Python?)\n", exe, real);
+            }
+        }
+    }
+    free(paths);
+    if (!any_python) append(searched, size, "  - python3 on PATH: none found\n");
+    return 0;
+}
+
+/* bytes literal b'\x..\x..' of a string: safe to embed in Python source */
+static void py_bytes(char *out, size_t size, const char *s) {
+    append(out, size, "b'");
+    for (const unsigned char *p = (const unsigned char *)s; *p; p++) append(out, size, "\\x%02x", *p);
+    append(out, size, "'");
+}
+
+static void add_dirs(char *script, size_t size, const char *dirs) {
+    char *copy = strdup(dirs ? dirs : "");
+    for (char *save = NULL, *d = strtok_r(copy, ":", &save); d; d = strtok_r(NULL, ":", &save)) {
+        py_bytes(script, size, d);
+        append(script, size, ", ");
+    }
+    free(copy);
+}
+
+static const char SETUP_HEAD[] =
+    "def _fmu_front_end_setup(dirs, required):\n"
+    "    import os, site, sys\n"
+    "    before = list(sys.path)\n"
+    "    for d in dirs:\n"
+    "        if os.path.isdir(d) and d not in sys.path:\n"
+    "            site.addsitedir(d)\n"
+    "    added = [p for p in sys.path if p not in before]\n"
+    "    kept = [p for p in sys.path if p in before]\n"
+    "    at = next((i for i, p in enumerate(kept)\n"
+    "               if os.path.basename(p.rstrip('/')) in ('site-packages', 'dist-packages')), len(kept))\n"
+    "    sys.path[:] = kept[:at] + added + kept[at:]\n"
+    "    for name in required:\n"
+    "        try:\n"
+    "            __import__(name)\n"
+    "        except BaseException as exc:\n"
+    "            return f'{name} does not import: {type(exc).__name__}: {exc}; sys.path = {sys.path}'\n"
+    "    return ''\n"
+    "import sys as _fmu_sys\n"
+    "import os as _fmu_os\n"
+    "_fmu_sys._fmu_front_end_status = 'setup failed'\n"
+    "_fmu_sys._fmu_front_end_status = _fmu_front_end_setup(\n"
+    "    [_fmu_os.fsdecode(b) for b in (";
+
+static const char SETUP_TAIL[] =
+    "del _fmu_front_end_setup, _fmu_sys, _fmu_os\n";
+
+/* initialize the interpreter of *api; 0 with failure[] set when it is not usable */
+static int initialize(const PyApi *api, const Record *rec, const char *lib, const char *ver) {
+    char home[sizeof rec->home] = "", why_home[256] = "";
+    const char *env_home = getenv(ENV_HOME);
+    if (env_home && env_home[0]) {
+        snprintf(home, sizeof home, "%s", env_home);
+        snprintf(why_home, sizeof why_home, "$" ENV_HOME);
+    } else if (rec->home[0] && rec->libpython[0] && !strcmp(lib, rec->libpython)) {
+        snprintf(home, sizeof home, "%s", rec->home);
+        snprintf(why_home, sizeof why_home, "the build record");
+    } else if (home_above(lib, ver, home, sizeof home)) {
+        snprintf(why_home, sizeof why_home, "found above %s", lib);
+    }
+    /* a wrong home makes Py_Initialize abort the process: check the standard library first */
+    char prefix[sizeof home], probe[sizeof home + 64];
+    snprintf(prefix, sizeof prefix, "%s", home);
+    char *colon = strchr(prefix, ':');
+    if (colon) *colon = '\0';
+    snprintf(probe, sizeof probe, "%s/lib/python%s/os.py", prefix, ver);
+    if (!home[0] || !is_file(probe)) {
+        if (home[0])
+            snprintf(failure, sizeof failure,
+                     "the Python %s library %s was loaded, but its standard library is not at %s "
+                     "(home %s from %s); set $" ENV_HOME " to that Python's prefix (the directory "
+                     "holding lib/python%s/)", ver, lib, probe, home, why_home, ver);
+        else
+            snprintf(failure, sizeof failure,
+                     "the Python %s library %s was loaded, but no home is recorded for it and no "
+                     "lib/python%s/os.py was found above it; set $" ENV_HOME " to that Python's "
+                     "prefix", ver, lib, ver);
+        return 0;
+    }
+
+    int recorded_matches = rec->version[0] && !strcmp(rec->version, ver);
+    if (!api->Py_SetPythonHome && api->Py_InitializeFromInitConfig && api->PyInitConfig_Create) {
+        void *config = api->PyInitConfig_Create();
+        if (!config || api->PyInitConfig_SetStr(config, "home", home) < 0 ||
+            api->PyInitConfig_SetInt(config, "install_signal_handlers", 0) < 0 ||
+            api->Py_InitializeFromInitConfig(config) < 0) {
+            const char *err = "unknown error";
+            if (config && api->PyInitConfig_GetError) api->PyInitConfig_GetError(config, &err);
+            snprintf(failure, sizeof failure, "Python %s (%s) failed to initialize with home %s: %s",
+                     ver, lib, home, err);
+            if (config) api->PyInitConfig_Free(config);
+            return 0;
+        }
+        api->PyInitConfig_Free(config);
+    } else {
+        if (api->Py_SetPythonHome) {
+            home_w = api->Py_DecodeLocale(home, NULL);
+            if (home_w) api->Py_SetPythonHome(home_w);
+        }
+        api->Py_InitializeEx(0);
+    }
+
+    static char script[65536];
+    script[0] = '\0';
+    append(script, sizeof script, "%s", SETUP_HEAD);
+    add_dirs(script, sizeof script, getenv(ENV_PATH));
+    if (recorded_matches) add_dirs(script, sizeof script, rec->sitedirs);
+    append(script, sizeof script, ")],\n    [");
+    char *req = strdup(rec->found ? rec->require : "numpy,scipy");
+    for (char *save = NULL, *m = strtok_r(req, ",", &save); m; m = strtok_r(NULL, ",", &save)) {
+        py_bytes(script, sizeof script, m);
+        append(script, sizeof script, ".decode(), ");
+    }
+    free(req);
+    append(script, sizeof script, "])\n%s", SETUP_TAIL);
+
+    int rc = api->PyRun_SimpleStringFlags(script, NULL);
+    const char *status = NULL;
+    void *obj = api->PySys_GetObject("_fmu_front_end_status");
+    if (obj) status = api->PyUnicode_AsUTF8(obj);
+    int ok = rc == 0 && status && !status[0];
+    if (!ok)
+        snprintf(failure, sizeof failure, "Python %s (%s, home %s) was initialized but is not usable: %s",
+                 ver, lib, home, status && status[0] ? status : "the setup script failed (see stderr)");
+    append(info, sizeof info, "initialized Python %s from %s, home %s (%s)%s%s", ver, lib, home,
+           why_home, recorded_matches ? ", recorded site directories added" : "",
+           recorded_matches ? "" : ", recorded site directories skipped (other Python version)");
+    main_tstate = api->PyEval_SaveThread();  /* release the GIL; never finalized */
+    return ok;
+}
+
+/* pythonfmu3 0.3 keeps its interpreter state in a static shared_ptr released by two exit-time
+ * routines, as pythonfmu 0.7 does (fmu/shim/fmi2_front.c): finalizePythonInterpreter is called
+ * first, from an exit handler registered after pythonfmu3's, so both later releases see nothing. */
+static void (*inner_finalize)(void);
+static void release_inner_state(void) {
+    if (inner_finalize) inner_finalize();
+}
+
+static int load_inner(const char *resources, char *err, size_t size) {
+    char dir[PATH_MAX], stem[256], path[2 * PATH_MAX + 300];
+    if (!own_location(dir, sizeof dir, stem, sizeof stem)) {
+        snprintf(err, size, "cannot locate the FMU's own library (dladdr failed)");
+        return 0;
+    }
+    snprintf(path, sizeof path, "%s/%s" INNER_SUFFIX, dir, stem);
+    if (!is_file(path)) /* a host that copied our library alone: the one in the FMU */
+        snprintf(path, sizeof path, "%s/../binaries/x86_64-linux/%s" INNER_SUFFIX, resources, stem);
+    inner_handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!inner_handle) {
+        const char *e = dlerror();
+        snprintf(err, size, "cannot load pythonfmu3's library %s: %s", path, e ? e : "unknown error");
+        return 0;
+    }
+#define RESOLVE(name)                                                                   \
+    *(void **)(&inner.name) = dlsym(inner_handle, "fmi3" #name);                        \
+    if (!inner.name) {                                                                  \
+        snprintf(err, size, "pythonfmu3's library %s does not export fmi3" #name, path); \
+        return 0;                                                                       \
+    }
+    FMI3_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    *(void **)(&inner_finalize) = dlsym(inner_handle, "finalizePythonInterpreter");
+    if (inner_finalize) atexit(release_inner_state);
+    append(info, sizeof info, "; fmi3 calls go to %s", path);
+    return 1;
+}
+
+/* make Python and pythonfmu3's library usable; 0 with failure[] set when not */
+static int ensure_ready(const char *resource_path) {
+    pthread_mutex_lock(&lock);
+    if (ready || broken) goto done;
+    info[0] = '\0';
+    failure[0] = '\0';
+    char searched[8192] = "";
+    Record rec;
+    char resources[PATH_MAX + 64];
+    resources_dir(resource_path, resources, sizeof resources);
+    read_record(&rec, resources, searched, sizeof searched);
+    PyApi api;
+    char ver[16] = "?";
+    int usable = 0;
+
+    void *running = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (running && resolve_api(RTLD_DEFAULT, &api)) {
+        version_of(&api, ver, sizeof ver);
+        if (api.Py_IsInitialized()) {
+            snprintf(info, sizeof info, "reusing the running Python %s interpreter of the process", ver);
+            usable = 1;
+        } else {
+            /* the process links a libpython but has not initialized it: initialize that one */
+            char lib[PATH_MAX] = "the process's libpython";
+            loaded_path((void *)api.Py_GetVersion, lib, sizeof lib);
+            usable = initialize(&api, &rec, lib, ver);
+            if (!usable) broken = 1;
+        }
+    } else {
+        void *handle = NULL;
+        char lib[PATH_MAX] = "";
+        if (find_library(&rec, &handle, &api, lib, sizeof lib, searched, sizeof searched)) {
+            version_of(&api, ver, sizeof ver);
+            if (api.Py_IsInitialized()) {
+                snprintf(info, sizeof info, "reusing the running Python %s interpreter of %s", ver, lib);
+                usable = 1;
+            } else {
+                usable = initialize(&api, &rec, lib, ver);
+                if (!usable) broken = 1;
+            }
+        } else {
+            snprintf(failure, sizeof failure,
+                     "no usable Python found. This FMU runs its model in Python (3.%d or newer, with a "
+                     "shared libpython and numpy/scipy). Searched:\n%s"
+                     "Install a Python with a shared libpython (e.g. Debian: apt-get install libpython3.11, "
+                     "or a Python built with --enable-shared) or set $" ENV_LIBPYTHON " to the path of "
+                     "libpython3.X.so.1.0 (and $" ENV_HOME " / $" ENV_PATH " if needed).",
+                     MIN_MINOR, searched);
+        }
+    }
+    if (usable) {
+        char err[PATH_MAX + 512];
+        if (load_inner(resources, err, sizeof err)) {
+            read_variables(resources);
+            ready = 1;
+        }
+        else { snprintf(failure, sizeof failure, "%s", err); broken = 1; }
+    }
+done:
+    pthread_mutex_unlock(&lock);
+    return ready;
+}
+
+
+static void read_variables(const char *resources) {
+    memset(variables, 0, sizeof variables);
+    char path[PATH_MAX + 64], line[512];
+    snprintf(path, sizeof path, "%s/" VARIABLES_FILE, resources);
+    FILE *f = fopen(path, "r");
+    if (!f) return;                      /* then fmi3Get/SetFloat64 are checked by the model only */
+    while (fgets(line, sizeof line, f)) {
+        char type[32], causality[32], variability[32], name[128];
+        unsigned int vr;
+        if (line[0] == '#' || sscanf(line, "%31s %u %31s %31s %127s", type, &vr, causality, variability, name) != 5)
+            continue;
+        if (vr >= MAX_VR || strcmp(type, "Float64")) continue;
+        variables[vr].known = 1;
+        variables[vr].causality = !strcmp(causality, "parameter") ? CAUS_PARAMETER
+                                  : !strcmp(causality, "input") ? CAUS_INPUT
+                                  : !strcmp(causality, "output") ? CAUS_OUTPUT : CAUS_OTHER;
+        variables[vr].variability = !strcmp(variability, "fixed") ? VAR_FIXED
+                                    : !strcmp(variability, "tunable") ? VAR_TUNABLE : VAR_CONTINUOUS;
+        snprintf(variables[vr].name, sizeof variables[vr].name, "%s", name);
+    }
+    fclose(f);
+}
+
+/* ------------------------------------------------------------------ instances */
+#define MAX_CATEGORIES 16
+typedef struct {
+    fmi3Instance inner;
+    fmi3LogMessageCallback host_logger;
+    fmi3InstanceEnvironment host_env;
+    int logging_on;
+    size_t n_categories;
+    char categories[MAX_CATEGORIES][64];
+    volatile int error_logged;            /* a message with status >= fmi3Error in this call */
+    int state;
+    char name[256];
+    /* fmi3EnterInitializationMode's arguments, for the slave (fmuFmi3FrontEndExperiment) */
+    fmi3Float64 start_time, tolerance;
+    int tolerance_defined;
+} Instance;
+
+static __thread Instance *calling;        /* the instance whose call is in the model */
+
+static const char *status_category(fmi3Status status) {
+    switch (status) {
+        case fmi3Warning: return "logStatusWarning";
+        case fmi3Discard: return "logStatusDiscard";
+        case fmi3Error: return "logStatusError";
+        case fmi3Fatal: return "logStatusFatal";
+        default: return "logAll";
+    }
+}
+
+static int category_enabled(const Instance *c, const char *category) {
+    if (!c->logging_on) return 0;
+    if (c->n_categories == 0) return 1;
+    for (size_t i = 0; i < c->n_categories; i++)
+        if (!strcmp(c->categories[i], category) || !strcmp(c->categories[i], "logAll")) return 1;
+    return 0;
+}
+
+static void front_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
+    Instance *c = (Instance *)env;
+    if (!c) return;
+    if (status >= fmi3Error) c->error_logged = 1;
+    const char *cat = category && category[0] ? category : status_category(status);
+    if (c->host_logger && (status >= fmi3Error || category_enabled(c, cat)))
+        c->host_logger(c->host_env, status, cat, message ? message : "");
+}
+
+static fmi3Status refuse(Instance *c, const char *call, const char *why) {
+    char message[1024];
+    snprintf(message, sizeof message, "%s: %s refused: %s", c->name, call, why);
+    if (c->host_logger) c->host_logger(c->host_env, fmi3Error, "logStatusError", message);
+    return fmi3Error;
+}
+
+static int allowed(Instance *c, const char *call, int states) {
+    if (c->state & states) return 1;
+    char why[512], list[256];
+    if (c->state == ST_FATAL) {
+        snprintf(why, sizeof why, "the instance is in state fatal (an earlier call returned fmi3Fatal): it "
+                 "can only be freed (fmi3FreeInstance)");
+    } else {
+        state_list(states, list, sizeof list);
+        snprintf(why, sizeof why, "not allowed in state %s (FMI 3.0 allows it in %s)", state_name(c->state), list);
+    }
+    refuse(c, call, why);
+    return 0;
+}
+
+static void begin_call(Instance *c) {
+    c->error_logged = 0;
+    calling = c;
+}
+
+/* the call's status (a logged error is fmi3Error) and the instance's next state (0: kept,
+ * unless the status is fmi3Error or fmi3Fatal) */
+static fmi3Status end_call(Instance *c, fmi3Status status, int next) {
+    calling = NULL;
+    if (c->error_logged && status <= fmi3Discard) status = fmi3Error;
+    c->error_logged = 0;
+    if (status == fmi3Fatal) c->state = ST_FATAL;
+    else if (status == fmi3Error) c->state = ST_ERROR;
+    else if (next) c->state = next;
+    return status;
+}
+
+/* a value call: a refusal by the model (fmi3Error) leaves the state as it was */
+static fmi3Status end_value_call(Instance *c, fmi3Status status) {
+    int state = c->state;
+    status = end_call(c, status, 0);
+    if (status == fmi3Error) c->state = state;
+    return status;
+}
+
+/* fmi3GetFloat64/fmi3SetFloat64: the state, then each value reference */
+static int values_ok(Instance *c, const char *call, int set, const fmi3ValueReference vr[], size_t nvr,
+                     size_t nValues) {
+    if (!allowed(c, call, set ? (ST_INSTANTIATED | ST_INIT | ST_STEP) : ST_READABLE)) return 0;
+    char why[512];
+    if (nValues != nvr) {
+        snprintf(why, sizeof why, "%zu values for %zu value references (this FMU has scalar variables only)",
+                 nValues, nvr);
+        refuse(c, call, why);
+        return 0;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= MAX_VR || !variables[vr[i]].known) {
+            snprintf(why, sizeof why, "no Float64 variable has value reference %u", vr[i]);
+            refuse(c, call, why);
+            return 0;
+        }
+        if (!set) continue;
+        int caus = variables[vr[i]].causality, var = variables[vr[i]].variability;
+        const char *name = variables[vr[i]].name;
+        if (!(caus & (CAUS_PARAMETER | CAUS_INPUT))) {
+            snprintf(why, sizeof why, "'%s' is not a parameter or an input: it cannot be set", name);
+        } else if (c->state == ST_STEP && caus == CAUS_PARAMETER && var != VAR_TUNABLE) {
+            snprintf(why, sizeof why, "'%s' is a fixed parameter: it cannot be set in Step Mode", name);
+        } else {
+            continue;
+        }
+        refuse(c, call, why);
+        return 0;
+    }
+    return 1;
+}
+
+/* ------------------------------------------------------------------ the FMI functions */
+EXPORT const char *fmi3GetVersion(void) { return fmi3Version; }
+
+/* what the front end did in this process (diagnostics; not an FMI function) */
+EXPORT const char *fmuFrontEndInfo(void) { return ready ? info : failure[0] ? failure : "not loaded yet"; }
+
+/* fmi3EnterInitializationMode's start time and tolerance for the model being called (the slave
+ * asks during that call); 0 outside of it */
+EXPORT int fmuFmi3FrontEndExperiment(double *start_time, int *tolerance_defined, double *tolerance) {
+    Instance *c = calling;
+    if (!c) return 0;
+    *start_time = c->start_time;
+    *tolerance_defined = c->tolerance_defined;
+    *tolerance = c->tolerance;
+    return 1;
+}
+
+EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                                fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                                fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                                const fmi3ValueReference requiredIntermediateVariables[],
+                                                size_t nRequiredIntermediateVariables,
+                                                fmi3InstanceEnvironment instanceEnvironment,
+                                                fmi3LogMessageCallback logMessage,
+                                                fmi3IntermediateUpdateCallback intermediateUpdate) {
+    char message[sizeof failure + 64];
+    if (eventModeUsed) {
+        if (logMessage)
+            logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                       "fmi3InstantiateCoSimulation: eventModeUsed refused: this FMU has no event mode "
+                       "(hasEventMode=\"false\")");
+        return NULL;
+    }
+    if (!ensure_ready(resourcePath)) {
+        snprintf(message, sizeof message, "fmi3InstantiateCoSimulation: %s", failure);
+        if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", message);
+        return NULL;
+    }
+    if (loggingOn && logMessage) {
+        snprintf(message, sizeof message, "FMU front end: %s", info);
+        logMessage(instanceEnvironment, fmi3OK, "logAll", message);
+    }
+    Instance *c = calloc(1, sizeof *c);
+    if (!c) {
+        if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "out of memory");
+        return NULL;
+    }
+    c->host_logger = logMessage;
+    c->host_env = instanceEnvironment;
+    c->logging_on = loggingOn ? 1 : 0;
+    c->state = ST_INSTANTIATED;
+    snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
+    /* pythonfmu3 always logs (the filter is ours); no intermediate update (the FMU provides none) */
+    c->inner = inner.InstantiateCoSimulation(instanceName, instantiationToken, resourcePath, visible, fmi3True,
+                                             fmi3False, fmi3False, requiredIntermediateVariables,
+                                             nRequiredIntermediateVariables, c, front_logger, NULL);
+    (void)earlyReturnAllowed;
+    (void)intermediateUpdate;
+    if (!c->inner) {
+        free(c);
+        return NULL;
+    }
+    return c;
+}
+
+EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                                 fmi3String resourcePath, fmi3Boolean visible,
+                                                 fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                                 fmi3LogMessageCallback logMessage) {
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateModelExchange refused: this FMU is Co-Simulation only");
+    return NULL;
+}
+
+EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                                      fmi3String resourcePath, fmi3Boolean visible,
+                                                      fmi3Boolean loggingOn,
+                                                      fmi3InstanceEnvironment instanceEnvironment,
+                                                      fmi3LogMessageCallback logMessage,
+                                                      fmi3ClockUpdateCallback clockUpdate,
+                                                      fmi3LockPreemptionCallback lockPreemption,
+                                                      fmi3UnlockPreemptionCallback unlockPreemption) {
+    if (logMessage)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   "fmi3InstantiateScheduledExecution refused: this FMU is Co-Simulation only");
+    return NULL;
+}
+
+EXPORT void fmi3FreeInstance(fmi3Instance instance) {
+    Instance *c = (Instance *)instance;
+    if (!c) return;
+    begin_call(c);
+    inner.FreeInstance(c->inner);
+    calling = NULL;
+    free(c);
+}
+
+EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                                      const fmi3String categories[]) {
+    Instance *c = (Instance *)instance;
+    if (!c) return fmi3Error;
+    if (!allowed(c, "fmi3SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi3Error;
+    c->logging_on = loggingOn ? 1 : 0;
+    c->n_categories = 0;
+    for (size_t i = 0; i < nCategories && categories; i++) {
+        if (!categories[i]) continue;
+        if (c->n_categories == MAX_CATEGORIES) break;
+        snprintf(c->categories[c->n_categories++], sizeof c->categories[0], "%s", categories[i]);
+    }
+    return fmi3OK;
+}
+
+#define INSTANCE(call, states)                              \
+    Instance *c = (Instance *)instance;                     \
+    if (!c) return fmi3Error;                               \
+    if (!allowed(c, call, states)) return fmi3Error;        \
+    begin_call(c)
+
+EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+                                              fmi3Float64 tolerance, fmi3Float64 startTime,
+                                              fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    INSTANCE("fmi3EnterInitializationMode", ST_INSTANTIATED);
+    c->start_time = startTime;
+    c->tolerance_defined = toleranceDefined ? 1 : 0;
+    c->tolerance = tolerance;
+    fmi3Status s = inner.EnterInitializationMode(c->inner, toleranceDefined, tolerance, startTime,
+                                                 stopTimeDefined, stopTime);
+    return end_call(c, s, ST_INIT);
+}
+
+EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    INSTANCE("fmi3ExitInitializationMode", ST_INIT);
+    return end_call(c, inner.ExitInitializationMode(c->inner), ST_STEP);
+}
+
+EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
+    INSTANCE("fmi3Terminate", ST_STEP);
+    return end_call(c, inner.Terminate(c->inner), ST_TERMINATED);
+}
+
+EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
+    INSTANCE("fmi3Reset", ST_ANY_BUT_FATAL);
+    return end_call(c, inner.Reset(c->inner), ST_INSTANTIATED);
+}
+
+EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+    Instance *c = (Instance *)instance;
+    if (!c) return fmi3Error;
+    if (!values_ok(c, "fmi3GetFloat64", 0, valueReferences, nValueReferences, nValues)) return fmi3Error;
+    begin_call(c);
+    return end_value_call(c, inner.GetFloat64(c->inner, valueReferences, nValueReferences, values, nValues));
+}
+
+EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
+    Instance *c = (Instance *)instance;
+    if (!c) return fmi3Error;
+    if (!values_ok(c, "fmi3SetFloat64", 1, valueReferences, nValueReferences, nValues)) return fmi3Error;
+    begin_call(c);
+    return end_value_call(c, inner.SetFloat64(c->inner, valueReferences, nValueReferences, values, nValues));
+}
+
+EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                             fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                             fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
+                             fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
+    fmi3Boolean event = fmi3False, terminate = fmi3False, early = fmi3False;
+    fmi3Float64 last = currentCommunicationPoint;
+    INSTANCE("fmi3DoStep", ST_STEP);
+    fmi3Status s = inner.DoStep(c->inner, currentCommunicationPoint, communicationStepSize,
+                                noSetFMUStatePriorToCurrentPoint, &event, &terminate, &early, &last);
+    s = end_call(c, s, 0);
+    if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;    /* no event mode */
+    if (terminateSimulation) *terminateSimulation = terminate;
+    if (earlyReturn) *earlyReturn = fmi3False;                    /* no early return */
+    if (lastSuccessfulTime) *lastSuccessfulTime = s == fmi3OK || s == fmi3Warning
+                                                      ? currentCommunicationPoint + communicationStepSize : last;
+    return s;
+}
+
+/* ---- FMU states */
+EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    INSTANCE("fmi3GetFMUState", ST_ANY_BUT_FATAL);
+    return end_value_call(c, inner.GetFMUState(c->inner, FMUState));
+}
+
+EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    INSTANCE("fmi3SetFMUState", ST_ANY_BUT_FATAL);
+    if (!FMUState) {
+        calling = NULL;
+        return refuse(c, "fmi3SetFMUState", "the FMU state is NULL");
+    }
+    return end_value_call(c, inner.SetFMUState(c->inner, FMUState));
+}
+
+EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    INSTANCE("fmi3FreeFMUState", ST_ANY_BUT_FATAL);
+    if (!FMUState || !*FMUState) {
+        calling = NULL;
+        return fmi3OK;
+    }
+    fmi3Status s = end_value_call(c, inner.FreeFMUState(c->inner, FMUState));
+    *FMUState = NULL;
+    return s;
+}
+
+EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    INSTANCE("fmi3SerializedFMUStateSize", ST_ANY_BUT_FATAL);
+    return end_value_call(c, inner.SerializedFMUStateSize(c->inner, FMUState, size));
+}
+
+EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                        size_t size) {
+    INSTANCE("fmi3SerializeFMUState", ST_ANY_BUT_FATAL);
+    return end_value_call(c, inner.SerializeFMUState(c->inner, FMUState, serializedState, size));
+}
+
+EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                          fmi3FMUState *FMUState) {
+    INSTANCE("fmi3DeserializeFMUState", ST_ANY_BUT_FATAL);
+    return end_value_call(c, inner.DeserializeFMUState(c->inner, serializedState, size, FMUState));
+}
+
+/* a function this FMU does not provide */
+#define NOT_SUPPORTED(call)                                                                         \
+    do {                                                                                            \
+        Instance *c = (Instance *)instance;                                                         \
+        if (!c) return fmi3Error;                                                                   \
+        return refuse(c, call, "not provided by this FMU (FMI 3.0 Co-Simulation without event mode, " \
+                               "clocks, directional derivatives or Model Exchange)");                \
+    } while (0)
+
+/* a getter or setter of a type this FMU has no variables of: nothing to do for no values */
+#define NO_VALUES(call, type, n)                                                                    \
+    do {                                                                                            \
+        Instance *c = (Instance *)instance;                                                         \
+        if (!c) return fmi3Error;                                                                   \
+        if ((n) == 0) return fmi3OK;                                                                \
+        return refuse(c, call, "this FMU has no " type " variables (Float64 ones only)");          \
+    } while (0)
+
+/* ---- the rest of the FMI 3.0 API: variables of other types (this FMU has Float64 ones only),
+ * Model Exchange, Scheduled Execution, clocks, event mode, derivatives: refused with a message */
+EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3EnterEventMode");
+}
+EXPORT fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, fmi3Float32 values[], size_t nValues) {
+    NO_VALUES("fmi3GetFloat32", "Float32", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                              size_t nValueReferences, fmi3Int8 values[], size_t nValues) {
+    NO_VALUES("fmi3GetInt8", "Int8", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3UInt8 values[], size_t nValues) {
+    NO_VALUES("fmi3GetUInt8", "UInt8", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Int16 values[], size_t nValues) {
+    NO_VALUES("fmi3GetInt16", "Int16", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3UInt16 values[], size_t nValues) {
+    NO_VALUES("fmi3GetUInt16", "UInt16", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Int32 values[], size_t nValues) {
+    NO_VALUES("fmi3GetInt32", "Int32", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3UInt32 values[], size_t nValues) {
+    NO_VALUES("fmi3GetUInt32", "UInt32", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Int64 values[], size_t nValues) {
+    NO_VALUES("fmi3GetInt64", "Int64", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3UInt64 values[], size_t nValues) {
+    NO_VALUES("fmi3GetUInt64", "UInt64", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, fmi3Boolean values[], size_t nValues) {
+    NO_VALUES("fmi3GetBoolean", "Boolean", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3String values[], size_t nValues) {
+    NO_VALUES("fmi3GetString", "String", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, size_t valueSizes[], fmi3Binary values[],
+                                size_t nValues) {
+    NO_VALUES("fmi3GetBinary", "Binary", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Clock values[]) {
+    NO_VALUES("fmi3GetClock", "Clock", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, const fmi3Float32 values[], size_t nValues) {
+    NO_VALUES("fmi3SetFloat32", "Float32", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                              size_t nValueReferences, const fmi3Int8 values[], size_t nValues) {
+    NO_VALUES("fmi3SetInt8", "Int8", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3UInt8 values[], size_t nValues) {
+    NO_VALUES("fmi3SetUInt8", "UInt8", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Int16 values[], size_t nValues) {
+    NO_VALUES("fmi3SetInt16", "Int16", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt16 values[], size_t nValues) {
+    NO_VALUES("fmi3SetUInt16", "UInt16", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Int32 values[], size_t nValues) {
+    NO_VALUES("fmi3SetInt32", "Int32", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt32 values[], size_t nValues) {
+    NO_VALUES("fmi3SetUInt32", "UInt32", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Int64 values[], size_t nValues) {
+    NO_VALUES("fmi3SetInt64", "Int64", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt64 values[], size_t nValues) {
+    NO_VALUES("fmi3SetUInt64", "UInt64", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                 size_t nValueReferences, const fmi3Boolean values[], size_t nValues) {
+    NO_VALUES("fmi3SetBoolean", "Boolean", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3String values[], size_t nValues) {
+    NO_VALUES("fmi3SetString", "String", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
+                                size_t nValues) {
+    NO_VALUES("fmi3SetBinary", "Binary", nValueReferences);
+}
+EXPORT fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Clock values[]) {
+    NO_VALUES("fmi3SetClock", "Clock", nValueReferences);
+}
+EXPORT fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                                      size_t* nDependencies) {
+    NOT_SUPPORTED("fmi3GetNumberOfVariableDependencies");
+}
+EXPORT fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                              size_t elementIndicesOfDependent[],
+                                              fmi3ValueReference independents[],
+                                              size_t elementIndicesOfIndependents[],
+                                              fmi3DependencyKind dependencyKinds[], size_t nDependencies) {
+    NOT_SUPPORTED("fmi3GetVariableDependencies");
+}
+EXPORT fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                               size_t nUnknowns, const fmi3ValueReference knowns[],
+                                               size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+                                               fmi3Float64 sensitivity[], size_t nSensitivity) {
+    NOT_SUPPORTED("fmi3GetDirectionalDerivative");
+}
+EXPORT fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[],
+                                           size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns,
+                                           const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+                                           size_t nSensitivity) {
+    NOT_SUPPORTED("fmi3GetAdjointDerivative");
+}
+EXPORT fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3EnterConfigurationMode");
+}
+EXPORT fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3ExitConfigurationMode");
+}
+EXPORT fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                         size_t nValueReferences, fmi3Float64 intervals[],
+                                         fmi3IntervalQualifier qualifiers[]) {
+    NOT_SUPPORTED("fmi3GetIntervalDecimal");
+}
+EXPORT fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                          size_t nValueReferences, fmi3UInt64 counters[],
+                                          fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
+    NOT_SUPPORTED("fmi3GetIntervalFraction");
+}
+EXPORT fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, fmi3Float64 shifts[]) {
+    NOT_SUPPORTED("fmi3GetShiftDecimal");
+}
+EXPORT fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                       size_t nValueReferences, fmi3UInt64 counters[],
+                                       fmi3UInt64 resolutions[]) {
+    NOT_SUPPORTED("fmi3GetShiftFraction");
+}
+EXPORT fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                         size_t nValueReferences, const fmi3Float64 intervals[]) {
+    NOT_SUPPORTED("fmi3SetIntervalDecimal");
+}
+EXPORT fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                          size_t nValueReferences, const fmi3UInt64 counters[],
+                                          const fmi3UInt64 resolutions[]) {
+    NOT_SUPPORTED("fmi3SetIntervalFraction");
+}
+EXPORT fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                      size_t nValueReferences, const fmi3Float64 shifts[]) {
+    NOT_SUPPORTED("fmi3SetShiftDecimal");
+}
+EXPORT fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                       size_t nValueReferences, const fmi3UInt64 counters[],
+                                       const fmi3UInt64 resolutions[]) {
+    NOT_SUPPORTED("fmi3SetShiftFraction");
+}
+EXPORT fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3EvaluateDiscreteStates");
+}
+EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean* discreteStatesNeedUpdate,
+                                           fmi3Boolean* terminateSimulation,
+                                           fmi3Boolean* nominalsOfContinuousStatesChanged,
+                                           fmi3Boolean* valuesOfContinuousStatesChanged,
+                                           fmi3Boolean* nextEventTimeDefined, fmi3Float64* nextEventTime) {
+    NOT_SUPPORTED("fmi3UpdateDiscreteStates");
+}
+EXPORT fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3EnterContinuousTimeMode");
+}
+EXPORT fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
+                                              fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                              fmi3Boolean* enterEventMode, fmi3Boolean* terminateSimulation) {
+    NOT_SUPPORTED("fmi3CompletedIntegratorStep");
+}
+EXPORT fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    NOT_SUPPORTED("fmi3SetTime");
+}
+EXPORT fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                          size_t nContinuousStates) {
+    NOT_SUPPORTED("fmi3SetContinuousStates");
+}
+EXPORT fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                                    size_t nContinuousStates) {
+    NOT_SUPPORTED("fmi3GetContinuousStateDerivatives");
+}
+EXPORT fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
+                                         size_t nEventIndicators) {
+    NOT_SUPPORTED("fmi3GetEventIndicators");
+}
+EXPORT fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
+                                          size_t nContinuousStates) {
+    NOT_SUPPORTED("fmi3GetContinuousStates");
+}
+EXPORT fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                                    size_t nContinuousStates) {
+    NOT_SUPPORTED("fmi3GetNominalsOfContinuousStates");
+}
+EXPORT fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators) {
+    NOT_SUPPORTED("fmi3GetNumberOfEventIndicators");
+}
+EXPORT fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nContinuousStates) {
+    NOT_SUPPORTED("fmi3GetNumberOfContinuousStates");
+}
+EXPORT fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    NOT_SUPPORTED("fmi3EnterStepMode");
+}
+EXPORT fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                           size_t nValueReferences, const fmi3Int32 orders[],
+                                           fmi3Float64 values[], size_t nValues) {
+    NOT_SUPPORTED("fmi3GetOutputDerivatives");
+}
+EXPORT fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                             fmi3Float64 activationTime) {
+    NOT_SUPPORTED("fmi3ActivateModelPartition");
+}
