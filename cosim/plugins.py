@@ -25,9 +25,12 @@ import sys
 
 from .errors import CosimError
 
-__all__ = ["PluginError", "check_plugin", "load_plugin", "drop_working_directory"]
+__all__ = ["PluginError", "check_plugin", "load_plugin", "drop_working_directory", "LOADED"]
 
-_CACHE: dict = {}
+#: The plug-ins this process has loaded, by (group, spec, base folder): the module's one piece of
+#: state, so that a sweep worker checks and loads a KPI once, not for every run. Per process;
+#: ``LOADED.clear()`` forgets them (the files are then executed anew on the next load).
+LOADED: dict = {}
 
 
 class PluginError(CosimError, ValueError):
@@ -98,15 +101,15 @@ def load_plugin(spec: str, group: str, *, builtins=None, base_dir=None, source=N
     if isinstance(spec, str) and spec in builtins:
         return builtins[spec]
     cache_key = (group, spec, None if base_dir is None else os.fspath(base_dir))
-    if isinstance(spec, str) and cache_key in _CACHE:
-        return _CACHE[cache_key]
+    if isinstance(spec, str) and cache_key in LOADED:
+        return LOADED[cache_key]
     canonical = check_plugin(spec, group, builtins=builtins, base_dir=base_dir, source=source, key=key, form=form)
     ep = _entry_point(canonical, group)
     try:
         obj = ep.load() if ep is not None else _load_file(*_split(canonical))
     except Exception as e:
         raise PluginError(f"{_where(source, key, spec)}: {type(e).__name__}: {e}") from None
-    _CACHE[cache_key] = obj
+    LOADED[cache_key] = obj
     return obj
 
 

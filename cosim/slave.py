@@ -451,10 +451,5 @@ class FMUSlave(Slave):
         if state is not None and self._comp is not None:
             self._call("fmi2FreeFMUstate", self._comp, byref(state))
 
-    # the names the compiled loop (cosim/native/plan.py) calls until it uses the public ones above
-    _step_status = step_status
-    _writer_status = writer_status
-    _reader_status = reader_status
-
     def __repr__(self) -> str:
         return f"FMUSlave({self.name!r}, {self.description.path!r})"

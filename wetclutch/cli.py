@@ -24,6 +24,7 @@ import argparse
 import datetime as _dt
 import inspect
 import math
+import os
 import signal
 import sys
 import time
@@ -31,7 +32,7 @@ from pathlib import Path
 
 import cosim
 from blocks import BlockError, ParameterError, SimulationError, nominal_parameters
-from blocks.parameters import NOMINAL_FILE
+from blocks.parameters import NOMINAL_FILE, catalog
 from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.outputs import claim_results_dir, new_results_dir
 from fmu.build import BuildError
@@ -358,14 +359,15 @@ def run_accuracy(args) -> int:
 
 
 def list_parameters() -> int:
-    """Print each nominal key, its value and the file's comment (symbol, unit, source)."""
-    comments = {}
-    for line in NOMINAL_FILE.read_text().splitlines():
-        key, eq, rest = line.partition("=")
-        if eq and "#" in rest:
-            comments[key.strip()] = rest.split("#", 1)[1].strip()
-    for key, value in nominal_parameters().items():
-        print(f"{key:<30} {value:<12.6g} {comments.get(key, '')}")
+    """Print each catalog key: value and unit (SI), physical range, symbol and source."""
+    rows = [f"{'key':<30} {'value':<12} {'unit':<8} {'range':<22} {'symbol':<14} source"]
+    for key, e in catalog().items():
+        rows.append(f"{key:<30} {e.value:<12.6g} {e.unit:<8} {f'[{e.min:g}, {e.max:g}]':<22} {e.symbol:<14} {e.source}")
+    try:
+        print("\n".join(rows))
+        sys.stdout.flush()
+    except BrokenPipeError:     # wetclutch parameters | head
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

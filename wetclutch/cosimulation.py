@@ -163,17 +163,19 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
                         fmu_dir: str | Path | None = None,
                         output_dir: str | Path | None = None,
                         progress: Callable[[float, float], None] | None = None,
-                        log: Callable[[str], None] | None = None) -> CosimRun:
+                        log: Callable[[str], None] | None = None, **run_options) -> CosimRun:
     """The downshift co-simulated through ``cosim`` (the run ends when the controller reports
     that the shift is over: fmi2Terminated at lock + 0.15 s, or at the 1.5 s hard stop). The step
-    [s], algorithm, extrapolation and feedthrough not given (None) are the system file's."""
+    [s], algorithm, extrapolation and feedthrough not given (None) are the system file's;
+    ``run_options`` go to :func:`cosim.run` as they are (e.g. ``feedthrough_tolerance``, an
+    algorithm's own options)."""
     overrides = dict(overrides or {})
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, for_cosim("downshift", overrides))
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
                        feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
-                       record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress)
+                       record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress, **run_options)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
     table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])

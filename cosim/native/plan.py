@@ -6,8 +6,8 @@ paths do the same operations in the same order:
 
 * per slave (:class:`cosim.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
   pointer and, per kind, the fmi2Set*/fmi2Get* pointer, the ctypes value-reference array, its
-  length and the buffer address (a slice of the master's ``U``/``Y``), from ``_writers``,
-  ``_readers`` and ``_do_step_f``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
+  length and the buffer address (a slice of the master's ``U``/``Y``), from
+  ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
 * per :class:`cosim.algorithm.coupling.Gather`: its takes (``Y``, the ``U`` view, the index array) and
   transformations (the ``U`` view, factor, offset);
@@ -52,7 +52,7 @@ CHUNK = 1000
 
 #: the FMUSlave methods whose behaviour the compiled loop reproduces; a subclass that overrides
 #: one of them (a timing wrapper, a fault injector) runs in Python
-_HOT_PATH = ("write_inputs", "read_outputs", "do_step", "_step_status", "_check_batch")
+_HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "_check_batch")
 
 
 def unsupported(execution) -> str | None:
@@ -158,11 +158,11 @@ def _status_handler(slaves):
     def on_status(i: int, op: int, j: int, status: int, t: float, h: float) -> bool:
         s = slaves[i]
         if op == 2:
-            return s._step_status(status, t, h)
+            return s.step_status(status, t, h)
         if op == 0:
-            s._writer_status(j, status)
+            s.writer_status(j, status)
         else:
-            s._reader_status(j, status)
+            s.reader_status(j, status)
         return True
     return on_status
 
@@ -255,11 +255,12 @@ class _Program:
         return a.ctypes.data
 
     def _slave(self, s: FMUSlave) -> None:
-        comp = getattr(s._comp, "value", s._comp)         # FMPy keeps the fmi2Component as an int
+        comp, do_step, writers, readers = s.loop_handles()
+        comp = getattr(comp, "value", comp)               # FMPy keeps the fmi2Component as an int
         if not comp:
             raise RuntimeError(f"component '{s.name}': the FMU is not instantiated (or was freed)")
-        self.put(comp, _function(s._do_step_f))
-        for table in (s._writers, s._readers):
+        self.put(comp, _function(do_step))
+        for table in (writers, readers):
             self.put(len(table))
             for f, vr, n, ptr, kind, vrs, buf in table:
                 self.keep.append(vr)
