@@ -146,8 +146,9 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
     """Integrate ``model`` from 0 to ``stop_time`` [s] (or until a block's ``finished``).
 
     ``atol`` is one value or one per state; by default each state's declared
-    ``abs_tol`` (``default_atol`` where none is declared). ``progress(t, stop_time)``
-    is called after each interval. Raises :class:`SimulationError` carrying the
+    ``abs_tol`` (``default_atol`` where none is declared). ``progress(fraction, t)``
+    (the fraction of [0, stop_time] done, the time reached [s]: the signature of ``cosim``'s
+    progress callbacks too) is called after each interval. Raises :class:`SimulationError` carrying the
     partial result on failure."""
     # imported here, not with the module: every FMU imports blocks and never integrates with SciPy
     # (scipy.integrate is 0.4 s of an FMU's load, in every host process)
@@ -289,7 +290,7 @@ def simulate(model: System | Block, stop_time: float, *, rtol: float = 1e-8,
                     x = sol.y[:, -1].tolist()
                     t = t1
             if progress is not None:
-                progress(t, stop_time)
+                progress(min(1.0, t / stop_time), t)
         else:
             if due[len(times) - 1]:
                 flat.sample(t, x, due[len(times) - 1])

@@ -287,3 +287,13 @@ def test_input_jump_at_a_break_point_fires_the_event_it_crosses():
     r = simulate(s, 1.0, output_step=0.1)
     assert th.memory["at"] == pytest.approx(0.3)
     assert r.stats.events == [(pytest.approx(0.3), "s.th", "reached")]
+
+
+def test_progress_reports_fraction_and_time_as_the_master_does():
+    """One progress signature across the project: ``progress(fraction, t)`` (cosim.run's too)."""
+    s = System("s", [constant("c", 2.0, "m"), Lag("lag")], [("c.y", "lag.u")])
+    calls = []
+    simulate(s, 0.3, output_step=0.05, progress=lambda fraction, t: calls.append((fraction, t)))
+    assert calls and calls[-1] == (1.0, pytest.approx(0.3))
+    assert all(f == pytest.approx(t / 0.3) for f, t in calls)
+    assert [f for f, _ in calls] == sorted(f for f, _ in calls)

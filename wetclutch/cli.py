@@ -170,16 +170,17 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
 
 
 class _Progress:
-    """Prints 't = ... / ... s' to stderr at most every ``every`` seconds of wall time."""
+    """A progress callback ``(fraction, t)`` (the one signature of blocks.simulate and cosim.run)
+    that prints the percentage and the time to stderr at most every ``every`` seconds of wall time."""
 
     def __init__(self, label: str, every: float = 2.0):
         self.label, self.every, self.last = label, every, time.perf_counter()
 
-    def __call__(self, t: float, stop: float) -> None:
+    def __call__(self, fraction: float, t: float) -> None:
         now = time.perf_counter()
         if now - self.last >= self.every:
             self.last = now
-            print(f"[{self.label}] t = {t:.3f} / {stop:.3f} s", file=sys.stderr, flush=True)
+            print(f"[{self.label}] {100 * fraction:5.1f} %  t = {t:.3f} s", file=sys.stderr, flush=True)
 
 
 def _usage_error(args, exc) -> int:
@@ -281,7 +282,7 @@ def _algorithm_config(args, runner) -> dict:
 
 def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
     log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
-    progress = None if args.quiet else _CosimProgress(args.command)
+    progress = None if args.quiet else _Progress(args.command)
     runner = cosimulation.run_downshift_cosim if args.command == "downshift" else cosimulation.run_charging_cosim
     config = {"step_size": args.step_size}
     if args.command == "downshift":
@@ -332,16 +333,6 @@ def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) 
     print(f"\nco-simulation {run_info['wall_time_s']:.1f} s ({run.result.status} at "
           f"t = {run.result.end_time:.4f} s); results in {folder}")
     return 0
-
-
-class _CosimProgress(_Progress):
-    """The master reports (fraction, time)."""
-
-    def __call__(self, fraction: float, t: float) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every:
-            self.last = now
-            print(f"[{self.label}] {100 * fraction:5.1f} %  t = {t:.3f} s", file=sys.stderr, flush=True)
 
 
 def run_accuracy(args) -> int:
