@@ -84,7 +84,9 @@ def run(fmu_dir, h, python_only=False):
     run subclassed slaves); (wall s, result, {FMU: figures})."""
     from cosim.execution import Execution
     from wetclutch.cosimulation import DOWNSHIFT_COLUMNS, _record, load_system
-    TIMES.clear(); CALLS.clear(); STATS.clear(); PYTHON_ONLY[0] = python_only
+    for record in (TIMES, CALLS, STATS):
+        record.clear()
+    PYTHON_ONLY[0] = python_only
     structure = load_system("downshift", fmu_dir)
     ex = Execution(structure, step_size=h, feedthrough="refresh", record=_record(structure, DOWNSHIFT_COLUMNS),
                    slave_factory=lambda name, path, desc: TimedSlave(name, path, desc))

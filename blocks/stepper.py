@@ -362,11 +362,11 @@ class Stepper:
             inv = 1.0 / piv
             for i in range(k + 1, n):
                 ri = A[i]
-                l = ri[k] * inv
-                if l != 0.0:
-                    ri[k] = l
+                factor = ri[k] * inv
+                if factor != 0.0:
+                    ri[k] = factor
                     for j in range(k + 1, n):
-                        ri[j] -= l * rk[j]
+                        ri[j] -= factor * rk[j]
                 else:
                     ri[k] = 0.0
         return A, perm, J[n:], 0.5 * h

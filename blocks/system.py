@@ -103,7 +103,8 @@ class System:
             try:
                 src_ref, dst_ref = pair
             except (TypeError, ValueError):
-                raise CompositionError(f"system '{self.name}': connection {pair!r} is not a (source, destination) pair") from None
+                raise CompositionError(f"system '{self.name}': connection {pair!r} is not a "
+                                       "(source, destination) pair") from None
             where = f"system '{self.name}': connection {src_ref} -> {dst_ref}"
             src = _split(src_ref, where)
             dst = _split(dst_ref, where)

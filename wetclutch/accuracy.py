@@ -113,7 +113,8 @@ def format_table(study: dict) -> str:
         lines.append(
             f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {r['step_size']:g} | "
             f"{_fmt(r['shift_duration_s_rel_error'], True)} | {_fmt(r['friction_work_J_rel_error'], True)} | "
-            f"{_fmt(r['clutch_friction_work_J_rel_error'], True)} | {_fmt(r['brake_friction_work_J_rel_error'], True)} | "
+            f"{_fmt(r['clutch_friction_work_J_rel_error'], True)} | "
+            f"{_fmt(r['brake_friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['peak_jerk_filtered_m_s3_rel_error'], True)} | {_fmt(r['max_error_motor_speed'])} | "
             f"{_fmt(r['max_error_chamber_pressure'])} | {_fmt(r['max_error_piston_position'])} | "
             f"{_fmt(r['energy_residual_J'])} | {r['wall_time_s']:.1f} |")

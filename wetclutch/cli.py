@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 import cosim
-from blocks import BlockError, ParameterError, SimulationError, nominal_parameters
+from blocks import BlockError, ParameterError, SimulationError
 from blocks.parameters import NOMINAL_FILE, catalog
 from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.outputs import claim_results_dir, new_results_dir

@@ -152,8 +152,9 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
         j2 = p["vehicle_mass"] * p["wheel_radius"] ** 2 / p["final_drive_ratio"] ** 2
         w = raw["Vehicle.driveshaft_speed"]
         raw["Vehicle.kinetic_energy"] = 0.5 * j2 * w * w
-        raw["Vehicle.road_load_work"] = np.concatenate(
-            [[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(raw["time"]))]) * p["road_load_torque"] / p["final_drive_ratio"]
+        trapezoids = np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(raw["time"]))
+        raw["Vehicle.road_load_work"] = (np.concatenate([[0.0], trapezoids])
+                                         * p["road_load_torque"] / p["final_drive_ratio"])
     return kpis.from_prefixed(raw, columns)
 
 

@@ -107,7 +107,8 @@ def _catalog(scenario: str) -> _Catalog:
         mine = [t for p in prefixes for t in targets if t.block == p or t.block.startswith(p + ".")]
         params: dict[str, frozenset[Target]] = {}
         for rel, name, key in leaves:
-            # the FMU's name of the parameter, as fmu.variables.parameter_groups names it (its key, else the block's own name)
+            # the FMU's name of the parameter, as fmu.variables.parameter_groups names it
+            # (its key, else the block's own name)
             fmu_name = key or (name if single else f"{rel}.{name}")
             if key is not None:
                 hits = [t for t in mine if t.key == key]

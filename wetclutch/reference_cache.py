@@ -69,7 +69,8 @@ def load_or_run(scenario: str, overrides: Mapping[str, float] | None = None, *,
     if scenario not in scenarios.SCENARIOS:
         raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
     overrides = dict(overrides or {})
-    path = Path(CACHE_DIR if cache_dir is None else cache_dir) / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
+    folder = Path(CACHE_DIR if cache_dir is None else cache_dir)
+    path = folder / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
     # one process computes a reference at a time; another one that wants the same waits, then reads it
     wait = (lambda m: log(f"{m} (it computes the same reference)")) if log else None
     with contextlib.ExitStack() as held:

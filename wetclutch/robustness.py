@@ -78,7 +78,8 @@ def record_list() -> list[str]:
 
 
 def study_sweep(output: str | Path, *, design: str = "random", samples: int = 50, seed: int = 1,
-                step_size: float = DEFAULT_STEP, fmu_dir: str | Path | None = None, factors: Mapping[str, float] | None = None):
+                step_size: float = DEFAULT_STEP, fmu_dir: str | Path | None = None,
+                factors: Mapping[str, float] | None = None):
     """The robustness sweep (a :class:`cosim.sweep.Sweep`), its system written into ``output/system``
     with the FMU sources pointing at ``fmu_dir`` (built there if needed), and its sweep file
     written to ``output/robustness.toml``."""
@@ -126,7 +127,8 @@ def analyse(rows: list[dict], nominal: Mapping[str, float], factors: Mapping[str
     factors = dict(factors or FACTORS)
     ok = [r for r in rows if r["status"] == "ok"]
     names = list(factors)
-    x = np.column_stack([(_values(ok, f) / nominal[f] - 1.0) / factors[f] for f in names]) if ok else np.zeros((0, len(names)))
+    x = (np.column_stack([(_values(ok, f) / nominal[f] - 1.0) / factors[f] for f in names]) if ok
+         else np.zeros((0, len(names))))
     centre = [i for i in range(len(ok)) if np.all(np.abs(x[i]) < 1e-9)]
     out = {"runs": len(rows), "ok": len(ok), "failed": len(rows) - len(ok),
            "failures": [{"run_id": r["run_id"], "error": r["error"]} for r in rows if r["status"] != "ok"],
@@ -141,7 +143,8 @@ def analyse(rows: list[dict], nominal: Mapping[str, float], factors: Mapping[str
             continue
         yg = y[good]
         nom = float(y[centre[0]]) if centre and math.isfinite(y[centre[0]]) else None
-        entry.update({"nominal": nom, "mean": float(np.mean(yg)), "std": float(np.std(yg, ddof=1)) if yg.size > 1 else 0.0,
+        entry.update({"nominal": nom, "mean": float(np.mean(yg)),
+                      "std": float(np.std(yg, ddof=1)) if yg.size > 1 else 0.0,
                       "min": float(np.min(yg)), "p05": float(np.percentile(yg, 5)), "median": float(np.median(yg)),
                       "p95": float(np.percentile(yg, 95)), "max": float(np.max(yg))})
         if good.sum() > len(names) + 1:
@@ -238,7 +241,8 @@ def report_markdown(summary: Mapping, factors: Mapping[str, float] | None = None
     names = list(factors)
     lines = [f"{summary['ok']} of {summary['runs']} runs ok ({summary['failed']} failed); shift completed in "
              f"{summary['shift_completed']}, tie-up in {summary['tie_up']}.", "",
-             "| KPI | nominal plant | mean | std | min | 5 % | median | 95 % | max |", "|---|---|---|---|---|---|---|---|---|"]
+             "| KPI | nominal plant | mean | std | min | 5 % | median | 95 % | max |",
+             "|---|---|---|---|---|---|---|---|---|"]
 
     def g(v):
         return "-" if v is None else f"{v:.4g}"
@@ -246,10 +250,12 @@ def report_markdown(summary: Mapping, factors: Mapping[str, float] | None = None
         e = summary["kpis"].get(key, {})
         label = STUDY_KPIS.get(key, (key, ""))
         name = f"{label[0]} [{label[1]}] (`{key}`)" if key in STUDY_KPIS else f"`{key}`"
-        lines.append(f"| {name} | " + " | ".join(g(e.get(k)) for k in ("nominal", "mean", "std", "min", "p05", "median", "p95", "max")) + " |")
+        stats = ("nominal", "mean", "std", "min", "p05", "median", "p95", "max")
+        lines.append(f"| {name} | " + " | ".join(g(e.get(k)) for k in stats) + " |")
     lines += ["", "Change of each KPI from the nominal plant at the factor's upper bound, in % of the nominal "
                   "value (least-squares fit over the runs; R2 its coefficient of determination):", "",
-              "| KPI | " + " | ".join(f"{FACTOR_LABELS.get(f, f)} +{100 * factors[f]:.0f} %" for f in names) + " | R2 | most sensitive to |",
+              "| KPI | " + " | ".join(f"{FACTOR_LABELS.get(f, f)} +{100 * factors[f]:.0f} %" for f in names)
+              + " | R2 | most sensitive to |",
               "|---|" + "---|" * (len(names) + 2)]
     for key in list(STUDY_KPIS) + list(EXTRA_KPIS):
         e = summary["kpis"].get(key, {})
@@ -304,7 +310,8 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
                         "one-at-a-time: each factor at its bounds (9 runs); all with the nominal plant")
     p.add_argument("--samples", type=int, default=50, help="random: number of samples (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="random: seed (default: %(default)s)")
-    p.add_argument("--step-size", type=float, default=DEFAULT_STEP, help="communication step [s] (default: %(default)g)")
+    p.add_argument("--step-size", type=float, default=DEFAULT_STEP,
+                   help="communication step [s] (default: %(default)g)")
     p.add_argument("--output", "-o", type=Path, metavar="DIR",
                    help="results folder (default: results/robustness-<design>-<step>/; the same folder resumes)")
     p.add_argument("--fmu-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
@@ -320,7 +327,8 @@ def run_robustness_command(args) -> int:
     import logging
     from cosim import sweep as sw
     logging.getLogger("distributed").setLevel(logging.WARNING)
-    out = args.output or Path("results") / f"robustness-{args.design}{args.samples if args.design == 'random' else ''}-h{args.step_size:g}"
+    samples = args.samples if args.design == "random" else ""
+    out = args.output or Path("results") / f"robustness-{args.design}{samples}-h{args.step_size:g}"
     out.mkdir(parents=True, exist_ok=True)
     if args.analyse_only:
         sweep = sw.read_sweep(out / "robustness.toml")

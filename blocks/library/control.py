@@ -290,7 +290,8 @@ class ShiftController(SampledBlock):
     def setup(self):
         v = self._parameter_values
         if v["piston_inner_radius"] >= v["piston_outer_radius"]:
-            raise BlockError(f"block '{self.name}': parameter 'piston_inner_radius' must be below 'piston_outer_radius'")
+            raise BlockError(f"block '{self.name}': parameter 'piston_inner_radius' must be below "
+                             "'piston_outer_radius'")
         if v["disk_inner_radius"] >= v["disk_outer_radius"]:
             raise BlockError(f"block '{self.name}': parameter 'disk_inner_radius' must be below 'disk_outer_radius'")
         try:
@@ -351,9 +352,9 @@ class ShiftController(SampledBlock):
         """Run the phase logic and the control law on the measurements ``u`` at sample ``t``
         [s]; the duty and the other outputs are held for [t, t + T_s)."""
         (w_m, a_m, w_o, a_o, _T_m, dT_m, x_c, v_c, p_c, p_s) = u
-        w_m = float(w_m); a_m = float(a_m); w_o = float(w_o); a_o = float(a_o)
-        T_m = float(_T_m); dT_m = float(dT_m); x_c = float(x_c); v_c = float(v_c)
-        p_c = float(p_c); p_s = float(p_s); t = float(t)
+        w_m, a_m, w_o, a_o = float(w_m), float(a_m), float(w_o), float(a_o)
+        T_m, dT_m, x_c, v_c = float(_T_m), float(dT_m), float(x_c), float(v_c)
+        p_c, p_s, t = float(p_c), float(p_s), float(t)
         mem = self.memory
         md = self._model
         tol = self._t_tol
@@ -458,12 +459,3 @@ class ShiftController(SampledBlock):
         """Sample time [s] at which brake lock was detected, or None."""
         t_lock = self.memory["t_lock"]
         return t_lock if t_lock >= 0.0 else None
-
-    @property
-    def phase_start_times(self) -> dict[str, float | None]:
-        """Start sample [s] of each phase ("a0" is 0.0), None if not reached."""
-        mem = self.memory
-        out: dict[str, float | None] = {"a0": 0.0}
-        for name, key in (("a", "t_a0"), ("b", "t_b0"), ("c", "t_c0"), ("d", "t_d0")):
-            out[name] = mem[key] if mem[key] >= 0.0 else None
-        return out

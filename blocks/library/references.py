@@ -358,7 +358,8 @@ def phase_c_duration(model: DesignModel, omega_c0: float, alpha_c0: float, omega
         if abs(T_new - T_c) < tol:
             T_c = T_new
             omega_sync = i1 * (omega_o0 + alpha_o0 * T_c)
-            alpha_c1 = model.alpha_free(omega_sync) + model.g_br * capacity_reserve * model.brake_holding_torque(omega_sync)
+            alpha_c1 = (model.alpha_free(omega_sync)
+                        + model.g_br * capacity_reserve * model.brake_holding_torque(omega_sync))
             return T_c, omega_sync, alpha_c1, it
         T_c = T_new
     raise PhaseCDurationError(f"phase (c) reference: T_c iteration did not converge in {max_iter} steps")
