@@ -1,6 +1,7 @@
 """Session-wide fixtures: the monolithic reference runs and the built FMUs (build outputs,
 made once per test session in a temporary folder, never kept in git)."""
 import pytest
+from cfmu_build import c_fmus  # noqa: F401  (the C test FMUs, a session fixture for every test module)
 
 from wetclutch import scenarios
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import chain_system
 from cosim.algorithm import Jacobi, algorithm_class
 from cosim.cli import main
 from cosim.execution import Execution, NativeEngineError

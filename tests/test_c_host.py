@@ -245,7 +245,7 @@ def test_refusals_are_reported_as_fmi2_error_with_a_message(fmus, c_host):
     param = next(v for v in fmu.md.modelVariables if v.causality == "parameter" and v.max is not None)
     inp = fmu.inputs[0].valueReference
     text = "\n".join([
-        f"inst 0 v 0", "setup 0 0", "enter 0",
+        "inst 0 v 0", "setup 0 0", "enter 0",
         f"set 0 {param.valueReference} {float(param.max) * 10 + 1!r}",
         "exit 0", f"set 0 {inp} nan", f"step 0 0.0 {fmu.step!r}", "free 0"]) + "\n"
     lines = run_host(c_host, fmu, text)

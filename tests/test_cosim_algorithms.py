@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system, gain_loop_system  # noqa: F401
+from cfmu_build import chain_system, gain_loop_system
 
 from cosim import Execution, gauss_seidel_order, run
 from cosim.algorithms import feedback_count

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from cfmu_build import c_fmus, chain_system, vehicle_system  # noqa: F401
+from cfmu_build import chain_system, vehicle_system
 
 from cosim import read_ssp, read_timeseries
 from cosim.cli import main

@@ -7,7 +7,7 @@ Gauss-Seidel, second order for Jacobi with linear extrapolation (to the middle o
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, oscillator_exact, oscillator_system  # noqa: F401
+from cfmu_build import oscillator_exact, oscillator_system
 
 from cosim import run
 

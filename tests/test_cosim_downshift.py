@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, libcosim_run  # noqa: F401
+from cfmu_build import libcosim_run
 
 from cosim import check_system, read_ssp, run
 from cosim.system import SystemStructure
@@ -72,7 +72,7 @@ def test_vendor_vehicle_swapped_in_by_one_source(built_fmus, c_fmus, downshift_d
     swapped = read_ssp(vendor)
     rep = check_system(swapped)
     assert rep.ok, rep.errors
-    assert sorted(l.name for l in rep.links if l.origin == "units") == [
+    assert sorted(link.name for link in rep.links if link.origin == "units") == [
         "Vehicle.driveshaft_speed -> Gearset.output_speed", "Vehicle.driveshaft_speed -> ShiftController.output_speed"]
     ours = run(downshift_dir, record=RECORD)
     swapped_run = run(swapped, record=RECORD)

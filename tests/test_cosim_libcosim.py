@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system, libcosim_run, oscillator_system, vehicle_system  # noqa: F401
+from cfmu_build import chain_system, libcosim_run, oscillator_system, vehicle_system
 
 from cosim import check_system, run
 

@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 import cosim.errors as errors
-from cfmu_build import c_fmus  # noqa: F401
 
 COSIM = Path(__file__).resolve().parent.parent / "cosim"
 

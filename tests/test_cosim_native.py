@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from cfmu_build import (COMMON, FMI_HEADERS, c_fmus, chain_system, gain_loop_system,  # noqa: F401
+from cfmu_build import (COMMON, FMI_HEADERS, chain_system, gain_loop_system,
                         oscillator_system, vehicle_system)
 
 import fmpy

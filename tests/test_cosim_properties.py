@@ -13,7 +13,6 @@ import pytest
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, assume, given, settings, strategies as st  # noqa: E402
 
-from cfmu_build import c_fmus  # noqa: E402,F401
 
 from cosim import CosimError, SystemStructure, check_system, read_ssp  # noqa: E402
 from cosim.system import Connector, ParameterValue, SystemStructureError  # noqa: E402

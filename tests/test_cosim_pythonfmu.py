@@ -13,7 +13,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, libcosim_run  # noqa: F401
+from cfmu_build import libcosim_run
 
 from cosim import check_system, read_ssp, run
 from cosim.system import SystemStructure
@@ -117,7 +117,7 @@ def test_swap_vehicle_by_changing_one_source(c_fmus, vehicle_si, tmp_path):
         text.replace(f'source="{src}"', f'source="{c_fmus["vehicle_kmh"]}"'))
     swapped = read_ssp(tmp_path / "kmh")
     rep = check_system(swapped)
-    assert [l.origin for l in rep.links] == ["units", "units", None]
+    assert [link.origin for link in rep.links] == ["units", "units", None]
     kmh = run(swapped, record=RECORD)
     assert close(kmh["Cruise.torque"], si["Cruise.torque"], 1e-12)
     assert close(kmh["Vehicle.driveshaft_speed"] * np.pi / 30, si["Vehicle.driveshaft_speed"], 1e-12)

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system, gain_loop_system, vehicle_system  # noqa: F401
+from cfmu_build import chain_system, gain_loop_system, vehicle_system
 
 from cosim import (CosimError, Execution, FMIStatusError, FMUSlave, InitializationError, NonFiniteError,
                    SystemStructure, SystemStructureError, read_timeseries, run)
@@ -329,12 +329,12 @@ def test_cosim_imports_no_blocks_fmu_or_wetclutch():
 def test_recorder_writes_as_it_goes(tmp_path):
     from cosim.observers import TimeSeriesRecorder
     Y = np.zeros(2)
-    I = np.zeros(1, dtype=np.int32)
-    rec = TimeSeriesRecorder(["A.y", "A.z", "A.n"], [(Y, 0), (Y, 1), (I, 0)], ["m", "", ""],
+    N = np.zeros(1, dtype=np.int32)
+    rec = TimeSeriesRecorder(["A.y", "A.z", "A.n"], [(Y, 0), (Y, 1), (N, 0)], ["m", "", ""],
                              ["Real", "Real", "Integer"], tmp_path, block_rows=4)
     for k in range(10):
         Y[:] = (k, 2 * k)
-        I[0] = k
+        N[0] = k
         rec.record(k * 0.1)
     lines = (tmp_path / "timeseries.csv").read_text().splitlines()
     assert len(lines) == 1 + 8                    # the header and two blocks of 4 on disk before close

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from cfmu_build import c_fmus, chain_system, vehicle_system  # noqa: F401
+from cfmu_build import chain_system, vehicle_system
 
 from cosim import SystemStructureError, check_system, read_ssp
 from cosim.system import NS, SystemStructure

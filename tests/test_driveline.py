@@ -408,8 +408,8 @@ def test_power_balance_of_the_gearset(gearset, rng, modes):
         y = outputs(gearset, [wt, 0, 0], u)
         wt_eff = y["motor_speed"]
         h = 1e-3
-        up = list(u); up[3] = wo + h * wdo
-        um = list(u); um[3] = wo - h * wdo
+        up, um = list(u), list(u)
+        up[3], um[3] = wo + h * wdo, wo - h * wdo
         xp = [wt_eff + h * y["motor_acceleration"], 0, 0]
         xm = [wt_eff - h * y["motor_acceleration"], 0, 0]
         dE = (outputs(gearset, xp, up)["kinetic_energy"] - outputs(gearset, xm, um)["kinetic_energy"]) / (2 * h)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import chain_system
 
 from cosim import (CosimError, FMIStatusError, NonFiniteError, SlaveError, SystemStructure,
                    SystemStructureError, read_ssp, read_timeseries, run)

@@ -11,7 +11,6 @@ import sys
 import types
 import zipfile
 from importlib.machinery import EXTENSION_SUFFIXES
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -19,7 +19,6 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from cfmu_build import c_fmus  # noqa: F401
 
 from cosim import SystemStructure, read_timeseries, run
 from cosim.errors import CosimError

@@ -14,7 +14,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import chain_system
 
 from cosim import SystemStructure, describe_fmu, read_timeseries, run
 from cosim.cli import main

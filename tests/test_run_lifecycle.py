@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import chain_system
 
 from cosim import CosimError, FMUSlave, SystemStructure, SystemStructureError, read_timeseries, run
 from cosim.cli import main

@@ -7,9 +7,9 @@ import shutil
 import numpy as np
 import pytest
 
-from cfmu_build import c_fmus, chain_system, oscillator_exact, oscillator_system  # noqa: F401
+from cfmu_build import chain_system, oscillator_exact, oscillator_system
 
-from cosim import SystemStructure, SystemStructureError, read_ssp, run
+from cosim import SystemStructureError, read_ssp, run
 from cosim.cli import main
 
 

@@ -14,7 +14,7 @@ import pytest
 
 import dask.distributed  # noqa: F401  (the sweep extra, part of .[test]: without it these tests fail, never skip)
 
-from cfmu_build import c_fmus, oscillator_system  # noqa: F401  (fixture)
+from cfmu_build import oscillator_system
 from cosim import sweep as sw
 
 ROOT = Path(__file__).resolve().parent.parent

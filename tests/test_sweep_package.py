@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from cfmu_build import c_fmus, oscillator_system  # noqa: F401  (fixture)
+from cfmu_build import oscillator_system
 from cosim import sweep as sw
 from cosim.sweep import designs
 

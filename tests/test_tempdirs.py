@@ -12,7 +12,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from cfmu_build import c_fmus, chain_system  # noqa: F401
+from cfmu_build import chain_system
 
 from cosim.tempdirs import PATTERN, TempRegistry
 

@@ -8,7 +8,6 @@ import math
 
 import pytest
 
-from cfmu_build import c_fmus  # noqa: F401
 
 from cosim import SlaveError, describe_fmu
 from cosim.slave import FMUSlave
