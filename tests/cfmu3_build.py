@@ -5,7 +5,7 @@ Each directory of tests/cfmus3/ (except ``common``) holds one FMU, ``<name>.c`` 
 its state machine) and the FMI 3.0 headers that FMPy ships (``<fmpy>/c-code``). They are compiled
 by :func:`cfmu_me_build.compile_fmu` into ``binaries/x86_64-linux/`` (FMI 3.0's platform tuple).
 
-The FMUs (tests/test_cfmus_fmi3.py checks them in FMPy):
+The FMUs (tests/cosim/test_cfmus_fmi3.py checks them in FMPy):
 
 - ``gain3``: y = k u (Float64, k = 2; u, y in m, y displayed in mm)
 - ``arrays3``: the structural parameter n (UInt64, 3, at most 8) sizes u[n] (start 1 2 3),

@@ -5,7 +5,7 @@ Each directory of tests/cfmus_me/ (except ``common``) holds one FMU, ``<name>.c`
 FMI 2.0 ME state machine) and the FMI headers that FMPy ships (``<fmpy>/c-code``). They are
 compiled with warnings as errors by :func:`compile_fmu`, which ``tests/cfmu3_build.py`` uses too.
 
-The FMUs and their known solutions (the tests in tests/test_cfmus_me.py check them against
+The FMUs and their known solutions (the tests in tests/cosim/test_cfmus_me.py check them against
 FMPy's own ME simulation):
 
 - ``bouncing_ball``: a state event (h = 0); bounce k at T_1 = sqrt(2 h0/g),

@@ -331,7 +331,7 @@ def butter_lowpass(order: int, cutoff_hz: float, fs_hz: float) -> Tuple[np.ndarr
     ``cutoff_hz`` [Hz] for the sampling rate ``fs_hz`` [Hz]: ``scipy.signal.butter(order,
     cutoff_hz, fs=fs_hz)``, computed as SciPy computes it (the analog prototype's poles, the
     pre-warped cut-off, the bilinear transform, the polynomials by ``numpy.poly``) without
-    importing scipy.signal (1.9 s of the command's start; tests/test_jerk_filter.py checks it
+    importing scipy.signal (1.9 s of the command's start; tests/wetclutch/test_jerk_filter.py checks it
     against SciPy)."""
     m = np.arange(-order + 1, order, 2)
     poles = -np.exp(1j * np.pi * m / (2 * order))          # analog prototype, cut-off 1 rad/s

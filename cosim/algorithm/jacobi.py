@@ -9,7 +9,7 @@ which makes the coupling second order.
 
 The compiled loop (:mod:`cosim.native`) repeats :meth:`Jacobi.step` operation by operation from
 ``_phases``; a change of the schedule here needs the same change in ``cosim/native/loop.c``
-(``tests/test_cosim_native.py`` compares both bit for bit).
+(``tests/cosim/test_cosim_native.py`` compares both bit for bit).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""A toy master algorithm in a file of its own (tests/test_algorithm_plugins.py): Jacobi that
+"""A toy master algorithm in a file of its own (tests/cosim/test_algorithm_plugins.py): Jacobi that
 records how the execution called it, with one option of its own. Named on the command line as
 ``--algorithm tests/plugins/toy_algorithm.py:Toy``, or as an entry point."""
 from cosim.algorithm import Jacobi, Option

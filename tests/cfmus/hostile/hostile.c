@@ -1,4 +1,4 @@
-/* Hostile: the integrator (der(x) = u) with crashes for the fault tests (tests/test_faults.py).
+/* Hostile: the integrator (der(x) = u) with crashes for the fault tests (tests/cosim/test_faults.py).
  * Besides cfmu.h's fault_mode (fmi2Error, fmi2Fatal, fmi2Discard, terminate, NaN) it has
  * crash_mode, which acts in the doStep whose interval [t, t+h) contains fault_time:
  *   1 segfault (a write through a null pointer), 2 hang (never returns), 3 abort(), 4 exit(3),

@@ -6,7 +6,7 @@ The digests hold for the versions of Python, numpy, scipy and FMPy they were rec
 key of the JSON entry); with other versions the test skips and says which differ (floating-point
 results may legitimately change with a library). To record them for new versions::
 
-    COSIM_RECORD_DIGESTS=1 .venv/bin/python -m pytest tests/test_result_digests.py
+    COSIM_RECORD_DIGESTS=1 .venv/bin/python -m pytest tests/cosim/test_result_digests.py
 """
 import hashlib
 import json
@@ -22,7 +22,9 @@ import cosim
 from wetclutch import cosimulation
 from wetclutch.overrides import for_cosim
 
-DIGESTS = Path(__file__).parent / "data" / "result_digests.json"
+pytestmark = pytest.mark.slow   # four downshift co-simulations
+
+DIGESTS = Path(__file__).resolve().parents[1] / "data" / "result_digests.json"
 STEP = 1e-4
 CASES = [(a, e) for a in ("jacobi", "gauss-seidel") for e in ("native", "python")]
 

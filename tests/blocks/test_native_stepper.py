@@ -79,7 +79,7 @@ def _bits(values):
 
 # ------------------------------------------------------------------ one-block kernels
 def _gearset_inputs(k):
-    """The scenario of tests/test_kernels.py: clutch C released until it breaks away, the motor
+    """The scenario of tests/blocks/test_kernels.py: clutch C released until it breaks away, the motor
     speeds up, C applied again until it locks."""
     t = k * 1e-4
     f_c = 6000.0 * max(0.0, 1.0 - t / 0.02) if t < 0.04 else 8000.0 * min(1.0, (t - 0.04) / 0.01)

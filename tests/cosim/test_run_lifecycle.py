@@ -22,7 +22,7 @@ from cosim import CosimError, FMUSlave, SystemStructure, SystemStructureError, r
 from cosim.cli import main
 from cosim.execution import Execution, RunInterrupted
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def hostile_system(fmus, crash_mode=0, fault_mode=0, stop_time=0.05):

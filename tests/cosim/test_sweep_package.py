@@ -17,7 +17,7 @@ from cfmu_build import oscillator_system
 from cosim import sweep as sw
 from cosim.sweep import designs
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "cosim" / "sweep"
 HINT = "pip install 'wetclutch-cosim[sweep]'"
 #: what a process without the sweep extra cannot import (None in sys.modules: ImportError)

@@ -15,7 +15,7 @@ import cosim.units
 import siunits
 from siunits import IncompatibleUnitsError, UnitError, conversion, parse_unit
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: FMI 2.0 BaseUnit (exponents, factor) of every unit the project's FMUs declare, by hand from the
 #: SI definitions (rad is a base unit in FMI 2.0)

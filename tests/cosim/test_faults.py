@@ -2,7 +2,7 @@
 
 Every hostile artifact is built here, in fixtures, from the C test FMUs of tests/cfmus/
 (``hostile`` crashes on request: crash_mode 1 segfault, 2 hang, 3 abort, 4 exit(3), 5 Inf; 6, which
-logs from a thread of its own, is tests/test_cosim_native.py's).
+logs from a thread of its own, is tests/cosim/test_cosim_native.py's).
 Each test asserts the message the user gets and what is on disk afterwards. docs/reliability.md
 has the same table in prose.
 """
@@ -399,7 +399,7 @@ def bounded(code: str, tmp_path, timeout: float = 60.0) -> subprocess.CompletedP
     def limit():
         resource.setrlimit(resource.RLIMIT_AS, (4 * 1024 ** 3, 4 * 1024 ** 3))
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     env = {**__import__("os").environ, "PYTHONPATH": str(root)}
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
                           timeout=timeout, preexec_fn=limit, env=env, cwd=tmp_path)

@@ -9,6 +9,8 @@ import cosim
 from wetclutch import cosimulation, systems
 
 
+pytestmark = pytest.mark.slow   # co-simulated and monolithic downshifts
+
 def _fmu_dir(built_fmus):
     return next(iter(built_fmus.values())).parent
 

@@ -23,7 +23,7 @@ from cosim import plugins
 from cosim import sweep as sw
 from cosim.execution import RunResult
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 SWEEP = """
 name = "osc"

@@ -19,7 +19,7 @@ from cosim.execution import Execution, NativeEngineError
 from cosim.native import extension
 from cosim.observer import Observer
 
-TOY = Path(__file__).parent / "plugins" / "toy_algorithm.py"
+TOY = Path(__file__).resolve().parents[1] / "plugins" / "toy_algorithm.py"
 GROUP = "cosim.algorithms"
 
 

@@ -161,7 +161,7 @@ static void model_nan(Instance *c) { c->d.r[2] = NAN; }
 
 INTBOOL_XML = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="intbool" guid="{0b6a6f52-1f0e-4d0c-9a3e-5d2b7c9e1a01}"
-    generationTool="tests/test_cosim_native.py" variableNamingConvention="flat" numberOfEventIndicators="0">
+    generationTool="tests/cosim/test_cosim_native.py" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="intbool" canHandleVariableCommunicationStepSize="true"/>
   <ModelVariables>
     <ScalarVariable name="fault_time" valueReference="0" causality="parameter" variability="fixed"><Real start="0"/></ScalarVariable>

@@ -16,7 +16,7 @@ from cfmu_build import chain_system
 
 from cosim.tempdirs import PATTERN, TempRegistry
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def dead_pid() -> int:

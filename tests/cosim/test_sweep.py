@@ -17,7 +17,9 @@ import dask.distributed  # noqa: F401  (the sweep extra, part of .[test]: withou
 from cfmu_build import oscillator_system
 from cosim import sweep as sw
 
-ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow   # Dask clusters
+
+ROOT = Path(__file__).resolve().parents[2]
 KILL_ONCE_K = 1.5     # M1.k of the run whose worker dies on its first attempt (ok on the retry)
 KILL_ALWAYS_K = 2.5   # M1.k of the run whose worker dies on every attempt (failed)
 

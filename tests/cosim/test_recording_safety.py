@@ -25,7 +25,7 @@ from cosim.errors import CosimError
 from cosim.observer import recorder as observers
 from cosim.observers import RecordingError, TimeSeriesRecorder
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def recorder(out, columns=("A.x", "A.y"), units=("m", ""), types=("Real", "Real"), **kw):

@@ -9,7 +9,7 @@ import pytest
 
 import cosim.errors as errors
 
-COSIM = Path(__file__).resolve().parent.parent / "cosim"
+COSIM = Path(__file__).resolve().parents[2] / "cosim"
 
 #: the public names of cosim.system and cosim.slave before the split, with the module that holds each now
 MOVED = {

@@ -32,7 +32,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow   # every command line of the README and the --help epilogs (about 2 min)
+
+ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 PROGRAMS = {"wetclutch", "cosim", "python", "python3", "pip", ".", "source"}
 

@@ -20,6 +20,8 @@ from cosim import check_system, read_ssp, run
 from cosim.system import SystemStructure
 from wetclutch.systems import downshift_structure
 
+pytestmark = pytest.mark.slow   # the downshift through our master and libcosim
+
 RECORD = ["Vehicle.driveshaft_speed", "Vehicle.vehicle_speed", "Gearset.output_torque", "Gearset.motor_speed",
           "Gearset.motor_acceleration", "HydraulicUnit.chamber_pressure", "HydraulicUnit.clutch_normal_force",
           "ShiftController.duty_cycle", "Motor.torque"]

@@ -10,6 +10,8 @@ import time
 import pytest
 
 
+pytestmark = pytest.mark.slow   # wetclutch downshift in a subprocess
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_signal_stops_the_downshift_and_keeps_its_rows(built_fmus, tmp_path, sig):
     fmu_dir = next(iter(built_fmus.values())).parent
