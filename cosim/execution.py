@@ -144,7 +144,7 @@ class Execution:
         self.tolerances: dict[str, tuple[float | None, str]] = {}
         self.experiment = None
         self.provenance: dict | None = None       # package versions, FMU guids and sha256 (prepare)
-        self._stop_request = StopRequest()
+        self.stop_request = StopRequest()
         self.slaves: list[Slave] = []
         self.coupling: Coupling | None = None
         self.check = None
@@ -153,7 +153,7 @@ class Execution:
         self.init_iterations = 0
         self.status = "created"
         self.error: CosimError | None = None
-        self._wall = 0.0
+        self.wall_time_s = 0.0
         self._last_time: float | None = None      # the time of the last observed communication point
         self._freed = False
         self._set_up = False                      # algorithm.setup done (finish is due)
@@ -277,7 +277,7 @@ class Execution:
         self._set_up = True
         # every Real output the master reads (connected or recorded) is checked for NaN/Inf
         reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
-        self._finite_cols = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
+        self.finite_checks = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
                               [name for _, name in reals])]
         self._notify("prepared", self.t0)
         self._choose_engine()
@@ -352,7 +352,7 @@ class Execution:
         ``raise_errors``.
         """
         wall0 = _time.perf_counter()
-        with stop_on_signals(self._stop_request), exit_guard(lambda status: exit_report(self, status)):
+        with stop_on_signals(self.stop_request), exit_guard(lambda status: exit_report(self, status)):
             try:
                 if self.status == "created":
                     self.prepare()
@@ -363,11 +363,11 @@ class Execution:
                 self.status = "failed"
                 self.error = e
             except BaseException:       # a second signal (KeyboardInterrupt), or a bug
-                self.status = "interrupted" if self._stop_request.signum is not None else "failed"
-                self._wall = _time.perf_counter() - wall0
+                self.status = "interrupted" if self.stop_request.signum is not None else "failed"
+                self.wall_time_s = _time.perf_counter() - wall0
                 self._finish()
                 raise
-            self._wall = _time.perf_counter() - wall0
+            self.wall_time_s = _time.perf_counter() - wall0
             result = self._finish()
         if self.error is not None and raise_errors:
             raise self.error
@@ -404,7 +404,7 @@ class Execution:
         next_check = k + 1000
         check_between = self.check_finite and every > 1
         last_progress = _time.perf_counter()
-        stop = self._stop_request
+        stop = self.stop_request
         try:
             while k < n:
                 kend = min((k // every + 1) * every, n)
@@ -452,7 +452,7 @@ class Execution:
         time_of = self.algorithm.time
         last_progress = _time.perf_counter()
         k = self.k
-        stop = self._stop_request
+        stop = self.stop_request
         try:
             while k < n:
                 if stop.signum is not None:
@@ -502,13 +502,13 @@ class Execution:
         t = self.algorithm.time(k)
         self.k = k
         self.status = "interrupted"
-        log.warning("%s: the run stops at t = %.9g s (base step %d of %d)", self._stop_request.name, t, k,
+        log.warning("%s: the run stops at t = %.9g s (base step %d of %d)", self.stop_request.name, t, k,
                     self.n_steps)
         if self._last_time != t:
             self._observe(k, t, [o for o in self.observers if o.every_step])
 
     def _check_finite(self, t: float) -> None:
-        for arr, idx, names in self._finite_cols:
+        for arr, idx, names in self.finite_checks:
             if len(idx):
                 vals = arr[idx]
                 if not np.isfinite(vals).all():

@@ -215,9 +215,9 @@ class FixedStepAlgorithm(Algorithm):
         h_ns, t0_ns = self.h * 1e9, self.t0 * 1e9
         whole_h = abs(h_ns - round(h_ns)) <= 1e-6 * max(1.0, h_ns)
         if whole_h and abs(t0_ns - round(t0_ns)) <= 1e-6 * max(1.0, abs(t0_ns)) and round(h_ns) > 0:
-            self._tn, self._hn, self._div = int(round(t0_ns)), int(round(h_ns)), 1e9
+            self.grid_origin, self.grid_step, self.grid_divisor = int(round(t0_ns)), int(round(h_ns)), 1e9
         else:
-            self._tn, self._hn, self._div = self.t0, self.h, 1.0
+            self.grid_origin, self.grid_step, self.grid_divisor = self.t0, self.h, 1.0
         self.multiples = [io.multiple for io in coupling.io]
         self.period = 1
         for m in self.multiples:
@@ -231,7 +231,7 @@ class FixedStepAlgorithm(Algorithm):
 
     def time(self, k: int) -> float:
         """The time [s] of base step ``k`` (see the class docstring)."""
-        return (self._tn + k * self._hn) / self._div
+        return (self.grid_origin + k * self.grid_step) / self.grid_divisor
 
     def published(self, i: int, t: float) -> None:
         """Bookkeeping after slave ``i`` published its Real outputs at ``t`` (linear extrapolation)."""

@@ -247,12 +247,12 @@ class FeedthroughRefresh:
             entries.append((io.multiple, c.slaves[io.index], Gather(c, [io], base_step, None),
                             c.U["Real"][sl]))
         # the entries due at each phase of the step-multiple period (k % multiple == 0)
-        self._due = [[e[1:] for e in entries if p % e[0] == 0] for p in range(max(1, int(period)))]
+        self.due = [[e[1:] for e in entries if p % e[0] == 0] for p in range(max(1, int(period)))]
         self.sweeps = 0
         self.calls = 0
 
     def __call__(self, k1: int, t1: float) -> None:
-        due = self._due[k1 % len(self._due)]
+        due = self.due[k1 % len(self.due)]
         if not due:
             return
         tol = self.tol

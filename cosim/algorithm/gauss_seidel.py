@@ -6,7 +6,7 @@ consumer in the order, whose newest value is a step old) are extrapolated. The d
 :func:`cosim.algorithm.ordering.gauss_seidel_order`.
 
 The compiled loop (:mod:`cosim.native`) repeats :meth:`GaussSeidel.step` operation by operation
-from ``_entries``; a change here needs the same change in ``cosim/native/loop.c``.
+from ``schedule``; a change here needs the same change in ``cosim/native/loop.c``.
 """
 from __future__ import annotations
 
@@ -45,17 +45,17 @@ class GaussSeidel(FixedStepAlgorithm):
         if self.linear:
             ex = set(i for i, link in enumerate(coupling.links)
                      if link.kind == "Real" and rank[link.src_component] >= rank[link.dst_component])
-        self._entries = []
+        self.schedule = []
         for n in self.order:
             io = coupling.io[coupling.index[n]]
-            self._entries.append((io.index, io.multiple, coupling.slaves[io.index],
+            self.schedule.append((io.index, io.multiple, coupling.slaves[io.index],
                                   Gather(coupling, [io], self.h, ex)))
 
     def step(self, k: int):
-        tn, hn, div = self._tn, self._hn, self._div
+        tn, hn, div = self.grid_origin, self.grid_step, self.grid_divisor
         t = (tn + k * hn) / div
         linear = self.linear
-        for i, m, s, gather in self._entries:
+        for i, m, s, gather in self.schedule:
             if k % m:
                 continue
             gather(t)
@@ -72,7 +72,7 @@ class GaussSeidel(FixedStepAlgorithm):
             # right after doStep, a sampled (ZOH) component would give f(y(t_k), t_{k+m}), and that
             # value would be used over [t_k, t_{k+m})
             t1 = (tn + (k + 1) * hn) / div
-            for i, m, s, gather in self._entries:
+            for i, m, s, gather in self.schedule:
                 if m > 1 and (k + 1) % m == 0:
                     s.read_outputs()
                     if linear:

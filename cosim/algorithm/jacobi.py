@@ -8,7 +8,7 @@ the input over the step, and the mean of a linear signal over the step is its mi
 which makes the coupling second order.
 
 The compiled loop (:mod:`cosim.native`) repeats :meth:`Jacobi.step` operation by operation from
-``_phases``; a change of the schedule here needs the same change in ``cosim/native/loop.c``
+``phases``; a change of the schedule here needs the same change in ``cosim/native/loop.c``
 (``tests/cosim/test_cosim_native.py`` compares both bit for bit).
 """
 from __future__ import annotations
@@ -29,18 +29,18 @@ class Jacobi(FixedStepAlgorithm):
         super().setup(setup)
         coupling = setup.coupling
         ex = set(i for i, link in enumerate(coupling.links) if link.kind == "Real") if self.linear else None
-        self._phases = []
+        self.phases = []
         for p in range(self.period):
             stepping = [io for io in coupling.io if p % io.multiple == 0]
             publishing = [io.index for io in coupling.io if (p + 1) % io.multiple == 0]
             gather = Gather(coupling, stepping, self.h, ex) if stepping else None
             steps = [(coupling.slaves[io.index], io.multiple) for io in stepping]
             reads = [(i, coupling.slaves[i].read_outputs) for i in publishing]
-            self._phases.append((gather, steps, reads))
+            self.phases.append((gather, steps, reads))
 
     def step(self, k: int):
-        gather, steps, reads = self._phases[k % self.period]
-        tn, hn, div = self._tn, self._hn, self._div
+        gather, steps, reads = self.phases[k % self.period]
+        tn, hn, div = self.grid_origin, self.grid_step, self.grid_divisor
         t = (tn + k * hn) / div
         if gather is not None:
             gather(t)

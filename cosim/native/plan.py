@@ -11,10 +11,10 @@ paths do the same operations in the same order:
   ``read_outputs`` make;
 * per :class:`cosim.algorithm.coupling.Gather`: its takes (``Y``, the ``U`` view, the index array) and
   transformations (the ``U`` view, factor, offset);
-* Jacobi: the phase table ``Jacobi._phases`` (index ``k % period``: the gather, the stepping
-  slaves with their multiples, the publishing slaves); Gauss-Seidel: ``GaussSeidel._entries`` in
+* Jacobi: the phase table ``Jacobi.phases`` (index ``k % period``: the gather, the stepping
+  slaves with their multiples, the publishing slaves); Gauss-Seidel: ``GaussSeidel.schedule`` in
   its order;
-* the feedthrough refresh: ``FeedthroughRefresh._due`` (per phase the components due, their
+* the feedthrough refresh: ``FeedthroughRefresh.due`` (per phase the components due, their
   gathers and Real input views), its tolerance and bound of sweeps;
 * the addresses of every Real output the NaN/Inf check reads and of every recorded value.
 
@@ -83,9 +83,9 @@ def unsupported(execution) -> str | None:
         reason = _slave_reason(s)
         if reason:
             return reason
-    if isinstance(alg._tn, int):
+    if isinstance(alg.grid_origin, int):
         reach = max(execution.multiples.values(), default=1) + execution.n_steps
-        if abs(alg._tn) + reach * abs(alg._hn) >= 2 ** 63:
+        if abs(alg.grid_origin) + reach * abs(alg.grid_step) >= 2 ** 63:
             return "the communication points in nanoseconds exceed 64-bit integers"
     return None
 
@@ -210,20 +210,21 @@ class _Program:
     def _header(self, alg, nslaves: int, ngathers: int) -> None:
         """Time (int64 nanoseconds or floats, as Algorithm.time), sizes, the refresh's bounds."""
         refresh = alg.refresh
-        ns = isinstance(alg._tn, int)
+        ns = isinstance(alg.grid_origin, int)
         gs = isinstance(alg, GaussSeidel)
-        self.put(1, ns, alg._tn if ns else 0, alg._hn if ns else 0, nslaves, ngathers, gs,
-                 len(alg._entries) if gs else len(alg._phases), len(refresh._due) if refresh else 0,
+        self.put(1, ns, alg.grid_origin if ns else 0, alg.grid_step if ns else 0, nslaves, ngathers, gs,
+                 len(alg.schedule) if gs else len(alg.phases), len(refresh.due) if refresh else 0,
                  refresh.max_sweeps if refresh else 1)
-        self.doubles = [0.0 if ns else alg._tn, 0.0 if ns else alg._hn, alg._div, refresh.tol if refresh else 0.0]
+        self.doubles = [0.0 if ns else alg.grid_origin, 0.0 if ns else alg.grid_step, alg.grid_divisor,
+                        refresh.tol if refresh else 0.0]
 
     def _schedule(self, alg) -> None:
         """Gauss-Seidel's entries in its order, or Jacobi's phase table."""
         if isinstance(alg, GaussSeidel):
-            for i, m, _, g in alg._entries:
+            for i, m, _, g in alg.schedule:
                 self.put(i, m, self.gather_id[id(g)])
             return
-        for g, steps, reads in alg._phases:
+        for g, steps, reads in alg.phases:
             self.put(-1 if g is None else self.gather_id[id(g)], len(steps))
             for s, m in steps:
                 self.put(self.index[id(s)], m)
@@ -231,14 +232,14 @@ class _Program:
 
     def _refresh(self, refresh) -> None:
         """Per phase of the feedthrough refresh the components due, their gathers and Real inputs."""
-        for due in (refresh._due if refresh is not None else ()):
+        for due in (refresh.due if refresh is not None else ()):
             self.put(len(due))
             for s, g, view in due:
                 self.put(self.index[id(s)], self.gather_id[id(g)], self.address(view), len(view))
 
     def _cells(self, execution) -> None:
         """The Real outputs the NaN/Inf check reads, then the recorded values (kind, address)."""
-        finite = [self.address(a) + int(i) * a.itemsize for a, idx, _ in execution._finite_cols for i in idx]
+        finite = [self.address(a) + int(i) * a.itemsize for a, idx, _ in execution.finite_checks for i in idx]
         self.put(len(finite), *finite)
         sources = execution.timeseries.sources
         self.put(len(sources))
@@ -283,11 +284,11 @@ def _gathers_of(alg) -> list[Gather]:
     """Every _Gather the algorithm steps with, once each, in order of first use."""
     found: dict[int, Gather] = {}
     if isinstance(alg, GaussSeidel):
-        candidates = [g for _, _, _, g in alg._entries]
+        candidates = [g for _, _, _, g in alg.schedule]
     else:
-        candidates = [g for g, _, _ in alg._phases if g is not None]
+        candidates = [g for g, _, _ in alg.phases if g is not None]
     if alg.refresh is not None:
-        candidates += [g for due in alg.refresh._due for _, g, _ in due]
+        candidates += [g for due in alg.refresh.due for _, g, _ in due]
     for g in candidates:
         found.setdefault(id(g), g)
     return list(found.values())
