@@ -21,7 +21,7 @@ from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings
 from .lifecycle import exit_code
 from .native import ENGINES
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "TerminalProgress"]
 
 EXPERIMENT_HELP = ("Each of start, stop, base step and tolerance is taken from the command line, else the "
                    "system file (DefaultExperiment, osp:FixedStepAlgorithm baseStepSize, the component's "
@@ -321,7 +321,7 @@ def _validate(args) -> int:
     return 0 if rep.ok else 1
 
 
-class _Progress:
+class TerminalProgress:
     """A progress bar on stderr that shows up once a run has taken more than ``delay`` seconds."""
 
     def __init__(self, delay: float = 2.0, stream=None):
@@ -397,7 +397,7 @@ def _prepare(args, system, output: Path):
                    record_every=args.record_every, initialization=args.initialization,
                    feedthrough=args.feedthrough, feedthrough_tolerance=args.feedthrough_tolerance,
                    feedthrough_sweeps=args.feedthrough_sweeps, init_max_iterations=args.max_init_iterations,
-                   progress=None if args.no_progress else _Progress(),
+                   progress=None if args.no_progress else TerminalProgress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
                    tolerance=tolerance, tolerances=tolerances, given_by="command line",
                    algorithm_options={k: x for k, x in own.items() if x is not None})

@@ -129,7 +129,7 @@ def _names(columns: Mapping) -> list[str]:
     return sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
 
 
-def _record(structure, columns: Mapping) -> list[str]:
+def record_list(structure, columns: Mapping) -> list[str]:
     """The columns to record that the system's FMUs have (a vendor's vehicle may lack some)."""
     have = {c.name: cosim.describe_fmu(c.path).variables for c in structure.components}
     return [n for n in _names(columns) if n.split(".", 1)[1] in have.get(n.split(".", 1)[0], {})]
@@ -176,7 +176,7 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     params = component_parameters(structure, for_cosim("downshift", overrides))
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
                        feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
-                       record=_record(structure, DOWNSHIFT_COLUMNS), progress=progress, **run_options)
+                       record=record_list(structure, DOWNSHIFT_COLUMNS), progress=progress, **run_options)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
     table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"])
@@ -198,7 +198,7 @@ def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_siz
     structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, for_cosim("charging", overrides))
     result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
-                       output_dir=output_dir, record=_record(structure, CHARGING_COLUMNS), progress=progress)
+                       output_dir=output_dir, record=record_list(structure, CHARGING_COLUMNS), progress=progress)
     nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
     table = _canonical(result, structure, CHARGING_COLUMNS, nominal)
     values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],

@@ -111,9 +111,9 @@ def test_console_entry_point_module(c_fmus, tmp_path):
 
 def test_progress_bar_after_a_delay():
     import io
-    from cosim.cli import _Progress
+    from cosim.cli import TerminalProgress
     s = io.StringIO()
-    p = _Progress(delay=60.0, stream=s)
+    p = TerminalProgress(delay=60.0, stream=s)
     p(0.5, 1.0)
     assert s.getvalue() == ""                    # short runs show nothing
     p.delay = 0.0
