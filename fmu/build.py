@@ -12,6 +12,14 @@ their sources) for the interpreter that builds the FMUs, the one that runs them 
 Where an extension is missing (no compiler) or older than its source, the FMUs are built all
 the same and run its Python fallback (same results, slower); the build logs a warning.
 
+Interfaces (``interface``): ``"cs"`` (the default) builds the FMI 2.0 Co-Simulation FMUs;
+``"me"`` builds the components of :data:`MODEL_EXCHANGE_COMPONENTS` as FMI 2.0 Model Exchange
+FMUs (:mod:`fmu.model_exchange`, from a script written into the builder's folder that derives
+the component's class and :class:`fmu.model_exchange.ModelExchangeSlave`), ``"both"`` as FMUs
+with both interfaces; same variables, units and files names ``<name>.fmu``. A folder holds
+the FMUs of one interface: its stamp names the interface (none: ``"cs"``), and building
+another interface into it removes the stamp.
+
 Besides the five component FMUs, the vendor C FMUs of ``fmu/vendor/`` are built with the
 system C compiler (:mod:`fmu.cfmu`): ``vehicle_kmh.fmu``, the vehicle of the
 ``downshift-native-vehicle`` system.
@@ -52,6 +60,15 @@ COMPONENTS = {
     "Motor": "motor.py",
     "Vehicle": "vehicle.py",
 }
+
+#: the interfaces :func:`build` makes: Co-Simulation, Model Exchange, both
+INTERFACES = ("cs", "me", "both")
+#: the components that are also exported as Model Exchange FMUs; the others stay Co-Simulation:
+#: the HydraulicUnit's pack forces are averages over the communication step, the
+#: ShiftController is a sampled controller
+MODEL_EXCHANGE_COMPONENTS = ("Gearset", "Motor", "Vehicle")
+#: the modelDescription interfaces of each non-default interface
+_ME_INTERFACES = {"me": ("ModelExchange",), "both": ("ModelExchange", "CoSimulation")}
 
 #: vendor C FMU name -> its source folder (``<name>.c``, ``modelDescription.xml``)
 VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
@@ -145,39 +162,52 @@ def sources_digest() -> str:
     return h.hexdigest()
 
 
-def all_names() -> list[str]:
-    """Every FMU :func:`build` makes: the components, then the vendor C FMUs."""
-    return [*COMPONENTS, *VENDOR_FMUS]
+def all_names(interface: str = "cs") -> list[str]:
+    """Every FMU :func:`build` makes for ``interface``: the components, then the vendor C FMUs
+    (Co-Simulation); :data:`MODEL_EXCHANGE_COMPONENTS` (Model Exchange, both)."""
+    _check_interface(interface)
+    return [*COMPONENTS, *VENDOR_FMUS] if interface == "cs" else list(MODEL_EXCHANGE_COMPONENTS)
 
 
-def fmu_paths(out_dir: str | Path) -> dict[str, Path]:
+def _check_interface(interface: str) -> None:
+    if interface not in INTERFACES:
+        raise BuildError(f"unknown interface {interface!r}; choose from {', '.join(INTERFACES)}")
+
+
+def _stamp_text(digest: str, interface: str) -> str:
+    """The stamp of a folder of ``interface`` FMUs built from sources of ``digest``."""
+    return digest if interface == "cs" else f"{digest} {interface}"
+
+
+def fmu_paths(out_dir: str | Path, interface: str = "cs") -> dict[str, Path]:
     """{name: ``out_dir/<name>.fmu``} for every FMU of :func:`all_names`."""
-    return {name: Path(out_dir) / f"{name}.fmu" for name in all_names()}
+    return {name: Path(out_dir) / f"{name}.fmu" for name in all_names(interface)}
 
 
-def ensure_built(out_dir: str | Path, log: Callable[[str], None] | None = None) -> dict[str, Path]:
+def ensure_built(out_dir: str | Path, log: Callable[[str], None] | None = None,
+                 interface: str = "cs") -> dict[str, Path]:
     """Build every FMU into ``out_dir`` if one is missing or the sources changed since the
     folder's stamp was written; return {name: path} (:func:`fmu_paths`). The check, the build
     and the stamp run under the folder's lock: of several processes started together one
     builds, the others wait and find the FMUs fresh. ``log`` is told when a build starts and
     when the lock is held by another process for more than a second."""
     out_dir = Path(out_dir)
-    paths = fmu_paths(out_dir)
+    paths = fmu_paths(out_dir, interface)
     with contextlib.ExitStack() as held:
         try:
             held.enter_context(exclusive_lock(out_dir / LOCK, wait_message=log))
         except OSError as exc:      # a folder this process may read but not write: fresh, or refused
-            if _fresh(out_dir, sources_digest(), paths):
+            if _fresh(out_dir, _stamp_text(sources_digest(), interface), paths):
                 return paths
             raise BuildError(f"the FMUs in {out_dir} are missing or older than their sources, and the "
                              f"folder cannot be written ({exc.strerror or exc})") from exc
-        digest = sources_digest()
-        if _fresh(out_dir, digest, paths):
+        stamp = _stamp_text(sources_digest(), interface)
+        if _fresh(out_dir, stamp, paths):
             return paths
         if log:
             log(f"building the FMUs into {out_dir} (missing or older than their sources)")
-        _build_locked(all_names(), out_dir)
-        _write_stamp(out_dir, digest)
+        _build_locked(all_names(interface), out_dir, interface)
+        _write_stamp(out_dir, stamp)
     return paths
 
 
@@ -189,23 +219,33 @@ def _fresh(out_dir: Path, digest: str, paths: dict[str, Path]) -> bool:
 
 # ---------------------------------------------------------------------------- building
 def build(names: list[str] | None = None, out: str | Path = "build/fmus",
-          log: Callable[[str], None] | None = None) -> list[Path]:
-    """Build the named FMUs (all by default: :func:`all_names`) into ``out`` under its lock;
-    return their paths. Building all of them also writes the folder's stamp."""
-    names = list(names or all_names())
+          log: Callable[[str], None] | None = None, interface: str = "cs") -> list[Path]:
+    """Build the named FMUs (all by default: :func:`all_names`) with ``interface`` into ``out``
+    under its lock; return their paths. Building all of them also writes the folder's stamp;
+    building another interface than the stamp's removes it."""
+    choices = all_names(interface)
+    names = list(names or choices)
     unknown = [n for n in names if n not in COMPONENTS and n not in VENDOR_FMUS]
     if unknown:
         raise BuildError(f"unknown FMU name(s) {', '.join(unknown)}; choose from {', '.join(all_names())}")
+    cs_only = [n for n in names if n not in choices]
+    if cs_only:
+        raise BuildError(f"{', '.join(cs_only)}: Co-Simulation only (--interface {interface} builds "
+                         f"{', '.join(choices)}: the HydraulicUnit's pack forces are step averages, the "
+                         "ShiftController is sampled, vehicle_kmh is a vendor C FMU)")
     out = Path(out)
     with exclusive_lock(out / LOCK, wait_message=log):
         digest = sources_digest()
-        built = _build_locked(names, out)
-        if set(names) == set(all_names()):
-            _write_stamp(out, digest)
+        stamp = out / STAMP
+        if stamp.is_file() and stamp.read_text().strip().partition(" ")[2] != ("" if interface == "cs" else interface):
+            stamp.unlink()          # the folder now holds FMUs of another interface
+        built = _build_locked(names, out, interface)
+        if set(names) == set(choices):
+            _write_stamp(out, _stamp_text(digest, interface))
     return built
 
 
-def _build_locked(names: list[str], out: Path) -> list[Path]:
+def _build_locked(names: list[str], out: Path, interface: str = "cs") -> list[Path]:
     """Build ``names`` into ``out`` (its lock held): in a private folder, each FMU moved into
     place by ``os.replace``. Private folders of earlier builders (killed mid-build) go first."""
     for stale in out.glob(WORK_PREFIX + "*"):
@@ -222,7 +262,7 @@ def _build_locked(names: list[str], out: Path) -> list[Path]:
                 made = _build_vendor(name, work)
             else:
                 staged = staged or _stage_packages(work / "staging")
-                made = _build_component(name, staged, work)
+                made = _build_component(name, staged, work, interface)
             final = out / f"{name}.fmu"
             os.replace(made, final)
             built.append(final)
@@ -231,10 +271,10 @@ def _build_locked(names: list[str], out: Path) -> list[Path]:
     return built
 
 
-def _build_component(name: str, staged: dict[str, Path], work: Path) -> Path:
+def _build_component(name: str, staged: dict[str, Path], work: Path, interface: str = "cs") -> Path:
     from pythonfmu import FmuBuilder
 
-    script = staged["fmu"] / COMPONENTS[name]
+    script = staged["fmu"] / COMPONENTS[name] if interface == "cs" else _model_exchange_script(name, work, interface)
     try:
         path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
                                     project_files=list(staged.values()))
@@ -242,6 +282,33 @@ def _build_component(name: str, staged: dict[str, Path], work: Path) -> Path:
     except Exception as exc:  # pythonfmu raises plain exceptions of many kinds
         raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
+
+
+def _model_exchange_script(name: str, work: Path, interface: str) -> Path:
+    """The script pythonfmu builds ``name`` with ``interface`` ("me", "both") from: a class of the
+    component's name deriving :class:`fmu.model_exchange.ModelExchangeSlave` and its own."""
+    stem = Path(COMPONENTS[name]).stem
+    script = work / "scripts" / f"{stem}_{interface}.py"
+    script.parent.mkdir(exist_ok=True)
+    kinds = " and ".join(_ME_INTERFACES[interface])
+    script.write_text(f'''"""{name} as an FMI 2.0 FMU with {kinds} (written by fmu/build.py)."""
+import sys
+
+from fmu.model_exchange import ModelExchangeSlave
+from fmu.{stem} import {name} as _Component
+
+# pythonfmu 0.7 runs this file again in the module's namespace at every fmi2Instantiate and
+# then releases a reference to that namespace which it never took (Py_DECREF of the borrowed
+# PyModule_GetDict in its findClass): without this line, run each time too, the namespace is
+# freed after a few instances. (The Co-Simulation scripts survive by chance: the classes of
+# those runs leak and keep it.)
+sys.modules[__name__].__dict__.setdefault("_namespace_references", []).append(globals())
+
+
+class {name}(ModelExchangeSlave, _Component):
+    interfaces = {_ME_INTERFACES[interface]!r}
+''')
+    return script
 
 
 def _build_vendor(name: str, work: Path) -> Path:

@@ -79,3 +79,38 @@ def _write_model_structure(root: Element, variables: Mapping, table: VariableTab
     unknowns = SubElement(structure, "InitialUnknowns")
     for idx, deps in initial:
         SubElement(unknowns, "Unknown", index=str(idx), dependencies=" ".join(map(str, deps)))
+
+
+def add_model_exchange(root: Element, variables: Mapping, state_vrs: list[int], derivative_vrs: list[int],
+                       n_event_indicators: int, co_simulation: bool) -> Element:
+    """Make the completed ``root`` (:func:`complete`) a Model Exchange one, in place, and return
+    it: a ``ModelExchange`` element before the ``CoSimulation`` one (which stays only with
+    ``co_simulation``), ``numberOfEventIndicators``, each derivative's ``derivative=`` (the index
+    of its state), ``ModelStructure/Derivatives`` and the states and derivatives among the
+    ``InitialUnknowns`` (their dependencies not stated: on every known)."""
+    cs = root.find("CoSimulation")
+    attrs = {key: cs.get(key) for key in ("modelIdentifier", "needsExecutionTool", "canGetAndSetFMUstate",
+                                          "canSerializeFMUstate", "canNotUseMemoryManagementFunctions",
+                                          "providesDirectionalDerivative") if cs.get(key) is not None}
+    attrs["completedIntegratorStepNotNeeded"] = "false"
+    position = list(root).index(cs)
+    root.insert(position, Element("ModelExchange", attrs))
+    if not co_simulation:
+        root.remove(cs)
+    root.set("numberOfEventIndicators", str(n_event_indicators))
+    index = {vr: i + 1 for i, vr in enumerate(variables)}
+    by_vr = {int(sv.get("valueReference")): sv for sv in root.find("ModelVariables")}
+    for state, der in zip(state_vrs, derivative_vrs):
+        by_vr[der].find("Real").set("derivative", str(index[state]))
+    structure = root.find("ModelStructure")
+    derivatives = Element("Derivatives")
+    for vr in derivative_vrs:
+        SubElement(derivatives, "Unknown", index=str(index[vr]))
+    structure.insert(list(structure).index(structure.find("InitialUnknowns")), derivatives)
+    initial = structure.find("InitialUnknowns")
+    unknowns = list(initial) + [Element("Unknown", index=str(index[vr])) for vr in (*state_vrs, *derivative_vrs)]
+    for child in list(initial):
+        initial.remove(child)
+    for unknown in sorted(unknowns, key=lambda u: int(u.get("index"))):
+        initial.append(unknown)
+    return root

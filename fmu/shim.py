@@ -16,7 +16,9 @@ a built FMU:
   modules (numpy, scipy) and those modules, one ``key=value`` a line,
 * ``resources/fmi_variables.txt``: the FMU's variables from its modelDescription.xml,
   ``<type> <valueReference> <causality> <variability> <name>`` a line, against which the
-  front end checks fmi2Get/Set<Type> (``fmu/shim/fmi2_states.h``: the FMI 2.0 state machine).
+  front end checks fmi2Get/Set<Type> (``fmu/shim/fmi2_states.h``: the FMI 2.0 state machine);
+  for an FMU with Model Exchange also ``interfaces <its interfaces>`` (without that line the
+  front end instantiates Co-Simulation only).
 
 Other platforms' binaries are left as pythonfmu built them.
 """
@@ -148,6 +150,9 @@ def variables_text(description: bytes) -> str:
     root = ElementTree.fromstring(description)
     lines = ["# The FMU's variables, read by binaries/linux64/<id>.so (the FMU's C front end):",
              "# type valueReference causality variability name"]
+    interfaces = [tag for tag in INTERFACES if root.find(tag) is not None]
+    if interfaces != ["CoSimulation"]:      # Co-Simulation only: no line (what the front end assumes)
+        lines.append("interfaces " + " ".join(interfaces))
     for sv in root.iter("ScalarVariable"):
         kind = next((_TYPES[child.tag] for child in sv if child.tag in _TYPES), None)
         if kind is None:
@@ -157,12 +162,18 @@ def variables_text(description: bytes) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the interface elements of a modelDescription, in FMI 2.0 order
+INTERFACES = ("ModelExchange", "CoSimulation")
+
+
 def model_identifier(archive: zipfile.ZipFile) -> str:
+    """The modelIdentifier of the FMU's interfaces (one library for both)."""
     root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    cs = root.find("CoSimulation")
-    if cs is None or not cs.get("modelIdentifier"):
-        raise ShimError("modelDescription.xml has no CoSimulation modelIdentifier")
-    return cs.get("modelIdentifier")
+    found = {root.find(tag).get("modelIdentifier") for tag in INTERFACES if root.find(tag) is not None}
+    if len(found) != 1 or not next(iter(found)):
+        raise ShimError("modelDescription.xml has no single modelIdentifier of its CoSimulation and "
+                        f"ModelExchange elements (found {sorted(map(str, found)) or 'none'})")
+    return found.pop()
 
 
 def pack(fmu_path: str | os.PathLike, front_end: str | os.PathLike | None = None) -> Path:

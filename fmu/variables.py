@@ -31,8 +31,10 @@ class Range:
 class Variable(NamedTuple):
     """One Real of the FMU as the slave knows it."""
 
-    kind: str            # "parameter", "solver" (the integrator's tolerance), "input" or "output"
-    target: Any          # the signal slot (input, output), the ParameterGroup (parameter), None (solver)
+    kind: str            # "parameter", "solver" (the integrator's tolerance), "input", "output",
+                         # or, Model Exchange (fmu/model_exchange.py), "state" and "derivative"
+    target: Any          # the signal slot (input, output), the ParameterGroup (parameter), None (solver),
+                         # the index of the continuous state (state, derivative)
     unit: str            # unit string of blocks.units, "1" for a dimensionless value
     range: Range | None
 

@@ -24,6 +24,10 @@ from fmpy.validation import validate_fmu
 from fmu import shim
 from fmu.build import COMPONENTS
 
+import fmu_me_runs as mr
+
+me_fmus = mr.me_fmus                                 # the session fixture
+
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
 N_STEPS = 100
 TOL = 1e-12
@@ -282,3 +286,52 @@ def test_fallback_search_when_the_recorded_python_is_gone(fmus, c_host, tmp_path
     assert "inst 0 ok" in lines, lines[:5]
     assert any("FMU front end: initialized Python" in line for line in lines), lines[:3]
     assert max_difference(rows_of(lines), fmpy_rows(fmu, n_steps=3)) <= TOL
+
+
+# ----------------------------------------------------------------------------- Model Exchange
+def test_c_host_runs_a_model_exchange_fmu_like_fmpy(me_fmus, c_host, tmp_path):
+    """The Model Exchange Vehicle in the C host: an out-of-order call refused with a message,
+    the initialization and event iteration, then at prescribed times and states the
+    derivatives and outputs, equal to FMPy's for the same calls (to 1e-12)."""
+    path = me_fmus["Vehicle"]
+    unzipped = Path(extract(str(path), unzipdir=str(tmp_path / "vehicle_me")))
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    points = [(0.01 * k, [94.0 + 3.0 * k, 2.0 * k]) for k in range(1, 11)]
+    lines = ["mein 0 vehicle_me 0", "der 0 2", "setup 0 0", "enter 0", f"set 0 {vr['driveshaft_torque']} 400.0",
+             "exit 0", "nds 0", "cont 0", "xget 0 2"]
+    for t, x in points:
+        lines += [f"time 0 {t!r}", "states 0 " + " ".join(map(repr, x)), "der 0 2",
+                  "get 0 " + " ".join(map(str, outputs)), "cis 0"]
+    lines += ["event 0", "nds 0", "free 0"]
+    proc = subprocess.run([str(c_host), str(unzipped), md.modelExchange.modelIdentifier, md.guid],
+                          input="\n".join(lines) + "\n", capture_output=True, text=True, env=plain_env(), timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout.splitlines()
+    assert out[0] == "inst 0 ok"
+    assert any(line.startswith("log vehicle_me 3 logStatusError") and "fmi2GetDerivatives refused" in line
+               for line in out), out[:6]
+    assert [line for line in out if line.startswith("status")] == ["status der 0 3"]
+    assert [line for line in out if line.startswith("cis")] == ["cis 0 0 0"] * len(points)
+    assert [line.split()[2:6] for line in out if line.startswith("nds")] == [["0", "0", "0", "0"]] * 2
+
+    with mr.MeInstance(path, "fmpy_me") as inst:
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.set({"driveshaft_torque": 400.0})
+        inst.fmu.exitInitializationMode()
+        inst.fmu.newDiscreteStates()
+        inst.fmu.enterContinuousTimeMode()
+        expected = {"xget": [inst.states()], "der": [], "get": []}
+        for t, x in points:
+            inst.fmu.setTime(t)
+            inst.set_states(x)
+            expected["der"].append(inst.derivatives())
+            expected["get"].append(inst.fmu.getReal(outputs))
+            inst.fmu.completedIntegratorStep()
+    for kind, rows in expected.items():
+        got = [[float(v) for v in line.split()[2:]] for line in out if line.startswith(f"{kind} 0 ")]
+        if kind == "der":
+            assert all(math.isnan(v) for v in got.pop(0))      # the refused call
+        assert max_difference(got, rows) <= TOL, kind

@@ -19,7 +19,8 @@ from fmpy.fmi1 import FMICallException
 
 import fmu_me_runs as mr
 import fmu_runs as fr
-from test_fmu_me import both_fmus, me_fmus  # noqa: F401 - the fixtures
+
+me_fmus, both_fmus = mr.me_fmus, mr.both_fmus      # the session fixtures
 
 OK, ERROR = 0, 3
 
@@ -46,9 +47,16 @@ def assert_refused(inst, function: str, *args, names: tuple[str, ...]) -> None:
         assert text in errors[0].message, (text, errors[0].message)
 
 
-def raw(inst, function: str, *args) -> int:
-    """The status of ``fmi2<function>`` called directly (array sizes FMPy's wrappers would fix)."""
-    return getattr(inst.fmu, f"fmi2{function}")(inst.fmu.component, *args)
+#: the arguments after the instance of the functions :func:`raw` calls
+ARRAY_ARGS = [ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]
+
+
+def raw(inst, function: str, argtypes, *args) -> int:
+    """The status of the FMU's C function ``fmi2<function>`` called directly, not through FMPy's
+    wrapper (which raises on an error, or knows no such function of the interface)."""
+    f = getattr(inst.fmu.dll, f"fmi2{function}")
+    f.argtypes, f.restype = [ctypes.c_void_p, *argtypes], ctypes.c_int
+    return f(inst.fmu.component, *args)
 
 
 def vehicle_run(inst) -> list[float]:
@@ -56,14 +64,14 @@ def vehicle_run(inst) -> list[float]:
     derivatives after each step."""
     out = []
     inst.set({"driveshaft_torque": 400.0})
-    x = list(inst.fmu.getContinuousStates(inst.nx))
+    x = list(inst.states())
     for k in range(1, 21):
-        dx = inst.fmu.getDerivatives(inst.nx)
+        dx = inst.derivatives()
         x = [a + 1e-3 * b for a, b in zip(x, dx)]
         inst.fmu.setTime(k * 1e-3)
-        inst.fmu.setContinuousStates(x, inst.nx)
+        inst.set_states(x)
         inst.fmu.completedIntegratorStep()
-        out += list(x) + list(inst.fmu.getDerivatives(inst.nx)) + inst.get(["vehicle_speed", "acceleration"])
+        out += list(x) + list(inst.derivatives()) + inst.get(["vehicle_speed", "acceleration"])
     return out
 
 
@@ -80,7 +88,7 @@ def test_the_host_driven_vehicle_integrates_its_derivatives(me_fmus, clean_vehic
     with mr.MeInstance(me_fmus["Vehicle"], "check") as inst:
         inst.initialize()
         inst.set({"driveshaft_torque": 400.0})
-        alpha = inst.fmu.getDerivatives(inst.nx)[0]
+        alpha = inst.derivatives()[0]
         (a,) = inst.get(["acceleration"])
         r, i0 = inst.get(["wheel_radius", "final_drive_ratio"])
         assert a == pytest.approx(alpha * r / i0, rel=1e-14) and alpha > 0.0
@@ -90,7 +98,7 @@ def test_the_host_driven_vehicle_integrates_its_derivatives(me_fmus, clean_vehic
 
 def test_model_exchange_calls_out_of_order_are_refused_and_change_nothing(me_fmus, clean_vehicle_run):
     with mr.MeInstance(me_fmus["Vehicle"], "order") as inst:
-        assert_refused(inst, "getDerivatives", inst.nx, names=("fmi2GetDerivatives", "state instantiated"))
+        assert_refused(inst, "getDerivatives", inst.buffer(inst.nx), inst.nx, names=("fmi2GetDerivatives", "state instantiated"))
         assert_refused(inst, "setTime", 0.1, names=("fmi2SetTime", "state instantiated", "eventMode"))
         assert_refused(inst, "enterEventMode", names=("fmi2EnterEventMode", "state instantiated"))
         inst.fmu.setupExperiment(startTime=0.0)
@@ -100,7 +108,7 @@ def test_model_exchange_calls_out_of_order_are_refused_and_change_nothing(me_fmu
                        names=("fmi2EnterContinuousTimeMode", "state initializationMode", "eventMode"))
         inst.fmu.exitInitializationMode()
         # event mode: no states may be set, no integrator step completed
-        assert_refused(inst, "setContinuousStates", [1.0] * inst.nx, inst.nx,
+        assert_refused(inst, "setContinuousStates", inst.buffer(inst.nx), inst.nx,
                        names=("fmi2SetContinuousStates", "state eventMode", "continuousTimeMode"))
         assert_refused(inst, "completedIntegratorStep", names=("fmi2CompletedIntegratorStep", "state eventMode"))
         assert not inst.fmu.newDiscreteStates()[0]
@@ -109,7 +117,10 @@ def test_model_exchange_calls_out_of_order_are_refused_and_change_nothing(me_fmu
         assert_refused(inst, "enterContinuousTimeMode", names=("fmi2EnterContinuousTimeMode",
                                                                "state continuousTimeMode"))
         # a Co-Simulation function
-        assert_refused(inst, "doStep", 0.0, 1e-3, names=("fmi2DoStep", "Co-Simulation function", "Model Exchange"))
+        n0 = len(inst.messages)
+        assert raw(inst, "DoStep", [ctypes.c_double, ctypes.c_double, ctypes.c_int], 0.0, 1e-3, 1) == ERROR
+        (message,) = [m.message for m in inst.messages[n0:]]
+        assert "fmi2DoStep refused" in message and "a Co-Simulation function" in message, message
         assert vehicle_run(inst) == clean_vehicle_run
 
 
@@ -118,9 +129,9 @@ def test_wrong_array_sizes_are_refused_naming_the_sizes(me_fmus, clean_vehicle_r
         inst.initialize()
         buffer = (ctypes.c_double * 8)()
         n0 = len(inst.messages)
-        assert raw(inst, "GetDerivatives", buffer, inst.nx + 1) == ERROR
-        assert raw(inst, "SetContinuousStates", buffer, inst.nx - 1) == ERROR
-        assert raw(inst, "GetEventIndicators", buffer, 1) == ERROR
+        assert raw(inst, "GetDerivatives", ARRAY_ARGS, buffer, inst.nx + 1) == ERROR
+        assert raw(inst, "SetContinuousStates", ARRAY_ARGS, buffer, inst.nx - 1) == ERROR
+        assert raw(inst, "GetEventIndicators", ARRAY_ARGS, buffer, 1) == ERROR
         texts = [m.message for m in inst.messages[n0:]]
         assert len(texts) == 3
         assert f"{inst.nx + 1} values given, but the FMU has {inst.nx} continuous states" in texts[0]
@@ -132,19 +143,20 @@ def test_the_interfaces_are_kept_apart(me_fmus, both_fmus, built_fmus):
     """An ME-only FMU cannot be instantiated for Co-Simulation nor a CS-only one for Model
     Exchange (fmi2Instantiate returns NULL, logging why); an FMU with both runs either, and a
     Co-Simulation instance of it refuses the Model Exchange functions."""
-    with pytest.raises(Exception, match="instantiate"):
-        fr.FmpyInstance(me_fmus["Vehicle"], "cs_of_me")
-    with pytest.raises(Exception, match="instantiate"):
-        mr.MeInstance(built_fmus["Vehicle"], "me_of_cs")
+    for path, co_simulation, missing in ((me_fmus["Vehicle"], True, "Co-Simulation"),
+                                         (built_fmus["Vehicle"], False, "Model Exchange")):
+        inst = mr.MeInstance.__new__(mr.MeInstance)     # kept: its messages outlive the failed __init__
+        with pytest.raises(Exception, match="[Ii]nstantiate"):
+            inst.__init__(path, "wrong", co_simulation=co_simulation)
+        assert any(f"this FMU has no {missing} interface" in m.message for m in inst.messages), inst.messages
     with fr.FmpyInstance(both_fmus["Vehicle"], "cs_of_both") as cs:
         cs.initialize(0.0)
-        status = cs.fmu.fmi2SetTime(cs.fmu.component, 0.1)
-        assert status == ERROR
+        assert raw(cs, "SetTime", [ctypes.c_double], 0.1) == ERROR
         assert "Model Exchange function" in cs.messages[-1].message
         cs.fmu.doStep(0.0, 1e-3)
     with mr.MeInstance(both_fmus["Vehicle"], "me_of_both") as me:
         me.initialize()
-        assert len(me.fmu.getDerivatives(me.nx)) == 2
+        assert len(me.derivatives()) == 2
 
 
 def test_the_fmu_state_of_a_model_exchange_instance_restores_the_run(me_fmus, clean_vehicle_run):
@@ -164,39 +176,42 @@ def test_the_fmu_state_of_a_model_exchange_instance_restores_the_run(me_fmus, cl
         assert vehicle_run(inst) == first == clean_vehicle_run
 
 
-def test_a_gearset_crossing_at_a_completed_step_asks_for_an_event_that_locks(me_fmus):
-    """The Gearset in first-gear slip with the brake applied and the ring shaft (the brake)
-    slowing through zero: the integrator step that takes its zero-slip indicator from > 0 to
-    <= 0 returns enterEventMode, and fmi2NewDiscreteStates locks the brake and reports the
-    continuous states changed."""
+def test_gearset_events_input_event_and_an_indicator_crossing_at_a_completed_step(me_fmus):
+    """The Gearset starts in second gear (clutch C locked, held by its normal force). An input
+    event releases the clutch: fmi2NewDiscreteStates lets it break away. The applied brake B
+    then slows the ring shaft through zero: the integrator step that takes the brake's zero-slip
+    indicator from > 0 to <= 0 returns enterEventMode, and fmi2NewDiscreteStates locks the brake
+    (first gear), reporting the continuous states changed."""
+    held = {"motor_torque": 0.0, "clutch_normal_force": 20000.0, "brake_normal_force": 0.0,
+            "output_speed": 100.0, "output_acceleration": 0.0}
     with mr.MeInstance(me_fmus["Gearset"], "events") as inst:
-        inst.initialize()
-        names = [v.name for v in inst.model_description.modelVariables]
-        assert "brake_locked" in names
-        inst.set({"motor_torque": 0.0, "clutch_normal_force": 0.0, "brake_normal_force": 5000.0,
-                  "output_speed": 100.0, "output_acceleration": 0.0})
+        inst.initialize(held)
+        assert inst.get(["clutch_locked", "brake_locked"]) == [1.0, 0.0]
         inst.fmu.enterEventMode()
-        inst.fmu.newDiscreteStates()
+        inst.set({"clutch_normal_force": 0.0, "brake_normal_force": 20000.0})
+        needed, terminate, _, changed, _, _ = inst.fmu.newDiscreteStates()
+        assert not needed and not terminate and changed
+        assert inst.get(["clutch_locked", "brake_locked"]) == [0.0, 0.0]
         inst.fmu.enterContinuousTimeMode()
-        t, x = 0.0, list(inst.fmu.getContinuousStates(inst.nx))
-        for _ in range(20000):
-            z0 = list(inst.fmu.getEventIndicators(inst.nz))
-            dx = inst.fmu.getDerivatives(inst.nx)
-            t, x = t + 1e-5, [a + 1e-5 * b for a, b in zip(x, dx)]
+        t, x = 0.0, inst.states()
+        for _ in range(10000):
+            z0 = inst.indicators()
+            dx = inst.derivatives()
+            t, x = t + 1e-4, [a + 1e-4 * b for a, b in zip(x, dx)]
             inst.fmu.setTime(t)
-            inst.fmu.setContinuousStates(x, inst.nx)
+            inst.set_states(x)
             enter, _ = inst.fmu.completedIntegratorStep()
             if enter:
                 break
         else:
-            pytest.fail("no event in 0.2 s")
-        z1 = list(inst.fmu.getEventIndicators(inst.nz))
-        assert any(a > 0.0 >= b for a, b in zip(z0, z1)), (z0, z1)
+            pytest.fail("no event in 1 s")
+        z1 = inst.indicators()
+        assert [i for i, (a, b) in enumerate(zip(z0, z1)) if a > 0.0 >= b] == [2], (z0, z1)  # brake_zero_slip
         assert inst.get(["brake_locked"]) == [0.0]
         inst.fmu.enterEventMode()
         needed, terminate, _, changed, _, _ = inst.fmu.newDiscreteStates()
         assert not needed and not terminate and changed
-        assert inst.get(["brake_locked"]) == [1.0]
+        assert inst.get(["clutch_locked", "brake_locked"]) == [0.0, 1.0]
         inst.fmu.enterContinuousTimeMode()
         enter, _ = inst.fmu.completedIntegratorStep()
         assert not enter

@@ -36,8 +36,13 @@
  * served from memory shared with the model's adapter, without entering Python (section
  * "the value cache" below; $FMU_VALUE_CACHE=0 switches it off).
  *
- * State machine: every call is first checked against the FMI 2.0 Co-Simulation state of the
- * instance, and fmi2Get/Set<Type> against the FMU's variables; a call that is not allowed
+ * Model Exchange: an FMU built with that interface also exports the FMI 2.0 Model Exchange
+ * functions; the model's adapter (fmu/me_front_end.py) hands the front end one function at
+ * its construction, which the front end calls for them (section "Model Exchange" below).
+ * pythonfmu itself has no Model Exchange: it is instantiated as Co-Simulation underneath.
+ *
+ * State machine: every call is first checked against the FMI 2.0 Co-Simulation or Model
+ * Exchange state of the instance, and fmi2Get/Set<Type> against the FMU's variables; a call that is not allowed
  * returns fmi2Error with a logged message naming the call and the state (fmi2_states.h).
  */
 #define _GNU_SOURCE
@@ -73,6 +78,14 @@ typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Sta
 typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
 typedef void (*fmi2CallbackFreeMemory)(void *);
 typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {
+    fmi2Boolean newDiscreteStatesNeeded;
+    fmi2Boolean terminateSimulation;
+    fmi2Boolean nominalsOfContinuousStatesChanged;
+    fmi2Boolean valuesOfContinuousStatesChanged;
+    fmi2Boolean nextEventTimeDefined;
+    fmi2Real nextEventTime;
+} fmi2EventInfo;
 typedef struct {
     fmi2CallbackLogger logger;
     fmi2CallbackAllocateMemory allocateMemory;
@@ -654,6 +667,11 @@ done:
 
 /* ------------------------------------------------------------------ instances */
 #define MAX_CATEGORIES 16
+/* the model's Model Exchange function (fmu/me_front_end.py): operation op (ME_* below) with
+ * time t, n_in values in, n_out values out and the flags of the operation; it returns an
+ * fmi2Status and may write a message (NUL-terminated, at most message_size bytes) */
+typedef int32_t (*MeCall)(int32_t op, double t, const double *in, size_t n_in, double *out, size_t n_out,
+                          int32_t *flags, char *message, size_t message_size);
 typedef struct {
     fmi2Component inner;
     fmi2CallbackFunctions callbacks;     /* given to pythonfmu: our logger, env = this */
@@ -669,6 +687,9 @@ typedef struct {
     struct Cache *cache;                  /* the value cache, when the model attached one */
     char cache_note[256];                 /* why there is none */
     char cache_info[512];                 /* fmuFrontEndCacheInfo's answer */
+    int me;                               /* made with fmi2ModelExchange */
+    MeCall me_call;                       /* the model's Model Exchange function, once attached */
+    size_t n_states, n_indicators;        /* continuous states and event indicators it declared */
 } Instance;
 
 /* the category in which our slaves announce that they want the simulation to end; their
@@ -796,6 +817,7 @@ typedef struct Cache {
 } Cache;
 
 static __thread Instance *creating;   /* the instance whose model is being constructed */
+static __thread Instance *creating_me;   /* the same, when it is a Model Exchange instance */
 
 static void cache_free(Cache *k) {
     if (!k) return;
@@ -1013,11 +1035,23 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         snprintf(message, sizeof message, "FMU front end: %s", info);
         log_host(functions, instanceName, fmi2OK, "logAll", message);
     }
+    const char *missing = fmuType == fmi2ModelExchange ? (variables.model_exchange ? NULL : "Model Exchange")
+                          : fmuType == fmi2CoSimulation ? (!variables.declared || variables.co_simulation ? NULL
+                                                                                                  : "Co-Simulation")
+                          : "such an";
+    if (missing) {
+        char message[256];
+        snprintf(message, sizeof message, "fmi2Instantiate: this FMU has no %s interface (fmuType %d)", missing,
+                 (int)fmuType);
+        log_host(functions, instanceName, fmi2Error, "logStatusError", message);
+        return NULL;
+    }
     Instance *c = calloc(1, sizeof *c);
     if (!c) {
         log_host(functions, instanceName, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
         return NULL;
     }
+    c->me = fmuType == fmi2ModelExchange;
     if (functions) {
         c->callbacks = *functions;
         c->host_logger = functions->logger;
@@ -1029,9 +1063,17 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
     c->logging_on = loggingOn ? 1 : 0;
     creating = c;                          /* the model's constructor may attach a value cache */
-    c->inner = inner.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &c->callbacks,
+    creating_me = c->me ? c : NULL;        /* and must attach its Model Exchange function */
+    /* pythonfmu has Co-Simulation only: a Model Exchange instance is one underneath */
+    c->inner = inner.fmi2Instantiate(instanceName, fmi2CoSimulation, fmuGUID, fmuResourceLocation, &c->callbacks,
                                      visible, fmi2True);
-    creating = NULL;
+    creating = creating_me = NULL;
+    if (c->inner && c->me && !c->me_call) {
+        log_host(functions, instanceName, fmi2Error, "logStatusError",
+                 "fmi2Instantiate: the model attached no Model Exchange functions (fmu/me_front_end.py)");
+        inner.fmi2FreeInstance(c->inner);
+        c->inner = NULL;
+    }
     if (!c->inner) {
         cache_free(c->cache);
         free(c);
@@ -1061,14 +1103,19 @@ static fmi2Status refuse(Instance *c, const char *call, const char *why) {
 static int allowed(Instance *c, const char *call, int states) {
     if (c->state & states) return 1;
     char why[512], list[256];
+    int kind = c->me ? ST_ME_STATES : ST_CS_STATES;
     if (c->state == ST_FATAL) {
         snprintf(why, sizeof why, "the instance is in state fatal (an earlier call returned fmi2Fatal): it "
                  "can only be freed (fmi2FreeInstance)");
+    } else if (states && !(states & kind)) {
+        snprintf(why, sizeof why, "a %s function, but the instance was made for %s (fmuType %s)",
+                 c->me ? "Co-Simulation" : "Model Exchange", c->me ? "Model Exchange" : "Co-Simulation",
+                 c->me ? "fmi2ModelExchange" : "fmi2CoSimulation");
     } else if (!states) {
         snprintf(why, sizeof why, "not allowed in state %s: FMI 2.0 allows it in stepInProgress, which this FMU "
                  "never enters (its fmi2DoStep completes before it returns)", state_name(c->state));
     } else {
-        state_list(states, list, sizeof list);
+        state_list(states & kind, list, sizeof list);
         snprintf(why, sizeof why, "not allowed in state %s (FMI 2.0 allows it in %s)", state_name(c->state), list);
     }
     refuse(c, call, why);
@@ -1121,9 +1168,9 @@ static fmi2Status keep_state(Instance *c, fmi2Status status) {
 
 /* fmi2Get/Set<Type>: the state and the value references first */
 static int values_ok(Instance *c, const char *call, int type, int set, const fmi2ValueReference vr[], size_t nvr) {
-    if (!allowed(c, call, set ? ST_SETTABLE : ST_READABLE)) return 0;
+    if (!allowed(c, call, set ? ST_SETTABLE | ST_EVENT | ST_CONTINUOUS : ST_READABLE)) return 0;
     char why[512];
-    if (values_allowed(type, set, c->state, vr, nvr, why, sizeof why)) return 1;
+    if (values_allowed(type, set, c->state, c->me ? ST_ME_STATES : ST_CS_STATES, vr, nvr, why, sizeof why)) return 1;
     refuse(c, call, why);
     return 0;
 }
@@ -1184,8 +1231,15 @@ EXPORT fmi2Status fmi2Reset(fmi2Component component) {
     cache_detach(c, "the model attached no value cache again after fmi2Reset");
     begin_call(c);
     creating = c;
+    creating_me = c->me ? c : NULL;
+    c->me_call = NULL;                     /* the old model's: the new one attaches its own */
     fmi2Status status = inner.fmi2Reset(c->inner);
-    creating = NULL;
+    creating = creating_me = NULL;
+    if (c->me && !c->me_call && status <= fmi2Warning) {
+        front_logger(c, c->name, fmi2Fatal, "logStatusFatal",
+                     "fmi2Reset: the new model attached no Model Exchange functions (fmu/me_front_end.py)");
+        status = fmi2Fatal;
+    }
     status = transition(c, end_call(c, status), ST_INSTANTIATED);
     if (c->state == ST_INSTANTIATED) c->terminated = 0;
     return status;
@@ -1196,8 +1250,15 @@ FORWARD(fmi2SetupExperiment, ST_INSTANTIATED, 0,
          fmi2Boolean stopTimeDefined, fmi2Real stopTime),
         (c->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
 FORWARD(fmi2EnterInitializationMode, ST_INSTANTIATED, ST_INIT, (fmi2Component component), (c->inner))
-FORWARD(fmi2ExitInitializationMode, ST_INIT, ST_STEP_COMPLETE, (fmi2Component component), (c->inner))
-FORWARD(fmi2Terminate, ST_STEP_COMPLETE | ST_STEP_FAILED, ST_TERMINATED, (fmi2Component component), (c->inner))
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component component) {
+    Instance *c = (Instance *)component;
+    if (!c) return fmi2Error;
+    if (!allowed(c, "fmi2ExitInitializationMode", ST_INIT)) return fmi2Error;
+    begin_call(c);
+    return transition(c, end_call(c, inner.fmi2ExitInitializationMode(c->inner)), c->me ? ST_EVENT : ST_STEP_COMPLETE);
+}
+FORWARD(fmi2Terminate, ST_STEP_COMPLETE | ST_STEP_FAILED | ST_EVENT | ST_CONTINUOUS, ST_TERMINATED,
+        (fmi2Component component), (c->inner))
 FORWARD_VALUES(fmi2GetInteger, VT_INTEGER, 0, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                                                fmi2Integer value[]), (c->inner, vr, nvr, value))
 FORWARD_VALUES(fmi2GetBoolean, VT_BOOLEAN, 0, (fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
@@ -1373,3 +1434,153 @@ EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2Status
 }
 FORWARD_OPTIONAL(fmi2GetStringStatus, ST_STATUS, (fmi2Component component, const fmi2StatusKind s, fmi2String *value),
                  (c->inner, s, value))
+
+/* ------------------------------------------------------------------ Model Exchange
+ *
+ * The model's adapter (fmu/me_front_end.py) attaches one function while its constructor runs
+ * inside fmi2Instantiate or fmi2Reset of a Model Exchange instance; each FMI function below
+ * checks the state and the sizes, then calls it like any call that goes to the model (the
+ * value cache is invalid during it; the adapter takes the pending inputs and pushes). A
+ * message the function writes is logged with the status it returns. The event iteration
+ * runs inside one fmi2NewDiscreteStates (newDiscreteStatesNeeded is always false after it).
+ */
+#define ME_ABI 1                   /* the operations below: the adapter passes the one it was written for */
+enum {
+    ME_SET_TIME = 1, ME_SET_STATES, ME_GET_STATES, ME_GET_NOMINALS, ME_GET_DERIVATIVES, ME_GET_INDICATORS,
+    ME_ENTER_EVENT_MODE, ME_NEW_DISCRETE_STATES, ME_ENTER_CONTINUOUS_TIME_MODE, ME_COMPLETED_STEP
+};
+/* flags of ME_NEW_DISCRETE_STATES (nextEventTime in out[0]) and of ME_COMPLETED_STEP */
+enum { EV_NEEDED, EV_TERMINATE, EV_NOMINALS, EV_VALUES, EV_NEXT_TIME, EV_N };
+enum { CI_NO_SET_PRIOR, CI_ENTER_EVENT, CI_TERMINATE, CI_N };
+
+/* Called by the model's adapter while its constructor runs (not an FMI function): 1 when
+ * the instance being made is a Model Exchange one of this front end and took the function */
+EXPORT int32_t fmuFrontEndModelExchangeAttach(int32_t abi, MeCall call, size_t n_states, size_t n_indicators) {
+    Instance *c = creating_me;
+    if (!c || abi != ME_ABI || !call) return 0;
+    creating_me = NULL;
+    c->me_call = call;
+    c->n_states = n_states;
+    c->n_indicators = n_indicators;
+    return 1;
+}
+
+/* the instance, when it is a Model Exchange one (else the call is refused: NULL) */
+static Instance *me_instance(fmi2Component component, const char *call) {
+    Instance *c = (Instance *)component;
+    if (!c) return NULL;
+    if (!c->me || !c->me_call) {
+        refuse(c, call, c->me ? "the model has no Model Exchange functions"
+                              : "a Model Exchange function, but the instance was made for Co-Simulation "
+                                "(fmuType fmi2CoSimulation)");
+        return NULL;
+    }
+    return c;
+}
+
+/* an array argument of n values where the FMU has `expected`: 1 when it fits */
+static int me_sizes(Instance *c, const char *call, const void *values, size_t n, size_t expected, const char *what) {
+    char why[256];
+    if (n != expected) {
+        snprintf(why, sizeof why, "%zu values given, but the FMU has %zu %s", n, expected, what);
+    } else if (n && !values) {
+        snprintf(why, sizeof why, "the array of %zu %s is NULL", n, what);
+    } else {
+        return 1;
+    }
+    refuse(c, call, why);
+    return 0;
+}
+
+/* the model's function for op, in the state machine: moves to `next` (0: stays) unless it
+ * failed (fmi2Error: error, fmi2Fatal: fatal) */
+static fmi2Status me_forward(Instance *c, int next, int op, double t, const double *in, size_t n_in, double *out,
+                             size_t n_out, int32_t *flags) {
+    char message[2048] = "";
+    begin_call(c);
+    fmi2Status status = (fmi2Status)c->me_call(op, t, in, n_in, out, n_out, flags, message, sizeof message);
+    if (status < fmi2OK || status > fmi2Fatal) status = fmi2Fatal;
+    if (message[0]) front_logger(c, c->name, status, NULL, message);
+    return transition(c, end_call(c, status), next);
+}
+
+#define ME_CALL(c, call, states)                               \
+    Instance *c = me_instance(component, call);                \
+    if (!c) return fmi2Error;                                  \
+    if (!allowed(c, call, states)) return fmi2Error;
+
+#define ST_ME_READ (ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
+
+EXPORT fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time) {
+    ME_CALL(c, "fmi2SetTime", ST_EVENT | ST_CONTINUOUS)
+    return me_forward(c, 0, ME_SET_TIME, time, NULL, 0, NULL, 0, NULL);
+}
+
+EXPORT fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], size_t nx) {
+    ME_CALL(c, "fmi2SetContinuousStates", ST_CONTINUOUS)
+    if (!me_sizes(c, "fmi2SetContinuousStates", x, nx, c->n_states, "continuous states")) return fmi2Error;
+    return me_forward(c, 0, ME_SET_STATES, 0.0, x, nx, NULL, 0, NULL);
+}
+
+EXPORT fmi2Status fmi2GetContinuousStates(fmi2Component component, fmi2Real x[], size_t nx) {
+    ME_CALL(c, "fmi2GetContinuousStates", ST_INIT | ST_ME_READ)
+    if (!me_sizes(c, "fmi2GetContinuousStates", x, nx, c->n_states, "continuous states")) return fmi2Error;
+    return me_forward(c, 0, ME_GET_STATES, 0.0, NULL, 0, x, nx, NULL);
+}
+
+EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component component, fmi2Real x_nominal[], size_t nx) {
+    ME_CALL(c, "fmi2GetNominalsOfContinuousStates", ST_INSTANTIATED | ST_ME_READ)
+    if (!me_sizes(c, "fmi2GetNominalsOfContinuousStates", x_nominal, nx, c->n_states, "continuous states"))
+        return fmi2Error;
+    return me_forward(c, 0, ME_GET_NOMINALS, 0.0, NULL, 0, x_nominal, nx, NULL);
+}
+
+EXPORT fmi2Status fmi2GetDerivatives(fmi2Component component, fmi2Real derivatives[], size_t nx) {
+    ME_CALL(c, "fmi2GetDerivatives", ST_ME_READ)
+    if (!me_sizes(c, "fmi2GetDerivatives", derivatives, nx, c->n_states, "continuous states")) return fmi2Error;
+    return me_forward(c, 0, ME_GET_DERIVATIVES, 0.0, NULL, 0, derivatives, nx, NULL);
+}
+
+EXPORT fmi2Status fmi2GetEventIndicators(fmi2Component component, fmi2Real eventIndicators[], size_t ni) {
+    ME_CALL(c, "fmi2GetEventIndicators", ST_INIT | ST_ME_READ)
+    if (!me_sizes(c, "fmi2GetEventIndicators", eventIndicators, ni, c->n_indicators, "event indicators"))
+        return fmi2Error;
+    return me_forward(c, 0, ME_GET_INDICATORS, 0.0, NULL, 0, eventIndicators, ni, NULL);
+}
+
+EXPORT fmi2Status fmi2EnterEventMode(fmi2Component component) {
+    ME_CALL(c, "fmi2EnterEventMode", ST_EVENT | ST_CONTINUOUS)
+    return me_forward(c, ST_EVENT, ME_ENTER_EVENT_MODE, 0.0, NULL, 0, NULL, 0, NULL);
+}
+
+EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *eventInfo) {
+    ME_CALL(c, "fmi2NewDiscreteStates", ST_EVENT)
+    if (!eventInfo) return refuse(c, "fmi2NewDiscreteStates", "the fmi2EventInfo pointer is NULL");
+    int32_t flags[EV_N] = {0};
+    double next_time = 0.0;
+    fmi2Status status = me_forward(c, 0, ME_NEW_DISCRETE_STATES, 0.0, NULL, 0, &next_time, 1, flags);
+    eventInfo->newDiscreteStatesNeeded = flags[EV_NEEDED] ? fmi2True : fmi2False;
+    eventInfo->terminateSimulation = flags[EV_TERMINATE] ? fmi2True : fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = flags[EV_NOMINALS] ? fmi2True : fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = flags[EV_VALUES] ? fmi2True : fmi2False;
+    eventInfo->nextEventTimeDefined = flags[EV_NEXT_TIME] ? fmi2True : fmi2False;
+    eventInfo->nextEventTime = next_time;
+    return status;
+}
+
+EXPORT fmi2Status fmi2EnterContinuousTimeMode(fmi2Component component) {
+    ME_CALL(c, "fmi2EnterContinuousTimeMode", ST_EVENT)
+    return me_forward(c, ST_CONTINUOUS, ME_ENTER_CONTINUOUS_TIME_MODE, 0.0, NULL, 0, NULL, 0, NULL);
+}
+
+EXPORT fmi2Status fmi2CompletedIntegratorStep(fmi2Component component, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                              fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    ME_CALL(c, "fmi2CompletedIntegratorStep", ST_CONTINUOUS)
+    if (!enterEventMode || !terminateSimulation)
+        return refuse(c, "fmi2CompletedIntegratorStep", "enterEventMode or terminateSimulation is NULL");
+    int32_t flags[CI_N] = {noSetFMUStatePriorToCurrentPoint ? 1 : 0, 0, 0};
+    fmi2Status status = me_forward(c, 0, ME_COMPLETED_STEP, 0.0, NULL, 0, NULL, 0, flags);
+    *enterEventMode = flags[CI_ENTER_EVENT] ? fmi2True : fmi2False;
+    *terminateSimulation = flags[CI_TERMINATE] ? fmi2True : fmi2False;
+    return status;
+}

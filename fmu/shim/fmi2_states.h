@@ -1,5 +1,6 @@
 /*
- * The FMI 2.0 Co-Simulation state machine of the front end (included by fmi2_front.c).
+ * The FMI 2.0 Co-Simulation and Model Exchange state machines of the front end (included by
+ * fmi2_front.c).
  *
  * Every fmi2* call of an instance is checked against the state the instance is in (FMI 2.0
  * section 4.2.4, the table of the calls allowed per state) before it reaches the value
@@ -21,13 +22,23 @@
  * stepInProgress and stepCanceled never occur: fmi2DoStep completes before it returns (never
  * fmi2Pending), so fmi2CancelStep is always refused.
  *
+ * An instance made with fmi2ModelExchange (FMI 2.0 section 3.2.3) goes instead through
+ *
+ *   eventMode           fmi2ExitInitializationMode, fmi2EnterEventMode
+ *   continuousTimeMode  fmi2EnterContinuousTimeMode
+ *
+ * and instantiated, initializationMode, terminated, error and fatal as above; a function of
+ * the other interface is refused, naming the interface the instance was made for.
+ *
  * Values: fmi2Get<Type>/fmi2Set<Type> of a value reference that is no <Type> variable, and
  * fmi2Set<Type> of a variable that may not be set in the current state (FMI 2.0: outputs
- * never; inputs and tunable parameters in instantiated, initializationMode and stepComplete;
- * fixed parameters in instantiated and initializationMode only) are refused the same way,
+ * never; inputs and tunable parameters in instantiated, initializationMode and stepComplete,
+ * Model Exchange: inputs also in eventMode and continuousTimeMode, tunable parameters also in
+ * eventMode; fixed parameters in instantiated and initializationMode only) are refused the same way,
  * the whole call before any value is applied, naming the variable. The variables come from
  * resources/fmi_variables.txt, which fmu/shim.py writes from the modelDescription.xml
- * ("<type> <valueReference> <causality> <variability> <name>" a line); without that file
+ * ("<type> <valueReference> <causality> <variability> <name>" a line, and for an FMU with
+ * Model Exchange "interfaces <the interfaces of the modelDescription>"); without that file
  * only the states are checked.
  */
 
@@ -40,9 +51,15 @@ enum {
     ST_TERMINATED = 1 << 4,
     ST_ERROR = 1 << 5,
     ST_FATAL = 1 << 6,
+    ST_EVENT = 1 << 7,             /* Model Exchange */
+    ST_CONTINUOUS = 1 << 8,        /* Model Exchange */
 };
-#define ST_ANY_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define ST_READABLE (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
+/* the states of each interface (an instance is only ever in those of the one it was made for) */
+#define ST_COMMON (ST_INSTANTIATED | ST_INIT | ST_TERMINATED | ST_ERROR | ST_FATAL)
+#define ST_CS_STATES (ST_COMMON | ST_STEP_COMPLETE | ST_STEP_FAILED)
+#define ST_ME_STATES (ST_COMMON | ST_EVENT | ST_CONTINUOUS)
+#define ST_ANY_BUT_FATAL ((ST_CS_STATES | ST_ME_STATES) & ~ST_FATAL)
+#define ST_READABLE (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR | ST_EVENT | ST_CONTINUOUS)
 #define ST_SETTABLE (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
 
 static const char *state_name(int state) {
@@ -54,6 +71,8 @@ static const char *state_name(int state) {
         case ST_TERMINATED: return "terminated";
         case ST_ERROR: return "error";
         case ST_FATAL: return "fatal";
+        case ST_EVENT: return "eventMode";
+        case ST_CONTINUOUS: return "continuousTimeMode";
         default: return "unknown";
     }
 }
@@ -61,8 +80,11 @@ static const char *state_name(int state) {
 /* "a, b and c" of the states in mask */
 static void state_list(int mask, char *out, size_t size) {
     out[0] = '\0';
+    static const int order[] = {ST_INSTANTIATED, ST_INIT, ST_EVENT, ST_CONTINUOUS, ST_STEP_COMPLETE,
+                                ST_STEP_FAILED, ST_TERMINATED, ST_ERROR, ST_FATAL};
     int n = 0, total = __builtin_popcount((unsigned)mask);
-    for (int bit = 1; bit <= ST_FATAL; bit <<= 1) {
+    for (size_t i = 0; i < sizeof order / sizeof order[0]; i++) {
+        int bit = order[i];
         if (!(mask & bit)) continue;
         size_t len = strlen(out);
         snprintf(out + len, size - len, "%s%s", n == 0 ? "" : (n == total - 1 ? " and " : ", "), state_name(bit));
@@ -91,6 +113,8 @@ typedef struct {
 
 static struct {
     int loaded;                    /* resources/fmi_variables.txt was read */
+    int declared;                  /* it has an "interfaces" line (else: Co-Simulation only) */
+    int model_exchange, co_simulation;   /* the interfaces it declares */
     Variable *of[VT_N];            /* by value reference */
     size_t n[VT_N];
 } variables;
@@ -100,9 +124,9 @@ static struct {
 
 /* the states in which the variable may be set (0: never) */
 static int settable_in(const Variable *v) {
-    if (!strcmp(v->causality, "input")) return ST_SETTABLE;
+    if (!strcmp(v->causality, "input")) return ST_SETTABLE | ST_EVENT | ST_CONTINUOUS;
     if (!strcmp(v->causality, "parameter"))
-        return !strcmp(v->variability, "tunable") ? ST_SETTABLE : (ST_INSTANTIATED | ST_INIT);
+        return !strcmp(v->variability, "tunable") ? ST_SETTABLE | ST_EVENT : (ST_INSTANTIATED | ST_INIT);
     return 0;
 }
 
@@ -117,6 +141,12 @@ static void read_variables(const char *resources) {
     int offset;
     while (fgets(line, sizeof line, f)) {
         line[strcspn(line, "\r\n")] = '\0';
+        if (!strncmp(line, "interfaces ", 11)) {   /* "interfaces ModelExchange CoSimulation" */
+            variables.declared = 1;
+            variables.model_exchange = strstr(line, " ModelExchange") != NULL;
+            variables.co_simulation = strstr(line, " CoSimulation") != NULL;
+            continue;
+        }
         if (sscanf(line, "%15s %u %23s %15s %n", type, &vr, causality, variability, &offset) != 4 || vr >= MAX_VR)
             continue;
         int t = 0;
@@ -148,8 +178,8 @@ static const Variable *variable(int type, fmi2ValueReference vr) {
 
 /* 0 with why[] when a value reference of the call is no variable of the type, or (set) one may
  * not be set in state */
-static int values_allowed(int type, int set, int state, const fmi2ValueReference vr[], size_t nvr, char *why,
-                          size_t size) {
+static int values_allowed(int type, int set, int state, int kind, const fmi2ValueReference vr[], size_t nvr,
+                          char *why, size_t size) {
     if (nvr && !vr) {
         snprintf(why, size, "%zu value references given as NULL", nvr);
         return 0;
@@ -162,7 +192,7 @@ static int values_allowed(int type, int set, int state, const fmi2ValueReference
             return 0;
         }
         if (!set) continue;
-        int allowed = v->settable;
+        int allowed = v->settable & kind;   /* the states of the instance's interface */
         if (!allowed) {
             if (!strcmp(v->causality, "output"))
                 snprintf(why, size, "'%s' is an output: FMI 2.0 never lets a host set it", v->name);

@@ -1,6 +1,7 @@
 /*
- * A minimal FMI 2.0 Co-Simulation host in C (no Python anywhere): dlopen, fmi2Instantiate,
- * setup/enter/exit initialization, set, doStep, get, free. Used by tests/test_c_host.py.
+ * A minimal FMI 2.0 Co-Simulation and Model Exchange host in C (no Python anywhere): dlopen,
+ * fmi2Instantiate, setup/enter/exit initialization, set, doStep, get, free, and the Model
+ * Exchange calls. Used by tests/test_c_host.py.
  *
  *     host <extracted fmu dir> <modelIdentifier> <guid>  < commands
  *
@@ -13,6 +14,15 @@
  *     get S VR [VR ...]          fmi2GetReal              -> "get S v1 v2 ..." (%.17g)
  *     free S                     fmi2FreeInstance
  *     rss                        -> "rss <VmRSS in kB>"
+ * Model Exchange (the functions are looked up when first used):
+ *     mein S NAME LOGGINGON      fmi2Instantiate(fmi2ModelExchange)  -> "inst S ok" / "inst S null"
+ *     time S T                   fmi2SetTime
+ *     states S X [X ...]         fmi2SetContinuousStates
+ *     der S N | xget S N | ind S N   fmi2GetDerivatives, fmi2GetContinuousStates,
+ *                                fmi2GetEventIndicators of N values -> "der S v1 ..." (and so on)
+ *     event S | cont S           fmi2EnterEventMode, fmi2EnterContinuousTimeMode
+ *     nds S                      fmi2NewDiscreteStates -> "nds S needed terminate nominals values timeDefined time"
+ *     cis S                      fmi2CompletedIntegratorStep -> "cis S enterEventMode terminate"
  * A call that returns a status other than fmi2OK prints "status CMD S CODE".
  * Log messages print as "log INSTANCE STATUS CATEGORY MESSAGE".
  */
@@ -48,6 +58,12 @@ static fmi2Status (*Terminate)(fmi2Component);
 static fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Real *);
 static fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
 static fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+typedef struct {
+    fmi2Boolean newDiscreteStatesNeeded, terminateSimulation, nominalsOfContinuousStatesChanged,
+        valuesOfContinuousStatesChanged, nextEventTimeDefined;
+    fmi2Real nextEventTime;
+} fmi2EventInfo;
+static void *library;
 
 static const char *environment_tag = "host-environment";
 
@@ -88,6 +104,60 @@ static void report(const char *cmd, int slot, fmi2Status status) {
     if (status != 0) printf("status %s %d %d\n", cmd, slot, status);
 }
 
+/* print "CMD S v1 v2 ..." of n values read by f (NaN after a status other than fmi2OK) */
+static void get_array(const char *cmd, int s, fmi2Component c, const char *function, char **save) {
+    fmi2Status (*f)(fmi2Component, fmi2Real *, size_t) = resolve(library, function);
+    size_t n = strtoul(strtok_r(NULL, " \t\r\n", save), NULL, 10);
+    fmi2Real value[512];
+    if (n > 512) n = 512;
+    fmi2Status status = f(c, value, n);
+    report(cmd, s, status);
+    printf("%s %d", cmd, s);
+    for (size_t i = 0; i < n; i++) printf(" %.17g", status == 0 ? value[i] : 0.0 / 0.0);
+    printf("\n");
+}
+
+/* the Model Exchange commands; 0 when cmd is none of them */
+static int model_exchange(const char *cmd, int s, fmi2Component c, char **save) {
+    if (!strcmp(cmd, "time")) {
+        fmi2Status (*f)(fmi2Component, fmi2Real) = resolve(library, "fmi2SetTime");
+        report(cmd, s, f(c, strtod(strtok_r(NULL, " \t\r\n", save), NULL)));
+    } else if (!strcmp(cmd, "states")) {
+        fmi2Status (*f)(fmi2Component, const fmi2Real *, size_t) = resolve(library, "fmi2SetContinuousStates");
+        fmi2Real x[512];
+        size_t n = 0;
+        char *a;
+        while (n < 512 && (a = strtok_r(NULL, " \t\r\n", save))) x[n++] = strtod(a, NULL);
+        report(cmd, s, f(c, x, n));
+    } else if (!strcmp(cmd, "der")) {
+        get_array(cmd, s, c, "fmi2GetDerivatives", save);
+    } else if (!strcmp(cmd, "xget")) {
+        get_array(cmd, s, c, "fmi2GetContinuousStates", save);
+    } else if (!strcmp(cmd, "ind")) {
+        get_array(cmd, s, c, "fmi2GetEventIndicators", save);
+    } else if (!strcmp(cmd, "event") || !strcmp(cmd, "cont")) {
+        fmi2Status (*f)(fmi2Component) =
+            resolve(library, cmd[0] == 'e' ? "fmi2EnterEventMode" : "fmi2EnterContinuousTimeMode");
+        report(cmd, s, f(c));
+    } else if (!strcmp(cmd, "nds")) {
+        fmi2Status (*f)(fmi2Component, fmi2EventInfo *) = resolve(library, "fmi2NewDiscreteStates");
+        fmi2EventInfo info = {0};
+        report(cmd, s, f(c, &info));
+        printf("nds %d %d %d %d %d %d %.17g\n", s, info.newDiscreteStatesNeeded, info.terminateSimulation,
+               info.nominalsOfContinuousStatesChanged, info.valuesOfContinuousStatesChanged,
+               info.nextEventTimeDefined, info.nextEventTime);
+    } else if (!strcmp(cmd, "cis")) {
+        fmi2Status (*f)(fmi2Component, fmi2Boolean, fmi2Boolean *, fmi2Boolean *) =
+            resolve(library, "fmi2CompletedIntegratorStep");
+        fmi2Boolean enter = -1, terminate = -1;
+        report(cmd, s, f(c, 1, &enter, &terminate));
+        printf("cis %d %d %d\n", s, enter, terminate);
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
 int main(int argc, char **argv) {
     if (argc != 4) {
         fprintf(stderr, "usage: host <extracted fmu dir> <modelIdentifier> <guid> < commands\n");
@@ -97,7 +167,7 @@ int main(int argc, char **argv) {
     char path[4096], resources[4096];
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, ident);
     snprintf(resources, sizeof resources, "file://%s/resources", dir);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    void *lib = library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "host: dlopen %s failed: %s\n", path, dlerror());
         return 2;
@@ -128,11 +198,12 @@ int main(int argc, char **argv) {
             fprintf(stderr, "host: bad slot in '%s'\n", cmd);
             return 2;
         }
-        if (!strcmp(cmd, "inst")) {
+        if (!strcmp(cmd, "inst") || !strcmp(cmd, "mein")) {
             char *name = strtok_r(NULL, " \t\r\n", &save);
             char *logging = strtok_r(NULL, " \t\r\n", &save);
-            slots[s] = Instantiate(name ? name : "instance", 1 /* fmi2CoSimulation */, guid, resources,
-                                   &callbacks, 0, logging ? atoi(logging) : 0);
+            slots[s] = Instantiate(name ? name : "instance", cmd[0] == 'm' ? 0 /* fmi2ModelExchange */
+                                                                            : 1 /* fmi2CoSimulation */,
+                                   guid, resources, &callbacks, 0, logging ? atoi(logging) : 0);
             printf("inst %d %s\n", s, slots[s] ? "ok" : "null");
         } else if (!slots[s]) {
             printf("status %s %d no-instance\n", cmd, s);
@@ -172,7 +243,7 @@ int main(int argc, char **argv) {
         } else if (!strcmp(cmd, "free")) {
             FreeInstance(slots[s]);
             slots[s] = NULL;
-        } else {
+        } else if (!model_exchange(cmd, s, slots[s], &save)) {
             fprintf(stderr, "host: unknown command '%s'\n", cmd);
             return 2;
         }
