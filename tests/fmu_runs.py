@@ -1,6 +1,6 @@
 """Run the built component FMUs standalone, in FMPy and in libcosim, on inputs recorded
-from the monolithic downshift (shared by tests/test_fmu_export.py and
-tests/test_fmu_components.py).
+from the monolithic downshift (shared by tests/fmu/test_fmu_export.py and
+tests/fmu/test_fmu_components.py).
 
 Use from a test module::
 

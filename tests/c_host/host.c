@@ -1,7 +1,7 @@
 /*
  * A minimal FMI 2.0 Co-Simulation and Model Exchange host in C (no Python anywhere): dlopen,
  * fmi2Instantiate, setup/enter/exit initialization, set, doStep, get, free, and the Model
- * Exchange calls. Used by tests/test_c_host.py.
+ * Exchange calls. Used by tests/fmu/test_c_host.py.
  *
  *     host <extracted fmu dir> <modelIdentifier> <guid>  < commands
  *

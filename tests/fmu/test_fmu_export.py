@@ -236,7 +236,7 @@ def test_model_structure_dependencies_equal_the_declared_feedthrough(name, descr
         assert declared[out] <= deps <= declared[out] | params, out
 
 
-PORTS_DOC = Path(__file__).resolve().parents[1] / "docs" / "ports.md"
+PORTS_DOC = Path(__file__).resolve().parents[2] / "docs" / "ports.md"
 
 
 def documented_ports() -> dict[str, dict[str, tuple[str, str, set[str] | str]]]:

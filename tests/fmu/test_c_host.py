@@ -28,7 +28,7 @@ import fmu_me_runs as mr
 
 me_fmus = mr.me_fmus                                 # the session fixture
 
-HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
+HOST_SOURCE = Path(__file__).resolve().parents[1] / "c_host" / "host.c"
 N_STEPS = 100
 TOL = 1e-12
 #: VmRSS growth allowed over cycles 10..100 of instantiate-free [kB]. Measured about 870 kB

@@ -21,7 +21,7 @@ from fmpy import read_model_description
 
 from fmu.build import LOCK, STAMP, WORK_PREFIX, all_names, sources_digest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ENSURE = "import sys; from fmu.build import ensure_built; ensure_built(sys.argv[1], log=print)"
 
 pytestmark = pytest.mark.skipif(os.uname().sysname != "Linux", reason="the FMU front end is Linux only")

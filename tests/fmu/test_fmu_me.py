@@ -7,7 +7,7 @@ the C front end's Model Exchange functions).
   and the ports, parameters and units of the Co-Simulation FMUs;
 * the Vehicle under FMPy's Model Exchange simulation against its analytic solution;
 * Vehicle, Motor and Gearset under FMPy's Model Exchange simulation (CVODE) on the
-  component-verification inputs of tests/test_fmu_components.py, against the monolithic run
+  component-verification inputs of tests/fmu/test_fmu_components.py, against the monolithic run
   and against our Co-Simulation FMUs on the same inputs, with that test's threshold (1e-3 of
   the signal's peak, samples within one step of an event masked).
 """
@@ -37,7 +37,6 @@ STEP = tc.STEP
 pytestmark = pytest.mark.skipif(os.uname().sysname != "Linux", reason="the C front end is Linux only")
 
 
-me_fmus, both_fmus = mr.me_fmus, mr.both_fmus      # the session fixtures
 
 
 # ----------------------------------------------------------------------------- model descriptions
@@ -99,7 +98,7 @@ def test_the_vehicle_under_fmpy_model_exchange_follows_its_analytic_solution(me_
 # ----------------------------------------------------------------------------- component verification
 def expected_outputs(reference, name: str, n: int) -> tuple[dict, dict]:
     """The monolithic values of the component's outputs at t_k and their peaks (the Gearset's
-    output torque: J2 omega_o_dot + T_fo, as tests/test_fmu_components.py computes it)."""
+    output torque: J2 omega_o_dot + T_fo, as tests/fmu/test_fmu_components.py computes it)."""
     expected = fr.recorded_outputs(reference, name, STEP, n)
     peaks = {q: tc.peak(reference, c) for q, c in fr.OUTPUTS[name].items()}
     if name == "Gearset":

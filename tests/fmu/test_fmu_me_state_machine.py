@@ -20,7 +20,6 @@ from fmpy.fmi1 import FMICallException
 import fmu_me_runs as mr
 import fmu_runs as fr
 
-me_fmus, both_fmus = mr.me_fmus, mr.both_fmus      # the session fixtures
 
 OK, ERROR = 0, 3
 

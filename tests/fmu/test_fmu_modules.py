@@ -19,7 +19,7 @@ import pytest
 from fmu import shim
 from fmu.value_cache import NO_CACHE, FrontEndCache
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _shared_fields() -> list[str]:

@@ -278,7 +278,7 @@ def test_fmpy_simulates_the_fmi3_vehicle_as_the_fmi2_one(fmi3_fmus, built_fmus):
 
 
 # ----------------------------------------------------------------------------- C host (the front end)
-HOST_SOURCE = Path(__file__).resolve().parent / "c_host_fmi3" / "host3.c"
+HOST_SOURCE = Path(__file__).resolve().parents[1] / "c_host_fmi3" / "host3.c"
 C_STEPS = 500   # 0.05 s of the component-verification inputs
 
 
