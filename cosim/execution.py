@@ -7,7 +7,8 @@ initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cos
 1. **Checks** (:func:`cosim.system.check_system`): FMU files, connection endpoints, causality,
    types, units, parameter bindings; every problem is reported before anything is instantiated.
 2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`, or worker
-   processes, :mod:`cosim.worker`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
+   processes, :mod:`cosim.worker`; Model Exchange components :class:`cosim.me_slave.MESlave`,
+   :mod:`cosim.interface_choice`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
    ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
    the strategy propagates outputs to inputs; exit; ``algorithm.initialize``; ``initialized``.
@@ -41,6 +42,7 @@ from .algorithm import Algorithm, AlgorithmSetup, Coupling, algorithm_class
 from .errors import CosimError, FMIStatusError, SystemStructureError
 from .experiment import check_value, resolve_experiment, resolve_tolerances
 from .initialization import Initialization, InitializationError, initialization_for, warn_changed_on_exit
+from .interface_choice import InterfaceFactory
 from .lifecycle import StopRequest, exit_guard, exit_report, stop_on_signals
 from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
 from .provenance import provenance, run_record
@@ -118,7 +120,8 @@ class Execution:
         if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
             from .worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
-        self.slave_factory = slave_factory
+        # the interface per component (SSP implementation): ME components get an MESlave
+        self.slave_factory = InterfaceFactory(slave_factory, {c.name: c.implementation for c in system.components})
         if isinstance(initialization, Initialization):      # a strategy object: the caller's
             v["initialization"], self.settings.origins["initialization"] = initialization.name, given_by
             self.initializer = initialization

@@ -1,4 +1,5 @@
-"""FMU descriptions: what the master reads from a modelDescription.xml, without instantiating the FMU.
+"""FMU descriptions: what the master reads from a modelDescription.xml, without instantiating the FMU
+(FMI 2.0, Co-Simulation and/or Model Exchange).
 
 :func:`describe_fmu` checks the archive and the XML (:mod:`cosim.safety`), checks the
 modelDescription's consistency (:func:`check_model_description`: what FMPy does not check), reads
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import SlaveError, UnsafeInputError
@@ -19,8 +20,35 @@ from .safety import check_archive, parse_xml, read_member, refuse_special
 from .tempdirs import TEMP
 from .units import Unit, unit_from_fmpy
 
-__all__ = ["Variable", "FMUDescription", "DescriptionCache", "DESCRIPTIONS", "describe_fmu",
-           "check_model_description"]
+__all__ = ["Variable", "FMUDescription", "Interface", "MEInfo", "DescriptionCache", "DESCRIPTIONS", "describe_fmu",
+           "check_model_description", "INTERFACES"]
+
+#: the FMI 2.0 interfaces, by their SSP ``implementation`` names
+INTERFACES = ("CoSimulation", "ModelExchange")
+
+
+@dataclass(frozen=True)
+class Interface:
+    """The capability flags of one interface (CoSimulation or ModelExchange) of an FMU."""
+
+    name: str
+    model_identifier: str
+    can_get_set_state: bool = False
+    can_handle_variable_step: bool = False
+    can_interpolate_inputs: bool = False
+    max_output_derivative_order: int = 0
+    instantiate_once_per_process: bool = False
+
+
+@dataclass(frozen=True)
+class MEInfo:
+    """What an ME slave needs beyond the variables: the continuous states (names of the state
+    variables, in the order of fmi2GetContinuousStates), the number of event indicators, and
+    whether fmi2CompletedIntegratorStep must be called after each integrator step."""
+
+    states: tuple[str, ...]
+    n_event_indicators: int
+    needs_completed_integrator_step: bool
 
 
 @dataclass(frozen=True)
@@ -73,6 +101,24 @@ class FMUDescription:
     max_output_derivative_order: int = 0
     instantiate_once_per_process: bool = False
     units: dict[str, Unit] = field(default_factory=dict)
+    interface: str = "CoSimulation"                          # the interface the flags above describe
+    interfaces: dict[str, Interface] = field(default_factory=dict)   # all the FMU has, by name
+    me: MEInfo | None = None                                 # if it has ModelExchange
+
+    def for_interface(self, name: str) -> "FMUDescription":
+        """This description with the flags of interface ``name`` ("CoSimulation" or
+        "ModelExchange"; SlaveError if the FMU has no such interface)."""
+        if name == self.interface:
+            return self
+        i = self.interfaces.get(name)
+        if i is None:
+            raise SlaveError(f"{self.path}: the FMU has no {name} interface "
+                             f"(it has {', '.join(self.interfaces)})")
+        return replace(self, interface=name, model_identifier=i.model_identifier,
+                       can_get_set_state=i.can_get_set_state, can_handle_variable_step=i.can_handle_variable_step,
+                       can_interpolate_inputs=i.can_interpolate_inputs,
+                       max_output_derivative_order=i.max_output_derivative_order,
+                       instantiate_once_per_process=i.instantiate_once_per_process)
 
     def variable(self, name: str) -> Variable | None:
         return self.variables.get(name)
@@ -116,13 +162,18 @@ def _float(x) -> float | None:
 
 
 def describe_fmu(path: str | os.PathLike) -> FMUDescription:
-    """Read an FMI 2.0 Co-Simulation FMU's modelDescription (cached in :data:`DESCRIPTIONS`).
+    """Read an FMI 2.0 FMU's modelDescription (cached in :data:`DESCRIPTIONS`).
+
+    The description's flags are those of its Co-Simulation interface if it has one, else of its
+    Model Exchange interface (``interface``); ``interfaces`` has all it has, and
+    :meth:`FMUDescription.for_interface` gives the other view.
 
     The archive is checked first (:func:`cosim.safety.check_archive`: paths, links, size, a
     truncated or corrupt archive), the modelDescription.xml screened and parsed without DTDs or
     entities (:func:`cosim.safety.parse_xml`) and checked (:func:`check_model_description`) before
-    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has no Co-Simulation
-    interface or is inconsistent, UnsafeInputError (a CosimError) if it is refused as unsafe.
+    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has neither a
+    Co-Simulation nor a Model Exchange interface or is inconsistent, UnsafeInputError (a
+    CosimError) if it is refused as unsafe.
     """
     import fmpy
     from lxml import etree
@@ -165,9 +216,8 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     finally:
         TEMP.remove(tmp)
     if md.fmiVersion != "2.0":
-        raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported (FMI 2.0 Co-Simulation only)")
-    if md.coSimulation is None:
-        raise SlaveError(f"{p}: the FMU has no Co-Simulation interface")
+        raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported "
+                         f"(FMI 2.0 Co-Simulation and Model Exchange only)")
     units = {}
     for u in md.unitDefinitions:
         units[u.name] = unit_from_fmpy(u.name, md.unitDefinitions)
@@ -187,21 +237,48 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
             description=v.description,
             depends_on=deps.get(v.name) if v.causality == "output" else None)
     de = md.defaultExperiment
-    cs = md.coSimulation
+    interfaces = _interfaces(md)
+    first = interfaces[next(iter(interfaces))]
+    me = None
+    if md.modelExchange is not None:
+        me = MEInfo(states=tuple(d.variable.derivative.name for d in md.derivatives),
+                    n_event_indicators=int(md.numberOfEventIndicators or 0),
+                    needs_completed_integrator_step=bool(md.modelExchange.needsCompletedIntegratorStep))
     desc = FMUDescription(
         path=str(p), model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
-        model_identifier=cs.modelIdentifier, generation_tool=md.generationTool,
+        model_identifier=first.model_identifier, generation_tool=md.generationTool,
         description=md.description, variables=variables,
         default_start=_float(de.startTime) if de else None, default_stop=_float(de.stopTime) if de else None,
         default_step=_float(de.stepSize) if de else None, default_tolerance=_float(de.tolerance) if de else None,
-        can_get_set_state=bool(cs.canGetAndSetFMUstate),
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        can_interpolate_inputs=bool(cs.canInterpolateInputs),
-        max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
-        instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
-        units=units)
+        can_get_set_state=first.can_get_set_state, can_handle_variable_step=first.can_handle_variable_step,
+        can_interpolate_inputs=first.can_interpolate_inputs,
+        max_output_derivative_order=first.max_output_derivative_order,
+        instantiate_once_per_process=first.instantiate_once_per_process,
+        units=units, interface=first.name, interfaces=interfaces, me=me)
     DESCRIPTIONS.put(key, desc)
     return desc
+
+
+def _interfaces(md) -> dict[str, Interface]:
+    """The interfaces of FMPy's model description ``md``, Co-Simulation first. An ME slave is
+    integrated by the master, so it takes any communication step (variable step) and no input
+    derivatives."""
+    out: dict[str, Interface] = {}
+    cs = md.coSimulation
+    if cs is not None:
+        out["CoSimulation"] = Interface(
+            "CoSimulation", cs.modelIdentifier, can_get_set_state=bool(cs.canGetAndSetFMUstate),
+            can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+            can_interpolate_inputs=bool(cs.canInterpolateInputs),
+            max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
+            instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess))
+    me = md.modelExchange
+    if me is not None:
+        out["ModelExchange"] = Interface(
+            "ModelExchange", me.modelIdentifier, can_get_set_state=bool(me.canGetAndSetFMUstate),
+            can_handle_variable_step=True,
+            instantiate_once_per_process=bool(me.canBeInstantiatedOnlyOncePerProcess))
+    return out
 
 
 _TYPE_TAGS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
@@ -212,7 +289,8 @@ def check_model_description(root, where: str) -> None:
     """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
 
     Refused (SlaveError, naming the variables): a root other than fmiModelDescription; an FMI
-    version other than 2.0; no CoSimulation element or no modelIdentifier; no guid; a
+    version other than 2.0; neither a CoSimulation nor a ModelExchange element, or one without a
+    modelIdentifier; no guid; a
     ScalarVariable without a name, a type element or a valid valueReference; variables of the same
     base type (Integer and Enumeration share one) with the same valueReference unless they form a
     valid FMI 2.0 alias set: at most one of them has a start value and at most one of them can be
@@ -223,13 +301,14 @@ def check_model_description(root, where: str) -> None:
         raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
     version = root.get("fmiVersion")
     if version != "2.0":
-        raise SlaveError(f"{where}: FMI version {version!r} is not supported (FMI 2.0 Co-Simulation only)")
-    cs = root.find("CoSimulation")
-    if cs is None:
-        other = " (it has ModelExchange only)" if root.find("ModelExchange") is not None else ""
-        raise SlaveError(f"{where}: the FMU has no Co-Simulation interface{other}")
-    if not cs.get("modelIdentifier"):
-        raise SlaveError(f"{where}: the CoSimulation element has no modelIdentifier")
+        raise SlaveError(f"{where}: FMI version {version!r} is not supported "
+                         f"(FMI 2.0 Co-Simulation and Model Exchange only)")
+    found = [root.find(tag) for tag in INTERFACES]
+    if all(e is None for e in found):
+        raise SlaveError(f"{where}: the FMU has neither a Co-Simulation nor a Model Exchange interface")
+    for tag, e in zip(INTERFACES, found):
+        if e is not None and not e.get("modelIdentifier"):
+            raise SlaveError(f"{where}: the {tag} element has no modelIdentifier")
     if not root.get("guid"):
         raise SlaveError(f"{where}: the modelDescription has no guid")
     sets: dict[tuple[str, int], list] = {}

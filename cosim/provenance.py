@@ -120,6 +120,8 @@ def run_record(ex, end_time: float | None = None) -> dict:
         "parameters": {k: str(v) for k, v in ex.parameters.items()},
         "terminated_by": getattr(ex, "terminated_by", None),
         "isolated": getattr(ex.slave_factory, "isolated", {}),
+        "interfaces": getattr(ex.slave_factory, "interfaces", {}),
+        "model_exchange": {s.name: s.record() for s in ex.slaves if hasattr(s, "record")},
         "error": None if e is None else {"message": str(e), "type": type(e).__name__,
                                           "component": e.component, "variable": e.variable, "time": e.time},
         "units": ex.recorder.units if ex.recorder is not None else {},

@@ -132,8 +132,11 @@ class FMUSlave(Slave):
     loads its shared library; ``instantiate`` creates the instance named ``name``.
     """
 
+    #: the FMPy class that loads the FMU's library for this slave's interface (fmpy.fmi2)
+    fmpy_class = "FMU2Slave"
+
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None):
-        from fmpy.fmi2 import FMU2Slave
+        import fmpy.fmi2
 
         self.name = name
         self.description = description or describe_fmu(path)
@@ -146,7 +149,7 @@ class FMUSlave(Slave):
         try:
             safe_extract(self.description.path, self._unzip)
             self._check_extracted_guid()
-            self._fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self._unzip,
+            self._fmu = getattr(fmpy.fmi2, self.fmpy_class)(guid=self.description.guid, unzipDirectory=self._unzip,
                                   modelIdentifier=self.description.model_identifier, instanceName=name)
         except CosimError as e:
             TEMP.remove(self._unzip)
@@ -365,7 +368,7 @@ class FMUSlave(Slave):
                 vr = (c_uint * n)(*[int(r) for r in vrs])
                 ptr = buf.ctypes.data_as(POINTER(_CTYPES[kind]))
                 target.append((self._f[fnames[kind]], vr, n, ptr, kind, tuple(int(r) for r in vrs), buf))
-        self._do_step_f = self._f["fmi2DoStep"]
+        self._do_step_f = self._f.get("fmi2DoStep")      # None: a Model Exchange FMU (cosim.me_slave)
 
     def write_inputs(self) -> None:
         comp = self._comp

@@ -40,11 +40,19 @@ from .lone_fmu import lone_fmu_system
 from .safety import parse_xml, refuse_special, safe_extract
 from .ssd_values import check_inside, float_attr, read_experiment, read_isolation, read_solver, seconds_attr
 from .ssp_names import NS, OSP_ANNOTATION, TYPES, WC_ANNOTATION, qname
-from .system_model import Component, Connection, Connector, ParameterValue, SystemStructure
+from .system_model import IMPLEMENTATIONS, Component, Connection, Connector, ParameterValue, SystemStructure
 from .tempdirs import TEMP
 
 __all__ = ["read_ssp", "UnsafeSystemFileError"]
 
+
+def read_implementation(value: str | None, ssd, name: str) -> str | None:
+    """A Component's ``implementation`` attribute (None if absent); SystemStructureError if it is
+    none of :data:`IMPLEMENTATIONS`."""
+    if value is None or value in IMPLEMENTATIONS:
+        return value
+    raise SystemStructureError(f"{ssd}: component '{name}': implementation {value!r} is not one of "
+                               f"{', '.join(IMPLEMENTATIONS)}", name)
 
 def _starts_like_zip(p: Path) -> bool:
     try:
@@ -140,7 +148,8 @@ def _parse_ssd(ssd: Path, path: Path, validate: bool, archive: tuple[Path, Path]
             raise SystemStructureError(f"component '{name}': type {ctype} is not supported (FMUs only)", name)
         if system.has_component(name):
             raise SystemStructureError(f"{ssd}: component name '{name}' appears twice", name)
-        comp = Component(name=name, source=source, base_dir=base)
+        comp = Component(name=name, source=source, base_dir=base,
+                         implementation=read_implementation(el.get("implementation"), ssd, name))
         check_inside(archive, comp.path, f"component '{name}'", source, name)
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             t, unit = None, None

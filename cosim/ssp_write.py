@@ -48,6 +48,8 @@ def system_to_xml(system: SystemStructure, base_dir: Path | None = None, descrip
             src = PurePosixPath(*Path(src).parts).as_posix()
         ce = etree.SubElement(elements, f"{{{NS['ssd']}}}Component", name=comp.name, source=src,
                               type="application/x-fmu-sharedlibrary")
+        if comp.implementation is not None:
+            ce.set("implementation", comp.implementation)
         connectors = {c.name: c for c in comp.connectors}
         desc = (descriptions or {}).get(comp.name)
         for var in used.get(comp.name, []):

@@ -170,7 +170,7 @@ def check_system(system: SystemStructure, overrides: dict[str, Any] | None = Non
                  base_step: float | None = None) -> SystemCheck:
     """Check everything that can be checked before a run (ARCHITECTURE.md, The master).
 
-    * every component's FMU exists and is an FMI 2.0 Co-Simulation FMU;
+    * every component's FMU exists and is an FMI 2.0 Co-Simulation or Model Exchange FMU;
     * every connection's endpoints exist, one is an output and the other an input, the types match,
       no input is connected twice; the units: a ``ssc:LinearTransformation`` in the file is applied
       as given; without one, declared units that differ but are convertible are converted by their

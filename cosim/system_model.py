@@ -17,7 +17,7 @@ from typing import Any, Iterable
 from .errors import SystemStructureError
 
 __all__ = ["SystemStructureError", "Connector", "ParameterValue", "Component", "Connection", "SystemStructure",
-           "parse_endpoint", "python_parameter"]
+           "IMPLEMENTATIONS", "parse_endpoint", "python_parameter"]
 
 
 @dataclass
@@ -40,6 +40,10 @@ class ParameterValue:
     origin: str = ""             # where it came from (for messages)
 
 
+#: the values of the SSP 1.0 Component attribute ``implementation`` (which FMI interface runs)
+IMPLEMENTATIONS = ("ModelExchange", "CoSimulation", "any")
+
+
 @dataclass
 class Component:
     """A component: an FMU instance with its connectors, parameters and step multiple."""
@@ -53,6 +57,7 @@ class Component:
     isolate: bool | None = None              # run in its own worker process (wc:Isolation process)
     step_timeout: float | None = None        # seconds per FMI call when isolated (wc:Isolation timeout)
     tolerance: float | None = None           # relative solver tolerance for fmi2SetupExperiment (wc:Solver)
+    implementation: str | None = None        # SSP: "ModelExchange", "CoSimulation" or "any" (None: not given)
 
     @property
     def path(self) -> Path:

@@ -60,7 +60,8 @@ def unsupported(execution) -> str | None:
     capability check. It runs the algorithms of :data:`ALGORITHMS` with hold extrapolation;
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
-    between its calls; in-process :class:`cosim.slave.FMUSlave` s."""
+    between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s (not a Model
+    Exchange :class:`cosim.me_slave.MESlave`)."""
     module, why = extension()
     if module is None:
         return why
@@ -91,7 +92,11 @@ def unsupported(execution) -> str | None:
 
 
 def _slave_reason(s) -> str | None:
+    from ..me_slave import MESlave
     from ..worker import WorkerSlave
+    if isinstance(s, MESlave):
+        return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
+                f"(cosim.me_slave) in Python")
     if isinstance(s, WorkerSlave):
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):

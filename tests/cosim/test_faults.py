@@ -229,8 +229,8 @@ def hostile_fmus(c_fmus, tmp_path):
             ' description="der(x)', ' x-description="der(x)', 1).encode()}),
         "duplicate_vr": rezip(src, d / "duplicate.fmu", replace={"modelDescription.xml": md.replace(
             'name="x0" valueReference="3"', 'name="x0" valueReference="1"').encode()}),
-        "no_cosimulation": rezip(src, d / "me.fmu", replace={"modelDescription.xml": md.replace(
-            "<CoSimulation", "<ModelExchange").encode()}),
+        "no_interface": rezip(src, d / "none.fmu", replace={"modelDescription.xml": md.replace(
+            "<CoSimulation", "<NoInterface").encode()}),
         "fmi3": rezip(src, d / "fmi3.fmu", replace={"modelDescription.xml": md.replace(
             'fmiVersion="2.0"', 'fmiVersion="3.0"').encode()}),
         "guid": rezip(src, d / "guid.fmu", replace={"modelDescription.xml": md.replace(
@@ -259,8 +259,8 @@ def one_component(path, tmp_path):
     ("entities", "the XML declares DOCTYPE; DTDs and entity declarations are refused"),
     ("duplicate_vr", "duplicate value reference: Real variables 'u', 'x0' all have valueReference 1, and 2 of "
                      "them have start values"),
-    ("no_cosimulation", "the FMU has no Co-Simulation interface (it has ModelExchange only)"),
-    ("fmi3", "FMI version '3.0' is not supported (FMI 2.0 Co-Simulation only)"),
+    ("no_interface", "the FMU has neither a Co-Simulation nor a Model Exchange interface"),
+    ("fmi3", "FMI version '3.0' is not supported (FMI 2.0 Co-Simulation and Model Exchange only)"),
     ("guid", "GUID mismatch: the FMU's binary does not accept the modelDescription's guid"),
     ("not_zip", "not an FMU: not a zip archive"),
 ])

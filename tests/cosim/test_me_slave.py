@@ -182,3 +182,13 @@ def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
     slave.free_state(saved)
     slave.terminate()
     slave.free()
+
+
+def test_run_json_holds_the_solver_statistics_and_the_event_log(c_me_fmus, tmp_path):
+    import json
+    ex, result = lone(c_me_fmus["bouncing_ball"], 3.6, 0.01, tolerance=1e-10, output_dir=tmp_path / "out")
+    rec = json.loads((tmp_path / "out" / "run.json").read_text())["model_exchange"]["M"]
+    assert rec["interface"] == "ModelExchange" and rec["relative_tolerance"] == 1e-10
+    assert rec["statistics"]["events"]["state"] == 10
+    bounces = np.array([e["time"] for e in rec["event_log"] if e["kind"] == "state"])
+    assert np.max(np.abs(bounces - bounce_times(10))) < 1e-8
