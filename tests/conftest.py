@@ -21,10 +21,11 @@ def charging_reference():
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory):
     """The five component FMUs built by fmu.build (with the source digest that tells the
-    wetclutch runs they are fresh; the vendor vehicle_kmh.fmu is built beside them):
-    {model name: path}."""
-    from fmu.build import COMPONENTS, ensure_built
-    return {name: path for name, path in ensure_built(tmp_path_factory.mktemp("fmus")).items() if name in COMPONENTS}
+    wetclutch runs they are fresh; the vendor vehicle_kmh.fmu beside them, the Model Exchange
+    builds in me/): {model name: path}."""
+    from fmu.build import COMPONENTS
+    from wetclutch.cosimulation import ensure_fmus
+    return {name: path for name, path in ensure_fmus(tmp_path_factory.mktemp("fmus")).items() if name in COMPONENTS}
 
 
 @pytest.fixture(scope="session")

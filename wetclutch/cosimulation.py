@@ -76,10 +76,14 @@ class CosimRun:
 
 # ---------------------------------------------------------------------------- the FMUs
 def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None) -> dict[str, Path]:
-    """Build the FMUs the systems use (our five and the vendor C vehicle) into ``fmu_dir`` if one is
-    missing or the sources changed: :func:`fmu.build.ensure_built` (under the folder's lock)."""
+    """Build the FMUs the systems use into ``fmu_dir`` if one is missing or the sources changed
+    (:func:`fmu.build.ensure_built`, under each folder's lock): our five and the vendor C vehicle
+    as Co-Simulation FMUs, and the Model Exchange builds of ours (Gearset, Motor, Vehicle) into
+    ``fmu_dir/me``; returns the Co-Simulation ones {name: path}."""
     from fmu.build import ensure_built
-    return ensure_built(fmu_dir, log)
+    paths = ensure_built(fmu_dir, log)
+    ensure_built(Path(fmu_dir) / systems.ME_SUBDIR, log, interface="me")
+    return paths
 
 
 def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemStructure":
@@ -90,8 +94,11 @@ def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemSt
                                 f"(the systems are {', '.join(systems.NAMES)})")
     system = cosim.read_ssp(path)
     if fmu_dir is not None:
+        default = systems.FMU_DIR.resolve()
         for comp in system.components:
-            candidate = Path(fmu_dir) / Path(comp.source).name
+            source = (path / comp.source).resolve()
+            inside = default == source.parent or default in source.parents
+            candidate = Path(fmu_dir) / (source.relative_to(default) if inside else source.name)
             if candidate.is_file():
                 comp.source = str(candidate.resolve())
     return system

@@ -6,7 +6,10 @@
 * ``charging``: the HydraulicUnit alone with its duty cycle bound to 1 (the bench step test);
 * ``downshift-native-vehicle``: ``downshift`` with our Vehicle replaced by a vendor's C vehicle
   FMU that declares ``driveshaft_speed`` in rpm and ``vehicle_speed`` in km/h; the master
-  converts by the declared units (one ``source`` differs, nothing else).
+  converts by the declared units (one ``source`` differs, nothing else);
+* ``downshift-me-vehicle``: ``downshift`` with our Vehicle as an FMI 2.0 Model Exchange FMU
+  (``build/fmus/me/Vehicle.fmu``, SSP ``implementation="ModelExchange"``), integrated by the
+  master between communication points (CVODE) inside the algebraic loop with the Gearset.
 
 Each carries the settings it is meant to be run with (:data:`RUN_SETTINGS`, the ``wc:RunSettings``
 annotation of :mod:`cosim.run_settings`), so ``cosim run``, ``cosim sweep`` and the Python API run
@@ -28,8 +31,10 @@ SYSTEMS_DIR = PROJECT_ROOT / "systems"
 FMU_DIR = PROJECT_ROOT / "build" / "fmus"
 #: the vendor vehicle FMU of the native-vehicle system (built by fmu.build from fmu/vendor/vehicle_kmh)
 NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
+#: the subfolder of the FMU folder that holds the Model Exchange builds (fmu.build, interface "me")
+ME_SUBDIR = "me"
 
-NAMES = ("downshift", "charging", "downshift-native-vehicle")
+NAMES = ("downshift", "charging", "downshift-native-vehicle", "downshift-me-vehicle")
 BASE_STEP = 1e-4
 CONTROLLER_PERIOD = 1e-3
 #: how the systems are meant to be run (their wc:RunSettings, docs/accuracy.md says why): Jacobi with
@@ -85,6 +90,10 @@ def structure(name: str, fmu_dir: Path = FMU_DIR) -> SystemStructure:
         return charging_structure(fmu_dir)
     if name == "downshift-native-vehicle":
         return downshift_structure(fmu_dir, Path(fmu_dir) / NATIVE_VEHICLE_FMU, name=name)
+    if name == "downshift-me-vehicle":
+        s = downshift_structure(fmu_dir, Path(fmu_dir) / ME_SUBDIR / "Vehicle.fmu", name=name)
+        s.component("Vehicle").implementation = "ModelExchange"
+        return s
     raise KeyError(f"unknown system '{name}'; the systems are {', '.join(NAMES)}")
 
 

@@ -20,6 +20,7 @@ def test_committed_systems_are_what_the_generator_writes(built_fmus, tmp_path):
     fmus.mkdir(parents=True)
     for path in _fmu_dir(built_fmus).glob("*.fmu"):   # ours and the vendor vehicle built beside them
         shutil.copy(path, fmus / path.name)
+    shutil.copytree(_fmu_dir(built_fmus) / systems.ME_SUBDIR, fmus / systems.ME_SUBDIR)   # the ME builds
     written = systems.write_systems(tmp_path / "systems", fmus)
     for path in written:
         committed = systems.SYSTEMS_DIR / path.parent.name / "SystemStructure.ssd"
@@ -70,6 +71,16 @@ def test_native_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
     assert native.table["output_speed"][0] == pytest.approx(94.43, rel=1e-3)
     # its energy terms are reconstructed from its speed (it does not report them)
     assert native.kpis["energy_residual_J"] == pytest.approx(cosim_downshift.kpis["energy_residual_J"], rel=0.05)
+
+
+def test_model_exchange_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
+    """The Vehicle as a Model Exchange FMU, integrated by the master (CVODE) inside the algebraic
+    loop with the Gearset: the KPIs of the CS run to 0.5 % (issue 17; measured: within 1e-6)."""
+    me = cosimulation.run_downshift_cosim(fmu_dir=_fmu_dir(built_fmus), system="downshift-me-vehicle")
+    assert me.result.info["model_exchange"]["Vehicle"]["interface"] == "ModelExchange"
+    for key in ("shift_duration_s", "clutch_friction_work_J", "brake_friction_work_J", "friction_work_J",
+                "peak_jerk_filtered_m_s3"):
+        assert me.kpis[key] == pytest.approx(cosim_downshift.kpis[key], rel=0.005), key
 
 
 def test_cli_cosim_charging_writes_results(built_fmus, tmp_path, capsys):
