@@ -419,7 +419,7 @@ def _prepare(args, system, output: Path):
     tolerance, tolerances = _tolerances(args.tolerance)
     cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
     builtin = builtin_options()
-    own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if o.name not in builtin}
+    own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if not o.setting}
     options = dict(step_size=args.step_size, start_time=args.start_time, stop_time=args.stop_time,
                    algorithm=args.algorithm, order=args.order, extrapolation=args.extrapolation,
                    parameters=_params(args.param), output_dir=output, record=args.record,

@@ -119,6 +119,7 @@ def run_record(ex, end_time: float | None = None) -> dict:
         "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
         "parameters": {k: str(v) for k, v in ex.parameters.items()},
         "terminated_by": getattr(ex, "terminated_by", None),
+        "algorithm_statistics": ex.algorithm.statistics() if ex.algorithm is not None else None,
         "isolated": getattr(ex.slave_factory, "isolated", {}),
         "interfaces": getattr(ex.slave_factory, "interfaces", {}),
         "model_exchange": {s.name: s.record() for s in ex.slaves if hasattr(s, "record")},

@@ -135,7 +135,8 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
             add_algorithm_options(p, default=cosimulation.DEFAULT_ALGORITHM, extra=algorithm, prefix="cosim: ")
             p.set_defaults(extrapolation=cosimulation.DEFAULT_EXTRAPOLATION,
                            feedthrough=cosimulation.DEFAULT_FEEDTHROUGH)
-            p.add_argument("--system", default="downshift", choices=[n for n in systems.NAMES if n.startswith("downshift")],
+            p.add_argument("--system", default="downshift",
+                           choices=[n for n in systems.NAMES if n.startswith("downshift")],
                            help="cosim: the SSP system of systems/ (default: %(default)s)")
         p.add_argument("--fmu-dir", type=Path, default=systems.FMU_DIR, metavar="DIR",
                        help="cosim: where the FMUs are built and found (default: build/fmus)")

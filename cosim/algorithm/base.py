@@ -184,6 +184,11 @@ class Algorithm:
     def finish(self) -> None:
         """Called once at the end of the run (any status), before the slaves are freed."""
 
+    def statistics(self) -> dict | None:
+        """What the algorithm reports of its run (steps taken, rejected, ...) for ``run.json``
+        (``algorithm_statistics``) and the summary; None: nothing to report."""
+        return None
+
     def describe(self) -> str:
         return self.name
 

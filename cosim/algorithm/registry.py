@@ -27,6 +27,7 @@ from ..plugins import PluginError, check_plugin, load_plugin
 from .base import Algorithm, Option
 from .gauss_seidel import GaussSeidel
 from .jacobi import Jacobi
+from .variable_step import VariableStep
 
 __all__ = ["BUILTIN", "GROUP", "algorithm_class", "check_algorithm", "algorithm_names", "builtin_options",
            "add_algorithm_options", "options_of", "algorithm_in_argv"]
@@ -34,7 +35,7 @@ __all__ = ["BUILTIN", "GROUP", "algorithm_class", "check_algorithm", "algorithm_
 #: the entry-point group of algorithm plug-ins
 GROUP = "cosim.algorithms"
 #: the built-in algorithms by command-line name
-BUILTIN: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
+BUILTIN: dict[str, type[Algorithm]] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "variable": VariableStep}
 _ALIASES = {"gs": "gauss-seidel", "gaussseidel": "gauss-seidel", "gauss_seidel": "gauss-seidel"}
 
 

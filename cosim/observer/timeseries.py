@@ -4,6 +4,10 @@ observed communication point into a :class:`cosim.observer.recorder.TimeSeriesRe
 ``record``: ``["Component.variable", "Component.*", "*"]``; default (None) every connected
 output, every output when nothing is connected. ``output_dir=None`` keeps the rows in memory only.
 The compiled loop writes this observer's rows itself (:mod:`cosim.native.plan`), the same rows.
+With an algorithm whose grid is not uniform (``uniform_grid = False``) that declares
+``communication_point(k)``, a ``step`` event is recorded only at its points (the variable-step
+master: one row per accepted point), and its ``write_results(folder)`` (the step schedule and the
+statistics) is called when the files are closed.
 """
 from __future__ import annotations
 
@@ -32,6 +36,7 @@ class TimeSeriesObserver(Observer):
         self.record_vars: list[tuple[str, Any]] = []
         self.sources: list = []
         self.recorder: TimeSeriesRecorder | None = None
+        self._points = None      # an algorithm without a uniform grid: which base steps are its points
 
     def variables(self, execution) -> list[tuple[str, Any]]:
         self.record_vars = _record_list(execution.system, execution.check, self.record_request)
@@ -39,12 +44,20 @@ class TimeSeriesObserver(Observer):
 
     def notify(self, event: RunEvent) -> None:
         kind = event.kind
-        if kind == "step" or kind == "initialized":
+        if kind == "step":
+            if self._points is None or self._points(event.step):
+                self.recorder.record(event.time)
+        elif kind == "initialized":
             self.recorder.record(event.time)
         elif kind == "prepared":
+            alg = event.execution.algorithm
+            self._points = None if alg.uniform_grid else getattr(alg, "communication_point", None)
             self._open(event.execution.coupling)
         elif kind == "finished" and self.recorder is not None:
             self.recorder.close()
+            write = getattr(event.execution.algorithm, "write_results", None)
+            if write is not None and self.output_dir is not None:
+                write(self.output_dir)
 
     def _open(self, coupling) -> None:
         cols, sources, units, types = [], [], [], []

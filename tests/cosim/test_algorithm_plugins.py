@@ -60,7 +60,7 @@ def test_entry_point_algorithm(c_fmus, monkeypatch, capsys):
     assert sys.modules["toy_algorithm"].Toy.calls[0] == ("setup", "ep", result.steps)
     with pytest.raises(SystemExit):
         main(["run", "--help"])
-    assert "jacobi, gauss-seidel, toy-ep" in " ".join(capsys.readouterr().out.split())
+    assert "jacobi, gauss-seidel, variable, toy-ep" in " ".join(capsys.readouterr().out.split())
 
 
 def test_a_refused_algorithm_is_one_line(c_fmus, tmp_path, capsys):
@@ -170,7 +170,7 @@ def test_a_system_file_names_no_python_file(c_fmus, tmp_path):
     system = chain_system(c_fmus)
     system.run_settings["algorithm"] = f"{TOY}:Toy"
     with pytest.raises(ValueError, match=r"wc:RunSettings algorithm = .*toy_algorithm.py:Toy': a system file names "
-                                         r"an algorithm by a built-in name \(jacobi, gauss-seidel\) or an entry point"):
+                                         r"an algorithm by a built-in name \(jacobi, gauss-seidel, variable\) or an entry point"):
         cosim.run(system)
     ssd = system.write_ssd(tmp_path / "chain")
     with pytest.raises(cosim.SystemStructureError, match=rf"{re.escape(str(ssd))}: wc:RunSettings algorithm = "):

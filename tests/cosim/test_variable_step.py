@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 import cosim
-from cfmu_build import oscillator_exact, oscillator_system
+from cfmu_build import chain_system, oscillator_exact, oscillator_system
+from cosim.algorithm.step_control import halved, read_schedule, write_schedule
 from cosim.algorithm.variable_step import StepSizeError
+from cosim.error_estimate import compare
 from cosim.cli import main
 
 TOLERANCES = [1e-2, 1e-3, 1e-4, 1e-5]
@@ -28,7 +30,7 @@ def _error(r):
 
 
 def _stats(folder):
-    return json.loads((folder / "variable_step.json").read_text())
+    return json.loads((folder / "run.json").read_text())["algorithm_statistics"]
 
 
 def test_error_falls_with_the_tolerance(c_fmus):
@@ -68,17 +70,54 @@ def test_replay_of_a_run_with_rejections_is_bit_identical(c_fmus, tmp_path):
     assert replay.columns == r.columns and np.array_equal(replay.table.data, r.table.data)
 
 
-def _without_state(fmu, folder):
-    """A copy of the FMU whose modelDescription says canGetAndSetFMUstate="false"."""
-    out = folder / "oscillator_nostate.fmu"
+def test_reported_in_the_measure_of_estimate_error(c_fmus, tmp_path):
+    """Against a replay at half its steps (half the base step), the Richardson estimate of the variable
+    run's error matches its true error from the analytic solution, as for the fixed-step runs."""
+    r = _run(c_fmus, tmp_path / "run", step_tolerance=1e-4)
+    steps = read_schedule(tmp_path / "run" / "step_schedule.txt")
+    write_schedule(tmp_path / "half.txt", halved(steps))
+    fine = _run(c_fmus, base_step=0.5e-4, step_schedule=str(tmp_path / "half.txt"))
+    assert len(fine.time) == 2 * len(r.time) - 1
+    estimate = compare(r, fine, 1e-4, 0.0)
+    exact = oscillator_exact(r.time)
+    for name, col in (("M1.x", 0), ("M2.x", 2)):
+        true = np.max(np.abs(r[name] - exact[:, col]))
+        print(f"{name}: estimated {estimate['outputs'][name]['estimated_error']:.3e}, true {true:.3e}")
+        assert estimate["outputs"][name]["estimated_error"] == pytest.approx(true, rel=0.1)
+
+
+def _patched(fmu, folder, name, *replacements):
+    """A copy of the FMU with its modelDescription's ``(old, new)`` byte strings replaced."""
+    out = folder / f"{name}.fmu"
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w") as dst:
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "modelDescription.xml":
-                assert b'canGetAndSetFMUstate="true"' in data
-                data = data.replace(b'canGetAndSetFMUstate="true"', b'canGetAndSetFMUstate="false"')
+                for old, new in replacements:
+                    assert old in data
+                    data = data.replace(old, new)
             dst.writestr(item, data)
     return out
+
+
+def _without_state(fmu, folder):
+    return _patched(fmu, folder, "oscillator_nostate", (b'canGetAndSetFMUstate="true"', b'canGetAndSetFMUstate="false"'))
+
+
+def test_a_component_without_variable_steps_gets_its_default_step(c_fmus, tmp_path):
+    fixed = b'canHandleVariableCommunicationStepSize="false"'
+    s = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0)
+    s.components[1].source = str(_patched(
+        c_fmus["oscillator"], tmp_path, "osc_fixed", (b'canHandleVariableCommunicationStepSize="true"', fixed)))
+    r = cosim.run(s, algorithm="variable", algorithm_options={"step_tolerance": 1e-3}, record=["M2.x"])
+    ns = set(np.round(r.time * 1e9).astype(np.int64))
+    assert set(range(0, 1_000_000_001, 10_000_000)) <= ns           # its DefaultExperiment stepSize, 0.01 s
+    s.components[1].source = str(_patched(
+        c_fmus["oscillator"], tmp_path, "osc_fixed_nostep", (b'canHandleVariableCommunicationStepSize="true"', fixed),
+        (b' stepSize="0.01"', b"")))
+    with pytest.raises(cosim.SystemStructureError, match="component 'M2': canHandleVariableCommunicationStepSize is "
+                                                         "false and it has neither a step size hint nor"):
+        cosim.run(s, algorithm="variable")
 
 
 def test_fmus_without_state_run_without_rollback_and_are_named(c_fmus, tmp_path, caplog):
@@ -122,12 +161,8 @@ def test_minimum_step_stops_the_run_naming_component_and_estimate(c_fmus):
 def test_refusals(c_fmus):
     with pytest.raises(ValueError, match="record_every = 2"):
         cosim.run(oscillator_system(c_fmus, base_step=1e-3), algorithm="variable", record_every=2)
-    with pytest.raises(ValueError, match="feedthrough refresh is not supported"):
-        cosim.run(oscillator_system(c_fmus, base_step=1e-3), algorithm="variable", feedthrough="refresh")
 
 
-@pytest.mark.xfail(strict=True, reason="cosim/cli.py _prepare passes only the options of non-built-in algorithms "
-                   "(`o.name not in builtin`); it must pass those that are not run settings (`not o.setting`)")
 def test_command_line_options_and_replay(c_fmus, tmp_path):
     ssd = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0).write_ssd(tmp_path / "osc")
     common = ["run", str(ssd), "--algorithm", "variable", "-q", "--no-progress"]
@@ -138,3 +173,24 @@ def test_command_line_options_and_replay(c_fmus, tmp_path):
                           "--output", str(tmp_path / "b")]) == 0
     a, b = cosim.read_timeseries(tmp_path / "a"), cosim.read_timeseries(tmp_path / "b")
     assert np.array_equal(a.data, b.data) and _stats(tmp_path / "b")["state_saves"] == {"M1": 0, "M2": 0}
+
+
+def test_feedthrough_refresh_runs_and_replays(c_fmus, tmp_path):
+    """With refresh, the direct-feedthrough gain G is consistent at every accepted point (G.y = 3 A.x
+    exactly, which plain exchange misses by one step), and the run with rejections replays bit for bit."""
+    def run(folder, **options):
+        s = chain_system(c_fmus, stop_time=0.2, base_step=1e-3)
+        s.components[1].step_size_hint = None                            # G steps with the others
+        return cosim.run(s, step_size=1e-4, algorithm="variable", feedthrough="refresh", output_dir=folder,
+                         record=["A.x", "G.y", "B.x", "H.y"], algorithm_options=options)
+    r = run(tmp_path / "run", step_tolerance=1e-6, initial_step=0.1)
+    st = _stats(tmp_path / "run")
+    assert st["rejected_steps"] > 0 and r.info["feedthrough_sweeps_made"] > 0
+    assert np.array_equal(r["G.y"], 3.0 * r["A.x"])
+    replay = run(tmp_path / "replay", step_schedule=str(tmp_path / "run" / "step_schedule.txt"))
+    assert np.array_equal(replay.table.data, r.table.data)
+    s = chain_system(c_fmus, stop_time=0.2, base_step=1e-3)
+    s.components[1].step_size_hint = None
+    plain = cosim.run(s, step_size=1e-4, algorithm="variable",
+                      feedthrough="none", record=["A.x", "G.y"], algorithm_options={"step_tolerance": 1e-2})
+    assert not np.array_equal(plain["G.y"], 3.0 * plain["A.x"])

@@ -1,0 +1,95 @@
+"""The variable-step master (``--algorithm variable``) against fixed-step Jacobi: accuracy and cost.
+
+    .venv/bin/python bench/variable_step.py [--oscillator-only] [--tolerances 1e-2,1e-3] [--resolution 1e-5]
+
+* the split oscillator of tests/cfmu_build.py (4 s, base step 1e-4 s): max error of both positions
+  against the analytic solution, accepted and rejected steps, FMU doSteps, wall time;
+* the downshift (``run_downshift_cosim(algorithm="variable", step_size=RESOLUTION, ...)``, the
+  system file's feedthrough refresh, ``accept_at_min_step = "yes"``) against the monolithic run
+  (``wetclutch.scenarios.run_downshift()``) and fixed-step Jacobi at 1e-4 and 5e-5 s: friction work,
+  shift duration and filtered jerk relative to the monolithic run, total FMU doSteps (all components,
+  rejected steps included) and wall time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import common  # noqa: F401
+from common import machine, now, our_fmus, table
+
+KPIS = (("friction_work_J", "friction work"), ("shift_duration_s", "shift duration"),
+        ("peak_jerk_filtered_m_s3", "filtered jerk"))
+
+
+def oscillator(tolerances: list[float]) -> str:
+    import numpy as np
+    import cfmu_build
+    import cosim
+    fmus = cfmu_build.build_all(Path(tempfile.mkdtemp(prefix="bench-vs-")) / "cfmus")
+    rows = []
+    for tol in tolerances:
+        with tempfile.TemporaryDirectory(prefix="bench-vs-") as tmp:
+            t0 = now()
+            r = cosim.run(cfmu_build.oscillator_system(fmus, base_step=1e-4, stop_time=4.0), algorithm="variable",
+                          algorithm_options={"step_tolerance": tol}, record=["M1.x", "M2.x"], output_dir=tmp)
+            wall = now() - t0
+            st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
+        exact = cfmu_build.oscillator_exact(r.time)
+        err = max(np.max(np.abs(r["M1.x"] - exact[:, 0])), np.max(np.abs(r["M2.x"] - exact[:, 2])))
+        rows.append([f"{tol:g}", f"{err:.3e}", st["accepted_steps"], st["rejected_steps"], st["do_steps_total"],
+                     f"{wall:.2f}"])
+    return table(["TOL", "max error", "accepted", "rejected", "doSteps", "wall [s]"], rows,
+                 "split oscillator, 4 s, base step 1e-4 s")
+
+
+def _fixed_do_steps(result) -> int:
+    """doSteps of a fixed-step Jacobi run: per component, its base steps over its step multiple."""
+    info = result.info
+    return sum(info["steps"] // m for m in info["step_multiples"].values())
+
+
+def downshift(tolerances: list[float], resolution: float) -> str:
+    from wetclutch import scenarios
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = Path(next(iter(our_fmus().values()))).parent
+    t0 = now()
+    mono = scenarios.run_downshift().kpis
+    rows = [["monolithic", "-", "-", *[f"{mono[k]:.6g}" for k, _ in KPIS], "-", f"{now() - t0:.1f}"]]
+
+    def rel(kp):
+        return [f"{100 * (kp[k] - mono[k]) / mono[k]:+.2f} %" for k, _ in KPIS]
+    for h in (1e-4, 5e-5):
+        t0 = now()
+        run = run_downshift_cosim(step_size=h, fmu_dir=fmu_dir)
+        rows.append(["jacobi", f"{h:g}", "-", *rel(run.kpis), _fixed_do_steps(run.result), f"{now() - t0:.1f}"])
+    for tol in tolerances:
+        with tempfile.TemporaryDirectory(prefix="bench-vs-") as tmp:
+            t0 = now()
+            run = run_downshift_cosim(step_size=resolution, fmu_dir=fmu_dir, algorithm="variable", output_dir=tmp,
+                                      algorithm_options={"step_tolerance": tol, "accept_at_min_step": "yes"})
+            wall = now() - t0
+            st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
+        rows.append([f"variable {tol:g}", f"{resolution:g}", f"{st['accepted_steps']}/{st['rejected_steps']}",
+                     *rel(run.kpis), st["do_steps_total"], f"{wall:.1f}"])
+    return table(["run", "step / resolution [s]", "accepted/rejected", *[n for _, n in KPIS], "doSteps", "wall [s]"],
+                 rows, "downshift against the monolithic run")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--oscillator-only", action="store_true")
+    p.add_argument("--tolerances", default="1e-2,1e-3,1e-4,1e-5")
+    p.add_argument("--downshift-tolerances", default="1e-2,1e-3")
+    p.add_argument("--resolution", type=float, default=1e-5, help="the downshift's base step [s]")
+    a = p.parse_args()
+    print(machine())
+    print(oscillator([float(x) for x in a.tolerances.split(",")]))
+    if not a.oscillator_only:
+        print(downshift([float(x) for x in a.downshift_tolerances.split(",")], a.resolution))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,116 @@
+"""Step-size control of the variable-step master (:mod:`cosim.algorithm.variable_step`): the PI
+controller, the statistics of a run and the step-schedule file.
+
+**PI controller** (Gustafsson's, in the form of Hairer and Wanner, Solving ODE II, IV.2 (2.43)):
+after an accepted step with the normalized error estimate ``err`` (<= 1) and the one of the step
+before, ``err_prev``, the next step is ``H * 0.9 * err**(-0.7 / q) * err_prev**(0.4 / q)``, the
+ratio bounded to [0.2, 5] (and to at most 1 right after a rejection); after a rejected step
+(``err > 1``) the step is retried with ``H * max(0.2, 0.9 * err**(-1 / q))``. ``q`` is the order of
+the local estimate in ``H``: 2 for step doubling of the first-order hold coupling, 1 for the
+estimate without rollback. Errors are floored at 1e-10 (a step without error grows by 5).
+
+**Schedule file** (``step_schedule.txt`` in the results folder, ``--step-schedule FILE``): one
+accepted communication step per line, its length in integer nanoseconds; ``#`` starts a comment.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["PIController", "StepStatistics", "read_schedule", "write_schedule", "halved", "SAFETY", "MIN_RATIO",
+           "MAX_RATIO"]
+
+SAFETY = 0.9
+MIN_RATIO = 0.2
+MAX_RATIO = 5.0
+_ERR_FLOOR = 1e-10
+
+
+class PIController:
+    """The PI step-size controller (module docstring); ``order`` is ``q``."""
+
+    def __init__(self, order: int):
+        self.order = order
+        self.err_prev = 1.0
+        self.after_rejection = False
+
+    def accepted(self, err: float) -> float:
+        """The ratio of the next step to the accepted one whose normalized error is ``err``."""
+        err = max(err, _ERR_FLOOR)
+        q = self.order
+        ratio = SAFETY * err ** (-0.7 / q) * self.err_prev ** (0.4 / q)
+        ratio = min(MAX_RATIO if not self.after_rejection else 1.0, max(MIN_RATIO, ratio))
+        self.err_prev = err
+        self.after_rejection = False
+        return ratio
+
+    def rejected(self, err: float) -> float:
+        """The ratio of the retried step to the rejected one (``err > 1``)."""
+        self.after_rejection = True
+        return max(MIN_RATIO, SAFETY * err ** (-1.0 / self.order))
+
+
+@dataclass
+class StepStatistics:
+    """What a variable-step run did: accepted communication steps (their lengths [ns]), rejected
+    attempts, steps taken without an estimate (one base step, or a replay), and per component the
+    FMU doSteps (rejected and estimating ones included) and the state saves and restores."""
+
+    steps_ns: list[int] = field(default_factory=list)
+    rejected: int = 0
+    unestimated: int = 0
+    do_steps: dict[str, int] = field(default_factory=dict)
+    saves: dict[str, int] = field(default_factory=dict)
+    restores: dict[str, int] = field(default_factory=dict)
+    reductions: list[tuple[float, float]] = field(default_factory=list)   # (time [s], ratio) of each rejection
+    accepted_at_min_step: int = 0
+
+    def record(self) -> dict:
+        """The statistics as a JSON-ready mapping (steps in seconds)."""
+        s = self.steps_ns
+        return {"accepted_steps": len(s), "rejected_steps": self.rejected, "unestimated_steps": self.unestimated,
+                "accepted_at_min_step": self.accepted_at_min_step,
+                "min_step": min(s) / 1e9 if s else None, "max_step": max(s) / 1e9 if s else None,
+                "mean_step": sum(s) / len(s) / 1e9 if s else None,
+                "do_steps": dict(self.do_steps), "do_steps_total": sum(self.do_steps.values()),
+                "state_saves": dict(self.saves), "state_restores": dict(self.restores),
+                "rejections_at": [t for t, _ in self.reductions]}
+
+
+def write_schedule(path: str | os.PathLike, steps_ns: list[int], note: str = "") -> None:
+    """Write the accepted steps [ns], one a line (module docstring)."""
+    head = f"# accepted communication steps [ns], one a line{'; ' + note if note else ''}\n"
+    Path(path).write_text(head + "".join(f"{n}\n" for n in steps_ns))
+
+
+def halved(steps_ns: list[int]) -> list[int]:
+    """Each step [ns] split in two halves (the run "at half its steps" of ``--estimate-error``'s measure,
+    at half the base step); ValueError for a step of an odd number of nanoseconds."""
+    if any(n % 2 for n in steps_ns):
+        raise ValueError("a step of an odd number of nanoseconds has no half on the nanosecond grid")
+    return [n // 2 for n in steps_ns for _ in (0, 1)]
+
+
+def read_schedule(path: str | os.PathLike) -> list[int]:
+    """The steps [ns] of a schedule file; ValueError naming the file and line for a bad one."""
+    out = []
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise ValueError(f"--step-schedule {path}: cannot read it: {e.strerror or e}") from None
+    for no, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        try:
+            n = int(line)
+        except ValueError:
+            raise ValueError(f"--step-schedule {path}, line {no}: {line!r} is not a whole number of "
+                             f"nanoseconds") from None
+        if n <= 0:
+            raise ValueError(f"--step-schedule {path}, line {no}: a step must be positive, got {n}")
+        out.append(n)
+    if not out:
+        raise ValueError(f"--step-schedule {path}: no steps")
+    return out

@@ -1,0 +1,410 @@
+"""The variable-step master (``--algorithm variable``): Jacobi coupling with hold, the
+communication step chosen from an error estimate of the coupled solution, rejected steps
+repeated from the saved FMU states.
+
+**Grid.** Communication points lie on the base-step grid (the base step is the resolution of the
+step size; time is an integer count ``k`` of base steps, ``t_k = (t0_ns + k h_ns) / 1e9`` in
+integer nanoseconds, as for Jacobi). The execution calls :meth:`VariableStep.step` for every ``k``;
+it acts at its accepted points only (:meth:`VariableStep.communication_point`, which the
+time-series observer asks: one row per accepted point). Steps never cross the instants of a
+sampled component (step multiple ``m > 1`` from its step size hint, or the DefaultExperiment step
+of an FMU with ``canHandleVariableCommunicationStepSize="false"``): such a component steps over
+its period at its instants only, and publishes at the end of the period.
+
+**Error estimate (step doubling).** From the point ``T`` the system is stepped once over ``H``
+and, after the states are restored, twice over ``H/2``. For every exchanged Real output ``i``
+(every Real output when nothing is connected) the local error of the coarse step is estimated as
+for ``--estimate-error`` (:mod:`cosim.error_estimate`), by Richardson's factor for the first-order
+hold coupling, ``e_i = 2 |y_H - y_{H/2,H/2}|``, and normalized,
+``err = max_i e_i / (TOL * s_i)``, with the scale ``s_i = max(1, largest |y_i| so far)``. A step
+with ``err <= 1`` is accepted and the run goes on with the two half steps (both are accepted
+communication points, and the schedule lists them); otherwise the states and outputs of ``T`` are
+restored and the step is retried smaller. The step size comes from the PI controller of
+:mod:`cosim.algorithm.step_control` (local order 2). Steps are even multiples of the base step;
+a last piece of one base step before a boundary is taken without an estimate.
+
+**Without state support** (any FMU without ``canGetAndSetFMUstate``: a warning names each) nothing
+is repeated: each step is taken once, the estimate is half the change of each exchanged output over
+the step, ``e_i = |y_i(T+H) - y_i(T)| / 2`` (the difference at mid-step between the held input and
+the linear one, i.e. between the extrapolations of order 0 and 1), and the controller (local order
+1) only sets the next step.
+
+At the minimum step, or after :data:`MAX_REJECTIONS` rejections in a row, a step whose estimate is
+still above the tolerance stops the run with :class:`StepSizeError` naming the component, the output
+and the estimate, unless ``accept_at_min_step = "yes"`` (then a warning). ``step_schedule = FILE``
+replays the accepted steps of an earlier run (its ``step_schedule.txt``): each step is taken once,
+as listed, with no estimate and no state saved; the results are bit-identical to the run's.
+With feedthrough refresh (:class:`cosim.algorithm.coupling.FeedthroughRefresh`) the refresh runs at
+every point a step ends (coarse and half steps alike); its input writes are part of the saved FMU
+states, and the inputs ``U`` are saved and restored with the outputs ``Y``.
+"""
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from ..errors import CosimError, SystemStructureError
+from ..slave import KINDS
+from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option
+from .coupling import FeedthroughRefresh, Gather
+from .step_control import PIController, StepStatistics, read_schedule, write_schedule
+
+__all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS"]
+
+log = logging.getLogger("cosim")
+
+#: rejections of one step in a row before the run stops
+MAX_REJECTIONS = 20
+
+OPTIONS = (
+    Option("step_tolerance", "float", 1e-3, "tolerance of the local error estimate of each communication "
+           "step, relative to max(1, largest |y| so far) of each exchanged output (dimensionless)",
+           strict=True, metavar="TOL"),
+    Option("initial_step", "float", None, "first communication step [s] (default: 1/100 of the run, "
+           "within the minimum and maximum step)", strict=True, metavar="H"),
+    Option("min_step", "float", None, "smallest communication step [s] (default and lower bound: two base "
+           "steps; one base step without state support)", strict=True, metavar="H"),
+    Option("max_step", "float", None, "largest communication step [s] (default: 1/10 of the run)",
+           strict=True, metavar="H"),
+    Option("accept_at_min_step", "choice", "no", "yes accepts a step at the minimum step whose estimate "
+           "is above the tolerance (with a warning) instead of stopping the run", choices=("no", "yes")),
+    Option("step_schedule", "text", None, "replay the accepted steps of an earlier run from its "
+           "step_schedule.txt (one step [ns] a line): no estimate, no rejection", metavar="FILE"),
+    FEEDTHROUGH_OPTION, FEEDTHROUGH_TOLERANCE, FEEDTHROUGH_SWEEPS,
+)
+
+
+class StepSizeError(CosimError):
+    """A communication step at the minimum step (or after too many rejections) is still above the
+    tolerance; names the component, the output and the estimate."""
+
+
+class VariableStep(Algorithm):
+    """The variable-step master (module docstring)."""
+
+    name = "variable"
+    options = OPTIONS
+    uniform_grid = False
+    consistent_at_termination = False
+
+    def __init__(self, **options):
+        super().__init__(**options)
+        v = self.option_values
+        self.tol = v["step_tolerance"]
+        self.schedule = read_schedule(v["step_schedule"]) if v["step_schedule"] else None
+        self.stats = StepStatistics()
+
+    # ---- setup
+    def setup(self, setup: AlgorithmSetup) -> None:
+        c = self.c = setup.coupling
+        h_ns, t0_ns = setup.base_step * 1e9, setup.start_time * 1e9
+        if abs(h_ns - round(h_ns)) > 1e-6 * max(1.0, h_ns) or abs(t0_ns - round(t0_ns)) > 1e-6 * max(1.0, t0_ns) \
+                or round(h_ns) < 1:
+            raise SystemStructureError(f"algorithm variable: the base step {setup.base_step!r} s and the start "
+                                       f"time {setup.start_time!r} s must be whole numbers of nanoseconds")
+        self.h_ns, self.t0_ns, self.n = int(round(h_ns)), int(round(t0_ns)), setup.steps
+        self.names = [s.name for s in c.slaves]
+        self.multiple = [self._multiple(s, io.multiple, setup.base_step) for s, io in zip(c.slaves, c.io)]
+        no_state = [s.name for s in c.slaves if not _description(s, "can_get_set_state")]
+        self.rollback = not no_state and self.schedule is None
+        if no_state and self.schedule is None:
+            for name in no_state:
+                log.warning("algorithm variable: component '%s' cannot get and set its FMU state "
+                            "(canGetAndSetFMUstate); the system runs without rollback: no step is repeated, "
+                            "the error estimate only sets the next step", name)
+        self.no_state = no_state
+        v = self.option_values
+        lowest = 2 if self.rollback else 1
+        self.min_q = max(lowest, self._quanta(v["min_step"], "min_step", math.ceil) if v["min_step"] else lowest)
+        self.max_q = max(self.min_q, self._quanta(v["max_step"], "max_step", math.floor) if v["max_step"]
+                         else self.n // 10)
+        first = self._quanta(v["initial_step"], "initial_step", math.floor) if v["initial_step"] else self.n // 100
+        self.h_next = min(self.max_q, max(self.min_q, first))
+        # the outputs whose error is estimated: the connection sources (every Real output if none)
+        where = {i: key for key, (kind, i) in c.position.items() if kind == "Real"}
+        src = sorted({c.position[(lk.src_component, lk.src.name)][1] for lk in c.links if lk.kind == "Real"})
+        self.est = np.array(src if src else sorted(where), dtype=np.intp)
+        self.est_names = [where[i] for i in self.est]
+        self.controller = PIController(2 if self.rollback else 1)
+        self.gathers: dict[tuple, Gather] = {}
+        self.refresh = None
+        if v["feedthrough"] == "refresh":
+            if self.multiple != [io.multiple for io in c.io]:
+                raise SystemStructureError("algorithm variable: feedthrough refresh with a component that cannot "
+                                           "handle a variable step (canHandleVariableCommunicationStepSize false) "
+                                           "is not supported; give --feedthrough none")
+            period = math.lcm(*self.multiple) if self.multiple else 1
+            self.refresh = FeedthroughRefresh(c, setup.base_step, v["feedthrough_tolerance"],
+                                              v["feedthrough_sweeps"], period)
+        for name in self.names:
+            self.stats.do_steps[name] = self.stats.saves[name] = self.stats.restores[name] = 0
+
+    def _multiple(self, slave, m: int, h: float) -> int:
+        """The step multiple of a component: its hint's, else its DefaultExperiment step's when it cannot
+        handle a variable step (SystemStructureError when it gives none that is a multiple of ``h``)."""
+        if m > 1 or _description(slave, "can_handle_variable_step", True):
+            return m
+        step = _description(slave, "default_step", None)
+        if step is None:
+            raise SystemStructureError(f"component '{slave.name}': canHandleVariableCommunicationStepSize is false "
+                                       f"and it has neither a step size hint nor a DefaultExperiment stepSize; the "
+                                       f"variable-step master cannot step it", slave.name)
+        q = step / h
+        if abs(q - round(q)) > 1e-9 * max(1.0, q) or round(q) < 1:
+            raise SystemStructureError(f"component '{slave.name}': canHandleVariableCommunicationStepSize is false "
+                                       f"and its DefaultExperiment stepSize {step!r} s is not a multiple of the base "
+                                       f"step {h!r} s", slave.name)
+        return int(round(q))
+
+    def _quanta(self, seconds: float, what: str, rounding) -> int:
+        return int(rounding(seconds * 1e9 / self.h_ns * (1 + 1e-12)))
+
+    def initialize(self) -> None:
+        self.k = 0                               # the current accepted point
+        self.points = {0}
+        self.pending = None                      # (k, Y copies) of the end of a doubled step
+        self.scale = np.maximum(1.0, np.abs(self.c.Y["Real"][self.est]))
+        self.states: dict[int, object] = {}
+        self.rejections_in_row = 0
+        self.replay_index = 0
+
+    # ---- the grid
+    def time(self, k: int) -> float:
+        """The time [s] of base step ``k``."""
+        return (self.t0_ns + k * self.h_ns) / 1e9
+
+    def communication_point(self, k: int) -> bool:
+        """Whether base step ``k`` is an accepted communication point (a row is recorded there)."""
+        return k in self.points
+
+    # ---- stepping
+    def step(self, k: int):
+        if k != self.k:
+            return None
+        if self.pending is not None:             # publish the end of the doubled step
+            self.k, saved = self.pending
+            self.pending = None
+            self._restore_outputs(saved)
+            self._accept_point(self.k)
+            return None
+        if self.schedule is not None:
+            return self._replay(k)
+        H = self._bounded(k, self.h_next)
+        if not self.rollback or H == 1:
+            return self._plain(k, H)
+        return self._doubled(k, H)
+
+    def _bounded(self, k: int, H: int) -> int:
+        """``H`` base steps from ``k``, cut at the stop and at the next instant of a sampled component."""
+        H = min(H, self.n - k)
+        for m in self.multiple:
+            if m > 1:
+                H = min(H, m - k % m)
+        return H
+
+    def _sub(self, k: int, H: int):
+        """One Jacobi step of ``H`` base steps from ``k`` (sampled components at their instants over their
+        period; they publish at its end). Returns the slave that terminated, or None."""
+        c = self.c
+        stepping = tuple(i for i, m in enumerate(self.multiple) if m == 1 or k % m == 0)
+        gather = self.gathers.get(stepping)
+        if gather is None:
+            gather = self.gathers[stepping] = Gather(c, [c.io[i] for i in stepping], self.h_ns / 1e9, None)
+        t = self.time(k)
+        gather(t)
+        stats = self.stats.do_steps
+        for i in stepping:
+            s, m = c.slaves[i], self.multiple[i]
+            s.write_inputs()
+            stats[s.name] += 1
+            if not s.do_step(t, self.time(k + (H if m == 1 else m)) - t):
+                return s
+        for s, m in zip(c.slaves, self.multiple):
+            if m == 1 or (k + H) % m == 0:
+                s.read_outputs()
+        if self.refresh is not None:
+            self.refresh(k + H, self.time(k + H))
+        return None
+
+    def _plain(self, k: int, H: int):
+        """A step taken once: one base step, or any step without rollback (estimate: half the change)."""
+        before = self.c.Y["Real"][self.est].copy()
+        done = self._sub(k, H)
+        if done is not None:
+            return done
+        self.stats.steps_ns.append(H * self.h_ns)
+        if H == 1 and self.rollback:
+            self.stats.unestimated += 1
+        else:
+            err, j = self._error(0.5 * np.abs(self.c.Y["Real"][self.est] - before))
+            if err > 1.0 and H <= self.min_q:
+                self._at_min_step(k, H, err, j)
+            if err > 1.0:
+                self.stats.reductions.append((self.time(k), err))
+            self.h_next = self._next(H, self.controller.accepted(err))
+        self.k = k + H
+        self._accept_point(self.k)
+        return None
+
+    def _doubled(self, k: int, H: int):
+        """A step by step doubling, repeated smaller from the saved states until accepted."""
+        c = self.c
+        H -= H % 2
+        stepping = [i for i, m in enumerate(self.multiple) if m == 1 or k % m == 0]
+        self._save(stepping)
+        y0 = self._outputs()
+        while True:
+            done = self._sub(k, H)
+            if done is not None:
+                return done
+            coarse = c.Y["Real"][self.est].copy()
+            self._restore(stepping, y0)
+            done = self._sub(k, H // 2)
+            if done is not None:
+                return done
+            mid = self._outputs()
+            done = self._sub(k + H // 2, H // 2)
+            if done is not None:
+                return done
+            err, j = self._error(2.0 * np.abs(coarse - c.Y["Real"][self.est]))
+            if err <= 1.0 or H <= self.min_q:
+                if err > 1.0:
+                    self._at_min_step(k, H, err, j)
+                break
+            self.stats.rejected += 1
+            self.rejections_in_row += 1
+            ratio = self.controller.rejected(err)
+            self.stats.reductions.append((self.time(k), ratio))
+            if self.rejections_in_row > MAX_REJECTIONS:
+                self._fail(k, H, err, j, f"after {MAX_REJECTIONS} rejections in a row")
+            self._restore(stepping, y0)
+            H = max(self.min_q, self._next(H, ratio))
+            H -= H % 2
+        self.rejections_in_row = 0
+        self.h_next = self._next(H, self.controller.accepted(err))
+        self.stats.steps_ns += [H // 2 * self.h_ns] * 2
+        self.pending = (k + H, self._outputs())
+        self._restore_outputs(mid)
+        self.k = k + H // 2
+        self._accept_point(self.k)
+        return None
+
+    def _replay(self, k: int):
+        """The next step of the schedule, taken once."""
+        if self.replay_index >= len(self.schedule):
+            raise SystemStructureError(f"--step-schedule {self.option_values['step_schedule']}: the schedule ends at "
+                                       f"t = {self.time(k):.9g} s, before the stop time")
+        ns = self.schedule[self.replay_index]
+        self.replay_index += 1
+        H, rest = divmod(ns, self.h_ns)
+        if rest or H < 1 or self._bounded(k, H) != H:
+            raise SystemStructureError(f"--step-schedule {self.option_values['step_schedule']}, step "
+                                       f"{self.replay_index}: {ns} ns from t = {self.time(k):.9g} s is not a whole "
+                                       f"number of base steps ({self.h_ns} ns) within the run and the instants of "
+                                       f"its sampled components")
+        done = self._sub(k, H)
+        if done is not None:
+            return done
+        self.stats.steps_ns.append(ns)
+        self.stats.unestimated += 1
+        self.k = k + H
+        self._accept_point(self.k)
+        return None
+
+    # ---- helpers
+    def _error(self, e: np.ndarray) -> tuple[float, int]:
+        """The normalized error ``max_i e_i / (TOL s_i)`` and the index of its output."""
+        if not len(e):
+            return 0.0, -1
+        r = e / (self.tol * self.scale)
+        j = int(np.argmax(r))
+        return float(r[j]), j
+
+    def _next(self, H: int, ratio: float) -> int:
+        return min(self.max_q, max(self.min_q, int(math.floor(H * ratio))))
+
+    def _accept_point(self, k: int) -> None:
+        self.points.add(k)
+        np.maximum(self.scale, np.abs(self.c.Y["Real"][self.est]), out=self.scale)
+
+    def _save(self, stepping) -> None:
+        for i in stepping:
+            s = self.c.slaves[i]
+            old = self.states.pop(i, None)
+            if old is not None:
+                s.free_state(old)
+            self.states[i] = s.get_state()
+            self.stats.saves[s.name] += 1
+
+    def _restore(self, stepping, y0) -> None:
+        for i in stepping:
+            s = self.c.slaves[i]
+            s.set_state(self.states[i])
+            self.stats.restores[s.name] += 1
+        self._restore_outputs(y0)
+
+    def _outputs(self) -> dict:
+        """Copies of the published outputs ``Y`` and of the inputs ``U`` last given (per kind)."""
+        return {(a, kind): getattr(self.c, a)[kind].copy() for a in "YU" for kind in KINDS}
+
+    def _restore_outputs(self, saved) -> None:
+        """``Y`` and ``U`` as :meth:`_outputs` copied them (in place)."""
+        for (a, kind), values in saved.items():
+            getattr(self.c, a)[kind][:] = values
+
+    def _at_min_step(self, k: int, H: int, err: float, j: int) -> None:
+        if self.option_values["accept_at_min_step"] != "yes":
+            self._fail(k, H, err, j, "at the minimum step")
+        comp, var = self.est_names[j]
+        self.stats.accepted_at_min_step += 1
+        if self.stats.accepted_at_min_step == 1:       # the others are counted (statistics, the summary at finish)
+            log.warning("algorithm variable: step of %.9g s from t = %.9g s accepted at the minimum step with the "
+                        "error estimate of %s.%s %.3g times the tolerance", H * self.h_ns / 1e9, self.time(k), comp,
+                        var, err)
+
+    def _fail(self, k: int, H: int, err: float, j: int, why: str):
+        comp, var = self.est_names[j]
+        raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {err:.3g} times the step "
+                            f"tolerance {self.tol:g} {why} (step {H * self.h_ns / 1e9:.9g} s from t = "
+                            f"{self.time(k):.9g} s); give a smaller --min-step or --step-tolerance larger, or "
+                            f"--accept-at-min-step yes", comp, var, self.time(k))
+
+    def finish(self) -> None:
+        for i, state in self.states.items():
+            try:
+                self.c.slaves[i].free_state(state)
+            except CosimError:
+                pass               # the slave failed; it is freed next
+        self.states = {}
+        r = self.statistics()
+        if r["accepted_at_min_step"] > 1:
+            log.warning("algorithm variable: %d steps accepted at the minimum step with estimates above the tolerance",
+                        r["accepted_at_min_step"])
+        log.info("algorithm variable: %d accepted steps (%s ... %s s, mean %s s), %d rejected, %d FMU doSteps",
+                 r["accepted_steps"], r["min_step"], r["max_step"], r["mean_step"], r["rejected_steps"],
+                 r["do_steps_total"])
+
+    def statistics(self) -> dict:
+        """The statistics of the run (:class:`cosim.algorithm.step_control.StepStatistics`), the components
+        without state support and whether steps were repeated; None before the run was set up."""
+        if not hasattr(self, "rollback"):
+            return None
+        return dict(self.stats.record(), rollback=self.rollback, without_state=list(getattr(self, "no_state", [])),
+                    step_tolerance=self.tol)
+
+    def write_results(self, folder) -> None:
+        """``step_schedule.txt`` (the accepted steps) in ``folder``; the statistics go to ``run.json``
+        (``algorithm_statistics``, :meth:`statistics`)."""
+        from pathlib import Path
+        write_schedule(Path(folder) / "step_schedule.txt", self.stats.steps_ns,
+                       f"step tolerance {self.tol:g}, base step {self.h_ns} ns")
+
+    def describe(self) -> str:
+        return f"variable (step tolerance {self.tol:g}{', replay' if self.schedule else ''})"
+
+
+def _description(slave, attribute: str, default=False):
+    d = getattr(slave, "description", None)
+    return getattr(d, attribute, default) if d is not None else default
