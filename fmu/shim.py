@@ -39,7 +39,7 @@ from xml.etree import ElementTree
 
 SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
 #: the headers it includes from its folder
-HEADERS = (SOURCE.parent / "fmi2_states.h",)
+HEADERS = (SOURCE.parent / "fmi2_states.h", SOURCE.parent / "python_loader.h")
 PLATFORM_DIR = "binaries/linux64"
 ENV_FILE = "resources/python_env.txt"
 VARIABLES_FILE = "resources/fmi_variables.txt"
