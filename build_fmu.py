@@ -1,13 +1,15 @@
-"""Build the component FMUs (FMI 2.0 Co-Simulation) with pythonfmu.
+"""Build the component FMUs (FMI 2.0 Co-Simulation by default) with pythonfmu.
 
-    python build_fmu.py [--interface cs|me|both] [--out DIR] [NAME ...]
+    python build_fmu.py [--interface cs|me|both] [--fmi-version 2|3] [--out DIR] [NAME ...]
 
 Builds HydraulicUnit, Gearset, ShiftController, Motor and Vehicle, and the
 vendor C FMU vehicle_kmh (fmu/vendor/) by default into build/fmus/, prints what
 it built, and exits non-zero with a message on failure. ``--interface me``
 builds Gearset, Motor and Vehicle as FMI 2.0 Model Exchange FMUs (default
-folder build/fmus-me/), ``--interface both`` with both interfaces
-(build/fmus-both/); the default ``cs`` is Co-Simulation. Each component FMU is
+folder build/fmus/me/, where the systems look for them), ``--interface both`` with
+both interfaces (build/fmus/both/); the default ``cs`` is Co-Simulation.
+``--fmi-version 3`` builds the five components as FMI 3.0 Co-Simulation FMUs
+(pythonfmu3 and the FMI 3.0 front end of fmu/fmi3/) into build/fmus/fmi3/. Each component FMU is
 self-contained: it runs where Python 3 with numpy and scipy is installed,
 without this project (see the README's import guide). A C compiler is needed.
 Several builds into one folder may run at once: they take turns (a lock file
@@ -27,7 +29,9 @@ from fmu.build import INTERFACES, BuildError, all_names, build  # noqa: E402
 
 DEFAULT_OUT = ROOT / "build" / "fmus"
 #: the default folder of each interface (one interface per folder: fmu/build.py)
-DEFAULT_OUTS = {"cs": DEFAULT_OUT, "me": ROOT / "build" / "fmus-me", "both": ROOT / "build" / "fmus-both"}
+DEFAULT_OUTS = {"cs": DEFAULT_OUT, "me": DEFAULT_OUT / "me", "both": DEFAULT_OUT / "both"}
+#: the default folder of the FMI 3.0 builds
+DEFAULT_OUT_FMI3 = DEFAULT_OUT / "fmi3"
 
 
 def main(argv=None) -> int:
@@ -35,14 +39,26 @@ def main(argv=None) -> int:
                                      epilog=f"FMUs: {', '.join(all_names())}")
     parser.add_argument("names", nargs="*", metavar="NAME", help="FMUs to build (default: all)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="output folder (default: build/fmus, build/fmus-me or build/fmus-both)")
+                        help="output folder (default: build/fmus, build/fmus/me, build/fmus/both or "
+                             "build/fmus/fmi3)")
     parser.add_argument("--interface", choices=INTERFACES, default="cs",
                         help="FMI 2.0 Co-Simulation (default), Model Exchange, or both in one FMU")
+    parser.add_argument("--fmi-version", choices=("2", "3"), default="2",
+                        help="FMI 2.0 (default) or FMI 3.0 Co-Simulation (the five components)")
     args = parser.parse_args(argv)
-    args.out = DEFAULT_OUTS[args.interface] if args.out is None else args.out
+    if args.fmi_version == "3" and args.interface != "cs":
+        parser.error("--fmi-version 3 builds Co-Simulation FMUs only (--interface cs)")
+    if args.out is None:
+        args.out = DEFAULT_OUT_FMI3 if args.fmi_version == "3" else DEFAULT_OUTS[args.interface]
     try:
-        for path in build(args.names, args.out, log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr),
-                          interface=args.interface):
+        if args.fmi_version == "3":
+            from fmu.build import COMPONENTS
+            from fmu.fmi3.build import build_fmi3
+            paths = [build_fmi3(name, args.out) for name in (args.names or COMPONENTS)]
+        else:
+            paths = build(args.names, args.out, log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr),
+                          interface=args.interface)
+        for path in paths:
             print(f"built {path}")
     except BuildError as exc:
         print(f"build_fmu.py: {exc}", file=sys.stderr)

@@ -405,3 +405,17 @@ def test_fmi3_reset_starts_the_instance_anew(fmi3_fmus):
     inst.free(terminate=False)
     assert runs[0][1] == 20000.0 and runs[1][1] == runs[2][1] == 15000.0
     assert runs[1] == runs[2] and runs[0][0] != runs[1][0]
+
+
+def test_build_fmu_script_builds_fmi3(tmp_path, capsys):
+    """``python build_fmu.py --fmi-version 3 NAME`` builds an FMI 3.0 FMU; ME with FMI 3.0 is refused."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("build_fmu_script", Path(__file__).resolve().parents[2] / "build_fmu.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.main(["--fmi-version", "3", "--out", str(tmp_path), "Motor"]) == 0
+    with zipfile.ZipFile(tmp_path / "Motor.fmu") as zf:
+        assert 'fmiVersion="3.0"' in zf.read("modelDescription.xml").decode()
+    with pytest.raises(SystemExit) as info:
+        script.main(["--fmi-version", "3", "--interface", "me"])
+    assert info.value.code == 2 and "Co-Simulation FMUs only" in capsys.readouterr().err
