@@ -1,4 +1,4 @@
-"""cosim: a fixed-step FMI 2.0 Co-Simulation master over FMPy, with SSP 1.0 system descriptions.
+"""cosim: a co-simulation master over FMPy (FMI 2.0 Co-Simulation and Model Exchange), with SSP 1.0 systems.
 
 It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wetclutch``)::
 

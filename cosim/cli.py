@@ -93,7 +93,8 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
     are added to ``cosim run`` (the built-in algorithms' always are)."""
     p = _Parser(
         prog="cosim",
-        description="Fixed-step FMI 2.0 Co-Simulation master (FMPy underneath) for SSP 1.0 systems.",
+        description="Co-simulation master for SSP 1.0 systems and lone FMUs (FMI 2.0 Co-Simulation and Model "
+                    "Exchange, FMPy underneath; fixed-step and variable-step algorithms, plug-ins).",
         epilog="SYSTEM is a .ssp archive, a folder holding SystemStructure.ssd, a .ssd file or a lone .fmu. "
                "See docs/cosim.md.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
