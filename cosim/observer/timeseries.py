@@ -6,13 +6,16 @@ output, every output when nothing is connected. ``output_dir=None`` keeps the ro
 The compiled loop writes this observer's rows itself (:mod:`cosim.native.plan`), the same rows.
 With an algorithm whose grid is not uniform (``uniform_grid = False``) that declares
 ``communication_point(k)``, a ``step`` event is recorded only at its points (the variable-step
-master: one row per accepted point), and its ``write_results(folder)`` (the step schedule and the
-statistics) is called when the files are closed.
+master: one row per accepted point) with a last column ``step_size`` [s], the communication step
+that ended at the row (0 at the first row), and its ``write_results(folder)`` (the step schedule)
+is called when the files are closed.
 """
 from __future__ import annotations
 
 import os
 from typing import Any, Sequence
+
+import numpy as np
 
 from ..errors import SystemStructureError
 from ..slave import KINDS
@@ -37,6 +40,8 @@ class TimeSeriesObserver(Observer):
         self.sources: list = []
         self.recorder: TimeSeriesRecorder | None = None
         self._points = None      # an algorithm without a uniform grid: which base steps are its points
+        self._step = np.zeros(1)  # the step_size column's value there [s]
+        self._last_time = None
 
     def variables(self, execution) -> list[tuple[str, Any]]:
         self.record_vars = _record_list(execution.system, execution.check, self.record_request)
@@ -45,9 +50,14 @@ class TimeSeriesObserver(Observer):
     def notify(self, event: RunEvent) -> None:
         kind = event.kind
         if kind == "step":
-            if self._points is None or self._points(event.step):
+            if self._points is None:
+                self.recorder.record(event.time)
+            elif self._points(event.step):
+                self._step[0] = event.time - self._last_time
+                self._last_time = event.time
                 self.recorder.record(event.time)
         elif kind == "initialized":
+            self._last_time = event.time
             self.recorder.record(event.time)
         elif kind == "prepared":
             alg = event.execution.algorithm
@@ -67,6 +77,11 @@ class TimeSeriesObserver(Observer):
             sources.append((coupling.Y[kind], i))
             units.append(var.unit.name if var.unit is not None else "")
             types.append(kind)
+        if self._points is not None:     # a non-uniform grid: the step that ended at each row
+            cols.append("step_size")
+            sources.append((self._step, 0))
+            units.append("s")
+            types.append("Real")
         self.sources = sources
         self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
                                            keep_in_memory=self.keep_in_memory)

@@ -56,6 +56,8 @@ def test_rows_at_accepted_points_and_statistics(c_fmus, tmp_path):
             st["unestimated_steps"] + 3 * st["rejected_steps"]
         assert st["state_restores"][comp] == st["state_saves"][comp] + 2 * st["rejected_steps"]
     assert st["do_steps_total"] == sum(st["do_steps"].values())
+    # the step that ended at each row, as a column of its own (0 at the first row)
+    assert r["step_size"][0] == 0.0 and np.allclose(r["step_size"][1:], steps, rtol=0, atol=1e-12)
 
 
 def test_replay_of_a_run_with_rejections_is_bit_identical(c_fmus, tmp_path):
