@@ -43,16 +43,26 @@ def platform_dir() -> tuple[str, str]:
     return fmpy.platform, fmpy.sharedLibraryExtension
 
 
-def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict: bool = False) -> Path:
-    """Compile ``src_dir/<name>.c`` (``name`` = the folder's name) with ``cfmu.h`` and zip it with
+def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict: bool = False,
+                  header: Path = COMMON_HEADER, binaries: str | None = None, optimize: str = "-O2") -> Path:
+    """Compile ``src_dir/<name>.c`` (``name`` = the folder's name) with ``header`` and zip it with
     ``src_dir/modelDescription.xml`` into the file ``out``; return ``out``.
 
-    The archive holds ``binaries/<platform>/<name>.so``, the model description and the C
-    sources under ``sources/``. ``strict``: warnings are errors (the test FMUs)."""
-    src_dir, out = Path(src_dir), Path(out)
+    ========  =================================================================================
+    strict    warnings are errors (the test FMUs)
+    header    the scaffolding header the source includes (default ``cfmu.h``, FMI 2.0 CS; the
+              test FMUs of Model Exchange and FMI 3.0 have their own)
+    binaries  the subfolder of ``binaries/`` (default this platform's FMI 2.0 name; FMI 3.0
+              FMUs use ``x86_64-linux``)
+    optimize  the compiler's optimization flag
+    ========  =================================================================================
+
+    The archive holds ``binaries/<binaries>/<name>.so``, the model description and the C
+    sources (with the header) under ``sources/``."""
+    src_dir, out, header = Path(src_dir), Path(out), Path(header)
     name = src_dir.name
     source, description = src_dir / f"{name}.c", src_dir / "modelDescription.xml"
-    for path in (source, description):
+    for path in (source, description, header):
         if not path.is_file():
             raise CFmuError(f"{path} is missing")
     try:
@@ -60,10 +70,11 @@ def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict:
     except ShimError as exc:       # its message names the FMU
         raise CFmuError(str(exc)) from exc
     plat, suffix = platform_dir()
+    plat = binaries or plat
     with tempfile.TemporaryDirectory(prefix=f"cfmu-{name}-") as tmp:
         lib = Path(tmp) / f"{name}{suffix}"
-        cmd = [*compiler, "-shared", "-fPIC", "-O2", "-Wall", *(["-Werror"] if strict else []),
-               f"-I{fmi_headers()}", f"-I{COMMON_HEADER.parent}", "-o", str(lib), str(source), "-lm"]
+        cmd = [*compiler, "-shared", "-fPIC", optimize, "-Wall", *(["-Werror"] if strict else []),
+               f"-I{fmi_headers()}", f"-I{header.parent}", "-o", str(lib), str(source), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not lib.is_file():
             raise CFmuError(f"the compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
@@ -72,5 +83,5 @@ def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict:
             zf.write(description, "modelDescription.xml")
             zf.write(lib, f"binaries/{plat}/{lib.name}")
             zf.write(source, f"sources/{source.name}")
-            zf.write(COMMON_HEADER, f"sources/{COMMON_HEADER.name}")
+            zf.write(header, f"sources/{header.name}")
     return out

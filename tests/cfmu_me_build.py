@@ -21,15 +21,12 @@ Use from a test module::
 from __future__ import annotations
 
 import os
-import subprocess
 import tempfile
-import zipfile
 from pathlib import Path
 
 import pytest
 
-from fmu.cfmu import CFmuError, fmi_headers, platform_dir
-from fmu.shim import ShimError, c_compiler
+from fmu.cfmu import CFmuError, compile_c_fmu, platform_dir
 
 CFMU_ME_DIR = Path(__file__).resolve().parent / "cfmus_me"
 #: the ME scaffolding header the sources include
@@ -39,35 +36,10 @@ _built: dict[str, Path] = {}
 
 
 def compile_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, header: Path, binaries: str) -> Path:
-    """Compile ``src_dir/<name>.c`` (``name`` = the folder's name) with ``header`` and zip it with
-    ``src_dir/modelDescription.xml`` into ``out``: the library in ``binaries/<binaries>/<name>.so``,
-    the C sources in ``sources/``. Returns ``out``. Warnings are errors; -O0, because these FMUs are
-    tiny and -O2 takes about three times as long to build (0.35 s against 1.2 s for gain3)."""
-    src_dir, out = Path(src_dir), Path(out)
-    name = src_dir.name
-    source, description = src_dir / f"{name}.c", src_dir / "modelDescription.xml"
-    for path in (source, description, header):
-        if not path.is_file():
-            raise CFmuError(f"{path} is missing")
-    try:
-        compiler = c_compiler(f"the C test FMU {name}")
-    except ShimError as exc:
-        raise CFmuError(str(exc)) from exc
-    suffix = platform_dir()[1]
-    with tempfile.TemporaryDirectory(prefix=f"cfmu-{name}-") as tmp:
-        lib = Path(tmp) / f"{name}{suffix}"
-        cmd = [*compiler, "-shared", "-fPIC", "-O0", "-Wall", "-Werror", f"-I{fmi_headers()}",
-               f"-I{header.parent}", "-o", str(lib), str(source), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or not lib.is_file():
-            raise CFmuError(f"the compiler failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.write(description, "modelDescription.xml")
-            zf.write(lib, f"binaries/{binaries}/{lib.name}")
-            zf.write(source, f"sources/{source.name}")
-            zf.write(header, f"sources/{header.name}")
-    return out
+    """Compile ``src_dir/<name>.c`` with ``header`` into ``out`` (:func:`fmu.cfmu.compile_c_fmu`):
+    the library in ``binaries/<binaries>/``, warnings as errors, -O0, because these FMUs are tiny
+    and -O2 takes about three times as long to build (0.35 s against 1.2 s for gain3)."""
+    return compile_c_fmu(src_dir, out, strict=True, header=header, binaries=binaries, optimize="-O0")
 
 
 def sources(root: Path = CFMU_ME_DIR) -> dict[str, Path]:
