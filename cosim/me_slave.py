@@ -172,11 +172,12 @@ class MESlave(FMUSlave):
             self._fmi("fmi2SetTime", t)
             solver.reset(t)
             self._reset_due = False
-        inputs = self._input_values()
-        if not np.array_equal(inputs, self._inputs):
-            self._inputs = inputs
-            if not self._event(t, ["input"]):
-                return False
+        if self._writers:                 # an FMU without inputs has no input events to look for
+            inputs = self._input_values()
+            if not np.array_equal(inputs, self._inputs):
+                self._inputs = inputs
+                if not self._event(t, ["input"]):
+                    return False
         time = t
         due_now = 0
         while True:
