@@ -180,99 +180,19 @@ static void resources_dir(const char *resource_path, char *out, size_t size) {
     while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
 }
 
-#include "../../shim/python_loader.h"   /* shared with the FMI 2.0 front end */
-
-static int load_inner(const char *resources, char *err, size_t size) {
-    char dir[PATH_MAX], stem[256], path[2 * PATH_MAX + 300];
-    if (!own_location(dir, sizeof dir, stem, sizeof stem)) {
-        snprintf(err, size, "cannot locate the FMU's own library (dladdr failed)");
-        return 0;
-    }
-    snprintf(path, sizeof path, "%s/%s" INNER_SUFFIX, dir, stem);
-    if (!is_file(path)) /* a host that copied our library alone: the one in the FMU */
-        snprintf(path, sizeof path, "%s/../binaries/x86_64-linux/%s" INNER_SUFFIX, resources, stem);
-    inner_handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!inner_handle) {
-        const char *e = dlerror();
-        snprintf(err, size, "cannot load pythonfmu3's library %s: %s", path, e ? e : "unknown error");
-        return 0;
-    }
+#define LOADER_LIBRARY "pythonfmu3"
+#define LOADER_INNER INNER_SUFFIX
+#define LOADER_PLATFORM "x86_64-linux"
+#define LOADER_CALLS "fmi3"
 #define RESOLVE(name)                                                                   \
     *(void **)(&inner.name) = dlsym(inner_handle, "fmi3" #name);                        \
     if (!inner.name) {                                                                  \
         snprintf(err, size, "pythonfmu3's library %s does not export fmi3" #name, path); \
         return 0;                                                                       \
     }
-    FMI3_FUNCTIONS(RESOLVE)
+#define LOADER_RESOLVE_INNER FMI3_FUNCTIONS(RESOLVE)
+#include "../../shim/python_loader.h"   /* shared with the FMI 2.0 front end */
 #undef RESOLVE
-    *(void **)(&inner_finalize) = dlsym(inner_handle, "finalizePythonInterpreter");
-    if (inner_finalize) atexit(release_inner_state);
-    append(info, sizeof info, "; fmi3 calls go to %s", path);
-    return 1;
-}
-
-/* make Python and pythonfmu3's library usable; 0 with failure[] set when not */
-static int ensure_ready(const char *resource_path) {
-    pthread_mutex_lock(&lock);
-    if (ready || broken) goto done;
-    info[0] = '\0';
-    failure[0] = '\0';
-    char searched[8192] = "";
-    Record rec;
-    char resources[PATH_MAX + 64];
-    resources_dir(resource_path, resources, sizeof resources);
-    read_record(&rec, resources, searched, sizeof searched);
-    PyApi api;
-    char ver[16] = "?";
-    int usable = 0;
-
-    void *running = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (running && resolve_api(RTLD_DEFAULT, &api)) {
-        version_of(&api, ver, sizeof ver);
-        if (api.Py_IsInitialized()) {
-            snprintf(info, sizeof info, "reusing the running Python %s interpreter of the process", ver);
-            usable = 1;
-        } else {
-            /* the process links a libpython but has not initialized it: initialize that one */
-            char lib[PATH_MAX] = "the process's libpython";
-            loaded_path((void *)api.Py_GetVersion, lib, sizeof lib);
-            usable = initialize(&api, &rec, lib, ver);
-            if (!usable) broken = 1;
-        }
-    } else {
-        void *handle = NULL;
-        char lib[PATH_MAX] = "";
-        if (find_library(&rec, &handle, &api, lib, sizeof lib, searched, sizeof searched)) {
-            version_of(&api, ver, sizeof ver);
-            if (api.Py_IsInitialized()) {
-                snprintf(info, sizeof info, "reusing the running Python %s interpreter of %s", ver, lib);
-                usable = 1;
-            } else {
-                usable = initialize(&api, &rec, lib, ver);
-                if (!usable) broken = 1;
-            }
-        } else {
-            snprintf(failure, sizeof failure,
-                     "no usable Python found. This FMU runs its model in Python (3.%d or newer, with a "
-                     "shared libpython and numpy/scipy). Searched:\n%s"
-                     "Install a Python with a shared libpython (e.g. Debian: apt-get install libpython3.11, "
-                     "or a Python built with --enable-shared) or set $" ENV_LIBPYTHON " to the path of "
-                     "libpython3.X.so.1.0 (and $" ENV_HOME " / $" ENV_PATH " if needed).",
-                     MIN_MINOR, searched);
-        }
-    }
-    if (usable) {
-        char err[PATH_MAX + 512];
-        if (load_inner(resources, err, sizeof err)) {
-            read_variables(resources);
-            ready = 1;
-        }
-        else { snprintf(failure, sizeof failure, "%s", err); broken = 1; }
-    }
-done:
-    pthread_mutex_unlock(&lock);
-    return ready;
-}
 
 
 static void read_variables(const char *resources) {
