@@ -95,75 +95,20 @@ static void state_list(int states, char *out, size_t size) {
     }
 }
 
-/* ------------------------------------------------------------------ Python (as in fmu/shim/fmi2_front.c) */
-/* ------------------------------------------------------------------ the Python C API used */
-typedef struct {
-    int (*Py_IsInitialized)(void);
-    const char *(*Py_GetVersion)(void);
-    void (*Py_InitializeEx)(int);
-    void (*Py_SetPythonHome)(const wchar_t *);          /* deprecated in 3.11, still there */
-    wchar_t *(*Py_DecodeLocale)(const char *, size_t *);
-    int (*PyRun_SimpleStringFlags)(const char *, void *);
-    void *(*PyEval_SaveThread)(void);
-    void *(*PySys_GetObject)(const char *);
-    const char *(*PyUnicode_AsUTF8)(void *);
-    /* PEP 741 (Python 3.14+): used once Py_SetPythonHome is gone (announced for 3.15) */
-    void *(*PyInitConfig_Create)(void);
-    void (*PyInitConfig_Free)(void *);
-    int (*PyInitConfig_SetStr)(void *, const char *, const char *);
-    int (*PyInitConfig_SetInt)(void *, const char *, long long);
-    int (*PyInitConfig_GetError)(void *, const char **);
-    int (*Py_InitializeFromInitConfig)(void *);
-} PyApi;
-
-/* ------------------------------------------------------------------ process-wide state */
-static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-static int ready;                  /* the interpreter and the pythonfmu3 library are usable */
-static int broken;                 /* an interpreter was initialized here but is unusable */
-static char failure[8192];         /* why not, once broken */
-static char info[4096];            /* what the front end did (fmuShimInfo, debug log) */
-static wchar_t *home_w;            /* kept alive: Py_SetPythonHome keeps the pointer */
-static void *main_tstate;          /* never restored: the interpreter is never finalized */
-
-typedef struct {
-    char libpython[PATH_MAX];
-    char home[2 * PATH_MAX + 2];
-    char version[16];              /* "3.11" */
-    char sitedirs[16384];          /* ':'-separated */
-    char require[512];             /* ','-separated module names */
-    int found;
-} Record;
-
-/* ------------------------------------------------------------------ small helpers */
-static void append(char *buf, size_t size, const char *fmt, ...) {
-    size_t n = strlen(buf);
-    if (n + 1 >= size) return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf + n, size - n, fmt, ap);
-    va_end(ap);
-}
-
-static int is_file(const char *path) {
-    struct stat st;
-    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
-}
-
-/* the directory of this library (binaries/x86_64-linux) and the model identifier (its stem) */
-static int own_location(char *dir, size_t dir_size, char *stem, size_t stem_size) {
-    Dl_info dl;
-    if (!dladdr((void *)&own_location, &dl) || !dl.dli_fname) return 0;
-    char path[PATH_MAX];
-    if (!realpath(dl.dli_fname, path)) snprintf(path, sizeof path, "%s", dl.dli_fname);
-    char *slash = strrchr(path, '/');
-    const char *base = slash ? slash + 1 : path;
-    snprintf(stem, stem_size, "%s", base);
-    char *dot = strstr(stem, ".so");
-    if (dot) *dot = '\0';
-    if (slash) { *slash = '\0'; snprintf(dir, dir_size, "%s", path); }
-    else snprintf(dir, dir_size, ".");
-    return 1;
-}
+static void resources_dir(const char *resource, char *out, size_t size);  /* below: this front end's */
+#define LOADER_LIBRARY "pythonfmu3"
+#define LOADER_INNER INNER_SUFFIX
+#define LOADER_PLATFORM "x86_64-linux"
+#define LOADER_CALLS "fmi3"
+#define RESOLVE(name)                                                                   \
+    *(void **)(&inner.name) = dlsym(inner_handle, "fmi3" #name);                        \
+    if (!inner.name) {                                                                  \
+        snprintf(err, size, "pythonfmu3's library %s does not export fmi3" #name, path); \
+        return 0;                                                                       \
+    }
+#define LOADER_RESOLVE_INNER FMI3_FUNCTIONS(RESOLVE)
+#include "../../shim/python_loader.h"   /* shared with the FMI 2.0 front end */
+#undef RESOLVE
 
 /* the FMU's resources/ directory: beside our binaries/x86_64-linux/, else the host's path */
 static void resources_dir(const char *resource_path, char *out, size_t size) {
@@ -180,19 +125,6 @@ static void resources_dir(const char *resource_path, char *out, size_t size) {
     while (n > 1 && out[n - 1] == '/') out[--n] = '\0';
 }
 
-#define LOADER_LIBRARY "pythonfmu3"
-#define LOADER_INNER INNER_SUFFIX
-#define LOADER_PLATFORM "x86_64-linux"
-#define LOADER_CALLS "fmi3"
-#define RESOLVE(name)                                                                   \
-    *(void **)(&inner.name) = dlsym(inner_handle, "fmi3" #name);                        \
-    if (!inner.name) {                                                                  \
-        snprintf(err, size, "pythonfmu3's library %s does not export fmi3" #name, path); \
-        return 0;                                                                       \
-    }
-#define LOADER_RESOLVE_INNER FMI3_FUNCTIONS(RESOLVE)
-#include "../../shim/python_loader.h"   /* shared with the FMI 2.0 front end */
-#undef RESOLVE
 
 
 static void read_variables(const char *resources) {
