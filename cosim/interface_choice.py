@@ -18,7 +18,7 @@ from .errors import SlaveError, SystemStructureError
 from .slave import Slave
 from .system_model import IMPLEMENTATIONS
 
-__all__ = ["interface_for", "InterfaceFactory", "apply_interfaces", "parse_interfaces", "ALIASES"]
+__all__ = ["interface_for", "InterfaceFactory", "apply_interfaces", "parse_interfaces", "ALIASES", "local_slave"]
 
 #: the command line's names of the interfaces
 ALIASES = {"cs": "CoSimulation", "me": "ModelExchange", "any": "any",
@@ -36,6 +36,18 @@ def interface_for(name: str, implementation: str | None, description) -> str:
         raise SlaveError(f"component '{name}': implementation {implementation} is asked for, but the FMU "
                          f"{description.path} has only {' and '.join(have)}", name)
     return implementation
+
+
+def local_slave(name: str, path, description) -> Slave:
+    """The in-process slave of component ``name`` for ``description`` (whose ``interface`` is the one
+    it runs with): :class:`~cosim.slave.FMUSlave` (FMI 2.0 CS), :class:`~cosim.me_slave.MESlave`
+    (FMI 2.0 ME). The one place that maps an FMU's version and interface to a slave class; the
+    worker process (``--isolate``) uses it too."""
+    if description.interface == "ModelExchange":
+        from .me_slave import MESlave
+        return MESlave(name, path, description)
+    from .slave import FMUSlave
+    return FMUSlave(name, path, description)
 
 
 class InterfaceFactory:
@@ -57,8 +69,7 @@ class InterfaceFactory:
             raise SlaveError(f"component '{name}': a Model Exchange component runs in the master's process "
                              f"only; it cannot be isolated (--isolate, wc:Isolation): run it without "
                              f"isolation, or as Co-Simulation if the FMU has that interface", name)
-        from .me_slave import MESlave
-        return MESlave(name, path, description)
+        return local_slave(name, path, description.for_interface(interface))
 
 
 def parse_interfaces(text: str, names: list[str]) -> dict[str, str]:

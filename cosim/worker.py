@@ -48,6 +48,7 @@ from .tempdirs import TEMP
 from .errors import (CosimError, FMIStatusError, SlaveError, SystemStructureError, WorkerCrashError, WorkerError,
                      WorkerTimeoutError)
 from .fmu_description import FMUDescription, describe_fmu
+from .interface_choice import local_slave
 from .slave import KINDS, FMUSlave, Slave
 
 __all__ = ["WorkerSlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError", "slave_factory_for",
@@ -389,7 +390,7 @@ class _Factory:
     def __call__(self, name: str, path, description) -> Slave:
         if name in self.isolated:
             return WorkerSlave(name, path, description, timeout=self.isolated[name])
-        return FMUSlave(name, path, description)
+        return local_slave(name, path, description)
 
 
 def slave_factory_for(system, isolate: str | Iterable[str] | None = None,
@@ -483,7 +484,7 @@ class _Worker:
             return self.outputs()
         if op == "load":
             name, path, desc = args
-            self.slave = FMUSlave(name, path, desc)
+            self.slave = local_slave(name, path, desc)
             return self.slave.unzip_dir
         if op == "instantiate":
             return s.instantiate(*args)
