@@ -1,5 +1,5 @@
 """FMU descriptions: what the master reads from a modelDescription.xml, without instantiating the FMU
-(FMI 2.0, Co-Simulation and/or Model Exchange).
+(FMI 2.0 Co-Simulation and/or Model Exchange; FMI 3.0 through :mod:`cosim.fmi3_description`).
 
 :func:`describe_fmu` checks the archive and the XML (:mod:`cosim.safety`), checks the
 modelDescription's consistency (:func:`check_model_description`: what FMPy does not check), reads
@@ -25,6 +25,19 @@ __all__ = ["Variable", "FMUDescription", "Interface", "MEInfo", "DescriptionCach
 
 #: the FMI 2.0 interfaces, by their SSP ``implementation`` names
 INTERFACES = ("CoSimulation", "ModelExchange")
+
+#: the exchange kind (the master's buffer type, :data:`cosim.slave.KINDS`) of each variable type of
+#: FMI 2.0 and 3.0: Float32/64 travel as Real (float64), the integers that fit an int32 as Integer,
+#: UInt32 and Int64 as Int64, UInt64 as UInt64. String and Binary are not exchanged (set and read only).
+KIND_OF_TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+                "String": "String", "Float32": "Real", "Float64": "Real", "Int8": "Integer", "UInt8": "Integer",
+                "Int16": "Integer", "UInt16": "Integer", "Int32": "Integer", "UInt32": "Int64", "Int64": "Int64",
+                "UInt64": "UInt64", "Binary": "Binary"}
+#: the SSP 1.0 connector type (ssc) of each variable type (the FMI 3.0 mapping of docs/cosim.md)
+SSP_TYPE_OF_TYPE = {**{t: "Real" for t in ("Real", "Float32", "Float64")},
+                    **{t: "Integer" for t in ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
+                                              "Int64", "UInt64")},
+                    "Enumeration": "Enumeration", "Boolean": "Boolean", "String": "String", "Binary": "Binary"}
 
 
 @dataclass(frozen=True)
@@ -65,11 +78,24 @@ class Variable:
     unit: Unit | None
     description: str | None = None
     depends_on: tuple[str, ...] | None = None   # outputs: inputs it depends on directly (None: unknown)
+    #: FMI 3.0 only: the FMU's value reference (``vr`` is then the element's number in the
+    #: description), the flat row-major index of the element and the shape of its array (() scalar)
+    fmi_vr: int | None = None
+    index: int = 0
+    shape: tuple[int, ...] = ()
+    relative_quantity: bool = False     # FMI 3.0 relativeQuantity: unit conversions without offset
+    display_unit: str | None = None
 
     @property
     def kind(self) -> str:
-        """The buffer kind used to exchange it: Real, Integer (also Enumeration), Boolean, String."""
-        return "Integer" if self.type == "Enumeration" else self.type
+        """The buffer kind used to exchange it (:data:`KIND_OF_TYPE`): Real, Integer, Boolean, Int64,
+        UInt64; String and Binary (not exchanged)."""
+        return KIND_OF_TYPE.get(self.type, self.type)
+
+    @property
+    def ssp_type(self) -> str:
+        """The SSP 1.0 connector type: Real, Integer, Boolean, String, Enumeration or Binary."""
+        return SSP_TYPE_OF_TYPE.get(self.type, self.type)
 
     @property
     def settable_before_init(self) -> bool:
@@ -104,6 +130,10 @@ class FMUDescription:
     interface: str = "CoSimulation"                          # the interface the flags above describe
     interfaces: dict[str, Interface] = field(default_factory=dict)   # all the FMU has, by name
     me: MEInfo | None = None                                 # if it has ModelExchange
+    has_event_mode: bool = False                             # FMI 3.0 CS hasEventMode
+    clocks: tuple[str, ...] = ()                             # FMI 3.0 Clock variables (refused at run time)
+    structural_parameters: dict[str, str] = field(default_factory=dict)   # FMI 3.0: name -> start
+    arrays: dict[str, tuple[int, ...]] = field(default_factory=dict)       # FMI 3.0: array name -> shape
 
     def for_interface(self, name: str) -> "FMUDescription":
         """This description with the flags of interface ``name`` ("CoSimulation" or
@@ -162,7 +192,7 @@ def _float(x) -> float | None:
 
 
 def describe_fmu(path: str | os.PathLike) -> FMUDescription:
-    """Read an FMI 2.0 FMU's modelDescription (cached in :data:`DESCRIPTIONS`).
+    """Read an FMI 2.0 or 3.0 FMU's modelDescription (cached in :data:`DESCRIPTIONS`).
 
     The description's flags are those of its Co-Simulation interface if it has one, else of its
     Model Exchange interface (``interface``); ``interfaces`` has all it has, and
@@ -171,7 +201,7 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     The archive is checked first (:func:`cosim.safety.check_archive`: paths, links, size, a
     truncated or corrupt archive), the modelDescription.xml screened and parsed without DTDs or
     entities (:func:`cosim.safety.parse_xml`) and checked (:func:`check_model_description`) before
-    FMPy reads it. Raises SlaveError if the file is missing, is not FMI 2.0, has neither a
+    FMPy reads it. Raises SlaveError if the file is missing, is neither FMI 2.0 nor 3.0, has neither a
     Co-Simulation nor a Model Exchange interface or is inconsistent, UnsafeInputError (a
     CosimError) if it is refused as unsafe.
     """
@@ -205,7 +235,12 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         root = parse_xml(data, where)
     except etree.XMLSyntaxError as e:
         raise SlaveError(f"{where}: not well-formed XML: {e}") from None
-    check_model_description(root, str(p))
+    version = root.get("fmiVersion") or ""
+    if version.startswith("3."):
+        from .fmi3_description import check_model_description_fmi3
+        check_model_description_fmi3(root, str(p))
+    else:
+        check_model_description(root, str(p))
     fd, tmp = TEMP.mkstemp("md", suffix=".xml")
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -215,9 +250,11 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         raise SlaveError(f"cannot read the modelDescription of {p}: {e}") from e
     finally:
         TEMP.remove(tmp)
-    if md.fmiVersion != "2.0":
-        raise SlaveError(f"{p}: FMI version {md.fmiVersion} is not supported "
-                         f"(FMI 2.0 Co-Simulation and Model Exchange only)")
+    if md.fmiVersion.startswith("3."):
+        from .fmi3_description import description_from_fmpy
+        desc = description_from_fmpy(md, str(p))
+        DESCRIPTIONS.put(key, desc)
+        return desc
     units = {}
     for u in md.unitDefinitions:
         units[u.name] = unit_from_fmpy(u.name, md.unitDefinitions)
@@ -302,7 +339,7 @@ def check_model_description(root, where: str) -> None:
     version = root.get("fmiVersion")
     if version != "2.0":
         raise SlaveError(f"{where}: FMI version {version!r} is not supported "
-                         f"(FMI 2.0 Co-Simulation and Model Exchange only)")
+                         f"(FMI 2.0 and 3.0 only)")
     found = [root.find(tag) for tag in INTERFACES]
     if all(e is None for e in found):
         raise SlaveError(f"{where}: the FMU has neither a Co-Simulation nor a Model Exchange interface")

@@ -87,7 +87,9 @@ class Initialization:
 
 
 def _unset(coupling):
-    return {k: np.full(len(coupling.U[k]), np.nan if k == "Real" else -2 ** 31, dtype=coupling.U[k].dtype)
+    """Per kind, input values that no output takes first (NaN, the kind's smallest integer)."""
+    return {k: np.full(len(coupling.U[k]), np.nan if k == "Real" else np.iinfo(coupling.U[k].dtype).min,
+                       dtype=coupling.U[k].dtype)
             for k in KINDS}
 
 

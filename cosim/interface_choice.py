@@ -7,8 +7,9 @@ A component runs as Co-Simulation if its FMU has that interface, else as Model E
 
 :class:`InterfaceFactory` wraps the run's slave factory (in process or isolated,
 :mod:`cosim.worker`): components that run as ME get an :class:`~cosim.me_slave.MESlave`, in
-this process; an ME component that the run isolates (``--isolate``, ``wc:Isolation``) is refused,
-because the worker process hosts Co-Simulation slaves only.
+this process, or, when the run isolates them (``--isolate``, ``wc:Isolation``), in their worker
+process (the run's factory gets the description of the interface chosen and makes a
+:class:`~cosim.worker.IsolatedMESlave`).
 """
 from __future__ import annotations
 
@@ -41,8 +42,11 @@ def interface_for(name: str, implementation: str | None, description) -> str:
 def local_slave(name: str, path, description) -> Slave:
     """The in-process slave of component ``name`` for ``description`` (whose ``interface`` is the one
     it runs with): :class:`~cosim.slave.FMUSlave` (FMI 2.0 CS), :class:`~cosim.me_slave.MESlave`
-    (FMI 2.0 ME). The one place that maps an FMU's version and interface to a slave class; the
-    worker process (``--isolate``) uses it too."""
+    (FMI 2.0 ME), :class:`~cosim.fmi3_slave.FMI3Slave` (FMI 3.0 CS). The one place that maps an
+    FMU's version and interface to a slave class; the worker process (``--isolate``) uses it too."""
+    if description.fmi_version.startswith("3"):
+        from .fmi3_slave import FMI3Slave
+        return FMI3Slave(name, path, description)
     if description.interface == "ModelExchange":
         from .me_slave import MESlave
         return MESlave(name, path, description)
@@ -51,8 +55,9 @@ def local_slave(name: str, path, description) -> Slave:
 
 
 class InterfaceFactory:
-    """``f(name, path, description) -> Slave``: an MESlave for the components that run as ME,
-    else what ``base`` (the run's factory) makes. ``implementations``: ``{component: implementation}``."""
+    """``f(name, path, description) -> Slave``: an MESlave for the components that run as ME and
+    are not isolated, else what ``base`` (the run's factory) makes for the description of the
+    interface chosen. ``implementations``: ``{component: implementation}``."""
 
     def __init__(self, base: Callable[..., Slave], implementations: Mapping[str, str | None]):
         self.base = base
@@ -65,11 +70,10 @@ class InterfaceFactory:
         self.interfaces[name] = interface
         if interface == "CoSimulation":
             return self.base(name, path, description)
-        if name in self.isolated:
-            raise SlaveError(f"component '{name}': a Model Exchange component runs in the master's process "
-                             f"only; it cannot be isolated (--isolate, wc:Isolation): run it without "
-                             f"isolation, or as Co-Simulation if the FMU has that interface", name)
-        return local_slave(name, path, description.for_interface(interface))
+        description = description.for_interface(interface)
+        if name in self.isolated:            # its worker process hosts the ME slave (cosim.worker)
+            return self.base(name, path, description)
+        return local_slave(name, path, description)
 
 
 def parse_interfaces(text: str, names: list[str]) -> dict[str, str]:

@@ -46,8 +46,9 @@ __all__ = ["CosimError", "SlaveError", "FMIStatusError", "Variable", "FMUDescrip
            "check_model_description",
            "Slave", "FMUSlave", "KINDS", "STATUS_NAMES"]
 
-#: variable types that the master exchanges, with the numpy dtype of their buffers
-KINDS = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+#: variable kinds that the master exchanges (:data:`cosim.fmu_description.KIND_OF_TYPE`), with the
+#: numpy dtype of their buffers; Int64 and UInt64 carry FMI 3.0's UInt32, Int64 and UInt64
+KINDS = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32, "Int64": np.int64, "UInt64": np.uint64}
 
 
 # ---- the slave interface ---------------------------------------------------------------------------
@@ -132,11 +133,14 @@ class FMUSlave(Slave):
     loads its shared library; ``instantiate`` creates the instance named ``name``.
     """
 
-    #: the FMPy class that loads the FMU's library for this slave's interface (fmpy.fmi2)
+    #: the FMPy module and class that load the FMU's library for this slave's interface
+    fmpy_module = "fmpy.fmi2"
     fmpy_class = "FMU2Slave"
+    #: the prefix of the FMI function and status names in messages
+    fmi_prefix = "fmi2"
 
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None):
-        import fmpy.fmi2
+        import importlib
 
         self.name = name
         self.description = description or describe_fmu(path)
@@ -149,8 +153,9 @@ class FMUSlave(Slave):
         try:
             safe_extract(self.description.path, self._unzip)
             self._check_extracted_guid()
-            self._fmu = getattr(fmpy.fmi2, self.fmpy_class)(guid=self.description.guid, unzipDirectory=self._unzip,
-                                  modelIdentifier=self.description.model_identifier, instanceName=name)
+            fmpy_class = getattr(importlib.import_module(self.fmpy_module), self.fmpy_class)
+            self._fmu = fmpy_class(guid=self.description.guid, unzipDirectory=self._unzip,
+                                   modelIdentifier=self.description.model_identifier, instanceName=name)
         except CosimError as e:
             TEMP.remove(self._unzip)
             e.component = e.component or name
@@ -174,7 +179,8 @@ class FMUSlave(Slave):
         """The extracted modelDescription must be the one that was checked (same guid): the file may
         have been replaced between the check and the extraction."""
         md = Path(self._unzip) / "modelDescription.xml"
-        guid = parse_xml(md, f"{self.description.path}: modelDescription.xml").get("guid") if md.is_file() else None
+        root = parse_xml(md, f"{self.description.path}: modelDescription.xml") if md.is_file() else None
+        guid = None if root is None else root.get("guid") or root.get("instantiationToken")
         if guid != self.description.guid:
             raise SlaveError(f"component '{self.name}': GUID mismatch: the FMU {self.description.path} now has "
                              f"guid {guid!r} but {self.description.guid!r} when it was checked (the file "
@@ -189,7 +195,7 @@ class FMUSlave(Slave):
     def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         text = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
-        label = status_name(status)
+        label = status_name(status).replace("fmi2", self.fmi_prefix)
         self._log.append(f"[{label}{'/' + cat if cat else ''}] {text}")
         if status == 1:
             self._logger.warning("%s", text)
@@ -202,7 +208,8 @@ class FMUSlave(Slave):
         return list(self._log)
 
     def _fail(self, function: str, status: int, variables: Sequence[str] = (), detail: str = "") -> FMIStatusError:
-        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"illegal status {status}"
+        label = (STATUS_NAMES[status].replace("fmi2", self.fmi_prefix) if 0 <= status < len(STATUS_NAMES)
+                 else f"illegal status {status}")
         if status == 4:
             self._fatal = True
         elif status == 3:               # FMI 2.0 state "error": no fmi2Terminate, only reset or free
@@ -214,7 +221,7 @@ class FMUSlave(Slave):
         msg += " [time]"
         if detail:
             msg += f"; {detail}"
-        recent = [m for m in self._log if not m.startswith("[fmi2OK")] or list(self._log)
+        recent = [m for m in self._log if not m.startswith(f"[{self.fmi_prefix}OK")] or list(self._log)
         if recent:
             msg += "; FMU log: " + " | ".join(recent[-3:])
         return FMIStatusError(msg, self.name, function, status, var or None, None, recent)
@@ -223,7 +230,7 @@ class FMUSlave(Slave):
         if status == 0:
             return
         if status == 1:
-            self._logger.warning("%s returned fmi2Warning", function)
+            self._logger.warning("%s returned %sWarning", function, self.fmi_prefix)
             return
         raise self._fail(function, status, variables)
 

@@ -1,0 +1,171 @@
+"""FMI 3.0 modelDescriptions: the checks FMPy does not make, and the master's
+:class:`~cosim.fmu_description.FMUDescription` of an FMI 3.0 FMU read by FMPy.
+
+The master works on scalar :class:`~cosim.fmu_description.Variable` s, so an array variable of
+FMI 3.0 becomes one Variable per element, named in FMI 3.0's structured form ``name[i]``,
+``name[i,j]`` (indices from 1, row-major order as the FMI 3.0 get/set functions serialize them).
+Each element's ``vr`` is its number in the description (unique per FMU: elements of one array
+share the FMU's value reference, which is ``fmi_vr``); ``index`` is its flat position in the
+array and ``shape`` the array's shape. :class:`cosim.fmi3_slave.FMI3Slave` maps the numbers back
+to the FMU's value references.
+
+The sizes are those of the structural parameters' start values; binding a structural parameter
+that sizes an array to another value is refused by the system check
+(:func:`cosim.system_check.check_parameters`). Clock variables are listed (``clocks``) and the
+FMU is refused at check time (:func:`cosim.system_check.check_components`): the master has no
+clocked partitions.
+"""
+from __future__ import annotations
+
+from itertools import product
+
+from .errors import SlaveError
+from .fmu_description import FMUDescription, Interface, Variable
+from .units import unit_from_fmpy
+
+__all__ = ["check_model_description_fmi3", "description_from_fmpy", "FMI3_TYPES", "element_names"]
+
+#: the FMI 3.0 variable elements (type names of the modelDescription)
+FMI3_TYPES = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64",
+              "Boolean", "String", "Binary", "Enumeration", "Clock")
+_INTERFACES3 = ("CoSimulation", "ModelExchange", "ScheduledExecution")
+
+
+def check_model_description_fmi3(root, where: str) -> None:
+    """Consistency checks of a parsed FMI 3.0 modelDescription (an lxml element) that FMPy does not
+    make: the root element, an instantiationToken, at least one interface with a modelIdentifier,
+    and per variable a name, a valid valueReference used by no other variable (FMI 3.0 has no
+    aliases by value reference). SlaveError naming the variable."""
+    tag = root.tag if isinstance(root.tag, str) else ""
+    if tag != "fmiModelDescription":
+        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
+    if root.get("fmiVersion") != "3.0":
+        raise SlaveError(f"{where}: FMI version {root.get('fmiVersion')!r} is not supported (FMI 2.0 and 3.0 only)")
+    found = [root.find(t) for t in _INTERFACES3]
+    if all(e is None for e in found):
+        raise SlaveError(f"{where}: the FMU has no Co-Simulation, Model Exchange or Scheduled Execution interface")
+    for t, e in zip(_INTERFACES3, found):
+        if e is not None and not e.get("modelIdentifier"):
+            raise SlaveError(f"{where}: the {t} element has no modelIdentifier")
+    if not root.get("instantiationToken"):
+        raise SlaveError(f"{where}: the modelDescription has no instantiationToken")
+    seen: dict[int, str] = {}
+    variables = root.find("ModelVariables")
+    for i, el in enumerate(variables if variables is not None else (), start=1):
+        if not isinstance(el.tag, str):
+            continue
+        name = el.get("name")
+        if not name:
+            raise SlaveError(f"{where}: variable number {i} ({el.tag}) has no name")
+        if el.tag not in FMI3_TYPES:
+            raise SlaveError(f"{where}: variable '{name}' has the unknown type element <{el.tag}>")
+        text = el.get("valueReference")
+        try:
+            vr = int(text)
+        except (TypeError, ValueError):
+            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
+        if not 0 <= vr < 2 ** 32:
+            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+        if vr in seen:
+            raise SlaveError(f"{where}: duplicate value reference: variables '{seen[vr]}' and '{name}' both have "
+                             f"valueReference {vr} (FMI 3.0 value references are unique)")
+        seen[vr] = name
+
+
+def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    """The structured names of the elements of array ``name`` of ``shape``, row-major, indices from
+    1 (``[name]`` for a scalar)."""
+    if not shape:
+        return [name]
+    return [f"{name}[{','.join(str(i + 1) for i in ix)}]" for ix in product(*(range(n) for n in shape))]
+
+
+def _starts(v, n: int) -> list[str | None]:
+    """The start value of each of the ``n`` elements of FMPy variable ``v`` (strings; None: none)."""
+    if v.start is None:
+        return [None] * n
+    if v.type == "String":      # FMPy gives one string, or a list for an array
+        return list(v.start) if isinstance(v.start, list) else [v.start] * n
+    parts = str(v.start).split()
+    if n == 1:
+        return [str(v.start).strip()]
+    if len(parts) == 1:
+        return parts * n
+    if len(parts) != n:
+        raise SlaveError(f"variable '{v.name}': {len(parts)} start values for an array of {n} elements")
+    return parts
+
+
+def description_from_fmpy(md, path: str) -> FMUDescription:
+    """The :class:`FMUDescription` of the FMI 3.0 FMU at ``path`` from FMPy's model description ``md``
+    (module docstring). SlaveError for an FMU that has only Model Exchange or Scheduled Execution
+    (FMI 3.0 Co-Simulation only)."""
+    cs = md.coSimulation
+    if cs is None:
+        have = [n for n, i in (("Model Exchange", md.modelExchange), ("Scheduled Execution", md.scheduledExecution))
+                if i is not None]
+        raise SlaveError(f"{path}: an FMI 3.0 FMU with {' and '.join(have)} only; the master runs FMI 3.0 "
+                         f"Co-Simulation FMUs (FMI 3.0 Model Exchange is not supported yet)")
+    deps: dict[str, tuple[str, ...] | None] = {}
+    inputs = {v.name: v for v in md.modelVariables if v.causality == "input"}
+    for unknown in md.outputs:
+        if unknown.dependencies is None:
+            deps[unknown.variable.name] = None
+        else:
+            names = []
+            for d in unknown.dependencies:
+                if d.causality == "input":
+                    names.extend(element_names(d.name, tuple(inputs[d.name].shape or ())))
+            deps[unknown.variable.name] = tuple(names)
+    variables: dict[str, Variable] = {}
+    arrays: dict[str, tuple[int, ...]] = {}
+    clocks, structural = [], {}
+    for v in md.modelVariables:
+        if v.type == "Clock":
+            clocks.append(v.name)
+            continue
+        if v.causality == "structuralParameter":
+            structural[v.name] = v.start
+        shape = tuple(int(n) for n in (v.shape or ()))
+        if shape:
+            arrays[v.name] = shape
+        names = element_names(v.name, shape)
+        starts = _starts(v, len(names))
+        declared = v.declaredType
+        unit_name = v.unit or (declared.unit if declared is not None else None)
+        unit = unit_from_fmpy(unit_name, md.unitDefinitions) if v.type in ("Float32", "Float64") else None
+        relative = bool(v.relativeQuantity if v.relativeQuantity is not None else
+                        (declared.relativeQuantity if declared is not None else False))
+        display = v.displayUnit or (declared.displayUnit if declared is not None else None)
+        for k, (name, start) in enumerate(zip(names, starts)):
+            variables[name] = Variable(
+                name=name, vr=len(variables), type=v.type, causality=v.causality, variability=v.variability,
+                initial=v.initial, start=start, unit=unit, description=v.description,
+                depends_on=deps.get(v.name) if v.causality == "output" else None,
+                fmi_vr=int(v.valueReference), index=k, shape=shape, relative_quantity=relative,
+                display_unit=display)
+    de = md.defaultExperiment
+    interface = Interface(
+        "CoSimulation", cs.modelIdentifier, can_get_set_state=bool(cs.canGetAndSetFMUstate),
+        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+        can_interpolate_inputs=bool(cs.canInterpolateInputs),
+        max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
+        instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess))
+
+    def num(x):
+        return float(x) if x not in (None, "") else None
+
+    return FMUDescription(
+        path=path, model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
+        model_identifier=cs.modelIdentifier, generation_tool=md.generationTool, description=md.description,
+        variables=variables,
+        default_start=num(de.startTime) if de else None, default_stop=num(de.stopTime) if de else None,
+        default_step=num(de.stepSize) if de else None, default_tolerance=num(de.tolerance) if de else None,
+        can_get_set_state=interface.can_get_set_state, can_handle_variable_step=interface.can_handle_variable_step,
+        can_interpolate_inputs=interface.can_interpolate_inputs,
+        max_output_derivative_order=interface.max_output_derivative_order,
+        instantiate_once_per_process=interface.instantiate_once_per_process,
+        units={u.name: unit_from_fmpy(u.name, md.unitDefinitions) for u in md.unitDefinitions},
+        interface="CoSimulation", interfaces={"CoSimulation": interface},
+        has_event_mode=bool(cs.hasEventMode), clocks=tuple(clocks), structural_parameters=structural,
+        arrays=arrays)

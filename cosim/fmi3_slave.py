@@ -1,0 +1,410 @@
+"""FMI 3.0 Co-Simulation slaves: an FMI 3.0 CS FMU in this process, loaded with FMPy
+(``fmpy.fmi3.FMU3Slave``), behind the master's array-batched :class:`cosim.slave.Slave` interface.
+
+The master addresses scalar elements (:mod:`cosim.fmi3_description`: each element of an array is
+one Variable whose ``vr`` is its number in the description); this slave maps them back to the
+FMU's value references and calls each ``fmi3Get<Type>``/``fmi3Set<Type>`` once per type with
+every array whole, as FMI 3.0 requires:
+
+* **values**: the inputs and parameters are held in per-type arrays of the FMI type (the
+  *shadow*, initialized from the start values); setting one element writes it there and sets the
+  whole array, so the other elements keep their values. Float32 receives the master's float64
+  rounded to the nearest float32; a narrower integer (Int8 ... UInt16) receives the master's int32
+  after a range check (SlaveError naming the variable and value, never a silent wrap); Boolean is
+  0/1 in the master. Enumerations go through the Int64 calls.
+* **String and Binary** are set and read by value (``set_values``/``get_values``; Binary as
+  ``bytes``, or a hex string when set), not exchanged in the hot path.
+* **stepping**: ``fmi3DoStep`` with ``noSetFMUStatePriorToCurrentPoint = false`` when the FMU can
+  get and set its state (the variable-step master may roll it back); ``terminateSimulation`` ends
+  the run cleanly (``do_step`` returns False); ``eventHandlingNeeded`` of an FMU with
+  ``hasEventMode`` (instantiated with ``eventModeUsed``) is handled at once: fmi3EnterEventMode,
+  fmi3UpdateDiscreteStates until no discrete state needs an update, fmi3EnterStepMode (the same
+  after fmi3ExitInitializationMode), each event kept in :attr:`events`; an early return is not
+  allowed (``earlyReturnAllowed = false``), and one returned all the same raises
+  :class:`~cosim.errors.FMIStatusError` with status 2 (discard), which the variable-step master
+  counts as a rejected step. Intermediate update is not used.
+* **FMU state**: fmi3GetFMUState/SetFMUState/FreeFMUState.
+"""
+from __future__ import annotations
+
+import math
+from ctypes import POINTER, byref, c_bool, c_char_p, c_double, c_size_t, c_uint, c_uint8, cast
+from typing import Any, Sequence
+
+import numpy as np
+
+from .errors import SlaveError
+from .slave import KINDS, FMUSlave
+
+__all__ = ["FMI3Slave", "DTYPES", "MAX_EVENT_ITERATIONS"]
+
+#: the numpy dtype of each numeric FMI 3.0 type (Enumeration: Int64)
+DTYPES = {"Float32": np.float32, "Float64": np.float64, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
+          "UInt16": np.uint16, "Int32": np.int32, "UInt32": np.uint32, "Int64": np.int64, "UInt64": np.uint64,
+          "Boolean": np.bool_, "Enumeration": np.int64}
+#: fmi3UpdateDiscreteStates calls of one event before the slave gives up
+MAX_EVENT_ITERATIONS = 100
+
+
+def _call_type(t: str) -> str:
+    """The name in fmi3Get<name>/fmi3Set<name> of FMI 3.0 type ``t``."""
+    return "Int64" if t == "Enumeration" else t
+
+
+def _pointer(arr: np.ndarray):
+    """A ctypes pointer of the element type of the contiguous numpy array ``arr``."""
+    return arr.ctypes.data_as(POINTER(np.ctypeslib.as_ctypes_type(arr.dtype)))
+
+
+def _parse(t: str, text: str | None) -> Any:
+    """A start value (text of the modelDescription, or None) of FMI 3.0 type ``t``."""
+    if t == "String":
+        return "" if text is None else text
+    if t == "Binary":
+        return b"" if text is None else bytes.fromhex(text)
+    if text is None:
+        return 0
+    if t == "Boolean":
+        return text.strip().lower() in ("true", "1")
+    if t in ("Float32", "Float64"):
+        return float(text)
+    return int(text)
+
+
+class FMI3Slave(FMUSlave):
+    """An FMI 3.0 Co-Simulation FMU in this process (see the module docstring)."""
+
+    fmpy_module = "fmpy.fmi3"
+    fmpy_class = "FMU3Slave"
+    fmi_prefix = "fmi3"
+
+    def __init__(self, name: str, path, description=None):
+        super().__init__(name, path, description)
+        d = self.description
+        if d.clocks:
+            self.free()
+            raise SlaveError(f"component '{name}': the FMI 3.0 FMU {d.path} has clocks ({', '.join(d.clocks)}); "
+                             f"clocked FMUs are not supported", name)
+        self._event_mode = d.has_event_mode
+        self._tolerance: float | None = None
+        self._start, self._stop = 0.0, None
+        self.events: list[dict] = []            # {time [s], kind, iterations} of each event handled
+        # element number -> (FMI type, the FMU's value reference, flat index); per FMU value reference
+        # its FMI type, size and name
+        self._element: dict[int, tuple[str, int, int]] = {}
+        self._arrays: dict[int, tuple[str, int, str]] = {}
+        for v in d.variables.values():
+            self._element[v.vr] = (v.type, v.fmi_vr, v.index)
+            size = int(np.prod(v.shape)) if v.shape else 1
+            self._arrays[v.fmi_vr] = (v.type, size, v.name.split("[")[0])
+        self._shadow: dict[int, Any] = {}        # settable arrays: value reference -> values
+        for v in d.variables.values():
+            if v.causality in ("input", "parameter", "structuralParameter") and v.variability != "constant":
+                t, size, _ = self._arrays[v.fmi_vr]
+                if v.fmi_vr not in self._shadow:
+                    self._shadow[v.fmi_vr] = ([None] * size if t in ("String", "Binary")
+                                              else np.zeros(size, dtype=DTYPES[t]))
+                self._shadow[v.fmi_vr][v.index] = _parse(t, v.start)
+        self._writes: list = []
+        self._reads: list = []
+        self._do_step_f = self._f["fmi3DoStep"]
+        self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())   # the flags fmi3DoStep returns
+
+    # ---- lifecycle
+    def instantiate(self, logging_on: bool = False) -> None:
+        def log(env, status, category, message):
+            self._on_log(status, category, message)
+        try:
+            self._fmu.instantiate(visible=False, loggingOn=logging_on, eventModeUsed=self._event_mode,
+                                  earlyReturnAllowed=False, logMessage=log)
+        except Exception as e:
+            detail = " | ".join(self._log)
+            raise SlaveError(f"component '{self.name}': fmi3InstantiateCoSimulation failed ({e})"
+                             + (f"; FMU log: {detail}" if detail else ""), self.name) from e
+        self._comp = self._fmu.component
+        self._state = "instantiated"
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        """Keep the times [s] and the relative tolerance for fmi3EnterInitializationMode (FMI 3.0
+        has no fmi3SetupExperiment); SlaveError for a tolerance that is not positive and finite."""
+        if tolerance is not None:
+            try:
+                tol = float(tolerance)
+            except (TypeError, ValueError):
+                tol = math.nan
+            if not 0.0 < tol < math.inf:
+                raise SlaveError(f"component '{self.name}': the solver tolerance {tolerance!r} for "
+                                 f"fmi3EnterInitializationMode must be a positive finite number", self.name)
+        self._start, self._stop, self._tolerance = start_time, stop_time, tolerance
+
+    def enter_initialization_mode(self) -> None:
+        tol, stop = self._tolerance, self._stop
+        self._call("fmi3EnterInitializationMode", self._comp, tol is not None, tol if tol is not None else 0.0,
+                   self._start, stop is not None, stop if stop is not None else 0.0)
+        self._state = "initialization"
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi3ExitInitializationMode", self._comp)
+        self._state = "step"
+        if self._event_mode:            # the FMU is in Event Mode now (eventModeUsed)
+            self._update_discrete_states(self._start, "initialization", entered=True)
+
+    def terminate(self) -> None:
+        if self._comp is not None and not self._fatal and self._state in ("step", "initialization"):
+            self._state = "terminated"
+            self._call("fmi3Terminate", self._comp)
+
+    def free(self) -> None:
+        if self._comp is not None and not self._fatal:
+            try:
+                self._f["fmi3FreeInstance"](self._comp)
+            except Exception:
+                pass
+            self._comp = None
+        super().free()
+
+    # ---- generic access (element numbers of the description)
+    def _raw_get(self, t: str, vrs: Sequence[int]) -> list:
+        """The whole arrays of value references ``vrs`` (all of FMI type ``t``), one list each."""
+        sizes = [self._arrays[r][1] for r in vrs]
+        n, nv = len(vrs), sum(sizes)
+        vr = (c_uint * n)(*vrs)
+        name = f"fmi3Get{_call_type(t)}"
+        names = [self._arrays[r][2] for r in vrs]
+        if t == "String":
+            buf = (c_char_p * nv)()
+            self._call(name, self._comp, vr, n, buf, nv, variables=names)
+            flat = [b.decode("utf-8") if b is not None else None for b in buf]
+        elif t == "Binary":
+            size = (c_size_t * nv)()
+            ptrs = (POINTER(c_uint8) * nv)()
+            self._call(name, self._comp, vr, n, size, ptrs, nv, variables=names)
+            flat = [bytes(cast(p, POINTER(c_uint8 * size[i])).contents) if p else b"" for i, p in enumerate(ptrs)]
+        else:
+            arr = np.zeros(nv, dtype=DTYPES[t])
+            self._call(name, self._comp, vr, n, _pointer(arr), nv, variables=names)
+            flat = arr.tolist()
+        out, a = [], 0
+        for s in sizes:
+            out.append(flat[a:a + s])
+            a += s
+        return out
+
+    def _raw_set(self, t: str, vrs: Sequence[int]) -> None:
+        """Set the whole arrays of value references ``vrs`` (FMI type ``t``) from the shadow."""
+        n = len(vrs)
+        vr = (c_uint * n)(*vrs)
+        names = [self._arrays[r][2] for r in vrs]
+        name = f"fmi3Set{_call_type(t)}"
+        if t == "String":
+            flat = [s for r in vrs for s in self._shadow[r]]
+            buf = (c_char_p * len(flat))(*[(s or "").encode("utf-8") for s in flat])
+            self._call(name, self._comp, vr, n, buf, len(flat), variables=names)
+        elif t == "Binary":
+            flat = [b or b"" for r in vrs for b in self._shadow[r]]
+            keep = [(c_uint8 * max(len(b), 1)).from_buffer_copy(b or b"\0") for b in flat]
+            ptrs = (POINTER(c_uint8) * len(flat))(*[cast(k, POINTER(c_uint8)) for k in keep])
+            size = (c_size_t * len(flat))(*[len(b) for b in flat])
+            self._call(name, self._comp, vr, n, size, ptrs, len(flat), variables=names)
+        else:
+            arr = np.concatenate([self._shadow[r] for r in vrs]) if n > 1 else self._shadow[vrs[0]]
+            self._call(name, self._comp, vr, n, _pointer(arr), len(arr), variables=names)
+
+    def _by_type(self, ids: Sequence[int]) -> dict[str, list[int]]:
+        """The FMU value references of elements ``ids``, grouped by FMI type (each once, in order)."""
+        groups: dict[str, list[int]] = {}
+        for i in ids:
+            t, r, _ = self._element[int(i)]
+            lst = groups.setdefault(t, [])
+            if r not in lst:
+                lst.append(r)
+        return groups
+
+    def set_values(self, kind: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
+        for i, value in zip(vrs, values):
+            t, r, k = self._element[int(i)]
+            if r not in self._shadow:
+                raise SlaveError(f"component '{self.name}': variable '{self._names(kind, [i])[0]}' cannot be set",
+                                 self.name)
+            if t == "Binary" and isinstance(value, str):
+                value = bytes.fromhex(value)
+            try:
+                self._shadow[r][k] = value
+            except (OverflowError, ValueError, TypeError) as e:
+                raise SlaveError(f"component '{self.name}': value {value!r} does not fit variable "
+                                 f"'{self._names(kind, [i])[0]}' ({t}): {e}", self.name) from None
+        for t, rs in self._by_type(vrs).items():
+            self._raw_set(t, rs)
+
+    def get_values(self, kind: str, vrs: Sequence[int]) -> list:
+        groups = self._by_type(vrs)
+        arrays = {}
+        for t, rs in groups.items():
+            arrays.update(zip(rs, self._raw_get(t, rs)))
+        out = []
+        for i in vrs:
+            t, r, k = self._element[int(i)]
+            out.append(arrays[r][k])
+        return out
+
+    # ---- the hot path
+    def bind(self, inputs, outputs) -> None:
+        """Bind the master's buffers (:meth:`cosim.slave.Slave.bind`): per FMI type one set (the
+        input shadow, all arrays whole) and one get (into a staging array) per step."""
+        self._bound = (inputs, outputs)
+        self._writes, self._reads = self._plan(inputs, self._shadow_block), self._plan(outputs, self._staging_block)
+
+    def _shadow_block(self, t: str, vrs: list[int]) -> np.ndarray:
+        """One array of FMI type ``t`` holding the shadows of ``vrs`` in order; the shadows become
+        views of it, so set_values and write_inputs share the values."""
+        block = np.concatenate([self._shadow[r] for r in vrs])
+        a = 0
+        for r in vrs:
+            n = len(self._shadow[r])
+            self._shadow[r] = block[a:a + n]
+            a += n
+        return block
+
+    def _staging_block(self, t: str, vrs: list[int]) -> np.ndarray:
+        return np.zeros(sum(self._arrays[r][1] for r in vrs), dtype=DTYPES[t])
+
+    def _plan(self, table, block_of) -> list:
+        """Per FMI type: ``(function, vr array, n, block, pointer, [(buffer, positions, (lo, hi) or None)])``."""
+        per_type: dict[str, list] = {}
+        for kind, (ids, buf) in table.items():
+            if len(ids) == 0:
+                continue
+            if buf.dtype != KINDS[kind] or not buf.flags["C_CONTIGUOUS"] or len(buf) != len(ids):
+                raise ValueError(f"{self.name}: {kind} buffer must be a contiguous {KINDS[kind]} array "
+                                 f"of length {len(ids)}")
+            for j, i in enumerate(ids):
+                t, r, k = self._element[int(i)]
+                per_type.setdefault(t, []).append((kind, buf, j, r, k, self._names(kind, [i])[0]))
+        plan = []
+        for t, items in per_type.items():
+            if t in ("String", "Binary"):
+                raise SlaveError(f"component '{self.name}': {t} variables are not exchanged", self.name)
+            vrs = list(dict.fromkeys(item[3] for item in items))
+            offset, a = {}, 0
+            for r in vrs:
+                offset[r] = a
+                a += self._arrays[r][1]
+            block = block_of(t, vrs)
+            scatter: dict[int, tuple] = {}
+            for kind, buf, j, r, k, name in items:
+                e = scatter.setdefault(id(buf), (buf, [], [], kind, []))
+                e[1].append(j)
+                e[2].append(offset[r] + k)
+                e[4].append(name)
+            entries = []
+            for buf, js, pos, kind, names in scatter.values():
+                lo_hi = None
+                info = np.iinfo(DTYPES[t]) if np.issubdtype(DTYPES[t], np.integer) else None
+                if info is not None and (info.min > np.iinfo(KINDS[kind]).min or info.max < np.iinfo(KINDS[kind]).max):
+                    lo_hi = (info.min, info.max)
+                entries.append((buf, np.array(js, dtype=np.intp), np.array(pos, dtype=np.intp), lo_hi, names))
+            fname = ("fmi3Set" if block_of == self._shadow_block else "fmi3Get") + _call_type(t)
+            plan.append((self._f[fname], fname, (c_uint * len(vrs))(*vrs), len(vrs), block,
+                         _pointer(block), entries))
+        return plan
+
+    def write_inputs(self) -> None:
+        comp = self._comp
+        for f, fname, vr, n, block, ptr, entries in self._writes:
+            for buf, js, pos, lo_hi, names in entries:
+                values = buf[js]
+                if lo_hi is not None and (values.min() < lo_hi[0] or values.max() > lo_hi[1]):
+                    self._out_of_range(values, lo_hi, names)
+                block[pos] = values
+            st = f(comp, vr, n, ptr, len(block))
+            if st:
+                self._check(fname, st, [self._arrays[r][2] for r in vr])
+
+    def _out_of_range(self, values, lo_hi, names) -> None:
+        for value, name in zip(values.tolist(), names):
+            if not lo_hi[0] <= value <= lo_hi[1]:
+                t = self.description.variables[name].type
+                raise SlaveError(f"component '{self.name}': input '{name}' ({t}) cannot take the value {value}: "
+                                 f"out of its range [{lo_hi[0]}, {lo_hi[1]}]", self.name, name)
+
+    def read_outputs(self) -> None:
+        comp = self._comp
+        for f, fname, vr, n, block, ptr, entries in self._reads:
+            st = f(comp, vr, n, ptr, len(block))
+            if st:
+                self._check(fname, st, [self._arrays[r][2] for r in vr])
+            for buf, js, pos, lo_hi, names in entries:
+                buf[js] = block[pos]
+
+    def loop_handles(self) -> tuple:
+        raise SlaveError(f"component '{self.name}': the compiled loop runs FMI 2.0 FMUs only", self.name)
+
+    def do_step(self, t: float, h: float) -> bool:
+        ev, term, early, last = self._step_flags
+        st = self._do_step_f(self._comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),
+                             byref(early), byref(last))
+        if st:
+            if st == 1:
+                self._logger.warning("fmi3DoStep returned fmi3Warning at t = %.9g s", t)
+            elif st == 2 and term.value:
+                self._state = "terminated-by-fmu"
+                return False
+            else:
+                raise self._fail("fmi3DoStep", st, detail=f"step from t = {t:.9g} s by h = {h:.9g} s")
+        if term.value:
+            self._state = "terminated-by-fmu"
+            return False
+        if early.value:
+            raise self._fail("fmi3DoStep", 2, detail=f"the step from t = {t:.9g} s by h = {h:.9g} s returned "
+                             f"early at t = {last.value:.9g} s although early return was not allowed")
+        if ev.value and self._event_mode:
+            self._call("fmi3EnterEventMode", self._comp)
+            return self._update_discrete_states(t + h, "step", entered=True)
+        return True
+
+    def _update_discrete_states(self, t: float, kind: str, entered: bool) -> bool:
+        """The event iteration in Event Mode at ``t`` [s], then fmi3EnterStepMode. False if the FMU
+        asks to terminate."""
+        need, term = c_bool(True), c_bool()
+        nominals, values, next_defined, next_time = c_bool(), c_bool(), c_bool(), c_double()
+        for n in range(1, MAX_EVENT_ITERATIONS + 1):
+            self._call("fmi3UpdateDiscreteStates", self._comp, byref(need), byref(term), byref(nominals),
+                       byref(values), byref(next_defined), byref(next_time))
+            if term.value:
+                self._state = "terminated-by-fmu"
+                return False
+            if not need.value:
+                break
+        else:
+            raise SlaveError(f"component '{self.name}': the event iteration at t = {t:.9g} s did not end after "
+                             f"{MAX_EVENT_ITERATIONS} fmi3UpdateDiscreteStates calls", self.name)
+        self._call("fmi3EnterStepMode", self._comp)
+        if kind == "step":
+            self.events.append({"time": t, "kind": "event handling", "iterations": n})
+        return True
+
+    # ---- FMU state
+    def get_state(self):
+        if not self.description.can_get_set_state:
+            return super().get_state()
+        from fmpy.fmi3 import fmi3FMUState
+        state = fmi3FMUState()
+        self._call("fmi3GetFMUState", self._comp, byref(state))
+        return state
+
+    def set_state(self, state) -> None:
+        if not self.description.can_get_set_state:
+            return super().set_state(state)
+        self._call("fmi3SetFMUState", self._comp, state)
+
+    def free_state(self, state) -> None:
+        if state is not None and self._comp is not None:
+            self._call("fmi3FreeFMUState", self._comp, byref(state))
+
+    def record(self) -> dict:
+        """The events handled after a step (time [s], kind, iterations), for run.json."""
+        return {"events": list(self.events)}
+
+    def __repr__(self) -> str:
+        return f"FMI3Slave({self.name!r}, {self.description.path!r})"
