@@ -261,6 +261,9 @@ def _info(args) -> int:
                                 "max_output_derivative_order": d.max_output_derivative_order,
                                 "instantiate_once_per_process": d.instantiate_once_per_process},
                "interfaces": {name: _interface_json(d, i) for name, i in d.interfaces.items()},
+               "arrays": {a: {"shape": list(shape), "sized_by": list(d.sized_by.get(a, ()))}
+                          for a, shape in d.arrays.items()},
+               "structural_parameters": d.structural_parameters, "clocks": list(d.clocks),
                "variables": [{"name": v.name, "vr": v.vr, "type": v.type, "causality": v.causality,
                               "variability": v.variability, "initial": v.initial, "start": v.start,
                               "unit": v.unit.name if v.unit else None, "description": v.description,
@@ -287,6 +290,7 @@ def _info(args) -> int:
     de = [f"{k}={v:g}" for k, v in (("start", d.default_start), ("stop", d.default_stop),
                                      ("step", d.default_step), ("tolerance", d.default_tolerance)) if v is not None]
     print(f"  default experiment: {', '.join(de) or '-'}")
+    _print_fmi3(d)
     rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
     for v in variables:
         desc = v.description or ""
@@ -299,6 +303,22 @@ def _info(args) -> int:
     for r in rows:
         print("    " + "  ".join(str(x).ljust(w) for x, w in zip(r[:6], widths)) + "  " + str(r[6]))
     return 0
+
+
+def _print_fmi3(d) -> None:
+    """The FMI 3.0 facts of ``cosim info``: event mode, arrays, structural parameters, clocks."""
+    if not d.fmi_version.startswith("3"):
+        return
+    if d.has_event_mode:
+        print("  Co-Simulation event mode: yes (eventHandlingNeeded is handled after the step)")
+    for a, shape in d.arrays.items():
+        by = d.sized_by.get(a)
+        print(f"  array {a}[{','.join(map(str, shape))}]" + (f" (sized by {', '.join(by)})" if by else "")
+              + f": elements {a}[{','.join('1' for _ in shape)}] ... {a}[{','.join(map(str, shape))}]")
+    for name, start in d.structural_parameters.items():
+        print(f"  structural parameter {name} = {start}")
+    if d.clocks:
+        print(f"  clocks: {', '.join(d.clocks)} (clocked FMUs are not supported by the master)")
 
 
 def _validate(args) -> int:

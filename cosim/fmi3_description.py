@@ -119,6 +119,9 @@ def description_from_fmpy(md, path: str) -> FMUDescription:
             deps[unknown.variable.name] = tuple(names)
     variables: dict[str, Variable] = {}
     arrays: dict[str, tuple[int, ...]] = {}
+    name_of_vr = {int(v.valueReference): v.name for v in md.modelVariables}
+    sized_by = {v.name: tuple(name_of_vr[int(d.valueReference)] for d in v.dimensions if d.valueReference is not None)
+                for v in md.modelVariables if any(d.valueReference is not None for d in v.dimensions)}
     clocks, structural = [], {}
     for v in md.modelVariables:
         if v.type == "Clock":
@@ -168,4 +171,4 @@ def description_from_fmpy(md, path: str) -> FMUDescription:
         units={u.name: unit_from_fmpy(u.name, md.unitDefinitions) for u in md.unitDefinitions},
         interface="CoSimulation", interfaces={"CoSimulation": interface},
         has_event_mode=bool(cs.hasEventMode), clocks=tuple(clocks), structural_parameters=structural,
-        arrays=arrays)
+        arrays=arrays, sized_by=sized_by)

@@ -337,9 +337,6 @@ class FMI3Slave(FMUSlave):
             for buf, js, pos, lo_hi, names in entries:
                 buf[js] = block[pos]
 
-    def loop_handles(self) -> tuple:
-        raise SlaveError(f"component '{self.name}': the compiled loop runs FMI 2.0 FMUs only", self.name)
-
     def do_step(self, t: float, h: float) -> bool:
         ev, term, early, last = self._step_flags
         st = self._do_step_f(self._comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),

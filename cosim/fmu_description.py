@@ -134,6 +134,7 @@ class FMUDescription:
     clocks: tuple[str, ...] = ()                             # FMI 3.0 Clock variables (refused at run time)
     structural_parameters: dict[str, str] = field(default_factory=dict)   # FMI 3.0: name -> start
     arrays: dict[str, tuple[int, ...]] = field(default_factory=dict)       # FMI 3.0: array name -> shape
+    sized_by: dict[str, tuple[str, ...]] = field(default_factory=dict)     # array -> structural parameters
 
     def for_interface(self, name: str) -> "FMUDescription":
         """This description with the flags of interface ``name`` ("CoSimulation" or

@@ -15,6 +15,7 @@ from typing import Any, Iterable
 from .errors import CosimError, SystemStructureError
 from .fmu_description import describe_fmu
 from .system_model import Connection, ParameterValue, SystemStructure, parse_endpoint
+from .type_rules import connection_notes, parse_typed
 from .units import IncompatibleUnitsError, UnitError, conversion, parse_unit
 
 __all__ = ["Problem", "Link", "Suggestion", "SystemCheck", "check_system", "parse_value", "step_multiple",
@@ -124,6 +125,8 @@ def close_matches(name: str, names: Iterable[str]) -> str:
 def parse_value(text: Any, var) -> Any:
     """A parameter value (string from a file or the command line, or a Python value) for ``var``."""
     t = var.type
+    if t not in ("Real", "Integer", "Enumeration", "Boolean", "String"):     # FMI 3.0 types
+        return parse_typed(text, t)
     if not isinstance(text, str):
         if t == "Real":
             return float(text)
@@ -190,11 +193,23 @@ def check_system(system: SystemStructure, overrides: dict[str, Any] | None = Non
             descs[comp.name] = describe_fmu(comp.path)
         except CosimError as e:
             rep.errors.append(Problem(f"component '{comp.name}': {e}", comp.name))
+    check_fmi3_components(system, rep)
     check_connectors(system, rep)
     check_connections(system, rep)
     check_parameters(system, rep, overrides)
     check_step_multiples(system, rep)
     return rep
+
+
+def check_fmi3_components(system: SystemStructure, rep: SystemCheck) -> None:
+    """FMI 3.0 components: a clocked FMU is refused, naming its clocks (the master has no clocked
+    partitions)."""
+    for comp in system.components:
+        d = rep.descriptions.get(comp.name)
+        if d is not None and d.clocks:
+            rep.errors.append(Problem(f"component '{comp.name}': the FMI 3.0 FMU {comp.path.name} has clocks "
+                                      f"({', '.join(d.clocks)}); clocked FMUs and scheduled execution are not "
+                                      f"supported", comp.name, d.clocks[0]))
 
 
 def check_connectors(system: SystemStructure, rep: SystemCheck) -> None:
@@ -215,7 +230,7 @@ def check_connectors(system: SystemStructure, rep: SystemCheck) -> None:
                 rep.errors.append(Problem(f"component '{comp.name}': connector '{c.name}' is declared kind "
                                           f"'{c.kind}' but the FMU variable has causality '{v.causality}'",
                                           comp.name, c.name))
-            if c.type and c.type != v.type and not {c.type, v.type} <= {"Integer", "Enumeration"}:
+            if c.type and c.type != v.ssp_type and not {c.type, v.ssp_type} <= {"Integer", "Enumeration"}:
                 rep.errors.append(Problem(f"component '{comp.name}': connector '{c.name}' is declared "
                                           f"{c.type} but the FMU variable is {v.type}", comp.name, c.name))
             if c.unit and v.unit is not None and c.unit != v.unit.name:
@@ -260,11 +275,16 @@ def check_connections(system: SystemStructure, rep: SystemCheck) -> None:
                 f"connection {con.start} -> {con.end}: must connect an output to an input, but "
                 f"{a}.{va.name} is {va.causality} and {b}.{vb.name} is {vb.causality}", b, vb.name))
             continue
-        if va.kind != vb.kind or va.kind == "String":
-            what = "String connections are not supported" if va.kind == vb.kind else \
-                f"type mismatch: {a}.{va.name} is {va.type}, {b}.{vb.name} is {vb.type}"
+        if va.kind != vb.kind or va.kind in ("String", "Binary"):
+            what = f"{va.kind} connections are not supported" if va.kind == vb.kind else \
+                f"type mismatch: {a}.{va.name} is {va.type}, {b}.{vb.name} is {vb.type}" + (
+                    f" (exchange kinds {va.kind} and {vb.kind}: the type rules of docs/cosim.md)"
+                    if (va.type, vb.type) != (va.kind, vb.kind) else "")
             rep.errors.append(Problem(f"connection {con.start} -> {con.end}: {what}", b, vb.name))
             continue
+        note = connection_notes(va.type, vb.type)
+        if note:
+            rep.warnings.append(Problem(f"connection {con.start} -> {con.end}: {note}", b, vb.name))
         key = (b, vb.name)
         if key in fed:
             rep.errors.append(Problem(f"input {b}.{vb.name} is connected twice (from {fed[key]} and "
@@ -350,8 +370,9 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                                           f"(causality {v.causality}, variability {v.variability}, initial "
                                           f"{v.initial})", comp.name, pname))
                 continue
-            if pv.type and pv.type != v.type and not {pv.type, v.type} <= {"Integer", "Enumeration"}:
-                if not (pv.type == "Real" and v.type in ("Integer", "Enumeration")):
+            if pv.type and pv.type != v.ssp_type and not {pv.type, v.ssp_type} <= {"Integer", "Enumeration"}:
+                if not (pv.type == "Real" and v.ssp_type in ("Integer", "Enumeration")
+                        or pv.type == "String" and v.ssp_type == "Binary"):     # Binary given as hex text
                     rep.errors.append(Problem(f"component '{comp.name}': parameter '{pname}'{origin} is given "
                                               f"as {pv.type} but the FMU variable is {v.type}", comp.name, pname))
                     continue
@@ -361,7 +382,14 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                 rep.errors.append(Problem(f"component '{comp.name}': parameter '{pname}'{origin}: {e}",
                                           comp.name, pname))
                 continue
-            if v.type == "Real" and pv.unit and v.unit is not None and pv.unit != v.unit.name:
+            if v.causality == "structuralParameter" and _sizes_arrays(d, pname):
+                if str(value) != str(parse_value(d.structural_parameters[pname], v)):
+                    rep.errors.append(Problem(f"component '{comp.name}': structural parameter '{pname}'{origin} "
+                                              f"sizes the arrays {', '.join(_sizes_arrays(d, pname))}; the master "
+                                              f"runs FMI 3.0 arrays at the sizes of the modelDescription only "
+                                              f"({pname} = {d.structural_parameters[pname]})", comp.name, pname))
+                    continue
+            if v.kind == "Real" and pv.unit and v.unit is not None and pv.unit != v.unit.name:
                 try:
                     src_unit = d.units.get(pv.unit) or parse_unit(pv.unit)
                     conv = conversion(src_unit, v.unit)
@@ -375,6 +403,11 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                     rep.notes.append(Problem(f"component '{comp.name}': parameter '{pname}' converted from "
                                              f"{pv.unit} to {v.unit.name}", comp.name, pname))
             lst.append((v, value))
+
+
+def _sizes_arrays(d, name: str) -> list[str]:
+    """The arrays of FMI 3.0 description ``d`` sized by the structural parameter ``name``."""
+    return sorted(a for a, params in d.sized_by.items() if name in params)
 
 
 def check_step_multiples(system: SystemStructure, rep: SystemCheck) -> None:

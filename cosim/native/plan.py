@@ -61,7 +61,7 @@ def unsupported(execution) -> str | None:
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
     between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s (not a Model
-    Exchange :class:`cosim.me_slave.MESlave`)."""
+    Exchange :class:`cosim.me_slave.MESlave`, not FMI 3.0)."""
     module, why = extension()
     if module is None:
         return why
@@ -101,6 +101,8 @@ def _slave_reason(s) -> str | None:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
         return f"component '{s.name}' is a {type(s).__name__}, not an in-process FMUSlave"
+    if s.description.fmi_version.startswith("3"):
+        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi3_slave), stepped by the Python loop"
     for name in _HOT_PATH:
         if getattr(type(s), name) is not getattr(FMUSlave, name):
             return f"component '{s.name}': {type(s).__name__} overrides FMUSlave.{name}"

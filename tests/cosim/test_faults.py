@@ -233,6 +233,8 @@ def hostile_fmus(c_fmus, tmp_path):
             "<CoSimulation", "<NoInterface").encode()}),
         "fmi3": rezip(src, d / "fmi3.fmu", replace={"modelDescription.xml": md.replace(
             'fmiVersion="2.0"', 'fmiVersion="3.0"').encode()}),
+        "fmi4": rezip(src, d / "fmi4.fmu", replace={"modelDescription.xml": md.replace(
+            'fmiVersion="2.0"', 'fmiVersion="4.0"').encode()}),
         "guid": rezip(src, d / "guid.fmu", replace={"modelDescription.xml": md.replace(
             "{8c4e810f-3df3-4a00-8276-176fa3c9f000}", "{00000000-0000-0000-0000-000000000000}").encode()}),
         "not_zip": _write(d / "notzip.fmu", b"this is not an FMU"),
@@ -260,7 +262,8 @@ def one_component(path, tmp_path):
     ("duplicate_vr", "duplicate value reference: Real variables 'u', 'x0' all have valueReference 1, and 2 of "
                      "them have start values"),
     ("no_interface", "the FMU has neither a Co-Simulation nor a Model Exchange interface"),
-    ("fmi3", "FMI version '3.0' is not supported (FMI 2.0 Co-Simulation and Model Exchange only)"),
+    ("fmi3", "the modelDescription has no instantiationToken"),     # an FMI 2.0 one that says 3.0
+    ("fmi4", "FMI version '4.0' is not supported (FMI 2.0 and 3.0 only)"),
     ("guid", "GUID mismatch: the FMU's binary does not accept the modelDescription's guid"),
     ("not_zip", "not an FMU: not a zip archive"),
 ])
