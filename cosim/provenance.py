@@ -7,7 +7,7 @@ engine, signal, ...) with its ``provenance`` entry,
 ``provenance(system, descriptions)``: ``{"packages": {...}, "fmus": {component: {...}}}``, the
 versions of Python, numpy, scipy, fmpy, pyarrow, lxml and this project
 (``wetclutch-cosim``; ``None`` for one that is not installed), and per component the FMU file,
-its ``guid`` and model name and the sha256 of the ``.fmu`` file as it was when the run was prepared
+its ``guid``, FMI version and model name and the sha256 of the ``.fmu`` file as it was when the run was prepared
 (None for a component whose FMU was not loaded), so a result can be traced to the exact archive
 that made it.
 """
@@ -64,6 +64,7 @@ def provenance(system, descriptions: Mapping) -> dict:
         except OSError as e:
             digest = f"unreadable: {e.strerror or e}"
         fmus[comp.name] = {"path": str(path), "guid": d.guid if d is not None else None,
+                           "fmi_version": d.fmi_version if d is not None else None,
                            "model_name": d.model_name if d is not None else None, "sha256": digest}
     return {"packages": package_versions(), "fmus": fmus}
 

@@ -200,10 +200,11 @@ def literal(value: Any, type_: str) -> str:
 
 
 def connector_from_description(desc, var: str) -> Connector:
-    """The connector of FMU variable ``var`` with its kind, type and unit from ``desc`` (an input
-    of unknown type if ``desc`` is None or lacks it)."""
+    """The connector of FMU variable ``var`` with its kind, SSP 1.0 type (FMI 3.0's types mapped:
+    :attr:`cosim.fmu_description.Variable.ssp_type`) and unit from ``desc`` (an input of unknown
+    type if ``desc`` is None or lacks it)."""
     if desc is None or var not in desc.variables:
         return Connector(var, "input")
     v = desc.variables[var]
     kind = v.causality if v.causality in ("input", "output", "parameter", "calculatedParameter") else "output"
-    return Connector(var, kind, v.type, v.unit.name if v.unit is not None else None)
+    return Connector(var, kind, v.ssp_type, v.unit.name if v.unit is not None else None)

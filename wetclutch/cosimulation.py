@@ -75,14 +75,21 @@ class CosimRun:
 
 
 # ---------------------------------------------------------------------------- the FMUs
-def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None) -> dict[str, Path]:
+def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None,
+                fmi3: bool = False) -> dict[str, Path]:
     """Build the FMUs the systems use into ``fmu_dir`` if one is missing or the sources changed
     (:func:`fmu.build.ensure_built`, under each folder's lock): our five and the vendor C vehicle
     as Co-Simulation FMUs, and the Model Exchange builds of ours (Gearset, Motor, Vehicle) into
-    ``fmu_dir/me``; returns the Co-Simulation ones {name: path}."""
+    ``fmu_dir/me``; with ``fmi3``, also the five as FMI 3.0 FMUs into ``fmu_dir/fmi3``
+    (:func:`fmu.fmi3.build.ensure_built_fmi3`). Returns the FMI 2.0 Co-Simulation ones {name: path}."""
     from fmu.build import ensure_built
     paths = ensure_built(fmu_dir, log)
     ensure_built(Path(fmu_dir) / systems.ME_SUBDIR, log, interface="me")
+    if fmi3:
+        from fmu.fmi3.build import ensure_built_fmi3
+        if log is not None:
+            log(f"FMI 3.0 FMUs: {Path(fmu_dir) / systems.FMI3_SUBDIR}")
+        ensure_built_fmi3(Path(fmu_dir) / systems.FMI3_SUBDIR)
     return paths
 
 
@@ -178,7 +185,7 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     ``run_options`` go to :func:`cosim.run` as they are (e.g. ``feedthrough_tolerance``, an
     algorithm's own options)."""
     overrides = dict(overrides or {})
-    fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
+    fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log, fmi3=systems.uses_fmi3(system))
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, for_cosim("downshift", overrides))
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,

@@ -33,8 +33,16 @@ FMU_DIR = PROJECT_ROOT / "build" / "fmus"
 NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
 #: the subfolder of the FMU folder that holds the Model Exchange builds (fmu.build, interface "me")
 ME_SUBDIR = "me"
+#: the subfolder of the FMU folder that holds the FMI 3.0 builds (fmu.fmi3.build)
+FMI3_SUBDIR = "fmi3"
+#: the components of the mixed FMI 2.0 / 3.0 downshift that are FMI 3.0 FMUs (the Gearset-Vehicle
+#: feedthrough loop and the hydraulic forces then cross versions in both directions)
+MIXED_FMI3 = ("HydraulicUnit", "Vehicle")
 
-NAMES = ("downshift", "charging", "downshift-native-vehicle", "downshift-me-vehicle")
+NAMES = ("downshift", "charging", "downshift-native-vehicle", "downshift-me-vehicle", "downshift-fmi3",
+         "downshift-fmi3-mixed")
+#: the five components of the downshift
+COMPONENT_NAMES = ("ShiftController", "HydraulicUnit", "Gearset", "Vehicle", "Motor")
 BASE_STEP = 1e-4
 CONTROLLER_PERIOD = 1e-3
 #: how the systems are meant to be run (their wc:RunSettings, docs/accuracy.md says why): Jacobi with
@@ -47,15 +55,24 @@ def _fmu(fmu_dir: Path, name: str) -> Path:
     return Path(fmu_dir) / f"{name}.fmu"
 
 
+def uses_fmi3(name: str) -> bool:
+    """Whether system ``name`` has FMI 3.0 components (their FMUs are built only then)."""
+    return "fmi3" in name
+
+
 def downshift_structure(fmu_dir: Path = FMU_DIR, vehicle: Path | None = None,
-                        name: str = "downshift") -> SystemStructure:
-    """The co-simulated downshift (connection table of ARCHITECTURE.md)."""
+                        name: str = "downshift", fmi3: tuple[str, ...] = ()) -> SystemStructure:
+    """The co-simulated downshift (connection table of ARCHITECTURE.md); ``fmi3``: the components
+    taken as FMI 3.0 FMUs (from ``fmu_dir/fmi3``)."""
+    def fmu(comp: str) -> Path:
+        return _fmu(Path(fmu_dir) / FMI3_SUBDIR, comp) if comp in fmi3 else _fmu(fmu_dir, comp)
+
     s = SystemStructure(name=name, start_time=0.0, stop_time=1.5, base_step=BASE_STEP, run_settings=dict(RUN_SETTINGS))
-    s.add_component("ShiftController", _fmu(fmu_dir, "ShiftController"), step_size_hint=CONTROLLER_PERIOD)
-    s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"))
-    s.add_component("Gearset", _fmu(fmu_dir, "Gearset"))
-    s.add_component("Vehicle", vehicle or _fmu(fmu_dir, "Vehicle"))
-    s.add_component("Motor", _fmu(fmu_dir, "Motor"))
+    s.add_component("ShiftController", fmu("ShiftController"), step_size_hint=CONTROLLER_PERIOD)
+    s.add_component("HydraulicUnit", fmu("HydraulicUnit"))
+    s.add_component("Gearset", fmu("Gearset"))
+    s.add_component("Vehicle", vehicle or fmu("Vehicle"))
+    s.add_component("Motor", fmu("Motor"))
     c = s.connect
     c("ShiftController.duty_cycle", "HydraulicUnit.duty_cycle")
     for v in ("clutch_normal_force", "brake_normal_force"):
@@ -94,6 +111,10 @@ def structure(name: str, fmu_dir: Path = FMU_DIR) -> SystemStructure:
         s = downshift_structure(fmu_dir, Path(fmu_dir) / ME_SUBDIR / "Vehicle.fmu", name=name)
         s.component("Vehicle").implementation = "ModelExchange"
         return s
+    if name == "downshift-fmi3":
+        return downshift_structure(fmu_dir, name=name, fmi3=COMPONENT_NAMES)
+    if name == "downshift-fmi3-mixed":
+        return downshift_structure(fmu_dir, name=name, fmi3=MIXED_FMI3)
     raise KeyError(f"unknown system '{name}'; the systems are {', '.join(NAMES)}")
 
 

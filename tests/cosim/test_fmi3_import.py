@@ -222,3 +222,23 @@ def test_info_shows_arrays_and_structural_parameters(c_fmi3_fmus, capsys):
     assert out["arrays"]["table"] == {"shape": [2, 3], "sized_by": ["n"]}
     assert out["structural_parameters"] == {"n": "3"} and out["clocks"] == []
     assert [v["name"] for v in out["variables"] if v["causality"] == "input"] == ["u[1]", "u[2]", "u[3]"]
+
+
+def test_ssp_file_with_fmi3_elements_round_trips(c_fmi3_fmus, c_fmus, tmp_path):
+    """SSP 1.0 mapping: per-element connectors in FMI 3.0's structured names, ssc:Real for Float64,
+    ssc:Integer for the integers; the file passes the SSP schema and runs as the structure does."""
+    from cosim.system import read_ssp
+    s = _chain(c_fmi3_fmus)
+    s.add_component("B", c_fmi3_fmus["types3"])
+    s.connect("A.y[1]", "B.u_float32")
+    s.add_component("B2", c_fmi3_fmus["types3"])
+    s.connect("B.y_uint64", "B2.u_uint64")
+    ssd = s.write_ssd(tmp_path / "chain3")
+    folder = ssd.parent
+    text = ssd.read_text()
+    assert '<ssd:Connector name="u[2]" kind="input">' in text and "<ssc:Float64" not in text
+    assert '<ssd:Connector name="u_uint64" kind="input">\n            <ssc:Integer/>' in text
+    back = read_ssp(folder, validate=True)
+    a, b = cosim.run(back, record=["H.y", "B.y_float32"]), cosim.run(s, record=["H.y", "B.y_float32"])
+    assert np.array_equal(a["H.y"], b["H.y"]) and a["B.y_float32"][-1] == 2.0
+    assert any("Float64 into Float32" in p.message for p in check_system(back).warnings)
