@@ -96,9 +96,10 @@ def _starts(v, n: int) -> list[str | None]:
     return parts
 
 
-def description_from_fmpy(md, path: str) -> FMUDescription:
+def description_from_fmpy(md, path: str, root=None) -> FMUDescription:
     """The :class:`FMUDescription` of the FMI 3.0 FMU at ``path`` from FMPy's model description ``md``
-    (module docstring). SlaveError for an FMU that has only Model Exchange or Scheduled Execution
+    (module docstring); ``root``, the parsed modelDescription (lxml), gives what FMPy does not read
+    (a variable's own ``relativeQuantity``). SlaveError for an FMU that has only Model Exchange or Scheduled Execution
     (FMI 3.0 Co-Simulation only)."""
     cs = md.coSimulation
     if cs is None:
@@ -119,6 +120,9 @@ def description_from_fmpy(md, path: str) -> FMUDescription:
             deps[unknown.variable.name] = tuple(names)
     variables: dict[str, Variable] = {}
     arrays: dict[str, tuple[int, ...]] = {}
+    relative_attr = {} if root is None else {el.get("name"): el.get("relativeQuantity") in ("true", "1")
+                                             for el in root.iterfind("ModelVariables/*")
+                                             if el.get("relativeQuantity") is not None}
     name_of_vr = {int(v.valueReference): v.name for v in md.modelVariables}
     sized_by = {v.name: tuple(name_of_vr[int(d.valueReference)] for d in v.dimensions if d.valueReference is not None)
                 for v in md.modelVariables if any(d.valueReference is not None for d in v.dimensions)}
@@ -137,8 +141,7 @@ def description_from_fmpy(md, path: str) -> FMUDescription:
         declared = v.declaredType
         unit_name = v.unit or (declared.unit if declared is not None else None)
         unit = unit_from_fmpy(unit_name, md.unitDefinitions) if v.type in ("Float32", "Float64") else None
-        relative = bool(v.relativeQuantity if v.relativeQuantity is not None else
-                        (declared.relativeQuantity if declared is not None else False))
+        relative = relative_attr.get(v.name, bool(declared.relativeQuantity) if declared is not None else False)
         display = v.displayUnit or (declared.displayUnit if declared is not None else None)
         for k, (name, start) in enumerate(zip(names, starts)):
             variables[name] = Variable(

@@ -253,7 +253,7 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         TEMP.remove(tmp)
     if md.fmiVersion.startswith("3."):
         from .fmi3_description import description_from_fmpy
-        desc = description_from_fmpy(md, str(p))
+        desc = description_from_fmpy(md, str(p), root)
         DESCRIPTIONS.put(key, desc)
         return desc
     units = {}

@@ -305,6 +305,9 @@ def check_connections(system: SystemStructure, rep: SystemCheck) -> None:
         if ua is not None and ub is not None:
             try:
                 needed = conversion(ua, ub)
+                if needed is not None and (va.relative_quantity or vb.relative_quantity):
+                    # FMI 3.0 relativeQuantity: a difference of values, converted without the offset
+                    needed = None if needed[0] == 1.0 else (needed[0], 0.0)
             except IncompatibleUnitsError as e:
                 unit_error = e
         if con.has_transformation:

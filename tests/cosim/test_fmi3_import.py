@@ -242,3 +242,65 @@ def test_ssp_file_with_fmi3_elements_round_trips(c_fmi3_fmus, c_fmus, tmp_path):
     a, b = cosim.run(back, record=["H.y", "B.y_float32"]), cosim.run(s, record=["H.y", "B.y_float32"])
     assert np.array_equal(a["H.y"], b["H.y"]) and a["B.y_float32"][-1] == 2.0
     assert any("Float64 into Float32" in p.message for p in check_system(back).warnings)
+
+
+def _with_units(src, out, unit, relative):
+    """gain3 with its u and y in ``unit`` (K or degC, defined in UnitDefinitions), relativeQuantity."""
+    import zipfile
+    units = (b'<UnitDefinitions><Unit name="K"><BaseUnit K="1"/></Unit>'
+             b'<Unit name="degC"><BaseUnit K="1" offset="273.15"/></Unit></UnitDefinitions>')
+    rel = b' relativeQuantity="true"' if relative else b""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(out, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                a, b = data.index(b"<UnitDefinitions>"), data.index(b"</UnitDefinitions>") + len(b"</UnitDefinitions>")
+                data = (data[:a] + units + data[b:]).replace(b' displayUnit="mm"', b"")
+                data = data.replace(b'unit="m"', b'unit="' + unit + b'"' + rel)
+            zout.writestr(item, data)
+    return out
+
+
+@pytest.mark.parametrize("relative, offset", [(False, -273.15), (True, 0.0)])
+def test_relative_quantities_convert_without_offset(c_fmi3_fmus, tmp_path, relative, offset):
+    k = _with_units(c_fmi3_fmus["gain3"], tmp_path / "k.fmu", b"K", relative)
+    c = _with_units(c_fmi3_fmus["gain3"], tmp_path / "c.fmu", b"degC", relative)
+    s = SystemStructure(name="temperatures", start_time=0.0, stop_time=0.2, base_step=0.1)
+    s.add_component("A", k, parameters={"k": 1.0, "u": 300.0})
+    s.add_component("B", c, parameters={"k": 1.0})
+    s.connect("A.y", "B.u")
+    rep = check_system(s)
+    assert rep.errors == [] and describe_fmu(k).variables["y"].relative_quantity is relative
+    (link,) = rep.links
+    assert (link.factor, link.offset) == ((1.0, offset) if not relative else (1.0, 0.0))
+    r = cosim.run(s, record=["B.y"])
+    assert r["B.y"][-1] == pytest.approx(300.0 + offset, abs=1e-12)
+
+
+def _with_events(fmus):
+    s = _chain(fmus)
+    s.stop_time = 2.0
+    s.add_component("E", fmus["events3"], parameters={"u": 0.75})
+    return s
+
+
+def test_fmi3_components_run_isolated_as_in_process(c_fmi3_fmus):
+    s = _with_events(c_fmi3_fmus)
+    a = cosim.run(s, record=["H.y", "E.x", "E.level"])
+    b = cosim.run(s, record=["H.y", "E.x", "E.level"], isolate="all")
+    for col in ("H.y", "E.x", "E.level"):
+        assert np.array_equal(a[col], b[col]), col
+    assert a["E.level"][-1] == 2 and np.allclose(a["E.x"], 0.75 * a.time - 0.5 * a["E.level"], atol=1e-12)
+
+
+def test_the_variable_step_master_rolls_fmi3_components_back(c_fmi3_fmus):
+    """FMI 3.0 state (fmi3Get/SetFMUState) lets the variable-step master repeat steps; the event
+    FMU gives the fixed-step result at the points it shares with it."""
+    s = _with_events(c_fmi3_fmus)
+    r = cosim.run(s, record=["E.x", "E.level"], algorithm="variable",
+                  algorithm_options={"step_tolerance": 1e-4, "max_step": 0.5})
+    stats = r.info["algorithm_statistics"]
+    assert stats["rollback"] and stats["without_state"] == []
+    assert stats["state_restores"]["E"] >= 1 and set(stats["state_saves"]) == {"G", "A", "H", "E"}
+    # x grows by u h between events, an event takes 0.5 off: x(t) = 0.75 t - 0.5 level at every point
+    assert np.allclose(r["E.x"], 0.75 * r.time - 0.5 * r["E.level"], atol=1e-12)
