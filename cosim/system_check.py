@@ -360,7 +360,7 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
         if d is None:
             continue
         lst = rep.parameters.setdefault(comp.name, [])
-        for pname, pv in merged[comp.name].items():
+        for pname, pv in _whole_arrays(d, comp.name, merged[comp.name], rep):
             origin = f" ({pv.origin})" if pv.origin else ""
             v = d.variables.get(pname)
             if v is None:
@@ -406,6 +406,29 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                     rep.notes.append(Problem(f"component '{comp.name}': parameter '{pname}' converted from "
                                              f"{pv.unit} to {v.unit.name}", comp.name, pname))
             lst.append((v, value))
+
+
+def _whole_arrays(d, comp: str, bindings: dict[str, ParameterValue], rep: SystemCheck):
+    """``(name, value)`` of each binding, a binding of a whole FMI 3.0 array (``u = "1 2 3"`` or
+    ``"1,2,3"``: one value per element, or one value for all) given element by element; a wrong
+    number of values is an error of ``rep``."""
+    for name, pv in bindings.items():
+        shape = d.arrays.get(name)
+        if shape is None or name in d.variables:
+            yield name, pv
+            continue
+        elements = [v.name for v in d.variables.values() if v.name.split("[")[0] == name]
+        parts = (str(pv.value).replace(",", " ").split() if isinstance(pv.value, str) else
+                 list(pv.value) if isinstance(pv.value, (list, tuple)) else [pv.value])
+        if len(parts) == 1:
+            parts = parts * len(elements)
+        if len(parts) != len(elements):
+            rep.errors.append(Problem(f"component '{comp}': parameter '{name}': {len(parts)} values for the "
+                                      f"{len(elements)} elements of the array {name}[{','.join(map(str, shape))}]",
+                                      comp, name))
+            continue
+        for el, part in zip(elements, parts):
+            yield el, ParameterValue(part, pv.type, pv.unit, pv.origin)
 
 
 def _sizes_arrays(d, name: str) -> list[str]:

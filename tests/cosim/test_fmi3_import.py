@@ -304,3 +304,14 @@ def test_the_variable_step_master_rolls_fmi3_components_back(c_fmi3_fmus):
     assert stats["state_restores"]["E"] >= 1 and set(stats["state_saves"]) == {"G", "A", "H", "E"}
     # x grows by u h between events, an event takes 0.5 off: x(t) = 0.75 t - 0.5 level at every point
     assert np.allclose(r["E.x"], 0.75 * r.time - 0.5 * r["E.level"], atol=1e-12)
+
+
+def test_a_whole_array_is_set_from_one_value_list(c_fmi3_fmus):
+    r = _ours(c_fmi3_fmus["arrays3"], 0.5, 1.0, {"arrays3.u": "4, 5 6"})
+    assert [r[f"arrays3.y[{i}]"][-1] for i in (1, 2, 3)] == [8.0, 10.0, 12.0]
+    r = _ours(c_fmi3_fmus["arrays3"], 0.5, 1.0, {"arrays3.u": 0.5})         # one value for every element
+    assert r["arrays3.sum"][-1] == 3.0
+    s = SystemStructure(name="count", start_time=0.0, stop_time=1.0, base_step=0.5)
+    s.add_component("A", c_fmi3_fmus["arrays3"], parameters={"u": "1 2"})
+    (e,) = check_system(s).errors
+    assert e.message == "component 'A': parameter 'u': 2 values for the 3 elements of the array u[3]"
