@@ -20,7 +20,7 @@ from __future__ import annotations
 from itertools import product
 
 from .errors import SlaveError
-from .fmu_description import FMUDescription, Interface, Variable
+from .fmu_description import FMUDescription, Interface, Variable, check_root
 from .units import unit_from_fmpy
 
 __all__ = ["check_model_description_fmi3", "description_from_fmpy", "FMI3_TYPES", "element_names"]
@@ -36,19 +36,7 @@ def check_model_description_fmi3(root, where: str) -> None:
     make: the root element, an instantiationToken, at least one interface with a modelIdentifier,
     and per variable a name, a valid valueReference used by no other variable (FMI 3.0 has no
     aliases by value reference). SlaveError naming the variable."""
-    tag = root.tag if isinstance(root.tag, str) else ""
-    if tag != "fmiModelDescription":
-        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
-    if root.get("fmiVersion") != "3.0":
-        raise SlaveError(f"{where}: FMI version {root.get('fmiVersion')!r} is not supported (FMI 2.0 and 3.0 only)")
-    found = [root.find(t) for t in _INTERFACES3]
-    if all(e is None for e in found):
-        raise SlaveError(f"{where}: the FMU has no Co-Simulation, Model Exchange or Scheduled Execution interface")
-    for t, e in zip(_INTERFACES3, found):
-        if e is not None and not e.get("modelIdentifier"):
-            raise SlaveError(f"{where}: the {t} element has no modelIdentifier")
-    if not root.get("instantiationToken"):
-        raise SlaveError(f"{where}: the modelDescription has no instantiationToken")
+    check_root(root, where, "3.0", _INTERFACES3, "instantiationToken")
     seen: dict[int, str] = {}
     variables = root.find("ModelVariables")
     for i, el in enumerate(variables if variables is not None else (), start=1):

@@ -77,6 +77,7 @@ class FMI3Slave(FMUSlave):
     fmpy_module = "fmpy.fmi3"
     fmpy_class = "FMU3Slave"
     fmi_prefix = "fmi3"
+    state_functions = ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState")
 
     def __init__(self, name: str, path, description=None):
         super().__init__(name, path, description)
@@ -380,24 +381,6 @@ class FMI3Slave(FMUSlave):
         if kind == "step":
             self.events.append({"time": t, "kind": "event handling", "iterations": n})
         return True
-
-    # ---- FMU state
-    def get_state(self):
-        if not self.description.can_get_set_state:
-            return super().get_state()
-        from fmpy.fmi3 import fmi3FMUState
-        state = fmi3FMUState()
-        self._call("fmi3GetFMUState", self._comp, byref(state))
-        return state
-
-    def set_state(self, state) -> None:
-        if not self.description.can_get_set_state:
-            return super().set_state(state)
-        self._call("fmi3SetFMUState", self._comp, state)
-
-    def free_state(self, state) -> None:
-        if state is not None and self._comp is not None:
-            self._call("fmi3FreeFMUState", self._comp, byref(state))
 
     def record(self) -> dict:
         """The events handled after a step (time [s], kind, iterations), for run.json."""

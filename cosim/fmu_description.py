@@ -11,6 +11,7 @@ writer use it.
 from __future__ import annotations
 
 import os
+import re
 import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,7 +22,7 @@ from .tempdirs import TEMP
 from .units import Unit, unit_from_fmpy
 
 __all__ = ["Variable", "FMUDescription", "Interface", "MEInfo", "DescriptionCache", "DESCRIPTIONS", "describe_fmu",
-           "check_model_description", "INTERFACES"]
+           "check_model_description", "check_root", "INTERFACES"]
 
 #: the FMI 2.0 interfaces, by their SSP ``implementation`` names
 INTERFACES = ("CoSimulation", "ModelExchange")
@@ -323,6 +324,31 @@ _TYPE_TAGS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "B
               "String": "String"}
 
 
+def check_root(root, where: str, version: str, interfaces: tuple[str, ...], token: str) -> None:
+    """The checks of a parsed modelDescription's root shared by FMI 2.0 and 3.0: the element
+    fmiModelDescription, ``fmiVersion`` ``version``, at least one of ``interfaces`` and a
+    modelIdentifier on each, the identifying attribute ``token`` (guid, instantiationToken)."""
+    tag = root.tag if isinstance(root.tag, str) else ""
+    if tag != "fmiModelDescription":
+        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
+    if root.get("fmiVersion") != version:
+        raise SlaveError(f"{where}: FMI version {root.get('fmiVersion')!r} is not supported (FMI 2.0 and 3.0 only)")
+    found = [root.find(t) for t in interfaces]
+    if all(e is None for e in found):
+        names = [" ".join(_WORDS.findall(t)).replace("Co Simulation", "Co-Simulation") for t in interfaces]
+        what = (f"neither a {names[0]} nor a {names[1]} interface" if len(names) == 2 else
+                f"no {', '.join(names[:-1])} or {names[-1]} interface")
+        raise SlaveError(f"{where}: the FMU has {what}")
+    for t, e in zip(interfaces, found):
+        if e is not None and not e.get("modelIdentifier"):
+            raise SlaveError(f"{where}: the {t} element has no modelIdentifier")
+    if not root.get(token):
+        raise SlaveError(f"{where}: the modelDescription has no {token}")
+
+
+_WORDS = re.compile(r"[A-Z][a-z]*")
+
+
 def check_model_description(root, where: str) -> None:
     """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
 
@@ -334,21 +360,7 @@ def check_model_description(root, where: str) -> None:
     valid FMI 2.0 alias set: at most one of them has a start value and at most one of them can be
     set (causality input or parameter), since one value would then be written under two names.
     """
-    tag = root.tag if isinstance(root.tag, str) else ""
-    if tag != "fmiModelDescription":
-        raise SlaveError(f"{where}: the root element of modelDescription.xml is <{tag}>, not <fmiModelDescription>")
-    version = root.get("fmiVersion")
-    if version != "2.0":
-        raise SlaveError(f"{where}: FMI version {version!r} is not supported "
-                         f"(FMI 2.0 and 3.0 only)")
-    found = [root.find(tag) for tag in INTERFACES]
-    if all(e is None for e in found):
-        raise SlaveError(f"{where}: the FMU has neither a Co-Simulation nor a Model Exchange interface")
-    for tag, e in zip(INTERFACES, found):
-        if e is not None and not e.get("modelIdentifier"):
-            raise SlaveError(f"{where}: the {tag} element has no modelIdentifier")
-    if not root.get("guid"):
-        raise SlaveError(f"{where}: the modelDescription has no guid")
+    check_root(root, where, "2.0", INTERFACES, "guid")
     sets: dict[tuple[str, int], list] = {}
     for i, sv in enumerate(root.iterfind("ModelVariables/ScalarVariable"), start=1):
         name = sv.get("name")

@@ -30,7 +30,7 @@ import logging
 import math
 import os
 from abc import ABC, abstractmethod
-from ctypes import POINTER, byref, c_double, c_int, c_uint
+from ctypes import POINTER, byref, c_double, c_int, c_uint, c_void_p
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -443,23 +443,25 @@ class FMUSlave(Slave):
                              else f"{self._names_by_vr.get((kind, r), r)}={v}")
         return ", ".join(parts) if parts else "(none)"
 
-    # ---- FMU state
+    # ---- FMU state (an fmi2FMUstate / fmi3FMUState: a void pointer)
+    #: the FMU's get, set and free state functions
+    state_functions = ("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate")
+
     def get_state(self):
         if not self.description.can_get_set_state:
             return super().get_state()
-        from fmpy.fmi2 import fmi2FMUstate
-        state = fmi2FMUstate()
-        self._call("fmi2GetFMUstate", self._comp, byref(state))
+        state = c_void_p()
+        self._call(self.state_functions[0], self._comp, byref(state))
         return state
 
     def set_state(self, state) -> None:
         if not self.description.can_get_set_state:
             return super().set_state(state)
-        self._call("fmi2SetFMUstate", self._comp, state)
+        self._call(self.state_functions[1], self._comp, state)
 
     def free_state(self, state) -> None:
         if state is not None and self._comp is not None:
-            self._call("fmi2FreeFMUstate", self._comp, byref(state))
+            self._call(self.state_functions[2], self._comp, byref(state))
 
     def __repr__(self) -> str:
         return f"FMUSlave({self.name!r}, {self.description.path!r})"
