@@ -7,12 +7,19 @@ an ME FMU by ``fmu.build``, its input at its start value), the same relative tol
 atol = rtol x nominal in both), stop time and output grid:
 
 * ours: ``cosim`` Execution of the one-component system (ME slave, CVODE through FMPy's binding,
-  one communication step per output point), wall time of ``run()``; right-hand-side evaluations
-  from the slave's solver statistics (``run.json`` ``model_exchange``);
+  one communication step per output point), wall time of building it and ``run()``;
+  right-hand-side evaluations from the slave's solver statistics (``run.json`` ``model_exchange``);
 * FMPy: ``fmpy.simulate_fmu(..., fmi_type="ModelExchange", solver="CVode")``, wall time; its
   right-hand-side evaluations counted as its ``fmi2GetDerivatives`` calls, in a second run with
   ``fmi_call_logger`` (the logger's cost is not in the timed run);
-* the largest difference of the outputs on the common grid, relative to each output's range.
+* the largest difference of the outputs on the common grid, relative to each output's largest
+  magnitude (at least 1: the acceptance measure of the ME tests, |a - b| / max(|b|, nominal)).
+
+Ours integrates an FMU without inputs across the communication points (one internal CVODE step
+at a time, the outputs from CVODE's interpolant, :mod:`cosim.me_slave`); FMPy's loop asks CVODE
+for each output point (``CV_NORMAL``, which steps past the point and interpolates too). Ours
+never steps past the stop time (``CVodeSetStopTime``), so the last steps differ: the results
+agree to well within the tolerance (the last column), not bit for bit.
 
 Every wall time is the minimum of ``--repeat`` runs, both measured in this process one after
 the other (the machine is shared: compare the ratio).
@@ -45,10 +52,10 @@ def build() -> dict[str, Path]:
 def ours(path: Path, stop: float, h: float, rtol: float, outputs: list[str]):
     from cosim.execution import Execution
     from cosim.system import SystemStructure
+    t0 = time.perf_counter()
     s = SystemStructure(name="lone", start_time=0.0, stop_time=stop, base_step=h)
     s.add_component("M", path)
     ex = Execution(s, tolerance=rtol, record=[f"M.{o}" for o in outputs])
-    t0 = time.perf_counter()
     res = ex.run()
     wall = time.perf_counter() - t0
     return wall, res, ex.slaves[0].record()["statistics"]["rhs_evaluations"]
@@ -86,7 +93,7 @@ def main(argv=None) -> int:
         _, _, rhs_fmpy = theirs(path, stop, h, args.rtol, count=True)
         n = min(len(res.time), len(ref["time"]))
         assert np.allclose(res.time[:n], ref["time"][:n], rtol=0, atol=1e-9), "different output grids"
-        diff = max(float(np.max(np.abs(res[f"M.{o}"][:n] - ref[o][:n])) / max(np.ptp(ref[o][:n]), 1e-300))
+        diff = max(float(np.max(np.abs(res[f"M.{o}"][:n] - ref[o][:n])) / max(np.max(np.abs(ref[o][:n])), 1.0))
                    for o in outputs)
         rows.append([name, f"{args.rtol:g}", f"{min(w_ours):.3f}", f"{min(w_fmpy):.3f}",
                      f"{min(w_ours) / min(w_fmpy):.2f}", rhs_ours, rhs_fmpy, f"{diff:.1e}"])

@@ -45,6 +45,7 @@ from .initialization import Initialization, InitializationError, initialization_
 from .interface_choice import InterfaceFactory
 from .lifecycle import StopRequest, exit_guard, exit_report, stop_on_signals
 from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
+from .observer.event_rows import event_rows_for
 from .provenance import provenance, run_record
 from .run_result import RunInterrupted, RunResult, count_steps
 from .run_settings import resolve_run_settings
@@ -160,6 +161,7 @@ class Execution:
         self._last_time: float | None = None      # the time of the last observed communication point
         self._freed = False
         self._set_up = False                      # algorithm.setup done (finish is due)
+        self.event_rows = None                    # left limits of events at communication points (_bind)
 
     def _make_algorithm(self, algorithm, options: dict) -> Algorithm:
         """The algorithm object: the one given, or its class (by name, plug-in spec or class) made
@@ -282,6 +284,7 @@ class Execution:
         reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
         self.finite_checks = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
                               [name for _, name in reals])]
+        self.event_rows = event_rows_for(self)
         self._notify("prepared", self.t0)
         self._choose_engine()
 
@@ -387,6 +390,8 @@ class Execution:
     def _observe(self, k: int, t: float, observers) -> None:
         """A ``step`` event at communication point ``k``."""
         event = RunEvent("step", t, k, self)
+        if self.event_rows is not None:
+            self.event_rows.observe(event, observers)
         for o in observers:
             o.notify(event)
         self._last_time = t
@@ -402,7 +407,9 @@ class Execution:
         step = self.algorithm.step
         time_of = self.algorithm.time
         every = self.record_every
-        notifiers = [o.notify for o in self.observers if o.every_step]
+        observers = [o for o in self.observers if o.every_step]
+        notifiers = [o.notify for o in observers]
+        event_rows = self.event_rows
         k = self.k
         next_check = k + 1000
         check_between = self.check_finite and every > 1
@@ -425,6 +432,8 @@ class Execution:
                 self.k = k
                 t = time_of(k)
                 event = RunEvent("step", t, k, self)
+                if event_rows is not None:
+                    event_rows.observe(event, observers)
                 for notify in notifiers:
                     notify(event)
                 self._last_time = t

@@ -3,10 +3,20 @@
 :class:`Integrator` is FMPy's :class:`fmpy.sundials.CVodeSolver` (the solver ``simulate_fmu``
 uses for ME: CVODE, BDF, dense Newton, root finding on the event indicators, absolute
 tolerance = relative tolerance x each state's nominal from fmi2GetNominalsOfContinuousStates)
-driven through the FMU's raw fmi2 functions, with three additions:
+on one FMU instance, with its hot path of its own:
 
-* a failing FMI call inside the right-hand side or the root function is not lost in the ctypes
-  callback: it is kept (``failure``) and CVODE is told to stop (return value -1);
+* the right-hand side and the root function call the FMU's raw fmi2SetTime,
+  fmi2SetContinuousStates, fmi2GetDerivatives and fmi2GetEventIndicators (ctypes functions taken
+  once) and check their status only when it is not fmi2OK; a failing FMI call is not lost in the
+  ctypes callback: it is kept (``failure``), CVODE is told to stop (return value -1), and
+  :meth:`Integrator.step` / :meth:`Integrator.advance` raise it;
+* a step neither reads the states from the FMU before CVODE runs (CVODE integrates from its own
+  state; :meth:`Integrator.reset` loads it from the FMU) nor allocates anything: the root flags
+  and the returned time live in buffers made once;
+* :meth:`Integrator.advance` takes one internal CVODE step (``CV_ONE_STEP``, never past a stop
+  time) and :meth:`Integrator.interpolate` sets the FMU's states to CVODE's interpolant at an
+  earlier time of that step (``CVodeGetDky``): the ME slave of an FMU without inputs integrates
+  across communication points with them (:mod:`cosim.me_slave`);
 * work statistics (internal steps, right-hand-side and root-function evaluations, Jacobian
   evaluations, error-test failures) summed over re-initializations (:meth:`statistics`);
 * the maximum number of internal steps per call is :data:`MAX_STEPS_PER_CALL`.
@@ -15,18 +25,28 @@ Times are in seconds; state units are the FMU's.
 """
 from __future__ import annotations
 
-from ctypes import POINTER, byref, c_long, c_void_p
+from ctypes import CFUNCTYPE, POINTER, byref, c_double, c_int, c_long, c_size_t, c_void_p, cast
 
+import numpy as np
 from fmpy.sundials import CVodeSolver
-from fmpy.sundials.cvode import sundials_cvode
+from fmpy.sundials.cvode import CV_ROOT_RETURN, CVode, CVodeGetRootInfo, sundials_cvode
+from fmpy.sundials.nvector_serial import N_VDestroy_Serial, N_VNew_Serial, NV_DATA_S
+from fmpy.sundials.sundials_nvector import N_Vector
+from fmpy.sundials.sundials_types import sunrealtype
 
-__all__ = ["Integrator", "MAX_STEPS_PER_CALL", "SOLVER_NAME"]
+__all__ = ["Integrator", "MAX_STEPS_PER_CALL", "SOLVER_NAME", "STEP_DONE", "STEP_AT_STOP", "STEP_AT_ROOT",
+           "untyped"]
 
 #: internal CVODE steps allowed per communication step (per call of CVode)
 MAX_STEPS_PER_CALL = 1_000_000
 
 #: how run records name the solver
 SOLVER_NAME = "CVODE (SUNDIALS, BDF, dense Newton) via fmpy.sundials"
+
+#: what :meth:`Integrator.advance` returns: an internal step done, the stop time reached, a root found
+STEP_DONE, STEP_AT_STOP, STEP_AT_ROOT = 0, 1, 2
+
+_CV_NORMAL, _CV_ONE_STEP = 1, 2
 
 _COUNTERS = {"steps": "CVodeGetNumSteps", "rhs_evaluations": "CVodeGetNumRhsEvals",
              "root_evaluations": "CVodeGetNumGEvals", "error_test_failures": "CVodeGetNumErrTestFails",
@@ -37,6 +57,21 @@ for _key, _fname in _COUNTERS.items():
     _fn.argtypes = [c_void_p, POINTER(c_long)]
     _fn.restype = int
     _GETTERS[_key] = _fn
+_SET_STOP_TIME = sundials_cvode.CVodeSetStopTime
+_SET_STOP_TIME.argtypes = [c_void_p, sunrealtype]
+_SET_STOP_TIME.restype = c_int
+_GET_DKY = sundials_cvode.CVodeGetDky
+_GET_DKY.argtypes = [c_void_p, sunrealtype, c_int, N_Vector]
+_GET_DKY.restype = c_int
+
+
+def untyped(function):
+    """The C function of the ctypes ``function`` as a prototype without argument types and returning
+    int, for calls with ctypes objects made once (no conversion of the arguments per call: half the
+    cost of a call of a few pointers). Every argument must be a ctypes object of the C type."""
+    raw = CFUNCTYPE(c_int)(cast(function, c_void_p).value)
+    raw.argtypes = None
+    return raw
 
 
 class _NoInput:
@@ -50,14 +85,23 @@ class Integrator(CVodeSolver):
     """CVODE on one ME FMU instance.
 
     ``fmi``: a callable ``fmi(function_name, *args)`` that calls the FMU's fmi2 function and raises
-    on a status worse than fmi2Warning; ``nx``, ``nz``: numbers of states and event indicators;
-    ``t0`` [s]: start; ``rtol``: relative tolerance; ``max_step`` [s]: largest internal step.
+    on a status worse than fmi2Warning; ``raw``: ``(component, functions)``, the fmi2Component
+    handle and the FMU's ctypes functions by name (for the hot path, whose non-OK statuses go to
+    ``check(function_name, status)``, which raises or logs like ``fmi``); ``nx``, ``nz``: numbers
+    of states and event indicators; ``t0`` [s]: start; ``rtol``: relative tolerance;
+    ``max_step`` [s]: largest internal step.
     """
 
-    def __init__(self, fmi, nx: int, nz: int, t0: float, rtol: float, max_step: float):
+    def __init__(self, fmi, raw, check, nx: int, nz: int, t0: float, rtol: float, max_step: float):
         self.failure: BaseException | None = None
         self.resets = 0
         self._totals = dict.fromkeys(_COUNTERS, 0)
+        comp, functions = raw
+        self._comp, self._check = comp, check
+        self._set_time = functions["fmi2SetTime"]
+        self._set_x = functions["fmi2SetContinuousStates"]
+        self._get_dx = functions["fmi2GetDerivatives"]
+        self._get_z = functions["fmi2GetEventIndicators"]
         super().__init__(
             nx=nx, nz=nz,
             get_x=lambda p, n: fmi("fmi2GetContinuousStates", p, n),
@@ -68,34 +112,104 @@ class Integrator(CVodeSolver):
             set_time=lambda t: fmi("fmi2SetTime", t),
             input=_NoInput(), startTime=t0, maxStep=max_step, relativeTolerance=rtol,
             maxNumSteps=MAX_STEPS_PER_CALL)
+        self.roots = np.zeros(max(nz, 1), dtype=np.int32)       # the root flags of the last root return
+        self._roots_ptr = self.roots.ctypes.data_as(POINTER(c_int))
+        self._tret = sunrealtype(0.0)
+        self._tret_ref = byref(self._tret)
+        self._dky = N_VNew_Serial(self.nx, self.sunctx)
+        self._pdky = NV_DATA_S(self._dky)
+        # interpolate's two calls, with their arguments made once
+        self._dky_f, self._set_x_f = untyped(_GET_DKY), untyped(self._set_x)
+        self._dky_args = (c_void_p(self.cvode_mem), c_int(0), self._dky)
+        self._set_x_args = (c_void_p(comp), cast(self._pdky, c_void_p), c_size_t(self.nx))
 
+    # ---- the callbacks (ctypes, from CVODE)
     def f(self, t, y, ydot, user_data):
         try:
-            return super().f(t, y, ydot, user_data)
+            comp = self._comp
+            st = self._set_time(comp, t)
+            if st:
+                self._check("fmi2SetTime", st)
+            if self.discrete:
+                np.ctypeslib.as_array(NV_DATA_S(ydot), (1,))[0] = 0.0
+                return 0
+            st = self._set_x(comp, NV_DATA_S(y), self.nx)
+            if st:
+                self._check("fmi2SetContinuousStates", st)
+            st = self._get_dx(comp, NV_DATA_S(ydot), self.nx)
+            if st:
+                self._check("fmi2GetDerivatives", st)
+            return 0
         except Exception as e:          # noqa: BLE001 -- re-raised by step()
             self.failure = e
             return -1
 
     def g(self, t, y, gout, user_data):
         try:
-            return super().g(t, y, gout, user_data)
+            comp = self._comp
+            st = self._set_time(comp, t)
+            if st:
+                self._check("fmi2SetTime", st)
+            if not self.discrete:
+                st = self._set_x(comp, NV_DATA_S(y), self.nx)
+                if st:
+                    self._check("fmi2SetContinuousStates", st)
+            st = self._get_z(comp, gout, self.nz)
+            if st:
+                self._check("fmi2GetEventIndicators", st)
+            return 0
         except Exception as e:          # noqa: BLE001 -- re-raised by step()
             self.failure = e
             return -1
 
-    def step(self, t: float, t_next: float) -> tuple[bool, object, float]:
-        """Integrate from ``t`` toward ``t_next`` [s]: ``(root found, roots per indicator, time reached)``;
-        the FMU's states are set to the result. Re-raises a failing FMI call of the callbacks."""
+    # ---- integration
+    def _cvode(self, t_out: float, task: int) -> int:
         self.failure = None
-        try:
-            out = super().step(t, t_next)
-        except RuntimeError:
-            if self.failure is not None:
-                raise self.failure from None
-            raise
+        flag = CVode(self.cvode_mem, t_out, self.x, self._tret_ref, task)
         if self.failure is not None:
             raise self.failure
-        return out
+        if flag < 0:
+            raise RuntimeError("CVode error (code %s) in module %s, function %s: %s" % self.error_info)
+        if flag == CV_ROOT_RETURN:
+            CVodeGetRootInfo(self.cvode_mem, self._roots_ptr)
+        return flag
+
+    def load_states(self) -> None:
+        """Set the FMU's states to CVODE's last returned solution (at :meth:`advance`'s time)."""
+        if not self.discrete:
+            st = self._set_x(self._comp, self.px, self.nx)
+            if st:
+                self._check("fmi2SetContinuousStates", st)
+
+    def step(self, t: float, t_next: float) -> tuple[bool, np.ndarray, float]:
+        """Integrate from ``t`` toward ``t_next`` [s]: ``(root found, root flags per indicator, time
+        reached)``; the FMU's states are set to the result (the flags are a buffer: valid until the
+        next step). Re-raises a failing FMI call of the callbacks."""
+        flag = self._cvode(t_next, _CV_NORMAL)
+        self.load_states()
+        return flag > 0, self.roots, self._tret.value
+
+    def advance(self, t_out: float, t_stop: float) -> tuple[int, float]:
+        """One internal CVODE step, never past ``t_stop`` [s]: ``(STEP_DONE, STEP_AT_STOP or
+        STEP_AT_ROOT, time reached)``; the FMU's states are not set (:meth:`load_states`,
+        :meth:`interpolate`); at a root, :attr:`roots` has the flags. ``t_out`` [s], the next time
+        an output is wanted, sizes CVODE's first step after a (re-)initialization, as a call that
+        stops there (FMPy's loop) would."""
+        _SET_STOP_TIME(self.cvode_mem, t_stop)
+        return self._cvode(t_out, _CV_ONE_STEP), self._tret.value
+
+    def interpolate(self, t: float) -> None:
+        """Set the FMU's states to CVODE's interpolant at ``t`` [s], within the last internal step."""
+        if self.discrete:
+            return
+        mem, k, dky = self._dky_args
+        flag = self._dky_f(mem, c_double(t), k, dky)
+        if flag < 0:
+            raise RuntimeError(f"CVodeGetDky at t = {t!r} s failed (code {flag}): the time is outside "
+                               f"the last internal step")
+        st = self._set_x_f(*self._set_x_args)
+        if st:
+            self._check("fmi2SetContinuousStates", st)
 
     def reset(self, time: float) -> None:
         """Re-initialize CVODE at ``time`` [s] from the FMU's states and nominals (after an event,
@@ -119,3 +233,10 @@ class Integrator(CVodeSolver):
                 out[key] += n.value
         out["resets"] = self.resets
         return out
+
+    def __del__(self):
+        dky = getattr(self, "_dky", None)
+        if dky is not None:
+            N_VDestroy_Serial(dky)
+            self._dky = None
+        super().__del__()

@@ -14,6 +14,19 @@ of the solver:
 * **input events**: the inputs differ from those of the previous step (the master holds them
   constant over a step, so each change is a discontinuity).
 
+Two ways of stepping, by whether the slave has bound inputs (connected ones):
+
+* **with inputs** the solver stops at each step's end (``CV_NORMAL`` toward ``t + h``), where the
+  inputs may change;
+* **without inputs** nothing can change at a communication point, so the solver runs across
+  them one internal CVODE step at a time (``CV_ONE_STEP``, never past the next time event or the
+  stop time) and the FMU's states at ``t + h`` are CVODE's interpolant there (``CVodeGetDky``); a
+  communication point inside an internal step costs two FMI calls (fmi2SetContinuousStates,
+  fmi2SetTime) and no solver call, and fmi2CompletedIntegratorStep follows each internal step. An
+  event the solver meets beyond ``t + h`` waits for the step that reaches it. The outputs agree
+  with a solver stopped at every point to the solver's tolerance (the C test FMUs against FMPy's
+  ME loop at rtol 1e-10: tests/cosim/test_me_slave.py).
+
 ``terminateSimulation`` from the FMU ends the run cleanly (``do_step`` returns False). The
 relative tolerance is the one given to ``setup_experiment`` (``--tolerance``, else the FMU's
 DefaultExperiment, :mod:`cosim.experiment`), else :data:`DEFAULT_TOLERANCE`; the absolute
@@ -25,21 +38,28 @@ states, mode) plus the slave's own: its time, the pending time event, the inputs
 step and the length of the event log; restoring it re-initializes CVODE at the restored time,
 so a step repeated after a roll-back restarts the solver (CVODE's history is not restored).
 :meth:`record` gives the solver statistics and the event log (time [s], kind, indicators).
+
+**Left limits**: when the slave handles a state, time or step event exactly at the end of its
+step (an event at a communication point), it reads its bound outputs just before the event
+iteration, i.e. the values before the event (the left limits; the outputs read after ``do_step``
+are those after it). :meth:`left_limits` gives them, until the next step, for the observers'
+extra row at that time (:mod:`cosim.observer.event_rows`). An input event (at a step's start) has
+none: the row recorded at that time already holds the values before it.
 """
 from __future__ import annotations
 
 import math
-from ctypes import byref, c_int
+from ctypes import byref, c_int, c_size_t, c_void_p
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .errors import SlaveError
-from .me_integrator import SOLVER_NAME, Integrator
+from .me_integrator import SOLVER_NAME, STEP_AT_ROOT, Integrator, untyped
 from .slave import FMUSlave
 
-__all__ = ["MESlave", "MEState", "DEFAULT_TOLERANCE"]
+__all__ = ["MESlave", "MEState", "DEFAULT_TOLERANCE", "lost_record"]
 
 #: relative tolerance when neither the run nor the FMU's DefaultExperiment gives one (FMPy's default)
 DEFAULT_TOLERANCE = 1e-5
@@ -70,6 +90,7 @@ class MESlave(FMUSlave):
         self._completed_step = me.needs_completed_integrator_step
         self._max_step = max_step
         self._solver: Integrator | None = None
+        self._solver_max_step: float | None = None     # [s], None: unbounded
         self._t = 0.0
         self._stop: float | None = None
         self._rtol = DEFAULT_TOLERANCE
@@ -79,8 +100,17 @@ class MESlave(FMUSlave):
         self._statistics: dict[str, int] = {}      # the solver's, kept when it is freed
         self.events: list[dict] = []
         self.event_counts = {"state": 0, "time": 0, "step": 0, "input": 0}
+        self._left_buffers: list = []           # per output batch: the _readers tuple for a buffer of its own
+        self._raw_readers: list | None = None   # read_outputs' untyped calls (after initialization)
+        #: [s] the end of the last step if the slave handled an event there (its left limits are kept)
+        self.left_time: float | None = None
+        self._free_running = False              # no inputs: the solver runs across communication points
+        self._reached = 0.0                     # [s] how far the solver has integrated
+        self._pending: tuple | None = None      # (time [s], kinds, root flags) of an event found ahead
+        self._enter, self._terminate = c_int(0), c_int(0)    # fmi2CompletedIntegratorStep's flags
+        self._enter_ref, self._terminate_ref = byref(self._enter), byref(self._terminate)
 
-    # ---- FMI calls with status checks (the hot path of the callbacks)
+    # ---- FMI calls with status checks
     def _fmi(self, function: str, *args) -> None:
         st = self._f[function](self._comp, *args)
         if st:
@@ -108,8 +138,18 @@ class MESlave(FMUSlave):
         if max_step is None:
             span = (self._stop - self._t) if self._stop is not None else math.inf
             max_step = span / 50.0 if 0.0 < span < math.inf else math.inf
-        self._solver = Integrator(self._fmi, self._nx, self._nz, self._t, self._rtol, max_step)
+        self._solver_max_step = max_step if max_step < math.inf else None
+        self._solver = Integrator(self._fmi, (self._comp, self._f), self._check, self._nx, self._nz, self._t,
+                                  self._rtol, max_step)
         self._inputs = self._input_values()
+        self._free_running = not self._writers
+        self._reached, self._pending = self._t, None
+        self._set_time = self._f["fmi2SetTime"]
+        comp = c_void_p(self._comp)
+        self._completed_f = untyped(self._f["fmi2CompletedIntegratorStep"])
+        self._completed_args = (comp, c_int(1), self._enter_ref, self._terminate_ref)
+        self._raw_readers = [(untyped(f), (comp, vr, c_size_t(n), ptr), kind, vrs)
+                             for f, vr, n, ptr, kind, vrs, buf in self._readers]
 
     def free(self) -> None:
         if self._solver is not None:
@@ -149,6 +189,40 @@ class MESlave(FMUSlave):
         self._solver.reset(t)
         return True
 
+    def bind(self, inputs, outputs) -> None:
+        super().bind(inputs, outputs)
+        self._raw_readers = None
+        self._left_buffers = []
+        for f, vr, n, ptr, kind, vrs, buf in self._readers:
+            left = np.empty_like(buf)
+            self._left_buffers.append((f, vr, n, left.ctypes.data_as(type(ptr)), kind, vrs, left))
+
+    def read_outputs(self) -> None:
+        """FMUSlave.read_outputs, with the calls' arguments made once (after initialization)."""
+        if self._raw_readers is None:
+            return super().read_outputs()
+        for f, args, kind, vrs in self._raw_readers:
+            st = f(*args)
+            if st:
+                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
+
+    def _keep_left_limits(self, t: float) -> None:
+        """Read the bound outputs before the event at the step's end ``t`` [s] (module docstring)."""
+        comp = self._comp
+        for f, vr, n, ptr, kind, vrs, buf in self._left_buffers:
+            st = f(comp, vr, n, ptr)
+            if st:
+                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
+        self.left_time = t
+
+    def left_limits(self, t: float) -> dict[str, np.ndarray] | None:
+        """``{kind: values}`` of the bound outputs (in their bound order) just before an event the
+        last step handled at its end, if that end is ``t`` [s]; None if it handled none there."""
+        end = self.left_time
+        if end is None or abs(end - t) > 1e-13 * max(1.0, abs(t)):
+            return None
+        return {kind: buf for *_, kind, vrs, buf in self._left_buffers}
+
     def _input_values(self) -> np.ndarray:
         bufs = [buf for *_, buf in self._writers]
         return np.concatenate([b.astype(np.float64) for b in bufs]) if bufs else np.zeros(0)
@@ -157,64 +231,171 @@ class MESlave(FMUSlave):
     def do_step(self, t: float, h: float) -> bool:
         """Integrate from ``t`` to ``t + h`` [s] with all events on the way (module docstring).
         True: done; False: the FMU asked to terminate the simulation."""
+        t = float(t)
+        t_end = t + float(h)
         try:
-            return self._integrate(float(t), float(t) + float(h))
+            if self._free_running:
+                if self._reached >= t_end and self._pending is None and not self._reset_due \
+                        and (t == self._t or abs(t - self._t) <= 1e-13 * max(1.0, abs(t_end))) \
+                        and (self._next_event is None or self._next_event > t_end):
+                    self.left_time = None     # the common case: the solver is past t_end, nothing is due
+                    return self._solution_at_end(t_end, t_end)
+                return self._integrate_free(t, t_end)
+            return self._integrate(t, t_end)
         except SlaveError:
             raise
         except Exception as e:
             raise self._fail("fmi2DoStep", 3, detail=f"{SOLVER_NAME} failed integrating from t = {t:.9g} s "
                              f"by h = {h:.9g} s: {e}") from e
 
-    def _integrate(self, t: float, t_end: float) -> bool:
-        solver = self._solver
-        eps = 1e-13 * max(1.0, abs(t_end))
+    def _restart_if_moved(self, t: float, eps: float) -> None:
+        """Re-initialize the solver at ``t`` [s] after a restored state or a step from elsewhere (a
+        step that does not start where the last one ended, by more than ``eps`` [s])."""
         if self._reset_due or abs(t - self._t) > eps:
             self._fmi("fmi2SetTime", t)
-            solver.reset(t)
+            self._solver.reset(t)
             self._reset_due = False
-        if self._writers:                 # an FMU without inputs has no input events to look for
-            inputs = self._input_values()
-            if not np.array_equal(inputs, self._inputs):
-                self._inputs = inputs
-                if not self._event(t, ["input"]):
-                    return False
+            self._reached, self._pending = t, None
+
+    def _due_now(self, t: float, eps: float) -> bool:
+        """Time events due at the step's start ``t`` [s]; False if the FMU asks to terminate."""
+        due = 0
+        while self._next_event is not None and self._next_event <= t + eps:
+            due += 1
+            if due > 1:
+                raise SlaveError(f"component '{self.name}': the FMU's nextEventTime {self._next_event:.17g} s is "
+                                 f"not after the event it follows at t = {t:.17g} s", self.name)
+            if not self._event(t, ["time"]):
+                return False
+            self._reached = t
+        return True
+
+    def _completed_integrator_step(self, time: float, kinds: list[str]) -> bool:
+        """fmi2CompletedIntegratorStep at ``time`` [s] (the FMU's states set there): appends "step" to
+        ``kinds`` if the FMU asks for an event; False if it asks to terminate."""
+        enter, terminate = self._enter, self._terminate
+        self._fmi("fmi2CompletedIntegratorStep", 1, self._enter_ref, self._terminate_ref)
+        if terminate.value:
+            self._state = "terminated-by-fmu"
+            self._t = time
+            return False
+        if enter.value:
+            kinds.append("step")
+        return True
+
+    def _integrate(self, t: float, t_end: float) -> bool:
+        """Stop the solver at ``t_end`` [s] (an FMU with inputs: they may change there)."""
+        solver = self._solver
+        self.left_time = None
+        eps = 1e-13 * max(1.0, abs(t_end))
+        self._restart_if_moved(t, eps)
+        inputs = self._input_values()
+        if not np.array_equal(inputs, self._inputs):
+            self._inputs = inputs
+            if not self._event(t, ["input"]):
+                return False
         time = t
-        due_now = 0
         while True:
+            if not self._due_now(time, eps):
+                return False
             te = self._next_event
-            if te is not None and te <= time + eps:        # due now (at the step's start)
-                due_now += 1
-                if due_now > 1:
-                    raise SlaveError(f"component '{self.name}': the FMU's nextEventTime {te:.17g} s is not after "
-                                     f"the event it follows at t = {time:.17g} s", self.name)
-                if not self._event(time, ["time"]):
-                    return False
-                continue
             target = te if te is not None and te < t_end - eps else t_end
             state_event, roots, time = solver.step(time, target)
             if abs(time - t_end) <= eps:
                 time = t_end
             self._fmi("fmi2SetTime", time)
-            kinds = []
-            if state_event:
-                kinds.append("state")
+            kinds = ["state"] if state_event else []
             if te is not None and abs(time - te) <= eps:
                 kinds.insert(0, "time")
-            if self._completed_step:
-                enter, terminate = c_int(0), c_int(0)
-                self._fmi("fmi2CompletedIntegratorStep", 1, byref(enter), byref(terminate))
-                if terminate.value:
-                    self._state = "terminated-by-fmu"
+            if self._completed_step and not self._completed_integrator_step(time, kinds):
+                return False
+            if kinds:
+                if time == t_end and self._left_buffers:
+                    self._keep_left_limits(time)
+                if not self._event(time, kinds, roots if state_event else None):
                     self._t = time
                     return False
-                if enter.value:
-                    kinds.append("step")
-            if kinds and not self._event(time, kinds, roots if state_event else None):
-                self._t = time
-                return False
             if time >= t_end:
                 break
         self._t = t_end
+        return True
+
+    def _integrate_free(self, t: float, t_end: float) -> bool:
+        """An FMU without inputs: the solver runs across communication points, one internal step at
+        a time (never past the next time event or the stop time), and the FMU's states at ``t_end``
+        [s] are CVODE's interpolant; an event the solver found beyond ``t_end`` waits (``_pending``)
+        for the step that reaches it. fmi2CompletedIntegratorStep comes where the solver hands the
+        FMU a solution: at an event and at ``t_end`` (as in FMPy's loop, at its output points), so
+        the FMU never sees a time before one it completed."""
+        self.left_time = None
+        eps = 1e-13 * max(1.0, abs(t_end))
+        if self._reset_due or abs(t - self._t) > eps:
+            self._restart_if_moved(t, eps)
+        if self._pending is None:
+            te = self._next_event
+            if te is not None and te <= t + eps and not self._due_now(t, eps):
+                return False
+        solver = self._solver
+        while True:
+            pending = self._pending
+            if pending is not None and pending[0] <= t_end + eps:
+                self._pending = None
+                time, kinds, roots = pending
+                at_end = abs(time - t_end) <= eps
+                if at_end:
+                    time = t_end
+                solver.load_states()
+                self._fmi("fmi2SetTime", time)
+                if self._completed_step and not self._completed_integrator_step(time, kinds):
+                    return False
+                if at_end and self._left_buffers:
+                    self._keep_left_limits(time)
+                if not self._event(time, kinds, roots):
+                    self._t = time
+                    return False
+                self._reached = time
+                if at_end:
+                    break
+                if not self._due_now(time, eps):
+                    return False
+                continue
+            reached = self._reached
+            if reached >= t_end - eps:
+                return self._solution_at_end(t_end if reached >= t_end else reached, t_end)
+            te = self._next_event
+            bound = max(self._stop, t_end) if self._stop is not None else math.inf
+            flag, time = solver.advance(t_end, te if te is not None and te < bound else bound)
+            self._reached = time
+            kinds = ["state"] if flag == STEP_AT_ROOT else []
+            if te is not None and abs(time - te) <= 1e-13 * max(1.0, abs(te)):
+                kinds.insert(0, "time")
+            if kinds:
+                self._pending = (time, kinds, solver.roots.copy() if flag == STEP_AT_ROOT else None)
+        self._t = t_end
+        return True
+
+    def _solution_at_end(self, t_int: float, t_end: float) -> bool:
+        """The FMU at the step's end ``t_end`` [s]: CVODE's interpolant at ``t_int`` (``t_end``, or
+        the solver's time when that is within rounding of it), fmi2SetTime, and
+        fmi2CompletedIntegratorStep with a step event it asks for; False if the FMU terminates."""
+        self._solver.interpolate(t_int)
+        st = self._set_time(self._comp, t_end)
+        if st:
+            self._check("fmi2SetTime", st)
+        self._t = t_end
+        if self._completed_step:
+            st = self._completed_f(*self._completed_args)
+            if st:
+                self._check("fmi2CompletedIntegratorStep", st)
+            if self._terminate.value:
+                self._state = "terminated-by-fmu"
+                return False
+            if self._enter.value:             # a step event at t_end
+                if self._left_buffers:
+                    self._keep_left_limits(t_end)
+                if not self._event(t_end, ["step"]):
+                    return False
+                self._reached, self._pending = t_end, None
         return True
 
     # ---- FMU state
@@ -227,6 +408,7 @@ class MESlave(FMUSlave):
         self._inputs = state.inputs.copy()
         del self.events[state.n_events:]
         self._reset_due = True
+        self.left_time = None
 
     def free_state(self, state: MEState) -> None:
         if state is not None:
@@ -238,7 +420,15 @@ class MESlave(FMUSlave):
         stats = self._solver.statistics() if self._solver is not None else self._statistics
         return {"interface": "ModelExchange", "solver": SOLVER_NAME, "relative_tolerance": self._rtol,
                 "absolute_tolerance": "relative tolerance x nominal of each state",
+                "max_step": self._solver_max_step,
                 "statistics": {**stats, "events": dict(self.event_counts)}, "event_log": list(self.events)}
 
     def __repr__(self) -> str:
         return f"MESlave({self.name!r}, {self.description.path!r})"
+
+
+def lost_record(reason: str) -> dict:
+    """The ``run.json`` record of an ME slave whose process died before it was asked (an isolated
+    one, :class:`cosim.worker.IsolatedMESlave`): its statistics and event log are lost (``reason``)."""
+    return {"interface": "ModelExchange", "solver": SOLVER_NAME, "statistics": None, "event_log": None,
+            "lost": reason}

@@ -13,6 +13,7 @@ that made it.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
@@ -30,14 +31,21 @@ PROJECT = "wetclutch-cosim"
 
 
 def package_versions() -> dict[str, str | None]:
-    """``{"python": "3.11.x", "numpy": ..., ..., "wetclutch-cosim": ...}``; None where not installed."""
+    """``{"python": "3.11.x", "numpy": ..., ..., "wetclutch-cosim": ...}``; None where not installed.
+    Read once per process (importlib.metadata takes about 8 ms; the versions do not change while
+    a process runs, its imported modules stay what they are)."""
+    return dict(_installed_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_versions() -> tuple[tuple[str, str | None], ...]:
     out: dict[str, str | None] = {"python": platform.python_version()}
     for name in PACKAGES + (PROJECT,):
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = None
-    return out
+    return tuple(out.items())
 
 
 def sha256_of(path: str | Path, chunk: int = 1 << 20) -> str | None:

@@ -6,10 +6,16 @@ results (the run's partial time series and ``run.json``).
 
 Design:
 
-* ``WorkerSlave(name, path, description, timeout=60.0)`` starts ``python -m cosim.worker FD``
-  (a plain subprocess; no fork of the master) and talks to it over a Unix socket pair with
-  :mod:`multiprocessing.connection` framing and pickled messages. The worker holds an ordinary
-  :class:`cosim.slave.FMUSlave` and answers one message per call.
+* ``WorkerSlave(name, path, description, timeout=60.0)`` starts ``python -m cosim.worker_server FD``
+  (a plain subprocess; no fork of the master; :mod:`cosim.worker_server`) and talks to it over a
+  Unix socket pair with :mod:`multiprocessing.connection` framing and pickled messages. The worker
+  holds the slave the master's process would hold (:func:`cosim.interface_choice.local_slave`) and
+  answers one message per call.
+* A Model Exchange component (``description.interface == "ModelExchange"``) gets an
+  :class:`IsolatedMESlave`: its :class:`cosim.me_slave.MESlave` and the CVODE solver run in the
+  worker, and the master asks it what it asks an in-process one (``record()`` for ``run.json``,
+  taken before the worker stops; ``left_limits(t)``, which comes back with each step's reply; the
+  FMU state, which holds the solver's own). Results are bit-identical to the in-process slave.
 * The hot path is one round trip per step: ``write_inputs`` copies the master's input buffers
   into a pending bytes block (no message), ``do_step`` sends it with the step and the worker sets
   the inputs, steps and returns the outputs, which ``read_outputs`` then copies into the master's
@@ -49,10 +55,11 @@ from .errors import (CosimError, FMIStatusError, SlaveError, SystemStructureErro
                      WorkerTimeoutError)
 from .fmu_description import FMUDescription, describe_fmu
 from .interface_choice import local_slave
-from .slave import KINDS, FMUSlave, Slave
+from .slave import KINDS, Slave
+from .worker_server import BLOCK_ORDER
 
-__all__ = ["WorkerSlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError", "slave_factory_for",
-           "DEFAULT_STEP_TIMEOUT", "DEFAULT_STARTUP_TIMEOUT"]
+__all__ = ["WorkerSlave", "IsolatedMESlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError",
+           "slave_factory_for", "DEFAULT_STEP_TIMEOUT", "DEFAULT_STARTUP_TIMEOUT"]
 
 log = logging.getLogger("cosim.worker")
 
@@ -61,13 +68,13 @@ DEFAULT_STEP_TIMEOUT = 60.0
 #: seconds for starting a worker (Python, numpy, FMPy, loading the FMU) and for fmi2Instantiate
 DEFAULT_STARTUP_TIMEOUT = 60.0
 
-_ORDER = tuple(KINDS)                  # Real, Integer, Boolean: the layout of the input/output blocks
 _FUNCTION = {"instantiate": "fmi2Instantiate", "setup": "fmi2SetupExperiment",
              "enter": "fmi2EnterInitializationMode", "exit": "fmi2ExitInitializationMode",
              "set": "fmi2Set*", "get": "fmi2Get*", "bind": "bind", "step": "fmi2DoStep",
              "sync": "fmi2Get* (outputs)", "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate",
              "free_state": "fmi2FreeFMUstate", "terminate": "fmi2Terminate", "free": "fmi2FreeInstance",
-             "load": "loading the FMU", "log": "reading the FMU log"}
+             "load": "loading the FMU", "log": "reading the FMU log",
+             "record": "reading the ME solver record"}
 
 
 def _signal_name(rc: int) -> str:
@@ -99,6 +106,7 @@ class WorkerSlave(Slave):
         self._out: list[tuple[str, np.ndarray]] = []
         self._out_bytes = 0
         self._terminated = False
+        self._left = None             # an ME slave's left limits from the last step's reply
         self.calls = 0
         parent, child = socket.socketpair()
         fd, self._stderr_path = TEMP.mkstemp(f"worker_{name}", suffix=".log")
@@ -109,7 +117,7 @@ class WorkerSlave(Slave):
         env.setdefault("PYTHONFAULTHANDLER", "1")
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "cosim.worker", str(child.fileno())], pass_fds=(child.fileno(),),
+                [sys.executable, "-m", "cosim.worker_server", str(child.fileno())], pass_fds=(child.fileno(),),
                 stdin=subprocess.DEVNULL, stdout=self._stderr, stderr=self._stderr, env=env, close_fds=True)
         except OSError as e:
             parent.close()
@@ -307,7 +315,7 @@ class WorkerSlave(Slave):
         spec_in, spec_out = {}, {}
         self._in, self._out = [], []
         for table, spec, target in ((inputs, spec_in, self._in), (outputs, spec_out, self._out)):
-            for kind in _ORDER:
+            for kind in BLOCK_ORDER:
                 if kind not in table:
                     continue
                 vrs, buf = table[kind]
@@ -336,7 +344,7 @@ class WorkerSlave(Slave):
 
     def do_step(self, t: float, h: float) -> bool:
         self._t = t
-        ok, data = self._call("step", t, h, time=t)
+        ok, data, self._left = self._call("step", t, h, time=t)
         if ok:
             self._outputs = data
             self._fresh = True
@@ -379,6 +387,50 @@ class WorkerSlave(Slave):
         return f"WorkerSlave({self.name!r}, {self.path!r}, pid {self._proc.pid})"
 
 
+class IsolatedMESlave(WorkerSlave):
+    """A Model Exchange component in its own worker process (an :class:`cosim.me_slave.MESlave`
+    there): what the master asks an in-process MESlave beyond the :class:`Slave` interface."""
+
+    def __init__(self, *args, **kwargs):
+        self._record: dict | None = None
+        self.left_time: float | None = None       # as MESlave.left_time
+        super().__init__(*args, **kwargs)
+
+    def do_step(self, t: float, h: float) -> bool:
+        ok = super().do_step(t, h)
+        self.left_time = self._t if self._left is not None else None
+        return ok
+
+    def record(self) -> dict:
+        """:meth:`cosim.me_slave.MESlave.record` of the worker's slave: asked of the worker while it
+        runs, else the one taken when it was freed; after a crash of the worker, what the master
+        knows (solver and tolerance; the statistics and the event log are lost with the process)."""
+        if self._dead is None:
+            try:
+                self._record = self._call("record")
+            except CosimError as e:
+                log.debug("component '%s': the ME record from the worker: %s", self.name, e)
+        if self._record is not None:
+            return self._record
+        from .me_slave import lost_record
+        return lost_record(str(self._dead))
+
+    def left_limits(self, t: float):
+        """:meth:`cosim.me_slave.MESlave.left_limits` of the worker's slave after its last step
+        (sent with the step's reply: no round trip)."""
+        left = self._left
+        return left if left is not None and abs(self._t - t) <= 1e-13 * max(1.0, abs(t)) else None
+
+    def set_state(self, state) -> None:
+        self._left = self.left_time = None
+        super().set_state(state)
+
+    def free(self) -> None:
+        if self._dead is None:
+            self.record()                 # kept for run.json, written after the slaves are freed
+        super().free()
+
+
 # ---- choosing the slave per component -------------------------------------------------------------------
 
 class _Factory:
@@ -389,7 +441,8 @@ class _Factory:
 
     def __call__(self, name: str, path, description) -> Slave:
         if name in self.isolated:
-            return WorkerSlave(name, path, description, timeout=self.isolated[name])
+            cls = IsolatedMESlave if description.interface == "ModelExchange" else WorkerSlave
+            return cls(name, path, description, timeout=self.isolated[name])
         return local_slave(name, path, description)
 
 
@@ -433,151 +486,3 @@ def slave_factory_for(system, isolate: str | Iterable[str] | None = None,
         log.warning("--step-timeout applies to isolated components only (--isolate or wc:Isolation), and "
                     "none is isolated")
     return _Factory(isolated)
-
-
-# ---- the worker process ------------------------------------------------------------------------------------
-
-def _encode(e: BaseException) -> dict:
-    d = {"type": type(e).__name__, "message": str(e)}
-    if isinstance(e, CosimError):
-        d.update(cosim=True, component=e.component, variable=e.variable, time=e.time)
-        if isinstance(e, FMIStatusError):
-            d.update(type="FMIStatusError", function=e.function, status=e.status, fmu_log=e.fmu_log)
-    else:
-        import traceback
-        tb = traceback.extract_tb(e.__traceback__)
-        if tb:
-            d["message"] = f"{e} (at {Path(tb[-1].filename).name}:{tb[-1].lineno} in {tb[-1].name})"
-    return d
-
-
-class _Worker:
-    def __init__(self):
-        self.slave: FMUSlave | None = None
-        self.ins: list[np.ndarray] = []
-        self.outs: list[np.ndarray] = []
-        self.out_block = b""
-        self.states: dict[int, Any] = {}
-
-    def apply(self, pending: bytes) -> None:
-        off = 0
-        for buf in self.ins:
-            buf[:] = np.frombuffer(pending, dtype=buf.dtype, count=len(buf), offset=off)
-            off += buf.nbytes
-        self.slave.write_inputs()
-
-    def outputs(self) -> bytes:
-        self.slave.read_outputs()
-        outs = self.outs
-        if len(outs) == 1:
-            return outs[0].tobytes()
-        return b"".join(b.tobytes() for b in outs)
-
-    def handle(self, op: str, args):
-        s = self.slave
-        if op == "step":
-            t, h = args
-            if not s.do_step(t, h):
-                return False, None
-            return True, self.outputs()
-        if op == "sync":
-            return self.outputs()
-        if op == "load":
-            name, path, desc = args
-            self.slave = local_slave(name, path, desc)
-            return self.slave.unzip_dir
-        if op == "instantiate":
-            return s.instantiate(*args)
-        if op == "setup":
-            return s.setup_experiment(*args)
-        if op == "enter":
-            return s.enter_initialization_mode()
-        if op == "exit":
-            return s.exit_initialization_mode()
-        if op == "set":
-            return s.set_values(*args)
-        if op == "get":
-            return s.get_values(*args)
-        if op == "bind":
-            spec_in, spec_out = args
-            ins, outs = {}, {}
-            self.ins, self.outs = [], []
-            for spec, table, lst in ((spec_in, ins, self.ins), (spec_out, outs, self.outs)):
-                for kind in _ORDER:
-                    if kind in spec:
-                        vrs = np.array(spec[kind], dtype=np.uint32)
-                        buf = np.zeros(len(vrs), dtype=KINDS[kind])
-                        table[kind] = (vrs, buf)
-                        lst.append(buf)
-            return s.bind(ins, outs)
-        if op == "get_state":
-            st = s.get_state()
-            key = id(st)
-            self.states[key] = st
-            return key
-        if op == "set_state":
-            return s.set_state(self.states[args[0]])
-        if op == "free_state":
-            return s.free_state(self.states.pop(args[0], None))
-        if op == "terminate":
-            return s.terminate()
-        if op == "free":
-            if s is not None:
-                s.free()
-            return None
-        if op == "log":
-            return s.recent_log() if s is not None else []
-        raise ValueError(f"unknown worker call {op!r}")
-
-
-def _die_with_parent() -> None:
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, signal.SIGKILL)          # PR_SET_PDEATHSIG
-        except Exception:
-            pass
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m cosim.worker FD``: serve one FMU over the socket ``FD`` until it closes."""
-    import faulthandler
-    from multiprocessing.connection import Connection
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    faulthandler.enable()
-    _die_with_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)        # Ctrl-C is the master's to handle
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    conn = Connection(int(argv[0]))
-    w = _Worker()
-    op = None
-    while True:
-        try:
-            msg = conn.recv_bytes()
-        except (EOFError, OSError):
-            break
-        op, pending, args = pickle.loads(msg)
-        try:
-            if pending is not None:
-                w.apply(pending)
-            reply = (0, w.handle(op, args))
-        except BaseException as e:        # noqa: BLE001 - everything goes back to the master
-            reply = (1, _encode(e))
-        try:
-            conn.send_bytes(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
-        except (EOFError, OSError):
-            break
-        if op == "free":
-            break
-    if w.slave is not None and op != "free":
-        try:
-            w.slave.free()
-        except Exception:
-            pass
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

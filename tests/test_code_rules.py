@@ -52,3 +52,16 @@ def test_no_private_names_of_another_module_and_the_layer_rule(path):
 
 def test_the_rules_see_every_package():
     assert {p.relative_to(ROOT).parts[0] for p in SOURCES} == set(PACKAGES)
+
+
+ARCHITECTURE = (ROOT / "docs" / "architecture.md").read_text()
+
+
+@pytest.mark.parametrize("path", [p for p in SOURCES if p.name not in ("__init__.py", "__main__.py")],
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_module_is_listed_in_the_architecture(path):
+    """docs/architecture.md names every module (as ``name.py`` or, in a list of a package's
+    modules, by its bare name)."""
+    import re
+    assert re.search(rf"\b{re.escape(path.stem)}(\.py)?\b", ARCHITECTURE), \
+        f"docs/architecture.md does not list {path.relative_to(ROOT)}"

@@ -13,6 +13,19 @@ the ``run.json`` record) without taking part in it.
   ``event.execution.status`` says how (``completed``, ``terminated``, ``interrupted``,
   ``failed``), ``time`` is where it ended.
 
+**Left limits** (an optional second callback): :meth:`Observer.left_limit` ``(event)``, with
+``event.kind`` ``"left_limit"``, is called at an observed communication point where a component
+handled an event exactly at that time (a Model Exchange component's state, time or step event at
+the end of its step: :meth:`cosim.me_slave.MESlave.left_limits`), just before that point's
+``step`` event and with the same ``time`` and ``step``. During the call the published values hold,
+for the outputs of the components that had the event, their values just before it (the left
+limits), and the other outputs as published; after it they hold the values after the event again
+(:mod:`cosim.observer.event_rows`). The default does nothing; the time-series recorder writes a row
+(so the results have two rows at that time, before and after the event, as FMPy's ME results do).
+It comes only to observers that want ``step`` events, and never when no event hits an observed
+communication point (an input event, at a step's start, has no left limit of its own: the row of
+the previous point holds it).
+
 **Ownership**: the caller owns its observers (it makes them, and reads them after the run); the
 execution only calls them, in the order given, and never keeps them past the run. An observer
 reads the published values (``coupling.Y``, never reallocated) and must not call the slaves. An
@@ -56,3 +69,7 @@ class Observer:
 
     def notify(self, event: RunEvent) -> None:
         raise NotImplementedError
+
+    def left_limit(self, event: RunEvent) -> None:
+        """The published values just before an event at ``event.time`` [s] (module docstring);
+        default: nothing."""

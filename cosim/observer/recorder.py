@@ -4,7 +4,8 @@ and by any writer of results in the same format).
 
 :class:`TimeSeriesRecorder` takes one row per recording instant (a ``time`` value and the chosen
 variables, read from the master's published-output arrays by precomputed indices: one ``numpy.take``
-per kind per row) into a preallocated block of ``block_rows`` rows. Columns are named
+per kind per row) into a preallocated block of ``block_rows`` rows; an event at a communication
+point has two instants with the same time, before and after it (:mod:`cosim.observer.timeseries`). Columns are named
 ``component.variable`` plus ``time``; Real columns are float64, Integer int64 and Boolean bool in
 Parquet, with the unit of each column in the Parquet field metadata (``unit``) and in
 :attr:`TimeSeriesRecorder.units` (for ``run.json``).
@@ -122,7 +123,9 @@ class TimeSeriesRecorder:
             g[2].append(col)
         self._groups = [(arr, np.array(idx, dtype=np.intp), np.array(cols, dtype=np.intp))
                         for arr, idx, cols in groups.values()]
-        self._contiguous = [(arr, idx, cols, _as_slice(cols)) for arr, idx, cols in self._groups]
+        # per group: the source indices (a slice where they are contiguous: no gather per row) and
+        # the row's columns (a slice where contiguous)
+        self._contiguous = [(arr, _as_slice(idx) or idx, cols, _as_slice(cols)) for arr, idx, cols in self._groups]
         self._block = np.empty((self.block_rows, len(self.columns)))
         self._n = 0                    # rows in the block
         self._csv_done = 0             # rows of the block already in the CSV

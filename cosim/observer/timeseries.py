@@ -9,6 +9,12 @@ With an algorithm whose grid is not uniform (``uniform_grid = False``) that decl
 master: one row per accepted point) with a last column ``step_size`` [s], the communication step
 that ended at the row (0 at the first row), and its ``write_results(folder)`` (the step schedule)
 is called when the files are closed.
+
+At an event at an observed communication point (an ME component's, :mod:`cosim.observer.event_rows`)
+the observer's :meth:`TimeSeriesObserver.left_limit` records a row of the values just before the
+event, then the ``step`` event the row after it: two rows with the same time (and the same
+``step_size``), in memory, the CSV and the Parquet file alike. Time is then non-decreasing, not
+increasing; nothing changes where no event hits a communication point.
 """
 from __future__ import annotations
 
@@ -68,6 +74,14 @@ class TimeSeriesObserver(Observer):
             write = getattr(event.execution.algorithm, "write_results", None)
             if write is not None and self.output_dir is not None:
                 write(self.output_dir)
+
+    def left_limit(self, event: RunEvent) -> None:
+        """A row of the values just before the event at ``event.time`` [s], at a point that is recorded."""
+        if self._points is None:
+            self.recorder.record(event.time)
+        elif self._points(event.step):
+            self._step[0] = event.time - self._last_time
+            self.recorder.record(event.time)
 
     def _open(self, coupling) -> None:
         cols, sources, units, types = [], [], [], []

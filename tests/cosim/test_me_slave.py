@@ -148,13 +148,6 @@ def test_compiled_loop_refuses_me_and_auto_falls_back(c_me_fmus):
     assert ex.engine == "python" and "Model Exchange" in ex.engine_note and result.status == "completed"
 
 
-def test_isolating_an_me_component_is_refused(c_me_fmus):
-    from cosim.errors import SlaveError
-    with pytest.raises(SlaveError, match="component 'M': a Model Exchange component runs in the master's "
-                                         "process only; it cannot be isolated"):
-        lone(c_me_fmus["harmonic"], 0.1, 0.01, isolate="M")
-
-
 def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
     """Save at 0.4 s, before the first bounce (T1 = 0.4515 s), step over it, restore, step again:
     the same states and event log as the first pass (to the solver's tolerance)."""
