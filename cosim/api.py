@@ -18,6 +18,8 @@ def run(system, *, algorithm=None, observers=(), **options):
     step_size               base step [s]; default osp:FixedStepAlgorithm, else FMU DefaultExperiment
     start_time, stop_time   [s]; default the system's, else the FMUs' DefaultExperiment
     tolerance, tolerances   FMU relative tolerance, for all / ``{component: tol}``
+    me_max_step             largest internal step [s] of the Model Exchange components' solver
+                            (default: a fiftieth of the run, as FMPy)
     parameters              ``{"Component.variable": value}`` parameter and start values
     order                   Gauss-Seidel order, every component once (default topological)
     extrapolation           ``"hold"`` (default) or ``"linear"`` (to the middle of the step)

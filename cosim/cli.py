@@ -140,6 +140,9 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                     help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
                          "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
                          "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
+    pr.add_argument("--me-max-step", type=_finite(True), metavar="SECONDS",
+                    help="largest internal step of the solver of Model Exchange components "
+                         "(default: a fiftieth of the run, as FMPy)")
     add_algorithm_options(pr, extra=algorithm)
     pr.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE",
                     help="set a parameter or start value (repeatable; overrides the file's bindings)")
@@ -449,7 +452,7 @@ def _prepare(args, system, output: Path):
                    feedthrough_sweeps=args.feedthrough_sweeps, init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else TerminalProgress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
-                   tolerance=tolerance, tolerances=tolerances, given_by="command line",
+                   tolerance=tolerance, tolerances=tolerances, given_by="command line", me_max_step=args.me_max_step,
                    algorithm_options={k: x for k, x in own.items() if x is not None})
     ex = Execution(system, **options)
     declared = {o.name for o in type(ex.algorithm).options}

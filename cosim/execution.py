@@ -95,7 +95,7 @@ class Execution:
                  isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
                  native: bool | str = "auto", tolerance: float | None = None,
                  tolerances: dict[str, float] | None = None, observers: Sequence[Observer] = (),
-                 algorithm_options: dict[str, Any] | None = None):
+                 algorithm_options: dict[str, Any] | None = None, me_max_step: float | None = None):
         if not isinstance(system, SystemStructure):
             system = read_ssp(system)
         self.system = system
@@ -145,6 +145,9 @@ class Execution:
         except SystemStructureError as e:
             raise ValueError(str(e)) from None
         self._tolerances = dict(tolerances or {})
+        #: [s] the largest internal step of the ME components' solver (None: a fiftieth of the run)
+        self.me_max_step = (check_value("the maximum ME solver step", me_max_step, given_by, positive=True)
+                            if me_max_step is not None else None)
         self.tolerances: dict[str, tuple[float | None, str]] = {}
         self.experiment = None
         self.provenance: dict | None = None       # package versions, FMU guids and sha256 (prepare)
@@ -318,6 +321,8 @@ class Execution:
                 s.instantiate()
             for s in self.slaves:
                 s.setup_experiment(t0, self.stop, tolerance=self.tolerances.get(s.name, (None,))[0])
+                if self.me_max_step is not None and s.description.interface == "ModelExchange":
+                    s.set_max_step(self.me_max_step)
             for s in self.slaves:
                 by_kind: dict[str, tuple[list, list]] = {}
                 for var, value in self.check.parameters.get(s.name, []):

@@ -116,6 +116,17 @@ class MESlave(FMUSlave):
         if st:
             self._check(function, st)
 
+    def set_max_step(self, max_step: float) -> None:
+        """Bound CVODE's internal step to ``max_step`` [s] (a positive number; math.inf: unbounded)."""
+        try:
+            h = float(max_step)
+        except (TypeError, ValueError):
+            h = math.nan
+        if not h > 0.0:
+            raise SlaveError(f"component '{self.name}': the maximum solver step {max_step!r} must be a positive "
+                             f"number of seconds", self.name)
+        self._max_step = h
+
     # ---- lifecycle
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:

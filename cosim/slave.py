@@ -99,6 +99,12 @@ class Slave(ABC):
     @abstractmethod
     def read_outputs(self) -> None: ...
 
+    def set_max_step(self, max_step: float) -> None:
+        """The largest internal step [s] of the master's solver of a Model Exchange component
+        (before ``exit_initialization_mode``); SlaveError for a slave without one."""
+        raise SlaveError(f"component '{self.name}': runs without a solver of the master (not Model Exchange); "
+                         f"a maximum solver step does not apply", self.name)
+
     def get_state(self) -> Any:
         raise SlaveError(f"component '{self.name}': FMU state is not supported by this slave", self.name)
 

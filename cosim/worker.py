@@ -401,6 +401,10 @@ class IsolatedMESlave(WorkerSlave):
         self.left_time = self._t if self._left is not None else None
         return ok
 
+    def set_max_step(self, max_step: float) -> None:
+        """As :meth:`cosim.me_slave.MESlave.set_max_step`, in the worker."""
+        self._call("max_step", max_step)
+
     def record(self) -> dict:
         """:meth:`cosim.me_slave.MESlave.record` of the worker's slave: asked of the worker while it
         runs, else the one taken when it was freed; after a crash of the worker, what the master

@@ -126,7 +126,7 @@ class WorkerServer:
 #: the calls that go straight to the slave's method of that name
 _LIFECYCLE = {"instantiate": "instantiate", "setup": "setup_experiment", "enter": "enter_initialization_mode",
               "exit": "exit_initialization_mode", "set": "set_values", "get": "get_values",
-              "terminate": "terminate", "record": "record"}
+              "terminate": "terminate", "record": "record", "max_step": "set_max_step"}
 
 
 def _die_with_parent() -> None:
