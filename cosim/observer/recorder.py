@@ -46,6 +46,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import CosimError
+from .column_types import BIT_TYPES, arrow_type, column_values, csv_format, stored_values
 
 __all__ = ["TimeSeriesRecorder", "TimeSeries", "RecordingError", "read_timeseries"]
 
@@ -71,10 +72,14 @@ class TimeSeries:
         return self.data[:, 0]
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """The column ``name``: float64, or the int64/uint64 values of a 64-bit integer type
+        (:mod:`cosim.observer.column_types`)."""
         try:
-            return self.data[:, self._index[name]]
+            column = self.data[:, self._index[name]]
         except KeyError:
             raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}") from None
+        t = self.types.get(name)
+        return column_values(column, t) if t in BIT_TYPES else column
 
     def __contains__(self, name: str) -> bool:
         return name in self._index
@@ -83,7 +88,7 @@ class TimeSeries:
         return len(self.data)
 
     def to_dict(self) -> dict[str, np.ndarray]:
-        return {c: self.data[:, i] for i, c in enumerate(self.columns)}
+        return {c: self[c] for c in self.columns}
 
 
 class TimeSeriesRecorder:
@@ -135,7 +140,8 @@ class TimeSeriesRecorder:
         self._csv = None               # unbuffered binary file: whole rows reach the OS in one write
         self._csv_size = 0             # bytes of whole rows in the CSV
         self._csv_last: float | None = None   # time of the CSV's last row
-        self._csv_fmt = ["%d" if t in ("Integer", "Boolean") else "%.17g" for t in self.types]
+        self._csv_fmt = [csv_format(t) for t in self.types]
+        self._bit_columns = [(j, t) for j, t in enumerate(self.types) if t in BIT_TYPES]
         self._pq = None
         self._schema = None
         self.closed = False
@@ -158,14 +164,11 @@ class TimeSeriesRecorder:
             if "csv" in self.formats:
                 path = self.csv_path
                 self._csv = open(self.csv_path, "wb", buffering=0)
-                header = io.StringIO()
-                csv.writer(header, lineterminator="\n").writerow(self.columns)
-                self._write_csv(header.getvalue().encode(), None)
+                self._write_csv(header_line(self.columns).encode(), None)
             if "parquet" in self.formats:
                 import pyarrow as pa
                 import pyarrow.parquet as pq
-                arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Boolean": pa.bool_()}
-                fields = [pa.field(c, arrow.get(t, pa.float64()), metadata={"unit": u})
+                fields = [pa.field(c, arrow_type(t), metadata={"unit": u, "type": t})
                           for c, t, u in zip(self.columns, self.types, unit_list)]
                 self._schema = pa.schema(fields)
                 path = self._part
@@ -234,6 +237,10 @@ class TimeSeriesRecorder:
         lo, hi = self._csv_done, self._n
         if self._csv is not None and hi > lo:
             rows = self._block[lo:hi]
+            if self._bit_columns:                 # 64-bit integers: their own values, not the float bits
+                rows = rows.astype(object)
+                for j, t in self._bit_columns:
+                    rows[:, j] = column_values(self._block[lo:hi, j], t).tolist()
             buf = io.StringIO()
             np.savetxt(buf, rows, delimiter=",", fmt=self._csv_fmt)
             self._write_csv(buf.getvalue().encode(), float(rows[0, 0]))
@@ -269,15 +276,7 @@ class TimeSeriesRecorder:
         self._rows_written += n
         if self._pq is not None:
             import pyarrow as pa
-            arrays = []
-            for i, t in enumerate(self.types):
-                col = block[:, i]
-                if t == "Integer":
-                    arrays.append(pa.array(col.astype(np.int64)))
-                elif t == "Boolean":
-                    arrays.append(pa.array(col != 0))
-                else:
-                    arrays.append(pa.array(col))
+            arrays = [pa.array(column_values(block[:, i], t), type=arrow_type(t)) for i, t in enumerate(self.types)]
             try:
                 self._pq.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
             except OSError as e:
@@ -351,6 +350,17 @@ class TimeSeriesRecorder:
         return TimeSeries(self.columns, data, dict(self.units), dict(zip(self.columns, self.types)))
 
 
+def header_line(columns: Sequence[str]) -> str:
+    """The CSV header: names CSV-quoted where needed, and always those of array elements
+    (``"A.table[1,2]"``, ``"A.u[1]"``: FMI 3.0's structured names), ending in a newline."""
+    cells = []
+    for c in columns:
+        one = io.StringIO()
+        csv.writer(one, lineterminator="", quoting=csv.QUOTE_ALL if "[" in c else csv.QUOTE_MINIMAL).writerow([c])
+        cells.append(one.getvalue())
+    return ",".join(cells) + "\n"
+
+
 def _reason(exc: OSError) -> str:
     """``No space left on device``: the text of the errno (pyarrow's own messages are longer)."""
     return os.strerror(exc.errno) if exc.errno else str(exc)
@@ -376,10 +386,11 @@ def read_timeseries(path: str | os.PathLike) -> TimeSeries:
         import pyarrow.parquet as pq
         table = pq.read_table(str(pq_file))
         cols = table.column_names
-        data = np.column_stack([table.column(c).to_numpy().astype(float) for c in cols]) if table.num_rows \
-            else np.empty((0, len(cols)))
+        types = {f.name: (f.metadata or {}).get(b"type", b"").decode() for f in table.schema}
+        data = np.column_stack([stored_values(table.column(c).to_numpy(), types[c]) for c in cols]) \
+            if table.num_rows else np.empty((0, len(cols)))
         units = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
-        return TimeSeries(cols, data, units)
+        return TimeSeries(cols, data, units, {c: t for c, t in types.items() if t})
     if csv_file is None or not csv_file.is_file():
         raise FileNotFoundError(f"no timeseries.parquet or timeseries.csv in {p}")
     with open(csv_file, newline="") as fh:

@@ -27,6 +27,7 @@ from ..errors import SystemStructureError
 from ..slave import KINDS
 from ..system import close_matches, parse_endpoint
 from .base import Observer, RunEvent
+from .column_types import source_view
 from .recorder import TimeSeriesRecorder
 
 __all__ = ["TimeSeriesObserver"]
@@ -85,12 +86,13 @@ class TimeSeriesObserver(Observer):
 
     def _open(self, coupling) -> None:
         cols, sources, units, types = [], [], [], []
+        arrays = {kind: source_view(y) for kind, y in coupling.Y.items()}     # 64-bit integers as bits
         for comp, var in self.record_vars:
             kind, i = coupling.position[(comp, var.name)]
             cols.append(f"{comp}.{var.name}")
-            sources.append((coupling.Y[kind], i))
+            sources.append((arrays[kind], i))
             units.append(var.unit.name if var.unit is not None else "")
-            types.append(kind)
+            types.append(var.type)
         if self._points is not None:     # a non-uniform grid: the step that ended at each row
             cols.append("step_size")
             sources.append((self._step, 0))

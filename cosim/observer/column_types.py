@@ -1,0 +1,72 @@
+"""How each variable type is kept in a result table, written to the CSV and to Parquet, and read
+back (:mod:`cosim.observer.recorder` and :class:`~cosim.observer.recorder.TimeSeries`).
+
+A table is one float64 block (a row per recorded instant). Real, Float32, Float64 and the integers
+up to 32 bits are held as their float64 values (exact). The 64-bit integer kinds (FMI 3.0's
+UInt32 and Int64 travel as Int64, UInt64 as UInt64: :data:`cosim.slave.KINDS`) are held **bit for
+bit** (the int64/uint64 pattern stored in the float64 cell), so 2**64 - 1 survives; a column of
+such a type is read through :func:`column_values`, never as a float.
+
+Parquet gets each column's native type (:data:`ARROW_TYPES`: Float32 as float32, UInt64 as uint64,
+Boolean as bool; FMI 2.0 Integer as int64, as before); the CSV writes integers and Booleans as
+integers (``%d``) and floats with 17 significant digits (``%.17g``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["BIT_TYPES", "ARROW_TYPES", "csv_format", "column_values", "source_view", "arrow_type", "stored_values"]
+
+#: the variable types whose values are held bit for bit in the float64 block, with their dtype
+BIT_TYPES = {"Int64": np.int64, "UInt64": np.uint64, "UInt32": np.int64}
+#: the Parquet (Arrow) type of each variable type (by name; a float64 column for the others)
+ARROW_TYPES = {"Real": "float64", "Float64": "float64", "Float32": "float32", "Integer": "int64",
+               "Enumeration": "int64", "Int8": "int8", "UInt8": "uint8", "Int16": "int16", "UInt16": "uint16",
+               "Int32": "int32", "UInt32": "uint32", "Int64": "int64", "UInt64": "uint64", "Boolean": "bool"}
+_INTEGER = {"Integer", "Enumeration", "Boolean", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+            "UInt64"}
+
+
+def csv_format(t: str) -> str:
+    """The ``numpy.savetxt`` format of a column of type ``t``."""
+    return "%d" if t in _INTEGER else "%.17g"
+
+
+def arrow_type(t: str):
+    """The pyarrow type of a column of type ``t``."""
+    import pyarrow as pa
+    name = ARROW_TYPES.get(t, "float64")
+    return pa.bool_() if name == "bool" else getattr(pa, name)()
+
+
+def source_view(array: np.ndarray) -> np.ndarray:
+    """The array the recorder takes values from: a float64 view of a 64-bit integer array (bits
+    copied, not values converted), the array itself otherwise."""
+    if array.dtype in (np.int64, np.uint64):
+        return array.view(np.float64)
+    return array
+
+
+def column_values(column: np.ndarray, t: str) -> np.ndarray:
+    """The values of a table column of type ``t`` (a float64 column of the block) in their own
+    dtype: the bits of a 64-bit integer type reinterpreted (UInt32 as int64), an integer type as
+    int64, a Boolean as bool, a float as it is."""
+    dtype = BIT_TYPES.get(t)
+    if dtype is not None:
+        return column.view(dtype)
+    if t == "Boolean":
+        return column != 0
+    if t in _INTEGER:
+        return column.astype(np.int64)
+    if t == "Float32":
+        return column.astype(np.float32)
+    return column
+
+
+def stored_values(values: np.ndarray, t: str) -> np.ndarray:
+    """The float64 column of a table holding ``values`` of type ``t`` (read from Parquet): the bits
+    of a 64-bit integer type, the values as float64 otherwise (the inverse of :func:`column_values`)."""
+    dtype = BIT_TYPES.get(t)
+    if dtype is not None:
+        return np.ascontiguousarray(values, dtype=dtype).view(np.float64)
+    return np.asarray(values).astype(float)
