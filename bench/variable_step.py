@@ -1,14 +1,17 @@
 """The variable-step master (``--algorithm variable``) against fixed-step Jacobi: accuracy and cost.
 
-    .venv/bin/python bench/variable_step.py [--oscillator-only] [--tolerances 1e-2,1e-3] [--resolution 1e-5]
+    .venv/bin/python bench/variable_step.py [--oscillator-only] [--tolerances 1e-2,1e-3]
+        [--downshift-tolerances 1e-2,1e-3,1e-4,1e-5] [--resolution 1e-5] [--min-step 1e-4]
 
 * the split oscillator of tests/cfmu_build.py (4 s, base step 1e-4 s): max error of both positions
   against the analytic solution, accepted and rejected steps, FMU doSteps, wall time;
 * the downshift (``run_downshift_cosim(algorithm="variable", step_size=RESOLUTION, ...)``, the
-  system file's feedthrough refresh, ``accept_at_min_step = "yes"``) against the monolithic run
-  (``wetclutch.scenarios.run_downshift()``) and fixed-step Jacobi at 1e-4 and 5e-5 s: friction work,
-  shift duration and filtered jerk relative to the monolithic run, total FMU doSteps (all components,
-  rejected steps included) and wall time.
+  system file's feedthrough refresh, ``accept_at_min_step = "yes"``, the minimum step of
+  ``wetclutch.accuracy.VARIABLE_MIN_STEP`` and, for the first tolerance, the base step as minimum
+  step too) against the monolithic run (``wetclutch.scenarios.run_downshift()``) and fixed-step
+  Jacobi at 1e-4 and 5e-5 s: friction work, shift duration and filtered jerk relative to the
+  monolithic run, total FMU doSteps (all components, rejected steps included) and wall time, in one
+  process one after the other.
 """
 from __future__ import annotations
 
@@ -45,50 +48,52 @@ def oscillator(tolerances: list[float]) -> str:
                  "split oscillator, 4 s, base step 1e-4 s")
 
 
-def _fixed_do_steps(result) -> int:
-    """doSteps of a fixed-step Jacobi run: per component, its base steps over its step multiple."""
-    info = result.info
-    return sum(info["steps"] // m for m in info["step_multiples"].values())
-
-
-def downshift(tolerances: list[float], resolution: float) -> str:
+def downshift(tolerances: list[float], resolution: float, min_step: float) -> str:
     from wetclutch import scenarios
+    from wetclutch.accuracy import fixed_do_steps
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = Path(next(iter(our_fmus().values()))).parent
     t0 = now()
     mono = scenarios.run_downshift().kpis
-    rows = [["monolithic", "-", "-", *[f"{mono[k]:.6g}" for k, _ in KPIS], "-", f"{now() - t0:.1f}"]]
+    rows = [["monolithic", "-", "-", "-", *[f"{mono[k]:.6g}" for k, _ in KPIS], "-", f"{now() - t0:.1f}"]]
 
     def rel(kp):
         return [f"{100 * (kp[k] - mono[k]) / mono[k]:+.2f} %" for k, _ in KPIS]
     for h in (1e-4, 5e-5):
         t0 = now()
         run = run_downshift_cosim(step_size=h, fmu_dir=fmu_dir)
-        rows.append(["jacobi", f"{h:g}", "-", *rel(run.kpis), _fixed_do_steps(run.result), f"{now() - t0:.1f}"])
-    for tol in tolerances:
+        rows.append(["jacobi", f"{h:g}", "-", "-", *rel(run.kpis), fixed_do_steps(run.result.info),
+                     f"{now() - t0:.1f}"])
+    for tol, h_min in [(tolerances[0], resolution)] + [(tol, min_step) for tol in tolerances]:
         with tempfile.TemporaryDirectory(prefix="bench-vs-") as tmp:
             t0 = now()
             run = run_downshift_cosim(step_size=resolution, fmu_dir=fmu_dir, algorithm="variable", output_dir=tmp,
-                                      algorithm_options={"step_tolerance": tol, "accept_at_min_step": "yes"})
+                                      algorithm_options={"step_tolerance": tol, "accept_at_min_step": "yes",
+                                                         "min_step": h_min})
             wall = now() - t0
             st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
-        rows.append([f"variable {tol:g}", f"{resolution:g}", f"{st['accepted_steps']}/{st['rejected_steps']}",
-                     *rel(run.kpis), st["do_steps_total"], f"{wall:.1f}"])
-    return table(["run", "step / resolution [s]", "accepted/rejected", *[n for _, n in KPIS], "doSteps", "wall [s]"],
-                 rows, "downshift against the monolithic run")
+        rows.append([f"variable {tol:g}", f"{resolution:g}", f"{h_min:g}",
+                     f"{st['accepted_steps']}/{st['rejected_steps']}", *rel(run.kpis), st["do_steps_total"],
+                     f"{wall:.1f}"])
+    return table(["run", "step / resolution [s]", "min step [s]", "accepted/rejected", *[n for _, n in KPIS],
+                  "doSteps", "wall [s]"], rows, "downshift against the monolithic run")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--oscillator-only", action="store_true")
     p.add_argument("--tolerances", default="1e-2,1e-3,1e-4,1e-5")
-    p.add_argument("--downshift-tolerances", default="1e-2,1e-3")
+    p.add_argument("--downshift-tolerances", default="1e-2,1e-3,1e-4,1e-5")
     p.add_argument("--resolution", type=float, default=1e-5, help="the downshift's base step [s]")
+    p.add_argument("--min-step", type=float, default=None,
+                   help="the downshift's minimum step [s] (default wetclutch.accuracy.VARIABLE_MIN_STEP)")
     a = p.parse_args()
     print(machine())
     print(oscillator([float(x) for x in a.tolerances.split(",")]))
     if not a.oscillator_only:
-        print(downshift([float(x) for x in a.downshift_tolerances.split(",")], a.resolution))
+        from wetclutch.accuracy import VARIABLE_MIN_STEP
+        print(downshift([float(x) for x in a.downshift_tolerances.split(",")], a.resolution,
+                        a.min_step or VARIABLE_MIN_STEP))
 
 
 if __name__ == "__main__":

@@ -12,16 +12,18 @@ instants both runs reached:
   error of the run at ``h`` for a method of order p (p = 1 for the zero-order-hold coupling of
   Jacobi and Gauss-Seidel: the factor is 2), and ``estimated_relative_error`` = it / range.
 
-This is a global error of the whole run (largest over time, relative to the output's range); a
-variable-step master's local estimate per communication step (issue 16) is a different quantity,
-and when it exists it is to report its run in this same measure (the largest difference per
-output relative to its range against a run at half its steps), so that the two can be compared.
+This is a global error of the whole run (largest over time, relative to the output's range); the
+variable-step master's local estimate per communication step is a different quantity. A run of
+the variable-step master (``--algorithm variable --estimate-error``) is reported in this same
+measure: the run at "half the step" replays its accepted steps, each halved, at half its base step
+(``--step-schedule``, no estimate, no rejection), so that it compares with the fixed-step runs.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ORDER", "compare", "estimate_after", "run_with_estimate", "print_estimate", "estimate_columns"]
+__all__ = ["ORDER", "compare", "estimate_after", "halved_schedule", "run_with_estimate", "print_estimate",
+           "estimate_columns"]
 
 #: the order of the fixed-step coupling (hold extrapolation): the Richardson factor is 2^p / (2^p - 1)
 ORDER = 1
@@ -37,7 +39,7 @@ def compare(coarse, fine, base_step: float, start_time: float, order: int = ORDE
     factor = 2.0 ** order / (2.0 ** order - 1.0)
     outputs = {}
     for name in coarse.columns:
-        if name == "time" or name not in fine.columns:
+        if "." not in name or name not in fine.columns:      # time and the master's step_size are no output
             continue
         yc, yf = np.asarray(coarse[name])[ic], np.asarray(fine[name])[jf]
         if yc.dtype.kind != "f" or not len(yc):
@@ -59,17 +61,44 @@ def compare(coarse, fine, base_step: float, start_time: float, order: int = ORDE
 def estimate_after(ex, result, options: dict) -> dict:
     """Run ``ex``'s system again at half its base step with ``options`` (the options ``ex`` was
     made with), compare, and put the estimate into ``ex.error_estimate``, ``result.info`` and the
-    run's ``run.json``."""
+    run's ``run.json``. A variable-step run is compared with the replay of its accepted steps, each
+    halved (:func:`halved_schedule`), at half its base step."""
+    import tempfile
+    from pathlib import Path
+    from .algorithm.step_control import write_schedule
+    from .algorithm.variable_step import VariableStep
     from .execution import Execution
     fine_options = {**options, "step_size": ex.h / 2.0, "start_time": ex.t0, "stop_time": ex.stop,
                     "record_every": 2 * ex.record_every, "output_dir": None, "progress": None, "observers": ()}
-    fine = Execution(ex.system, **fine_options).run(raise_errors=True)
+    with tempfile.TemporaryDirectory(prefix="cosim-estimate-") as tmp:
+        if isinstance(ex.algorithm, VariableStep):
+            path = Path(tmp) / "step_schedule.txt"
+            write_schedule(path, halved_schedule(ex.algorithm.stats.steps_ns, round((ex.stop - ex.t0) * 1e9)),
+                           "the accepted steps of a run, halved (--estimate-error)")
+            fine_options.update(algorithm="variable", record_every=1, algorithm_options={
+                **(options.get("algorithm_options") or {}), "step_schedule": str(path)})
+        fine = Execution(ex.system, **fine_options).run(raise_errors=True)
     estimate = compare(result, fine, ex.h, ex.t0)
     ex.error_estimate = result.info["error_estimate"] = estimate
     if ex.output_dir is not None:
         from .observer.run_record import write_run_json
         write_run_json(ex.output_dir, ex.info(result.end_time))
     return estimate
+
+
+def halved_schedule(steps_ns: list[int], span_ns: int) -> list[int]:
+    """The accepted steps [ns] of a variable-step run, each split in two halves
+    (:func:`cosim.algorithm.step_control.halved`), and, when the run ended before ``span_ns`` (a
+    component terminated), continued with the last half step up to it: the run at half the step
+    may end a little later."""
+    from .algorithm.step_control import halved
+    out = halved(steps_ns)
+    rest = span_ns - sum(out)
+    last = out[-1] if out else span_ns
+    while rest > 0:
+        out.append(min(last, rest))
+        rest -= out[-1]
+    return out
 
 
 def run_with_estimate(system, raise_errors: bool = True, **options):

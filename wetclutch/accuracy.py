@@ -3,7 +3,11 @@
 For each communication step and master configuration (Jacobi with hold, Jacobi with linear
 extrapolation, Gauss-Seidel), the KPI errors, the largest trajectory errors of motor speed,
 chamber pressure and piston position, and the co-simulation's energy residual (the energy the
-coupling creates or destroys; the monolithic run closes the balance to ~1e-8 J).
+coupling creates or destroys; the monolithic run closes the balance to ~1e-8 J). Beside them the
+variable-step master (``algorithm = "variable"``) at the step tolerances
+:data:`VARIABLE_TOLERANCES`, and the cost of every row in FMU doSteps (all components, rejected
+and estimating steps included) and wall time; a plot of the variable step over the shift with the
+phases shaded (``variable_steps.png``).
 """
 from __future__ import annotations
 
@@ -24,6 +28,19 @@ CONFIGS = (("jacobi", "hold", "refresh"), ("jacobi", "hold", "none"), ("jacobi",
 KPI_KEYS = ("shift_duration_s", "friction_work_J", "clutch_friction_work_J", "brake_friction_work_J",
             "peak_jerk_filtered_m_s3")
 TRAJECTORIES = {"motor_speed": "rad/s", "chamber_pressure": "Pa", "piston_position": "m"}
+#: step tolerances of the variable-step rows (dimensionless)
+VARIABLE_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
+#: the variable-step runs' base step [s]: the resolution of their step size
+VARIABLE_RESOLUTION = 1e-5
+#: their minimum communication step [s]. The HydraulicUnit publishes the pack forces as their mean
+#: over the step just taken; a step shorter than the period of the pack ringing (10.7 kHz, 93 us)
+#: resolves the ringing, and the next, longer step holds one sample of it (aliasing): with steps
+#: down to 1e-5 s the friction work and the filtered jerk keep errors of -0.4 ... -0.9 % and
+#: +0.8 % at every tolerance (docs/accuracy.md). Steps are doubled, so the accepted steps are at
+#: least half of it, 5e-5 s.
+VARIABLE_MIN_STEP = 1e-4
+#: the tolerance of the step-size plot
+PLOT_TOLERANCE = 1e-3
 
 
 def trajectory_error(table, reference, name: str) -> float:
@@ -47,8 +64,10 @@ def compare(run_kpis: dict, run_table, ref) -> dict:
 
 
 def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_dir=None,
-              out_dir: str | Path | None = None, log: Callable[[str], None] | None = None) -> dict:
-    """Run every (configuration, step); write accuracy.json and plots into ``out_dir``."""
+              out_dir: str | Path | None = None, log: Callable[[str], None] | None = None,
+              variable_tolerances: Sequence[float] = VARIABLE_TOLERANCES) -> dict:
+    """Run every (configuration, step) and the variable-step master at each tolerance; write
+    accuracy.json and plots into ``out_dir``."""
     if log:
         log("monolithic reference")
     ref = scenarios.run_downshift()
@@ -61,12 +80,15 @@ def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_di
             try:
                 run = cosimulation.run_downshift_cosim(step_size=h, algorithm=algorithm, feedthrough=feedthrough,
                                                        extrapolation=extrapolation, fmu_dir=fmu_dir)
-                row = {"status": run.result.status, **compare(run.kpis, run.table, ref)}
+                row = {"status": run.result.status, **compare(run.kpis, run.table, ref),
+                       "do_steps": fixed_do_steps(run.result.info)}
             except Exception as exc:  # a diverging configuration is a result of the study
                 row = {"status": f"failed: {exc}"}
             row.update(algorithm=algorithm, extrapolation=extrapolation, feedthrough=feedthrough, step_size=h,
                        wall_time_s=time.perf_counter() - t0)
             rows.append(row)
+    if variable_tolerances:
+        rows += variable_rows(variable_tolerances, ref, fmu_dir, out_dir, log)
     study = {"reference": {k: ref.kpis.get(k) for k in KPI_KEYS + ("energy_residual_J",)},
              "reference_wall_time_s": ref.result.stats.wall_time_s, "rows": rows,
              "orders": energy_orders(rows)}
@@ -79,9 +101,81 @@ def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_di
     return study
 
 
+def fixed_do_steps(info: dict) -> int:
+    """FMU doSteps of a fixed-step run: per component, its base steps over its step multiple."""
+    return sum(info["steps"] // m for m in info["step_multiples"].values())
+
+
+def variable_rows(tolerances: Sequence[float], ref, fmu_dir=None, out_dir: str | Path | None = None,
+                  log: Callable[[str], None] | None = None) -> list[dict]:
+    """The variable-step master at each step tolerance (base step :data:`VARIABLE_RESOLUTION`, minimum
+    step :data:`VARIABLE_MIN_STEP`, accepted at the minimum step at a discontinuity); with
+    ``out_dir`` the plot of the step size at :data:`PLOT_TOLERANCE` (``variable_steps.png``)."""
+    import tempfile
+    rows = []
+    for tol in tolerances:
+        if log:
+            log(f"variable, step tolerance {tol:g}")
+        row = {"algorithm": "variable", "extrapolation": "hold", "feedthrough": "refresh", "step_size": None,
+               "step_tolerance": tol}
+        t0 = time.perf_counter()
+        with tempfile.TemporaryDirectory(prefix="accuracy-variable-") as tmp:
+            try:
+                run = cosimulation.run_downshift_cosim(
+                    step_size=VARIABLE_RESOLUTION, algorithm="variable", fmu_dir=fmu_dir, output_dir=tmp,
+                    algorithm_options={"step_tolerance": tol, "min_step": VARIABLE_MIN_STEP,
+                                       "accept_at_min_step": "yes"})
+                stats = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
+                row.update(status=run.result.status, **compare(run.kpis, run.table, ref),
+                           do_steps=stats["do_steps_total"], accepted_steps=stats["accepted_steps"],
+                           rejected_steps=stats["rejected_steps"], events=stats["events"])
+                if out_dir is not None and tol == PLOT_TOLERANCE:
+                    Path(out_dir).mkdir(parents=True, exist_ok=True)
+                    plot_steps({"time": run.result.time, "step_size": run.result["step_size"],
+                                "phase": run.table["phase"]}, tol, Path(out_dir))
+            except Exception as exc:  # a failing tolerance is a result of the study
+                row["status"] = f"failed: {exc}"
+        row["wall_time_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows
+
+
+def plot_steps(table: dict, tol: float, out: Path) -> Path:
+    """The communication step over the shift (log scale) with the controller's phases shaded; ``table``:
+    ``time`` [s], ``step_size`` [s] (the step that ended at each row) and ``phase`` (codes of
+    :data:`wetclutch.kpis.PHASES`)."""
+    import matplotlib
+    matplotlib.use("Agg")             # files only, whatever the display
+    import matplotlib.pyplot as plt
+    from .kpis import PHASES
+    t, h, phase = (np.asarray(table[k]) for k in ("time", "step_size", "phase"))
+    fig, ax = plt.subplots(figsize=(10, 4))
+    colors = plt.cm.Pastel1(np.linspace(0, 1, 9))
+    change = np.flatnonzero(np.diff(phase)) + 1
+    starts, ends = np.r_[0, change], np.r_[change, len(t) - 1]
+    seen = set()
+    for a, b in zip(starts, ends):
+        code = int(round(phase[a]))
+        name = PHASES.get(code, str(code))
+        ax.axvspan(t[a], t[b], color=colors[code % 9], alpha=0.6, label=None if name in seen else f"phase {name}")
+        seen.add(name)
+    ax.step(t[1:], h[1:], where="pre", color="k", lw=0.8, label="accepted step")
+    ax.set_yscale("log")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("communication step [s]")
+    ax.set_title(f"variable-step master, step tolerance {tol:g}: step size over the downshift")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    path = out / "variable_steps.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def energy_orders(rows) -> dict:
     """Log-log slope of the energy residual against the step, per configuration."""
     out = {}
+    rows = [r for r in rows if r.get("step_size") is not None]
     for config in {(r["algorithm"], r["extrapolation"], r["feedthrough"]) for r in rows}:
         pts = [(r["step_size"], r["energy_residual_J"]) for r in rows
                if (r["algorithm"], r["extrapolation"], r["feedthrough"]) == config and r.get("energy_residual_J")]
@@ -100,24 +194,25 @@ def _fmt(v, pct=False):
 
 
 def format_table(study: dict) -> str:
-    """The study as a Markdown table."""
+    """The study as a Markdown table (a variable-step row names its step tolerance)."""
     head = ("| algorithm | extrapolation | feedthrough | step [s] | shift duration | friction work | clutch work | "
             "brake work | jerk KPI | max motor speed err [rad/s] | max p_c err [Pa] | max x_c err [m] | "
-            "energy residual [J] | wall [s] |")
-    lines = [head, "|" + "---|" * 14]
+            "energy residual [J] | FMU doSteps | wall [s] |")
+    lines = [head, "|" + "---|" * 15]
     for r in study["rows"]:
+        step = f"{r['step_size']:g}" if r.get("step_size") is not None else f"TOL {r['step_tolerance']:g}"
         if not r["status"].startswith(("completed", "terminated")):
-            lines.append(f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {r['step_size']:g} | "
-                         f"{r['status']} |" + " |" * 9)
+            lines.append(f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {step} | "
+                         f"{r['status']} |" + " |" * 10)
             continue
         lines.append(
-            f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {r['step_size']:g} | "
+            f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {step} | "
             f"{_fmt(r['shift_duration_s_rel_error'], True)} | {_fmt(r['friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['clutch_friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['brake_friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['peak_jerk_filtered_m_s3_rel_error'], True)} | {_fmt(r['max_error_motor_speed'])} | "
             f"{_fmt(r['max_error_chamber_pressure'])} | {_fmt(r['max_error_piston_position'])} | "
-            f"{_fmt(r['energy_residual_J'])} | {r['wall_time_s']:.1f} |")
+            f"{_fmt(r['energy_residual_J'])} | {r.get('do_steps', '-')} | {r['wall_time_s']:.1f} |")
     orders = ", ".join(f"{k}: {v:.2f}" for k, v in sorted(study["orders"].items()))
     lines.append("")
     lines.append(f"Energy-residual order (log-log slope over the steps): {orders}")
@@ -144,7 +239,8 @@ def plot_study(study: dict, out: Path) -> Path:
         ax.set_xlabel("communication step [s]")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.suptitle("co-simulated downshift against the monolithic reference")
     fig.tight_layout()
     path = out / "accuracy.png"

@@ -155,7 +155,7 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     speed with the nominal vehicle data when its FMU does not report them."""
     raw = {"time": result.time}
     for name in result.columns:
-        if name == "time":
+        if name == "time" or "." not in name:      # the master's own columns (time, step_size)
             continue
         comp, var = name.split(".", 1)
         unit = cosim.describe_fmu(structure.component(comp).path).variables[var].unit

@@ -5,7 +5,8 @@ controller, the statistics of a run and the step-schedule file.
 after an accepted step with the normalized error estimate ``err`` (<= 1) and the one of the step
 before, ``err_prev``, the next step is ``H * 0.9 * err**(-0.7 / q) * err_prev**(0.4 / q)``, the
 ratio bounded to [0.2, 5] (and to at most 1 right after a rejection); after a rejected step
-(``err > 1``) the step is retried with ``H * max(0.2, 0.9 * err**(-1 / q))``. ``q`` is the order of
+(``err > 1``) the step is retried with ``H * max(0.2, 0.9 * err**(-1 / q))``, after a step an FMU
+discarded (fmi2Discard, FMI 3.0 early return: no error to scale by) with ``H * 0.5``. ``q`` is the order of
 the local estimate in ``H``: 2 for step doubling of the first-order hold coupling, 1 for the
 estimate without rollback. Errors are floored at 1e-10 (a step without error grows by 5).
 
@@ -19,11 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["PIController", "StepStatistics", "read_schedule", "write_schedule", "halved", "SAFETY", "MIN_RATIO",
-           "MAX_RATIO"]
+           "MAX_RATIO", "DISCARD_RATIO"]
 
 SAFETY = 0.9
 MIN_RATIO = 0.2
 MAX_RATIO = 5.0
+DISCARD_RATIO = 0.5
 _ERR_FLOOR = 1e-10
 
 
@@ -50,32 +52,51 @@ class PIController:
         self.after_rejection = True
         return max(MIN_RATIO, SAFETY * err ** (-1.0 / self.order))
 
+    def discarded(self) -> float:
+        """The ratio of the retried step to one an FMU discarded."""
+        self.after_rejection = True
+        return DISCARD_RATIO
+
 
 @dataclass
 class StepStatistics:
     """What a variable-step run did: accepted communication steps (their lengths [ns]), rejected
-    attempts, steps taken without an estimate (one base step, or a replay), and per component the
-    FMU doSteps (rejected and estimating ones included) and the state saves and restores."""
+    attempts (``discarded`` of them because an FMU discarded the step), steps taken without an
+    estimate (one base step, or a replay), per component the FMU doSteps (rejected and estimating
+    ones included) and the state saves and restores, and the events: the intervals [s] over which
+    steps were accepted at the minimum step with the estimate above the tolerance (a discontinuity
+    in the exchanged signals), with the output whose estimate was largest at their first step."""
 
     steps_ns: list[int] = field(default_factory=list)
     rejected: int = 0
+    discarded: int = 0
     unestimated: int = 0
     do_steps: dict[str, int] = field(default_factory=dict)
     saves: dict[str, int] = field(default_factory=dict)
     restores: dict[str, int] = field(default_factory=dict)
     reductions: list[tuple[float, float]] = field(default_factory=list)   # (time [s], ratio) of each rejection
     accepted_at_min_step: int = 0
+    events: list[list] = field(default_factory=list)                    # [start [s], end [s], output]
+
+    def event(self, start: float, end: float, output: str) -> None:
+        """A step from ``start`` to ``end`` [s] accepted at the minimum step above the tolerance: it
+        extends the last event when it follows it without a gap."""
+        if self.events and self.events[-1][1] == start:
+            self.events[-1][1] = end
+        else:
+            self.events.append([start, end, output])
 
     def record(self) -> dict:
         """The statistics as a JSON-ready mapping (steps in seconds)."""
         s = self.steps_ns
-        return {"accepted_steps": len(s), "rejected_steps": self.rejected, "unestimated_steps": self.unestimated,
+        return {"accepted_steps": len(s), "rejected_steps": self.rejected, "discarded_steps": self.discarded,
+                "unestimated_steps": self.unestimated,
                 "accepted_at_min_step": self.accepted_at_min_step,
                 "min_step": min(s) / 1e9 if s else None, "max_step": max(s) / 1e9 if s else None,
                 "mean_step": sum(s) / len(s) / 1e9 if s else None,
                 "do_steps": dict(self.do_steps), "do_steps_total": sum(self.do_steps.values()),
                 "state_saves": dict(self.saves), "state_restores": dict(self.restores),
-                "rejections_at": [t for t, _ in self.reductions]}
+                "rejections_at": [t for t, _ in self.reductions], "events": [list(e) for e in self.events]}
 
 
 def write_schedule(path: str | os.PathLike, steps_ns: list[int], note: str = "") -> None:

@@ -21,7 +21,32 @@ with ``err <= 1`` is accepted and the run goes on with the two half steps (both 
 communication points, and the schedule lists them); otherwise the states and outputs of ``T`` are
 restored and the step is retried smaller. The step size comes from the PI controller of
 :mod:`cosim.algorithm.step_control` (local order 2). Steps are even multiples of the base step;
-a last piece of one base step before a boundary is taken without an estimate.
+a last piece of one base step before a boundary is taken without an estimate. The planned step is
+kept as a real number of base steps and rounded down only to be taken (rounding each product
+down would pin a step of a few base steps for good: its growth by the ratio is less than one base
+step), and a step cut at a boundary (the stop, a sampled instant) does not shrink the next one
+when its error allows growth.
+
+**Discarded steps.** With rollback, an FMU that discards a step (``fmi2DoStep`` returning
+``fmi2Discard`` without ``fmi2Terminated``, an FMI 3.0 early return: :func:`is_discard`) makes
+the step a rejection (``discarded_steps`` counts them apart): the states are restored and the step
+is retried at half its length. At the minimum step, and without rollback, it stays the FMU's error.
+
+**Events.** At a discontinuity of an exchanged signal (a lock, a breakaway, a valve opening) the
+estimate does not fall with the step; with ``accept_at_min_step = "yes"`` the step is accepted at
+the minimum step instead of being rejected again, and the statistics list each such interval
+(``events``: start, end [s] and the output whose estimate was largest). Inside an event the next
+:data:`EVENT_STEPS` steps are taken once, at half the minimum step (the step the doubled step was
+accepted with), without an estimate, state save or rejection (a third of the FMU doSteps: an
+estimate at the minimum step cannot lead to a smaller step; a discard there is the FMU's error);
+then a doubled step estimates again,
+and the event ends when one is within the tolerance. The minimum step is the
+user's choice of how finely an event is resolved; for the downshift it is 1e-4 s, the period of
+the hydraulic pack ringing (docs/accuracy.md says why).
+
+A sampled component due at ``T`` is stepped once over its period, saved and restored never: its
+inputs at ``T`` are the same in every attempt, and so is its step (a repeated step of it would
+give the same result for twice the cost).
 
 **Without state support** (any FMU without ``canGetAndSetFMUstate``: a warning names each) nothing
 is repeated: each step is taken once, the estimate is half the change of each exchanged output over
@@ -45,18 +70,21 @@ import math
 
 import numpy as np
 
-from ..errors import CosimError, SystemStructureError
+from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option
 from .coupling import FeedthroughRefresh, Gather
 from .step_control import PIController, StepStatistics, read_schedule, write_schedule
 
-__all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS"]
+__all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS", "EVENT_STEPS", "is_discard"]
 
 log = logging.getLogger("cosim")
 
 #: rejections of one step in a row before the run stops
 MAX_REJECTIONS = 20
+#: inside an event, steps of half the minimum step taken without an estimate before the next estimate: the
+#: estimate then costs 1/20 of the FMU doSteps there, and an event ends at most 18 such steps late
+EVENT_STEPS = 18
 
 OPTIONS = (
     Option("step_tolerance", "float", 1e-3, "tolerance of the local error estimate of each communication "
@@ -121,7 +149,7 @@ class VariableStep(Algorithm):
         self.max_q = max(self.min_q, self._quanta(v["max_step"], "max_step", math.floor) if v["max_step"]
                          else self.n // 10)
         first = self._quanta(v["initial_step"], "initial_step", math.floor) if v["initial_step"] else self.n // 100
-        self.h_next = min(self.max_q, max(self.min_q, first))
+        self.h_next = float(min(self.max_q, max(self.min_q, first)))
         # the outputs whose error is estimated: the connection sources (every Real output if none)
         where = {i: key for key, (kind, i) in c.position.items() if kind == "Real"}
         src = sorted({c.position[(lk.src_component, lk.src.name)][1] for lk in c.links if lk.kind == "Real"})
@@ -168,7 +196,9 @@ class VariableStep(Algorithm):
         self.scale = np.maximum(1.0, np.abs(self.c.Y["Real"][self.est]))
         self.states: dict[int, object] = {}
         self.rejections_in_row = 0
+        self.event_steps = 0                     # steps left to take inside an event before the next estimate
         self.replay_index = 0
+        self.sampled_done: set[int] = set()     # sampled components stepped at the current point
 
     # ---- the grid
     def time(self, k: int) -> float:
@@ -191,10 +221,14 @@ class VariableStep(Algorithm):
             return None
         if self.schedule is not None:
             return self._replay(k)
-        H = self._bounded(k, self.h_next)
+        if self.event_steps:
+            return self._in_event(k)
+        planned = self.h_next
+        H = self._bounded(k, max(1, int(planned)))
+        cut = H < int(planned)
         if not self.rollback or H == 1:
-            return self._plain(k, H)
-        return self._doubled(k, H)
+            return self._plain(k, H, planned, cut)
+        return self._doubled(k, H, planned, cut)
 
     def _bounded(self, k: int, H: int) -> int:
         """``H`` base steps from ``k``, cut at the stop and at the next instant of a sampled component."""
@@ -216,11 +250,15 @@ class VariableStep(Algorithm):
         gather(t)
         stats = self.stats.do_steps
         for i in stepping:
+            if i in self.sampled_done:
+                continue
             s, m = c.slaves[i], self.multiple[i]
             s.write_inputs()
             stats[s.name] += 1
             if not s.do_step(t, self.time(k + (H if m == 1 else m)) - t):
                 return s
+            if m > 1:
+                self.sampled_done.add(i)
         for s, m in zip(c.slaves, self.multiple):
             if m == 1 or (k + H) % m == 0:
                 s.read_outputs()
@@ -228,7 +266,7 @@ class VariableStep(Algorithm):
             self.refresh(k + H, self.time(k + H))
         return None
 
-    def _plain(self, k: int, H: int):
+    def _plain(self, k: int, H: int, planned: float, cut: bool):
         """A step taken once: one base step, or any step without rollback (estimate: half the change)."""
         before = self.c.Y["Real"][self.est].copy()
         done = self._sub(k, H)
@@ -243,51 +281,88 @@ class VariableStep(Algorithm):
                 self._at_min_step(k, H, err, j)
             if err > 1.0:
                 self.stats.reductions.append((self.time(k), err))
-            self.h_next = self._next(H, self.controller.accepted(err))
+            self._plan(planned, H, cut, self.controller.accepted(err))
         self.k = k + H
         self._accept_point(self.k)
         return None
 
-    def _doubled(self, k: int, H: int):
-        """A step by step doubling, repeated smaller from the saved states until accepted."""
-        c = self.c
+    def _doubled(self, k: int, H: int, planned: float, cut: bool):
+        """A step by step doubling, repeated smaller from the saved states until accepted (a step an FMU
+        discards counts as a rejection)."""
         H -= H % 2
-        stepping = [i for i, m in enumerate(self.multiple) if m == 1 or k % m == 0]
+        stepping = [i for i, m in enumerate(self.multiple) if m == 1]
         self._save(stepping)
         y0 = self._outputs()
+        self.sampled_done = set()
         while True:
-            done = self._sub(k, H)
-            if done is not None:
-                return done
-            coarse = c.Y["Real"][self.est].copy()
-            self._restore(stepping, y0)
-            done = self._sub(k, H // 2)
-            if done is not None:
-                return done
-            mid = self._outputs()
-            done = self._sub(k + H // 2, H // 2)
-            if done is not None:
-                return done
-            err, j = self._error(2.0 * np.abs(coarse - c.Y["Real"][self.est]))
-            if err <= 1.0 or H <= self.min_q:
-                if err > 1.0:
-                    self._at_min_step(k, H, err, j)
-                break
+            try:
+                done, err, j, mid = self._double(k, H, stepping, y0)
+            except FMIStatusError as exc:
+                if not is_discard(exc) or H <= self.min_q:
+                    raise
+                self.stats.discarded += 1
+                err, j, ratio = math.inf, -1, self.controller.discarded()
+                log.info("algorithm variable: component '%s' discarded the step of %.9g s from t = %.9g s; "
+                         "repeated smaller", exc.component, H * self.h_ns / 1e9, self.time(k))
+            else:
+                if done is not None:
+                    return done
+                if err <= 1.0 or H <= self.min_q:
+                    if err > 1.0:
+                        self._at_min_step(k, H, err, j)
+                    break
+                ratio = self.controller.rejected(err)
             self.stats.rejected += 1
             self.rejections_in_row += 1
-            ratio = self.controller.rejected(err)
             self.stats.reductions.append((self.time(k), ratio))
             if self.rejections_in_row > MAX_REJECTIONS:
                 self._fail(k, H, err, j, f"after {MAX_REJECTIONS} rejections in a row")
             self._restore(stepping, y0)
-            H = max(self.min_q, self._next(H, ratio))
-            H -= H % 2
+            planned, cut = max(self.min_q, H * ratio), False
+            H = int(planned) - int(planned) % 2
         self.rejections_in_row = 0
-        self.h_next = self._next(H, self.controller.accepted(err))
+        self.sampled_done = set()
+        if err > 1.0:                     # accepted at the minimum step: an event
+            self.event_steps = EVENT_STEPS
+        self._plan(planned, H, cut, self.controller.accepted(err))
         self.stats.steps_ns += [H // 2 * self.h_ns] * 2
         self.pending = (k + H, self._outputs())
         self._restore_outputs(mid)
         self.k = k + H // 2
+        self._accept_point(self.k)
+        return None
+
+    def _double(self, k: int, H: int, stepping, y0):
+        """One attempt of step doubling from ``k``: the step over ``H``, the states and outputs of ``k``
+        restored, the two steps over ``H/2``. Returns (the slave that terminated or None, the normalized
+        error, the index of its output, the outputs at the mid point)."""
+        c = self.c
+        done = self._sub(k, H)
+        if done is not None:
+            return done, 0.0, -1, None
+        coarse = c.Y["Real"][self.est].copy()
+        self._restore(stepping, y0)
+        done = self._sub(k, H // 2)
+        if done is not None:
+            return done, 0.0, -1, None
+        mid = self._outputs()
+        done = self._sub(k + H // 2, H // 2)
+        if done is not None:
+            return done, 0.0, -1, None
+        err, j = self._error(2.0 * np.abs(coarse - c.Y["Real"][self.est]))
+        return None, err, j, mid
+
+    def _in_event(self, k: int):
+        """A step of half the minimum step inside an event, taken once without an estimate."""
+        H = self._bounded(k, max(1, self.min_q // 2))
+        done = self._sub(k, H)
+        if done is not None:
+            return done
+        self.event_steps -= 1
+        self.stats.steps_ns.append(H * self.h_ns)
+        self.stats.unestimated += 1
+        self.stats.event(self.time(k), self.time(k + H), self.stats.events[-1][2])
+        self.k = k + H
         self._accept_point(self.k)
         return None
 
@@ -322,8 +397,15 @@ class VariableStep(Algorithm):
         j = int(np.argmax(r))
         return float(r[j]), j
 
-    def _next(self, H: int, ratio: float) -> int:
-        return min(self.max_q, max(self.min_q, int(math.floor(H * ratio))))
+    def _plan(self, planned: float, H: int, cut: bool, ratio: float) -> None:
+        """The next step (in base steps, kept as a float: flooring each product would pin a step of a
+        few base steps, whose growth by the ratio is less than one base step): the controller's
+        ``ratio`` applied to the step as planned; for a step cut at a boundary (the stop, a sampled
+        instant) applied to the step taken, and never below the plan when the error allows growth."""
+        nxt = H * ratio if cut else planned * ratio
+        if cut and ratio >= 1.0:
+            nxt = max(nxt, planned)
+        self.h_next = min(float(self.max_q), max(float(self.min_q), nxt))
 
     def _accept_point(self, k: int) -> None:
         self.points.add(k)
@@ -363,8 +445,12 @@ class VariableStep(Algorithm):
             log.warning("algorithm variable: step of %.9g s from t = %.9g s accepted at the minimum step with the "
                         "error estimate of %s.%s %.3g times the tolerance", H * self.h_ns / 1e9, self.time(k), comp,
                         var, err)
+        self.stats.event(self.time(k), self.time(k + H), f"{comp}.{var}")
 
     def _fail(self, k: int, H: int, err: float, j: int, why: str):
+        if j < 0:                       # discards only
+            raise StepSizeError(f"the step from t = {self.time(k):.9g} s was discarded {why}; give a smaller "
+                                f"--min-step", None, None, self.time(k))
         comp, var = self.est_names[j]
         raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {err:.3g} times the step "
                             f"tolerance {self.tol:g} {why} (step {H * self.h_ns / 1e9:.9g} s from t = "
@@ -372,7 +458,7 @@ class VariableStep(Algorithm):
                             f"--accept-at-min-step yes", comp, var, self.time(k))
 
     def finish(self) -> None:
-        for i, state in self.states.items():
+        for i, state in getattr(self, "states", {}).items():
             try:
                 self.c.slaves[i].free_state(state)
             except CosimError:
@@ -382,9 +468,9 @@ class VariableStep(Algorithm):
         if r["accepted_at_min_step"] > 1:
             log.warning("algorithm variable: %d steps accepted at the minimum step with estimates above the tolerance",
                         r["accepted_at_min_step"])
-        log.info("algorithm variable: %d accepted steps (%s ... %s s, mean %s s), %d rejected, %d FMU doSteps",
-                 r["accepted_steps"], r["min_step"], r["max_step"], r["mean_step"], r["rejected_steps"],
-                 r["do_steps_total"])
+        log.info("algorithm variable: %d accepted steps (%s ... %s s, mean %s s), %d rejected (%d discarded by an "
+                 "FMU), %d FMU doSteps, %d events", r["accepted_steps"], r["min_step"], r["max_step"], r["mean_step"],
+                 r["rejected_steps"], r["discarded_steps"], r["do_steps_total"], len(r["events"]))
 
     def statistics(self) -> dict:
         """The statistics of the run (:class:`cosim.algorithm.step_control.StepStatistics`), the components
@@ -403,6 +489,12 @@ class VariableStep(Algorithm):
 
     def describe(self) -> str:
         return f"variable (step tolerance {self.tol:g}{', replay' if self.schedule else ''})"
+
+
+def is_discard(exc: FMIStatusError) -> bool:
+    """Whether ``exc`` is an FMU's refusal of a step it can repeat: fmi2DoStep returning fmi2Discard
+    without fmi2Terminated, or an FMI 3.0 early return (``fmi3DoStep``, status 2)."""
+    return exc.status == 2 and exc.function in ("fmi2DoStep", "fmi3DoStep")
 
 
 def _description(slave, attribute: str, default=False):

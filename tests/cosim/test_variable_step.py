@@ -196,3 +196,96 @@ def test_feedthrough_refresh_runs_and_replays(c_fmus, tmp_path):
     plain = cosim.run(s, step_size=1e-4, algorithm="variable",
                       feedthrough="none", record=["A.x", "G.y"], algorithm_options={"step_tolerance": 1e-2})
     assert not np.array_equal(plain["G.y"], 3.0 * plain["A.x"])
+
+
+# ---------------------------------------------------------------------------- a step an FMU discards
+@pytest.fixture(scope="module")
+def discard_fmu(tmp_path_factory):
+    from cfmu_discard_build import build_discard_fmu
+    return build_discard_fmu(tmp_path_factory.mktemp("cfmu-discard"))
+
+
+H_MAX = 0.02      # s: M2 discards any step longer
+DISCARDING = {"M2.h_max": H_MAX}
+
+
+def _discarding_system(c_fmus, fmu, stop_time=2.0):
+    s = oscillator_system(c_fmus, base_step=1e-4, stop_time=stop_time)
+    s.components[1].source = str(fmu)
+    return s
+
+
+def test_a_discarded_step_is_rejected_and_repeated_smaller(c_fmus, discard_fmu, tmp_path):
+    """M2 discards every step longer than h_max: each discard is a rejection (counted apart), the run
+    completes with steps that M2 accepts, and it equals, bit for bit, the replay of its accepted steps
+    with the plain oscillator (a discarded attempt leaves no trace: the states are restored)."""
+    r = cosim.run(_discarding_system(c_fmus, discard_fmu), algorithm="variable", output_dir=tmp_path / "run",
+                  algorithm_options={"step_tolerance": 1e-2, "initial_step": 0.1}, record=["M1.x", "M2.x"],
+                  parameters=DISCARDING)
+    st = _stats(tmp_path / "run")
+    assert r.status == "completed" and r.time[-1] == 2.0
+    assert st["discarded_steps"] > 0 and st["rejected_steps"] >= st["discarded_steps"]
+    assert st["max_step"] <= H_MAX / 2 + 1e-12            # accepted half steps of coarse steps within h_max
+    replay = cosim.run(oscillator_system(c_fmus, base_step=1e-4, stop_time=2.0), algorithm="variable",
+                       algorithm_options={"step_schedule": str(tmp_path / "run" / "step_schedule.txt")},
+                       record=["M1.x", "M2.x"])
+    assert np.array_equal(replay.table.data, r.table.data)
+    assert _error(r) < 0.05
+
+
+def test_a_discarded_step_without_rollback_stays_an_error(c_fmus, discard_fmu, tmp_path):
+    nostate = _patched(discard_fmu, tmp_path, "discard_nostate",
+                       (b'canGetAndSetFMUstate="true"', b'canGetAndSetFMUstate="false"'))
+    with pytest.raises(cosim.FMIStatusError, match="component 'M2': fmi2DoStep returned fmi2Discard") as info:
+        cosim.run(_discarding_system(c_fmus, nostate), algorithm="variable", parameters=DISCARDING,
+                  algorithm_options={"step_tolerance": 1e-2, "initial_step": 0.1})
+    assert info.value.status == 2 and info.value.function == "fmi2DoStep"
+    # at the minimum step a discard cannot be repeated smaller: the FMU's error, as it is
+    with pytest.raises(cosim.FMIStatusError, match="fmi2Discard"):
+        cosim.run(_discarding_system(c_fmus, discard_fmu), algorithm="variable", parameters=DISCARDING,
+                  algorithm_options={"step_tolerance": 1e-2, "initial_step": 0.1, "min_step": 0.05})
+
+
+# ---------------------------------------------------------------------------- --estimate-error
+def test_estimate_error_replays_the_accepted_steps_halved(c_fmus, tmp_path):
+    """--estimate-error of a variable-step run: the run at half the step is the replay of its accepted
+    steps halved; the Richardson estimate matches the true error (analytic solution)."""
+    r = cosim.run(oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0), algorithm="variable",
+                  algorithm_options={"step_tolerance": 1e-4}, record=["M1.x", "M2.x"], estimate_error=True)
+    estimate = r.info["error_estimate"]
+    assert estimate["instants_compared"] == len(r.time) and set(estimate["outputs"]) == {"M1.x", "M2.x"}
+    exact = oscillator_exact(r.time)
+    for name, col in (("M1.x", 0), ("M2.x", 2)):
+        true = np.max(np.abs(r[name] - exact[:, col]))
+        assert estimate["outputs"][name]["estimated_error"] == pytest.approx(true, rel=0.1)
+
+
+def test_estimate_error_on_the_command_line(c_fmus, tmp_path, capsys):
+    ssd = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0).write_ssd(tmp_path / "osc")
+    assert main(["run", str(ssd), "--algorithm", "variable", "--step-tolerance", "1e-4", "--estimate-error",
+                 "--no-progress", "--output", str(tmp_path / "a")]) == 0
+    assert "error estimate (against a run at 5e-05 s" in capsys.readouterr().out
+    est = json.loads((tmp_path / "a" / "run.json").read_text())["error_estimate"]
+    assert est["largest"]["output"] in ("M1.x", "M2.x")
+
+
+# ---------------------------------------------------------------------------- sweeps
+def test_a_sweep_runs_the_variable_algorithm(c_fmus, tmp_path):
+    """A sweep file's [run] algorithm = "variable": each run is the variable-step master's (its final
+    values equal a direct run with the same parameters, and differ from fixed-step Jacobi's)."""
+    from cosim import sweep as sw
+    oscillator_system(c_fmus, base_step=1e-3, stop_time=4.0).write_ssd(tmp_path / "osc")
+    (tmp_path / "sweep.toml").write_text('name = "osc-variable"\nsystem = "osc"\nkpi = "cosim.sweep:final_values"\n'
+                                         'record = ["M1.x", "M2.x"]\n[run]\nalgorithm = "variable"\n'
+                                         'stop_time = 2.0\n[design]\nkind = "grid"\n[factors]\n'
+                                         '"M1.k" = { values = [0.5, 2.0] }\n')
+    s = sw.read_sweep(tmp_path / "sweep.toml")
+    for task in s.tasks(tmp_path / "out"):
+        row = sw.execute_run(task)
+        assert row["status"] == "ok", row["error"]
+        system = oscillator_system(c_fmus, base_step=1e-3, stop_time=2.0)
+        direct = cosim.run(system, algorithm="variable", parameters=task["parameters"], record=["M1.x", "M2.x"])
+        fixed = cosim.run(system, parameters=task["parameters"], record=["M1.x", "M2.x"])
+        final = [k for k in row if k.startswith("M1.x") and k.endswith("final")]
+        assert final and row[final[0]] == direct["M1.x"][-1] != fixed["M1.x"][-1]
+        assert row["step_size.final"] == direct["step_size"][-1] > 0      # the variable master's column

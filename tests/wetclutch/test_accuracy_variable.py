@@ -1,0 +1,44 @@
+"""The variable-step master on the downshift (issue 16): at two adjacent step tolerances friction
+work, shift duration and filtered jerk within 0.5 % of the monolithic run, with fewer FMU doSteps
+(all components, rejected and estimating steps included) than the fixed-step run that first meets
+0.5 % (5e-5 s); the study's rows and its plot of the step size."""
+import json
+
+import pytest
+
+from wetclutch import accuracy, scenarios
+from wetclutch.cosimulation import run_downshift_cosim
+
+pytestmark = pytest.mark.slow   # whole downshifts
+
+TARGET = ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3")
+
+
+@pytest.fixture(scope="module")
+def mono():
+    return scenarios.run_downshift().kpis
+
+
+def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
+    fixed = run_downshift_cosim(step_size=5e-5)
+    assert all(abs(fixed.kpis[k] / mono[k] - 1) < 5e-3 for k in TARGET)
+    fixed_cost = accuracy.fixed_do_steps(fixed.result.info)
+    for tol in (1e-2, 1e-3):
+        run = run_downshift_cosim(step_size=accuracy.VARIABLE_RESOLUTION, algorithm="variable",
+                                  output_dir=tmp_path / f"{tol:g}",
+                                  algorithm_options={"step_tolerance": tol, "min_step": accuracy.VARIABLE_MIN_STEP,
+                                                     "accept_at_min_step": "yes"})
+        stats = json.loads((tmp_path / f"{tol:g}" / "run.json").read_text())["algorithm_statistics"]
+        errors = {k: run.kpis[k] / mono[k] - 1 for k in TARGET}
+        print(f"TOL {tol:g}: {errors}, {stats['do_steps_total']} doSteps against {fixed_cost}")
+        assert all(abs(e) < 5e-3 for e in errors.values()), errors
+        assert stats["do_steps_total"] < fixed_cost
+        assert stats["events"] and all(a < b for a, b, _ in stats["events"])    # where it sat at the minimum
+
+
+def test_study_rows_and_step_plot(tmp_path):
+    study = accuracy.run_study((), out_dir=tmp_path / "new", variable_tolerances=(accuracy.PLOT_TOLERANCE,))
+    (row,) = study["rows"]
+    assert row["algorithm"] == "variable" and row["status"] == "terminated" and row["do_steps"] > 0
+    assert "| variable | hold | refresh | TOL 0.001 |" in (tmp_path / "new" / "accuracy.md").read_text()
+    assert (tmp_path / "new" / "variable_steps.png").stat().st_size > 10_000
