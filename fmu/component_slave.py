@@ -54,7 +54,7 @@ from blocks.stepper import Stepper
 
 from fmu import model_description
 from fmu.tolerance import DEFAULT_RTOL, RANGE, check_rtol, experiment_rtol
-from fmu.value_cache import FrontEndCache, values_getter
+from fmu.value_cache import FMI2_PLATFORM_DIR, FrontEndCache, values_getter
 from fmu.variables import (ParameterGroup, Range, Variable, VariableTable, input_spec, merged_range, output_spec,
                            parameter_groups)
 
@@ -110,7 +110,10 @@ class ComponentSlave(Fmi2Slave):
         flattened model, or None to integrate the flattened system itself (the default)."""
         return None
 
-    def __init__(self, **kwargs):
+    def __init__(self, platform_dir: str = FMI2_PLATFORM_DIR, **kwargs):
+        """pythonfmu's arguments; ``platform_dir``: the folder of the FMU's binaries, relative to
+        its root, that holds the C front end whose value cache the slave attaches to (an FMI 3.0
+        FMU's slave, :class:`fmu.fmi3.slave.ComponentFmi3`, gives its own)."""
         super().__init__(**kwargs)
         self.model = self.build(self._parameter_set())
         self.flat = flatten(self.model, allow_external_inputs=True)
@@ -136,7 +139,7 @@ class ComponentSlave(Fmi2Slave):
                                kernel=self.kernel(self.flat, self._averaged_slots))
         # last: from here the front end answers with these start values (no output known yet)
         self._cache = FrontEndCache.attach(self.resources, self.modelName, self.variables.slots("input"),
-                                           self.variables.slots("output"), self._dependency_vrs())
+                                           self.variables.slots("output"), self._dependency_vrs(), platform_dir)
         self._cache.push(self.flat.signals, None)
 
     def _parameter_set(self) -> dict[str, float]:

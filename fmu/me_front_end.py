@@ -19,6 +19,8 @@ from typing import Protocol
 
 from blocks import BlockError
 
+from fmu.value_cache import FMI2_PLATFORM_DIR
+
 #: the operations of the front end's C source (keep in step: enum ME_* and its flags)
 ABI = 1
 SET_TIME, SET_STATES, GET_STATES, GET_NOMINALS, GET_DERIVATIVES, GET_INDICATORS = range(1, 7)
@@ -93,7 +95,7 @@ def attach(resources: str | None, model_identifier: str, ops: Operations, name: 
     Co-Simulation one or there is no front end. ``name`` opens the messages (the instance)."""
     if not resources or not hasattr(os, "RTLD_NOLOAD"):
         return None
-    path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
+    path = Path(resources).parent / FMI2_PLATFORM_DIR / f"{model_identifier}.so"
     try:
         library = ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
     except OSError:

@@ -37,10 +37,11 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from fmu.value_cache import FMI2_PLATFORM_DIR as PLATFORM_DIR
+
 SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
 #: the headers it includes from its folder
-HEADERS = (SOURCE.parent / "fmi2_states.h", SOURCE.parent / "python_loader.h")
-PLATFORM_DIR = "binaries/linux64"
+HEADERS = (SOURCE.parent / "fmi2_states.h", SOURCE.parent / "python_loader.h", SOURCE.parent / "value_cache.h")
 ENV_FILE = "resources/python_env.txt"
 VARIABLES_FILE = "resources/fmi_variables.txt"
 INNER_SUFFIX = "_pythonfmu.so"

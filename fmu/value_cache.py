@@ -1,6 +1,6 @@
-"""The value cache shared with the FMU's C front end (``fmu/shim/fmi2_front.c``, section "the
-value cache"): memory the front end owns, one double per input and output, from which it serves
-fmi2SetReal of inputs and fmi2GetReal of up-to-date values without calling Python.
+"""The value cache shared with the FMU's C front end (``fmu/shim/value_cache.h``): memory the
+front end owns, one double per input and output, from which it serves fmi2SetReal/fmi3SetFloat64
+of inputs and fmi2GetReal/fmi3GetFloat64 of up-to-date values without calling Python.
 
 The model's side: :meth:`FrontEndCache.pull` at the start of each entry point takes the inputs
 the front end stored since (they are newer than the model's); :meth:`FrontEndCache.push` at its
@@ -11,6 +11,11 @@ reaches the model.
 
 The values are signal values in the units of the FMU's variables; the caller gives the signal
 list (``flat.signals``) and the list of its outputs, indexed by signal slot.
+
+The front end is the FMU's library in its platform folder: :data:`FMI2_PLATFORM_DIR` for the FMI
+2.0 FMUs (``fmu/shim/fmi2_front.c``), ``binaries/x86_64-linux`` for the FMI 3.0 ones
+(``fmu/fmi3/front/fmi3_front.c``, :data:`fmu.fmi3.front_end.PLATFORM_DIR`); both share the C side
+of the cache (``fmu/shim/value_cache.h``).
 """
 from __future__ import annotations
 
@@ -21,6 +26,9 @@ import os
 import struct
 from pathlib import Path
 from collections.abc import Iterable, Mapping, Sequence
+
+#: the FMI 2.0 platform folder of an FMU's binaries (Linux, 64 bit)
+FMI2_PLATFORM_DIR = "binaries/linux64"
 
 
 def values_getter(slots: Sequence[int]):
@@ -73,18 +81,20 @@ class FrontEndCache:
     @classmethod
     def attach(cls, resources: str | None, model_identifier: str, inputs: Sequence[tuple[int, int]],
                outputs: Sequence[tuple[int, int]],
-               dependencies: Mapping[int, Iterable[int]]) -> FrontEndCache | NoCache:
-        """Attach to the front end constructing the slave (inside its fmi2Instantiate or fmi2Reset),
-        or :data:`NO_CACHE` when there is none. ``inputs``, ``outputs``: [(value reference, signal
-        slot)]; ``dependencies``: {output value reference: the input value references it depends
-        on directly} (the ModelStructure's).
+               dependencies: Mapping[int, Iterable[int]],
+               platform_dir: str = FMI2_PLATFORM_DIR) -> FrontEndCache | NoCache:
+        """Attach to the front end constructing the slave (inside its instantiation or reset:
+        fmi2Instantiate, fmi2Reset, fmi3InstantiateCoSimulation, fmi3Reset), or :data:`NO_CACHE`
+        when there is none. ``inputs``, ``outputs``: [(value reference, signal slot)];
+        ``dependencies``: {output value reference: the input value references it depends on
+        directly} (the ModelStructure's).
 
-        The front end is the host's loaded ``<resources>/../binaries/linux64/<model_identifier>.so``,
+        The front end is the host's loaded ``<resources>/../<platform_dir>/<model_identifier>.so``,
         opened with RTLD_NOLOAD (a copy that is not loaded is never loaded a second time) and
         closed again at once: the host's dlclose must still unload it, as without the cache."""
         if not resources or not hasattr(os, "RTLD_NOLOAD"):
             return NO_CACHE
-        path = Path(resources).parent / "binaries" / "linux64" / f"{model_identifier}.so"
+        path = Path(resources).parent / platform_dir / f"{model_identifier}.so"
         try:
             library = ctypes.CDLL(str(path), mode=os.RTLD_NOLOAD | os.RTLD_NOW)
         except OSError:            # not loaded from there: pythonfmu's own library, or a copy elsewhere

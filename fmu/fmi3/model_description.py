@@ -3,7 +3,9 @@
 
 * ``CoSimulation`` with ``canGetAndSetFMUState`` and ``canSerializeFMUState`` true, variable
   communication steps, no event mode, no early return, no intermediate update;
-* ``UnitDefinitions``: the SI base-unit exponents, factor and offset of every unit used;
+* ``UnitDefinitions``: the SI base-unit exponents, factor and offset of every unit used, and
+  the display unit of the units in :data:`DISPLAY_UNITS` (rpm, km/h, bar), its factor and offset
+  from the same unit parser; every variable in such a unit names it as its ``displayUnit``;
 * ``LogCategories`` and ``DefaultExperiment`` (start, stop, step, tolerance of the twin);
 * ``ModelVariables``: a ``Float64`` per variable with description, unit, min/max/nominal
   (written with ``repr``: they round-trip exactly), start of parameters and inputs, and the
@@ -21,6 +23,16 @@ from blocks import parse_unit
 
 #: the generating tool, after pythonfmu3's name and version
 GENERATION_NOTE = "Built from the wetclutch-cosim block library with pythonfmu3"
+
+#: unit -> the unit its values are shown in (a presentation choice of the FMI 3.0 exports)
+DISPLAY_UNITS = {"rad/s": "rpm", "m/s": "km/h", "Pa": "bar"}
+
+
+def display_conversion(unit: str, display: str) -> tuple[float, float]:
+    """(factor, offset) of the FMI DisplayUnit ``display`` of ``unit``: value in the display unit
+    = factor * value in the unit + offset, from the SI factor and offset of both."""
+    u, d = parse_unit(unit), parse_unit(display)
+    return u.factor / d.factor, (u.offset - d.offset) / d.factor
 
 
 def build(slave) -> Element:
@@ -56,7 +68,8 @@ def build(slave) -> Element:
 
 def _float64(v) -> Element:
     attrs = {"name": v.name, "valueReference": str(v.vr), "causality": v.causality,
-             "variability": v.variability, "initial": v.initial, "description": v.description, "unit": v.unit}
+             "variability": v.variability, "initial": v.initial, "description": v.description, "unit": v.unit,
+             "displayUnit": DISPLAY_UNITS.get(v.unit)}
     if v.range is not None:
         for key, value in (("min", v.range.min), ("max", v.range.max), ("nominal", v.range.nominal)):
             if value is not None:
@@ -77,7 +90,12 @@ def _unit_definitions(root: Element, variables) -> None:
             attrs["factor"] = repr(unit.factor)
         if unit.offset != 0.0:
             attrs["offset"] = repr(unit.offset)
-        SubElement(SubElement(defs, "Unit", name=name), "BaseUnit", attrs)
+        element = SubElement(defs, "Unit", name=name)
+        SubElement(element, "BaseUnit", attrs)
+        if name in DISPLAY_UNITS:
+            factor, offset = display_conversion(name, DISPLAY_UNITS[name])
+            conversion = {"factor": repr(factor)} | ({"offset": repr(offset)} if offset else {})
+            SubElement(element, "DisplayUnit", name=DISPLAY_UNITS[name], **conversion)
 
 
 def _model_structure(root: Element, slave) -> None:

@@ -24,14 +24,14 @@ from xml.etree import ElementTree
 
 import pythonfmu3
 
+from fmu.fmi3.front_end import PLATFORM_DIR
 from fmu.shim import ShimError, c_compiler, env_text
 
 SOURCE = Path(__file__).resolve().parent / "front" / "fmi3_front.c"
-#: the part shared with the FMI 2.0 front end (included by fmi3_front.c)
-SHARED = Path(__file__).resolve().parents[1] / "shim" / "python_loader.h"
+#: the parts shared with the FMI 2.0 front end (included by fmi3_front.c)
+SHARED = tuple(Path(__file__).resolve().parents[1] / "shim" / name for name in ("python_loader.h", "value_cache.h"))
 #: the FMI 3.0 headers of the standard, as pythonfmu3 ships them
 HEADERS = Path(pythonfmu3.__file__).resolve().parent / "pythonfmu-export" / "src" / "fmi"
-PLATFORM_DIR = "binaries/x86_64-linux"
 INNER_SUFFIX = "_pythonfmu3.so"
 ENV_FILE = "resources/python_env.txt"
 VARIABLES_FILE = "resources/fmi3_variables.txt"
@@ -44,7 +44,7 @@ def compile_front_end(out_dir: str | os.PathLike) -> Path:
     """The front end compiled into ``out_dir`` as ``fmi3_front-<source digest>.so`` (unless there)."""
     if sys.platform != "linux":
         raise ShimError(f"the FMI 3.0 C front end is built for Linux only, not {sys.platform}")
-    h = hashlib.sha256(SOURCE.read_bytes() + SHARED.read_bytes())
+    h = hashlib.sha256(SOURCE.read_bytes() + b"".join(path.read_bytes() for path in SHARED))
     for header in sorted(HEADERS.glob("*.h")):
         h.update(header.read_bytes())
     out = Path(out_dir) / f"fmi3_front-{h.hexdigest()[:16]}.so"

@@ -9,7 +9,9 @@ twin's integrator and their derivatives as local variables (value references aft
 twin's), read-only, and the independent variable ``time`` (last).
 
 The calls arrive through pythonfmu3's library, behind the FMU's C front end
-(``fmu/fmi3/front/fmi3_front.c``). ``fmi3EnterInitializationMode``: pythonfmu3 drops its start
+(``fmu/fmi3/front/fmi3_front.c``), whose value cache the twin attaches to (it is told the FMI
+3.0 platform folder): fmi3SetFloat64 of inputs and fmi3GetFloat64 of up-to-date values are
+answered there and do not reach this slave. ``fmi3EnterInitializationMode``: pythonfmu3 drops its start
 time and tolerance, :meth:`enter_initialization_mode` asks the front end for them
 (:mod:`fmu.fmi3.front_end`; without the front end the run starts at t = 0 s and the integrator
 keeps ``solver_relative_tolerance``). ``fmi3DoStep`` returns the status of
@@ -34,6 +36,9 @@ from pythonfmu3.logmsg import LogMsg
 from fmu.component_slave import ComponentSlave
 from fmu.fmi3 import front_end, model_description
 from fmu.variables import Range
+
+#: the result of a step that succeeded (immutable: one for all)
+STEP_OK = Fmi3StepResult()
 
 
 class Fmi3Variable(NamedTuple):
@@ -64,8 +69,9 @@ class ComponentFmi3(Fmi3Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # the twin attaches to this FMU's front end (its value cache serves fmi3Get/SetFloat64)
         self.fmi2 = self.twin(instance_name=kwargs["instance_name"], resources=kwargs.get("resources"),
-                              visible=kwargs.get("visible", False))
+                              visible=kwargs.get("visible", False), platform_dir=front_end.PLATFORM_DIR)
         twin = self.fmi2
         for attr in ("author", "license", "version", "description"):
             setattr(self, attr, getattr(twin, attr) or getattr(type(twin), attr))
@@ -120,20 +126,25 @@ class ComponentFmi3(Fmi3Slave):
     # ------------------------------------------------------------ logging
     def _drain(self) -> list:
         """Move the twin's log messages into this slave's queue; return them (pythonfmu's)."""
-        messages = list(self.fmi2.log_queue)
-        del self.fmi2.log_queue[:]
+        queue = self.fmi2.log_queue
+        if not queue:
+            return []
+        messages = list(queue)
+        del queue[:]
         for m in messages:
             self.log_queue.append(LogMsg(Fmi3Status(int(m.status)), m.category, m.msg, False))
         return messages
 
     # ------------------------------------------------------------ values
     def get_float64(self, vrs):
-        vrs = list(vrs)
-        if all(vr < self._n_twin for vr in vrs):
-            values = self.fmi2.get_real(vrs)
+        """The values at ``vrs`` (a list: pythonfmu3 makes a new one for each call)."""
+        twin = self.fmi2
+        if vrs and max(vrs) < self._n_twin:     # the twin's variables only (a master's batch)
+            values = twin.get_real(vrs)
         else:
-            values = [self.fmi2.get_real([vr])[0] if vr < self._n_twin else self._local(vr) for vr in vrs]
-        self._drain()
+            values = [twin.get_real([vr])[0] if vr < self._n_twin else self._local(vr) for vr in vrs]
+        if twin.log_queue:
+            self._drain()
         return values
 
     def _local(self, vr: int) -> float:
@@ -187,10 +198,13 @@ class ComponentFmi3(Fmi3Slave):
         self._drain()
 
     def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
-        ok = self.fmi2.do_step(current_time, step_size)
+        twin = self.fmi2
+        ok = twin.do_step(current_time, step_size)
+        if ok and not twin.log_queue:           # the usual step: nothing to pass on
+            return STEP_OK
         messages = self._drain()
         if ok:
-            return Fmi3StepResult()
+            return STEP_OK
         if any(m.category == ComponentSlave.TERMINATED_CATEGORY for m in messages):
             return Fmi3StepResult(status=Fmi3Status.discard, terminateSimulation=True)
         return Fmi3StepResult(status=Fmi3Status.error)

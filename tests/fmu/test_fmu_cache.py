@@ -1,4 +1,5 @@
-"""The value cache of the FMUs' C front end (fmu/shim/fmi2_front.c, "the value cache";
+"""The value cache of the FMI 2.0 FMUs' C front end (fmu/shim/fmi2_front.c with
+fmu/shim/value_cache.h, which the FMI 3.0 front end shares: tests/fmu/test_fmu_fmi3_cache.py;
 the model's side: fmu/value_cache.py).
 
 fmi2SetReal of inputs and fmi2GetReal of up-to-date values are served by the front end

@@ -18,89 +18,27 @@ from __future__ import annotations
 
 import ctypes
 import importlib
+import math
 import os
-import shutil
 import subprocess
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fmi3_runs import STEP, Fmi3Instance, built, run_fmi3
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 import fmu_runs as fr
 from fmu.build import COMPONENTS
 
-STEP = 1e-4   # the communication step of the component verification [s]
-
 
 @pytest.fixture(scope="session")
 def fmi3_fmus(tmp_path_factory):
     """{name: path} of the five components built as FMI 3.0 FMUs (fmu.fmi3.build.ensure_built_fmi3)."""
-    from fmu.fmi3.build import ensure_built_fmi3
-    return ensure_built_fmi3(tmp_path_factory.mktemp("fmus_fmi3"))
-
-
-class Fmi3Instance:
-    """An FMI 3.0 CS instance in FMPy with its log messages captured."""
-
-    def __init__(self, path):
-        self.md = read_model_description(str(path))
-        self._dir = tempfile.mkdtemp(prefix="fmi3_test_")
-        self.messages: list[tuple[int, str]] = []
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=extract(str(path), self._dir),
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="fmi3")
-        self.fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message:
-                             self.messages.append((status, message.decode())))
-
-    def vrs(self, names):
-        return [self.vr[n] for n in names]
-
-    def free(self, terminate: bool = True):
-        if terminate:
-            self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self._dir, ignore_errors=True)
-
-
-def run_fmi3(path, inputs, n_steps, outputs, *, save_states_at=(), extra=(), warm=None, k0=0):
-    """The FMI 3.0 twin of :func:`fmu_runs.run_fmpy` (read after the inputs): the inputs at t_k
-    set, the outputs (and ``extra`` variables, read after them) got, then fmi3DoStep(t_k, h).
-    ``warm``: a serialized state restored after the initialization. Returns (outputs [n+1, m],
-    {k: serialized state}, terminated at step)."""
-    inst = Fmi3Instance(path)
-    fmu = inst.fmu
-    names = list(inputs)
-    columns = [np.asarray(inputs[n], dtype=float).tolist() for n in names]
-    in_vrs, out_vrs, extra_vrs = inst.vrs(names), inst.vrs(outputs), inst.vrs(extra)
-    fmu.enterInitializationMode(startTime=0.0)
-    fmu.setFloat64(in_vrs, [c[0] for c in columns])
-    fmu.exitInitializationMode()
-    if warm is not None:
-        state = fmu.deserializeFMUState(warm)
-        fmu.setFMUState(state)
-        fmu.freeFMUState(state)
-    rows, states = [], {}
-    for k in range(n_steps + 1):
-        if k in save_states_at:
-            s = fmu.getFMUState()
-            states[k] = bytes(fmu.serializeFMUState(s))
-            fmu.freeFMUState(s)
-        fmu.setFloat64(in_vrs, [c[k] for c in columns])
-        rows.append(fmu.getFloat64(out_vrs))
-        if extra_vrs:
-            fmu.getFloat64(extra_vrs)
-        if k == n_steps:
-            break
-        _, terminate, _, _ = fmu.doStep((k0 + k) * STEP, STEP)
-        assert not terminate, f"{path}: terminateSimulation at step {k}"
-    inst.free()
-    return np.array(rows, dtype=float), states
+    return built(tmp_path_factory)
 
 
 def numbers(variable, attribute):
@@ -157,6 +95,32 @@ def test_fmi3_fmu_validates_and_describes_the_fmi2_variables(name, fmi3_fmus, bu
     for d in md3.derivatives:
         state, der = units[d.variable.derivative.unit], units[d.variable.unit]
         assert der.s == state.s - 1 and (der.kg, der.m, der.rad) == (state.kg, state.m, state.rad), d.variable.name
+
+
+#: the display units of the FMI 3.0 exports: unit -> (display unit, its value for 1 of the unit, by hand)
+DISPLAY_UNITS = {"rad/s": ("rpm", 60.0 / (2.0 * math.pi)), "m/s": ("km/h", 3.6), "Pa": ("bar", 1e-5)}
+
+
+@pytest.mark.parametrize("name", list(COMPONENTS))
+def test_fmi3_fmu_declares_display_units(name, fmi3_fmus):
+    """Angular speeds in rpm, speeds in km/h, pressures in bar: the Unit carries its DisplayUnit
+    (FMI: value in the display unit = factor * value in the unit + offset) with the factor
+    computed by hand, and every variable in that unit names it as its displayUnit; no other
+    unit has one."""
+    md = read_model_description(str(fmi3_fmus[name]))
+    units = {u.name: u for u in md.unitDefinitions}
+    used = {v.unit for v in md.modelVariables}
+    assert used & set(DISPLAY_UNITS), "every component has a speed or a pressure"
+    for unit, u in units.items():
+        shown = [(d.name, float(d.factor), float(d.offset or 0.0)) for d in u.displayUnits]
+        if unit in DISPLAY_UNITS:
+            display, factor = DISPLAY_UNITS[unit]
+            assert shown == [(display, pytest.approx(factor, rel=1e-15), 0.0)], unit
+        else:
+            assert shown == [], unit
+    wrong = {v.name: v.displayUnit for v in md.modelVariables
+             if v.displayUnit != (DISPLAY_UNITS[v.unit][0] if v.unit in DISPLAY_UNITS else None)}
+    assert not wrong
 
 
 # ----------------------------------------------------------------------------- bit identity
@@ -318,7 +282,11 @@ def test_fmi3_front_end_is_packed_without_libpython(fmi3_fmus):
 
 
 @pytest.mark.parametrize("name", list(COMPONENTS))
-def test_c_host_runs_the_fmi3_fmu_bit_identical_to_fmpy(name, fmi3_fmus, c_host3, downshift_reference, tmp_path):
+def test_c_host_runs_the_fmi3_fmu_bit_identical_to_fmpy(name, fmi3_fmus, built_fmus, c_host3, downshift_reference,
+                                                        tmp_path):
+    """fmi3InstantiateCoSimulation, EnterInitializationMode, SetFloat64, GetFloat64, DoStep,
+    Terminate and FreeInstance from a plain C host: the outputs are those of FMPy's FMI 3.0 run
+    and of the FMI 2.0 twin, bit for bit."""
     path = fmi3_fmus[name]
     inputs = fr.recorded_inputs(downshift_reference, name, STEP, C_STEPS)
     outputs = fr.output_names(path)
@@ -340,6 +308,8 @@ def test_c_host_runs_the_fmi3_fmu_bit_identical_to_fmpy(name, fmi3_fmus, c_host3
     assert not [line for line in lines if line.startswith(("status", "step", "log 3"))], lines[:20]
     expected, _ = run_fmi3(path, inputs, C_STEPS, outputs)
     assert np.array_equal(np.array(gets(lines)), expected)
+    twin = fr.run_fmpy(built_fmus[name], inputs, STEP, C_STEPS, outputs)
+    assert np.array_equal(np.array(gets(lines)), np.column_stack([twin.outputs[o] for o in outputs]))
 
 
 def test_c_host_start_time_and_fmu_state(fmi3_fmus, c_host3, tmp_path):

@@ -1,6 +1,6 @@
 """The modules of ``fmu/`` on their own (issue 15 items 2 and 5): the value cache's side of the
 memory it shares with the C front end, read and written as ``struct Shared`` of
-``fmu/shim/fmi2_front.c`` lays it out; the front end compiled into a folder the caller owns
+``fmu/shim/value_cache.h`` lays it out; the front end compiled into a folder the caller owns
 (no process-wide cache, nothing left in the temporary folder)."""
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _shared_fields() -> list[str]:
-    """The int32 fields of ``struct Shared`` in fmu/shim/fmi2_front.c, in order (before the doubles)."""
-    text = (ROOT / "fmu" / "shim" / "fmi2_front.c").read_text()
+    """The int32 fields of ``struct Shared`` in fmu/shim/value_cache.h, in order (before the doubles)."""
+    text = (ROOT / "fmu" / "shim" / "value_cache.h").read_text()
     body = re.search(r"typedef struct \{(.*?)\} Shared;", text, re.S).group(1)
     return re.findall(r"int32_t (\w+);", body)
 

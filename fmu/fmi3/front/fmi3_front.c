@@ -21,6 +21,11 @@
  *    them, the slave asks for them (fmuFmi3FrontEndExperiment, from fmu/fmi3/front_end.py);
  *  - fmi3DoStep's eventHandlingNeeded, earlyReturn, terminateSimulation and lastSuccessfulTime
  *    are always written;
+ *  - the value cache of the FMI 2.0 front end (fmu/shim/value_cache.h, the model's side
+ *    fmu/value_cache.py): fmi3SetFloat64 of inputs and fmi3GetFloat64 of up-to-date inputs and
+ *    outputs are served from memory shared with the model, without entering Python; a set of a
+ *    parameter, a step, an FMU state restored, a reset (every call that reaches the model)
+ *    invalidate it until the model writes its values back ($FMU_VALUE_CACHE=0 switches it off);
  *  - the FMI 3.0 Co-Simulation state machine (instantiated, initialization mode, step mode,
  *    terminated, error, fatal): a call not allowed in the instance's state, fmi3GetFloat64/
  *    fmi3SetFloat64 of a variable that cannot be read or set there (the FMU's variables from
@@ -165,9 +170,14 @@ typedef struct {
     /* fmi3EnterInitializationMode's arguments, for the slave (fmuFmi3FrontEndExperiment) */
     fmi3Float64 start_time, tolerance;
     int tolerance_defined;
+    struct Cache *cache;                  /* the value cache, when the model attached one */
+    char cache_note[256];                 /* why there is none */
+    char cache_info[512];                 /* fmuFrontEndCacheInfo's answer */
 } Instance;
 
 static __thread Instance *calling;        /* the instance whose call is in the model */
+
+#include "../../shim/value_cache.h"       /* shared with the FMI 2.0 front end */
 
 static const char *status_category(fmi3Status status) {
     switch (status) {
@@ -217,15 +227,18 @@ static int allowed(Instance *c, const char *call, int states) {
     return 0;
 }
 
+/* around every call that goes to the model: the value cache is invalid during it */
 static void begin_call(Instance *c) {
     c->error_logged = 0;
     calling = c;
+    cache_forwarding(c->cache);
 }
 
 /* the call's status (a logged error is fmi3Error) and the instance's next state (0: kept,
  * unless the status is fmi3Error or fmi3Fatal) */
 static fmi3Status end_call(Instance *c, fmi3Status status, int next) {
     calling = NULL;
+    cache_returned(c->cache);
     if (c->error_logged && status <= fmi3Discard) status = fmi3Error;
     c->error_logged = 0;
     if (status == fmi3Fatal) c->state = ST_FATAL;
@@ -328,15 +341,19 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3Str
     c->state = ST_INSTANTIATED;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
     /* pythonfmu3 always logs (the filter is ours); no intermediate update (the FMU provides none) */
+    creating = c;                          /* the model's constructor may attach a value cache */
     c->inner = inner.InstantiateCoSimulation(instanceName, instantiationToken, resourcePath, visible, fmi3True,
                                              fmi3False, fmi3False, requiredIntermediateVariables,
                                              nRequiredIntermediateVariables, c, front_logger, NULL);
+    creating = NULL;
     (void)earlyReturnAllowed;
     (void)intermediateUpdate;
     if (!c->inner) {
+        cache_free(c->cache);
         free(c);
         return NULL;
     }
+    cache_returned(c->cache);
     return c;
 }
 
@@ -370,6 +387,7 @@ EXPORT void fmi3FreeInstance(fmi3Instance instance) {
     begin_call(c);
     inner.FreeInstance(c->inner);
     calling = NULL;
+    cache_free(c->cache);
     free(c);
 }
 
@@ -416,9 +434,15 @@ EXPORT fmi3Status fmi3Terminate(fmi3Instance instance) {
     return end_call(c, inner.Terminate(c->inner), ST_TERMINATED);
 }
 
+/* pythonfmu3 resets by building a new Python object: the old cache goes (with any pending
+ * inputs, which the reset discards anyway) and the new object attaches its own */
 EXPORT fmi3Status fmi3Reset(fmi3Instance instance) {
     INSTANCE("fmi3Reset", ST_ANY_BUT_FATAL);
-    return end_call(c, inner.Reset(c->inner), ST_INSTANTIATED);
+    cache_detach(c, "the model attached no value cache again after fmi3Reset");
+    creating = c;
+    fmi3Status s = inner.Reset(c->inner);
+    creating = NULL;
+    return end_call(c, s, ST_INSTANTIATED);
 }
 
 EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -426,6 +450,7 @@ EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference
     Instance *c = (Instance *)instance;
     if (!c) return fmi3Error;
     if (!values_ok(c, "fmi3GetFloat64", 0, valueReferences, nValueReferences, nValues)) return fmi3Error;
+    if (cache_get(c->cache, valueReferences, nValueReferences, values)) return fmi3OK;
     begin_call(c);
     return end_value_call(c, inner.GetFloat64(c->inner, valueReferences, nValueReferences, values, nValues));
 }
@@ -435,6 +460,7 @@ EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference
     Instance *c = (Instance *)instance;
     if (!c) return fmi3Error;
     if (!values_ok(c, "fmi3SetFloat64", 1, valueReferences, nValueReferences, nValues)) return fmi3Error;
+    if (cache_set(c->cache, valueReferences, nValueReferences, values)) return fmi3OK;
     begin_call(c);
     return end_value_call(c, inner.SetFloat64(c->inner, valueReferences, nValueReferences, values, nValues));
 }
@@ -464,20 +490,20 @@ EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 }
 
 EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    INSTANCE("fmi3SetFMUState", ST_ANY_BUT_FATAL);
-    if (!FMUState) {
-        calling = NULL;
-        return refuse(c, "fmi3SetFMUState", "the FMU state is NULL");
-    }
+    Instance *c = (Instance *)instance;
+    if (!c) return fmi3Error;
+    if (!allowed(c, "fmi3SetFMUState", ST_ANY_BUT_FATAL)) return fmi3Error;
+    if (!FMUState) return refuse(c, "fmi3SetFMUState", "the FMU state is NULL");
+    begin_call(c);
     return end_value_call(c, inner.SetFMUState(c->inner, FMUState));
 }
 
 EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    INSTANCE("fmi3FreeFMUState", ST_ANY_BUT_FATAL);
-    if (!FMUState || !*FMUState) {
-        calling = NULL;
-        return fmi3OK;
-    }
+    Instance *c = (Instance *)instance;
+    if (!c) return fmi3Error;
+    if (!allowed(c, "fmi3FreeFMUState", ST_ANY_BUT_FATAL)) return fmi3Error;
+    if (!FMUState || !*FMUState) return fmi3OK;
+    begin_call(c);
     fmi3Status s = end_value_call(c, inner.FreeFMUState(c->inner, FMUState));
     *FMUState = NULL;
     return s;
