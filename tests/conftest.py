@@ -22,10 +22,10 @@ def charging_reference():
 def built_fmus(tmp_path_factory):
     """The five component FMUs built by fmu.build (with the source digest that tells the
     wetclutch runs they are fresh; the vendor vehicle_kmh.fmu beside them, the Model Exchange
-    builds in me/): {model name: path}."""
+    builds in me/, the FMI 3.0 builds in fmi3/): {model name: path}."""
     from fmu.build import COMPONENTS
     from wetclutch.cosimulation import ensure_fmus
-    return {name: path for name, path in ensure_fmus(tmp_path_factory.mktemp("fmus")).items() if name in COMPONENTS}
+    return {name: path for name, path in ensure_fmus(tmp_path_factory.mktemp("fmus"), fmi3=True).items() if name in COMPONENTS}
 
 
 @pytest.fixture(scope="session")

@@ -21,6 +21,7 @@ def test_committed_systems_are_what_the_generator_writes(built_fmus, tmp_path):
     for path in _fmu_dir(built_fmus).glob("*.fmu"):   # ours and the vendor vehicle built beside them
         shutil.copy(path, fmus / path.name)
     shutil.copytree(_fmu_dir(built_fmus) / systems.ME_SUBDIR, fmus / systems.ME_SUBDIR)   # the ME builds
+    shutil.copytree(_fmu_dir(built_fmus) / systems.FMI3_SUBDIR, fmus / systems.FMI3_SUBDIR)   # the FMI 3.0 ones
     written = systems.write_systems(tmp_path / "systems", fmus)
     for path in written:
         committed = systems.SYSTEMS_DIR / path.parent.name / "SystemStructure.ssd"
