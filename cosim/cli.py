@@ -287,7 +287,8 @@ def _info(args) -> int:
         extra = (f"; max output derivative order {i.max_output_derivative_order}" if name == "CoSimulation" else
                  f"; {len(d.me.states)} continuous states ({', '.join(d.me.states) or '-'}), "
                  f"{d.me.n_event_indicators} event indicators"
-                 + ("; needs fmi2CompletedIntegratorStep" if d.me.needs_completed_integrator_step else ""))
+                 + (f"; needs {'fmi3' if d.fmi_version.startswith('3') else 'fmi2'}CompletedIntegratorStep"
+                    if d.me.needs_completed_integrator_step else ""))
         print(f"  {_SPELLED[name]}: model identifier {i.model_identifier}; capabilities: "
               f"{', '.join(caps) or 'none'}{extra}")
     de = [f"{k}={v:g}" for k, v in (("start", d.default_start), ("stop", d.default_stop),

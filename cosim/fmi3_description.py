@@ -20,7 +20,7 @@ from __future__ import annotations
 from itertools import product
 
 from .errors import SlaveError
-from .fmu_description import FMUDescription, Interface, Variable, check_root
+from .fmu_description import FMUDescription, Variable, check_root, interfaces_of, me_info_of
 from .units import unit_from_fmpy
 
 __all__ = ["check_model_description_fmi3", "description_from_fmpy", "FMI3_TYPES", "element_names"]
@@ -87,14 +87,13 @@ def _starts(v, n: int) -> list[str | None]:
 def description_from_fmpy(md, path: str, root=None) -> FMUDescription:
     """The :class:`FMUDescription` of the FMI 3.0 FMU at ``path`` from FMPy's model description ``md``
     (module docstring); ``root``, the parsed modelDescription (lxml), gives what FMPy does not read
-    (a variable's own ``relativeQuantity``). SlaveError for an FMU that has only Model Exchange or Scheduled Execution
-    (FMI 3.0 Co-Simulation only)."""
+    (a variable's own ``relativeQuantity``). The flags are those of its Co-Simulation interface if
+    it has one, else of its Model Exchange interface (as for FMI 2.0); SlaveError for an FMU with
+    Scheduled Execution only."""
     cs = md.coSimulation
-    if cs is None:
-        have = [n for n, i in (("Model Exchange", md.modelExchange), ("Scheduled Execution", md.scheduledExecution))
-                if i is not None]
-        raise SlaveError(f"{path}: an FMI 3.0 FMU with {' and '.join(have)} only; the master runs FMI 3.0 "
-                         f"Co-Simulation FMUs (FMI 3.0 Model Exchange is not supported yet)")
+    if cs is None and md.modelExchange is None:
+        raise SlaveError(f"{path}: an FMI 3.0 FMU with Scheduled Execution only; the master runs FMI 3.0 "
+                         f"Co-Simulation and Model Exchange FMUs")
     deps: dict[str, tuple[str, ...] | None] = {}
     inputs = {v.name: v for v in md.modelVariables if v.causality == "input"}
     for unknown in md.outputs:
@@ -139,19 +138,15 @@ def description_from_fmpy(md, path: str, root=None) -> FMUDescription:
                 fmi_vr=int(v.valueReference), index=k, shape=shape, relative_quantity=relative,
                 display_unit=display)
     de = md.defaultExperiment
-    interface = Interface(
-        "CoSimulation", cs.modelIdentifier, can_get_set_state=bool(cs.canGetAndSetFMUstate),
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
-        can_interpolate_inputs=bool(cs.canInterpolateInputs),
-        max_output_derivative_order=int(cs.maxOutputDerivativeOrder or 0),
-        instantiate_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess))
+    interfaces = interfaces_of(md)
+    interface = interfaces[next(iter(interfaces))]
 
     def num(x):
         return float(x) if x not in (None, "") else None
 
     return FMUDescription(
         path=path, model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
-        model_identifier=cs.modelIdentifier, generation_tool=md.generationTool, description=md.description,
+        model_identifier=interface.model_identifier, generation_tool=md.generationTool, description=md.description,
         variables=variables,
         default_start=num(de.startTime) if de else None, default_stop=num(de.stopTime) if de else None,
         default_step=num(de.stepSize) if de else None, default_tolerance=num(de.tolerance) if de else None,
@@ -160,6 +155,7 @@ def description_from_fmpy(md, path: str, root=None) -> FMUDescription:
         max_output_derivative_order=interface.max_output_derivative_order,
         instantiate_once_per_process=interface.instantiate_once_per_process,
         units={u.name: unit_from_fmpy(u.name, md.unitDefinitions) for u in md.unitDefinitions},
-        interface="CoSimulation", interfaces={"CoSimulation": interface},
-        has_event_mode=bool(cs.hasEventMode), clocks=tuple(clocks), structural_parameters=structural,
+        interface=interface.name, interfaces=interfaces,
+        me=me_info_of(md, lambda v: element_names(v.name, tuple(int(n) for n in (v.shape or ())))),
+        has_event_mode=bool(cs is not None and cs.hasEventMode), clocks=tuple(clocks), structural_parameters=structural,
         arrays=arrays, sized_by=sized_by)

@@ -108,19 +108,25 @@ class FMI3Slave(FMUSlave):
                 self._shadow[v.fmi_vr][v.index] = _parse(t, v.start)
         self._writes: list = []
         self._reads: list = []
-        self._do_step_f = self._f["fmi3DoStep"]
+        self._do_step_f = self._f.get("fmi3DoStep")     # None: a Model Exchange FMU (cosim.fmi3_me_slave)
         self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())   # the flags fmi3DoStep returns
 
+    #: the FMI function that instantiates the FMU for this slave's interface
+    instantiate_function = "fmi3InstantiateCoSimulation"
+
     # ---- lifecycle
+    def _instantiate_options(self) -> dict:
+        """The interface's arguments of FMPy's ``instantiate`` beyond visible, loggingOn and logMessage."""
+        return {"eventModeUsed": self._event_mode, "earlyReturnAllowed": False}
+
     def instantiate(self, logging_on: bool = False) -> None:
         def log(env, status, category, message):
             self._on_log(status, category, message)
         try:
-            self._fmu.instantiate(visible=False, loggingOn=logging_on, eventModeUsed=self._event_mode,
-                                  earlyReturnAllowed=False, logMessage=log)
+            self._fmu.instantiate(visible=False, loggingOn=logging_on, logMessage=log, **self._instantiate_options())
         except Exception as e:
             detail = " | ".join(self._log)
-            raise SlaveError(f"component '{self.name}': fmi3InstantiateCoSimulation failed ({e})"
+            raise SlaveError(f"component '{self.name}': {self.instantiate_function} failed ({e})"
                              + (f"; FMU log: {detail}" if detail else ""), self.name) from e
         self._comp = self._fmu.component
         self._state = "instantiated"
@@ -361,9 +367,10 @@ class FMI3Slave(FMUSlave):
             return self._update_discrete_states(t + h, "step", entered=True)
         return True
 
-    def _update_discrete_states(self, t: float, kind: str, entered: bool) -> bool:
-        """The event iteration in Event Mode at ``t`` [s], then fmi3EnterStepMode. False if the FMU
-        asks to terminate."""
+    def _discrete_iteration(self, t: float) -> tuple[bool, float | None, int]:
+        """fmi3UpdateDiscreteStates in Event Mode at ``t`` [s] until no discrete state needs an
+        update: ``(True if the FMU asks to terminate, its nextEventTime [s] or None, calls made)``.
+        SlaveError after :data:`MAX_EVENT_ITERATIONS` calls."""
         need, term = c_bool(True), c_bool()
         nominals, values, next_defined, next_time = c_bool(), c_bool(), c_bool(), c_double()
         for n in range(1, MAX_EVENT_ITERATIONS + 1):
@@ -371,12 +378,18 @@ class FMI3Slave(FMUSlave):
                        byref(values), byref(next_defined), byref(next_time))
             if term.value:
                 self._state = "terminated-by-fmu"
-                return False
+                return True, None, n
             if not need.value:
-                break
-        else:
-            raise SlaveError(f"component '{self.name}': the event iteration at t = {t:.9g} s did not end after "
-                             f"{MAX_EVENT_ITERATIONS} fmi3UpdateDiscreteStates calls", self.name)
+                return False, (float(next_time.value) if next_defined.value else None), n
+        raise SlaveError(f"component '{self.name}': the event iteration at t = {t:.9g} s did not end after "
+                         f"{MAX_EVENT_ITERATIONS} fmi3UpdateDiscreteStates calls", self.name)
+
+    def _update_discrete_states(self, t: float, kind: str, entered: bool) -> bool:
+        """The event iteration in Event Mode at ``t`` [s], then fmi3EnterStepMode. False if the FMU
+        asks to terminate."""
+        terminate, _, n = self._discrete_iteration(t)
+        if terminate:
+            return False
         self._call("fmi3EnterStepMode", self._comp)
         if kind == "step":
             self.events.append({"time": t, "kind": "event handling", "iterations": n})

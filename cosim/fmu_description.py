@@ -22,7 +22,7 @@ from .tempdirs import TEMP
 from .units import Unit, unit_from_fmpy
 
 __all__ = ["Variable", "FMUDescription", "Interface", "MEInfo", "DescriptionCache", "DESCRIPTIONS", "describe_fmu",
-           "check_model_description", "check_root", "INTERFACES"]
+           "check_model_description", "check_root", "INTERFACES", "interfaces_of", "me_info_of"]
 
 #: the FMI 2.0 interfaces, by their SSP ``implementation`` names
 INTERFACES = ("CoSimulation", "ModelExchange")
@@ -57,8 +57,9 @@ class Interface:
 @dataclass(frozen=True)
 class MEInfo:
     """What an ME slave needs beyond the variables: the continuous states (names of the state
-    variables, in the order of fmi2GetContinuousStates), the number of event indicators, and
-    whether fmi2CompletedIntegratorStep must be called after each integrator step."""
+    variables, in the order of GetContinuousStates; FMI 3.0 array states element by element), the
+    number of event indicators, and whether CompletedIntegratorStep must be called after each
+    integrator step."""
 
     states: tuple[str, ...]
     n_event_indicators: int
@@ -276,13 +277,9 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
             description=v.description,
             depends_on=deps.get(v.name) if v.causality == "output" else None)
     de = md.defaultExperiment
-    interfaces = _interfaces(md)
+    interfaces = interfaces_of(md)
     first = interfaces[next(iter(interfaces))]
-    me = None
-    if md.modelExchange is not None:
-        me = MEInfo(states=tuple(d.variable.derivative.name for d in md.derivatives),
-                    n_event_indicators=int(md.numberOfEventIndicators or 0),
-                    needs_completed_integrator_step=bool(md.modelExchange.needsCompletedIntegratorStep))
+    me = me_info_of(md)
     desc = FMUDescription(
         path=str(p), model_name=md.modelName, fmi_version=md.fmiVersion, guid=md.guid,
         model_identifier=first.model_identifier, generation_tool=md.generationTool,
@@ -298,10 +295,20 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
     return desc
 
 
-def _interfaces(md) -> dict[str, Interface]:
-    """The interfaces of FMPy's model description ``md``, Co-Simulation first. An ME slave is
-    integrated by the master, so it takes any communication step (variable step) and no input
-    derivatives."""
+def me_info_of(md, names=lambda v: [v.name]) -> MEInfo | None:
+    """The :class:`MEInfo` of FMPy's model description ``md`` (FMI 2.0 or 3.0; None without Model
+    Exchange); ``names(variable)``: the names of a state variable's elements (FMI 3.0 arrays)."""
+    if md.modelExchange is None:
+        return None
+    return MEInfo(states=tuple(n for d in md.derivatives for n in names(d.variable.derivative)),
+                  n_event_indicators=int(md.numberOfEventIndicators or 0),
+                  needs_completed_integrator_step=bool(md.modelExchange.needsCompletedIntegratorStep))
+
+
+def interfaces_of(md) -> dict[str, Interface]:
+    """The Co-Simulation and Model Exchange interfaces of FMPy's model description ``md`` (FMI 2.0
+    or 3.0), Co-Simulation first. An ME slave is integrated by the master, so it takes any
+    communication step (variable step) and no input derivatives."""
     out: dict[str, Interface] = {}
     cs = md.coSimulation
     if cs is not None:

@@ -1,7 +1,8 @@
 """Which FMI interface a component runs with, and the slave factory that follows the choice.
 
 A component runs as Co-Simulation if its FMU has that interface, else as Model Exchange
-(:class:`cosim.me_slave.MESlave`). SSP 1.0's ``implementation`` attribute on the Component
+(:class:`cosim.me_slave.MESlave`, FMI 3.0: :class:`cosim.fmi3_me_slave.FMI3MESlave`), for FMI
+2.0 and 3.0 alike. SSP 1.0's ``implementation`` attribute on the Component
 (:attr:`cosim.system_model.Component.implementation`: ``ModelExchange``, ``CoSimulation`` or
 ``any``) chooses, and ``cosim run --interface`` sets it per component (:func:`apply_interfaces`).
 
@@ -42,9 +43,13 @@ def interface_for(name: str, implementation: str | None, description) -> str:
 def local_slave(name: str, path, description) -> Slave:
     """The in-process slave of component ``name`` for ``description`` (whose ``interface`` is the one
     it runs with): :class:`~cosim.slave.FMUSlave` (FMI 2.0 CS), :class:`~cosim.me_slave.MESlave`
-    (FMI 2.0 ME), :class:`~cosim.fmi3_slave.FMI3Slave` (FMI 3.0 CS). The one place that maps an
-    FMU's version and interface to a slave class; the worker process (``--isolate``) uses it too."""
+    (FMI 2.0 ME), :class:`~cosim.fmi3_slave.FMI3Slave` (FMI 3.0 CS),
+    :class:`~cosim.fmi3_me_slave.FMI3MESlave` (FMI 3.0 ME). The one place that maps an FMU's
+    version and interface to a slave class; the worker process (``--isolate``) uses it too."""
     if description.fmi_version.startswith("3"):
+        if description.interface == "ModelExchange":
+            from .fmi3_me_slave import FMI3MESlave
+            return FMI3MESlave(name, path, description)
         from .fmi3_slave import FMI3Slave
         return FMI3Slave(name, path, description)
     if description.interface == "ModelExchange":

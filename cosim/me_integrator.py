@@ -2,12 +2,13 @@
 
 :class:`Integrator` is FMPy's :class:`fmpy.sundials.CVodeSolver` (the solver ``simulate_fmu``
 uses for ME: CVODE, BDF, dense Newton, root finding on the event indicators, absolute
-tolerance = relative tolerance x each state's nominal from fmi2GetNominalsOfContinuousStates)
+tolerance = relative tolerance x each state's nominal from GetNominalsOfContinuousStates)
 on one FMU instance, with its hot path of its own:
 
-* the right-hand side and the root function call the FMU's raw fmi2SetTime,
-  fmi2SetContinuousStates, fmi2GetDerivatives and fmi2GetEventIndicators (ctypes functions taken
-  once) and check their status only when it is not fmi2OK; a failing FMI call is not lost in the
+* the right-hand side and the root function call the FMU's raw SetTime, SetContinuousStates,
+  GetDerivatives and GetEventIndicators functions (ctypes functions taken once, named by the FMI
+  version's :class:`MEFunctions`: :data:`FMI2_FUNCTIONS`, :data:`FMI3_FUNCTIONS`) and check
+  their status only when it is not OK; a failing FMI call is not lost in the
   ctypes callback: it is kept (``failure``), CVODE is told to stop (return value -1), and
   :meth:`Integrator.step` / :meth:`Integrator.advance` raise it;
 * a step neither reads the states from the FMU before CVODE runs (CVODE integrates from its own
@@ -25,7 +26,8 @@ Times are in seconds; state units are the FMU's.
 """
 from __future__ import annotations
 
-from ctypes import CFUNCTYPE, POINTER, byref, c_double, c_int, c_long, c_size_t, c_void_p, cast
+from ctypes import CFUNCTYPE, POINTER, byref, c_bool, c_double, c_int, c_long, c_size_t, c_void_p, cast
+from dataclasses import dataclass
 
 import numpy as np
 from fmpy.sundials import CVodeSolver
@@ -34,8 +36,8 @@ from fmpy.sundials.nvector_serial import N_VDestroy_Serial, N_VNew_Serial, NV_DA
 from fmpy.sundials.sundials_nvector import N_Vector
 from fmpy.sundials.sundials_types import sunrealtype
 
-__all__ = ["Integrator", "MAX_STEPS_PER_CALL", "SOLVER_NAME", "STEP_DONE", "STEP_AT_STOP", "STEP_AT_ROOT",
-           "untyped"]
+__all__ = ["Integrator", "MEFunctions", "FMI2_FUNCTIONS", "FMI3_FUNCTIONS", "MAX_STEPS_PER_CALL", "SOLVER_NAME",
+           "STEP_DONE", "STEP_AT_STOP", "STEP_AT_ROOT", "untyped"]
 
 #: internal CVODE steps allowed per communication step (per call of CVode)
 MAX_STEPS_PER_CALL = 1_000_000
@@ -47,6 +49,33 @@ SOLVER_NAME = "CVODE (SUNDIALS, BDF, dense Newton) via fmpy.sundials"
 STEP_DONE, STEP_AT_STOP, STEP_AT_ROOT = 0, 1, 2
 
 _CV_NORMAL, _CV_ONE_STEP = 1, 2
+
+
+@dataclass(frozen=True)
+class MEFunctions:
+    """The names of the Model Exchange functions of one FMI version (same arguments in FMI 2.0 and
+    3.0), and the ctypes type of the Boolean flags of CompletedIntegratorStep."""
+
+    set_time: str
+    set_states: str
+    get_derivatives: str
+    get_event_indicators: str
+    get_states: str
+    get_nominals: str
+    completed_step: str
+    enter_event_mode: str
+    enter_continuous_time_mode: str
+    boolean: type
+
+
+#: FMI 2.0's Model Exchange functions (fmi2Boolean is an int)
+FMI2_FUNCTIONS = MEFunctions("fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives", "fmi2GetEventIndicators",
+                             "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+                             "fmi2CompletedIntegratorStep", "fmi2EnterEventMode", "fmi2EnterContinuousTimeMode", c_int)
+#: FMI 3.0's Model Exchange functions (fmi3Boolean is a C bool)
+FMI3_FUNCTIONS = MEFunctions("fmi3SetTime", "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives",
+                             "fmi3GetEventIndicators", "fmi3GetContinuousStates", "fmi3GetNominalsOfContinuousStates",
+                             "fmi3CompletedIntegratorStep", "fmi3EnterEventMode", "fmi3EnterContinuousTimeMode", c_bool)
 
 _COUNTERS = {"steps": "CVodeGetNumSteps", "rhs_evaluations": "CVodeGetNumRhsEvals",
              "root_evaluations": "CVodeGetNumGEvals", "error_test_failures": "CVodeGetNumErrTestFails",
@@ -84,32 +113,33 @@ class _NoInput:
 class Integrator(CVodeSolver):
     """CVODE on one ME FMU instance.
 
-    ``fmi``: a callable ``fmi(function_name, *args)`` that calls the FMU's fmi2 function and raises
-    on a status worse than fmi2Warning; ``raw``: ``(component, functions)``, the fmi2Component
-    handle and the FMU's ctypes functions by name (for the hot path, whose non-OK statuses go to
+    ``fmi``: a callable ``fmi(function_name, *args)`` that calls the FMU's function and raises
+    on a status worse than Warning; ``raw``: ``(component, functions)``, the instance handle and
+    the FMU's ctypes functions by name (for the hot path, whose non-OK statuses go to
     ``check(function_name, status)``, which raises or logs like ``fmi``); ``nx``, ``nz``: numbers
     of states and event indicators; ``t0`` [s]: start; ``rtol``: relative tolerance;
-    ``max_step`` [s]: largest internal step.
+    ``max_step`` [s]: largest internal step; ``names``: the FMI version's function names.
     """
 
-    def __init__(self, fmi, raw, check, nx: int, nz: int, t0: float, rtol: float, max_step: float):
+    def __init__(self, fmi, raw, check, nx: int, nz: int, t0: float, rtol: float, max_step: float,
+                 names: MEFunctions):
         self.failure: BaseException | None = None
         self.resets = 0
         self._totals = dict.fromkeys(_COUNTERS, 0)
         comp, functions = raw
-        self._comp, self._check = comp, check
-        self._set_time = functions["fmi2SetTime"]
-        self._set_x = functions["fmi2SetContinuousStates"]
-        self._get_dx = functions["fmi2GetDerivatives"]
-        self._get_z = functions["fmi2GetEventIndicators"]
+        self._comp, self._check, self.names = comp, check, names
+        self._set_time = functions[names.set_time]
+        self._set_x = functions[names.set_states]
+        self._get_dx = functions[names.get_derivatives]
+        self._get_z = functions[names.get_event_indicators]
         super().__init__(
             nx=nx, nz=nz,
-            get_x=lambda p, n: fmi("fmi2GetContinuousStates", p, n),
-            set_x=lambda p, n: fmi("fmi2SetContinuousStates", p, n),
-            get_dx=lambda p, n: fmi("fmi2GetDerivatives", p, n),
-            get_z=lambda p, n: fmi("fmi2GetEventIndicators", p, n),
-            get_nominals=lambda p, n: fmi("fmi2GetNominalsOfContinuousStates", p, n),
-            set_time=lambda t: fmi("fmi2SetTime", t),
+            get_x=lambda p, n: fmi(names.get_states, p, n),
+            set_x=lambda p, n: fmi(names.set_states, p, n),
+            get_dx=lambda p, n: fmi(names.get_derivatives, p, n),
+            get_z=lambda p, n: fmi(names.get_event_indicators, p, n),
+            get_nominals=lambda p, n: fmi(names.get_nominals, p, n),
+            set_time=lambda t: fmi(names.set_time, t),
             input=_NoInput(), startTime=t0, maxStep=max_step, relativeTolerance=rtol,
             maxNumSteps=MAX_STEPS_PER_CALL)
         self.roots = np.zeros(max(nz, 1), dtype=np.int32)       # the root flags of the last root return
@@ -129,16 +159,16 @@ class Integrator(CVodeSolver):
             comp = self._comp
             st = self._set_time(comp, t)
             if st:
-                self._check("fmi2SetTime", st)
+                self._check(self.names.set_time, st)
             if self.discrete:
                 np.ctypeslib.as_array(NV_DATA_S(ydot), (1,))[0] = 0.0
                 return 0
             st = self._set_x(comp, NV_DATA_S(y), self.nx)
             if st:
-                self._check("fmi2SetContinuousStates", st)
+                self._check(self.names.set_states, st)
             st = self._get_dx(comp, NV_DATA_S(ydot), self.nx)
             if st:
-                self._check("fmi2GetDerivatives", st)
+                self._check(self.names.get_derivatives, st)
             return 0
         except Exception as e:          # noqa: BLE001 -- re-raised by step()
             self.failure = e
@@ -149,14 +179,14 @@ class Integrator(CVodeSolver):
             comp = self._comp
             st = self._set_time(comp, t)
             if st:
-                self._check("fmi2SetTime", st)
+                self._check(self.names.set_time, st)
             if not self.discrete:
                 st = self._set_x(comp, NV_DATA_S(y), self.nx)
                 if st:
-                    self._check("fmi2SetContinuousStates", st)
+                    self._check(self.names.set_states, st)
             st = self._get_z(comp, gout, self.nz)
             if st:
-                self._check("fmi2GetEventIndicators", st)
+                self._check(self.names.get_event_indicators, st)
             return 0
         except Exception as e:          # noqa: BLE001 -- re-raised by step()
             self.failure = e
@@ -179,7 +209,7 @@ class Integrator(CVodeSolver):
         if not self.discrete:
             st = self._set_x(self._comp, self.px, self.nx)
             if st:
-                self._check("fmi2SetContinuousStates", st)
+                self._check(self.names.set_states, st)
 
     def step(self, t: float, t_next: float) -> tuple[bool, np.ndarray, float]:
         """Integrate from ``t`` toward ``t_next`` [s]: ``(root found, root flags per indicator, time
@@ -209,7 +239,7 @@ class Integrator(CVodeSolver):
                                f"the last internal step")
         st = self._set_x_f(*self._set_x_args)
         if st:
-            self._check("fmi2SetContinuousStates", st)
+            self._check(self.names.set_states, st)
 
     def reset(self, time: float) -> None:
         """Re-initialize CVODE at ``time`` [s] from the FMU's states and nominals (after an event,

@@ -1,15 +1,24 @@
-"""Model Exchange slaves: an FMI 2.0 ME FMU integrated by the master between communication points.
+"""Model Exchange slaves: an ME FMU integrated by the master between communication points.
 
-:class:`MESlave` is an :class:`cosim.slave.FMUSlave` (same loading, logging, status checks,
-parameter access and array-bound inputs/outputs) whose ``do_step(t, h)`` integrates the FMU
-from ``t`` to ``t + h`` [s] with CVODE (:class:`cosim.me_integrator.Integrator`) and handles
-every event on the way with the FMI 2.0 event iteration (fmi2EnterEventMode, fmi2NewDiscreteStates
-until no new discrete states are needed, fmi2EnterContinuousTimeMode) and a re-initialization
-of the solver:
+:class:`ModelExchange` is the machinery, one for FMI 2.0 and 3.0: its ``do_step(t, h)``
+integrates the FMU from ``t`` to ``t + h`` [s] with CVODE (:class:`cosim.me_integrator.Integrator`)
+and handles every event on the way with the event iteration (EnterEventMode, the version's
+iteration until no discrete state needs an update, EnterContinuousTimeMode) and a
+re-initialization of the solver. It is combined with a slave class of the FMU's version for the
+loading, logging, status checks, parameter access and bound inputs/outputs:
+
+* :class:`MESlave` = ModelExchange + :class:`cosim.slave.FMUSlave` (FMI 2.0: fmi2NewDiscreteStates
+  with fmi2EventInfo);
+* :class:`cosim.fmi3_me_slave.FMI3MESlave` = ModelExchange + :class:`cosim.fmi3_slave.FMI3Slave`
+  (FMI 3.0: fmi3UpdateDiscreteStates).
+
+What differs between them is named, not copied: the function names (:class:`cosim.me_integrator.MEFunctions`),
+the event iteration (``_event_iteration``), and the reading of the bound outputs before an event
+into :attr:`ModelExchange.left` (``_keep_left_limits``). The events:
 
 * **state events**: a sign change of an event indicator, located by CVODE's root finding;
 * **time events**: the FMU's ``nextEventTime``; the solver stops there;
-* **step events**: fmi2CompletedIntegratorStep asking for event mode (called after each solver
+* **step events**: CompletedIntegratorStep asking for event mode (called after each solver
   return if the FMU says ``needsCompletedIntegratorStep``);
 * **input events**: the inputs differ from those of the previous step (the master holds them
   constant over a step, so each change is a discontinuity).
@@ -21,8 +30,8 @@ Two ways of stepping, by whether the slave has bound inputs (connected ones):
 * **without inputs** nothing can change at a communication point, so the solver runs across
   them one internal CVODE step at a time (``CV_ONE_STEP``, never past the next time event or the
   stop time) and the FMU's states at ``t + h`` are CVODE's interpolant there (``CVodeGetDky``); a
-  communication point inside an internal step costs two FMI calls (fmi2SetContinuousStates,
-  fmi2SetTime) and no solver call, and fmi2CompletedIntegratorStep follows each internal step. An
+  communication point inside an internal step costs two FMI calls (SetContinuousStates,
+  SetTime) and no solver call, and CompletedIntegratorStep follows each internal step. An
   event the solver meets beyond ``t + h`` waits for the step that reaches it. The outputs agree
   with a solver stopped at every point to the solver's tolerance (the C test FMUs against FMPy's
   ME loop at rtol 1e-10: tests/cosim/test_me_slave.py).
@@ -33,7 +42,7 @@ DefaultExperiment, :mod:`cosim.experiment`), else :data:`DEFAULT_TOLERANCE`; the
 tolerance of each state is that x its nominal. ``max_step`` [s] bounds the internal step
 (default: a fiftieth of the experiment, as FMPy's ``simulate_fmu``).
 
-The FMU state (``get_state``/``set_state``) is the FMU's (fmi2GetFMUstate: time, states, discrete
+The FMU state (``get_state``/``set_state``) is the FMU's (GetFMUstate: time, states, discrete
 states, mode) plus the slave's own: its time, the pending time event, the inputs of the last
 step and the length of the event log; restoring it re-initializes CVODE at the restored time,
 so a step repeated after a roll-back restarts the solver (CVODE's history is not restored).
@@ -49,17 +58,17 @@ none: the row recorded at that time already holds the values before it.
 from __future__ import annotations
 
 import math
-from ctypes import byref, c_int, c_size_t, c_void_p
+from ctypes import byref, c_size_t, c_void_p
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .errors import SlaveError
-from .me_integrator import SOLVER_NAME, STEP_AT_ROOT, Integrator, untyped
+from .me_integrator import FMI2_FUNCTIONS, SOLVER_NAME, STEP_AT_ROOT, Integrator, MEFunctions, untyped
 from .slave import FMUSlave
 
-__all__ = ["MESlave", "MEState", "DEFAULT_TOLERANCE", "lost_record"]
+__all__ = ["ModelExchange", "MESlave", "MEState", "DEFAULT_TOLERANCE", "lost_record"]
 
 #: relative tolerance when neither the run nor the FMU's DefaultExperiment gives one (FMPy's default)
 DEFAULT_TOLERANCE = 1e-5
@@ -67,7 +76,7 @@ DEFAULT_TOLERANCE = 1e-5
 
 @dataclass
 class MEState:
-    """A saved state of an :class:`MESlave`: the FMU's state and the slave's own (times in s)."""
+    """A saved state of a :class:`ModelExchange` slave: the FMU's state and the slave's own (times in s)."""
 
     fmu: Any
     time: float
@@ -76,10 +85,14 @@ class MEState:
     n_events: int
 
 
-class MESlave(FMUSlave):
-    """An FMI 2.0 Model Exchange FMU in this process (see the module docstring)."""
+class ModelExchange:
+    """The Model Exchange machinery (module docstring), mixed in before a slave class of the FMU's
+    FMI version, which gives ``_f``, ``_comp``, ``_check``, ``_fail`` and the value access.
+    The version's class defines :attr:`me_functions`, ``_event_iteration(enter)`` and
+    ``_keep_left_limits(t)``, and fills :attr:`left` in ``bind``."""
 
-    fmpy_class = "FMU2Model"
+    #: the FMI version's ME function names
+    me_functions: MEFunctions
 
     def __init__(self, name: str, path, description=None, max_step: float | None = None):
         from .fmu_description import describe_fmu
@@ -100,14 +113,15 @@ class MESlave(FMUSlave):
         self._statistics: dict[str, int] = {}      # the solver's, kept when it is freed
         self.events: list[dict] = []
         self.event_counts = {"state": 0, "time": 0, "step": 0, "input": 0}
-        self._left_buffers: list = []           # per output batch: the _readers tuple for a buffer of its own
-        self._raw_readers: list | None = None   # read_outputs' untyped calls (after initialization)
+        #: per kind of bound output, a buffer of its own for the values before an event (bind fills it)
+        self.left: dict[str, np.ndarray] = {}
         #: [s] the end of the last step if the slave handled an event there (its left limits are kept)
         self.left_time: float | None = None
         self._free_running = False              # no inputs: the solver runs across communication points
         self._reached = 0.0                     # [s] how far the solver has integrated
         self._pending: tuple | None = None      # (time [s], kinds, root flags) of an event found ahead
-        self._enter, self._terminate = c_int(0), c_int(0)    # fmi2CompletedIntegratorStep's flags
+        boolean = self.me_functions.boolean
+        self._enter, self._terminate = boolean(0), boolean(0)    # CompletedIntegratorStep's flags
         self._enter_ref, self._terminate_ref = byref(self._enter), byref(self._terminate)
 
     # ---- FMI calls with status checks
@@ -139,7 +153,7 @@ class MESlave(FMUSlave):
             self._rtol = float(self.description.default_tolerance)
 
     def exit_initialization_mode(self) -> None:
-        """fmi2ExitInitializationMode, the event iteration of the initial event mode,
+        """ExitInitializationMode, the event iteration of the initial event mode,
         continuous-time mode, and the solver created at the start time."""
         super().exit_initialization_mode()
         if not self._event_iteration(enter=False):
@@ -150,17 +164,15 @@ class MESlave(FMUSlave):
             span = (self._stop - self._t) if self._stop is not None else math.inf
             max_step = span / 50.0 if 0.0 < span < math.inf else math.inf
         self._solver_max_step = max_step if max_step < math.inf else None
+        names = self.me_functions
         self._solver = Integrator(self._fmi, (self._comp, self._f), self._check, self._nx, self._nz, self._t,
-                                  self._rtol, max_step)
+                                  self._rtol, max_step, names)
         self._inputs = self._input_values()
-        self._free_running = not self._writers
+        self._free_running = not self._input_buffers()
         self._reached, self._pending = self._t, None
-        self._set_time = self._f["fmi2SetTime"]
-        comp = c_void_p(self._comp)
-        self._completed_f = untyped(self._f["fmi2CompletedIntegratorStep"])
-        self._completed_args = (comp, c_int(1), self._enter_ref, self._terminate_ref)
-        self._raw_readers = [(untyped(f), (comp, vr, c_size_t(n), ptr), kind, vrs)
-                             for f, vr, n, ptr, kind, vrs, buf in self._readers]
+        self._set_time = self._f[names.set_time]
+        self._completed_f = untyped(self._f[names.completed_step])
+        self._completed_args = (c_void_p(self._comp), names.boolean(1), self._enter_ref, self._terminate_ref)
 
     def free(self) -> None:
         if self._solver is not None:
@@ -169,23 +181,6 @@ class MESlave(FMUSlave):
         super().free()
 
     # ---- events
-    def _event_iteration(self, enter: bool = True) -> bool:
-        """The FMI 2.0 event iteration at the current time; False if the FMU asks to terminate."""
-        from fmpy.fmi2 import fmi2EventInfo
-        if enter:
-            self._fmi("fmi2EnterEventMode")
-        info = fmi2EventInfo()
-        info.newDiscreteStatesNeeded = 1
-        info.terminateSimulation = 0
-        while info.newDiscreteStatesNeeded and not info.terminateSimulation:
-            self._fmi("fmi2NewDiscreteStates", byref(info))
-        if info.terminateSimulation:
-            self._state = "terminated-by-fmu"
-            return False
-        self._fmi("fmi2EnterContinuousTimeMode")
-        self._next_event = float(info.nextEventTime) if info.nextEventTimeDefined else None
-        return True
-
     def _event(self, t: float, kinds: list[str], roots=None) -> bool:
         """Handle an event at ``t`` [s] of the ``kinds`` found; re-initialize the solver."""
         for k in kinds:
@@ -200,42 +195,22 @@ class MESlave(FMUSlave):
         self._solver.reset(t)
         return True
 
-    def bind(self, inputs, outputs) -> None:
-        super().bind(inputs, outputs)
-        self._raw_readers = None
-        self._left_buffers = []
-        for f, vr, n, ptr, kind, vrs, buf in self._readers:
-            left = np.empty_like(buf)
-            self._left_buffers.append((f, vr, n, left.ctypes.data_as(type(ptr)), kind, vrs, left))
-
-    def read_outputs(self) -> None:
-        """FMUSlave.read_outputs, with the calls' arguments made once (after initialization)."""
-        if self._raw_readers is None:
-            return super().read_outputs()
-        for f, args, kind, vrs in self._raw_readers:
-            st = f(*args)
-            if st:
-                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
-
-    def _keep_left_limits(self, t: float) -> None:
-        """Read the bound outputs before the event at the step's end ``t`` [s] (module docstring)."""
-        comp = self._comp
-        for f, vr, n, ptr, kind, vrs, buf in self._left_buffers:
-            st = f(comp, vr, n, ptr)
-            if st:
-                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
-        self.left_time = t
-
     def left_limits(self, t: float) -> dict[str, np.ndarray] | None:
         """``{kind: values}`` of the bound outputs (in their bound order) just before an event the
         last step handled at its end, if that end is ``t`` [s]; None if it handled none there."""
         end = self.left_time
         if end is None or abs(end - t) > 1e-13 * max(1.0, abs(t)):
             return None
-        return {kind: buf for *_, kind, vrs, buf in self._left_buffers}
+        return self.left
+
+    def _input_buffers(self) -> list[np.ndarray]:
+        """The master's bound input buffers (:meth:`cosim.slave.Slave.bind`; none before bind)."""
+        inputs = getattr(self, "_bound", ({}, {}))[0]
+        return [buf for ids, buf in inputs.values() if len(ids)]
 
     def _input_values(self) -> np.ndarray:
-        bufs = [buf for *_, buf in self._writers]
+        """The bound inputs (:meth:`_input_buffers`) as one float64 array, to compare with the last step's."""
+        bufs = self._input_buffers()
         return np.concatenate([b.astype(np.float64) for b in bufs]) if bufs else np.zeros(0)
 
     # ---- stepping
@@ -256,14 +231,14 @@ class MESlave(FMUSlave):
         except SlaveError:
             raise
         except Exception as e:
-            raise self._fail("fmi2DoStep", 3, detail=f"{SOLVER_NAME} failed integrating from t = {t:.9g} s "
-                             f"by h = {h:.9g} s: {e}") from e
+            raise self._fail(f"{self.fmi_prefix}DoStep", 3, detail=f"{SOLVER_NAME} failed integrating from "
+                             f"t = {t:.9g} s by h = {h:.9g} s: {e}") from e
 
     def _restart_if_moved(self, t: float, eps: float) -> None:
         """Re-initialize the solver at ``t`` [s] after a restored state or a step from elsewhere (a
         step that does not start where the last one ended, by more than ``eps`` [s])."""
         if self._reset_due or abs(t - self._t) > eps:
-            self._fmi("fmi2SetTime", t)
+            self._fmi(self.me_functions.set_time, t)
             self._solver.reset(t)
             self._reset_due = False
             self._reached, self._pending = t, None
@@ -282,10 +257,10 @@ class MESlave(FMUSlave):
         return True
 
     def _completed_integrator_step(self, time: float, kinds: list[str]) -> bool:
-        """fmi2CompletedIntegratorStep at ``time`` [s] (the FMU's states set there): appends "step" to
+        """CompletedIntegratorStep at ``time`` [s] (the FMU's states set there): appends "step" to
         ``kinds`` if the FMU asks for an event; False if it asks to terminate."""
         enter, terminate = self._enter, self._terminate
-        self._fmi("fmi2CompletedIntegratorStep", 1, self._enter_ref, self._terminate_ref)
+        self._fmi(self.me_functions.completed_step, 1, self._enter_ref, self._terminate_ref)
         if terminate.value:
             self._state = "terminated-by-fmu"
             self._t = time
@@ -314,14 +289,14 @@ class MESlave(FMUSlave):
             state_event, roots, time = solver.step(time, target)
             if abs(time - t_end) <= eps:
                 time = t_end
-            self._fmi("fmi2SetTime", time)
+            self._fmi(self.me_functions.set_time, time)
             kinds = ["state"] if state_event else []
             if te is not None and abs(time - te) <= eps:
                 kinds.insert(0, "time")
             if self._completed_step and not self._completed_integrator_step(time, kinds):
                 return False
             if kinds:
-                if time == t_end and self._left_buffers:
+                if time == t_end and self.left:
                     self._keep_left_limits(time)
                 if not self._event(time, kinds, roots if state_event else None):
                     self._t = time
@@ -335,7 +310,7 @@ class MESlave(FMUSlave):
         """An FMU without inputs: the solver runs across communication points, one internal step at
         a time (never past the next time event or the stop time), and the FMU's states at ``t_end``
         [s] are CVODE's interpolant; an event the solver found beyond ``t_end`` waits (``_pending``)
-        for the step that reaches it. fmi2CompletedIntegratorStep comes where the solver hands the
+        for the step that reaches it. CompletedIntegratorStep comes where the solver hands the
         FMU a solution: at an event and at ``t_end`` (as in FMPy's loop, at its output points), so
         the FMU never sees a time before one it completed."""
         self.left_time = None
@@ -356,10 +331,10 @@ class MESlave(FMUSlave):
                 if at_end:
                     time = t_end
                 solver.load_states()
-                self._fmi("fmi2SetTime", time)
+                self._fmi(self.me_functions.set_time, time)
                 if self._completed_step and not self._completed_integrator_step(time, kinds):
                     return False
-                if at_end and self._left_buffers:
+                if at_end and self.left:
                     self._keep_left_limits(time)
                 if not self._event(time, kinds, roots):
                     self._t = time
@@ -387,22 +362,22 @@ class MESlave(FMUSlave):
 
     def _solution_at_end(self, t_int: float, t_end: float) -> bool:
         """The FMU at the step's end ``t_end`` [s]: CVODE's interpolant at ``t_int`` (``t_end``, or
-        the solver's time when that is within rounding of it), fmi2SetTime, and
-        fmi2CompletedIntegratorStep with a step event it asks for; False if the FMU terminates."""
+        the solver's time when that is within rounding of it), SetTime, and
+        CompletedIntegratorStep with a step event it asks for; False if the FMU terminates."""
         self._solver.interpolate(t_int)
         st = self._set_time(self._comp, t_end)
         if st:
-            self._check("fmi2SetTime", st)
+            self._check(self.me_functions.set_time, st)
         self._t = t_end
         if self._completed_step:
             st = self._completed_f(*self._completed_args)
             if st:
-                self._check("fmi2CompletedIntegratorStep", st)
+                self._check(self.me_functions.completed_step, st)
             if self._terminate.value:
                 self._state = "terminated-by-fmu"
                 return False
             if self._enter.value:             # a step event at t_end
-                if self._left_buffers:
+                if self.left:
                     self._keep_left_limits(t_end)
                 if not self._event(t_end, ["step"]):
                     return False
@@ -433,6 +408,68 @@ class MESlave(FMUSlave):
                 "absolute_tolerance": "relative tolerance x nominal of each state",
                 "max_step": self._solver_max_step,
                 "statistics": {**stats, "events": dict(self.event_counts)}, "event_log": list(self.events)}
+
+
+class MESlave(ModelExchange, FMUSlave):
+    """An FMI 2.0 Model Exchange FMU in this process (see the module docstring)."""
+
+    fmpy_class = "FMU2Model"
+    me_functions = FMI2_FUNCTIONS
+
+    def __init__(self, name: str, path, description=None, max_step: float | None = None):
+        super().__init__(name, path, description, max_step)
+        self._left_buffers: list = []           # per output batch: the _readers tuple for a buffer of its own
+        self._raw_readers: list | None = None   # read_outputs' untyped calls (after initialization)
+
+    def exit_initialization_mode(self) -> None:
+        super().exit_initialization_mode()
+        comp = c_void_p(self._comp)
+        self._raw_readers = [(untyped(f), (comp, vr, c_size_t(n), ptr), kind, vrs)
+                             for f, vr, n, ptr, kind, vrs, buf in self._readers]
+
+    def _event_iteration(self, enter: bool = True) -> bool:
+        """The FMI 2.0 event iteration at the current time; False if the FMU asks to terminate."""
+        from fmpy.fmi2 import fmi2EventInfo
+        if enter:
+            self._fmi("fmi2EnterEventMode")
+        info = fmi2EventInfo()
+        info.newDiscreteStatesNeeded = 1
+        info.terminateSimulation = 0
+        while info.newDiscreteStatesNeeded and not info.terminateSimulation:
+            self._fmi("fmi2NewDiscreteStates", byref(info))
+        if info.terminateSimulation:
+            self._state = "terminated-by-fmu"
+            return False
+        self._fmi("fmi2EnterContinuousTimeMode")
+        self._next_event = float(info.nextEventTime) if info.nextEventTimeDefined else None
+        return True
+
+    def bind(self, inputs, outputs) -> None:
+        super().bind(inputs, outputs)
+        self._raw_readers = None
+        self._left_buffers = []
+        for f, vr, n, ptr, kind, vrs, buf in self._readers:
+            left = np.empty_like(buf)
+            self._left_buffers.append((f, vr, n, left.ctypes.data_as(type(ptr)), kind, vrs, left))
+        self.left = {kind: buf for *_, kind, vrs, buf in self._left_buffers}
+
+    def read_outputs(self) -> None:
+        """FMUSlave.read_outputs, with the calls' arguments made once (after initialization)."""
+        if self._raw_readers is None:
+            return super().read_outputs()
+        for f, args, kind, vrs in self._raw_readers:
+            st = f(*args)
+            if st:
+                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
+
+    def _keep_left_limits(self, t: float) -> None:
+        """Read the bound outputs before the event at the step's end ``t`` [s] into :attr:`left`."""
+        comp = self._comp
+        for f, vr, n, ptr, kind, vrs, buf in self._left_buffers:
+            st = f(comp, vr, n, ptr)
+            if st:
+                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
+        self.left_time = t
 
     def __repr__(self) -> str:
         return f"MESlave({self.name!r}, {self.description.path!r})"

@@ -12,7 +12,8 @@ Design:
   holds the slave the master's process would hold (:func:`cosim.interface_choice.local_slave`) and
   answers one message per call.
 * A Model Exchange component (``description.interface == "ModelExchange"``) gets an
-  :class:`IsolatedMESlave`: its :class:`cosim.me_slave.MESlave` and the CVODE solver run in the
+  :class:`IsolatedMESlave`: its :class:`cosim.me_slave.MESlave` (FMI 3.0:
+  :class:`cosim.fmi3_me_slave.FMI3MESlave`) and the CVODE solver run in the
   worker, and the master asks it what it asks an in-process one (``record()`` for ``run.json``,
   taken before the worker stops; ``left_limits(t)``, which comes back with each step's reply; the
   FMU state, which holds the solver's own). Results are bit-identical to the in-process slave.

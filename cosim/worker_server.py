@@ -5,8 +5,9 @@ It serves one FMU over the socket ``FD`` (:mod:`multiprocessing.connection` fram
 messages ``(op, pending inputs, args)``, one reply ``(0, result)`` or ``(1, encoded error)`` per
 message) until the socket closes or the FMU is freed. The slave it holds is the one the master's
 process would hold for the FMU's version and interface (:func:`cosim.interface_choice.local_slave`):
-an :class:`cosim.slave.FMUSlave` (Co-Simulation) or an :class:`cosim.me_slave.MESlave` (Model
-Exchange, integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
+an :class:`cosim.slave.FMUSlave` or :class:`cosim.fmi3_slave.FMI3Slave` (Co-Simulation) or an
+:class:`cosim.me_slave.MESlave` or :class:`cosim.fmi3_me_slave.FMI3MESlave` (Model Exchange,
+integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
 block each, in the kinds' order :data:`BLOCK_ORDER`. The process dies with the master
 (``PR_SET_PDEATHSIG`` on Linux), ignores SIGINT (the master's to handle) and has Python's
 faulthandler on, so a crash in the FMU's code names the call on stderr.

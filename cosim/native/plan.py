@@ -92,9 +92,9 @@ def unsupported(execution) -> str | None:
 
 
 def _slave_reason(s) -> str | None:
-    from ..me_slave import MESlave
+    from ..me_slave import ModelExchange
     from ..worker import WorkerSlave
-    if isinstance(s, MESlave):
+    if isinstance(s, ModelExchange):
         return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
                 f"(cosim.me_slave) in Python")
     if isinstance(s, WorkerSlave):
