@@ -20,7 +20,7 @@ from __future__ import annotations
 from itertools import product
 
 from .errors import SlaveError
-from .fmu_description import FMUDescription, Variable, check_root, interfaces_of, me_info_of
+from .fmu_description import FMUDescription, Variable, check_root, interfaces_of, me_info_of, value_reference
 from .units import unit_from_fmpy
 
 __all__ = ["check_model_description_fmi3", "description_from_fmpy", "FMI3_TYPES", "element_names"]
@@ -47,13 +47,7 @@ def check_model_description_fmi3(root, where: str) -> None:
             raise SlaveError(f"{where}: variable number {i} ({el.tag}) has no name")
         if el.tag not in FMI3_TYPES:
             raise SlaveError(f"{where}: variable '{name}' has the unknown type element <{el.tag}>")
-        text = el.get("valueReference")
-        try:
-            vr = int(text)
-        except (TypeError, ValueError):
-            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
-        if not 0 <= vr < 2 ** 32:
-            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+        vr = value_reference(el, name, where)
         if vr in seen:
             raise SlaveError(f"{where}: duplicate value reference: variables '{seen[vr]}' and '{name}' both have "
                              f"valueReference {vr} (FMI 3.0 value references are unique)")

@@ -27,7 +27,6 @@ every array whole, as FMI 3.0 requires:
 """
 from __future__ import annotations
 
-import math
 from ctypes import POINTER, byref, c_bool, c_char_p, c_double, c_size_t, c_uint, c_uint8, cast
 from typing import Any, Sequence
 
@@ -136,13 +135,7 @@ class FMI3Slave(FMUSlave):
         """Keep the times [s] and the relative tolerance for fmi3EnterInitializationMode (FMI 3.0
         has no fmi3SetupExperiment); SlaveError for a tolerance that is not positive and finite."""
         if tolerance is not None:
-            try:
-                tol = float(tolerance)
-            except (TypeError, ValueError):
-                tol = math.nan
-            if not 0.0 < tol < math.inf:
-                raise SlaveError(f"component '{self.name}': the solver tolerance {tolerance!r} for "
-                                 f"fmi3EnterInitializationMode must be a positive finite number", self.name)
+            self._checked_tolerance(tolerance, "fmi3EnterInitializationMode")
         self._start, self._stop, self._tolerance = start_time, stop_time, tolerance
 
     def enter_initialization_mode(self) -> None:

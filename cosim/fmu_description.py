@@ -356,6 +356,19 @@ def check_root(root, where: str, version: str, interfaces: tuple[str, ...], toke
 _WORDS = re.compile(r"[A-Z][a-z]*")
 
 
+def value_reference(element, name: str, where: str) -> int:
+    """The valueReference of a variable's element (FMI 2.0 or 3.0): SlaveError naming the variable
+    when it is missing, not an integer or outside 0 ... 2**32 - 1."""
+    text = element.get("valueReference")
+    try:
+        vr = int(text)
+    except (TypeError, ValueError):
+        raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
+    if not 0 <= vr < 2 ** 32:
+        raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+    return vr
+
+
 def check_model_description(root, where: str) -> None:
     """Consistency checks of a parsed modelDescription (an lxml element) that FMPy does not make.
 
@@ -377,13 +390,7 @@ def check_model_description(root, where: str) -> None:
         if len(types) != 1:
             raise SlaveError(f"{where}: variable '{name}' must have exactly one type element "
                              f"(Real, Integer, Boolean, String or Enumeration)")
-        text = sv.get("valueReference")
-        try:
-            vr = int(text)
-        except (TypeError, ValueError):
-            raise SlaveError(f"{where}: variable '{name}' has no valid valueReference ({text!r})") from None
-        if not 0 <= vr < 2 ** 32:
-            raise SlaveError(f"{where}: variable '{name}': valueReference {vr} is out of range")
+        vr = value_reference(sv, name, where)
         base = _TYPE_TAGS[types[0].tag]
         sets.setdefault((base, vr), []).append((name, sv.get("causality") or "local",
                                                 sv.get("variability") or "continuous",

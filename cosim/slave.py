@@ -264,17 +264,20 @@ class FMUSlave(Slave):
                          tolerance: float | None = None) -> None:
         """fmi2SetupExperiment: times [s]; ``tolerance`` (relative, > 0 and finite) given to the FMU
         with toleranceDefined = fmi2True, None: toleranceDefined = fmi2False."""
-        tol = 0.0
-        if tolerance is not None:
-            try:
-                tol = float(tolerance)
-            except (TypeError, ValueError):
-                tol = math.nan
-            if not 0.0 < tol < math.inf:
-                raise SlaveError(f"component '{self.name}': the solver tolerance {tolerance!r} for "
-                                 f"fmi2SetupExperiment must be a positive finite number", self.name)
+        tol = 0.0 if tolerance is None else self._checked_tolerance(tolerance, "fmi2SetupExperiment")
         self._call("fmi2SetupExperiment", self._comp, tolerance is not None, tol,
                    start_time, stop_time is not None, stop_time if stop_time is not None else 0.0)
+
+    def _checked_tolerance(self, tolerance, function: str) -> float:
+        """``tolerance`` as a float; SlaveError unless it is positive and finite (for ``function``)."""
+        try:
+            tol = float(tolerance)
+        except (TypeError, ValueError):
+            tol = math.nan
+        if not 0.0 < tol < math.inf:
+            raise SlaveError(f"component '{self.name}': the solver tolerance {tolerance!r} for "
+                             f"{function} must be a positive finite number", self.name)
+        return tol
 
     def enter_initialization_mode(self) -> None:
         self._call("fmi2EnterInitializationMode", self._comp)
