@@ -80,6 +80,8 @@ def unsupported(execution) -> str | None:
         return f"the observer(s) {', '.join(others)} want every communication point, which the loop does not give"
     if len(recorders) != 1:
         return f"it writes the rows of exactly one TimeSeriesObserver, and this run has {len(recorders)}"
+    if any(callable(s) for s in recorders[0].sources):
+        return "String or Binary variables are recorded (read from their FMUs per row, in Python)"
     for s in execution.slaves:
         reason = _slave_reason(s)
         if reason:

@@ -8,21 +8,27 @@ bit** (the int64/uint64 pattern stored in the float64 cell), so 2**64 - 1 surviv
 such a type is read through :func:`column_values`, never as a float.
 
 Parquet gets each column's native type (:data:`ARROW_TYPES`: Float32 as float32, UInt64 as uint64,
-Boolean as bool; FMI 2.0 Integer as int64, as before); the CSV writes integers and Booleans as
-integers (``%d``) and floats with 17 significant digits (``%.17g``).
+Boolean as bool, String as string, Binary as binary; FMI 2.0 Integer as int64, as before); the CSV
+writes integers and Booleans as integers (``%d``), floats with 17 significant digits (``%.17g``),
+String as (CSV-quoted) text and Binary as hex. String and Binary values are not numbers: they are
+kept as objects beside the float64 block (``TimeSeries.values``).
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BIT_TYPES", "ARROW_TYPES", "csv_format", "column_values", "source_view", "arrow_type", "stored_values"]
+__all__ = ["VALUE_TYPES", "BIT_TYPES", "ARROW_TYPES", "csv_format", "column_values", "source_view", "arrow_type",
+           "stored_values"]
 
+#: the variable types whose values are objects (str, bytes), not numbers: read per row from the FMU
+VALUE_TYPES = ("String", "Binary")
 #: the variable types whose values are held bit for bit in the float64 block, with their dtype
 BIT_TYPES = {"Int64": np.int64, "UInt64": np.uint64, "UInt32": np.int64}
 #: the Parquet (Arrow) type of each variable type (by name; a float64 column for the others)
 ARROW_TYPES = {"Real": "float64", "Float64": "float64", "Float32": "float32", "Integer": "int64",
                "Enumeration": "int64", "Int8": "int8", "UInt8": "uint8", "Int16": "int16", "UInt16": "uint16",
-               "Int32": "int32", "UInt32": "uint32", "Int64": "int64", "UInt64": "uint64", "Boolean": "bool"}
+               "Int32": "int32", "UInt32": "uint32", "Int64": "int64", "UInt64": "uint64", "Boolean": "bool",
+               "String": "string", "Binary": "binary"}
 _INTEGER = {"Integer", "Enumeration", "Boolean", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
             "UInt64"}
 
@@ -36,7 +42,7 @@ def arrow_type(t: str):
     """The pyarrow type of a column of type ``t``."""
     import pyarrow as pa
     name = ARROW_TYPES.get(t, "float64")
-    return pa.bool_() if name == "bool" else getattr(pa, name)()
+    return pa.bool_() if name == "bool" else pa.string() if name == "string" else getattr(pa, name)()
 
 
 def source_view(array: np.ndarray) -> np.ndarray:

@@ -46,7 +46,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import CosimError
-from .column_types import BIT_TYPES, arrow_type, column_values, csv_format, stored_values
+from .column_types import BIT_TYPES, VALUE_TYPES, arrow_type, column_values, csv_format, stored_values
 
 __all__ = ["TimeSeriesRecorder", "TimeSeries", "RecordingError", "read_timeseries"]
 
@@ -60,9 +60,10 @@ class TimeSeries:
     """An in-memory result table: ``time``, columns by name, units."""
 
     def __init__(self, columns: Sequence[str], data: np.ndarray, units: dict[str, str] | None = None,
-                 types: dict[str, str] | None = None):
+                 types: dict[str, str] | None = None, values: dict[str, np.ndarray] | None = None):
         self.columns = list(columns)
         self.data = data
+        self.values = dict(values or {})      # String and Binary columns: object arrays (str, bytes)
         self.units = dict(units or {})
         self.types = dict(types or {})
         self._index = {c: i for i, c in enumerate(self.columns)}
@@ -72,8 +73,10 @@ class TimeSeries:
         return self.data[:, 0]
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """The column ``name``: float64, or the int64/uint64 values of a 64-bit integer type
-        (:mod:`cosim.observer.column_types`)."""
+        """The column ``name``: float64, the int64/uint64 values of a 64-bit integer type
+        (:mod:`cosim.observer.column_types`), or the str/bytes objects of a String/Binary column."""
+        if name in self.values:
+            return self.values[name]
         try:
             column = self.data[:, self._index[name]]
         except KeyError:
@@ -120,9 +123,15 @@ class TimeSeriesRecorder:
         self.flush_seconds = float(flush_seconds)
         self.keep = keep_in_memory
         self.formats = tuple(formats)
-        # group the sources by array so a row is one take per array
+        # group the sources by array so a row is one take per array; a callable source is a value
+        # column (String, Binary: read per row, kept in an object block beside the numbers)
         groups: dict[int, tuple[np.ndarray, list[int], list[int]]] = {}
-        for col, (arr, i) in enumerate(sources, start=1):
+        self._polled = [(col, src) for col, src in enumerate(sources, start=1) if callable(src)]
+        self._polled_cols = np.array([col for col, _ in self._polled], dtype=np.intp)
+        for col, src in enumerate(sources, start=1):
+            if callable(src):
+                continue
+            arr, i = src
             g = groups.setdefault(id(arr), (arr, [], []))
             g[1].append(int(i))
             g[2].append(col)
@@ -132,6 +141,8 @@ class TimeSeriesRecorder:
         # the row's columns (a slice where contiguous)
         self._contiguous = [(arr, _as_slice(idx) or idx, cols, _as_slice(cols)) for arr, idx, cols in self._groups]
         self._block = np.empty((self.block_rows, len(self.columns)))
+        self._values = np.empty((self.block_rows, len(self._polled)), dtype=object)   # the value columns
+        self._value_blocks: list[np.ndarray] = []
         self._n = 0                    # rows in the block
         self._csv_done = 0             # rows of the block already in the CSV
         self._blocks: list[np.ndarray] = []
@@ -204,6 +215,9 @@ class TimeSeriesRecorder:
                 row[sl] = arr[idx]
             else:
                 row[cols] = arr[idx]
+        if self._polled:
+            row[self._polled_cols] = np.nan
+            self._values[self._n] = [f() for _, f in self._polled]
         self._n += 1
         if self._n >= self._due or (_time.perf_counter() - self._last_flush) > self.flush_seconds:
             self._write_due()
@@ -237,12 +251,15 @@ class TimeSeriesRecorder:
         lo, hi = self._csv_done, self._n
         if self._csv is not None and hi > lo:
             rows = self._block[lo:hi]
-            if self._bit_columns:                 # 64-bit integers: their own values, not the float bits
+            if self._bit_columns or self._polled:     # 64-bit integers: their own values, not the float bits
                 rows = rows.astype(object)
                 for j, t in self._bit_columns:
                     rows[:, j] = column_values(self._block[lo:hi, j], t).tolist()
             buf = io.StringIO()
-            np.savetxt(buf, rows, delimiter=",", fmt=self._csv_fmt)
+            if self._polled:
+                _value_rows(buf, rows, self._values[lo:hi], self._polled, self._csv_fmt)
+            else:
+                np.savetxt(buf, rows, delimiter=",", fmt=self._csv_fmt)
             self._write_csv(buf.getvalue().encode(), float(rows[0, 0]))
             self._csv_last = float(rows[-1, 0])
         self._csv_done = hi
@@ -269,14 +286,19 @@ class TimeSeriesRecorder:
         if n == 0:
             return
         block = self._block[:n].copy()
+        values = self._values[:n].copy()
         self._n = self._csv_done = 0
         self._due = self._next_due()
         if self.keep:
             self._blocks.append(block)
+            self._value_blocks.append(values)
         self._rows_written += n
         if self._pq is not None:
             import pyarrow as pa
-            arrays = [pa.array(column_values(block[:, i], t), type=arrow_type(t)) for i, t in enumerate(self.types)]
+            arrays = [None if t in VALUE_TYPES else pa.array(column_values(block[:, i], t), type=arrow_type(t))
+                      for i, t in enumerate(self.types)]
+            for k, (col, _) in enumerate(self._polled):
+                arrays[col] = pa.array(values[:, k].tolist(), type=arrow_type(self.types[col]))
             try:
                 self._pq.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
             except OSError as e:
@@ -343,11 +365,29 @@ class TimeSeriesRecorder:
 
     def table(self) -> TimeSeries:
         """The rows recorded so far (flushed and buffered) as a :class:`TimeSeries`."""
-        blocks = list(self._blocks)
+        blocks, value_blocks = list(self._blocks), list(self._value_blocks)
         if self._n:
             blocks.append(self._block[:self._n].copy())
+            value_blocks.append(self._values[:self._n].copy())
         data = np.vstack(blocks) if blocks else np.empty((0, len(self.columns)))
-        return TimeSeries(self.columns, data, dict(self.units), dict(zip(self.columns, self.types)))
+        values = np.vstack(value_blocks) if value_blocks else np.empty((0, len(self._polled)), dtype=object)
+        return TimeSeries(self.columns, data, dict(self.units), dict(zip(self.columns, self.types)),
+                          {self.columns[col]: values[:, k] for k, (col, _) in enumerate(self._polled)})
+
+
+def _value_rows(buf, rows: np.ndarray, values: np.ndarray, polled, formats) -> None:
+    """CSV rows with value columns (String as CSV-quoted text, Binary as hex) into ``buf``."""
+    writer = csv.writer(buf, lineterminator="\n")
+    at = {col: k for k, (col, _) in enumerate(polled)}
+    for i, row in enumerate(rows):
+        cells = []
+        for j, (x, fmt) in enumerate(zip(row, formats)):
+            if j in at:
+                v = values[i, at[j]]
+                cells.append(v.hex() if isinstance(v, (bytes, bytearray)) else "" if v is None else str(v))
+            else:
+                cells.append(fmt % x)
+        writer.writerow(cells)
 
 
 def header_line(columns: Sequence[str]) -> str:
@@ -387,10 +427,12 @@ def read_timeseries(path: str | os.PathLike) -> TimeSeries:
         table = pq.read_table(str(pq_file))
         cols = table.column_names
         types = {f.name: (f.metadata or {}).get(b"type", b"").decode() for f in table.schema}
-        data = np.column_stack([stored_values(table.column(c).to_numpy(), types[c]) for c in cols]) \
+        values = {c: np.array(table.column(c).to_pylist(), dtype=object) for c in cols if types[c] in VALUE_TYPES}
+        data = np.column_stack([np.full(table.num_rows, np.nan) if c in values else
+                                stored_values(table.column(c).to_numpy(), types[c]) for c in cols]) \
             if table.num_rows else np.empty((0, len(cols)))
         units = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
-        return TimeSeries(cols, data, units, {c: t for c, t in types.items() if t})
+        return TimeSeries(cols, data, units, {c: t for c, t in types.items() if t}, values)
     if csv_file is None or not csv_file.is_file():
         raise FileNotFoundError(f"no timeseries.parquet or timeseries.csv in {p}")
     with open(csv_file, newline="") as fh:
@@ -402,9 +444,28 @@ def read_timeseries(path: str | os.PathLike) -> TimeSeries:
         unit_line = first[len("# units:"):].strip().split(",")
     head, _, rest = text.partition("\n")
     header = next(csv.reader([head]))
-    data = np.loadtxt(io.StringIO(rest), delimiter=",", ndmin=2) if rest.strip() else np.empty((0, len(header)))
     units = dict(zip(header, unit_line)) if unit_line else _run_json_units(csv_file.parent / "run.json")
+    if not rest.strip():
+        return TimeSeries(header, np.empty((0, len(header))), units)
+    try:
+        data = np.loadtxt(io.StringIO(rest), delimiter=",", ndmin=2)
+    except ValueError:        # text columns (String, Binary as hex): read cell by cell
+        return _text_table(header, rest, units)
     return TimeSeries(header, data, units)
+
+
+def _text_table(header: list[str], rest: str, units) -> TimeSeries:
+    """A CSV body with text columns: the columns whose every cell is a number as float64, the others
+    as their text (Binary stays hex) in ``TimeSeries.values``."""
+    rows = list(csv.reader(io.StringIO(rest)))
+    columns = list(zip(*rows)) if rows else [()] * len(header)
+    data, values = np.full((len(rows), len(header)), np.nan), {}
+    for j, (name, cells) in enumerate(zip(header, columns)):
+        try:
+            data[:, j] = [float(c) for c in cells]
+        except ValueError:
+            values[name] = np.array(cells, dtype=object)
+    return TimeSeries(header, data, units, values=values)
 
 
 def _run_json_units(path: Path) -> dict[str, str] | None:

@@ -2,7 +2,8 @@
 observed communication point into a :class:`cosim.observer.recorder.TimeSeriesRecorder`.
 
 ``record``: ``["Component.variable", "Component.*", "*"]``; default (None) every connected
-output, every output when nothing is connected. ``output_dir=None`` keeps the rows in memory only.
+output, every output when nothing is connected. String and Binary variables (not exchanged) are
+read from their slave at each row (value columns of the recorder). ``output_dir=None`` keeps the rows in memory only.
 The compiled loop writes this observer's rows itself (:mod:`cosim.native.plan`), the same rows.
 With an algorithm whose grid is not uniform (``uniform_grid = False``) that declares
 ``communication_point(k)``, a ``step`` event is recorded only at its points (the variable-step
@@ -27,7 +28,7 @@ from ..errors import SystemStructureError
 from ..slave import KINDS
 from ..system import close_matches, parse_endpoint
 from .base import Observer, RunEvent
-from .column_types import source_view
+from .column_types import VALUE_TYPES, source_view
 from .recorder import TimeSeriesRecorder
 
 __all__ = ["TimeSeriesObserver"]
@@ -69,7 +70,7 @@ class TimeSeriesObserver(Observer):
         elif kind == "prepared":
             alg = event.execution.algorithm
             self._points = None if alg.uniform_grid else getattr(alg, "communication_point", None)
-            self._open(event.execution.coupling)
+            self._open(event.execution)
         elif kind == "finished" and self.recorder is not None:
             self.recorder.close()
             write = getattr(event.execution.algorithm, "write_results", None)
@@ -84,13 +85,18 @@ class TimeSeriesObserver(Observer):
             self._step[0] = event.time - self._last_time
             self.recorder.record(event.time)
 
-    def _open(self, coupling) -> None:
+    def _open(self, execution) -> None:
+        coupling = execution.coupling
         cols, sources, units, types = [], [], [], []
         arrays = {kind: source_view(y) for kind, y in coupling.Y.items()}     # 64-bit integers as bits
+        slaves = {s.name: s for s in execution.slaves}
         for comp, var in self.record_vars:
-            kind, i = coupling.position[(comp, var.name)]
             cols.append(f"{comp}.{var.name}")
-            sources.append((arrays[kind], i))
+            if var.kind in VALUE_TYPES:        # String, Binary: read from the FMU at each row
+                sources.append(_ValueReader(slaves[comp], var))
+            else:
+                kind, i = coupling.position[(comp, var.name)]
+                sources.append((arrays[kind], i))
             units.append(var.unit.name if var.unit is not None else "")
             types.append(var.type)
         if self._points is not None:     # a non-uniform grid: the step that ended at each row
@@ -103,6 +109,17 @@ class TimeSeriesObserver(Observer):
                                            keep_in_memory=self.keep_in_memory)
 
 
+class _ValueReader:
+    """``f()``: the current value of a String or Binary variable of a slave (a value column of the
+    recorder, :class:`cosim.observer.recorder.TimeSeriesRecorder`)."""
+
+    def __init__(self, slave, var):
+        self.slave, self.kind, self.vrs = slave, var.kind, [var.vr]
+
+    def __call__(self):
+        return self.slave.get_values(self.kind, self.vrs)[0]
+
+
 def _record_list(system, rep, request) -> list[tuple[str, Any]]:
     """The ``(component, Variable)`` pairs of a record request (module docstring)."""
     descs = rep.descriptions
@@ -110,7 +127,7 @@ def _record_list(system, rep, request) -> list[tuple[str, Any]]:
     seen = set()
 
     def add(comp, var):
-        if (comp, var.name) not in seen and var.kind in KINDS:
+        if (comp, var.name) not in seen and (var.kind in KINDS or var.kind in VALUE_TYPES):
             seen.add((comp, var.name))
             out.append((comp, var))
 
@@ -139,7 +156,5 @@ def _record_list(system, rep, request) -> list[tuple[str, Any]]:
         if v is None:
             raise SystemStructureError(f"record {item}: component '{comp}' has no variable '{var}'"
                                        f"{close_matches(var, d.variables)}", comp, var)
-        if v.kind not in KINDS:
-            raise SystemStructureError(f"record {item}: {v.type} variables cannot be recorded", comp, var)
         add(comp, v)
     return out

@@ -56,3 +56,25 @@ def test_fmi2_columns_keep_their_types(c_fmus, tmp_path):
     cosim.run(chain_system(c_fmus), output_dir=out, record=["A.x", "A.step_count"])
     types = {f.name: str(f.type) for f in pq.read_table(out / "timeseries.parquet").schema}
     assert types == {"time": "double", "A.x": "double", "A.step_count": "int64"}
+
+
+def test_string_and_binary_are_recorded_as_text_and_hex(c_fmi3_fmus, tmp_path):
+    out = tmp_path / "text"
+    text = 'a "quoted", text\twith ä'
+    r = cosim.run(str(c_fmi3_fmus["types3"]), step_size=0.5, stop_time=1.0, output_dir=out,
+                  parameters={"types3.u_string": text, "types3.u_binary": "00ff00"})
+    assert r["types3.y_string"].tolist() == [text] * 3 and r["types3.y_binary"].tolist() == [b"\x00\xff\x00"] * 3
+    with open(out / "timeseries.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [row["types3.y_string"] for row in rows] == [text] * 3
+    assert [row["types3.y_binary"] for row in rows] == ["00ff00"] * 3
+    table = pq.read_table(out / "timeseries.parquet")
+    assert str(table.schema.field("types3.y_string").type) == "string"
+    assert str(table.schema.field("types3.y_binary").type) == "binary"
+    back = read_timeseries(out)
+    assert back["types3.y_binary"].tolist() == [b"\x00\xff\x00"] * 3 and back["types3.y_string"][0] == text
+    (out / "timeseries.parquet").unlink()            # the CSV alone: numbers and text read back
+    back = read_timeseries(out)
+    assert back["types3.y_string"].tolist() == [text] * 3 and back["types3.y_binary"].tolist() == ["00ff00"] * 3
+    assert back["types3.y_int8"].tolist() == [-128.0] * 3
+    assert "String or Binary variables are recorded" in r.info["engine_note"]
