@@ -331,6 +331,11 @@ def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) 
         else:
             report.plot_charging(run.table, folder)
     print(report.format_kpi_table(run.kpis, reference.kpis if reference else None))
+    stats = run.result.info.get("algorithm_statistics") or {}
+    if "accepted_steps" in stats:          # the variable-step master's summary (run.json has the rest)
+        print(f"\nvariable steps: {stats['accepted_steps']} accepted ({stats['min_step']:.3g} ... "
+              f"{stats['max_step']:.3g} s), {stats['rejected_steps']} rejected, {stats['do_steps_total']} FMU doSteps, "
+              f"{len(stats.get('events') or [])} events")
     print(f"\nco-simulation {run_info['wall_time_s']:.1f} s ({run.result.status} at "
           f"t = {run.result.end_time:.4f} s); results in {folder}")
     return 0

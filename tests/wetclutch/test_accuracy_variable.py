@@ -42,3 +42,17 @@ def test_study_rows_and_step_plot(tmp_path):
     assert row["algorithm"] == "variable" and row["status"] == "terminated" and row["do_steps"] > 0
     assert "| variable | hold | refresh | TOL 0.001 |" in (tmp_path / "new" / "accuracy.md").read_text()
     assert (tmp_path / "new" / "variable_steps.png").stat().st_size > 10_000
+
+
+def test_the_downshift_command_summarizes_the_variable_steps(tmp_path, capsys):
+    """`wetclutch downshift --algorithm variable` prints the accepted and rejected steps and the
+    doSteps, as run.json's algorithm_statistics has them."""
+    from wetclutch import cli
+    out = tmp_path / "run"
+    assert cli.main(["downshift", "--algorithm", "variable", "--step-tolerance", "1e-2", "--min-step", "1e-4",
+                     "--accept-at-min-step", "yes", "--step-size", "1e-5", "--no-plots", "--no-reference",
+                     "--quiet", "--output", str(out)]) == 0
+    stats = json.loads((out / "run.json").read_text())["algorithm_statistics"]
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("variable steps:"))
+    assert f"{stats['accepted_steps']} accepted" in line and f"{stats['rejected_steps']} rejected" in line
+    assert f"{stats['do_steps_total']} FMU doSteps" in line
