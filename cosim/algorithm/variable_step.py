@@ -46,7 +46,8 @@ the hydraulic pack ringing (docs/accuracy.md says why).
 
 A sampled component due at ``T`` is stepped once over its period, saved and restored never: its
 inputs at ``T`` are the same in every attempt, and so is its step (a repeated step of it would
-give the same result for twice the cost).
+give the same result for twice the cost). It is stepped by whichever step first starts at ``T``
+(doubled, repeated, inside an event, replayed), and by every such step from each of its instants.
 
 **Without state support** (any FMU without ``canGetAndSetFMUstate``: a warning names each) nothing
 is repeated: each step is taken once, the estimate is half the change of each exchanged output over
@@ -206,7 +207,9 @@ class VariableStep(Algorithm):
         self.rejections_in_row = 0
         self.event_steps = 0                     # steps left to take inside an event before the next estimate
         self.replay_index = 0
-        self.sampled_done: set[int] = set()     # sampled components stepped at the current point
+        # {sampled component: the base step k it was last stepped from}: stepped once from its instant k, in
+        # whichever step (estimated, repeated, in an event, replayed) first starts there, never again from k
+        self.sampled_from: dict[int, int] = {}
 
     # ---- the grid
     def time(self, k: int) -> float:
@@ -258,7 +261,7 @@ class VariableStep(Algorithm):
         gather(t)
         stats = self.stats.do_steps
         for i in stepping:
-            if i in self.sampled_done:
+            if self.sampled_from.get(i) == k:
                 continue
             s, m = c.slaves[i], self.multiple[i]
             s.write_inputs()
@@ -266,7 +269,7 @@ class VariableStep(Algorithm):
             if not s.do_step(t, self.time(k + (H if m == 1 else m)) - t):
                 return s
             if m > 1:
-                self.sampled_done.add(i)
+                self.sampled_from[i] = k
         for s, m in zip(c.slaves, self.multiple):
             if m == 1 or (k + H) % m == 0:
                 s.read_outputs()
@@ -301,7 +304,6 @@ class VariableStep(Algorithm):
         stepping = [i for i, m in enumerate(self.multiple) if m == 1]
         self._save(stepping)
         y0 = self._outputs()
-        self.sampled_done = set()
         while True:
             try:
                 done, err, j, mid = self._double(k, H, stepping, y0)
@@ -329,7 +331,6 @@ class VariableStep(Algorithm):
             planned, cut = max(self.min_q, H * ratio), False
             H = int(planned) - int(planned) % 2
         self.rejections_in_row = 0
-        self.sampled_done = set()
         if err > 1.0:                     # accepted at the minimum step: an event
             self.event_steps = EVENT_STEPS
         self._plan(planned, H, cut, self.controller.accepted(err))

@@ -152,6 +152,25 @@ def test_sampled_instants_are_never_crossed(c_fmus):
     assert np.all(r["M2.x"][held] == r["M2.x"][np.searchsorted(ns, ns[held] // 50_000_000 * 50_000_000)])
 
 
+def test_a_sampled_component_steps_at_each_instant_inside_events(c_fmus):
+    """Steps accepted at the minimum step (an event: the next steps are taken once, without an estimate)
+    cross no sampled instant unstepped: the gain G (period 0.01 s) is stepped once from each of its
+    instants and publishes 3 * M1.x of the instant before (the master once skipped it after its first
+    step inside an event, and a pythonfmu controller then stopped the run at its time)."""
+    s = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0)
+    s.add_component("G", c_fmus["gain"], parameters={"k": 3.0}, step_size_hint=0.01)
+    s.connect("M1.x", "G.u")
+    r = cosim.run(s, algorithm="variable", record=["M1.x", "G.y"], algorithm_options={
+        "step_tolerance": 1e-12, "min_step": 0.01, "accept_at_min_step": "yes"})
+    st = r.info["algorithm_statistics"]
+    assert r.status == "completed" and st["unestimated_steps"] > 0.5 * st["accepted_steps"]   # mostly in events
+    assert st["do_steps"]["G"] == 100
+    ns = np.round(r.time * 1e9).astype(np.int64)
+    at = ns % 10_000_000 == 0
+    assert at.sum() == 101
+    assert np.array_equal(r["G.y"][at][1:], 3.0 * r["M1.x"][at][:-1])
+
+
 def test_minimum_step_stops_the_run_naming_component_and_estimate(c_fmus):
     with pytest.raises(StepSizeError, match=r"component 'M[12]': the error estimate of output 'x' is .* times the "
                                             r"step tolerance 1e-12 at the minimum step"):
