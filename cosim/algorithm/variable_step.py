@@ -32,17 +32,29 @@ when its error allows growth.
 the step a rejection (``discarded_steps`` counts them apart): the states are restored and the step
 is retried at half its length. At the minimum step, and without rollback, it stays the FMU's error.
 
+**Hold error** (``hold_error = "yes"``, default no). Step doubling measures how much the
+consumers' outputs react to the held inputs; a consumer that does not react until an event of
+its own (a locked clutch until the force on it falls below the transmitted torque) shows no
+estimate, the steps grow to the largest, and the event comes late by up to a step: an error the
+tolerance does not control. With this option the error of holding each exchanged output of a
+continuous component (step multiple 1) is bounded too, ``e_i = max(2 |y_H - y_{H/2,H/2}|,
+|y_i(T+H) - y_i(T)| / 2)`` (the second term: the estimate without rollback below, first order in
+``H``); a sampled component's outputs are exact under hold between its instants and are left out.
+The steps then fall with the tolerance wherever an exchanged signal changes (more doSteps;
+docs/accuracy.md measures it on the downshift).
+
 **Events.** At a discontinuity of an exchanged signal (a lock, a breakaway, a valve opening) the
-estimate does not fall with the step; with ``accept_at_min_step = "yes"`` the step is accepted at
-the minimum step instead of being rejected again, and the statistics list each such interval
+estimate does not fall with the step; with ``accept_at_min_step = "yes"`` (the default) the step is
+accepted at the minimum step instead of being rejected again (with ``"no"`` the run stops there),
+and the statistics list each such interval
 (``events``: start, end [s] and the output whose estimate was largest). Inside an event the next
 :data:`EVENT_STEPS` steps are taken once, at half the minimum step (the step the doubled step was
 accepted with), without an estimate, state save or rejection (a third of the FMU doSteps: an
 estimate at the minimum step cannot lead to a smaller step; a discard there is the FMU's error);
 then a doubled step estimates again,
 and the event ends when one is within the tolerance. The minimum step is the
-user's choice of how finely an event is resolved; for the downshift it is 1e-4 s, the period of
-the hydraulic pack ringing (docs/accuracy.md says why).
+user's choice of how finely an event is resolved (docs/accuracy.md: the downshift's study uses
+1e-4 s, the period of the hydraulic pack ringing, and says why).
 
 A sampled component due at ``T`` is stepped once over its period, saved and restored never: its
 inputs at ``T`` are the same in every attempt, and so is its step (a repeated step of it would
@@ -57,9 +69,9 @@ the linear one, i.e. between the extrapolations of order 0 and 1), and the contr
 
 At the minimum step, or after :data:`MAX_REJECTIONS` rejections in a row, a step whose estimate is
 still above the tolerance stops the run with :class:`StepSizeError` naming the component, the output
-and the estimate, unless ``accept_at_min_step = "yes"`` (then a warning). ``step_schedule = FILE``
-replays the accepted steps of an earlier run (its ``step_schedule.txt``): each step is taken once,
-as listed, with no estimate and no state saved; the results are bit-identical to the run's.
+and the estimate when ``accept_at_min_step = "no"``; by default it is accepted (a warning, an event).
+``step_schedule = FILE`` replays the accepted steps of an earlier run (its ``step_schedule.txt``):
+each step is taken once, as listed, with no estimate and no state saved; the results are bit-identical to the run's.
 With feedthrough refresh (:class:`cosim.algorithm.coupling.FeedthroughRefresh`) the refresh runs at
 every point a step ends (coarse and half steps alike); its input writes are part of the saved FMU
 states, and the inputs ``U`` are saved and restored with the outputs ``Y``.
@@ -97,8 +109,12 @@ OPTIONS = (
            "steps; one base step without state support)", strict=True, metavar="H"),
     Option("max_step", "float", None, "largest communication step [s] (default: 1/10 of the run)",
            strict=True, metavar="H"),
-    Option("accept_at_min_step", "choice", "no", "yes accepts a step at the minimum step whose estimate "
-           "is above the tolerance (with a warning) instead of stopping the run", choices=("no", "yes")),
+    Option("accept_at_min_step", "choice", "yes", "yes accepts a step at the minimum step whose estimate "
+           "is above the tolerance (with a warning; an event in the statistics), no stops the run there",
+           choices=("no", "yes")),
+    Option("hold_error", "choice", "no", "yes bounds also the error of holding each exchanged output of a "
+           "continuous component over a step (half its change): steps fall with the tolerance before events "
+           "that step doubling cannot see, for more doSteps", choices=("no", "yes")),
     Option("step_schedule", "text", None, "replay the accepted steps of an earlier run from its "
            "step_schedule.txt (one step [ns] a line): no estimate, no rejection", metavar="FILE"),
     FEEDTHROUGH_OPTION, FEEDTHROUGH_TOLERANCE, FEEDTHROUGH_SWEEPS,
@@ -157,6 +173,11 @@ class VariableStep(Algorithm):
         self.est = np.array(src if src else sorted(where), dtype=np.intp)
         self.est_names = [where[i] for i in self.est]
         self.controller = PIController(2 if self.rollback else 1)
+        # the estimated outputs whose hold error is bounded (hold_error = "yes"): those of continuous components
+        owner = {i: comp for (comp, _), (kind, i) in c.position.items() if kind == "Real"}
+        multiple = dict(zip(self.names, self.multiple))
+        self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
+                     if v["hold_error"] == "yes" else None)
         self.gathers: dict[tuple, Gather] = {}
         self.refresh = None
         if v["feedthrough"] == "refresh":
@@ -358,7 +379,12 @@ class VariableStep(Algorithm):
         done = self._sub(k + H // 2, H // 2)
         if done is not None:
             return done, 0.0, -1, None
-        err, j = self._error(2.0 * np.abs(coarse - c.Y["Real"][self.est]))
+        end = c.Y["Real"][self.est]
+        e = 2.0 * np.abs(coarse - end)
+        if self.held is not None:
+            hold = 0.5 * np.abs(end - y0[("Y", "Real")][self.est])
+            e = np.maximum(e, np.where(self.held, hold, 0.0))
+        err, j = self._error(e)
         return None, err, j, mid
 
     def _in_event(self, k: int):

@@ -42,6 +42,26 @@ def test_error_falls_with_the_tolerance(c_fmus):
     assert 0.25 <= slope <= 0.5
 
 
+def test_hold_error_bounds_the_change_of_the_exchanged_signals(c_fmus):
+    """With hold_error the error of holding each exchanged output (half its change over a step) is
+    bounded by the tolerance as well: no accepted step changes an output by more than 2 TOL of its
+    scale (here max(1, |x|) = 1 for both masses) except at the minimum step, and the error against
+    the analytic solution is smaller than by step doubling alone at each tolerance and falls with it."""
+    plain, held = [], []
+    for tol in (1e-2, 1e-3):
+        r0 = _run(c_fmus, stop_time=1.0, step_tolerance=tol)
+        r1 = _run(c_fmus, stop_time=1.0, step_tolerance=tol, hold_error="yes")
+        plain.append(_error(r0))
+        held.append(_error(r1))
+        change = np.maximum(np.abs(np.diff(r1["M1.x"])), np.abs(np.diff(r1["M2.x"])))
+        steps = np.diff(r1.time)
+        # rows are at half steps: x is monotone over a step away from its turning points (small changes there)
+        assert np.all((change <= 2 * tol * (1 + 1e-9)) | (steps <= 1e-4 * (1 + 1e-9))), change.max()
+        assert np.max(np.abs(np.diff(r0["M1.x"]))) > 2 * tol        # step doubling alone allows more
+    print(f"doubling {plain}, with hold error {held}")
+    assert all(h < 0.5 * p for h, p in zip(held, plain)) and held[1] < 0.5 * held[0]
+
+
 def test_rows_at_accepted_points_and_statistics(c_fmus, tmp_path):
     r = _run(c_fmus, tmp_path / "a", step_tolerance=1e-4)
     st = _stats(tmp_path / "a")
@@ -174,8 +194,8 @@ def test_a_sampled_component_steps_at_each_instant_inside_events(c_fmus):
 def test_minimum_step_stops_the_run_naming_component_and_estimate(c_fmus):
     with pytest.raises(StepSizeError, match=r"component 'M[12]': the error estimate of output 'x' is .* times the "
                                             r"step tolerance 1e-12 at the minimum step"):
-        _run(c_fmus, stop_time=0.5, step_tolerance=1e-12, min_step=0.01)
-    r = _run(c_fmus, stop_time=0.5, step_tolerance=1e-12, min_step=0.01, accept_at_min_step="yes")
+        _run(c_fmus, stop_time=0.5, step_tolerance=1e-12, min_step=0.01, accept_at_min_step="no")
+    r = _run(c_fmus, stop_time=0.5, step_tolerance=1e-12, min_step=0.01)        # accepted by default
     assert r.status == "completed" and np.allclose(np.diff(r.time), 0.005)
 
 
