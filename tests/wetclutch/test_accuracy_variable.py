@@ -56,3 +56,19 @@ def test_the_downshift_command_summarizes_the_variable_steps(tmp_path, capsys):
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("variable steps:"))
     assert f"{stats['accepted_steps']} accepted" in line and f"{stats['rejected_steps']} rejected" in line
     assert f"{stats['do_steps_total']} FMU doSteps" in line
+
+
+def test_the_default_variable_step_downshift_completes_at_every_tolerance(mono):
+    """`--algorithm variable` with nothing else (the system's 1e-4 s base step, the default minimum step,
+    steps above the tolerance at the minimum step accepted as events) completes at every tolerance and
+    meets the targets the default fixed-step run is held to (friction work and shift duration within
+    1 %, filtered jerk within 3 %: tests/wetclutch/test_downshift_cosim.py). Not the 0.5 % of issue 28:
+    at the 1e-4 s resolution the step-averaged pack forces keep the error of the fixed 1e-4 s run
+    (docs/accuracy.md, "Why smaller steps do not converge")."""
+    for tol in (1e-2, 1e-3, 1e-4, 1e-5):
+        run = run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable", algorithm_options={"step_tolerance": tol})
+        errors = {k: run.kpis[k] / mono[k] - 1 for k in TARGET}
+        print(f"default variable, TOL {tol:g}: {errors}")
+        assert run.result.status == "terminated" and run.kpis["shift_completed"]
+        assert abs(errors["friction_work_J"]) < 0.01 and abs(errors["shift_duration_s"]) < 0.01, errors
+        assert abs(errors["peak_jerk_filtered_m_s3"]) < 0.03, errors
