@@ -83,12 +83,14 @@ def run(fmu_dir, h, python_only=False):
     """The downshift through timing slaves (the master's Python loop: the compiled one does not
     run subclassed slaves); (wall s, result, {FMU: figures})."""
     from cosim.execution import Execution
-    from wetclutch.cosimulation import DOWNSHIFT_COLUMNS, record_list, load_system
+    from wetclutch.cosimulation import record_list, load_system
+    from wetclutch.signals import cosim_columns
     for record in (TIMES, CALLS, STATS):
         record.clear()
     PYTHON_ONLY[0] = python_only
     structure = load_system("downshift", fmu_dir)
-    ex = Execution(structure, step_size=h, feedthrough="refresh", record=record_list(structure, DOWNSHIFT_COLUMNS),
+    columns = cosim_columns("downshift")
+    ex = Execution(structure, step_size=h, feedthrough="refresh", record=record_list(structure, columns),
                    slave_factory=lambda name, path, desc: TimedSlave(name, path, desc))
     t0 = now()
     res = ex.run()

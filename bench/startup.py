@@ -82,7 +82,7 @@ def _import_profile(top: int = 12) -> list[list]:
 def _phases(fmu_dir: Path, out: Path) -> list[list]:
     """The phases after the co-simulation call, in this process: the cached reference and the plots."""
     t0 = now()
-    from wetclutch import cosimulation, reference_cache, report
+    from wetclutch import cosimulation, reference_cache, report, signals
     t_import = now() - t0
     run = cosimulation.run_downshift_cosim(fmu_dir=fmu_dir)
     t0 = now()
@@ -96,8 +96,8 @@ def _phases(fmu_dir: Path, out: Path) -> list[list]:
     t_overlay = now() - t0
     t0 = now()
     page = report.write_page(out, "downshift (cosim)", report.format_kpi_table(run.kpis, ref.kpis),
-                             reference_table=ref.table, columns=cosimulation.DOWNSHIFT_COLUMNS,
-                             visible=[cosimulation.DOWNSHIFT_COLUMNS["motor_speed"]], series=run.result.table)
+                             reference_table=ref.table, columns=signals.cosim_columns("downshift"),
+                             visible=[signals.SIGNALS["motor_speed"].cosim], series=run.result.table)
     t_page = now() - t0
     return [["import wetclutch.cosimulation, reference_cache, report", t_import],
             [f"reference_cache.load_or_run (from the cache: {cached})", t_ref],

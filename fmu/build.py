@@ -50,23 +50,17 @@ import siunits
 import fmu
 from fmu import shim
 from fmu.cfmu import VENDOR_DIR, CFmuError, compile_c_fmu
+from fmu.components import COMPONENTS as _TABLE
 from fmu.filelock import exclusive_lock
 
-#: FMU model name -> the thin script in fmu/ that pythonfmu builds
-COMPONENTS = {
-    "HydraulicUnit": "hydraulic_unit.py",
-    "Gearset": "gearset.py",
-    "ShiftController": "shift_controller.py",
-    "Motor": "motor.py",
-    "Vehicle": "vehicle.py",
-}
+#: FMU model name -> the thin script in fmu/ that pythonfmu builds (the table :data:`fmu.components.COMPONENTS`)
+COMPONENTS = {name: c.script for name, c in _TABLE.items()}
 
 #: the interfaces :func:`build` makes: Co-Simulation, Model Exchange, both
 INTERFACES = ("cs", "me", "both")
-#: the components that are also exported as Model Exchange FMUs; the others stay Co-Simulation:
-#: the HydraulicUnit's pack forces are averages over the communication step, the
-#: ShiftController is a sampled controller
-MODEL_EXCHANGE_COMPONENTS = ("Gearset", "Motor", "Vehicle")
+#: the components that are also exported as Model Exchange FMUs (:data:`fmu.components.COMPONENTS`);
+#: the others stay Co-Simulation, for the reason the table gives
+MODEL_EXCHANGE_COMPONENTS = tuple(name for name, c in _TABLE.items() if c.model_exchange)
 #: the modelDescription interfaces of each non-default interface
 _ME_INTERFACES = {"me": ("ModelExchange",), "both": ("ModelExchange", "CoSimulation")}
 
@@ -77,7 +71,7 @@ VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
 PACKAGES = {"blocks": Path(blocks.__file__).parent, "siunits": Path(siunits.__file__).parent,
             "fmu": Path(fmu.__file__).parent}
 #: what of ``fmu/`` only builds FMUs and is left out of their resources
-BUILD_ONLY = ("build.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor")
+BUILD_ONLY = ("build.py", "components.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor")
 
 #: the stamp of a built folder: the digest of the sources its FMUs were built from
 STAMP = ".sources.sha256"
@@ -230,9 +224,9 @@ def build(names: list[str] | None = None, out: str | Path = "build/fmus",
         raise BuildError(f"unknown FMU name(s) {', '.join(unknown)}; choose from {', '.join(all_names())}")
     cs_only = [n for n in names if n not in choices]
     if cs_only:
+        why = [f"the {n}: {_TABLE[n].cs_only_reason}" if n in _TABLE else f"{n} is a vendor C FMU" for n in cs_only]
         raise BuildError(f"{', '.join(cs_only)}: Co-Simulation only (--interface {interface} builds "
-                         f"{', '.join(choices)}: the HydraulicUnit's pack forces are step averages, the "
-                         "ShiftController is sampled, vehicle_kmh is a vendor C FMU)")
+                         f"{', '.join(choices)}; {'; '.join(why)})")
     out = Path(out)
     with exclusive_lock(out / LOCK, wait_message=log):
         digest = sources_digest()

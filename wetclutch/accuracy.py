@@ -22,6 +22,7 @@ import numpy as np
 from cosim.result_files import replacing, write_whole
 
 from . import cosimulation, scenarios
+from .signals import SIGNALS
 
 DEFAULT_STEPS = (1e-3, 5e-4, 1e-4, 5e-5)
 #: (algorithm, extrapolation, feedthrough); the first is the default of the downshift
@@ -29,7 +30,9 @@ CONFIGS = (("jacobi", "hold", "refresh"), ("jacobi", "hold", "none"), ("jacobi",
            ("gauss-seidel", "hold", "refresh"))
 KPI_KEYS = ("shift_duration_s", "friction_work_J", "clutch_friction_work_J", "brake_friction_work_J",
             "peak_jerk_filtered_m_s3")
-TRAJECTORIES = {"motor_speed": "rad/s", "chamber_pressure": "Pa", "piston_position": "m"}
+#: the signals whose largest error against the reference each row gives -> their label in the table
+#: (their units: :data:`wetclutch.signals.SIGNALS`)
+TRAJECTORIES = {"motor_speed": "motor speed", "chamber_pressure": "p_c", "piston_position": "x_c"}
 #: step tolerances of the variable-step rows (dimensionless)
 VARIABLE_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
 #: the variable-step runs' base step [s]: the resolution of their step size
@@ -197,23 +200,23 @@ def _fmt(v, pct=False):
 
 def format_table(study: dict) -> str:
     """The study as a Markdown table (a variable-step row names its step tolerance)."""
+    errors = "".join(f"max {label} err [{SIGNALS[name].unit}] | " for name, label in TRAJECTORIES.items())
     head = ("| algorithm | extrapolation | feedthrough | step [s] | shift duration | friction work | clutch work | "
-            "brake work | jerk KPI | max motor speed err [rad/s] | max p_c err [Pa] | max x_c err [m] | "
-            "energy residual [J] | FMU doSteps | wall [s] |")
-    lines = [head, "|" + "---|" * 15]
+            f"brake work | jerk KPI | {errors}energy residual [J] | FMU doSteps | wall [s] |")
+    lines = [head, "|" + "---|" * (12 + len(TRAJECTORIES))]
     for r in study["rows"]:
         step = f"{r['step_size']:g}" if r.get("step_size") is not None else f"TOL {r['step_tolerance']:g}"
         if not r["status"].startswith(("completed", "terminated")):
             lines.append(f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {step} | "
-                         f"{r['status']} |" + " |" * 10)
+                         f"{r['status']} |" + " |" * (7 + len(TRAJECTORIES)))
             continue
         lines.append(
             f"| {r['algorithm']} | {r['extrapolation']} | {r['feedthrough']} | {step} | "
             f"{_fmt(r['shift_duration_s_rel_error'], True)} | {_fmt(r['friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['clutch_friction_work_J_rel_error'], True)} | "
             f"{_fmt(r['brake_friction_work_J_rel_error'], True)} | "
-            f"{_fmt(r['peak_jerk_filtered_m_s3_rel_error'], True)} | {_fmt(r['max_error_motor_speed'])} | "
-            f"{_fmt(r['max_error_chamber_pressure'])} | {_fmt(r['max_error_piston_position'])} | "
+            f"{_fmt(r['peak_jerk_filtered_m_s3_rel_error'], True)} | "
+            + "".join(f"{_fmt(r[f'max_error_{name}'])} | " for name in TRAJECTORIES) +
             f"{_fmt(r['energy_residual_J'])} | {r.get('do_steps', '-')} | {r['wall_time_s']:.1f} |")
     orders = ", ".join(f"{k}: {v:.2f}" for k, v in sorted(study["orders"].items()))
     lines.append("")
@@ -227,7 +230,7 @@ def plot_study(study: dict, out: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     panels = [("energy_residual_J", "energy residual [J]"),
-              ("max_error_motor_speed", "max motor speed error [rad/s]"),
+              ("max_error_motor_speed", f"max motor speed error [{SIGNALS['motor_speed'].unit}]"),
               ("friction_work_J_rel_error", "|friction work error| [1]"),
               ("peak_jerk_filtered_m_s3_rel_error", "|jerk KPI error| [1]")]
     fig = Figure(figsize=(10, 8))

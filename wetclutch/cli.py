@@ -48,7 +48,7 @@ from cosim.outputs import claim_results_dir, new_results_dir, release_results_di
 from cosim.result_files import refresh_manifest
 from fmu.build import BuildError
 
-from . import accuracy, cosimulation, reference_cache, report, results, robustness, scenarios, systems
+from . import accuracy, cosimulation, reference_cache, report, results, robustness, scenarios, signals, systems
 from . import overrides as override_model
 
 ENGINES = ("cosim", "monolithic")
@@ -214,18 +214,19 @@ def _interrupted(args, folder: Path, run_info: dict, kpi_values, phase: str, exc
     return exit_code(signum)
 
 
-def _check_overrides(args, overrides: dict[str, float]) -> None:
-    """Refuse (ParameterError, one line) what an engine of this command cannot apply, before
-    anything runs: the co-simulation's names, and the monolithic model built with them (names,
-    and the values' ranges as its blocks, of which the FMUs are made, check them)."""
+def _resolve_overrides(args) -> "override_model.Overrides":
+    """The ``--set`` overrides resolved once (:func:`wetclutch.overrides.resolve`), the value every
+    later step takes; refused (ParameterError, one line) when an engine of this command cannot apply
+    them, before anything runs: the co-simulation's names, and the monolithic model built with them
+    (names, and the values' ranges as its blocks, of which the FMUs are made, check them)."""
+    overrides = override_model.resolve(args.command, dict(args.overrides))
     if args.engine == "cosim":
-        override_model.for_cosim(args.command, overrides)
-        if args.no_reference:
-            try:
-                override_model.for_monolithic(args.command, overrides)
-            except ParameterError:
-                return      # a name of the co-simulation alone and no reference to run: the FMUs check the values
+        if overrides.refusal("cosim"):
+            raise ParameterError(overrides.refusal("cosim"))
+        if args.no_reference and overrides.refusal("monolithic"):
+            return overrides    # a name of the co-simulation alone and no reference: the FMUs check the values
     scenarios.build(args.command, overrides)
+    return overrides
 
 
 def _claim_folder(args, started: _dt.datetime) -> Path:
@@ -238,14 +239,13 @@ def _claim_folder(args, started: _dt.datetime) -> Path:
 
 def run_scenario(args) -> int:
     started = _dt.datetime.now()
-    overrides = dict(args.overrides)
     try:
-        _check_overrides(args, overrides)
+        overrides = _resolve_overrides(args)
         folder = _claim_folder(args, started)
     except (BlockError, cosim.CosimError) as exc:
         return _usage_error(args, exc)
     run_info = {"scenario": args.command, "engine": args.engine, "started": started.isoformat(timespec="seconds"),
-                "overrides": overrides}
+                "overrides": dict(overrides.given)}
     try:
         if args.engine == "monolithic":
             return _run_monolithic(args, overrides, folder, run_info)
@@ -255,7 +255,7 @@ def run_scenario(args) -> int:
         release_results_dir(folder)       # the folder's lock, held from the claim (cosim.outputs)
 
 
-def _run_monolithic(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
+def _run_monolithic(args, overrides: "override_model.Overrides", folder: Path, run_info: dict) -> int:
     progress = None if args.quiet else _Progress(args.command)
     run_info["rtol"] = args.rtol
     if not args.quiet:
@@ -309,7 +309,7 @@ def _write_page(args, folder: Path, kpi_text: str, reference=None, series=None) 
     """``report.html`` beside the plots (:func:`wetclutch.report.write_page`): the KPI table, the run's
     settings and every recorded variable, a co-simulation's with the reference under it; a page that
     cannot be written is a warning."""
-    columns = cosimulation.DOWNSHIFT_COLUMNS if args.command == "downshift" else cosimulation.CHARGING_COLUMNS
+    columns = signals.cosim_columns(args.command)
     shown = [columns["motor_speed" if args.command == "downshift" else "chamber_pressure"]] \
         if args.engine == "cosim" else []
     try:
@@ -344,7 +344,7 @@ def _algorithm_config(args, runner) -> dict:
     return {**config, **extra}
 
 
-def _run_cosim(args, overrides: dict[str, float], folder: Path, run_info: dict) -> int:
+def _run_cosim(args, overrides: "override_model.Overrides", folder: Path, run_info: dict) -> int:
     log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
     progress = None if args.quiet else _Progress(args.command)
     runner = cosimulation.run_downshift_cosim if args.command == "downshift" else cosimulation.run_charging_cosim

@@ -14,46 +14,12 @@ from typing import Callable, Mapping
 import numpy as np
 
 import cosim
-from blocks import ParameterError, nominal_parameters, with_overrides
+from blocks import ParameterError
+from fmu.build import all_names, ensure_built
 
-from . import kpis, systems
-from .overrides import for_cosim
+from . import kpis, signals, systems
+from . import overrides as override_model
 
-#: canonical KPI signal -> co-simulation column(s) (a tuple is summed)
-DOWNSHIFT_COLUMNS: dict[str, str | tuple[str, ...]] = {
-    "duty_cycle": "ShiftController.duty_cycle",
-    "phase": "ShiftController.phase",
-    "ref_motor_speed": "ShiftController.ref_motor_speed",
-    "ref_piston_position": "ShiftController.ref_piston_position",
-    "ref_piston_velocity": "ShiftController.ref_piston_velocity",
-    "chamber_pressure": "HydraulicUnit.chamber_pressure",
-    "supply_pressure": "HydraulicUnit.supply_pressure",
-    "piston_position": "HydraulicUnit.piston_position",
-    "piston_velocity": "HydraulicUnit.piston_velocity",
-    "motor_speed": "Gearset.motor_speed",
-    "output_speed": "Vehicle.driveshaft_speed",
-    "ring_speed": "Gearset.ring_speed",
-    "motor_acceleration": "Gearset.motor_acceleration",
-    "output_acceleration": "Vehicle.driveshaft_acceleration",
-    "vehicle_acceleration": "Vehicle.acceleration",
-    "motor_torque": "Motor.torque",
-    "clutch_torque": "Gearset.clutch_torque",
-    "brake_torque": "Gearset.brake_torque",
-    "output_torque": "Gearset.output_torque",
-    "clutch_work": "Gearset.clutch_work",
-    "brake_work": "Gearset.brake_work",
-    "motor_work": "Motor.work",
-    "road_load_work": "Vehicle.road_load_work",
-    "kinetic_energy": ("Gearset.kinetic_energy", "Vehicle.kinetic_energy"),
-    "clutch_locked": "Gearset.clutch_locked",
-    "brake_locked": "Gearset.brake_locked",
-}
-CHARGING_COLUMNS = {
-    "chamber_pressure": "HydraulicUnit.chamber_pressure",
-    "supply_pressure": "HydraulicUnit.supply_pressure",
-    "piston_position": "HydraulicUnit.piston_position",
-    "piston_velocity": "HydraulicUnit.piston_velocity",
-}
 #: the default configuration of the co-simulated downshift: what the system files carry
 #: (:data:`wetclutch.systems.RUN_SETTINGS`, their base step; docs/accuracy.md says why)
 DEFAULT_STEP = systems.BASE_STEP
@@ -82,7 +48,6 @@ def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None
     as Co-Simulation FMUs, and the Model Exchange builds of ours (Gearset, Motor, Vehicle) into
     ``fmu_dir/me``; with ``fmi3``, also the five as FMI 3.0 FMUs into ``fmu_dir/fmi3``
     (:func:`fmu.fmi3.build.ensure_built_fmi3`). Returns the FMI 2.0 Co-Simulation ones {name: path}."""
-    from fmu.build import ensure_built
     paths = ensure_built(fmu_dir, log)
     ensure_built(Path(fmu_dir) / systems.ME_SUBDIR, log, interface="me")
     if fmi3:
@@ -99,7 +64,7 @@ def build_missing_fmu(path: str | Path, log: Callable[[str], None] | None = None
     ``me/`` and ``fmi3/`` folders), build that folder's FMUs (:func:`ensure_fmus`) and return True;
     any other path: False."""
     path = Path(path).absolute()
-    ours = {*systems.COMPONENT_NAMES, Path(systems.NATIVE_VEHICLE_FMU).stem}
+    ours = set(all_names())         # fmu.build's: the component FMUs and the vendor C FMUs
     if path.suffix != ".fmu" or path.stem not in ours:
         return False
     for base in dict.fromkeys((systems.CHECKOUT_FMU_DIR.absolute(), systems.FMU_DIR.absolute())):
@@ -133,11 +98,10 @@ def load_system(name: str, fmu_dir: str | Path | None = None) -> "cosim.SystemSt
 
 # ---------------------------------------------------------------------------- parameters
 def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str, float]) -> dict[str, float]:
-    """``--set`` overrides as master parameters: ``COMPONENT.NAME`` for one component, a
-    nominal key for every component whose FMU has a parameter of that name (a block name is
-    translated to its component first: :func:`wetclutch.overrides.for_cosim`)."""
-    global_ = {k: v for k, v in overrides.items() if "." not in k}
-    with_overrides(nominal_parameters(), global_)  # refuses unknown keys, naming them
+    """The co-simulation's override names (:attr:`wetclutch.overrides.Overrides.cosim`) as the
+    master parameters of ``system``'s FMUs: ``COMPONENT.NAME`` for one component, a nominal key for
+    every component whose FMU has a parameter of that name; ParameterError (one line) for a
+    component or variable the system's FMUs do not have."""
     out: dict[str, float] = {}
     for key, value in overrides.items():
         if "." in key:
@@ -159,14 +123,10 @@ def component_parameters(system: "cosim.SystemStructure", overrides: Mapping[str
 
 
 # ---------------------------------------------------------------------------- runs
-def _names(columns: Mapping) -> list[str]:
-    return sorted({n for v in columns.values() for n in ((v,) if isinstance(v, str) else v)})
-
-
 def record_list(structure, columns: Mapping) -> list[str]:
     """The columns to record that the system's FMUs have (a vendor's vehicle may lack some)."""
     have = {c.name: cosim.describe_fmu(c.path).variables for c in structure.components}
-    return [n for n in _names(columns) if n.split(".", 1)[1] in have.get(n.split(".", 1)[0], {})]
+    return [n for n in signals.recorded(columns) if n.split(".", 1)[1] in have.get(n.split(".", 1)[0], {})]
 
 
 def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, float]) -> dict[str, np.ndarray]:
@@ -192,7 +152,8 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     return kpis.from_prefixed(raw, columns)
 
 
-def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float | None = None,
+def run_downshift_cosim(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
+                        step_size: float | None = None,
                         algorithm: str | None = None, extrapolation: str | None = None,
                         feedthrough: str | None = None, order=None, system: str = "downshift",
                         fmu_dir: str | Path | None = None,
@@ -205,15 +166,16 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     [s], algorithm, extrapolation and feedthrough not given (None) are the system file's;
     ``run_options`` go to :func:`cosim.run` as they are (e.g. ``feedthrough_tolerance``, an
     algorithm's own options)."""
-    overrides = dict(overrides or {})
+    overrides = override_model.resolved("downshift", overrides)
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log, fmi3=systems.uses_fmi3(system))
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
-    params = component_parameters(structure, for_cosim("downshift", overrides))
+    params = component_parameters(structure, overrides.cosim)
+    columns = signals.cosim_columns("downshift")
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
                        feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
-                       record=record_list(structure, DOWNSHIFT_COLUMNS), progress=progress, **run_options)
-    nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
-    table = _canonical(result, structure, DOWNSHIFT_COLUMNS, nominal)
+                       record=record_list(structure, columns), progress=progress, **run_options)
+    nominal = overrides.parameters
+    table = _canonical(result, structure, columns, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"], after_lock=nominal["end_after_lock"],
                                  sample_period=nominal["sample_period"])
     info = result.info
@@ -223,20 +185,22 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     return CosimRun("downshift", result, table, values, nominal, config)
 
 
-def run_charging_cosim(overrides: Mapping[str, float] | None = None, *, step_size: float | None = None,
+def run_charging_cosim(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
+                       step_size: float | None = None,
                        stop_time: float = 0.4, fmu_dir: str | Path | None = None,
                        output_dir: str | Path | None = None,
                        progress: Callable[[float, float], None] | None = None,
                        log: Callable[[str], None] | None = None) -> CosimRun:
     """The bench step test through the master (the hydraulic unit alone, duty 1)."""
-    overrides = dict(overrides or {})
+    overrides = override_model.resolved("charging", overrides)
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
-    params = component_parameters(structure, for_cosim("charging", overrides))
+    params = component_parameters(structure, overrides.cosim)
+    columns = signals.cosim_columns("charging")
     result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
-                       output_dir=output_dir, record=record_list(structure, CHARGING_COLUMNS), progress=progress)
-    nominal = with_overrides(nominal_parameters(), {k: v for k, v in overrides.items() if "." not in k})
-    table = _canonical(result, structure, CHARGING_COLUMNS, nominal)
+                       output_dir=output_dir, record=record_list(structure, columns), progress=progress)
+    nominal = overrides.parameters
+    table = _canonical(result, structure, columns, nominal)
     values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],
                                 steady_pressure=nominal["system_pressure"])
     return CosimRun("charging", result, table, values, nominal, {"system": "charging",

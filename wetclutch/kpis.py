@@ -5,9 +5,9 @@ co-simulation are judged by the very same code: no block, FMI or solver code is 
 
 A table is any mapping from column name to a 1-D array of equal length (a ``dict`` of numpy
 arrays, a pandas ``DataFrame`` or a numpy structured array all work).  The columns carry the
-canonical names and SI units of :data:`SIGNALS`; a table whose columns carry other names (for
-example ``Gearset.motor_speed`` in a co-simulation result) is renamed with
-:func:`from_prefixed` first.
+canonical names and SI units of :data:`wetclutch.signals.SIGNALS` (the one table of the signals,
+with their columns in both engines); a table whose columns carry other names (for example
+``Gearset.motor_speed`` in a co-simulation result) is renamed with :func:`from_prefixed` first.
 
 Conventions
 -----------
@@ -20,7 +20,7 @@ Conventions
   brake never locked, a non-finite input) is ``None``; it never raises.
 * A missing column raises :class:`MissingColumnError` (a ``KeyError``) naming the column.
 
-Public names: :data:`SIGNALS`, :data:`PHASES`, :data:`DOWNSHIFT_COLUMNS`,
+Public names: :data:`PHASES`, :data:`DOWNSHIFT_COLUMNS`,
 :data:`CHARGING_COLUMNS`, :class:`MissingColumnError`, :func:`downshift_kpis`,
 :func:`charging_kpis`, :func:`from_prefixed`, :func:`brake_lock_time`, :func:`evaluation_window_end`,
 :func:`jerk_traces`,
@@ -36,7 +36,6 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 
 __all__ = [
-    "SIGNALS",
     "PHASES",
     "DOWNSHIFT_COLUMNS",
     "CHARGING_COLUMNS",
@@ -54,46 +53,11 @@ __all__ = [
     "lfilter",
 ]
 
-#: Canonical column names of a result table: ``name -> (unit, description)``, SI units.
-SIGNALS: Dict[str, Tuple[str, str]] = {
-    "time": ("s", "simulation time; the first sample is the shift command (t = 0)"),
-    "duty_cycle": ("1", "PWM duty cycle of the on-off valve, in [0, 1] (zero-order hold, 1 ms)"),
-    "phase": ("1", "controller phase code: 0 = (a0) pre-fill, 1 = (a) clutch disengagement, "
-                   "2 = (b) free travel, 3 = (c) brake engagement, 4 = (d) fill to system "
-                   "pressure (zero-order hold of the 1 ms controller)"),
-    "chamber_pressure": ("Pa", "clutch/brake piston chamber pressure p_c (gauge)"),
-    "supply_pressure": ("Pa", "supply-line pressure p_s (gauge)"),
-    "piston_position": ("m", "piston coordinate x_c, positive toward brake pack B; "
-                             "0 = touching pack C unloaded, h_p = touching pack B unloaded"),
-    "piston_velocity": ("m/s", "piston velocity dx_c/dt"),
-    "ref_motor_speed": ("rad/s", "controller reference motor speed w* (phases a and c)"),
-    "ref_piston_position": ("m", "controller reference piston position x* (phase b)"),
-    "ref_piston_velocity": ("m/s", "controller reference piston velocity v* (phase b)"),
-    "motor_speed": ("rad/s", "motor = sun speed w_m = w_t"),
-    "output_speed": ("rad/s", "output shaft = carrier speed w_o"),
-    "ring_speed": ("rad/s", "ring gear speed w_r (= brake slip speed)"),
-    "motor_acceleration": ("rad/s2", "motor angular acceleration dw_m/dt"),
-    "output_acceleration": ("rad/s2", "output shaft angular acceleration dw_o/dt"),
-    "vehicle_acceleration": ("m/s2", "vehicle longitudinal acceleration a = (dw_o/dt) r_w / i0"),
-    "motor_torque": ("N.m", "motor torque T_m"),
-    "clutch_torque": ("N.m", "clutch C friction torque T_cl (signed, MODEL.md section 0)"),
-    "brake_torque": ("N.m", "brake B friction torque T_br (signed, MODEL.md section 0)"),
-    "output_torque": ("N.m", "torque delivered to the vehicle side of the output shaft, "
-                             "T_out = J2 dw_o/dt + T_fo"),
-    "clutch_work": ("J", "running integral of the clutch slip power T_cl (w_t - w_r) from t = 0"),
-    "brake_work": ("J", "running integral of the brake slip power T_br w_r from t = 0"),
-    "motor_work": ("J", "running integral of the motor power T_m w_m from t = 0"),
-    "road_load_work": ("J", "running integral of the road-load power T_fo w_o from t = 0"),
-    "kinetic_energy": ("J", "kinetic energy of the whole driveline including the vehicle"),
-    "clutch_locked": ("1", "1.0 while clutch C is LOCKED (stick), else 0.0"),
-    "brake_locked": ("1", "1.0 while brake B is LOCKED (stick), else 0.0"),
-}
-
 #: Phase code of the ``phase`` column -> phase letter of MODEL.md section 6.
 PHASES: Dict[int, str] = {0: "a0", 1: "a", 2: "b", 3: "c", 4: "d"}
 _PHASE_CODE = {letter: code for code, letter in PHASES.items()}
 
-#: Columns :func:`downshift_kpis` reads.
+#: The signals :func:`downshift_kpis` reads (names of :data:`wetclutch.signals.SIGNALS`).
 DOWNSHIFT_COLUMNS: Tuple[str, ...] = (
     "time", "duty_cycle", "phase", "chamber_pressure", "supply_pressure",
     "piston_position", "piston_velocity", "ref_motor_speed", "ref_piston_position",
@@ -102,7 +66,7 @@ DOWNSHIFT_COLUMNS: Tuple[str, ...] = (
     "road_load_work", "kinetic_energy", "clutch_locked", "brake_locked",
 )
 
-#: Columns :func:`charging_kpis` reads.
+#: The signals :func:`charging_kpis` reads.
 CHARGING_COLUMNS: Tuple[str, ...] = ("time", "piston_position", "chamber_pressure", "supply_pressure")
 
 #: Grid step of the jerk KPIs [s] (MODEL.md 12.3).

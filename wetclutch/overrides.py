@@ -7,7 +7,7 @@ A NAME is one of
 * ``COMPONENT.PARAM``, one component of the co-simulated system (``ShiftController``,
   ``HydraulicUnit``, ``Gearset``, ``Vehicle``, ``Motor``), ``PARAM`` as its FMU names it (the
   nominal key; a block's own name where it has none). The monolithic engine sets the blocks that
-  make that component (:data:`COMPONENT_BLOCKS`: ``HydraulicUnit`` is the ``hydraulics``
+  make that component (:data:`wetclutch.models.COMPONENT_BLOCKS`: ``HydraulicUnit`` is the ``hydraulics``
   subsystem, ``Gearset`` and ``Vehicle`` are one ``driveline`` block);
 * ``BLOCK.PARAM``, a block or subsystem of the monolithic model (``controller``,
   ``hydraulics``, ``hydraulics.chamber``, ...), ``PARAM`` its nominal key or the block's own
@@ -22,28 +22,26 @@ change the design model only. A name one engine cannot express is refused, namin
 driveline block holds the gearset's and the vehicle's, so ``Vehicle.wheel_radius`` must be set
 to the same value too). Nominal keys apply first, qualified names after them.
 
-Every check reads the block definitions only (no FMU needs to be built): :func:`for_monolithic`
-and :func:`for_cosim` raise :class:`blocks.ParameterError` with a one-line message before a run
-starts.
+The overrides are resolved once (:func:`resolve`) into an :class:`Overrides` value that the
+command hands on: the co-simulation takes its names (:attr:`Overrides.cosim`, then
+:func:`wetclutch.cosimulation.component_parameters` for the system's FMUs), the monolithic run its
+parameter set and leaf values (:func:`wetclutch.scenarios.build`), the reference cache its
+monolithic meaning (:attr:`Overrides.canonical`); the KPIs the parameter set. Every check reads the
+block definitions only (no FMU needs to be built) and raises :class:`blocks.ParameterError` with a
+one-line message before a run starts.
 """
 from __future__ import annotations
 
 import functools
-import importlib
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Mapping
 
-from blocks import Block, ParameterError, flatten, nominal_parameters, with_overrides
+from blocks import ParameterError, flatten, nominal_parameters, with_overrides
+from fmu import components as fmu_components
 
-__all__ = ["COMPONENT_BLOCKS", "Target", "for_monolithic", "for_cosim", "apply", "canonical"]
+from . import models
 
-#: scenario -> co-simulated component -> the monolithic blocks (paths in the scenario's system) that make it
-COMPONENT_BLOCKS: dict[str, dict[str, tuple[str, ...]]] = {
-    "downshift": {"ShiftController": ("controller",), "HydraulicUnit": ("hydraulics",),
-                  "Gearset": ("driveline",), "Vehicle": ("driveline",), "Motor": ("motor",)},
-    "charging": {"HydraulicUnit": ("hydraulics",)},
-}
+__all__ = ["Target", "Overrides", "resolve", "resolved", "for_cosim", "apply"]
 
 
 @dataclass(frozen=True, order=True)
@@ -90,32 +88,25 @@ def _leaf_parameters(model) -> list[tuple[str, str, str | None]]:
 
 @functools.lru_cache(maxsize=None)
 def _catalog(scenario: str) -> _Catalog:
-    """The parameters of the scenario's monolithic leaves and, per co-simulated component (its
-    blocks built as its FMU script in fmu/ builds them), the leaves each FMU parameter sets."""
-    from fmu.build import COMPONENTS
-
-    from . import scenarios
+    """The parameters of the scenario's monolithic leaves and, per co-simulated component
+    (:data:`wetclutch.models.COMPONENT_BLOCKS`), the leaves each of its FMU parameters sets
+    (:func:`fmu.components.parameters`: the FMU's parameters from its blocks, nothing built)."""
     nominal = nominal_parameters()
-    builder = {"downshift": scenarios.build_downshift, "charging": scenarios.build_charging}[scenario]
-    targets = tuple(sorted(Target(rel, name, key) for rel, name, key in _leaf_parameters(builder(nominal))))
+    targets = tuple(sorted(Target(rel, name, key)
+                           for rel, name, key in _leaf_parameters(models.BUILDERS[scenario](nominal))))
     components: dict[str, dict[str, frozenset[Target]]] = {}
-    for comp, prefixes in COMPONENT_BLOCKS[scenario].items():
-        slave = getattr(importlib.import_module(f"fmu.{Path(COMPONENTS[comp]).stem}"), comp)
-        model = slave.build(nominal)
-        leaves = _leaf_parameters(model)
-        single = isinstance(model, Block)
+    for comp, prefixes in models.COMPONENT_BLOCKS[scenario].items():
         mine = [t for p in prefixes for t in targets if t.block == p or t.block.startswith(p + ".")]
         params: dict[str, frozenset[Target]] = {}
-        for rel, name, key in leaves:
-            # the FMU's name of the parameter, as fmu.variables.parameter_groups names it
-            # (its key, else the block's own name)
-            fmu_name = key or (name if single else f"{rel}.{name}")
-            if key is not None:
-                hits = [t for t in mine if t.key == key]
-            else:
-                path = prefixes[0] + (f".{rel}" if rel and not single else "")
-                hits = [t for t in mine if t.key is None and t.name == name and t.block == path]
-            params[fmu_name] = params.get(fmu_name, frozenset()) | frozenset(hits)
+        for fmu_name, sets in fmu_components.parameters(comp, nominal).items():
+            hits: set[Target] = set()
+            for rel, name, key in sets:
+                if key is not None:
+                    hits.update(t for t in mine if t.key == key)
+                else:
+                    path = prefixes[0] + (f".{rel}" if rel else "")
+                    hits.update(t for t in mine if t.key is None and t.name == name and t.block == path)
+            params[fmu_name] = frozenset(hits)
         components[comp] = params
     return _Catalog(scenario, targets, components)
 
@@ -157,23 +148,99 @@ def _block_targets(cat: _Catalog, name: str, path: str, param: str) -> list[Targ
     return hits
 
 
-def for_monolithic(scenario: str, overrides: Mapping[str, float]) -> tuple[dict[str, float], dict[Target, float]]:
-    """The overrides as the monolithic engine applies them: (the nominal set with the nominal
-    keys overridden, {leaf parameter: value} to set after the blocks are built)."""
+@dataclass(frozen=True)
+class Overrides:
+    """The ``--set`` overrides of one scenario, resolved once (:func:`resolve`) into what each
+    consumer takes: ``given`` (the names and SI values as given, for run.json), :attr:`parameters`
+    (the nominal set with the nominal keys overridden: the monolithic builders' and the KPIs'),
+    :attr:`cosim` (the co-simulation's names), :attr:`blocks` (the monolithic leaves to set) and
+    :attr:`canonical` (the monolithic meaning: the reference cache's key). A name one engine cannot
+    express is refused by that engine's attribute (ParameterError, one line), not by the other's."""
+
+    scenario: str
+    given: dict[str, float]
+    _parameters: dict[str, float]
+    _cosim: dict[str, float] | None
+    _blocks: dict[Target, float] | None
+    _refusals: dict[str, str]
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """The nominal set with the nominal keys overridden (a copy)."""
+        return dict(self._parameters)
+
+    def refusal(self, engine: str) -> str | None:
+        """Why ``engine`` ("cosim", "monolithic") cannot apply these overrides (one line), or None."""
+        return self._refusals.get(engine)
+
+    @property
+    def cosim(self) -> dict[str, float]:
+        """Nominal keys as given (every component whose FMU has that parameter) and
+        ``COMPONENT.PARAM`` for the qualified names (a block path translated to the FMU parameters
+        that set exactly those blocks)."""
+        if self._cosim is None:
+            raise ParameterError(self._refusals["cosim"])
+        return dict(self._cosim)
+
+    @property
+    def blocks(self) -> dict[Target, float]:
+        """{leaf parameter: value} to set on the monolithic system after it is built (:func:`apply`)."""
+        if self._blocks is None:
+            raise ParameterError(self._refusals["monolithic"])
+        return dict(self._blocks)
+
+    @property
+    def canonical(self) -> dict[str, float]:
+        """The monolithic meaning as one flat dict (the nominal keys given, then ``block.parameter``
+        of each leaf set): names that set the same blocks give the same dict."""
+        out = {k: v for k, v in sorted(self.given.items()) if "." not in k}
+        out.update({str(t): v for t, v in sorted(self.blocks.items())})
+        return out
+
+
+def resolve(scenario: str, overrides: Mapping[str, float]) -> Overrides:
+    """``overrides`` (``--set`` names -> SI values) of ``scenario`` resolved for both engines;
+    ParameterError (one line) for a name neither engine knows."""
     global_, qualified = _split(overrides)
     params = with_overrides(nominal_parameters(), global_)
+    given = {str(k): float(v) for k, v in overrides.items()}
     if not qualified:
-        return params, {}
+        return Overrides(scenario, given, params, dict(global_), {}, {})
     cat = _catalog(scenario)
+    resolved = {name: (*_which(cat, name), value) for name, value in qualified.items()}
+    for name, (kind, prefix, param, _) in resolved.items():     # unknown parameters: refused by both
+        (_component_param if kind == "component" else _block_targets)(cat, name, prefix, param)
+    refusals, cosim, blocks = {}, None, None
+    try:
+        cosim = {**global_, **_cosim_names(cat, resolved)}
+    except ParameterError as exc:
+        refusals["cosim"] = str(exc)
+    try:
+        blocks = _monolithic_targets(cat, resolved)
+    except ParameterError as exc:
+        refusals["monolithic"] = str(exc)
+    return Overrides(scenario, given, params, cosim, blocks, refusals)
+
+
+def resolved(scenario: str, overrides: "Overrides | Mapping[str, float] | None") -> Overrides:
+    """``overrides`` as resolved for ``scenario``: an :class:`Overrides` as it is, a mapping
+    resolved (:func:`resolve`)."""
+    if isinstance(overrides, Overrides):
+        if overrides.scenario != scenario:
+            raise ValueError(f"overrides resolved for the {overrides.scenario} scenario, not {scenario}")
+        return overrides
+    return resolve(scenario, overrides or {})
+
+
+def _monolithic_targets(cat: _Catalog, resolved_: dict) -> dict[Target, float]:
     values: dict[Target, float] = {}
     by_component: dict[tuple[str, str], float] = {}
-    for name, value in qualified.items():
-        kind, prefix, param = _which(cat, name)
+    for name, (kind, prefix, param, value) in resolved_.items():
         if kind == "component":
             targets = _component_param(cat, name, prefix, param)
             if not targets:
                 raise ParameterError(f"--set {name}: no monolithic equivalent: no block of the monolithic "
-                                     f"{scenario} has the {prefix} FMU's parameter {param}")
+                                     f"{cat.scenario} has the {prefix} FMU's parameter {param}")
             by_component[(prefix, param)] = value
         else:
             targets = _block_targets(cat, name, prefix, param)
@@ -191,22 +258,13 @@ def for_monolithic(scenario: str, overrides: Mapping[str, float]) -> tuple[dict[
                             f"--set {comp}.{param}: the monolithic model has one block '{target.block}' for "
                             f"{comp} and {other}, with one {target.name}: set {other}.{oparam} to the same value "
                             f"too, or the nominal key {target.key or target.name}")
-    return params, values
+    return values
 
 
-def for_cosim(scenario: str, overrides: Mapping[str, float]) -> dict[str, float]:
-    """The overrides as the co-simulation applies them: nominal keys as given (every component
-    whose FMU has that parameter) and ``COMPONENT.PARAM`` for the qualified names (a block path
-    translated to the FMU parameters that set exactly those blocks)."""
-    global_, qualified = _split(overrides)
-    out = dict(global_)
-    if not qualified:
-        return out
-    cat = _catalog(scenario)
-    for name, value in qualified.items():
-        kind, prefix, param = _which(cat, name)
+def _cosim_names(cat: _Catalog, resolved_: dict) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for name, (kind, prefix, param, value) in resolved_.items():
         if kind == "component":
-            _component_param(cat, name, prefix, param)
             out[name] = value
             continue
         wanted = set(_block_targets(cat, name, prefix, param))
@@ -224,21 +282,17 @@ def for_cosim(scenario: str, overrides: Mapping[str, float]) -> dict[str, float]
         if found != wanted:
             missing = ", ".join(sorted(str(t) for t in wanted - found))
             raise ParameterError(f"--set {name}: no co-simulated equivalent: {missing} is in no FMU of the "
-                                 f"{scenario} system")
+                                 f"{cat.scenario} system")
     return out
+
+
+def for_cosim(scenario: str, overrides: Mapping[str, float]) -> dict[str, float]:
+    """The overrides as the co-simulation applies them (:attr:`Overrides.cosim`)."""
+    return resolved(scenario, overrides).cosim
 
 
 def apply(system, values: Mapping[Target, float]) -> None:
-    """Set the leaf parameters of :func:`for_monolithic` on the built ``system``."""
+    """Set the leaf parameters of :attr:`Overrides.blocks` on the built ``system``."""
     leaves = {lf.path[len(system.name) + 1:]: lf.block for lf in flatten(system, allow_external_inputs=True).leaves}
     for target, value in values.items():
         leaves[target.block].set_parameter(target.name, value)
-
-
-def canonical(scenario: str, overrides: Mapping[str, float]) -> dict[str, float]:
-    """The monolithic meaning of ``overrides`` as one flat dict (the nominal keys given, then
-    ``block.parameter`` of each leaf set): names that set the same blocks give the same dict."""
-    _, values = for_monolithic(scenario, overrides)
-    out = {k: float(v) for k, v in sorted(overrides.items()) if "." not in k}
-    out.update({str(t): v for t, v in sorted(values.items())})
-    return out

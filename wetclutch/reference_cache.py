@@ -39,7 +39,7 @@ from fmu.filelock import exclusive_lock
 
 from . import scenarios, systems
 from fmu.build import hash_sources
-from .overrides import canonical
+from .overrides import Overrides, resolved
 
 __all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
 
@@ -48,19 +48,20 @@ CACHE_DIR = systems.BUILD_DIR / "cache" / "references"
 _SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "siunits", systems.PROJECT_ROOT / "wetclutch")
 
 
-def reference_key(scenario: str, overrides: Mapping[str, float]) -> str:
-    """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values), by
-    what they mean to the monolithic model (:func:`wetclutch.overrides.canonical`:
-    ``HydraulicUnit.bulk_modulus`` and ``hydraulics.bulk_modulus`` share a reference)."""
+def reference_key(scenario: str, overrides: Overrides | Mapping[str, float]) -> str:
+    """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values; resolved,
+    :func:`wetclutch.overrides.resolved`), by what they mean to the monolithic model
+    (:attr:`wetclutch.overrides.Overrides.canonical`: ``HydraulicUnit.bulk_modulus`` and
+    ``hydraulics.bulk_modulus`` share a reference)."""
     h = hashlib.sha256()
-    h.update(json.dumps({"scenario": scenario, "overrides": canonical(scenario, overrides),
+    h.update(json.dumps({"scenario": scenario, "overrides": resolved(scenario, overrides).canonical,
                          "python": platform.python_version(), "numpy": numpy.__version__,
                          "scipy": scipy.__version__}, sort_keys=True).encode())
     hash_sources(h, _SOURCE_ROOTS)
     return h.hexdigest()
 
 
-def load_or_run(scenario: str, overrides: Mapping[str, float] | None = None, *,
+def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,
                 cache_dir: str | Path | None = None, fresh: bool = False,
                 log: Callable[[str], None] | None = None) -> tuple["scenarios.ScenarioRun", bool]:
     """The reference run of ``scenario`` (a key of :data:`scenarios.SCENARIOS`) with
@@ -69,7 +70,7 @@ def load_or_run(scenario: str, overrides: Mapping[str, float] | None = None, *,
     pass through; nothing is stored then."""
     if scenario not in scenarios.SCENARIOS:
         raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
-    overrides = dict(overrides or {})
+    overrides = resolved(scenario, overrides)
     folder = Path(CACHE_DIR if cache_dir is None else cache_dir)
     path = folder / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
     # one process computes a reference at a time; another one that wants the same waits, then reads it

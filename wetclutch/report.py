@@ -280,7 +280,7 @@ def write_page(folder: str | Path, title: str, kpi_text: str, *, reference_table
                columns: Mapping[str, str | tuple] | None = None, visible: Sequence[str] = (), series=None) -> Path:
     """``report.html`` of a run (:func:`cosim.report_page.write_report`): the KPI table ``kpi_text`` (the
     console's, :func:`format_kpi_table`) and, with ``reference_table`` (canonical signals, ``time`` [s])
-    and ``columns`` (canonical signal -> recorded column, as :data:`wetclutch.cosimulation.DOWNSHIFT_COLUMNS`;
+    and ``columns`` (canonical signal -> recorded column, as :func:`wetclutch.signals.cosim_columns`;
     summed columns are left out), the reference drawn under each recorded column it has."""
     from cosim.report_page import write_report
     overlays = {}

@@ -34,8 +34,8 @@ from blocks import nominal_parameters
 from cosim.result_files import replacing, write_whole
 from cosim.lifecycle import EXIT_FAILURE, exit_code
 
-from . import kpis, systems
-from .cosimulation import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, DEFAULT_STEP, DOWNSHIFT_COLUMNS
+from . import kpis, signals, systems
+from .cosimulation import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, DEFAULT_STEP
 
 NOMINAL_FREE_TRAVEL = 4.0e-3
 KPI_FUNCTION = "wetclutch.robustness:downshift_sweep_kpis"
@@ -66,8 +66,8 @@ DESIGNS = ("random", "grid", "one-at-a-time")
 
 def downshift_sweep_kpis(table: Mapping[str, Any]) -> dict:
     """The downshift KPIs (:func:`wetclutch.kpis.downshift_kpis`) of a co-simulation table with
-    the master's column names (``Gearset.motor_speed``, ...; mapped by ``DOWNSHIFT_COLUMNS``
-    with :func:`wetclutch.kpis.from_prefixed`). The free travel is the table's
+    the master's column names (``Gearset.motor_speed``, ...; mapped by
+    :func:`wetclutch.signals.cosim_columns` with :func:`wetclutch.kpis.from_prefixed`). The free travel is the table's
     ``HydraulicUnit.free_travel`` when recorded, else the nominal 4 mm; the evaluation window
     that of the nominal controller (lock + end_after_lock)."""
     if "HydraulicUnit.free_travel" in table:
@@ -75,14 +75,14 @@ def downshift_sweep_kpis(table: Mapping[str, Any]) -> dict:
     else:
         free_travel = NOMINAL_FREE_TRAVEL
     controller = nominal_parameters()    # the sweeps keep the controller at nominal
-    return kpis.downshift_kpis(kpis.from_prefixed(table, DOWNSHIFT_COLUMNS), free_travel=free_travel,
+    return kpis.downshift_kpis(kpis.from_prefixed(table, signals.cosim_columns("downshift")), free_travel=free_travel,
                                after_lock=controller["end_after_lock"], sample_period=controller["sample_period"])
 
 
 def record_list() -> list[str]:
-    """What the sweep records: every column of DOWNSHIFT_COLUMNS and the plant's free travel."""
-    names = sorted({n for v in DOWNSHIFT_COLUMNS.values() for n in ((v,) if isinstance(v, str) else v)})
-    return names + ["HydraulicUnit.free_travel"]
+    """What the sweep records: every co-simulation column of the downshift's signals
+    (:mod:`wetclutch.signals`) and the plant's free travel."""
+    return signals.recorded(signals.cosim_columns("downshift")) + ["HydraulicUnit.free_travel"]
 
 
 def study_sweep(output: str | Path, *, design: str = "random", samples: int = 50, seed: int = 1,

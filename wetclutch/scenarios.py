@@ -1,9 +1,10 @@
-"""The charging and downshift scenarios, built from the component library and run monolithically.
+"""The charging and downshift scenarios run monolithically.
 
-Each scenario builds its system, applies parameter overrides (:mod:`wetclutch.overrides`,
-the names both engines understand), simulates it, maps the result onto the canonical signal
-names of :mod:`wetclutch.kpis` and computes its KPIs from that table alone, so that a
-co-simulated run can feed the very same KPI code.
+Each scenario builds its system (:data:`wetclutch.models.BUILDERS`), applies the parameter
+overrides (:mod:`wetclutch.overrides`, the names both engines understand, resolved once),
+simulates it, maps the result onto the canonical signals (:func:`wetclutch.signals.monolithic_columns`)
+and computes its KPIs (:mod:`wetclutch.kpis`) from that table alone, so that a co-simulated run
+feeds the very same KPI code.
 """
 from __future__ import annotations
 
@@ -13,14 +14,9 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from blocks import Block, Result, System, simulate
-from blocks.library.control import ShiftController
-from blocks.library.gearset import Driveline
-from blocks.library.hydraulics import hydraulic_unit
-from blocks.library.motor import Motor
-from blocks.library.sources import constant
+from blocks import Result, System, simulate
 
-from . import kpis, overrides as override_model
+from . import kpis, models, signals, overrides as override_model
 
 #: MODEL.md section 13: relative tolerance of the reference solver
 REFERENCE_RTOL = 1e-8
@@ -38,74 +34,6 @@ class ScenarioRun:
     overrides: dict[str, float] = field(default_factory=dict)
 
 
-def build_downshift(parameters: Mapping[str, float]) -> System:
-    """The 2->1 downshift: controller, hydraulic unit, motor and rigid driveline (MODEL.md M-4)."""
-    blocks_: list[Block | System] = [
-        ShiftController("controller", parameters),
-        hydraulic_unit("hydraulics", parameters),
-        Motor("motor", parameters),
-        Driveline("driveline", parameters),
-    ]
-    c = [("controller.duty_cycle", "hydraulics.duty_cycle"),
-         ("hydraulics.clutch_normal_force", "driveline.clutch_normal_force"),
-         ("hydraulics.brake_normal_force", "driveline.brake_normal_force"),
-         ("motor.torque", "driveline.motor_torque"),
-         ("driveline.motor_speed", "motor.speed"),
-         ("driveline.motor_acceleration", "motor.acceleration")]
-    for port in ("chamber_pressure", "supply_pressure", "piston_position", "piston_velocity"):
-        c.append((f"hydraulics.{port}", f"controller.{port}"))
-    for port in ("motor_speed", "motor_acceleration", "output_speed", "output_acceleration"):
-        c.append((f"driveline.{port}", f"controller.{port}"))
-    c += [("motor.torque", "controller.motor_torque"), ("motor.torque_rate", "controller.motor_torque_rate")]
-    return System("downshift", blocks_, c)
-
-
-def build_charging(parameters: Mapping[str, float], duty: float = 1.0) -> System:
-    """The test-bench step: the hydraulic unit alone under a constant duty cycle (MODEL.md 11)."""
-    return System("charging", [constant("duty", duty, "1"), hydraulic_unit("hydraulics", parameters)],
-                  [("duty.y", "hydraulics.duty_cycle")])
-
-
-#: canonical KPI signal -> column of the monolithic downshift result
-DOWNSHIFT_COLUMNS = {
-    "duty_cycle": "downshift.controller.duty_cycle",
-    "phase": "downshift.controller.phase",
-    "ref_motor_speed": "downshift.controller.ref_motor_speed",
-    "ref_piston_position": "downshift.controller.ref_piston_position",
-    "ref_piston_velocity": "downshift.controller.ref_piston_velocity",
-    "chamber_pressure": "downshift.hydraulics.chamber_pressure",
-    "supply_pressure": "downshift.hydraulics.supply_pressure",
-    "piston_position": "downshift.hydraulics.piston_position",
-    "piston_velocity": "downshift.hydraulics.piston_velocity",
-    "motor_speed": "downshift.driveline.motor_speed",
-    "output_speed": "downshift.driveline.output_speed",
-    "ring_speed": "downshift.driveline.ring_speed",
-    "motor_acceleration": "downshift.driveline.motor_acceleration",
-    "output_acceleration": "downshift.driveline.output_acceleration",
-    "vehicle_acceleration": "downshift.driveline.vehicle_acceleration",
-    "motor_torque": "downshift.motor.torque",
-    "clutch_torque": "downshift.driveline.clutch_torque",
-    "brake_torque": "downshift.driveline.brake_torque",
-    "output_torque": "downshift.driveline.output_torque",
-    "clutch_work": "downshift.driveline.clutch_work",
-    "brake_work": "downshift.driveline.brake_work",
-    "motor_work": "downshift.motor.work",
-    "road_load_work": "downshift.driveline.road_load_work",
-    "kinetic_energy": "downshift.driveline.kinetic_energy",
-    "clutch_locked": "downshift.driveline.clutch_locked",
-    "brake_locked": "downshift.driveline.brake_locked",
-}
-
-#: canonical KPI signal -> column of the monolithic charging result
-CHARGING_COLUMNS = {
-    "duty_cycle": "charging.duty.y",
-    "chamber_pressure": "charging.hydraulics.chamber_pressure",
-    "supply_pressure": "charging.hydraulics.supply_pressure",
-    "piston_position": "charging.hydraulics.piston_position",
-    "piston_velocity": "charging.hydraulics.piston_velocity",
-}
-
-
 def canonical_table(result: Result, columns: Mapping[str, str]) -> dict[str, np.ndarray]:
     """The canonical KPI table (``time`` plus ``columns``' keys) from a monolithic result."""
     table = {"time": result.time}
@@ -113,39 +41,44 @@ def canonical_table(result: Result, columns: Mapping[str, str]) -> dict[str, np.
     return table
 
 
-def build(name: str, overrides: Mapping[str, float] | None = None) -> tuple[System, dict[str, float]]:
-    """The system of scenario ``name`` with ``overrides`` applied (:mod:`wetclutch.overrides`:
-    nominal keys, ``COMPONENT.NAME``, ``BLOCK.NAME``) and the parameter set it was built from
-    (the nominal set with the nominal keys overridden). Raises ParameterError (one line) for an
-    unknown name or a value out of range."""
-    params, per_block = override_model.for_monolithic(name, overrides or {})
-    system = {"downshift": build_downshift, "charging": build_charging}[name](params)
-    override_model.apply(system, per_block)
-    return system, params
+def build(name: str, overrides: "override_model.Overrides | Mapping[str, float] | None" = None
+          ) -> tuple[System, dict[str, float]]:
+    """The system of scenario ``name`` (:data:`wetclutch.models.BUILDERS`) with ``overrides`` applied
+    (resolved by :func:`wetclutch.overrides.resolved` unless they are: nominal keys, ``COMPONENT.NAME``,
+    ``BLOCK.NAME``) and the parameter set it was built from (the nominal set with the nominal keys
+    overridden). Raises ParameterError (one line) for an unknown name or a value out of range."""
+    resolved = override_model.resolved(name, overrides)
+    system = models.BUILDERS[name](resolved.parameters)
+    override_model.apply(system, resolved.blocks)
+    return system, resolved.parameters
 
 
-def run_downshift(overrides: Mapping[str, float] | None = None, *, rtol: float = REFERENCE_RTOL,
+def run_downshift(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
+                  rtol: float = REFERENCE_RTOL,
                   progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
     """The monolithic downshift reference (MODEL.md sections 6-13)."""
+    overrides = override_model.resolved("downshift", overrides)
     system, params = build("downshift", overrides)
     stop = params["hard_stop_time"]
     result = simulate(system, stop, rtol=rtol, output_step=1e-4, progress=progress)
-    table = canonical_table(result, DOWNSHIFT_COLUMNS)
+    table = canonical_table(result, signals.monolithic_columns("downshift"))
     values = kpis.downshift_kpis(table, free_travel=params["free_travel"], after_lock=params["end_after_lock"],
                                  sample_period=params["sample_period"])
-    return ScenarioRun("downshift", result, table, values, params, dict(overrides or {}))
+    return ScenarioRun("downshift", result, table, values, params, dict(overrides.given))
 
 
-def run_charging(overrides: Mapping[str, float] | None = None, *, stop_time: float = 0.4,
+def run_charging(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
+                 stop_time: float = 0.4,
                  rtol: float = REFERENCE_RTOL,
                  progress: Callable[[float, float], None] | None = None) -> ScenarioRun:
     """The full-duty step test of the hydraulic unit from rest (MODEL.md section 11)."""
+    overrides = override_model.resolved("charging", overrides)
     system, params = build("charging", overrides)
     result = simulate(system, stop_time, rtol=rtol, output_step=1e-4, progress=progress)
-    table = canonical_table(result, CHARGING_COLUMNS)
+    table = canonical_table(result, signals.monolithic_columns("charging"))
     values = kpis.charging_kpis(table, free_travel=params["free_travel"],
                                 steady_pressure=params["system_pressure"])
-    return ScenarioRun("charging", result, table, values, params, dict(overrides or {}))
+    return ScenarioRun("charging", result, table, values, params, dict(overrides.given))
 
 
 SCENARIOS = {"downshift": run_downshift, "charging": run_charging}

@@ -30,6 +30,8 @@ from pathlib import Path
 
 from cosim import SystemStructure
 
+from . import models
+
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS_DIR = PROJECT_ROOT / "systems"
 #: the FMU folder the committed SSD files refer to (by relative paths): build/fmus of the checkout
@@ -52,8 +54,9 @@ MIXED_FMI3 = ("HydraulicUnit", "Vehicle")
 
 NAMES = ("downshift", "charging", "downshift-native-vehicle", "downshift-me-vehicle", "downshift-fmi3",
          "downshift-fmi3-mixed")
-#: the five components of the downshift
-COMPONENT_NAMES = ("ShiftController", "HydraulicUnit", "Gearset", "Vehicle", "Motor")
+#: the components of the downshift (:data:`wetclutch.models.COMPONENT_BLOCKS`, the FMUs of
+#: :data:`fmu.components.COMPONENTS`), in the order of the system file
+COMPONENT_NAMES = tuple(models.COMPONENT_BLOCKS["downshift"])
 BASE_STEP = 1e-4
 CONTROLLER_PERIOD = 1e-3
 #: how the systems are meant to be run (their wc:RunSettings, docs/accuracy.md says why): Jacobi with
@@ -79,11 +82,9 @@ def downshift_structure(fmu_dir: Path = FMU_DIR, vehicle: Path | None = None,
         return _fmu(Path(fmu_dir) / FMI3_SUBDIR, comp) if comp in fmi3 else _fmu(fmu_dir, comp)
 
     s = SystemStructure(name=name, start_time=0.0, stop_time=1.5, base_step=BASE_STEP, run_settings=dict(RUN_SETTINGS))
-    s.add_component("ShiftController", fmu("ShiftController"), step_size_hint=CONTROLLER_PERIOD)
-    s.add_component("HydraulicUnit", fmu("HydraulicUnit"))
-    s.add_component("Gearset", fmu("Gearset"))
-    s.add_component("Vehicle", vehicle or fmu("Vehicle"))
-    s.add_component("Motor", fmu("Motor"))
+    for comp in COMPONENT_NAMES:
+        s.add_component(comp, vehicle if comp == "Vehicle" and vehicle else fmu(comp),
+                        step_size_hint=CONTROLLER_PERIOD if comp == "ShiftController" else None)
     c = s.connect
     c("ShiftController.duty_cycle", "HydraulicUnit.duty_cycle")
     for v in ("clutch_normal_force", "brake_normal_force"):
@@ -110,7 +111,8 @@ def charging_structure(fmu_dir: Path = FMU_DIR) -> SystemStructure:
     """The bench step test: the hydraulic unit alone, duty cycle 1 from rest."""
     s = SystemStructure(name="charging", start_time=0.0, stop_time=0.4, base_step=BASE_STEP,
                         run_settings=dict(RUN_SETTINGS))
-    s.add_component("HydraulicUnit", _fmu(fmu_dir, "HydraulicUnit"), parameters={"duty_cycle": 1.0})
+    (comp,) = models.COMPONENT_BLOCKS["charging"]
+    s.add_component(comp, _fmu(fmu_dir, comp), parameters={"duty_cycle": 1.0})
     return s
 
 

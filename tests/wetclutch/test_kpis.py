@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from wetclutch import kpis
+from wetclutch.signals import SIGNALS
 from wetclutch.kpis import (
     MissingColumnError,
-    SIGNALS,
     brake_lock_time,
     charging_kpis,
     downshift_kpis,
@@ -140,8 +140,8 @@ def nominal():
 
 
 def test_signals_documented():
-    for name, (unit, desc) in SIGNALS.items():
-        assert isinstance(unit, str) and unit and isinstance(desc, str) and desc
+    for name, signal in SIGNALS.items():
+        assert signal.name == name and signal.unit and signal.description
     assert set(kpis.DOWNSHIFT_COLUMNS) <= set(SIGNALS)
     assert set(kpis.CHARGING_COLUMNS) <= set(SIGNALS)
 

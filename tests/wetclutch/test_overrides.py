@@ -36,10 +36,10 @@ def _set(system, path):
     ("Motor.torque_max", {"Motor.torque_max"}, {"motor.torque_max"}),
 ])
 def test_a_name_means_the_same_in_both_engines(name, cosim, monolithic):
-    assert set(overrides.for_cosim("downshift", {name: 0.123})) == cosim
-    params, values = overrides.for_monolithic("downshift", {name: 0.123})
-    assert {str(t) for t in values} == monolithic
-    assert params == nominal_parameters()          # no nominal key changed
+    resolved = overrides.resolve("downshift", {name: 0.123})
+    assert set(resolved.cosim) == cosim
+    assert {str(t) for t in resolved.blocks} == monolithic
+    assert resolved.parameters == nominal_parameters()          # no nominal key changed
 
 
 def test_the_built_system_has_the_values_and_the_rest_nominal():
@@ -62,10 +62,10 @@ def test_a_nominal_key_sets_every_user_and_a_qualified_name_wins():
 
 def test_shared_driveline_parameters_need_both_components():
     with pytest.raises(ParameterError, match=r"one block 'driveline' for Gearset and Vehicle.*Vehicle\.wheel_radius"):
-        overrides.for_monolithic("downshift", {"Gearset.wheel_radius": 0.3})
+        overrides.resolve("downshift", {"Gearset.wheel_radius": 0.3}).blocks
     with pytest.raises(ParameterError, match="set Vehicle.wheel_radius to the same value"):
-        overrides.for_monolithic("downshift", {"Gearset.wheel_radius": 0.3, "Vehicle.wheel_radius": 0.31})
-    _, values = overrides.for_monolithic("downshift", {"Gearset.wheel_radius": 0.3, "Vehicle.wheel_radius": 0.3})
+        overrides.resolve("downshift", {"Gearset.wheel_radius": 0.3, "Vehicle.wheel_radius": 0.31}).blocks
+    values = overrides.resolve("downshift", {"Gearset.wheel_radius": 0.3, "Vehicle.wheel_radius": 0.3}).blocks
     assert {str(t): v for t, v in values.items()} == {"driveline.wheel_radius": 0.3}
 
 
@@ -80,10 +80,9 @@ def test_shared_driveline_parameters_need_both_components():
                                                  r"scenario \(components: HydraulicUnit;"),
 ])
 def test_unknown_names_are_refused_in_one_line(scenario, name, message):
-    for resolve in (overrides.for_cosim, overrides.for_monolithic):
-        with pytest.raises(ParameterError, match=message) as exc:
-            resolve(scenario, {name: 1.0})
-        assert "\n" not in str(exc.value)
+    with pytest.raises(ParameterError, match=message) as exc:      # by both engines: resolve refuses it
+        overrides.resolve(scenario, {name: 1.0})
+    assert "\n" not in str(exc.value)
 
 
 def test_names_without_an_equivalent_in_the_cosimulation():
@@ -93,8 +92,8 @@ def test_names_without_an_equivalent_in_the_cosimulation():
     with pytest.raises(ParameterError, match="duty.value is in no FMU of the charging system"):
         overrides.for_cosim("charging", {"duty.value": 0.5})
     # the monolithic engine takes both
-    assert overrides.for_monolithic("downshift", {"hydraulics.chamber.bulk_modulus": 1.2e8})[1]
-    assert overrides.for_monolithic("charging", {"duty.value": 0.5})[1]
+    assert overrides.resolve("downshift", {"hydraulics.chamber.bulk_modulus": 1.2e8}).blocks
+    assert overrides.resolve("charging", {"duty.value": 0.5}).blocks
 
 
 def test_names_of_the_same_meaning_share_a_cached_reference():

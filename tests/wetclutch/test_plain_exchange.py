@@ -8,7 +8,7 @@ import pytest
 from cfmu_build import libcosim_run
 
 from blocks import nominal_parameters
-from wetclutch import cosimulation, kpis, systems
+from wetclutch import cosimulation, kpis, signals, systems
 
 pytestmark = pytest.mark.slow   # whole downshifts (our master, libcosim, the monolithic reference)
 
@@ -66,7 +66,7 @@ def _libcosim_kpis(built_fmus, tmp_path, step):
     its samples held on the base grid (the controller's come every 1 ms), and its KPIs."""
     structure = systems.downshift_structure(_fmu_dir(built_fmus))
     structure.write_ssd(tmp_path)
-    names = cosimulation.record_list(structure, cosimulation.DOWNSHIFT_COLUMNS)
+    names = cosimulation.record_list(structure, signals.cosim_columns("downshift"))
     samples, _, _ = libcosim_run(tmp_path, step, int(round(LIBCOSIM_END / step)), names)
     time = np.asarray(samples["Gearset.clutch_work"][0])
     assert time[-1] == pytest.approx(LIBCOSIM_END)      # libcosim ran past the lock (its end state is item 1's)
@@ -74,7 +74,7 @@ def _libcosim_kpis(built_fmus, tmp_path, step):
     for name, (t, v) in samples.items():
         held = np.searchsorted(np.asarray(t), time + 1e-12, side="right") - 1
         raw[name] = np.asarray(v)[held]
-    return kpis.downshift_kpis(kpis.from_prefixed(raw, cosimulation.DOWNSHIFT_COLUMNS),
+    return kpis.downshift_kpis(kpis.from_prefixed(raw, signals.cosim_columns("downshift")),
                                free_travel=nominal_parameters()["free_travel"])
 
 
