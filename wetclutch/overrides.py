@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Mapping
+from collections.abc import Mapping
 
 from blocks import ParameterError, flatten, nominal_parameters, with_overrides
 from fmu import components as fmu_components
@@ -149,9 +149,10 @@ def _block_targets(cat: _Catalog, name: str, path: str, param: str) -> list[Targ
 
 
 @dataclass(frozen=True)
-class Overrides:
+class Overrides(Mapping):
     """The ``--set`` overrides of one scenario, resolved once (:func:`resolve`) into what each
-    consumer takes: ``given`` (the names and SI values as given, for run.json), :attr:`parameters`
+    consumer takes. As a mapping it is the overrides as given (name -> SI value, ``given``, for
+    run.json and wherever a plain mapping of overrides is taken); :attr:`parameters`
     (the nominal set with the nominal keys overridden: the monolithic builders' and the KPIs'),
     :attr:`cosim` (the co-simulation's names), :attr:`blocks` (the monolithic leaves to set) and
     :attr:`canonical` (the monolithic meaning: the reference cache's key). A name one engine cannot
@@ -163,6 +164,15 @@ class Overrides:
     _cosim: dict[str, float] | None
     _blocks: dict[Target, float] | None
     _refusals: dict[str, str]
+
+    def __getitem__(self, name: str) -> float:
+        return self.given[name]
+
+    def __iter__(self):
+        return iter(self.given)
+
+    def __len__(self) -> int:
+        return len(self.given)
 
     @property
     def parameters(self) -> dict[str, float]:
