@@ -33,8 +33,8 @@ one-line message before a run starts.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 from blocks import ParameterError, flatten, nominal_parameters, with_overrides
 from fmu import components as fmu_components
@@ -217,16 +217,16 @@ def resolve(scenario: str, overrides: Mapping[str, float]) -> Overrides:
     if not qualified:
         return Overrides(scenario, given, params, dict(global_), {}, {})
     cat = _catalog(scenario)
-    resolved = {name: (*_which(cat, name), value) for name, value in qualified.items()}
-    for name, (kind, prefix, param, _) in resolved.items():     # unknown parameters: refused by both
+    names = {name: (*_which(cat, name), value) for name, value in qualified.items()}
+    for name, (kind, prefix, param, _) in names.items():     # unknown parameters: refused by both
         (_component_param if kind == "component" else _block_targets)(cat, name, prefix, param)
     refusals, cosim, blocks = {}, None, None
     try:
-        cosim = {**global_, **_cosim_names(cat, resolved)}
+        cosim = {**global_, **_cosim_names(cat, names)}
     except ParameterError as exc:
         refusals["cosim"] = str(exc)
     try:
-        blocks = _monolithic_targets(cat, resolved)
+        blocks = _monolithic_targets(cat, names)
     except ParameterError as exc:
         refusals["monolithic"] = str(exc)
     return Overrides(scenario, given, params, cosim, blocks, refusals)
@@ -242,10 +242,11 @@ def resolved(scenario: str, overrides: "Overrides | Mapping[str, float] | None")
     return resolve(scenario, overrides or {})
 
 
-def _monolithic_targets(cat: _Catalog, resolved_: dict) -> dict[Target, float]:
+def _monolithic_targets(cat: _Catalog, names: dict) -> dict[Target, float]:
+    """{leaf parameter: value} of the qualified ``names`` ({name: (kind, prefix, parameter, value)})."""
     values: dict[Target, float] = {}
     by_component: dict[tuple[str, str], float] = {}
-    for name, (kind, prefix, param, value) in resolved_.items():
+    for name, (kind, prefix, param, value) in names.items():
         if kind == "component":
             targets = _component_param(cat, name, prefix, param)
             if not targets:
@@ -271,9 +272,10 @@ def _monolithic_targets(cat: _Catalog, resolved_: dict) -> dict[Target, float]:
     return values
 
 
-def _cosim_names(cat: _Catalog, resolved_: dict) -> dict[str, float]:
+def _cosim_names(cat: _Catalog, names: dict) -> dict[str, float]:
+    """{COMPONENT.PARAM: value} of the qualified ``names`` ({name: (kind, prefix, parameter, value)})."""
     out: dict[str, float] = {}
-    for name, (kind, prefix, param, value) in resolved_.items():
+    for name, (kind, prefix, param, value) in names.items():
         if kind == "component":
             out[name] = value
             continue
