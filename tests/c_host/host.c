@@ -1,7 +1,8 @@
 /*
  * A minimal FMI 2.0 Co-Simulation and Model Exchange host in C (no Python anywhere): dlopen,
  * fmi2Instantiate, setup/enter/exit initialization, set, doStep, get, free, and the Model
- * Exchange calls. Used by tests/fmu/test_c_host.py.
+ * Exchange calls. Used by tests/fmu/test_c_host.py, and built for other platforms by
+ * tests/platform_hosts.py (portable.h: the library calls and binaries/ folder of each).
  *
  *     host <extracted fmu dir> <modelIdentifier> <guid>  < commands
  *
@@ -27,11 +28,12 @@
  * Log messages print as "log INSTANCE STATUS CATEGORY MESSAGE".
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "portable.h"
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
@@ -82,7 +84,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
 }
 
 static void *resolve(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
+    void *f = lib_symbol(lib, name);
     if (!f) {
         fprintf(stderr, "host: the FMU does not export %s\n", name);
         exit(2);
@@ -165,11 +167,11 @@ int main(int argc, char **argv) {
     }
     const char *dir = argv[1], *ident = argv[2], *guid = argv[3];
     char path[4096], resources[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, ident);
+    snprintf(path, sizeof path, "%s/binaries/" FMI2_PLATFORM "/%s" FMU_SUFFIX, dir, ident);
     snprintf(resources, sizeof resources, "file://%s/resources", dir);
-    void *lib = library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    void *lib = library = lib_open(path);
     if (!lib) {
-        fprintf(stderr, "host: dlopen %s failed: %s\n", path, dlerror());
+        fprintf(stderr, "host: loading %s failed: %s\n", path, lib_error());
         return 2;
     }
     *(void **)&Instantiate = resolve(lib, "fmi2Instantiate");

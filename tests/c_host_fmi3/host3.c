@@ -1,6 +1,7 @@
 /*
  * A minimal FMI 3.0 Co-Simulation host in C (no Python anywhere): dlopen, instantiate,
- * initialization, set, doStep, get, FMU state, free. Used by tests/test_fmu_fmi3_c_host.py.
+ * initialization, set, doStep, get, FMU state, free. Used by tests/fmu/test_fmu_fmi3.py, and built
+ * for other platforms by tests/platform_hosts.py (../c_host/portable.h).
  *
  *     host3 <extracted fmu dir> <modelIdentifier> <instantiationToken>  < commands
  *
@@ -17,12 +18,13 @@
  * Log messages print as "log STATUS CATEGORY MESSAGE".
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "../c_host/portable.h"
 
 typedef void *Instance;
 typedef int Status;
@@ -47,7 +49,7 @@ static void logger(void *env, Status status, const char *category, const char *m
 }
 
 static void *need(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
+    void *f = lib_symbol(lib, name);
     if (!f) { fprintf(stderr, "missing %s\n", name); exit(3); }
     return f;
 }
@@ -55,10 +57,10 @@ static void *need(void *lib, const char *name) {
 int main(int argc, char **argv) {
     if (argc != 4) { fprintf(stderr, "usage: host3 DIR ID TOKEN\n"); return 2; }
     char path[4096], resources[4096];
-    snprintf(path, sizeof path, "%s/binaries/x86_64-linux/%s.so", argv[1], argv[2]);
+    snprintf(path, sizeof path, "%s/binaries/" FMI3_PLATFORM "/%s" FMU_SUFFIX, argv[1], argv[2]);
     snprintf(resources, sizeof resources, "%s/resources/", argv[1]);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) { fprintf(stderr, "dlopen %s: %s\n", path, dlerror()); return 3; }
+    void *lib = lib_open(path);
+    if (!lib) { fprintf(stderr, "loading %s: %s\n", path, lib_error()); return 3; }
     InstantiateF instantiate = (InstantiateF)need(lib, "fmi3InstantiateCoSimulation");
     EnterInitF enter = (EnterInitF)need(lib, "fmi3EnterInitializationMode");
     PlainF exit_init = (PlainF)need(lib, "fmi3ExitInitializationMode"), term = (PlainF)need(lib, "fmi3Terminate");

@@ -1,0 +1,225 @@
+"""FMU binaries for every platform (issue 26, item 4), verified by running them where this machine can:
+C FMUs of the repository (the vendor vehicle, test FMUs of FMI 2.0 and 3.0) cross-compiled by
+:func:`fmu.standalone.toolchain.compile_binaries` for x86-64 Linux and Windows, aarch64 Linux and
+both macOS architectures, then
+
+- the Windows DLL loaded and run by the C test host built for Windows, under wine,
+- the aarch64 Linux library run by the C test host built for aarch64, under qemu-user,
+- both compared with the same host script on x86-64 Linux: the whole output (every value printed
+  with 17 digits, every status and log line) must be the same text, i.e. bit-identical results;
+- the macOS binaries (no emulator here) read only: exports, architectures, code signature, the
+  libraries they need.
+
+Builds and the wine session are made once per test session (fixtures below).
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description, simulate_fmu, supported_platforms
+from fmpy.validation import validate_fmu
+
+from cfmu3_build import FMI3_HEADER
+from fmu.cfmu import COMMON_HEADER, VENDOR_DIR, fmi_headers
+from fmu.standalone import toolchain
+from fmu.standalone.binary_check import BinaryCheckError, check_exports, describe
+from fmu.standalone.toolchain import PLATFORMS, ToolchainError, add_binaries, compile_binaries
+
+import platform_hosts as ph
+
+ROOT = Path(__file__).resolve().parents[2]
+#: the C FMUs built for every platform: name -> (FMI version, source folder, scaffolding header,
+#: the parameters set before initialization, so that the model's real dynamics run)
+FMUS = {"vehicle_kmh": (2, VENDOR_DIR / "vehicle_kmh", COMMON_HEADER, {}),
+        "oscillator": (2, ROOT / "tests" / "cfmus" / "oscillator", COMMON_HEADER,
+                       {"c": 0.3, "x0": 0.01, "v0": -0.2, "k": 40.0}),
+        "gain3": (3, ROOT / "tests" / "cfmus3" / "gain3", FMI3_HEADER, {}),
+        "events3": (3, ROOT / "tests" / "cfmus3" / "events3", FMI3_HEADER, {"threshold": 0.3})}
+N_STEPS = 200
+#: what each platform's binary may need at run time: the C runtime of the system, nothing else
+SYSTEM_LIBRARIES = {"ELF": {"libc.so.6", "libm.so.6"}, "MachO": {"/usr/lib/libSystem.B.dylib"}}
+
+
+class Built:
+    """One C FMU built for every platform: the unpacked folder and the .fmu with all binaries."""
+
+    def __init__(self, name: str, out: Path):
+        self.fmi_version, src, header, self.parameters = FMUS[name]
+        self.name, self.dir = name, out / name
+        self.dir.mkdir(parents=True)
+        shutil.copy(src / "modelDescription.xml", self.dir)
+        self.binaries = compile_binaries([src / f"{name}.c"], [fmi_headers(), header.parent], name,
+                                         self.fmi_version, self.dir)
+        self.fmu = out / f"{name}.fmu"
+        with zipfile.ZipFile(self.fmu, "w") as zf:            # the model description and the sources
+            zf.write(src / "modelDescription.xml", "modelDescription.xml")
+            zf.write(src / f"{name}.c", f"sources/{name}.c")
+        add_binaries(self.fmu, self.binaries)
+        self.md = read_model_description(str(self.fmu))
+        self.token = self.md.guid if self.fmi_version == 2 else self.md.instantiationToken
+
+    def script(self) -> str:
+        """The host commands: parameters, initialization, N_STEPS steps with smooth inputs, the outputs
+        after each; FMI 3.0 also saves the state halfway, runs on, restores and repeats the last step."""
+        by_name = {v.name: v for v in self.md.modelVariables}
+        inputs = [v for v in self.md.modelVariables if v.causality == "input" and v.type in ("Real", "Float64")]
+        outputs = " ".join(str(v.valueReference) for v in self.md.modelVariables
+                           if v.causality == "output" and v.type in ("Real", "Float64"))
+        h = float(self.md.defaultExperiment.stepSize or 1e-3)
+        params = " ".join(f"{by_name[n].valueReference} {x!r}" for n, x in self.parameters.items())
+
+        def inputs_at(t):
+            return " ".join(f"{v.valueReference} {(1 + i) * 40.0 * math.sin(7.0 * t + i)!r}" for i, v in enumerate(inputs))
+        if self.fmi_version == 2:
+            lines = ["inst 0 m 1", "setup 0 0", "enter 0", *([f"set 0 {params}"] if params else []), "exit 0"]
+            for k in range(N_STEPS):
+                lines += [f"set 0 {inputs_at(k * h)}"] if inputs else []
+                lines += [f"step 0 {k * h!r} {h!r}", f"get 0 {outputs}"]
+            return "\n".join(lines + ["term 0", "free 0"]) + "\n"
+        lines = ["inst platforms", "enter 0", *([f"set {params}"] if params else []), "exit"]
+        for k in range(N_STEPS):
+            lines += [f"set {inputs_at(k * h)}"] if inputs else []
+            lines += [f"step {k * h!r} {h!r}", f"get {outputs}"] + (["save"] if k == N_STEPS // 2 else [])
+        lines += ["restore", f"step {N_STEPS // 2 * h!r} {h!r}", f"get {outputs}", "term", "free"]
+        return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="session")
+def platform_fmus(tmp_path_factory) -> dict[str, Built]:
+    out = tmp_path_factory.mktemp("platform_fmus")
+    return {name: Built(name, out) for name in FMUS}
+
+
+@pytest.fixture(scope="session")
+def hosts(tmp_path_factory) -> dict[tuple[int, str], Path]:
+    """{(FMI version, platform): the C host built for it} for x86-64 Linux, Windows and aarch64 Linux."""
+    out = tmp_path_factory.mktemp("platform_hosts")
+    return {(v, p): ph.build_host(v, p, out) for v in (2, 3) for p in ("x86_64-linux", "x86_64-windows", "aarch64-linux")}
+
+
+@pytest.fixture(scope="session")
+def wine(tmp_path_factory):
+    yield from ph.wine_session(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def linux_runs(platform_fmus, hosts) -> dict[str, list[str]]:
+    """The reference: each FMU's script in the x86-64 Linux host on the x86-64 Linux binary."""
+    runs = {}
+    for name, b in platform_fmus.items():
+        proc = subprocess.run([str(hosts[b.fmi_version, "x86_64-linux"]), str(b.dir), name, b.token],
+                              input=b.script(), capture_output=True, text=True, timeout=120)
+        runs[name] = ph.output_lines(proc, f"the Linux host on {name}")
+    return runs
+
+
+def test_the_linux_reference_runs_real_dynamics(linux_runs, platform_fmus):
+    """The comparison means something: every FMU ran all its steps with no error and its outputs vary."""
+    for name, lines in linux_runs.items():
+        gets = [line for line in lines if line.startswith("get")]
+        assert len(gets) == N_STEPS + (1 if platform_fmus[name].fmi_version == 3 else 0), name
+        assert not [line for line in lines if line.startswith("status")], (name, lines[:5])
+        assert len({line for line in gets}) > N_STEPS // 2, f"{name}: the outputs hardly change"
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_windows_dll_in_a_windows_host_under_wine_equals_linux(name, platform_fmus, hosts, wine, linux_runs):
+    b = platform_fmus[name]
+    proc = wine.run(hosts[b.fmi_version, "x86_64-windows"], [ph.windows_path(b.dir), name, b.token], b.script())
+    assert ph.output_lines(proc, f"the Windows host under wine on {name}") == linux_runs[name]
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_aarch64_library_in_an_aarch64_host_under_qemu_equals_linux(name, platform_fmus, hosts, linux_runs):
+    b = platform_fmus[name]
+    proc = ph.run_aarch64(hosts[b.fmi_version, "aarch64-linux"], [str(b.dir), name, b.token], b.script())
+    assert ph.output_lines(proc, f"the aarch64 host under qemu on {name}") == linux_runs[name]
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_every_binary_exports_the_fmi_functions_and_needs_only_the_system(name, platform_fmus):
+    """Read from the files (the macOS binaries are checked this way only: no macOS here)."""
+    b = platform_fmus[name]
+    folders = {p.split("/")[1] for p in b.binaries}
+    assert folders == ({"linux64", "win64", "aarch64-linux", "darwin64"} if b.fmi_version == 2 else set(PLATFORMS))
+    archs = []
+    for inside, path in b.binaries.items():
+        for s in check_exports(path, b.fmi_version):
+            archs.append((inside.split("/")[1], s["format"], s["arch"]))
+            if s["format"] == "PE":
+                assert {lib.lower() for lib in s["libraries"]} <= {"kernel32.dll"} | {
+                    lib.lower() for lib in s["libraries"] if lib.lower().startswith("api-ms-win-crt-")}, s["libraries"]
+            else:
+                assert set(s["libraries"]) <= SYSTEM_LIBRARIES[s["format"]], (inside, s["libraries"])
+            if s["format"] == "MachO" and s["arch"] == "aarch64":
+                assert s["signed"], inside
+    darwin = [a for a in archs if a[1] == "MachO"]
+    assert sorted(a[2] for a in darwin) == ["aarch64", "x86_64"]
+    if b.fmi_version == 2:
+        assert {a[0] for a in darwin} == {"darwin64"}          # one universal file
+    assert ("win64" if b.fmi_version == 2 else "x86_64-windows", "PE", "x86_64") in archs
+
+
+def test_the_fmu_with_every_binary_validates_and_runs_in_fmpy(platform_fmus):
+    b = platform_fmus["oscillator"]
+    assert set(supported_platforms(str(b.fmu))) >= {"c-code", "darwin64", "linux64", "win64"}
+    assert validate_fmu(str(b.fmu)) == []
+    result = simulate_fmu(str(b.fmu), stop_time=1.0, start_values=b.parameters)
+    assert len(result) > 10 and max(abs(result["x"])) > 0
+
+
+def test_a_function_too_few_or_a_symbol_too_many_is_refused(tmp_path):
+    helper = tmp_path / "helper.c"
+    helper.write_text('#ifdef _WIN32\n__declspec(dllexport)\n#else\n__attribute__((visibility("default")))\n#endif\n'
+                      'int helper(void) { return 1; }\n')
+    vehicle = VENDOR_DIR / "vehicle_kmh" / "vehicle_kmh.c"
+    for platform in ("x86_64-linux", "x86_64-windows", "aarch64-darwin"):
+        with pytest.raises(BinaryCheckError, match=rf"vehicle_kmh.*{platform.split('-')[1][:3]}.*exports symbols "
+                                                   r"that are no FMI 2 functions: helper$"):
+            compile_binaries([vehicle, helper], [fmi_headers(), VENDOR_DIR], "vehicle_kmh", 2, tmp_path / "leaky",
+                             platforms=[platform])
+    lonely = tmp_path / "lonely.c"
+    lonely.write_text('#include "fmi2Functions.h"\nconst char *fmi2GetVersion(void) { return fmi2Version; }\n')
+    with pytest.raises(BinaryCheckError, match=r"lonely.so \(ELF x86_64\) does not export 33 FMI 2 function.*fmi2DoStep"):
+        compile_binaries([lonely], [fmi_headers()], "lonely", 2, tmp_path / "out", platforms=["x86_64-linux"])
+    with pytest.raises(BinaryCheckError, match=r"does not export 64 FMI 3 function.*fmi3DoStep"):
+        check_exports(platform_path := tmp_path / "out" / "binaries" / "linux64" / "lonely.so", 3)
+    assert describe(platform_path)[0]["exports"] == {"fmi2GetVersion"}
+
+
+def test_clear_errors_without_the_toolchain_or_with_bad_input(tmp_path, monkeypatch):
+    with pytest.raises(ToolchainError, match="the source .*missing.c is missing"):
+        compile_binaries([tmp_path / "missing.c"], [], "m", 2, tmp_path)
+    (tmp_path / "m.c").write_text("int x;\n")
+    with pytest.raises(ToolchainError, match="unknown platform.*'riscv64-linux'"):
+        compile_binaries([tmp_path / "m.c"], [], "m", 2, tmp_path, platforms=["riscv64-linux"])
+    (tmp_path / "bad.c").write_text("this is not C\n")
+    with pytest.raises(ToolchainError, match=r"the FMU bad: compiling for x86_64-windows failed \(.*-target x86_64-windows-gnu"):
+        compile_binaries([tmp_path / "bad.c"], [], "bad", 2, tmp_path, platforms=["x86_64-windows"])
+    monkeypatch.setattr(toolchain.importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(ToolchainError, match="needs the PyPI package ziglang.*pip install ziglang"):
+        compile_binaries([tmp_path / "m.c"], [], "m", 2, tmp_path)
+
+
+def test_add_binaries_replaces_in_one_rename_and_leaves_the_fmu_whole_on_failure(platform_fmus, tmp_path):
+    b = platform_fmus["gain3"]
+    fmu = shutil.copy(b.fmu, tmp_path / "gain3.fmu")
+    before = zipfile.ZipFile(fmu).namelist()
+    new = tmp_path / "other.so"
+    new.write_bytes(b"replaced")
+    add_binaries(fmu, {"binaries/x86_64-linux/gain3.so": new})
+    with zipfile.ZipFile(fmu) as zf:
+        assert sorted(zf.namelist()) == sorted(before) and zf.read("binaries/x86_64-linux/gain3.so") == b"replaced"
+        assert zf.read("modelDescription.xml") == (b.dir / "modelDescription.xml").read_bytes()
+    data = Path(fmu).read_bytes()
+    with pytest.raises(FileNotFoundError):
+        add_binaries(fmu, {"binaries/x86_64-linux/gain3.so": tmp_path / "absent.so"})
+    assert Path(fmu).read_bytes() == data and sorted(p.name for p in tmp_path.iterdir()) == ["gain3.fmu", "other.so"]
+    with pytest.raises(ToolchainError, match="is not an FMU"):
+        add_binaries(new, {})
+
