@@ -58,7 +58,8 @@ def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict:
     ========  =================================================================================
 
     The archive holds ``binaries/<binaries>/<name>.so``, the model description and the C
-    sources (with the header) under ``sources/``."""
+    sources under ``sources/`` (with the header and the other headers of its folder, so that the
+    sources compile as they are)."""
     src_dir, out, header = Path(src_dir), Path(out), Path(header)
     name = src_dir.name
     source, description = src_dir / f"{name}.c", src_dir / "modelDescription.xml"
@@ -83,5 +84,6 @@ def compile_c_fmu(src_dir: str | os.PathLike, out: str | os.PathLike, *, strict:
             zf.write(description, "modelDescription.xml")
             zf.write(lib, f"binaries/{plat}/{lib.name}")
             zf.write(source, f"sources/{source.name}")
-            zf.write(header, f"sources/{header.name}")
+            for h in sorted({header, *header.parent.glob("*.h")}):     # the header and those it includes
+                zf.write(h, f"sources/{h.name}")
     return out

@@ -39,6 +39,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from fmpy import read_model_description
+
+from fmu.cfmu import fmi_headers
 from fmu.standalone.binary_check import BinaryCheckError, check_exports
 
 #: platform tuple -> zig's target triple (with the oldest C library / OS release it links against)
@@ -194,3 +197,41 @@ def add_binaries(fmu: str | os.PathLike, binaries: dict[str, Path]) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return fmu
+
+
+def build_fmu_binaries(fmu: str | os.PathLike, platforms=PLATFORMS, extra_flags=()) -> dict[str, Path]:
+    """Compile the C sources that the FMU archive ``fmu`` carries (``sources/``) for ``platforms`` and
+    put the binaries into it (:func:`add_binaries`); return {archive path: size in bytes}.
+
+    The source files, preprocessor definitions, include folders and C standard are the FMU's own:
+    FMI 2.0 ``<SourceFiles>``, FMI 3.0 ``sources/buildDescription.xml`` (as FMPy reads them), else
+    every ``sources/*.c``; the FMI headers are FMPy's. Each modelIdentifier of the FMU's interfaces
+    gets one library exporting the functions of the interfaces that name it."""
+    fmu = Path(fmu)
+    md = read_model_description(str(fmu))
+    version = int(md.fmiVersion.split(".")[0])
+    interfaces: dict[str, list[str]] = {}
+    for attr, name in (("coSimulation", "CoSimulation"), ("modelExchange", "ModelExchange"),
+                       ("scheduledExecution", "ScheduledExecution")):
+        if getattr(md, attr, None) is not None:
+            interfaces.setdefault(getattr(md, attr).modelIdentifier, []).append(name)
+    built: dict[str, Path] = {}
+    with tempfile.TemporaryDirectory(prefix=f"binaries-{fmu.stem}-") as tmp:
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(tmp, [n for n in zf.namelist() if n.startswith("sources/")])
+        src = Path(tmp) / "sources"
+        for identifier, kinds in interfaces.items():
+            config = next((c for c in md.buildConfigurations if c.modelIdentifier == identifier),
+                          md.buildConfigurations[0] if md.buildConfigurations else None)
+            files = config.sourceFileSets[0] if config and config.sourceFileSets else None
+            sources = [src / f for f in files.sourceFiles] if files else sorted(src.glob("*.c"))
+            if not sources:
+                raise ToolchainError(f"{fmu}: no C sources in sources/ to build {identifier} from")
+            flags = [*(f"-D{d.name}={d.value}" if d.value is not None else f"-D{d.name}"
+                       for d in (files.preprocessorDefinitions if files else [])),
+                     *([f"-std={files.language.lower()}"] if files and files.language else []), *extra_flags]
+            includes = [src, *(src / d for d in (files.includeDirectories if files else [])), fmi_headers()]
+            built.update(compile_binaries(sources, includes, identifier, version, Path(tmp) / "out", platforms,
+                                          kinds, flags))
+        add_binaries(fmu, built)
+        return {inside: path.stat().st_size for inside, path in built.items()}

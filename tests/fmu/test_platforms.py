@@ -20,15 +20,18 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu, supported_platforms
 from fmpy.validation import validate_fmu
 
+import cfmu3_build
+import cfmu_me_build
 from cfmu3_build import FMI3_HEADER
 from fmu.cfmu import COMMON_HEADER, VENDOR_DIR, fmi_headers
 from fmu.standalone import toolchain
 from fmu.standalone.binary_check import BinaryCheckError, check_exports, describe
-from fmu.standalone.toolchain import PLATFORMS, ToolchainError, add_binaries, compile_binaries
+from fmu.standalone.toolchain import PLATFORMS, ToolchainError, add_binaries, build_fmu_binaries, compile_binaries
 
 import platform_hosts as ph
 
@@ -40,6 +43,8 @@ FMUS = {"vehicle_kmh": (2, VENDOR_DIR / "vehicle_kmh", COMMON_HEADER, {}),
                        {"c": 0.3, "x0": 0.01, "v0": -0.2, "k": 40.0}),
         "gain3": (3, ROOT / "tests" / "cfmus3" / "gain3", FMI3_HEADER, {}),
         "events3": (3, ROOT / "tests" / "cfmus3" / "events3", FMI3_HEADER, {"threshold": 0.3})}
+c_me_fmus = cfmu_me_build.c_me_fmus          # the session fixtures
+c_fmi3_fmus = cfmu3_build.c_fmi3_fmus
 N_STEPS = 200
 #: what each platform's binary may need at run time: the C runtime of the system, nothing else
 SYSTEM_LIBRARIES = {"ELF": {"libc.so.6", "libm.so.6"}, "MachO": {"/usr/lib/libSystem.B.dylib"}}
@@ -223,3 +228,25 @@ def test_add_binaries_replaces_in_one_rename_and_leaves_the_fmu_whole_on_failure
     with pytest.raises(ToolchainError, match="is not an FMU"):
         add_binaries(new, {})
 
+
+
+@pytest.mark.parametrize("kind", ["cs", "me", "fmi3"])
+def test_build_fmu_binaries_adds_every_platform_to_an_fmu_from_its_own_sources(kind, c_fmus, c_me_fmus, c_fmi3_fmus,
+                                                                                 tmp_path):
+    """The one call for an FMU that carries its C sources: the FMU built with the system compiler gets
+    the binaries of every platform, and its own platform's new binary gives the same results in FMPy."""
+    original = {"cs": c_fmus["oscillator"], "me": c_me_fmus["harmonic"], "fmi3": c_fmi3_fmus["events3"]}[kind]
+    fmu = Path(shutil.copy(original, tmp_path / original.name))
+    sizes = build_fmu_binaries(fmu)
+    folders = {p.split("/")[1] for p in sizes}
+    assert folders == ({"x86_64-linux", "x86_64-windows", "aarch64-linux", "x86_64-darwin", "aarch64-darwin"}
+                       if kind == "fmi3" else {"linux64", "win64", "aarch64-linux", "darwin64"})
+    with zipfile.ZipFile(fmu) as new, zipfile.ZipFile(original) as old:
+        assert set(old.namelist()) <= set(new.namelist())
+        assert [n for n in new.namelist() if not n.startswith("binaries/")] == \
+            [n for n in old.namelist() if not n.startswith("binaries/")]
+    options = {"fmi_type": "ModelExchange", "solver": "Euler"} if kind == "me" else {}
+    ours, theirs = simulate_fmu(str(fmu), **options), simulate_fmu(str(original), **options)
+    assert len(ours) > 10 and ours.dtype.names == theirs.dtype.names
+    for name in ours.dtype.names:
+        np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)
