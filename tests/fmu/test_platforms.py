@@ -250,3 +250,13 @@ def test_build_fmu_binaries_adds_every_platform_to_an_fmu_from_its_own_sources(k
     assert len(ours) > 10 and ours.dtype.names == theirs.dtype.names
     for name in ours.dtype.names:
         np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)
+
+
+def test_a_missing_emulator_fails_under_ci_and_skips_elsewhere(monkeypatch):
+    monkeypatch.setattr(ph.shutil, "which", lambda name, path=None: None)
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match=r"qemu-aarch64 is not installed: apt-get install -y qemu-user"):
+        ph.tool("qemu-aarch64")
+    monkeypatch.setenv("CI", "")
+    with pytest.raises(pytest.skip.Exception, match=r"wine is not installed: apt-get install -y wine wine64"):
+        ph.tool("wine")
