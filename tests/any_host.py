@@ -4,7 +4,8 @@
   empty folder: no environment at all, no Python to be found.
 - :func:`python_references`: what ties a binary to Python: ``ldd`` lines naming libpython, undefined
   ``Py*`` symbols (``nm -D --undefined-only``), and for binaries of other platforms the same read from
-  the file (:func:`fmu.standalone.binary_check.describe`). Empty for an FMU that needs only C.
+  the file (:func:`fmu.standalone.binary_check.describe`). Empty for an FMU that needs only C;
+  :func:`fmu_python_references` over every binary of an FMU.
 - :func:`fmu_check`: the compliance check a standalone FMU must pass with 0 warnings and 0 errors
   (``assert fmu_check(path) == {"warnings": [], "errors": []}``).
 
@@ -58,6 +59,19 @@ def python_references(binary: str | Path) -> list[str]:
                             timeout=60).stdout
         found += [f"nm: undefined {line.split()[-1]}" for line in nm.splitlines()
                   if line.split() and line.split()[-1].startswith(("Py", "_Py"))]
+    return found
+
+
+def fmu_python_references(fmu: str | Path) -> dict[str, list[str]]:
+    """{archive path: :func:`python_references`} of every binary in the FMU archive ``fmu`` that has any
+    (a standalone FMU: empty)."""
+    found = {}
+    with zipfile.ZipFile(fmu) as zf, tempfile.TemporaryDirectory() as tmp:
+        for name in zf.namelist():
+            if name.startswith("binaries/") and not name.endswith("/"):
+                refs = python_references(zf.extract(name, tmp))
+                if refs:
+                    found[name] = refs
     return found
 
 

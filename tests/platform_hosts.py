@@ -71,7 +71,9 @@ class Wine:
                     "WINEDLLOVERRIDES": "mscoree,mshtml="}      # no Mono or Gecko installer dialogs
         prefix.mkdir(parents=True)
         subprocess.run([self.server, "-p"], env=self.env, check=True, timeout=60)
-        self.run(None, ["wineboot", "--init"], "")
+        boot = self.run(None, ["wineboot", "--init"], "")
+        if boot.returncode != 0:
+            raise RuntimeError(f"wineboot --init in {prefix} exited with {boot.returncode}: {boot.stderr[-2000:]}")
 
     def run(self, exe: Path | None, args: list[str], text: str) -> subprocess.CompletedProcess:
         """Run the Windows program ``exe`` (None: a program of wine's, ``args[0]``) with ``text`` as input."""

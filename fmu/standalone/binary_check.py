@@ -95,7 +95,7 @@ def describe(path: str | Path) -> list[dict]:
         kind = _format(b)
         if kind == "ELF":
             exports = {s.name for s in b.dynamic_symbols if s.exported}
-            imports = {s.name for s in b.dynamic_symbols if s.imported}
+            imports = {s.name for s in b.dynamic_symbols if s.name and s.shndx == 0}     # undefined
             libraries, signed = list(b.libraries), None
         elif kind == "PE":
             exports = {e.name for e in b.get_export().entries} if b.has_exports else set()

@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from any_host import fmu_check, python_references, run_without_python
+from any_host import fmu_check, fmu_python_references, python_references, run_without_python
 import cfmu3_build
 import cfmu_me_build
 from fmu.cfmu import fmi_headers
+from fmu.standalone.toolchain import build_fmu_binaries
 
 import platform_hosts as ph
 
@@ -87,10 +88,8 @@ def test_the_c_host_runs_the_fmu_with_an_empty_environment_and_no_python(c_fmus,
 
 def test_no_libpython_and_no_py_symbol_in_the_c_fmus(c_fmus, c_fmi3_fmus, tmp_path):
     for fmu in (c_fmus["vehicle_kmh"], c_fmi3_fmus["gain3"]):
-        with zipfile.ZipFile(fmu) as zf:
-            for name in zf.namelist():
-                if name.startswith("binaries/") and not name.endswith("/"):
-                    assert python_references(zf.extract(name, tmp_path / fmu.stem)) == [], name
+        built = build_fmu_binaries(shutil.copy(fmu, tmp_path / fmu.name))        # and every other platform
+        assert len(built) >= 4 and fmu_python_references(tmp_path / fmu.name) == {}
 
 
 def test_python_references_are_found_where_they_are(tmp_path):
@@ -107,3 +106,13 @@ def test_python_references_are_found_where_they_are(tmp_path):
     assert any(f.startswith("needs libpython") for f in found), found
     assert "imports Py_IsInitialized" in found and "nm: undefined Py_IsInitialized" in found
     assert any(f.startswith("ldd: libpython") for f in found), found
+
+
+def test_the_pythonfmu_fmus_are_what_the_checks_catch(built_fmus):
+    """The FMUs with Python inside: the C front end itself is clean (it loads libpython at run time),
+    pythonfmu's library beside it imports the Python C API, and pythonfmu's Windows DLL needs python3.dll."""
+    found = fmu_python_references(built_fmus["Motor"])
+    assert "binaries/linux64/Motor.so" not in found
+    library = found["binaries/linux64/Motor_pythonfmu.so"]
+    assert any(f.startswith("imports Py") for f in library) and any(f.startswith("nm: undefined Py") for f in library)
+    assert "needs python3.dll" in found["binaries/win64/Motor.dll"]
