@@ -260,3 +260,22 @@ def test_a_missing_emulator_fails_under_ci_and_skips_elsewhere(monkeypatch):
     monkeypatch.setenv("CI", "")
     with pytest.raises(pytest.skip.Exception, match=r"wine is not installed: apt-get install -y wine wine64"):
         ph.tool("wine")
+
+
+def test_build_fmu_binaries_compiles_the_files_the_model_description_names(c_fmus, tmp_path):
+    """FMI 2.0 <SourceFiles>: the named files only (a stray sources/*.c that does not compile is left
+    alone). FMI 3.0's sources/buildDescription.xml comes through the same FMPy reader."""
+    original = c_fmus["oscillator"]
+    fmu = tmp_path / "oscillator.fmu"
+    with zipfile.ZipFile(original) as old, zipfile.ZipFile(fmu, "w") as new:
+        for info in old.infolist():
+            data = old.read(info)
+            if info.filename == "modelDescription.xml":
+                data = data.replace(b'canSerializeFMUstate="true"/>', b'canSerializeFMUstate="true">'
+                                    b'<SourceFiles><File name="oscillator.c"/></SourceFiles></CoSimulation>')
+            new.writestr(info, data)
+        new.writestr("sources/stray.c", "this is not C\n")
+    assert read_model_description(str(fmu)).buildConfigurations[0].sourceFileSets[0].sourceFiles == ["oscillator.c"]
+    assert len(build_fmu_binaries(fmu, platforms=["x86_64-linux", "x86_64-windows"])) == 2
+    with zipfile.ZipFile(fmu) as zf:
+        assert {"binaries/linux64/oscillator.so", "binaries/win64/oscillator.dll", "sources/stray.c"} <= set(zf.namelist())
