@@ -133,7 +133,8 @@ def compile_binaries(sources, include_dirs, model_identifier: str, fmi_version: 
     model_identifier    the FMU's modelIdentifier: the library's file name without suffix
     fmi_version         2 or 3: which ``binaries/`` folder names (and which functions must be exported)
     out_dir             the folder that receives ``binaries/`` (an unpacked FMU, or a staging folder)
-    platforms           platform tuples of :data:`PLATFORMS` (default: all five)
+    platforms           platform tuples of :data:`PLATFORMS` (default: all five; under FMI 2.0 the darwin
+                        ones given together make the universal ``darwin64``, one alone a thin one)
     interfaces          the FMU's interface types (``CoSimulation``, ``ModelExchange``, ``ScheduledExecution``)
                         whose functions every binary must export
     extra_flags         more compiler flags (e.g. ``-DNDEBUG``, ``-Werror``)
