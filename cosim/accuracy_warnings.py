@@ -45,8 +45,8 @@ def _warning(found: list[tuple[str, list[str]]], m: int, h: float) -> str:
 
 
 def plain_exchange_warnings(ex) -> list[str]:
-    """The warnings for the prepared parts of the :class:`cosim.execution.Execution` ``ex``
-    (``settings``, ``check``, ``multiples``, ``h`` [s]); empty unless the run uses plain exchange by
+    """The warnings for the prepared parts of the run record ``ex`` (:class:`cosim.run_state.RunRecord`:
+    ``settings``, ``check``, ``multiples``, ``base_step`` [s]); empty unless the run uses plain exchange by
     the master's default. Each is also logged (logger ``cosim``) as a warning."""
     settings = ex.settings
     if settings.values["feedthrough"] != "none" or settings.origins["feedthrough"] != ORIGIN_DEFAULT:
@@ -63,7 +63,7 @@ def plain_exchange_warnings(ex) -> list[str]:
             by_delay.setdefault(ex.multiples.get(comp, 1), []).append((comp, direct))
     out = []
     for m, found in sorted(by_delay.items()):       # one warning per delay, naming every component
-        out.append(_warning(found, m, ex.h))
+        out.append(_warning(found, m, ex.base_step))
     for w in out:
         logging.getLogger("cosim").warning("%s", w)
     return out

@@ -60,29 +60,27 @@ def compare(coarse, fine, base_step: float, start_time: float, order: int = ORDE
 
 def estimate_after(ex, result, options: dict) -> dict:
     """Run ``ex``'s system again at half its base step with ``options`` (the options ``ex`` was
-    made with), compare, and put the estimate into ``ex.error_estimate``, ``result.info`` and the
-    run's ``run.json``. A variable-step run is compared with the replay of its accepted steps, each
-    halved (:func:`halved_schedule`), at half its base step."""
+    made with), compare, and put the estimate into its record's ``error_estimate``, ``result.info``
+    and the run's ``run.json``. The run at half the step is what the algorithm declares
+    (:meth:`cosim.algorithm.Algorithm.half_step_options`: the variable-step master replays its
+    accepted steps, each halved, :func:`halved_schedule`)."""
     import tempfile
     from pathlib import Path
-    from .algorithm.step_control import write_schedule
-    from .algorithm.variable_step import VariableStep
     from .execution import Execution
-    fine_options = {**options, "step_size": ex.h / 2.0, "start_time": ex.t0, "stop_time": ex.stop,
-                    "record_every": 2 * ex.record_every, "output_dir": None, "progress": None, "observers": ()}
+    from .provenance import run_record
+    rec = ex.record
+    every = 2 * rec.record_every if rec.algorithm.uniform_grid else 1      # a non-uniform grid: every point
+    fine_options = {**options, "step_size": rec.base_step / 2.0, "start_time": rec.start_time,
+                    "stop_time": rec.stop_time, "record_every": every, "output_dir": None,
+                    "progress": None, "observers": ()}
     with tempfile.TemporaryDirectory(prefix="cosim-estimate-") as tmp:
-        if isinstance(ex.algorithm, VariableStep):
-            path = Path(tmp) / "step_schedule.txt"
-            write_schedule(path, halved_schedule(ex.algorithm.stats.steps_ns, round((ex.stop - ex.t0) * 1e9)),
-                           "the accepted steps of a run, halved (--estimate-error)")
-            fine_options.update(algorithm="variable", record_every=1, algorithm_options={
-                **(options.get("algorithm_options") or {}), "step_schedule": str(path)})
-        fine = Execution(ex.system, **fine_options).run(raise_errors=True)
-    estimate = compare(result, fine, ex.h, ex.t0)
-    ex.error_estimate = result.info["error_estimate"] = estimate
-    if ex.output_dir is not None:
+        fine_options.update(rec.algorithm.half_step_options(Path(tmp), rec.stop_time))   # the algorithm's own way
+        fine = Execution(rec.system, **fine_options).run(raise_errors=True)
+    estimate = compare(result, fine, rec.base_step, rec.start_time)
+    rec.error_estimate = result.info["error_estimate"] = estimate
+    if rec.output_dir is not None:
         from .observer.run_record import write_run_json
-        write_run_json(ex.output_dir, ex.info(result.end_time))
+        write_run_json(rec.output_dir, run_record(rec, result.end_time))
     return estimate
 
 

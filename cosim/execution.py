@@ -14,8 +14,9 @@ initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cos
    ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
    the strategy propagates outputs to inputs; exit; ``algorithm.initialize``; ``initialized``.
-4. **Stepping**: ``algorithm.step(k)`` for each base step until ``stop_time``; the observers get a
-   ``step`` every ``record_every`` base steps and at the end; a slave that reports it has terminated
+4. **Stepping** (:mod:`cosim.stepping`): ``algorithm.do_step(k)`` from each communication point to
+   the next, on time, until ``stop_time``; the observers get a ``step`` every ``record_every`` base
+   steps (every point of a non-uniform grid) and at the end; a slave that reports it has terminated
    (fmi2Discard with fmi2Terminated) ends the run cleanly at that time; any other fmi2Discard,
    fmi2Error or fmi2Fatal stops it with an error naming component, function, variable(s) and time.
    The loop runs compiled (:mod:`cosim.native`, option ``native``) where its capability check
@@ -23,6 +24,8 @@ initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cos
 5. **End**: ``algorithm.finish``; the slaves terminated and freed; the observers get ``finished``
    (the recorder closes its files, ``run.json`` is written), also after a failure.
 
+Everything the run is and has done is kept in its record (:class:`cosim.run_state.RunRecord`,
+``Execution.record``), which the observers, ``run.json``, the warnings and the error reports read.
 The experiment (start, stop, base step, tolerances) falls back to the FMUs' DefaultExperiments
 (:mod:`cosim.experiment`). A SIGINT, SIGTERM or SIGHUP stops the run before its next base step
 with status ``interrupted``; an in-process FMU calling ``exit()`` is reported before the process
@@ -41,6 +44,7 @@ import numpy as np
 
 from .accuracy_warnings import plain_exchange_warnings
 from .algorithm import Algorithm, AlgorithmSetup, Coupling, algorithm_class
+from .algorithm.grid import TimeGrid
 from .errors import CosimError, FMIStatusError, NativeEngineError, NonFiniteError, SystemStructureError
 from .experiment import check_value, resolve_tolerances
 from .initialization import (Initialization, InitializationError, captured_warnings, initialization_for,
@@ -54,7 +58,9 @@ from .outputs import release_results_dir, take_results_dir
 from .provenance import provenance, run_record
 from .run_result import RunInterrupted, RunResult, count_steps
 from .run_settings import resolve_run_settings
+from .run_state import ComponentRecord, Published, RunRecord
 from .slave import KINDS, Slave
+from .stepping import Stepping
 from .system import SystemStructure, read_ssp
 from .system_check import check_run
 
@@ -65,7 +71,12 @@ __all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteErr
 log = logging.getLogger("cosim")
 
 
-class Execution:
+def _from_record(name: str, doc: str = "") -> property:
+    """A read-only attribute of the execution that is its record's ``name``."""
+    return property(lambda self: getattr(self.record, name), doc=doc or f"The record's ``{name}``.")
+
+
+class Execution(Stepping):
     """A co-simulation run (see the module docstring; the options are those of :func:`cosim.run`).
 
     ``algorithm``: a name or plug-in spec (:mod:`cosim.algorithm.registry`), an
@@ -129,12 +140,13 @@ class Execution:
         else:
             self.initializer = initialization_for(v["initialization"], v["init_max_iterations"], v["init_tolerance"])
         self.initialization = v["initialization"]
+        self.record = RunRecord(system, self.settings, self.algorithm, self.parameters, self.output_dir,
+                                self.record_every, given_by, self.initialization,
+                                isolated=self.slave_factory.isolated, interfaces=self.slave_factory.interfaces)
         self.check_finite = check_finite
         if native not in (True, False, "auto"):
             raise ValueError(f"native must be True, False or 'auto', got {native!r}")
         self.native = native
-        self.engine: str | None = None          # "native" or "python", chosen in prepare
-        self.engine_note: str | None = None     # why the compiled loop does not run (auto, False)
         self._native = None
         self.observers = self._observers(record, keep_in_memory, progress, list(observers))
         try:          # finite (a step and a tolerance positive), so that nothing later overflows
@@ -150,19 +162,9 @@ class Execution:
                             if me_max_step is not None else None)
         self.me_limits = limits_from(dict(me_max_event_iterations=me_max_event_iterations, me_max_events=me_max_events,
                                           me_max_solver_steps=me_max_solver_steps), given_by)
-        self.tolerances: dict[str, tuple[float | None, str]] = {}
-        self.experiment = None
-        self.provenance: dict | None = None       # package versions, FMU guids and sha256 (prepare)
         self.stop_request = StopRequest()
         self.slaves: list[Slave] = []
         self.coupling: Coupling | None = None
-        self.check = None
-        self.k = 0
-        self.n_steps = 0
-        self.init_iterations = 0
-        self.status = "created"
-        self.error: CosimError | None = None
-        self.wall_time_s = 0.0
         self._last_time: float | None = None      # the time of the last observed communication point
         self._freed = False
         self._set_up = False                      # algorithm.setup done (finish is due)
@@ -195,6 +197,23 @@ class Execution:
             out.append(RunRecordObserver(self.output_dir))
         return out
 
+    status = _from_record("status", "created, prepared, initialized, completed, terminated, interrupted, failed")
+    k = _from_record("step", "The base steps done.")
+    error = _from_record("error")
+    engine = _from_record("engine", '"native" or "python", chosen in prepare.')
+    engine_note = _from_record("engine_note", "Why the compiled loop does not run (auto, False).")
+    check = _from_record("check")
+    experiment = _from_record("experiment")
+    tolerances = _from_record("tolerances")
+    multiples = _from_record("multiples")
+    provenance = _from_record("provenance", "Package versions, FMU guids and sha256 (prepare).")
+    init_iterations = _from_record("init_iterations")
+    wall_time_s = _from_record("wall_time_s")
+    h = _from_record("base_step", "[s] the base step, once prepared.")
+    t0 = _from_record("start_time", "[s] the start time, once prepared.")
+    stop = _from_record("stop_time", "[s] the stop time, once prepared.")
+    n_steps = _from_record("steps", "The base steps of the whole run (0 before it is prepared).")
+
     @property
     def timeseries(self) -> TimeSeriesObserver | None:
         """The first time-series observer (whose table the RunResult holds)."""
@@ -208,10 +227,10 @@ class Execution:
     @property
     def order(self) -> list[str] | None:
         """The Gauss-Seidel order that runs (None for an algorithm without one)."""
-        return getattr(self.algorithm, "order", None)
+        return self.algorithm.report()["order"]
 
     def _notify(self, kind: str, t: float, k: int = 0, fraction: float = 0.0, observers=None) -> None:
-        event = RunEvent(kind, t, k, self, fraction)
+        event = RunEvent(kind, t, k, self.record, fraction)
         for o in (self.observers if observers is None else observers):
             o.notify(event)
 
@@ -220,34 +239,33 @@ class Execution:
         """Check the system, create and bind the slaves, set up the algorithm and the observers
         (nothing is instantiated yet). The results folder is locked first, until the run is finished."""
         self._lock = getattr(self, "_lock", False) or bool(self.output_dir and take_results_dir(self.output_dir))
-        system = self.system
+        system, record = self.system, self.record
         # what a run refuses for the system's own reasons, as `cosim validate` finds it (one check)
         rep, exp = check_run(system, self.parameters, start=self._start_time, stop=self._stop_time,
                              step=self._step_size, given_by=self.given_by)
-        self.check = rep
-        self.provenance = provenance(system, rep.descriptions)
+        record.check = rep
+        record.provenance = provenance(system, rep.descriptions)
         rep.raise_if_errors()
-        self.experiment = exp
-        self.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances, self.given_by,
-                                             system.run_settings.get("tolerance"))
+        record.experiment = exp
+        record.tolerances = resolve_tolerances(system, rep.descriptions, self._tolerance, self._tolerances,
+                                               self.given_by, system.run_settings.get("tolerance"))
         for w in rep.warnings:           # a refused run shows its errors only (cosim validate shows all)
             log.warning("%s", w)
         for n in rep.notes:
             log.info("%s", n)
-        self.h = float(exp.step)
-        self.t0 = float(exp.start)
-        self.stop = float(exp.stop)
-        self.n_steps = count_steps(self.t0, self.stop, self.h)
-        if not math.isclose(self.t0 + self.n_steps * self.h, self.stop, rel_tol=1e-12, abs_tol=1e-12 * self.h):
+        h, t0, stop = float(exp.step), float(exp.start), float(exp.stop)
+        record.base_step, record.start_time, record.stop_time = h, t0, stop
+        record.grid = grid = TimeGrid.of(t0, h, count_steps(t0, stop, h))
+        if not math.isclose(t0 + grid.steps * h, stop, rel_tol=1e-12, abs_tol=1e-12 * h):
             log.warning("stop time %g s is not a whole number of base steps of %g s; the run ends at %.12g s",
-                        self.stop, self.h, self.t0 + self.n_steps * self.h)
-        self.multiples = dict(rep.step_multiples)
-        check_max_step(self)
-        self.accuracy_warnings = plain_exchange_warnings(self)
+                        stop, h, t0 + grid.steps * h)
+        record.multiples = dict(rep.step_multiples)
+        check_max_step(self.me_max_step, self.me_limits, record)
+        record.accuracy_warnings = plain_exchange_warnings(record)
         self._check_grid()
         published: dict[str, list] = {}
         for o in self.observers:
-            for comp, var in o.variables(self):
+            for comp, var in o.variables(record):
                 published.setdefault(comp, []).append(var)
         self.slaves = []
         try:                                   # the slaves are freed again if anything below fails
@@ -257,7 +275,7 @@ class Execution:
         except BaseException:
             self._free_all()
             raise
-        self.status = "prepared"
+        record.status = "prepared"
 
     def _check_grid(self) -> None:
         """An algorithm without a uniform grid runs only with observers that do not need one."""
@@ -270,51 +288,60 @@ class Execution:
 
     def _bind(self, rep, published) -> None:
         """Couple the slaves, set up the algorithm and the observers, choose the stepping loop."""
-        self.coupling = Coupling(self.slaves, rep.links, self.multiples, published)
-        self.coupling.bind()
-        names = [c.name for c in self.system.components]
+        record = self.record
+        self.coupling = c = Coupling(self.slaves, rep.links, record.multiples, published)
+        c.bind()
+        names = [comp.name for comp in self.system.components]
         edges = [(link.src_component, link.dst_component) for link in rep.links]
-        self.algorithm.setup(AlgorithmSetup(self.coupling, self.t0, self.h, self.n_steps, names, edges))
+        g = record.grid
+        self.algorithm.setup(AlgorithmSetup(c, g.start, g.base_step, g.steps, names, edges, g))
         self._set_up = True
+        record.published = Published(c.Y, c.position)
+        record.components = [ComponentRecord(s.name, s.description, s.description.interface, io.multiple,
+                                             s.get_values, getattr(s, "record", None))
+                             for s, io in zip(self.slaves, c.io)]
         # every Real output the master reads (connected or recorded) is checked for NaN/Inf
-        reals = sorted((i, f"{c}.{v}") for (c, v), (kind, i) in self.coupling.position.items() if kind == "Real")
-        self.finite_checks = [(self.coupling.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
+        reals = sorted((i, f"{comp}.{v}") for (comp, v), (kind, i) in c.position.items() if kind == "Real")
+        self.finite_checks = [(c.Y["Real"], np.array([i for i, _ in reals], dtype=np.intp),
                               [name for _, name in reals])]
-        self.event_rows = event_rows_for(self)
-        self._notify("prepared", self.t0)
+        self.event_rows = event_rows_for(c)
+        self._notify("prepared", g.start)
+        record.recorder = self.recorder
         self._choose_engine()
 
     def _choose_engine(self) -> None:
         """``engine``: "native" when the compiled loop's capability check accepts this execution (and
         ``native`` allows it), else "python"; ``engine_note`` says why not. ``native=True``: NativeEngineError."""
+        rec = self.record
         if self.native is False:
-            self.engine, self.engine_note = "python", "native=False"
+            rec.engine, rec.engine_note = "python", "native=False"
             return
         from .native.plan import unsupported
         why = unsupported(self)
         if why is None:
-            self.engine, self.engine_note = "native", None
+            rec.engine, rec.engine_note = "native", None
         elif self.native is True:
             self._free_all()
             raise NativeEngineError(f"the compiled stepping loop (native=True, --engine native) cannot run "
                                     f"this system: {why}; use native='auto' or False (--engine auto|python)")
         else:
-            self.engine, self.engine_note = "python", why
-        log.debug("stepping loop: %s%s", self.engine, f" ({why})" if why else "")
+            rec.engine, rec.engine_note = "python", why
+        log.debug("stepping loop: %s%s", rec.engine, f" ({why})" if why else "")
 
     # ---- initialization
     def initialize(self) -> None:
         """Instantiate, set up, set parameters, run the initialization strategy, exit."""
-        if self.status == "created":
+        rec = self.record
+        if rec.status == "created":
             self.prepare()
-        t0 = self.t0
+        t0 = rec.start_time
         c = self.coupling
         try:
-            with captured_warnings() as self.initialization_warnings:   # for run.json
+            with captured_warnings() as rec.initialization_warnings:   # for run.json
                 for s in self.slaves:
                     s.instantiate()
                 for s in self.slaves:
-                    s.setup_experiment(t0, self.stop, tolerance=self.tolerances.get(s.name, (None,))[0])
+                    s.setup_experiment(t0, rec.stop_time, tolerance=rec.tolerances.get(s.name, (None,))[0])
                     if s.description.interface == "ModelExchange":
                         s.set_me_limits(self.me_limits)
                         if self.me_max_step is not None:
@@ -322,7 +349,7 @@ class Execution:
                 set_parameters(self.slaves, self.check.parameters)
                 for s in self.slaves:
                     s.enter_initialization_mode()
-                self.init_iterations = self.initializer.propagate(self.slaves, c, self.check, t0)
+                rec.init_iterations = self.initializer.propagate(self.slaves, c, rec.check, t0)
                 for s in self.slaves:
                     s.read_outputs()           # with the inputs as last set
                 before = {k: c.Y[k].copy() for k in KINDS}
@@ -334,227 +361,80 @@ class Execution:
         except FMIStatusError as e:
             raise e.at_time(t0, "initialization") from None
         self.algorithm.initialize()
-        self.k = 0
-        t = self.algorithm.time(0)
+        rec.step = 0
+        t = rec.grid.time(0)
         self._notify("initialized", t, 0)
         self._last_time = t
         self._check_finite(t0)
-        self.status = "initialized"
+        rec.status = "initialized"
 
-    # ---- stepping
+    # ---- running
     def run(self, raise_errors: bool = True) -> RunResult:
         """Prepare, initialize and step to the stop time; finish; return a RunResult.
 
         Errors stop the run; the observers get ``finished`` (the results up to that time and
         ``run.json`` are written), then the error is raised (``raise_errors``) or returned in the
-        result. SIGINT, SIGTERM and SIGHUP (main thread) stop it before the next base step: status
+        result. SIGINT, SIGTERM and SIGHUP (main thread) stop it before the next step: status
         ``interrupted``, ``info["signal"]`` the signal's name; :class:`RunInterrupted` is raised if
         ``raise_errors``.
         """
         wall0 = _time.perf_counter()
-        if self.status == "created" and self.output_dir is not None:
+        rec = self.record
+        if rec.status == "created" and self.output_dir is not None:
             self._lock = take_results_dir(self.output_dir)      # refused (in use): nothing is written
-        with stop_on_signals(self.stop_request), exit_guard(lambda status: exit_report(self, status)):
+        with stop_on_signals(self.stop_request), exit_guard(lambda status: exit_report(rec, status)):
             try:
-                if self.status == "created":
+                if rec.status == "created":
                     self.prepare()
-                if self.status == "prepared":
+                if rec.status == "prepared":
                     self.initialize()
                 self._loop()
             except CosimError as e:
-                self.status = "failed"
-                self.error = e
+                rec.status = "failed"
+                rec.error = e
             except StopSignal:          # inside a step (the ME solver) or the initialization: at the last step done
-                self._interrupted(self.k, observe=False)
+                self._interrupted(rec.step, observe=False)
             except BaseException:       # a second signal (KeyboardInterrupt), or a bug
-                self.status = "interrupted" if self.stop_request.signum is not None else "failed"
-                self.wall_time_s = _time.perf_counter() - wall0
+                rec.status = "interrupted" if self.stop_request.signum is not None else "failed"
+                rec.signal = self.stop_request.name
+                rec.wall_time_s = _time.perf_counter() - wall0
                 self._finish()
                 raise
-            self.wall_time_s = _time.perf_counter() - wall0
+            rec.wall_time_s = _time.perf_counter() - wall0
             result = self._finish()
-        if self.error is not None and raise_errors:
-            raise self.error
-        if self.status == "interrupted" and raise_errors:
+        if rec.error is not None and raise_errors:
+            raise rec.error
+        if rec.status == "interrupted" and raise_errors:
             raise RunInterrupted(result)
         return result
-
-    def step(self, n: int = 1) -> None:
-        """Advance ``n`` base steps (for interactive use; ``run`` does the whole run)."""
-        if self.status in ("created", "prepared"):
-            self.initialize()
-        self._loop(min(self.n_steps, self.k + n))
-
-    def _observe(self, k: int, t: float, observers) -> None:
-        """A ``step`` event at communication point ``k``."""
-        event = RunEvent("step", t, k, self)
-        if self.event_rows is not None:
-            self.event_rows.observe(event, observers)
-        for o in observers:
-            o.notify(event)
-        self._last_time = t
-
-    def _progress(self, k: int, t: float) -> None:
-        self._notify("progress", t, k, k / self.n_steps)
-
-    def _loop(self, until: int | None = None) -> None:
-        if self.engine == "native":
-            self._native_loop(until)
-            return
-        n = self.n_steps if until is None else until
-        step = self.algorithm.step
-        time_of = self.algorithm.time
-        every = self.record_every
-        observers = [o for o in self.observers if o.every_step]
-        notifiers = [o.notify for o in observers]
-        event_rows = self.event_rows
-        k = self.k
-        next_check = k + 1000
-        check_between = self.check_finite and every > 1
-        last_progress = _time.perf_counter()
-        stop = self.stop_request
-        try:
-            while k < n:
-                kend = min((k // every + 1) * every, n)
-                for k in range(k, kend):
-                    if stop.signum is not None:
-                        self._interrupted(k)
-                        return
-                    ended = step(k)
-                    if ended is not None:
-                        self._terminated(k, ended)
-                        return
-                    if check_between and k + 1 < kend:
-                        self.k = k + 1
-                        self._check_finite(time_of(k + 1))   # stop at the step that made it
-                k = kend
-                self.k = k
-                t = time_of(k)
-                event = RunEvent("step", t, k, self)
-                if event_rows is not None:
-                    event_rows.observe(event, observers)
-                for notify in notifiers:
-                    notify(event)
-                self._last_time = t
-                if self.check_finite:
-                    self._check_finite(t)
-                if k >= next_check:
-                    next_check = k + 1000
-                    now = _time.perf_counter()
-                    if now - last_progress > 0.2:
-                        last_progress = now
-                        self._progress(k, t)
-        except FMIStatusError as e:
-            self.k = k
-            raise e.at_time(time_of(k), f"base step {k}") from None
-        self.k = k
-        if self.k >= self.n_steps:
-            self._completed()
-
-    def _native_loop(self, until: int | None = None) -> None:
-        """The stepping loop of ``_loop`` in C (:mod:`cosim.native`), in calls of at most
-        ``CHUNK`` base steps: the same steps, rows, checks, errors and termination."""
-        from .native.plan import CHUNK, NativeLoop
-        if self._native is None:
-            self._native = NativeLoop(self)
-        loop = self._native
-        module = loop.module
-        n = self.n_steps if until is None else until
-        time_of = self.algorithm.time
-        last_progress = _time.perf_counter()
-        k = self.k
-        stop = self.stop_request
-        try:
-            while k < n:
-                if stop.signum is not None:
-                    self._interrupted(k)
-                    return
-                code = loop.run(k, n, min(n, k + CHUNK), self.record_every, self.check_finite)
-                k = self.k = loop.k
-                self._last_time = self.recorder.last_time
-                if code == module.TERMINATED:
-                    self._terminated(k, self.slaves[loop.slave])
-                    return
-                if code == module.STOPPED:
-                    self._interrupted(k)
-                    return
-                if code == module.NONFINITE:
-                    self._check_finite(time_of(k))
-                now = _time.perf_counter()
-                if now - last_progress > 0.2:
-                    last_progress = now
-                    self._progress(k, time_of(k))
-        except FMIStatusError as e:
-            self.k = k = loop.k
-            raise e.at_time(time_of(k), f"base step {k}") from None
-        except BaseException:
-            self.k = loop.k
-            raise
-        if self.k >= self.n_steps:
-            self._completed()
-
-    def _completed(self) -> None:
-        self.status = "completed"
-        self._notify("progress", self.algorithm.time(self.k), self.k, 1.0)
-
-    def _terminated(self, k: int, slave: Slave) -> None:
-        """``slave`` terminated in base step ``k``: the run ends at ``time(k + 1)`` if the slave
-        completed that step (its last successful time is the step's end, as the Reference Stair
-        FMU's last step) and the algorithm completes it for the others, else at ``time(k)``."""
-        alg, last = self.algorithm, slave.last_successful_time
-        self.status, self.terminated_by = "terminated", slave.name
-        done = last is not None and last >= alg.time(k + 1) - 1e-9 * self.h and alg.complete_step(k, slave)
-        k += bool(done)
-        t = alg.time(k)
-        self.k = k
-        log.info("component '%s' reported that it terminated (last successful time %s s); the run ends at "
-                 "t = %.9g s", slave.name, "unknown" if last is None else f"{last:.9g}", t)
-        if (done or alg.consistent_at_termination) and self._last_time != t:
-            self._observe(k, t, [o for o in self.observers if o.every_step])
-
-    def _interrupted(self, k: int, observe: bool = True) -> None:
-        """A stop signal arrived: the run ends before base step ``k``, whose time is ``observe``d."""
-        t = self.algorithm.time(k)
-        self.k = k
-        self.status = "interrupted"
-        log.warning("%s: the run stops at t = %.9g s (base step %d of %d)", self.stop_request.name, t, k,
-                    self.n_steps)
-        if observe and self._last_time != t:
-            self._observe(k, t, [o for o in self.observers if o.every_step])
-
-    def _check_finite(self, t: float) -> None:
-        for arr, idx, names in self.finite_checks:
-            if len(idx):
-                vals = arr[idx]
-                if not np.isfinite(vals).all():
-                    j = int(np.flatnonzero(~np.isfinite(vals))[0])
-                    comp, _, var = names[j].partition(".")
-                    raise NonFiniteError(f"component '{comp}': output '{var}' is {vals[j]} at t = {t:.9g} s",
-                                         comp, var, t)
 
     # ---- finishing
     def _finish(self) -> RunResult:
         """The algorithm's ``finish``, the slaves terminated and freed, the observers' ``finished``
         (an observer failing there fails a run that had no error), the RunResult."""
+        rec = self.record
         prepared = self._set_up
-        end_time = self.algorithm.time(self.k) if prepared else getattr(self, "t0", 0.0)
-        if self.status == "failed" and self.error is not None and self.error.time is not None:
-            end_time = self.error.time
-        self._native = None            # it points into the FMUs freed next
+        t0 = rec.start_time if rec.start_time is not None else 0.0
+        end_time = rec.time if prepared else t0
+        if rec.status == "failed" and rec.error is not None and rec.error.time is not None:
+            end_time = rec.error.time
+        self._native = rec.pending_rows = None            # it points into the FMUs freed next
         if prepared:
             self._guarded(self.algorithm.finish)
         self._terminate_all()
         self._free_all()
-        event = RunEvent("finished", end_time, self.k, self)
+        if prepared and self.output_dir is not None:       # its files, before run.json's manifest
+            self._guarded(self.algorithm.write_results, self.output_dir)
+        rec.recorder = self.recorder
+        event = RunEvent("finished", end_time, rec.step, rec)
         for o in self.observers:
             self._guarded(o.notify, event)
         if getattr(self, "_lock", False):
             release_results_dir(self.output_dir)
         ts = self.timeseries
-        return RunResult(self.status if self.status != "initialized" else "stopped",
-                         getattr(self, "t0", 0.0), end_time, self.k,
+        return RunResult(rec.status if rec.status != "initialized" else "stopped", t0, end_time, rec.step,
                          ts.recorder.table() if ts is not None and ts.recorder is not None else None,
-                         self.output_dir, self.error, self.info(end_time))
+                         self.output_dir, rec.error, self.info(end_time))
 
     def _guarded(self, call, *args) -> None:
         """``call(*args)`` at the end of a run: a failure is logged and fails a run that had no error."""
@@ -562,13 +442,13 @@ class Execution:
             call(*args)
         except Exception as e:
             log.error("%s", e)
-            if self.error is None:
-                self.status = "failed"
-                self.error = e if isinstance(e, CosimError) else RecordingError(str(e))
+            if self.record.error is None:
+                self.record.status = "failed"
+                self.record.error = e if isinstance(e, CosimError) else RecordingError(str(e))
 
     def info(self, end_time: float | None = None) -> dict:
-        """What ``run.json`` holds (:func:`cosim.provenance.run_record`)."""
-        return run_record(self, end_time)
+        """What ``run.json`` holds (:func:`cosim.provenance.run_record` of the record)."""
+        return run_record(self.record, end_time)
 
     def _terminate_all(self) -> None:
         for s in self.slaves:

@@ -34,6 +34,7 @@ import numpy as np
 
 from .errors import SlaveError
 from .lifecycle import SIGNALLED, StopSignal
+from .run_state import CALL
 from .slave import KINDS, FMUSlave, utf8_text
 
 __all__ = ["FMI3Slave", "DTYPES", "MAX_EVENT_ITERATIONS"]
@@ -130,6 +131,8 @@ class FMI3Slave(FMUSlave):
         return {"eventModeUsed": self._event_mode, "earlyReturnAllowed": False}
 
     def instantiate(self, logging_on: bool = False) -> None:
+        CALL.now = (self.name, self.instantiate_function)
+
         def log(env, status, category, message):
             self._on_log(status, category, message)
         try:
@@ -323,6 +326,7 @@ class FMI3Slave(FMUSlave):
         return plan
 
     def write_inputs(self) -> None:
+        CALL.now = self._busy_set
         comp = self._comp
         for f, fname, vr, n, block, ptr, entries in self._writes:
             for buf, js, pos, lo_hi, names in entries:
@@ -342,6 +346,7 @@ class FMI3Slave(FMUSlave):
                                  f"out of its range [{lo_hi[0]}, {lo_hi[1]}]", self.name, name)
 
     def read_outputs(self) -> None:
+        CALL.now = self._busy_get
         comp = self._comp
         for f, fname, vr, n, block, ptr, entries in self._reads:
             st = f(comp, vr, n, ptr, len(block))
@@ -351,6 +356,7 @@ class FMI3Slave(FMUSlave):
                 buf[js] = block[pos]
 
     def do_step(self, t: float, h: float) -> bool:
+        CALL.now = self._busy_step
         ev, term, early, last = self._step_flags
         st = self._do_step_f(self._comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),
                              byref(early), byref(last))

@@ -23,7 +23,8 @@
 * :func:`exit_guard`: an in-process FMU that calls ``exit()`` would end the master at once, with
   the FMU's exit status and without a word. While the guard is set, an ``on_exit`` hook of the
   compiled extension (:mod:`cosim.native`) calls back before the process ends; the callback names
-  the component and the fmi2 call (:func:`call_in_progress`), closes the recorder, writes
+  the component and the FMI call (:func:`call_in_progress`, from the run's record: the call in
+  progress is kept as data, :class:`cosim.run_state.CallInProgress`), closes the recorder, writes
   ``run.json`` and ends the process with status 1. Without the compiled extension there is no guard.
 """
 from __future__ import annotations
@@ -41,17 +42,6 @@ __all__ = ["STOP_SIGNALS", "StopRequest", "StopSignal", "SIGNALLED", "stop_on_si
 
 #: the signals that stop a run between two base steps
 STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
-
-#: fmi2 function called by each Slave method (for the exit guard's message)
-_CALLS = {"__init__": "loading its shared library", "instantiate": "fmi2Instantiate",
-          "enter_initialization_mode": "fmi2EnterInitializationMode",
-          "exit_initialization_mode": "fmi2ExitInitializationMode", "do_step": "fmi2DoStep",
-          "write_inputs": "fmi2Set* (its inputs)", "read_outputs": "fmi2Get* (its outputs)",
-          "set_values": "fmi2Set*", "get_values": "fmi2Get*", "terminate": "fmi2Terminate",
-          "free": "fmi2FreeInstance", "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate"}
-#: the compiled loop's op codes (cosim/native/loop.c OP_SET, OP_GET, OP_STEP)
-_NATIVE_OPS = {0: "fmi2Set* (its inputs)", 1: "fmi2Get* (its outputs)", 2: "fmi2DoStep"}
-
 
 def _native():
     from .native import extension
@@ -229,60 +219,42 @@ def exit_guard(callback: Callable[[int], None]):
         native.set_exit_callback(None)
 
 
-def call_in_progress(execution) -> tuple[str | None, str | None, int | None]:
-    """``(component, FMI call (as its FMI version names it), base step)`` the run is in, for a
-    callback from inside an FMU call (None where unknown): from the compiled loop's
-    ``busy_slave``/``busy_op``, else from the Python frames of the calling thread (the innermost
-    :class:`cosim.slave.Slave` method and the loop's ``k``; the base step is None during
-    initialization)."""
-    from .fmi_logging import function_name
-    from .slave import Slave
-    loop = getattr(execution, "_native", None)
-    if loop is not None and loop.loop.busy_slave >= 0:
-        slave = execution.slaves[loop.loop.busy_slave]
-        return slave.name, _NATIVE_OPS.get(loop.loop.busy_op), loop.loop.k       # FMI 2.0 FMUs only
-    component = call = step = None
-    frame = sys._getframe(1)
-    while frame is not None:
-        me = frame.f_locals.get("self")
-        name = frame.f_code.co_name
-        if component is None and isinstance(me, Slave):
-            component = me.name
-            call = frame.f_locals.get("function") if name == "_call" else \
-                function_name(_CALLS.get(name, name), getattr(me, "description", None))
-        if me is execution and name == "_loop":
-            step = frame.f_locals.get("k")
-        frame = frame.f_back
-    if step is None and execution.status not in ("created", "prepared"):
-        step = execution.k
+def call_in_progress(record) -> tuple[str | None, str | None, int | None]:
+    """``(component, FMI call (as its FMI version names it), base step)`` the run of ``record``
+    (:class:`cosim.run_state.RunRecord`) is in, for a callback from inside an FMU call (None where
+    unknown), from the data kept as the run goes: the call in progress (``record.call``: the last
+    call a slave's call wrapper started, or the compiled loop's ``busy_slave``/``busy_op`` and its
+    base step) and the record's ``step`` (None during initialization)."""
+    component, call, step = record.call.current()
+    if step is None and record.status not in ("created", "prepared"):
+        step = record.step
     return component, call, step
 
 
-def exit_report(execution, status: int) -> None:
-    """The exit guard's callback for a run: an FMU called ``exit(status)`` inside a call (the process
-    is ending). Print which component and call on stderr, close the recorder, write ``run.json``
-    (status ``failed``), remove the master's temporaries and end the process with status 1."""
+def exit_report(record, status: int) -> None:
+    """The exit guard's callback for a run (its record): an FMU called ``exit(status)`` inside a call
+    (the process is ending). Print which component and call on stderr, close the recorder, write
+    ``run.json`` (status ``failed``), remove the master's temporaries and end the process with status 1."""
     from .errors import CosimError
-    comp, call, k = call_in_progress(execution)
-    alg = execution.algorithm
-    t = alg.time(k) if k is not None and alg is not None else getattr(execution, "t0", None)
+    comp, call, k = call_in_progress(record)
+    t = record.grid.time(k) if k is not None and record.grid is not None else record.start_time
     where = f" in {call}" if call else ""
     when = f" at t = {t:.9g} s (base step {k})" if k is not None else " during initialization"
     msg = (f"component '{comp or '?'}': its FMU called exit({status}){where}{when}, which ends the whole "
            f"process; run it in a worker process (--isolate {comp or 'COMPONENT'}) to keep the master")
     print(f"cosim: error: {msg}", file=sys.stderr, flush=True)
-    execution.status = "failed"
-    execution.error = CosimError(msg, comp, None, t)
+    record.status = "failed"
+    record.error = CosimError(msg, comp, None, t)
     try:
-        loop = getattr(execution, "_native", None)
-        if loop is not None:
-            loop.sink.commit(loop.loop.rows)         # the rows of the compiled loop's current call
-        if execution.recorder is not None:
-            execution.recorder.close()
-        out = execution.output_dir
+        if record.pending_rows is not None:
+            record.pending_rows()                    # the rows of the compiled loop's current call
+        if record.recorder is not None:
+            record.recorder.close()
+        out = record.output_dir
         if out is not None:
             from .observer.run_record import write_run_json
-            write_run_json(out, execution.info(t))
+            from .provenance import run_record
+            write_run_json(out, run_record(record, t))
             print(f"cosim: results up to t = {t:.9g} s are in {out}", file=sys.stderr, flush=True)
     finally:
         from .tempdirs import TEMP

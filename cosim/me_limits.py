@@ -126,17 +126,17 @@ def non_finite_message(component: str, what: str, value: float, t: float, functi
             f"integrate a non-finite value")
 
 
-def check_max_step(execution) -> None:
-    """ValueError if the run's ``me_max_step`` [s] is so small that a Model Exchange component's
-    communication step (the base step x its multiple) would take more solver steps than the bound
-    (a :class:`cosim.execution.Execution` being prepared: its descriptions, step and multiples known)."""
-    max_step, limits = execution.me_max_step, execution.me_limits
+def check_max_step(max_step: float | None, limits, record) -> None:
+    """ValueError if the run's ``max_step`` [s] (``me_max_step``) is so small that a Model Exchange
+    component's communication step (the base step x its multiple) would take more solver steps than
+    the bound of ``limits`` (``record``: the :class:`cosim.run_state.RunRecord` of a run being
+    prepared: its descriptions, base step and multiples known)."""
     if max_step is None:
         return
-    given_by = execution.given_by
+    given_by = record.given_by
     where = "--me-max-step" if given_by == "command line" else f"me_max_step ({given_by})"
-    for component, d in execution.check.descriptions.items():
-        step = execution.h * execution.multiples.get(component, 1)
+    for component, d in record.check.descriptions.items():
+        step = record.base_step * record.multiples.get(component, 1)
         need = step / max_step
         if d.interface == "ModelExchange" and need > limits.solver_steps_per_step:
             raise ValueError(f"{where} = {max_step:g} s: component '{component}' would take at least {need:.3g} "

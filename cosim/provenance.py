@@ -1,10 +1,10 @@
 """What ``run.json`` says: how the run went and what produced it.
 
-``run_record(execution, end_time)`` is the whole record (status, error, times and where they came
-from, every run setting with its origin (``settings``), the warnings of plain exchange
-(``accuracy_warnings``), the warnings logged while the FMUs were initialized
-(``initialization_warnings``), the ``error_estimate`` of ``--estimate-error``, tolerances, algorithm,
-engine, signal, ..., ``files``: what the run wrote into its folder) with its ``provenance`` entry,
+``run_record(record, end_time)`` (of the run's :class:`cosim.run_state.RunRecord`) is the whole
+record (status, error, times and where they came from, every run setting with its origin
+(``settings``), the warnings of plain exchange (``accuracy_warnings``), the warnings logged
+while the FMUs were initialized (``initialization_warnings``), the ``error_estimate`` of
+``--estimate-error``, tolerances, algorithm, engine, signal, ..., ``files``: what the run wrote into its folder) with its ``provenance`` entry,
 ``provenance(system, descriptions)``: ``{"packages": {...}, "fmus": {component: {...}}}``, the
 versions of Python, numpy, scipy, fmpy, pyarrow, lxml and this project
 (``wetclutch-cosim``; ``None`` for one that is not installed), and per component the FMU file,
@@ -80,65 +80,68 @@ def provenance(system, descriptions: Mapping) -> dict:
     return {"packages": package_versions(), "fmus": fmus}
 
 
-def settings_record(ex) -> dict:
+def settings_record(rec) -> dict:
     """``{setting: {"value": ..., "origin": ...}}``: every run setting (:mod:`cosim.run_settings`) and
     the experiment's start, stop and base step [s] (:mod:`cosim.experiment`), each with its origin."""
-    out = ex.settings.record()
-    exp = ex.experiment
+    out = rec.settings.record()
+    exp = rec.experiment
     if exp is not None:
         for key, name in (("start_time", "start"), ("stop_time", "stop"), ("base_step", "step")):
             out[key] = {"value": getattr(exp, name), "origin": exp.origins[name]}
     return out
 
 
-def run_record(ex, end_time: float | None = None) -> dict:
-    """The content of ``run.json`` for the :class:`cosim.execution.Execution` ``ex`` (see docs/cosim.md)."""
-    rep = ex.check
-    e = ex.error
-    v = ex.settings.values
-    alg = ex.algorithm
+def run_record(rec, end_time: float | None = None) -> dict:
+    """The content of ``run.json`` for the run record ``rec`` (:class:`cosim.run_state.RunRecord`;
+    see docs/cosim.md)."""
+    rep = rec.check
+    e = rec.error
+    v = rec.settings.values
+    alg = rec.algorithm
+    report = alg.report() if alg is not None else {}
+    recorder = rec.recorder
     return {
-        "status": ex.status,
-        "system": ex.system.name,
-        "source": str(ex.system.source_file) if ex.system.source_file else None,
-        "algorithm": ex.algorithm_name,
+        "status": rec.status,
+        "system": rec.system.name,
+        "source": str(rec.system.source_file) if rec.system.source_file else None,
+        "algorithm": v["algorithm"],
         "algorithm_options": {k: x for k, x in alg.option_values.items() if k not in v},
-        "engine": ex.engine,
-        "engine_note": ex.engine_note,
-        "order": ex.order,
+        "engine": rec.engine,
+        "engine_note": rec.engine_note,
+        "order": report.get("order"),
         "extrapolation": v["extrapolation"],
         "feedthrough": v["feedthrough"],
         "feedthrough_tolerance": v["feedthrough_tolerance"],
-        "feedthrough_sweeps_made": getattr(getattr(alg, "refresh", None), "sweeps", None),
-        "signal": ex.stop_request.name if ex.status == "interrupted" else None,
-        "start_time": getattr(ex, "t0", None),
-        "stop_time": getattr(ex, "stop", None),
-        "experiment_origins": ex.experiment.origins if ex.experiment is not None else None,
-        "settings": settings_record(ex),
-        "accuracy_warnings": getattr(ex, "accuracy_warnings", []),
-        "error_estimate": getattr(ex, "error_estimate", None),
-        "tolerances": {name: {"tolerance": tol, "origin": origin} for name, (tol, origin) in ex.tolerances.items()},
+        "feedthrough_sweeps_made": report.get("feedthrough_sweeps_made"),
+        "signal": rec.signal if rec.status == "interrupted" else None,
+        "start_time": rec.start_time,
+        "stop_time": rec.stop_time,
+        "experiment_origins": rec.experiment.origins if rec.experiment is not None else None,
+        "settings": settings_record(rec),
+        "accuracy_warnings": rec.accuracy_warnings,
+        "error_estimate": rec.error_estimate,
+        "tolerances": {name: {"tolerance": tol, "origin": origin} for name, (tol, origin) in rec.tolerances.items()},
         "end_time": end_time,
-        "base_step": getattr(ex, "h", None),
-        "steps": ex.k,
-        "step_multiples": getattr(ex, "multiples", None),
-        "record_every": ex.record_every,
-        "rows": ex.recorder.rows if ex.recorder is not None else 0,
-        "initialization": ex.initialization,
-        "initialization_iterations": ex.init_iterations,
-        "initialization_warnings": list(getattr(ex, "initialization_warnings", [])),
-        "wall_time_s": ex.wall_time_s,
+        "base_step": rec.base_step,
+        "steps": rec.step,
+        "step_multiples": rec.multiples,
+        "record_every": rec.record_every,
+        "rows": recorder.rows if recorder is not None else 0,
+        "initialization": rec.initialization,
+        "initialization_iterations": rec.init_iterations,
+        "initialization_warnings": list(rec.initialization_warnings),
+        "wall_time_s": rec.wall_time_s,
         "unit_conversions": [str(n) for n in rep.notes] if rep is not None else [],
         "warnings": [str(w) for w in rep.warnings] if rep is not None else [],
-        "parameters": {k: str(v) for k, v in ex.parameters.items()},
-        "terminated_by": getattr(ex, "terminated_by", None),
-        "algorithm_statistics": ex.algorithm.statistics() if ex.algorithm is not None else None,
-        "isolated": getattr(ex.slave_factory, "isolated", {}),
-        "interfaces": getattr(ex.slave_factory, "interfaces", {}),
-        "model_exchange": {s.name: s.record() for s in ex.slaves if hasattr(s, "record")},
+        "parameters": {k: str(v) for k, v in rec.parameters.items()},
+        "terminated_by": rec.terminated_by,
+        "algorithm_statistics": report.get("statistics"),
+        "isolated": rec.isolated,
+        "interfaces": rec.interfaces,
+        "model_exchange": {c.name: c.statistics() for c in rec.components if c.statistics is not None},
         "error": None if e is None else {"message": str(e), "type": type(e).__name__,
                                           "component": e.component, "variable": e.variable, "time": e.time},
-        "units": ex.recorder.units if ex.recorder is not None else {},
-        "files": written(ex.output_dir) if ex.output_dir is not None else [],   # the manifest (result_files)
-        "provenance": ex.provenance or provenance(ex.system, rep.descriptions if rep is not None else {}),
+        "units": recorder.units if recorder is not None else {},
+        "files": written(rec.output_dir) if rec.output_dir is not None else [],   # the manifest (result_files)
+        "provenance": rec.provenance or provenance(rec.system, rep.descriptions if rep is not None else {}),
     }

@@ -37,7 +37,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import CosimError, FMIStatusError, SlaveError
-from .fmi_logging import LOG_ROUTER, STATUS_NAMES, status_name
+from .fmi_logging import LOG_ROUTER, STATUS_NAMES, function_name, status_name
+from .run_state import CALL
 from .fmu_description import FMUDescription, Variable, check_model_description, describe_fmu
 from .safety import parse_xml, safe_extract
 from .tempdirs import TEMP
@@ -170,6 +171,11 @@ class FMUSlave(Slave):
 
         self.name = name
         self.description = description or describe_fmu(path)
+        CALL.now = (name, "loading its shared library")
+        # the call in progress of the hot path (cosim.run_state.CALL), in the FMI version's names
+        self._busy_set, self._busy_get, self._busy_step = (
+            (name, function_name(f, self.description)) for f in ("fmi2Set* (its inputs)", "fmi2Get* (its outputs)",
+                                                                 "fmi2DoStep"))
         self._log = collections.deque(maxlen=20)
         self._logger = logging.getLogger(f"cosim.fmu.{name}")
         self._comp = None
@@ -263,12 +269,14 @@ class FMUSlave(Slave):
         raise self._fail(function, status, variables)
 
     def _call(self, function: str, *args, variables: Sequence[str] = ()) -> None:
+        CALL.now = (self.name, function)
         st = self._f[function](*args)
         if st:
             self._check(function, st, variables)
 
     # ---- lifecycle
     def instantiate(self, logging_on: bool = False) -> None:
+        CALL.now = (self.name, "fmi2Instantiate")
         try:
             self._fmu.instantiate(visible=False, callbacks=self._cb, loggingOn=logging_on)
         except Exception as e:
@@ -426,6 +434,7 @@ class FMUSlave(Slave):
         self._do_step_f = self._f.get("fmi2DoStep")      # None: a Model Exchange FMU (cosim.me_slave)
 
     def write_inputs(self) -> None:
+        CALL.now = self._busy_set
         comp = self._comp
         for f, vr, n, ptr, kind, vrs, buf in self._writers:
             st = f(comp, vr, n, ptr)
@@ -433,6 +442,7 @@ class FMUSlave(Slave):
                 self._check_batch(_SET[kind], st, kind, vrs, buf.tolist())
 
     def read_outputs(self) -> None:
+        CALL.now = self._busy_get
         comp = self._comp
         for f, vr, n, ptr, kind, vrs, buf in self._readers:
             st = f(comp, vr, n, ptr)
@@ -458,6 +468,7 @@ class FMUSlave(Slave):
         self._check_batch(_GET[kind], st, kind, vrs)
 
     def do_step(self, t: float, h: float) -> bool:
+        CALL.now = self._busy_step
         st = self._do_step_f(self._comp, t, h, 1)
         if st == 0:
             return True

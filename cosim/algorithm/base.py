@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar, Sequence
+from pathlib import Path
+from typing import Any, ClassVar, NamedTuple, Sequence
 
 import numpy as np
 
 from .coupling import DEFAULT_REFRESH_SWEEPS, DEFAULT_REFRESH_TOLERANCE, Coupling, FeedthroughRefresh
+from .grid import TimeGrid
 
-__all__ = ["Option", "Algorithm", "AlgorithmSetup", "FixedStepAlgorithm", "EXTRAPOLATIONS", "FEEDTHROUGH",
+__all__ = ["Option", "Algorithm", "AlgorithmSetup", "Step", "FixedStepAlgorithm", "EXTRAPOLATIONS", "FEEDTHROUGH",
            "check_choice", "check_number"]
 
 EXTRAPOLATIONS = ("hold", "linear")
@@ -109,8 +111,9 @@ FEEDTHROUGH_SWEEPS = Option("feedthrough_sweeps", "integer", DEFAULT_REFRESH_SWE
 class AlgorithmSetup:
     """What :meth:`Algorithm.setup` is given: the ``coupling`` (slaves, connections, buffers; the
     slaves exist but are not instantiated), ``start_time`` [s], ``base_step`` [s], ``steps`` (base
-    steps of the run), ``names`` (components in file order) and ``edges`` (one ``(source,
-    destination)`` component pair per connection)."""
+    steps of the run), ``names`` (components in file order), ``edges`` (one ``(source,
+    destination)`` component pair per connection) and the run's time ``grid``
+    (:class:`cosim.algorithm.grid.TimeGrid`: the time [s] of every base step)."""
 
     coupling: Coupling
     start_time: float
@@ -118,6 +121,17 @@ class AlgorithmSetup:
     steps: int
     names: list[str]
     edges: list[tuple[str, str]]
+    grid: TimeGrid
+
+
+class Step(NamedTuple):
+    """What :meth:`Algorithm.do_step` did: ``end``, the communication point it reached (base steps
+    from the start; its time is ``time(end)``), and ``ended``, the slaves that reported they
+    terminated in this step (empty: none). With a slave in ``ended`` the step is not completed and
+    ``end`` is the point it started from."""
+
+    end: int
+    ended: tuple = ()
 
 
 class Algorithm:
@@ -134,34 +148,43 @@ class Algorithm:
        :class:`cosim.system.SystemStructureError` for an option that does not fit the system.
     3. The initialization strategy (:mod:`cosim.initialization`) runs; then :meth:`initialize`
        once, with the initial outputs published in ``Y``.
-    4. :meth:`step` for ``k = 0, 1, ...`` up to the run's last base step (in one or several
-       calls of :meth:`cosim.execution.Execution.run`/``step``; the run may stop earlier: a stop
-       signal, an error, a terminated component). ``step(k)`` advances from communication point
-       ``k`` to ``k + 1`` and returns None, or the slave that reported it terminated (the step is
-       not completed; the run ends at ``time(k)``, unless that slave's ``last_successful_time``
-       is the step's end and :meth:`complete_step` completes the step for the others: the run
-       then ends at ``time(k + 1)``, as FMPy records a terminating FMU up to its last successful
-       time).
-    5. :meth:`finish` once, however the run ended, before the slaves are terminated and freed.
+    4. :meth:`do_step` ``(k)`` from the communication point ``k`` (base steps from the start:
+       ``k = 0`` first, then the ``end`` of the :class:`Step` it returned), until the run's last
+       base step (in one or several calls of :meth:`cosim.execution.Execution.run`/``step``; the
+       run may stop earlier: a stop signal, an error, a terminated component). The algorithm
+       chooses how far it steps: a fixed-step one to ``k + 1``, a variable-step one as far as
+       its error estimate allows; every point it returns is a communication point, observed by
+       the execution (every ``record_every`` one on a uniform grid, each one otherwise), and no
+       call is made for the base steps in between. A step in which a slave reports it terminated
+       returns ``Step(k, (slave,))``: the run ends at ``time(k)``, unless that slave's
+       ``last_successful_time`` is the end of its base step and :meth:`complete_step` completes
+       the step for the others: the run then ends at ``time(k + 1)``, as FMPy records a
+       terminating FMU up to its last successful time.
+    5. :meth:`finish` once, however the run ended, before the slaves are terminated and freed;
+       then :meth:`write_results` ``(folder)`` when the run has a results folder, before
+       ``run.json`` (whose manifest lists what it wrote), and :meth:`report` for ``run.json``.
 
     **Ownership**: the execution owns the slaves (it creates, instantiates, terminates and frees
     them; an algorithm calls only ``write_inputs``, ``do_step``, ``read_outputs``, ``set_values``
     and the state functions of the :class:`cosim.slave.Slave` interface), the step counter ``k``
     and the stop. The :class:`Coupling` owns the buffers ``U`` (inputs) and ``Y`` (published
     outputs): the algorithm fills ``U`` and has the slaves read into ``Y``, and never reallocates
-    them (observers and the compiled loop hold their addresses). The algorithm owns the time
-    grid: :meth:`time` gives the time [s] of communication point ``k``, and its own bookkeeping.
+    them (observers and the compiled loop hold their addresses). The execution owns the time grid
+    (``setup.grid``, :class:`cosim.algorithm.grid.TimeGrid`; :meth:`time` gives the time [s] of
+    base step ``k``); the algorithm owns its choice of points on it and its own bookkeeping.
 
     Class attributes: ``name`` (its command-line name), ``options`` (:class:`Option` s),
     ``uniform_grid`` (its communication points are ``start + k * base_step``; an observer that
     needs a uniform grid is refused otherwise), ``consistent_at_termination`` (when a component
-    terminates in ``step(k)``, ``Y`` still holds the outputs of ``time(k)``, so they are recorded).
+    terminates in ``do_step(k)``, ``Y`` still holds the outputs of ``time(k)``, so they are recorded).
     """
 
     name: ClassVar[str] = "algorithm"
     options: ClassVar[tuple[Option, ...]] = ()
     uniform_grid: ClassVar[bool] = True
     consistent_at_termination: ClassVar[bool] = False
+    #: the feedthrough refresh the algorithm runs (:class:`FeedthroughRefresh`), None without one
+    refresh: FeedthroughRefresh | None = None
 
     def __init__(self, **options):
         known = {o.name: o for o in self.options}
@@ -173,19 +196,22 @@ class Algorithm:
                               for n, o in known.items()}
 
     def setup(self, setup: AlgorithmSetup) -> None:
-        raise NotImplementedError
+        """Called once before the FMUs are instantiated (call order 2); a subclass calls it first."""
+        self.grid = setup.grid
 
     def initialize(self) -> None:
         """Called once after the initialization strategy, with the initial outputs in ``Y``."""
 
-    def step(self, k: int):
+    def do_step(self, k: int) -> Step:
+        """Step from communication point ``k`` to the next one (call order 4)."""
         raise NotImplementedError
 
     def time(self, k: int) -> float:
-        raise NotImplementedError
+        """The time [s] of base step ``k`` (the run's grid)."""
+        return self.grid.time(k)
 
     def complete_step(self, k: int, slave) -> bool:
-        """After ``step(k)`` returned ``slave``, which terminated having completed its step from
+        """After ``do_step(k)`` returned ``slave`` in ``ended``, which terminated having completed its step from
         ``time(k)`` to ``time(k + 1)``: finish the step for the components that had not stepped
         yet and publish the outputs at ``time(k + 1)``. True if done; False if the algorithm
         cannot (the default), or another component terminated on the way."""
@@ -199,6 +225,25 @@ class Algorithm:
         (``algorithm_statistics``) and the summary; None: nothing to report."""
         return None
 
+    def report(self) -> dict:
+        """What ``run.json`` records of the algorithm's state at the end: ``order`` (the order the
+        components stepped in, None without one), ``feedthrough_sweeps_made`` (None without the
+        refresh) and ``statistics`` (:meth:`statistics`)."""
+        refresh = self.refresh
+        return {"order": None, "feedthrough_sweeps_made": refresh.sweeps if refresh is not None else None,
+                "statistics": self.statistics()}
+
+    def write_results(self, folder: Path) -> None:
+        """Write the algorithm's own result files into the run's results ``folder`` (after
+        :meth:`finish`, before ``run.json``); default none."""
+
+    def half_step_options(self, folder: Path, stop_time: float) -> dict:
+        """The options of the run at half the base step up to ``stop_time`` [s] that
+        ``--estimate-error`` compares this run with (:mod:`cosim.error_estimate`), beyond the halved
+        base step; files it needs go into the temporary ``folder``. Default: the same options (a
+        fixed-step run at half its step)."""
+        return {}
+
     def describe(self) -> str:
         return self.name
 
@@ -207,11 +252,11 @@ class FixedStepAlgorithm(Algorithm):
     """The fixed-step base of Jacobi and Gauss-Seidel: the time grid, step multiples, the linear
     extrapolation's bookkeeping and the feedthrough refresh.
 
-    Time is an integer count of base steps ``k``; a component with step multiple ``m`` steps at
-    the base steps ``k`` with ``k % m == 0`` over ``m`` base steps. The communication point of
-    ``k`` is computed as libcosim does, from integer nanoseconds, ``t_k = (t0_ns + k h_ns) / 1e9``,
-    and a step from ``t_k`` to ``t_{k+m}`` is passed as ``t_{k+m} - t_k`` (``t0 + k h`` when the
-    base step is not a whole number of nanoseconds)."""
+    Time is an integer count of base steps ``k`` (:class:`cosim.algorithm.grid.TimeGrid`); a
+    component with step multiple ``m`` steps at the base steps ``k`` with ``k % m == 0`` over ``m``
+    base steps, from ``t_k`` to ``t_{k+m}``. ``grid_origin``, ``grid_step`` and ``grid_divisor``
+    are the grid's ``origin``, ``unit`` and ``divisor``, inlined in the stepping code (and copied
+    by the compiled loop)."""
 
     options = (EXTRAPOLATION, FEEDTHROUGH_OPTION, FEEDTHROUGH_TOLERANCE, FEEDTHROUGH_SWEEPS)
 
@@ -220,19 +265,15 @@ class FixedStepAlgorithm(Algorithm):
         v = self.option_values
         self.extrapolation = v["extrapolation"]
         self.linear = self.extrapolation == "linear"
-        self.refresh: FeedthroughRefresh | None = None
 
     def setup(self, setup: AlgorithmSetup) -> None:
+        super().setup(setup)
         coupling = setup.coupling
         self.c = coupling
         self.t0 = float(setup.start_time)
         self.h = float(setup.base_step)
-        h_ns, t0_ns = self.h * 1e9, self.t0 * 1e9
-        whole_h = abs(h_ns - round(h_ns)) <= 1e-6 * max(1.0, h_ns)
-        if whole_h and abs(t0_ns - round(t0_ns)) <= 1e-6 * max(1.0, abs(t0_ns)) and round(h_ns) > 0:
-            self.grid_origin, self.grid_step, self.grid_divisor = int(round(t0_ns)), int(round(h_ns)), 1e9
-        else:
-            self.grid_origin, self.grid_step, self.grid_divisor = self.t0, self.h, 1.0
+        g = setup.grid
+        self.grid_origin, self.grid_step, self.grid_divisor = g.origin, g.unit, g.divisor
         self.multiples = [io.multiple for io in coupling.io]
         self.period = 1
         for m in self.multiples:
@@ -243,10 +284,6 @@ class FixedStepAlgorithm(Algorithm):
         v = self.option_values
         self.refresh = FeedthroughRefresh(coupling, self.h, v["feedthrough_tolerance"], v["feedthrough_sweeps"],
                                           self.period) if v["feedthrough"] == "refresh" else None
-
-    def time(self, k: int) -> float:
-        """The time [s] of base step ``k`` (see the class docstring)."""
-        return (self.grid_origin + k * self.grid_step) / self.grid_divisor
 
     def published(self, i: int, t: float) -> None:
         """Bookkeeping after slave ``i`` published its Real outputs at ``t`` (linear extrapolation)."""

@@ -5,13 +5,13 @@ With ``extrapolation="linear"`` only the feedback connections (from a component 
 consumer in the order, whose newest value is a step old) are extrapolated. The default order is
 :func:`cosim.algorithm.ordering.gauss_seidel_order`.
 
-The compiled loop (:mod:`cosim.native`) repeats :meth:`GaussSeidel.step` operation by operation
+The compiled loop (:mod:`cosim.native`) repeats :meth:`GaussSeidel.do_step` operation by operation
 from ``schedule``; a change here needs the same change in ``cosim/native/loop.c``.
 """
 from __future__ import annotations
 
 from ..errors import SystemStructureError
-from .base import ORDER, AlgorithmSetup, FixedStepAlgorithm
+from .base import ORDER, AlgorithmSetup, FixedStepAlgorithm, Step
 from .coupling import Gather
 from .ordering import gauss_seidel_order
 
@@ -24,6 +24,8 @@ class GaussSeidel(FixedStepAlgorithm):
 
     name = "gauss-seidel"
     options = (ORDER,) + FixedStepAlgorithm.options
+    #: the order the components step in (set up; None before)
+    order: list[str] | None = None
 
     def setup(self, setup: AlgorithmSetup) -> None:
         super().setup(setup)
@@ -51,11 +53,13 @@ class GaussSeidel(FixedStepAlgorithm):
             self.schedule.append((io.index, io.multiple, coupling.slaves[io.index],
                                   Gather(coupling, [io], self.h, ex)))
 
-    def step(self, k: int):
-        return self._advance(k, self.schedule)
+    def do_step(self, k: int) -> Step:
+        """One base step from ``k`` (:meth:`cosim.algorithm.Algorithm.do_step`)."""
+        ended = self._advance(k, self.schedule)
+        return Step(k + 1) if ended is None else Step(k, (ended,))
 
     def complete_step(self, k: int, slave) -> bool:
-        """Publish ``slave``'s outputs as :meth:`step` does after its step (it must step one base
+        """Publish ``slave``'s outputs as :meth:`do_step` does after its step (it must step one base
         step: its end is ``time(k + 1)``), then step the components after it in the order."""
         j = next((j for j, entry in enumerate(self.schedule) if entry[2] is slave), None)
         if j is None or self.schedule[j][1] != 1:
@@ -96,6 +100,9 @@ class GaussSeidel(FixedStepAlgorithm):
                         self.published(i, t1)
             self.refresh(k + 1, t1)
         return None
+
+    def report(self) -> dict:
+        return dict(super().report(), order=self.order)
 
     def describe(self) -> str:
         return f"gauss-seidel, order {', '.join(self.order)}"

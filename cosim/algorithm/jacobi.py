@@ -7,13 +7,13 @@ two published samples takes at the middle of the consumer's step, ``t_k + m h / 
 the input over the step, and the mean of a linear signal over the step is its midpoint value,
 which makes the coupling second order.
 
-The compiled loop (:mod:`cosim.native`) repeats :meth:`Jacobi.step` operation by operation from
+The compiled loop (:mod:`cosim.native`) repeats :meth:`Jacobi.do_step` operation by operation from
 ``phases``; a change of the schedule here needs the same change in ``cosim/native/loop.c``
 (``tests/cosim/test_cosim_native.py`` compares both bit for bit).
 """
 from __future__ import annotations
 
-from .base import AlgorithmSetup, FixedStepAlgorithm
+from .base import AlgorithmSetup, FixedStepAlgorithm, Step
 from .coupling import Gather
 
 __all__ = ["Jacobi"]
@@ -38,15 +38,17 @@ class Jacobi(FixedStepAlgorithm):
             reads = [(i, coupling.slaves[i].read_outputs) for i in publishing]
             self.phases.append((gather, steps, reads))
 
-    def step(self, k: int):
+    def do_step(self, k: int) -> Step:
+        """One base step from ``k`` (:meth:`cosim.algorithm.Algorithm.do_step`)."""
         gather, steps, reads = self.phases[k % self.period]
         if gather is not None:
             gather((self.grid_origin + k * self.grid_step) / self.grid_divisor)
-        return self._advance(k, steps, reads)
+        ended = self._advance(k, steps, reads)
+        return Step(k + 1) if ended is None else Step(k, (ended,))
 
     def complete_step(self, k: int, slave) -> bool:
         """Step the components after ``slave`` in step ``k``'s list, then read and refresh as
-        :meth:`step` does (``slave`` must step one base step: its end is ``time(k + 1)``)."""
+        :meth:`do_step` does (``slave`` must step one base step: its end is ``time(k + 1)``)."""
         gather, steps, reads = self.phases[k % self.period]
         j = next((j for j, (s, m) in enumerate(steps) if s is slave), None)
         if j is None or steps[j][1] != 1:

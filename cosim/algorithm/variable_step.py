@@ -4,9 +4,9 @@ repeated from the saved FMU states.
 
 **Grid.** Communication points lie on the base-step grid (the base step is the resolution of the
 step size; time is an integer count ``k`` of base steps, ``t_k = (t0_ns + k h_ns) / 1e9`` in
-integer nanoseconds, as for Jacobi). The execution calls :meth:`VariableStep.step` for every ``k``;
-it acts at its accepted points only (:meth:`VariableStep.communication_point`, which the
-time-series observer asks: one row per accepted point). Steps never cross the instants of a
+integer nanoseconds, as for Jacobi: :class:`cosim.algorithm.grid.TimeGrid`). The execution calls
+:meth:`VariableStep.do_step` at its accepted points only, each the end of the step before (one
+row per accepted point; nothing is done for the base steps in between). Steps never cross the instants of a
 sampled component (step multiple ``m > 1`` from its step size hint, or the DefaultExperiment step
 of an FMU with ``canHandleVariableCommunicationStepSize="false"``): such a component steps over
 its period at its instants only, and publishes at the end of the period.
@@ -67,12 +67,13 @@ from __future__ import annotations
 
 import logging
 import math
+from pathlib import Path
 
 import numpy as np
 
 from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..slave import KINDS
-from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option
+from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
 from .step_control import PIController, StepStatistics, read_schedule, write_schedule
 
@@ -126,13 +127,12 @@ class VariableStep(Algorithm):
 
     # ---- setup
     def setup(self, setup: AlgorithmSetup) -> None:
+        super().setup(setup)
         c = self.c = setup.coupling
-        h_ns, t0_ns = setup.base_step * 1e9, setup.start_time * 1e9
-        if abs(h_ns - round(h_ns)) > 1e-6 * max(1.0, h_ns) or abs(t0_ns - round(t0_ns)) > 1e-6 * max(1.0, t0_ns) \
-                or round(h_ns) < 1:
+        if not setup.grid.whole_ns:
             raise SystemStructureError(f"algorithm variable: the base step {setup.base_step!r} s and the start "
                                        f"time {setup.start_time!r} s must be whole numbers of nanoseconds")
-        self.h_ns, self.t0_ns, self.n = int(round(h_ns)), int(round(t0_ns)), setup.steps
+        self.h_ns, self.t0_ns, self.n = setup.grid.unit, setup.grid.origin, setup.steps
         self.names = [s.name for s in c.slaves]
         self.multiple = [self._multiple(s, io.multiple, setup.base_step) for s, io in zip(c.slaves, c.io)]
         no_state = [s.name for s in c.slaves if not _description(s, "can_get_set_state")]
@@ -199,7 +199,6 @@ class VariableStep(Algorithm):
 
     def initialize(self) -> None:
         self.k = 0                               # the current accepted point
-        self.points = {0}
         self.pending = None                      # (k, Y copies) of the end of a doubled step
         self.scale = np.maximum(1.0, np.abs(self.c.Y["Real"][self.est]))
         self.states: dict[int, object] = {}
@@ -208,19 +207,14 @@ class VariableStep(Algorithm):
         self.replay_index = 0
         self.sampled_done: set[int] = set()     # sampled components stepped at the current point
 
-    # ---- the grid
-    def time(self, k: int) -> float:
-        """The time [s] of base step ``k``."""
-        return (self.t0_ns + k * self.h_ns) / 1e9
-
-    def communication_point(self, k: int) -> bool:
-        """Whether base step ``k`` is an accepted communication point (a row is recorded there)."""
-        return k in self.points
-
     # ---- stepping
-    def step(self, k: int):
-        if k != self.k:
-            return None
+    def do_step(self, k: int) -> Step:
+        """The step from the accepted point ``k`` to the next accepted point (the mid point of a
+        doubled step, then its end) or the slave that terminated on the way."""
+        ended = self._step(k)
+        return Step(self.k) if ended is None else Step(k, (ended,))
+
+    def _step(self, k: int):
         if self.pending is not None:             # publish the end of the doubled step
             self.k, saved = self.pending
             self.pending = None
@@ -416,7 +410,6 @@ class VariableStep(Algorithm):
         self.h_next = min(float(self.max_q), max(float(self.min_q), nxt))
 
     def _accept_point(self, k: int) -> None:
-        self.points.add(k)
         np.maximum(self.scale, np.abs(self.c.Y["Real"][self.est]), out=self.scale)
 
     def _save(self, stepping) -> None:
@@ -488,12 +481,21 @@ class VariableStep(Algorithm):
         return dict(self.stats.record(), rollback=self.rollback, without_state=list(getattr(self, "no_state", [])),
                     step_tolerance=self.tol)
 
-    def write_results(self, folder) -> None:
+    def write_results(self, folder: Path) -> None:
         """``step_schedule.txt`` (the accepted steps) in ``folder``; the statistics go to ``run.json``
         (``algorithm_statistics``, :meth:`statistics`)."""
-        from pathlib import Path
         write_schedule(Path(folder) / "step_schedule.txt", self.stats.steps_ns,
                        f"step tolerance {self.tol:g}, base step {self.h_ns} ns")
+
+    def half_step_options(self, folder: Path, stop_time: float) -> dict:
+        """``--estimate-error`` compares with the replay of the accepted steps, each halved, at half
+        the base step (:func:`cosim.error_estimate.halved_schedule`): no estimate, no rejection."""
+        from ..error_estimate import halved_schedule
+        path = Path(folder) / "step_schedule.txt"
+        write_schedule(path, halved_schedule(self.stats.steps_ns, round((stop_time - self.grid.start) * 1e9)),
+                       "the accepted steps of a run, halved (--estimate-error)")
+        own = {o.name: self.option_values[o.name] for o in self.options if not o.setting}
+        return {"algorithm": "variable", "algorithm_options": dict(own, step_schedule=str(path))}
 
     def describe(self) -> str:
         return f"variable (step tolerance {self.tol:g}{', replay' if self.schedule else ''})"

@@ -4,13 +4,14 @@ the ``run.json`` record) without taking part in it.
 **One callback**: :meth:`Observer.notify` ``(event)``, with a :class:`RunEvent` whose ``kind`` is
 
 * ``"prepared"``: the system is checked, the slaves created and bound to the master's arrays
-  (``event.execution.coupling``); nothing is instantiated; ``time`` is the start time;
+  (``event.record.published``); nothing is instantiated; ``time`` is the start time;
 * ``"initialized"``: the initial values are published (``time`` the start time, ``step`` 0);
-* ``"step"``: a communication point that is observed (every ``record_every`` base steps, the last
-  one, and the point where a run stopped early with consistent outputs): ``time`` [s] and ``step``;
+* ``"step"``: a communication point that is observed (every ``record_every`` base steps of a
+  uniform grid, every point the algorithm returns on a non-uniform one, the last one, and the
+  point where a run stopped early with consistent outputs): ``time`` [s] and ``step``;
 * ``"progress"``: about every 0.2 s of wall time and at completion: ``fraction`` of the run done;
 * ``"finished"``: once, however the run ended, after the slaves were terminated and freed;
-  ``event.execution.status`` says how (``completed``, ``terminated``, ``interrupted``,
+  ``event.record.status`` says how (``completed``, ``terminated``, ``interrupted``,
   ``failed``), ``time`` is where it ended.
 
 **Left limits** (an optional second callback): :meth:`Observer.left_limit` ``(event)``, with
@@ -26,19 +27,29 @@ It comes only to observers that want ``step`` events, and never when no event hi
 communication point (an input event, at a step's start, has no left limit of its own: the row of
 the previous point holds it).
 
+**What an observer reads**: the run's record, ``event.record`` (:class:`cosim.run_state.RunRecord`,
+filled by the execution only): the time grid, the step, the status, the settings, the published
+values with their index (``record.published``: arrays by kind, never reallocated; hold them), the
+components (``record.components``: descriptions, step multiples, a reader of the String and
+Binary values the master does not exchange), the algorithm's declared interface
+(``record.algorithm.uniform_grid``). Never the execution itself.
+
 **Ownership**: the caller owns its observers (it makes them, and reads them after the run); the
 execution only calls them, in the order given, and never keeps them past the run. An observer
-reads the published values (``coupling.Y``, never reallocated) and must not call the slaves. An
+must not call the slaves. An
 exception from ``notify`` fails the run (at ``finished``: a run that had no error fails with it).
 
 **Declarations** (class attributes): ``uniform_grid``: it needs the communication points
 ``start + k * base_step`` (refused with an algorithm whose grid is not uniform); ``every_step``:
 it wants the ``"step"`` events (False: it can run beside the compiled loop, which gives only the
-other events). :meth:`Observer.variables` names the values it reads, so the master publishes them.
+other events). :meth:`Observer.variables` ``(record)`` names the values it reads, so the master publishes them
+(called with the record of a checked system: ``record.system``, ``record.check``).
 """
 from __future__ import annotations
 
-from typing import Any, ClassVar, NamedTuple
+from typing import ClassVar, NamedTuple
+
+from ..run_state import RunRecord
 
 __all__ = ["Observer", "RunEvent", "EVENTS"]
 
@@ -47,12 +58,12 @@ EVENTS = ("prepared", "initialized", "step", "progress", "finished")
 
 class RunEvent(NamedTuple):
     """What happened (``kind``, one of :data:`EVENTS`), at ``time`` [s] and base step ``step``;
-    ``fraction`` (0..1) of the run for ``progress``; the :class:`cosim.execution.Execution`."""
+    ``fraction`` (0..1) of the run for ``progress``; the run's ``record``."""
 
     kind: str
     time: float
     step: int
-    execution: Any
+    record: RunRecord
     fraction: float = 0.0
 
 
@@ -62,7 +73,7 @@ class Observer:
     uniform_grid: ClassVar[bool] = False
     every_step: ClassVar[bool] = True
 
-    def variables(self, execution) -> list:
+    def variables(self, record: RunRecord) -> list:
         """``[(component, Variable), ...]`` the observer reads from the published values (called once
         at preparation, before the coupling is built); default none."""
         return []

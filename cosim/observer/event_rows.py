@@ -46,7 +46,7 @@ class EventRows:
         if not after:
             return False
         self.shown += 1
-        shown = RunEvent("left_limit", t, event.step, event.execution, event.fraction)
+        shown = RunEvent("left_limit", t, event.step, event.record, event.fraction)
         try:
             for o in observers:
                 o.left_limit(shown)
@@ -56,11 +56,11 @@ class EventRows:
         return True
 
 
-def event_rows_for(execution) -> EventRows | None:
-    """The EventRows of a prepared execution (its coupling built): None if no slave has
+def event_rows_for(c) -> EventRows | None:
+    """The EventRows of a run's coupling ``c`` (:class:`cosim.algorithm.Coupling`, built by the
+    execution): None if no slave has
     ``left_limits(t)`` (and ``left_time``, the end of its last step if it had an event there, else
     None) or none of those publishes an output."""
-    c = execution.coupling
     sources = [(s, {k: sl for k, sl in io.out_slices.items() if sl.stop > sl.start})
                for s, io in zip(c.slaves, c.io) if callable(getattr(s, "left_limits", None))]
     sources = [(s, slices) for s, slices in sources if slices]

@@ -32,8 +32,8 @@ def write_run_json(folder: Path, info: dict) -> None:
 
 
 class RunRecordObserver(Observer):
-    """Writes ``run.json`` into ``output_dir`` at ``finished`` (``execution.info(end time)``); put
-    it last, so that it records what the other observers did (rows, their failures)."""
+    """Writes ``run.json`` into ``output_dir`` at ``finished`` (:func:`cosim.provenance.run_record`
+    of the event's record); put it last, so that it records what the other observers did (rows, their failures)."""
 
     every_step = False
 
@@ -42,4 +42,5 @@ class RunRecordObserver(Observer):
 
     def notify(self, event: RunEvent) -> None:
         if event.kind == "finished":
-            write_run_json(self.output_dir, event.execution.info(event.time))
+            from ..provenance import run_record
+            write_run_json(self.output_dir, run_record(event.record, event.time))

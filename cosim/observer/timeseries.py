@@ -5,11 +5,10 @@ observed communication point into a :class:`cosim.observer.recorder.TimeSeriesRe
 output, every output when nothing is connected. String and Binary variables (not exchanged) are
 read from their slave at each row (value columns of the recorder). ``output_dir=None`` keeps the rows in memory only.
 The compiled loop writes this observer's rows itself (:mod:`cosim.native.plan`), the same rows.
-With an algorithm whose grid is not uniform (``uniform_grid = False``) that declares
-``communication_point(k)``, a ``step`` event is recorded only at its points (the variable-step
-master: one row per accepted point) with a last column ``step_size`` [s], the communication step
-that ended at the row (0 at the first row), and its ``write_results(folder)`` (the step schedule)
-is called when the files are closed.
+With an algorithm whose grid is not uniform (``uniform_grid = False``, declared on
+:class:`cosim.algorithm.Algorithm`; every ``step`` event is one of its points: the variable-step
+master's accepted points) the rows have a last column ``step_size`` [s], the communication step
+that ended at the row (0 at the first row).
 
 At an event at an observed communication point (an ME component's, :mod:`cosim.observer.event_rows`)
 the observer's :meth:`TimeSeriesObserver.left_limit` records a row of the values just before the
@@ -47,59 +46,51 @@ class TimeSeriesObserver(Observer):
         self.record_vars: list[tuple[str, Any]] = []
         self.sources: list = []
         self.recorder: TimeSeriesRecorder | None = None
-        self._points = None      # an algorithm without a uniform grid: which base steps are its points
+        self._uniform = True     # False: an algorithm without a uniform grid (a step_size column)
         self._step = np.zeros(1)  # the step_size column's value there [s]
         self._last_time = None
 
-    def variables(self, execution) -> list[tuple[str, Any]]:
-        self.record_vars = _record_list(execution.system, execution.check, self.record_request)
+    def variables(self, record) -> list[tuple[str, Any]]:
+        self.record_vars = _record_list(record.system, record.check, self.record_request)
         return self.record_vars
 
     def notify(self, event: RunEvent) -> None:
         kind = event.kind
         if kind == "step":
-            if self._points is None:
-                self.recorder.record(event.time)
-            elif self._points(event.step):
+            if not self._uniform:
                 self._step[0] = event.time - self._last_time
                 self._last_time = event.time
-                self.recorder.record(event.time)
+            self.recorder.record(event.time)
         elif kind == "initialized":
             self._last_time = event.time
             self.recorder.record(event.time)
         elif kind == "prepared":
-            alg = event.execution.algorithm
-            self._points = None if alg.uniform_grid else getattr(alg, "communication_point", None)
-            self._open(event.execution)
+            self._uniform = event.record.algorithm.uniform_grid
+            self._open(event.record)
         elif kind == "finished" and self.recorder is not None:
             self.recorder.close()
-            write = getattr(event.execution.algorithm, "write_results", None)
-            if write is not None and self.output_dir is not None:
-                write(self.output_dir)
 
     def left_limit(self, event: RunEvent) -> None:
         """A row of the values just before the event at ``event.time`` [s], at a point that is recorded."""
-        if self._points is None:
-            self.recorder.record(event.time)
-        elif self._points(event.step):
+        if not self._uniform:
             self._step[0] = event.time - self._last_time
-            self.recorder.record(event.time)
+        self.recorder.record(event.time)
 
-    def _open(self, execution) -> None:
-        coupling = execution.coupling
+    def _open(self, record) -> None:
+        published = record.published
         cols, sources, units, types = [], [], [], []
-        arrays = {kind: source_view(y) for kind, y in coupling.Y.items()}     # 64-bit integers as bits
-        slaves = {s.name: s for s in execution.slaves}
+        arrays = {kind: source_view(y) for kind, y in published.values.items()}     # 64-bit integers as bits
+        readers = {c.name: c.read for c in record.components}
         for comp, var in self.record_vars:
             cols.append(f"{comp}.{var.name}")
             if var.kind in VALUE_TYPES:        # String, Binary: read from the FMU at each row
-                sources.append(_ValueReader(slaves[comp], var))
+                sources.append(_ValueReader(readers[comp], var))
             else:
-                kind, i = coupling.position[(comp, var.name)]
+                kind, i = published.index[(comp, var.name)]
                 sources.append((arrays[kind], i))
             units.append(var.unit.name if var.unit is not None else "")
             types.append(var.type)
-        if self._points is not None:     # a non-uniform grid: the step that ended at each row
+        if not self._uniform:     # a non-uniform grid: the step that ended at each row
             cols.append("step_size")
             sources.append((self._step, 0))
             units.append("s")
@@ -110,14 +101,15 @@ class TimeSeriesObserver(Observer):
 
 
 class _ValueReader:
-    """``f()``: the current value of a String or Binary variable of a slave (a value column of the
-    recorder, :class:`cosim.observer.recorder.TimeSeriesRecorder`)."""
+    """``f()``: the current value of a String or Binary variable of a component (a value column of
+    the recorder, :class:`cosim.observer.recorder.TimeSeriesRecorder`), by the component's
+    ``read(kind, value_references)`` (:class:`cosim.run_state.ComponentRecord`)."""
 
-    def __init__(self, slave, var):
-        self.slave, self.kind, self.vrs = slave, var.kind, [var.vr]
+    def __init__(self, read, var):
+        self.read, self.kind, self.vrs = read, var.kind, [var.vr]
 
     def __call__(self):
-        return self.slave.get_values(self.kind, self.vrs)[0]
+        return self.read(self.kind, self.vrs)[0]
 
 
 def _record_list(system, rep, request) -> list[tuple[str, Any]]:

@@ -39,7 +39,7 @@ def test_toy_algorithm_in_its_own_file_runs_from_the_command_line(c_fmus, tmp_pa
     toy = algorithm_class(f"{TOY}:Toy")
     n = info["steps"]
     assert n == 50
-    assert toy.calls == ([("setup", "from-cli", n), ("initialize",)] + [("step", k) for k in range(n)]
+    assert toy.calls == ([("setup", "from-cli", n), ("initialize",)] + [("do_step", k) for k in range(n)]
                          + [("finish",)])
     # it is Jacobi, so it gives Jacobi's results bit for bit
     ref = cosim.run(chain_system(c_fmus), algorithm="jacobi", native=False)
@@ -186,3 +186,54 @@ def test_an_initialization_strategy_is_an_object_of_its_own(c_fmus):
     assert result.info["initialization"] == "libcosim" and result.info["initialization_iterations"] == passes
     with pytest.raises(cosim.InitializationError, match="did not converge in 1 iterations"):
         cosim.run(chain_system(c_fmus), initialization=FixedPoint(max_iterations=1))
+
+
+# ---- a non-uniform algorithm by the checklist (docs/architecture.md "Add a master algorithm") ----------
+
+GRID_TOY = TOY.parent / "toy_variable_grid.py"
+
+
+def _ramp_system(c_fmus):
+    """Integrator A (x0 = 1, u = 1 unconnected: x = 1 + t exactly) -> gain G (k = 3), 0.1 s of 1 ms."""
+    from cosim.system import SystemStructure
+    s = SystemStructure(name="ramp", start_time=0.0, stop_time=0.1, base_step=1e-3)
+    s.add_component("A", c_fmus["integrator"], parameters={"x0": 1.0})
+    s.add_component("G", c_fmus["gain"], parameters={"k": 3.0})
+    s.connect("A.x", "G.u")
+    return s
+
+
+def test_toy_variable_grid_algorithm_runs_from_a_file(c_fmus, tmp_path, monkeypatch):
+    ssd = _ramp_system(c_fmus).write_ssd(tmp_path / "ramp")
+    out = tmp_path / "out"
+    monkeypatch.chdir(TOY.parent.parent)
+    assert main(["run", str(ssd), "--algorithm", "plugins/toy_variable_grid.py:ToyGrid", "--toy-first", "2",
+                 "--record", "A.x", "--record", "G.y", "--output", str(out), "-q", "--no-progress", "--no-report",
+                 "--estimate-error"]) == 0
+    info = json.loads((out / "run.json").read_text())
+    toy = algorithm_class(f"{GRID_TOY}:ToyGrid")
+    # steps of 2, 3, 4, ... base steps up to 100 (cut at the stop): called at its points only
+    ends, k, h = [0], 0, 2
+    while k < 100:
+        k = min(k + h, 100)
+        ends.append(k)
+        h += 1
+    assert info["status"] == "completed" and info["steps"] == 100
+    assert info["algorithm_statistics"] == {"steps": len(ends) - 1, "largest_step_base_steps": 13}
+    got = cosim.read_timeseries(out)
+    t = np.array(ends) * 1e-3
+    assert np.allclose(got.time, t, rtol=0, atol=1e-12) and info["rows"] == len(ends)
+    assert np.allclose(got["step_size"], np.diff(t, prepend=0.0), rtol=0, atol=1e-12)
+    assert np.allclose(got["A.x"], 1.0 + t, rtol=0, atol=1e-12)                   # exact for a ramp
+    assert np.allclose(got["G.y"][1:], 3.0 * (1.0 + t[:-1]), rtol=0, atol=1e-12)  # Jacobi: held input
+    # its result file, in run.json's manifest; the estimate's run at half the step came from the algorithm
+    assert (out / "toy_steps.txt").read_text().split() == [str(b - a) for a, b in zip(ends, ends[1:])]
+    assert "toy_steps.txt" in info["files"]
+    assert info["error_estimate"]["half_step"] == 5e-4 and info["error_estimate"]["instants_compared"] >= 2
+    assert toy.calls[0] == 0 and len(toy.calls) > len(ends) - 1       # the last run was the one at half the step
+
+
+def test_the_toy_variable_grid_algorithm_refuses_record_every(c_fmus):
+    toy = algorithm_class(f"{GRID_TOY}:ToyGrid")
+    with pytest.raises(ValueError, match="algorithm toy-grid has no uniform time grid; record_every = 2 needs one"):
+        cosim.run(_ramp_system(c_fmus), algorithm=toy, record_every=2)

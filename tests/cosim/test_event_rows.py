@@ -1,11 +1,7 @@
 """Two rows at an event at a communication point (cosim.observer.event_rows): the values before the
 event (its left limits) and after it, in memory, the CSV and the Parquet file; no extra row where no
 event hits a communication point. The staircase C ME FMU (time events at t = k T, y = k dy jumps
-there, x = integral of y is continuous) gives the analytic values on both sides.
-
-The master's call of :meth:`EventRows.observe` before each observed point's ``step`` event is
-emulated here by a first observer (:class:`EventRowsExecution`) as long as cosim.execution does not
-make it itself (``Execution.event_rows``)."""
+there, x = integral of y is continuous) gives the analytic values on both sides."""
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +11,6 @@ import cfmu_me_build
 from cfmu_me_build import staircase_exact
 from cosim import read_timeseries
 from cosim.execution import Execution
-from cosim.observer.base import Observer, RunEvent
 from cosim.observer.event_rows import event_rows_for
 from cosim.system import SystemStructure
 
@@ -24,28 +19,8 @@ c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 RECORD = ["M.x", "M.y", "M.steps"]
 
 
-class _EventRowsCall(Observer):
-    """The test double of the master's call: first among the observers, it calls EventRows before
-    the others get a point's ``step`` event."""
-
-    def notify(self, event: RunEvent) -> None:
-        ex = event.execution
-        if event.kind == "prepared":
-            self.rows = event_rows_for(ex)
-            self.others = [o for o in ex.observers if o.every_step and o is not self]
-        elif event.kind == "step" and self.rows is not None:
-            self.rows.observe(event, self.others)
-
-
-class EventRowsExecution(Execution):
-    def _observers(self, *args):
-        return [_EventRowsCall()] + super()._observers(*args)
-
-
 def execution(system, **kwargs) -> Execution:
-    """An Execution whose master calls EventRows (its own call once it has one, else the double)."""
-    master_calls_it = hasattr(Execution(system), "event_rows")
-    return (Execution if master_calls_it else EventRowsExecution)(system, **kwargs)
+    return Execution(system, **kwargs)
 
 
 def staircase(fmu, stop, step, **kwargs):
@@ -127,6 +102,6 @@ def test_no_event_rows_without_a_model_exchange_component(c_fmus):
     ex = Execution(s)
     ex.prepare()
     try:
-        assert event_rows_for(ex) is None
+        assert event_rows_for(ex.coupling) is None
     finally:
         ex.run()

@@ -19,9 +19,9 @@ class Toy(Jacobi):
         Toy.calls.append(("initialize",))
         super().initialize()
 
-    def step(self, k):
-        Toy.calls.append(("step", k))
-        return super().step(k)
+    def do_step(self, k):
+        Toy.calls.append(("do_step", k))
+        return super().do_step(k)
 
     def finish(self):
         Toy.calls.append(("finish",))
