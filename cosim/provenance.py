@@ -4,13 +4,13 @@
 record (status, error, times and where they came from, every run setting with its origin
 (``settings``), the warnings of plain exchange (``accuracy_warnings``), the warnings logged
 while the FMUs were initialized (``initialization_warnings``), the ``error_estimate`` of
-``--estimate-error``, tolerances, algorithm, engine, signal, ..., ``files``: what the run wrote into its folder) with its ``provenance`` entry,
-``provenance(system, descriptions)``: ``{"packages": {...}, "fmus": {component: {...}}}``, the
-versions of Python, numpy, scipy, fmpy, pyarrow, lxml and this project
-(``wetclutch-cosim``; ``None`` for one that is not installed), and per component the FMU file,
-its ``guid``, FMI version and model name and the sha256 of the ``.fmu`` file as it was when the run was prepared
-(None for a component whose FMU was not loaded), so a result can be traced to the exact archive
-that made it.
+``--estimate-error``, tolerances, algorithm, engine, signal, ..., ``files``: what the run wrote
+into its folder) with its ``provenance`` entry, ``provenance(system, descriptions)``:
+``{"packages": {...}, "fmus": {component: {...}}}``, the versions of Python, numpy, scipy, fmpy,
+pyarrow, lxml and this project (``wetclutch-cosim``; ``None`` for one that is not installed), and
+per component the FMU file, its ``guid``, FMI version and model name and the sha256 of the
+``.fmu`` file as it was when the run was prepared (None for a component whose FMU was not
+loaded), so a result can be traced to the exact archive that made it.
 """
 from __future__ import annotations
 
