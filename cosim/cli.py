@@ -351,21 +351,23 @@ def _describe(value: float | None, origin: str, unit: str = " s") -> str:
 
 
 def _summary(ex) -> None:
-    """What the run will do: the experiment with where each value came from, the tolerances, the
-    recorded variables."""
-    exp = ex.experiment
-    print(f"experiment: start {_describe(ex.t0, exp.origins['start'])}, stop {_describe(ex.stop, exp.origins['stop'])}"
-          f", base step {_describe(ex.h, exp.origins['step'])}, {ex.n_steps} steps")
-    tols = ex.tolerances
+    """What the run will do (from its record): the experiment with where each value came from, the
+    tolerances, the recorded variables."""
+    rec = ex.record
+    exp = rec.experiment
+    print(f"experiment: start {_describe(rec.start_time, exp.origins['start'])}, stop "
+          f"{_describe(rec.stop_time, exp.origins['stop'])}, base step {_describe(rec.base_step, exp.origins['step'])}"
+          f", {rec.steps} steps")
+    tols = rec.tolerances
     if len({v for v in tols.values()}) == 1:
         print(f"tolerance: {_describe(*next(iter(tols.values())), unit='')}")
     else:
         print("tolerance: " + ", ".join(f"{c} {_describe(*v, unit='')}" for c, v in tols.items()))
-    print("settings: " + settings_text(ex.settings))      # (its accuracy warnings are logged once, on stderr)
+    print("settings: " + settings_text(rec.settings))      # (its accuracy warnings are logged once, on stderr)
     ts = ex.timeseries
     names = [f"{c}.{v.name}" for c, v in ts.record_vars]
     why = ("as asked" if ts.record_request else
-           "every connected output" if ex.check.links else "every output: nothing is connected")
+           "every connected output" if rec.check.links else "every output: nothing is connected")
     shown = ", ".join(names[:12]) + (f" and {len(names) - 12} more" if len(names) > 12 else "")
     print(f"recording {len(names)} variable{'s' if len(names) != 1 else ''} ({why}): {shown or '-'}")
 
@@ -438,19 +440,21 @@ def _run_in(args, system, output: Path, existed: bool) -> int:
             remove_if_unused(output)       # nothing ran: no empty results folder is left behind
         raise
     if args.verbose:
-        print(f"algorithm: {ex.algorithm.describe()}, extrapolation {ex.settings.values['extrapolation']}, base step "
-              f"{ex.h:g} s, {ex.n_steps} steps from {ex.t0:g} s to {ex.t0 + ex.n_steps * ex.h:g} s")
-        print(f"stepping loop: {ex.engine}" + (f" ({ex.engine_note})" if ex.engine_note else ""))
-        if ex.order:
-            print(f"order: {', '.join(ex.order)}")
-        multiples = {k: v for k, v in ex.multiples.items() if v != 1}
+        rec = ex.record
+        order = rec.algorithm.report()["order"]
+        print(f"algorithm: {rec.algorithm.describe()}, extrapolation {rec.settings.values['extrapolation']}, base "
+              f"step {rec.base_step:g} s, {rec.steps} steps from {rec.start_time:g} s to {rec.grid.end:g} s")
+        print(f"stepping loop: {rec.engine}" + (f" ({rec.engine_note})" if rec.engine_note else ""))
+        if order:
+            print(f"order: {', '.join(order)}")
+        multiples = {k: v for k, v in rec.multiples.items() if v != 1}
         if multiples:
             print("step multiples: " + ", ".join(f"{k} x{v}" for k, v in multiples.items()))
         print(f"recording every {args.record_every} base step(s) into {output}")
-        isolated = getattr(ex.slave_factory, "isolated", {})
-        if isolated:
-            print("isolated (worker processes): " + ", ".join(f"{k} (time-out {v:g} s)" for k, v in isolated.items()))
-        me = [k for k, v in getattr(ex.slave_factory, "interfaces", {}).items() if v == "ModelExchange"]
+        if rec.isolated:
+            print("isolated (worker processes): "
+                  + ", ".join(f"{k} (time-out {v:g} s)" for k, v in rec.isolated.items()))
+        me = [k for k, v in rec.interfaces.items() if v == "ModelExchange"]
         if me:
             print("Model Exchange (integrated by the master with CVODE): " + ", ".join(me))
     if not args.quiet:
