@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import signal
 import sys
 import time
@@ -22,6 +21,7 @@ from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings
 from .lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE, exit_code, run_command
 from .me_limits import OPTIONS as ME_LIMIT_OPTIONS
 from .native import ENGINES
+from .run_options import finite_float, add_run_options, given_on_command_line
 
 __all__ = ["main", "build_parser", "TerminalProgress"]
 
@@ -49,25 +49,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"cosim: error: {message} (see '{self.prog} --help')\n")
 
 
-def _finite(positive: bool):
-    """An argparse type: a finite float (``positive``: > 0)."""
-    def parse(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not math.isfinite(x):
-            raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-        if positive and not x > 0.0:
-            raise argparse.ArgumentTypeError(f"{text!r} must be positive")
-        return x
-    return parse
-
-
 def _timeout(text: str) -> float:
     """An argparse type: a time-out [s], positive and at most :data:`cosim.ssd_values.MAX_TIMEOUT`."""
     from .ssd_values import MAX_TIMEOUT
-    x = _finite(True)(text)
+    x = finite_float(True)(text)
     if x > MAX_TIMEOUT:
         raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_TIMEOUT:g} s")
     return x
@@ -76,7 +61,7 @@ def _timeout(text: str) -> float:
 def _tolerances(items) -> tuple[float | None, dict[str, float]]:
     """``--tolerance TOL`` (every FMU) and ``--tolerance COMPONENT=TOL`` (repeatable)."""
     every, per = None, {}
-    check = _finite(True)
+    check = finite_float(True)
     for item in items or ():
         name, sep, value = item.rpartition("=")
         try:
@@ -130,9 +115,10 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                                     "FMUs declare; an input left unconnected is a warning. Exit status 1 if "
                                     "there are errors.")
     pv.add_argument("system")
-    pv.add_argument("--step-size", type=_finite(True), help="base step [s] (default: as cosim run)")
-    pv.add_argument("--start-time", type=_finite(False), metavar="T0", help="start time [s] (default: as cosim run)")
-    pv.add_argument("--stop-time", type=_finite(False), metavar="T", help="stop time [s] (default: as cosim run)")
+    for flag, positive, metavar, what in (("--step-size", True, None, "base step"),
+                                          ("--start-time", False, "T0", "start time"),
+                                          ("--stop-time", False, "T", "stop time")):
+        pv.add_argument(flag, type=finite_float(positive), metavar=metavar, help=f"{what} [s] (default: as cosim run)")
     pv.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE", help="parameter override")
     pv.add_argument("--write-fixed", metavar="PATH",
                     help="write a copy of the system with every declared-unit conversion as an explicit "
@@ -144,22 +130,12 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                                     "timeseries.parquet, run.json and report.html into the output folder.",
                         epilog=EXPERIMENT_HELP)
     pr.add_argument("system")
-    pr.add_argument("--stop-time", type=_finite(False), metavar="T",
-                    help="stop time [s] (default: the system's DefaultExperiment stopTime, else the earliest "
-                         "FMU DefaultExperiment stopTime)")
-    pr.add_argument("--start-time", type=_finite(False), metavar="T0",
-                    help="start time [s] (default: the system's DefaultExperiment startTime, else the latest "
-                         "FMU DefaultExperiment startTime, else 0)")
-    pr.add_argument("--step-size", type=_finite(True), metavar="H",
-                    help="base step [s] (default: osp:FixedStepAlgorithm baseStepSize, else the smallest FMU "
-                         "DefaultExperiment stepSize)")
+    add_run_options(pr, ("step_size", "start_time", "stop_time"))       # declared in cosim.run_options
     pr.add_argument("--tolerance", action="append", metavar="TOL|COMPONENT=TOL",
                     help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
                          "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
                          "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
-    pr.add_argument("--me-max-step", type=_finite(True), metavar="SECONDS",
-                    help="largest internal step of the solver of Model Exchange components "
-                         "(default: a fiftieth of the run, as FMPy)")
+    add_run_options(pr, ("me_max_step",))
     for name, (_, flag, text) in ME_LIMIT_OPTIONS.items():
         pr.add_argument(flag, dest=name, type=int, metavar="N", help=text)
     add_algorithm_options(pr, extra=algorithm)
@@ -173,12 +149,7 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
     pr.add_argument("--record", action="append", metavar="COMPONENT.VAR",
                     help="variable to record (repeatable; COMPONENT.* for all its outputs, * for all "
                          "outputs; default: every connected output)")
-    pr.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N base steps (default 1)")
-    pr.add_argument("--initialization", choices=("fixed-point", "libcosim"),
-                    help="fixed-point: propagate outputs to inputs until nothing changes (default); "
-                         "libcosim: exactly as many passes as libcosim makes (for cross-checks)")
-    pr.add_argument("--max-init-iterations", type=int, metavar="N",
-                    help="bound of the initialization fixed-point iteration (default 100)")
+    add_run_options(pr, ("record_every", "initialization", "init_max_iterations", "init_tolerance"))
     pr.add_argument("--isolate", metavar="all|none|COMPONENT,...",
                     help="run these components' FMUs each in its own worker process, so that a crash or a "
                          "hang ends the run with an error and the results up to it (default: the components "
@@ -383,15 +354,12 @@ def _prepare(args, system, output: Path):
     cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
     builtin = builtin_options()
     own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if not o.setting}
-    options = dict(step_size=args.step_size, start_time=args.start_time, stop_time=args.stop_time,
-                   algorithm=args.algorithm, order=args.order, extrapolation=args.extrapolation,
+    settings = {name: getattr(args, name) for name in builtin if builtin[name].setting}   # the algorithms' settings
+    options = dict(given_on_command_line(args), algorithm=args.algorithm, **settings,
                    parameters=_params(args.param), output_dir=output, record=args.record,
-                   record_every=args.record_every, initialization=args.initialization,
-                   feedthrough=args.feedthrough, feedthrough_tolerance=args.feedthrough_tolerance,
-                   feedthrough_sweeps=args.feedthrough_sweeps, init_max_iterations=args.max_init_iterations,
                    progress=None if args.no_progress else TerminalProgress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
-                   tolerance=tolerance, tolerances=tolerances, given_by="command line", me_max_step=args.me_max_step,
+                   tolerance=tolerance, tolerances=tolerances, given_by="command line",
                    **{name: getattr(args, name) for name in ME_LIMIT_OPTIONS},
                    algorithm_options={k: x for k, x in own.items() if x is not None})
     ex = Execution(system, **options)

@@ -57,6 +57,7 @@ from .observer.event_rows import event_rows_for
 from .outputs import release_results_dir, take_results_dir
 from .provenance import provenance, run_record
 from .run_result import RunInterrupted, RunResult, count_steps
+from .run_options import SETTINGS
 from .run_settings import resolve_run_settings
 from .run_state import ComponentRecord, Published, RunRecord
 from .slave import KINDS, Slave
@@ -111,11 +112,10 @@ class Execution(Stepping):
             system = read_ssp(system, validate=True)     # its schema problems are warnings, as in cosim validate
         self.system = system
         self.given_by = given_by       # the origin of the options given here ("command line", "sweep file")
-        given = dict(algorithm=algorithm if isinstance(algorithm, str) else None, order=order,
-                     extrapolation=extrapolation, feedthrough=feedthrough, feedthrough_tolerance=feedthrough_tolerance,
-                     feedthrough_sweeps=feedthrough_sweeps,
-                     initialization=initialization if not isinstance(initialization, Initialization) else None,
-                     init_max_iterations=init_max_iterations, init_tolerance=init_tolerance, tolerance=tolerance)
+        arguments = locals()
+        given = {key: arguments[key] for key in SETTINGS}      # the run settings (declared in cosim.run_options)
+        given["algorithm"] = algorithm if isinstance(algorithm, str) else None
+        given["initialization"] = initialization if not isinstance(initialization, Initialization) else None
         if isinstance(algorithm, Algorithm):      # an instance: its options are its own
             given.update({k: v for k, v in algorithm.option_values.items() if k in given and v is not None})
         self.settings = resolve_run_settings(system, given, given_by)

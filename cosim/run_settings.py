@@ -26,6 +26,9 @@ The annotation sits on the system's ``ssd:DefaultExperiment``, beside libcosim's
       <wc:RunSettings algorithm="jacobi" feedthrough="refresh" feedthroughTolerance="1e-06"/>
     </ssc:Annotation>
 
+The table is derived from the declarations of :mod:`cosim.run_options` (the run's own options and
+the algorithms' :class:`~cosim.algorithm.Option` s with ``setting``): :data:`SETTINGS`.
+
 In Python it is ``SystemStructure.run_settings`` (``{"feedthrough": "refresh", ...}``, Python names).
 Origins are ``ORIGIN_SYSTEM`` ("system file"), ``ORIGIN_DEFAULT`` ("master default") or the
 caller's label ("command line", "sweep file", "caller").
@@ -35,31 +38,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from .algorithm.base import check_choice, check_number
-from .algorithm.registry import builtin_options, check_algorithm
+from .algorithm.registry import check_algorithm
+from .run_options import ATTRIBUTES, SETTINGS, setting_option
 
 __all__ = ["SETTINGS", "ATTRIBUTES", "RunSettings", "check_setting", "resolve_run_settings", "read_run_settings",
            "write_run_settings", "ORIGIN_SYSTEM", "ORIGIN_DEFAULT", "LIBCOSIM", "libcosim_cannot_honour"]
 
 ORIGIN_SYSTEM = "system file"
 ORIGIN_DEFAULT = "master default"
-INITIALIZATIONS = ("fixed-point", "libcosim")
-
-#: the options of the built-in algorithms that are run settings (declared on the algorithms)
-_OPTIONS = {name: o for name, o in builtin_options().items() if o.setting}
-_ATTRIBUTE = {"feedthrough_tolerance": "feedthroughTolerance", "feedthrough_sweeps": "feedthroughSweeps"}
-
-#: Python name -> (attribute of wc:RunSettings, master default)
-SETTINGS: dict[str, tuple[str, Any]] = {
-    "algorithm": ("algorithm", "jacobi"),
-    **{name: (_ATTRIBUTE.get(name, name), _OPTIONS[name].default)
-       for name in ("order", "extrapolation", "feedthrough", "feedthrough_tolerance", "feedthrough_sweeps")},
-    "initialization": ("initialization", "fixed-point"),
-    "init_max_iterations": ("maxInitIterations", 100),
-    "init_tolerance": ("initTolerance", 1e-10),
-    "tolerance": ("tolerance", None),
-}
-ATTRIBUTES = {attr: key for key, (attr, _) in SETTINGS.items()}
 #: what libcosim's fixed-step algorithm does, for the settings it has no way to be told
 LIBCOSIM = {"algorithm": "jacobi", "extrapolation": "hold", "feedthrough": "none", "initialization": "libcosim",
             "order": None, "tolerance": None}
@@ -70,16 +56,9 @@ def check_setting(key: str, value: Any, where: str, from_system: bool = False) -
     algorithm is a built-in or an entry point, or (not ``from_system``) a ``PATH.py:Class``."""
     if key == "algorithm":
         return check_algorithm(value, key=where, files=not from_system)
-    if key in _OPTIONS:
-        return _OPTIONS[key].check(value, where)
-    if key == "initialization":
-        return check_choice(value, INITIALIZATIONS, where)
-    if key == "init_max_iterations":
-        return check_number(value, where, integer=True, minimum=1)
-    if key == "tolerance":
-        return check_number(value, where, strict=True)
-    if key in SETTINGS:
-        return check_number(value, where)
+    option = setting_option(key)
+    if option is not None:
+        return option.check(value, where)
     raise ValueError(f"{where}: unknown run setting (known: {', '.join(SETTINGS)})")
 
 

@@ -11,15 +11,14 @@ import numpy as np
 from ..plugins import PluginError, check_plugin
 from .designs import DESIGNS, count_points, design_points
 from .identity import run_id
+from ..run_options import SWEEP_KEYS
 from .kpis import KPI_BUILTINS, KPI_GROUP
 
 __all__ = ["SweepError", "Factor", "Sweep", "DISTRIBUTIONS", "RUN_OPTIONS"]
 
 DISTRIBUTIONS = ("uniform", "normal")
 #: the [run] keys, options of cosim.run; one not given is the system's (cosim.run_settings)
-RUN_OPTIONS = ("step_size", "start_time", "stop_time", "algorithm", "order", "extrapolation", "feedthrough",
-               "feedthrough_tolerance", "feedthrough_sweeps", "record_every", "initialization", "init_max_iterations",
-               "init_tolerance", "check_finite", "tolerance", "estimate_error")
+RUN_OPTIONS = SWEEP_KEYS          # declared once, in cosim.run_options
 FILE_KEYS = ("name", "system", "kpi", "record", "run", "parameters", "factors", "design", "output", "save_timeseries")
 FACTOR_KEYS = ("values", "distribution", "low", "high", "mean", "std", "relative")
 DESIGN_KEYS = ("kind", "samples", "seed", "centre")
