@@ -65,3 +65,19 @@ def test_every_module_is_listed_in_the_architecture(path):
     import re
     assert re.search(rf"\b{re.escape(path.stem)}(\.py)?\b", ARCHITECTURE), \
         f"docs/architecture.md does not list {path.relative_to(ROOT)}"
+
+
+#: what reads a caller's stack frames (the run's call in progress is data: cosim.run_state)
+FRAME_READS = ("_getframe", "currentframe", "f_locals", "f_back", "getouterframes", "stack")
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_stack_frame_reads(path):
+    """No module finds out where a run is by reading stack frames (a renamed local variable would
+    change an error report): ``sys._getframe``, ``inspect.currentframe``/``stack``, a frame's
+    ``f_locals``/``f_back``."""
+    tree = ast.parse(path.read_text(), str(path))
+    found = [f"line {node.lineno}: {node.attr}" for node in ast.walk(tree)
+             if isinstance(node, ast.Attribute) and node.attr in FRAME_READS
+             and not (node.attr == "stack" and not (isinstance(node.value, ast.Name) and node.value.id == "inspect"))]
+    assert not found, f"{path.relative_to(ROOT)} reads stack frames: {found}"
