@@ -2,11 +2,12 @@
 checkouts side by side (issue 27: the run's contract must not make the loop dearer, and the
 variable-step algorithm must not pay per base step).
 
-    .venv/bin/python bench/loop_cost.py [--before /work/main] [--repeat 3]
+    .venv/bin/python bench/loop_cost.py [--before /work/main] [--repeat 3] [--rounds 2]
 
 Each checkout runs in a child process of its own (its ``cosim`` first on ``sys.path``, no
 bytecode written into it); the FMUs are the C test FMUs of this checkout, built once into
-build/bench/. Figures, minimum of ``--repeat`` runs:
+build/bench/; the two run alternately ``--rounds`` times (the shared machine's load drifts).
+Figures, minimum of ``--repeat`` runs in each round:
 
 * **Python loop**: a chain of 10 C gains (``native=False``), Jacobi and Gauss-Seidel; microseconds
   per base step = (wall of a run of 6000 steps - wall of a run of 1000 steps) / 5000, so the
@@ -90,6 +91,7 @@ def main(argv=None) -> int:
     ap.add_argument("--before", default="/work/main", help="the checkout measured as 'before'")
     ap.add_argument("--after", default=str(HERE.parent), help="the checkout measured as 'after'")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=2, help="before and after alternately, this many times")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--fmus", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -104,19 +106,21 @@ def main(argv=None) -> int:
             .is_file() else str(common.BUILD / "cfmus" / f"{n}.fmu") for n in ("gain", "oscillator")}
     print(machine())
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-    figures = {}
-    for label, root in (("before", args.before), ("after", args.after)):
-        p = subprocess.run([sys.executable, __file__, "--child", root, "--fmus", json.dumps(fmus),
-                            "--repeat", str(args.repeat)], capture_output=True, text=True, env=env, timeout=1800,
-                           cwd="/")
-        if p.returncode:
-            print(p.stderr, file=sys.stderr)
-            return 1
-        figures[label] = json.loads(p.stdout.strip().splitlines()[-1])
+    figures: dict = {"before": {}, "after": {}}
+    for _ in range(args.rounds):           # before and after alternately: the machine's load drifts
+        for label, root in (("before", args.before), ("after", args.after)):
+            p = subprocess.run([sys.executable, __file__, "--child", root, "--fmus", json.dumps(fmus),
+                                "--repeat", str(args.repeat)], capture_output=True, text=True, env=env,
+                               timeout=1800, cwd="/")
+            if p.returncode:
+                print(p.stderr, file=sys.stderr)
+                return 1
+            for k, v in json.loads(p.stdout.strip().splitlines()[-1]).items():
+                figures[label][k] = min(v, figures[label].get(k, v))
     keys = list(figures["before"])
     print(table(["figure", f"before ({args.before})", f"after ({args.after})"],
                 [[k, figures["before"][k], figures["after"][k]] for k in keys],
-                f"per-step cost, min of {args.repeat} runs"))
+                f"per-step cost, min of {args.repeat} runs in each of {args.rounds} rounds"))
     return 0
 
 
