@@ -22,11 +22,6 @@ def run(system, *, algorithm=None, observers=(), **options):
     me_max_events           iteration (default 100), events per communication step (10000),
     me_max_solver_steps     internal solver steps per communication step (100000)
     parameters              ``{"Component.variable": value}`` parameter and start values
-    order                   Gauss-Seidel order, every component once (default topological)
-    extrapolation           ``"hold"`` (default) or ``"linear"`` (to the middle of the step)
-    feedthrough             ``"none"`` (plain exchange, default) or ``"refresh"`` (re-read outputs)
-    feedthrough_tolerance   refresh: relative input change that ends the sweeps (default 1e-6)
-    feedthrough_sweeps      refresh: at most this many sweeps per point (default 50)
     record                  ``["Comp.var", "Comp.*", "*"]``; default every connected output
     output_dir              folder for timeseries.csv/.parquet and run.json; None: memory only
     keep_in_memory          keep the table in the result (default True)

@@ -175,12 +175,13 @@ def given_on_command_line(args) -> dict:
 
 def run_table_rows(width: int = 24) -> list[str]:
     """The lines of the run options in the :func:`cosim.run` table (``width``: its first column):
-    one row per option with a ``doc``, under its ``row`` names (``start_time, stop_time``)."""
+    one row per option with a ``doc``, under its ``row`` names (``start_time, stop_time``), then
+    the algorithms' run settings (their :class:`~cosim.algorithm.Option` ``doc``)."""
+    rows = [(ro.row or ro.name, ro.doc) for ro in RUN_OPTIONS if ro.doc is not None]
+    rows += [(o.name, o.doc) for o in _ALGORITHM_SETTINGS.values() if o.doc is not None]
     lines = []
-    for ro in RUN_OPTIONS:
-        if ro.doc is None:
-            continue
-        first, *rest = ro.doc.split("\n")
-        lines.append(f"{ro.row or ro.name:<{width}}{first}")
+    for names, doc in rows:
+        first, *rest = doc.split("\n")
+        lines.append(f"{names:<{width}}{first}")
         lines += [" " * width + x for x in rest]
     return lines

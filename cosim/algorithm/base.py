@@ -58,7 +58,8 @@ class Option:
     ``"integer"`` (both finite, ``>= minimum``, ``> minimum`` if ``strict``), ``"text"``;
     ``default``: the value when nobody gives one (None: "the algorithm decides"); ``help``: one
     sentence with the unit. A ``setting`` option is also a run setting of ``wc:RunSettings``
-    (:mod:`cosim.run_settings`): a system file may give it, and run.json records its origin."""
+    (:mod:`cosim.run_settings`): a system file may give it, and run.json records its origin, and a
+    keyword of :func:`cosim.run` whose row in its table is ``doc`` (:mod:`cosim.run_options`)."""
 
     name: str
     kind: str
@@ -69,6 +70,7 @@ class Option:
     strict: bool = False
     metavar: str | None = None
     setting: bool = False
+    doc: str | None = None
 
     @property
     def flag(self) -> str:
@@ -92,19 +94,23 @@ class Option:
 
 ORDER = Option("order", "names", None, "Gauss-Seidel order, every component once (default: topological order "
                "of the connection graph with the fewest feedback connections, ties in file order)",
-               metavar="A,B,...", setting=True)
+               metavar="A,B,...", setting=True, doc="Gauss-Seidel order, every component once (default topological)")
 EXTRAPOLATION = Option("extrapolation", "choice", "hold", "input extrapolation: hold, or linear to the middle "
-                       "of the consumer's step", choices=EXTRAPOLATIONS, setting=True)
+                       "of the consumer's step", choices=EXTRAPOLATIONS, setting=True,
+                       doc='``"hold"`` (default) or ``"linear"`` (to the middle of the step)')
 FEEDTHROUGH_OPTION = Option(
     "feedthrough", "choice", "none", "none: exchange the outputs of the last step, as libcosim does; refresh: at "
     "each communication point re-read the outputs that depend directly on inputs after setting those inputs, "
     "until consistent (sampled components then see the values of their sample instant; algebraic loops are "
-    "solved)", choices=FEEDTHROUGH, setting=True)
+    "solved)", choices=FEEDTHROUGH, setting=True,
+    doc='``"none"`` (plain exchange, default) or ``"refresh"`` (re-read outputs)')
 FEEDTHROUGH_TOLERANCE = Option("feedthrough_tolerance", "float", DEFAULT_REFRESH_TOLERANCE,
                                "refresh: stop sweeping when no input changes by more than TOL (1 + |u|) "
-                               "(relative, dimensionless)", metavar="TOL", setting=True)
+                               "(relative, dimensionless)", metavar="TOL", setting=True,
+                               doc="refresh: relative input change that ends the sweeps (default 1e-6)")
 FEEDTHROUGH_SWEEPS = Option("feedthrough_sweeps", "integer", DEFAULT_REFRESH_SWEEPS,
-                            "refresh: at most N sweeps per communication point", minimum=1, metavar="N", setting=True)
+                            "refresh: at most N sweeps per communication point", minimum=1, metavar="N", setting=True,
+                            doc="refresh: at most this many sweeps per point (default 50)")
 
 
 @dataclass
