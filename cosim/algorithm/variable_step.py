@@ -5,9 +5,9 @@ repeated from the saved FMU states.
 **Grid.** Communication points lie on the base-step grid (the base step is the resolution of the
 step size; time is an integer count ``k`` of base steps, ``t_k = (t0_ns + k h_ns) / 1e9`` in
 integer nanoseconds, as for Jacobi: :class:`cosim.algorithm.grid.TimeGrid`). The execution calls
-:meth:`VariableStep.do_step` at its accepted points only, each the end of the step before (one
-row per accepted point; nothing is done for the base steps in between). Steps never cross the instants of a
-sampled component (step multiple ``m > 1`` from its step size hint, or the DefaultExperiment step
+:meth:`VariableStep.do_step` at its accepted points only, each the end of the step before (one row
+per accepted point; nothing is done for the base steps in between). Steps never cross the instants
+of a sampled component (step multiple ``m > 1`` from its step size hint, or the DefaultExperiment step
 of an FMU with ``canHandleVariableCommunicationStepSize="false"``): such a component steps over
 its period at its instants only, and publishes at the end of the period.
 
@@ -71,6 +71,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..error_estimate import halved_schedule
 from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
@@ -490,7 +491,6 @@ class VariableStep(Algorithm):
     def half_step_options(self, folder: Path, stop_time: float) -> dict:
         """``--estimate-error`` compares with the replay of the accepted steps, each halved, at half
         the base step (:func:`cosim.error_estimate.halved_schedule`): no estimate, no rejection."""
-        from ..error_estimate import halved_schedule
         path = Path(folder) / "step_schedule.txt"
         write_schedule(path, halved_schedule(self.stats.steps_ns, round((stop_time - self.grid.start) * 1e9)),
                        "the accepted steps of a run, halved (--estimate-error)")
