@@ -10,8 +10,8 @@ build/bench/; the two run alternately ``--rounds`` times (the shared machine's l
 Figures, minimum of ``--repeat`` runs in each round:
 
 * **Python loop**: a chain of 10 C gains (``native=False``), Jacobi and Gauss-Seidel; microseconds
-  per base step = (wall of a run of 6000 steps - wall of a run of 1000 steps) / 5000, so the
-  preparation and initialization cancel out (the recorder writes one column in memory; the NaN
+  per base step of the stepping loop alone (``Execution.step(5000)`` after ``prepare`` and
+  ``initialize``, as bench/master_overhead.py; the recorder writes one column in memory; the NaN
   check is on, as by default).
 * **Variable step**: the split oscillator of tests/cfmu_build.py (C FMUs, 2 s, step tolerance
   1e-3, min step 2e-4 s, max step 0.02 s) with base steps of 1e-4 s and 1e-6 s: the accepted
@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-CHAIN, SHORT, LONG, H = 10, 1000, 6000, 1e-3
+CHAIN, LONG, H = 10, 5000, 1e-3
 
 
 def child(root: str, fmus: dict, repeat: int) -> dict:
@@ -60,11 +60,23 @@ def child(root: str, fmus: dict, repeat: int) -> dict:
                 best = min(best, time.perf_counter() - t0)
             return best
 
-        systems = {n: chain(n) for n in (SHORT, LONG)}
+        from cosim.execution import Execution
+        system = chain(LONG)
+
+        def stepping(alg: str) -> float:
+            """The wall time of the stepping loop alone: prepared and initialized first, finished after."""
+            ex = Execution(system, algorithm=alg, native=False, record=[f"G{CHAIN}.y"])
+            ex.prepare()
+            ex.initialize()
+            t0 = time.perf_counter()
+            ex.step(LONG)
+            dt = time.perf_counter() - t0
+            ex.run()
+            return dt
+
         for alg in ("jacobi", "gauss-seidel"):
-            w = {n: wall(lambda: cosim.run(systems[n], algorithm=alg, native=False, record=[f"G{CHAIN}.y"]))
-                 for n in systems}
-            out[f"python loop {alg}, us per base step"] = (w[LONG] - w[SHORT]) / (LONG - SHORT) * 1e6
+            best = min(stepping(alg) for _ in range(repeat))
+            out[f"python loop {alg}, us per base step"] = best / LONG * 1e6
         for h in (1e-4, 1e-6):
             s = SystemStructure(name="oscillator", start_time=0.0, stop_time=2.0, base_step=h)
             s.add_component("M1", fmus["oscillator"], parameters={"m": 1.0, "k": 1.0, "kc": 1.0, "x0": 1.0})
