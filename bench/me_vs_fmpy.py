@@ -16,7 +16,7 @@ atol = rtol x nominal in both), stop time and output grid:
   magnitude (at least 1: the acceptance measure of the ME tests, |a - b| / max(|b|, nominal)).
 
 Ours integrates an FMU without inputs across the communication points (one internal CVODE step
-at a time, the outputs from CVODE's interpolant, :mod:`cosim.me_slave`); FMPy's loop asks CVODE
+at a time, the outputs from CVODE's interpolant, :mod:`cosim.me_integration`); FMPy's loop asks CVODE
 for each output point (``CV_NORMAL``, which steps past the point and interpolates too). Ours
 never steps past the stop time (``CVodeSetStopTime``), so the last steps differ: the results
 agree to well within the tolerance (the last column), not bit for bit.

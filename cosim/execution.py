@@ -9,7 +9,7 @@ initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cos
    each component against the sample periods its FMU declares; every problem is reported before
    anything is instantiated.
 2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`, or worker
-   processes, :mod:`cosim.worker`; Model Exchange components :class:`cosim.me_slave.MESlave`,
+   processes, :mod:`cosim.worker`; Model Exchange components a Model Exchange :class:`cosim.slave.FMUSlave`,
    :mod:`cosim.interface_choice`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
    ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
@@ -121,7 +121,7 @@ class Execution:
         if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
             from .worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
-        # the interface per component (SSP implementation): ME components get an MESlave
+        # the interface per component (SSP implementation): ME components get a Model Exchange FMUSlave
         self.slave_factory = InterfaceFactory(slave_factory, {c.name: c.implementation for c in system.components})
         if isinstance(initialization, Initialization):      # a strategy object: the caller's
             v["initialization"], self.settings.origins["initialization"] = initialization.name, given_by

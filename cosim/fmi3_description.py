@@ -6,7 +6,7 @@ FMI 3.0 becomes one Variable per element, named in FMI 3.0's structured form ``n
 ``name[i,j]`` (indices from 1, row-major order as the FMI 3.0 get/set functions serialize them).
 Each element's ``vr`` is its number in the description (unique per FMU: elements of one array
 share the FMU's value reference, which is ``fmi_vr``); ``index`` is its flat position in the
-array and ``shape`` the array's shape. :class:`cosim.fmi3_slave.FMI3Slave` maps the numbers back
+array and ``shape`` the array's shape. :class:`cosim.fmi3_binding.FMI3Binding` maps the numbers back
 to the FMU's value references.
 
 The sizes are counted from the modelDescription before FMPy reads it (:func:`check_dimensions`:

@@ -1,13 +1,13 @@
 """Which FMI interface a component runs with, and the slave factory that follows the choice.
 
 A component runs as Co-Simulation if its FMU has that interface, else as Model Exchange
-(:class:`cosim.me_slave.MESlave`, FMI 3.0: :class:`cosim.fmi3_me_slave.FMI3MESlave`), for FMI
-2.0 and 3.0 alike. SSP 1.0's ``implementation`` attribute on the Component
+(an :class:`cosim.slave.FMUSlave` with the strategy :class:`cosim.me_integration.ModelExchangeIntegration`),
+for FMI 2.0 and 3.0 alike. SSP 1.0's ``implementation`` attribute on the Component
 (:attr:`cosim.system_model.Component.implementation`: ``ModelExchange``, ``CoSimulation`` or
 ``any``) chooses, and ``cosim run --interface`` sets it per component (:func:`apply_interfaces`).
 
 :class:`InterfaceFactory` wraps the run's slave factory (in process or isolated,
-:mod:`cosim.worker`): components that run as ME get an :class:`~cosim.me_slave.MESlave`, in
+:mod:`cosim.worker`): components that run as ME get a Model Exchange :class:`~cosim.slave.FMUSlave`, in
 this process, or, when the run isolates them (``--isolate``, ``wc:Isolation``), in their worker
 process (the run's factory gets the description of the interface chosen and makes a
 :class:`~cosim.worker.IsolatedMESlave`).
@@ -17,7 +17,7 @@ from __future__ import annotations
 from typing import Callable, Mapping
 
 from .errors import SlaveError, SystemStructureError
-from .slave import Slave
+from .slave import FMUSlave, Slave
 from .system_model import IMPLEMENTATIONS
 
 __all__ = ["interface_for", "InterfaceFactory", "apply_interfaces", "parse_interfaces", "ALIASES", "local_slave"]
@@ -42,25 +42,13 @@ def interface_for(name: str, implementation: str | None, description) -> str:
 
 def local_slave(name: str, path, description) -> Slave:
     """The in-process slave of component ``name`` for ``description`` (whose ``interface`` is the one
-    it runs with): :class:`~cosim.slave.FMUSlave` (FMI 2.0 CS), :class:`~cosim.me_slave.MESlave`
-    (FMI 2.0 ME), :class:`~cosim.fmi3_slave.FMI3Slave` (FMI 3.0 CS),
-    :class:`~cosim.fmi3_me_slave.FMI3MESlave` (FMI 3.0 ME). The one place that maps an FMU's
-    version and interface to a slave class; the worker process (``--isolate``) uses it too."""
-    if description.fmi_version.startswith("3"):
-        if description.interface == "ModelExchange":
-            from .fmi3_me_slave import FMI3MESlave
-            return FMI3MESlave(name, path, description)
-        from .fmi3_slave import FMI3Slave
-        return FMI3Slave(name, path, description)
-    if description.interface == "ModelExchange":
-        from .me_slave import MESlave
-        return MESlave(name, path, description)
-    from .slave import FMUSlave
+    it runs with): an :class:`~cosim.slave.FMUSlave`, the binding of the FMU's FMI version driven
+    by the strategy of that interface; the worker process (``--isolate``) uses it too."""
     return FMUSlave(name, path, description)
 
 
 class InterfaceFactory:
-    """``f(name, path, description) -> Slave``: an MESlave for the components that run as ME and
+    """``f(name, path, description) -> Slave``: a Model Exchange FMUSlave for the components that run as ME and
     are not isolated, else what ``base`` (the run's factory) makes for the description of the
     interface chosen. ``implementations``: ``{component: implementation}``."""
 

@@ -17,7 +17,7 @@ on one FMU instance, with its hot path of its own:
 * :meth:`Integrator.advance` takes one internal CVODE step (``CV_ONE_STEP``, never past a stop
   time) and :meth:`Integrator.interpolate` sets the FMU's states to CVODE's interpolant at an
   earlier time of that step (``CVodeGetDky``): the ME slave of an FMU without inputs integrates
-  across communication points with them (:mod:`cosim.me_slave`);
+  across communication points with them (:mod:`cosim.me_integration`);
 * work statistics (internal steps, right-hand-side and root-function evaluations, Jacobian
   evaluations, error-test failures) summed over re-initializations (:meth:`statistics`);
 * guards (:mod:`cosim.me_limits`): the nominals are checked before CVODE is made; a NaN or

@@ -1,7 +1,7 @@
 """What a Model Exchange FMU may hand the master's solver, and how much work one communication step may take.
 
 A hostile or broken ME FMU must not hang the run: every loop of the ME machinery
-(:mod:`cosim.me_slave`, :mod:`cosim.me_integrator`) is bounded, and what the FMU returns is
+(:mod:`cosim.me_integration`, :mod:`cosim.me_integrator`) is bounded, and what the FMU returns is
 checked where it enters. Each refusal is a :class:`cosim.errors.SlaveError` of one line naming
 the component, the variable and the time [s]; the run stops there with its rows and ``run.json``
 (status ``failed``).

@@ -135,10 +135,23 @@ def run_record(ex, end_time: float | None = None) -> dict:
         "algorithm_statistics": ex.algorithm.statistics() if ex.algorithm is not None else None,
         "isolated": getattr(ex.slave_factory, "isolated", {}),
         "interfaces": getattr(ex.slave_factory, "interfaces", {}),
-        "model_exchange": {s.name: s.record() for s in ex.slaves if hasattr(s, "record")},
+        **_slave_records(ex.slaves),
         "error": None if e is None else {"message": str(e), "type": type(e).__name__,
                                           "component": e.component, "variable": e.variable, "time": e.time},
         "units": ex.recorder.units if ex.recorder is not None else {},
         "files": written(ex.output_dir) if ex.output_dir is not None else [],   # the manifest (result_files)
         "provenance": ex.provenance or provenance(ex.system, rep.descriptions if rep is not None else {}),
     }
+
+
+def _slave_records(slaves) -> dict:
+    """What each slave's ``record()`` keeps, filed under its interface (``capabilities.interface``):
+    ``model_exchange`` (solver, statistics, event log) and ``co_simulation`` (an FMI 3.0 FMU's
+    events in event mode)."""
+    out: dict = {"model_exchange": {}, "co_simulation": {}}
+    for s in slaves:
+        record = s.record()
+        if record is not None:
+            key = "model_exchange" if s.capabilities.interface == "ModelExchange" else "co_simulation"
+            out[key][s.name] = record
+    return out

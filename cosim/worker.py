@@ -12,8 +12,8 @@ Design:
   holds the slave the master's process would hold (:func:`cosim.interface_choice.local_slave`) and
   answers one message per call.
 * A Model Exchange component (``description.interface == "ModelExchange"``) gets an
-  :class:`IsolatedMESlave`: its :class:`cosim.me_slave.MESlave` (FMI 3.0:
-  :class:`cosim.fmi3_me_slave.FMI3MESlave`) and the CVODE solver run in the
+  :class:`IsolatedMESlave`: its Model Exchange :class:`cosim.slave.FMUSlave`
+  (:class:`cosim.me_integration.ModelExchangeIntegration`) and the CVODE solver run in the
   worker, and the master asks it what it asks an in-process one (``record()`` for ``run.json``,
   taken before the worker stops; ``left_limits(t)``, which comes back with each step's reply; the
   FMU state, which holds the solver's own). Results are bit-identical to the in-process slave.
@@ -47,6 +47,7 @@ import socket
 import subprocess
 import sys
 import time as _time
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
@@ -59,7 +60,8 @@ from .fmu_description import FMUDescription, describe_fmu
 from .fmi_logging import function_name
 from .interface_choice import local_slave
 from .lifecycle import SIGNALLED, StopSignal
-from .slave import KINDS, Slave
+from .me_integration import lost_record
+from .slave import KINDS, Capabilities, Slave
 from .ssd_values import MAX_TIMEOUT
 from .worker_server import BLOCK_ORDER
 
@@ -99,6 +101,11 @@ def _signal_name(rc: int) -> str:
 class WorkerSlave(Slave):
     """One FMU in its own worker process (see the module docstring)."""
 
+    @cached_property
+    def capabilities(self) -> Capabilities:
+        """Those of its description, in a worker process (no compiled loop)."""
+        return Capabilities.of(self.description, isolated=True)
+
     def __init__(self, name: str, path: str | os.PathLike, description: FMUDescription | None = None,
                  timeout: float | None = None, startup_timeout: float | None = None):
         from multiprocessing.connection import Connection
@@ -124,7 +131,8 @@ class WorkerSlave(Slave):
         fd, self._stderr_path = TEMP.mkstemp(f"worker_{name}", suffix=".log")
         self._stderr = os.fdopen(fd, "w+b")
         env = dict(os.environ)
-        pkg_root = str(Path(__file__).resolve().parent.parent)
+        # the folder holding the top-level package (this module is __name__'s last part)
+        pkg_root = str(Path(__file__).resolve().parents[len(__name__.split(".")) - 1])
         env["PYTHONPATH"] = pkg_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         env.setdefault("PYTHONFAULTHANDLER", "1")
         env["PYTHONSAFEPATH"] = "1"   # with -P: the working directory is never on the worker's sys.path
@@ -427,12 +435,13 @@ class WorkerSlave(Slave):
 
 
 class IsolatedMESlave(WorkerSlave):
-    """A Model Exchange component in its own worker process (an :class:`cosim.me_slave.MESlave`
-    there): what the master asks an in-process MESlave beyond the :class:`Slave` interface."""
+    """A Model Exchange component in its own worker process (a Model Exchange
+    :class:`cosim.slave.FMUSlave` there): what the master asks an in-process one beyond the core
+    of the :class:`Slave` interface."""
 
     def __init__(self, *args, **kwargs):
         self._record: dict | None = None
-        self.left_time: float | None = None       # as MESlave.left_time
+        self.left_time: float | None = None       # as ModelExchangeIntegration.left_time
         super().__init__(*args, **kwargs)
 
     def do_step(self, t: float, h: float) -> bool:
@@ -441,15 +450,15 @@ class IsolatedMESlave(WorkerSlave):
         return ok
 
     def set_max_step(self, max_step: float) -> None:
-        """As :meth:`cosim.me_slave.MESlave.set_max_step`, in the worker."""
+        """As :meth:`cosim.slave.FMUSlave.set_max_step`, in the worker."""
         self._call("max_step", max_step)
 
     def set_me_limits(self, limits) -> None:
-        """As :meth:`cosim.me_slave.ModelExchange.set_me_limits`, in the worker."""
+        """As :meth:`cosim.slave.FMUSlave.set_me_limits`, in the worker."""
         self._call("me_limits", limits)
 
     def record(self) -> dict:
-        """:meth:`cosim.me_slave.MESlave.record` of the worker's slave: asked of the worker while it
+        """:meth:`cosim.slave.FMUSlave.record` of the worker's slave: asked of the worker while it
         runs, else the one taken when it was freed; after a crash of the worker, what the master
         knows (solver and tolerance; the statistics and the event log are lost with the process)."""
         if self._dead is None:
@@ -459,11 +468,10 @@ class IsolatedMESlave(WorkerSlave):
                 log.debug("component '%s': the ME record from the worker: %s", self.name, e)
         if self._record is not None:
             return self._record
-        from .me_slave import lost_record
         return lost_record(str(self._dead))
 
     def left_limits(self, t: float):
-        """:meth:`cosim.me_slave.MESlave.left_limits` of the worker's slave after its last step
+        """:meth:`cosim.slave.FMUSlave.left_limits` of the worker's slave after its last step
         (sent with the step's reply: no round trip)."""
         left = self._left
         return left if left is not None and abs(self._t - t) <= 1e-13 * max(1.0, abs(t)) else None

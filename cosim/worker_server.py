@@ -5,9 +5,8 @@ It serves one FMU over the socket ``FD`` (:mod:`multiprocessing.connection` fram
 messages ``(op, pending inputs, args)``, one reply ``(0, result)`` or ``(1, encoded error)`` per
 message) until the socket closes or the FMU is freed. The slave it holds is the one the master's
 process would hold for the FMU's version and interface (:func:`cosim.interface_choice.local_slave`):
-an :class:`cosim.slave.FMUSlave` or :class:`cosim.fmi3_slave.FMI3Slave` (Co-Simulation) or an
-:class:`cosim.me_slave.MESlave` or :class:`cosim.fmi3_me_slave.FMI3MESlave` (Model Exchange,
-integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
+an :class:`cosim.slave.FMUSlave` of the FMU's FMI version, Co-Simulation or Model Exchange
+(integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
 block each, in the kinds' order :data:`BLOCK_ORDER`. The process dies with the master
 (``PR_SET_PDEATHSIG`` on Linux), ignores SIGINT, SIGTERM and SIGHUP (sent to the whole process
 group, they are the master's to handle: :data:`_MASTER_SIGNALS`) and has Python's faulthandler
@@ -76,8 +75,7 @@ class WorkerServer:
 
     def left_limits(self, t: float):
         """An ME slave's outputs before an event at the end of its step ending at ``t`` [s], else None."""
-        left = getattr(self.slave, "left_limits", None)
-        return left(t) if left is not None else None
+        return self.slave.left_limits(t)
 
     def handle(self, op: str, args):
         s = self.slave

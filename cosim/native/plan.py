@@ -52,7 +52,8 @@ CHUNK = 1000
 
 #: the FMUSlave methods whose behaviour the compiled loop reproduces; a subclass that overrides
 #: one of them (a timing wrapper, a fault injector) runs in Python
-_HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "_check_batch")
+_HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "writer_status", "reader_status",
+             "loop_handles")
 
 
 def unsupported(execution) -> str | None:
@@ -61,7 +62,7 @@ def unsupported(execution) -> str | None:
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
     between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s (not a Model
-    Exchange :class:`cosim.me_slave.MESlave`, not FMI 3.0)."""
+    Exchange slave, not FMI 3.0: ``capabilities.compiled_loop``)."""
     module, why = extension()
     if module is None:
         return why
@@ -94,17 +95,16 @@ def unsupported(execution) -> str | None:
 
 
 def _slave_reason(s) -> str | None:
-    from ..me_slave import ModelExchange
-    from ..worker import WorkerSlave
-    if isinstance(s, ModelExchange):
+    caps = s.capabilities
+    if caps.interface == "ModelExchange":
         return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
-                f"(cosim.me_slave) in Python")
-    if isinstance(s, WorkerSlave):
+                f"(cosim.me_integration) in Python")
+    if caps.isolated:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
         return f"component '{s.name}' is a {type(s).__name__}, not an in-process FMUSlave"
-    if s.description.fmi_version.startswith("3"):
-        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi3_slave), stepped by the Python loop"
+    if not caps.compiled_loop:
+        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi3_binding), stepped by the Python loop"
     for name in _HOT_PATH:
         if getattr(type(s), name) is not getattr(FMUSlave, name):
             return f"component '{s.name}': {type(s).__name__} overrides FMUSlave.{name}"

@@ -1,7 +1,7 @@
 """The left limits of events at communication points, shown to the observers: :class:`EventRows`.
 
 A Model Exchange slave that handled an event exactly at the end of its step keeps its outputs
-from just before it (:meth:`cosim.me_slave.MESlave.left_limits`, also through the worker process:
+from just before it (:meth:`cosim.slave.Slave.left_limits`, also through the worker process:
 :meth:`cosim.worker.IsolatedMESlave.left_limits`). At an observed communication point the master
 calls :meth:`EventRows.observe` before the point's ``step`` event: if any slave has left limits at
 that time, their values are written into the slave's slices of the published arrays
@@ -57,11 +57,11 @@ class EventRows:
 
 
 def event_rows_for(execution) -> EventRows | None:
-    """The EventRows of a prepared execution (its coupling built): None if no slave has
-    ``left_limits(t)`` (and ``left_time``, the end of its last step if it had an event there, else
-    None) or none of those publishes an output."""
+    """The EventRows of a prepared execution (its coupling built): None if no slave declares
+    ``capabilities.left_limits`` (``left_limits(t)``, and ``left_time``, the end of its last step
+    if it had an event there, else None) or none of those publishes an output."""
     c = execution.coupling
     sources = [(s, {k: sl for k, sl in io.out_slices.items() if sl.stop > sl.start})
-               for s, io in zip(c.slaves, c.io) if callable(getattr(s, "left_limits", None))]
+               for s, io in zip(c.slaves, c.io) if s.capabilities.left_limits]
     sources = [(s, slices) for s, slices in sources if slices]
     return EventRows(c.Y, sources) if sources else None

@@ -82,7 +82,7 @@ def test_the_error_and_safety_modules_are_leaves():
 
 def private_uses(path: Path) -> list[str]:
     """Imports of underscore names and attribute uses ``x._name`` on anything but ``self``/``cls``
-    (FMPy's ``FMU2Slave._functions``, the ctypes functions it loaded, is a third-party name)."""
+    """
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.module != "__future__":
@@ -91,8 +91,6 @@ def private_uses(path: Path) -> list[str]:
         elif isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
             v = node.value
             if isinstance(v, ast.Name) and v.id in ("self", "cls"):
-                continue
-            if node.attr == "_functions" and ast.unparse(v) == "self._fmu":
                 continue
             found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
     return found

@@ -305,26 +305,26 @@ def test_termination(c_fmus, tmp_path, algorithm, component):
 def _wrap_do_step(slave: FMUSlave, status_at):
     """Replace the slave's fmi2DoStep by one that returns ``status_at(t)`` (when not None) after
     the real step."""
-    real = slave._do_step_f
+    real = slave.binding.do_step_f
 
     @ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
     def do_step(comp, t, h, flag):
         st = real(comp, t, h, flag)
         forced = status_at(t)
         return st if forced is None else forced
-    slave._do_step_f = do_step
+    slave.binding.do_step_f = do_step
     return do_step
 
 
 def _wrap_set_real(slave: FMUSlave, status_at):
     """Replace the slave's batched fmi2SetReal of its inputs by one that returns ``status_at(t)``
     (t: the FMU's time, fmi2LastSuccessfulTime) after the real call."""
-    f, vr, n, ptr, kind, vrs, buf = slave._writers[0]
+    f, vr, n, ptr, kind, vrs, buf = slave.binding.writers[0]
     from fmpy.fmi2 import fmi2LastSuccessfulTime
 
     def clock():
         t = ctypes.c_double()
-        slave._f["fmi2GetRealStatus"](slave._comp, fmi2LastSuccessfulTime, ctypes.byref(t))
+        slave.binding.f["fmi2GetRealStatus"](slave.binding.comp, fmi2LastSuccessfulTime, ctypes.byref(t))
         return t.value
 
     @ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
@@ -333,7 +333,7 @@ def _wrap_set_real(slave: FMUSlave, status_at):
         st = f(comp, refs, count, values)
         forced = status_at(clock())
         return st if forced is None else forced
-    slave._writers[0] = (set_real, vr, n, ptr, kind, vrs, buf)
+    slave.binding.writers[0] = (set_real, vr, n, ptr, kind, vrs, buf)
     return set_real
 
 

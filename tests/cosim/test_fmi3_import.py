@@ -102,6 +102,21 @@ def test_events_equal_fmpy_after_each_event(c_fmi3_fmus):
     assert np.array_equal(ours["events3.level"], cols["level"]) and ours["events3.level"][-1] == 3
 
 
+def test_an_fmi3_co_simulation_fmus_events_are_filed_under_co_simulation(c_fmi3_fmus):
+    """run.json files the events an FMI 3.0 Co-Simulation FMU in event mode asked for under
+    ``co_simulation`` (it is no Model Exchange component): one per step of its level, at the end
+    of that step, each ended by one fmi3UpdateDiscreteStates call."""
+    ours = _ours(c_fmi3_fmus["events3"], 0.125, 2.0, {"events3.u": 0.75})
+    level = np.asarray(ours["events3.level"])
+    fired = np.asarray(ours.time)[1:][np.diff(level) > 0]
+    assert len(fired) == 3
+    assert ours.info["model_exchange"] == {}
+    events = ours.info["co_simulation"]["events3"]
+    assert events["interface"] == "CoSimulation"
+    assert [e["time"] for e in events["events"]] == pytest.approx(fired.tolist(), abs=1e-12)
+    assert {(e["kind"], e["iterations"]) for e in events["events"]} == {("event handling", 1)}
+
+
 def _chain(fmus, k=3.0):
     """G (gain3, FMI 3.0: y = k u) -> A (arrays3, FMI 3.0: u[2] <- G.y, sum = 2 (1 + G.y + 3)) -> H (gain3: u <- A.sum)."""
     s = SystemStructure(name="chain3", start_time=0.0, stop_time=0.5, base_step=0.1)

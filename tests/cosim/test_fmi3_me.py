@@ -1,4 +1,4 @@
-"""FMI 3.0 Model Exchange FMUs in the master (cosim.fmi3_me_slave.FMI3MESlave): the hand-written C
+"""FMI 3.0 Model Exchange FMUs in the master (cosim.slave.FMUSlave: cosim.fmi3_binding with cosim.me_integration): the hand-written C
 FMI 3.0 ME FMUs (tests/cfmus3_me/) integrated by the master, against FMPy's own FMI 3.0 ME
 simulation at rtol 1e-10 (|a - b| <= 1e-6 max(|b|, nominal) on the output grid, samples within
 1e-6 s of an event left out, event times compared on their own), against the analytic solutions,
@@ -19,7 +19,7 @@ from cosim.api import run
 from cosim.cli import main
 from cosim.errors import SlaveError
 from cosim.execution import Execution
-from cosim.fmi3_me_slave import FMI3MESlave
+from cosim.slave import FMUSlave
 from cosim.fmu_description import describe_fmu
 from cosim.system import SystemStructure
 from cosim.worker import IsolatedMESlave
@@ -128,7 +128,7 @@ def test_lone_fmu_run_equals_fmpy_and_the_fmi2_twin(c_fmi3_me_fmus, c_me_fmus, n
 
 def test_bounce_times_and_the_solver_record(c_fmi3_me_fmus, c_me_fmus, tmp_path):
     ex, result = lone(c_fmi3_me_fmus["bouncing_ball3"], 3.6, tolerance=1e-10, output_dir=tmp_path)
-    assert isinstance(ex.slaves[0], FMI3MESlave)
+    assert isinstance(ex.slaves[0], FMUSlave) and ex.slaves[0].capabilities.interface == "ModelExchange"
     rec = json.loads((tmp_path / "run.json").read_text())["model_exchange"]["M"]
     bounces = np.array([e["time"] for e in rec["event_log"] if e["kind"] == "state"])
     assert len(bounces) == 10 and np.max(np.abs(bounces - bounce_times(10))) < 1e-8
@@ -207,7 +207,7 @@ def _roll_back(slave):
 
 def test_state_roll_back_in_process_and_isolated(c_fmi3_me_fmus):
     fmu = c_fmi3_me_fmus["bouncing_ball3"]
-    local = _roll_back(FMI3MESlave("M", fmu))
+    local = _roll_back(FMUSlave("M", fmu, interface="ModelExchange"))
     first, log1, restored, n_restored, second, rec = local
     assert restored == pytest.approx([1.0 - 0.5 * 9.81 * 0.4 ** 2, -9.81 * 0.4, 0], rel=1e-8)
     assert n_restored == 0 and len(log1) == 1 and abs(log1[0]["time"] - bounce_times(1)[0]) < 1e-8
@@ -290,7 +290,7 @@ def test_both_interfaces_run_as_co_simulation_by_default_and_as_me_when_asked(bo
     s.components[0].implementation = "ModelExchange"
     ex = Execution(s, tolerance=1e-8, record=["M.x", "M.v"])
     result = ex.run()
-    assert isinstance(ex.slaves[0], FMI3MESlave) and ex.slave_factory.interfaces == {"M": "ModelExchange"}
+    assert isinstance(ex.slaves[0], FMUSlave) and ex.slaves[0].capabilities.interface == "ModelExchange" and ex.slave_factory.interfaces == {"M": "ModelExchange"}
     _, alone = lone(c_fmi3_me_fmus["harmonic3"], 1.0, tolerance=1e-8, record=["M.x", "M.v"])
     assert np.array_equal(result.table.data, alone.table.data)
 
@@ -335,7 +335,7 @@ def test_an_fmu_with_inputs_in_an_algebraic_loop_with_a_cs_gain(feedthrough3, c_
     kw = dict(tolerance=1e-10, record=["F.y", "F.x", "G.y"])
     ex3 = Execution(_loop(feedthrough3, c_fmus["gain"]), **kw)
     r3 = ex3.run()
-    assert isinstance(ex3.slaves[0], FMI3MESlave) and ex3.init_iterations > 2
+    assert isinstance(ex3.slaves[0], FMUSlave) and ex3.slaves[0].capabilities.interface == "ModelExchange" and ex3.init_iterations > 2
     assert r3["F.y"] == pytest.approx(np.full(len(r3.time), 4 / 3), rel=1e-6)
     assert r3["G.y"] == pytest.approx(np.full(len(r3.time), 8 / 3), rel=1e-6)
     assert close(r3["F.x"], 2 / 3 * r3.time)

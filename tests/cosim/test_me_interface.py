@@ -14,7 +14,7 @@ from cosim.cli import main
 from cosim.errors import SlaveError, SystemStructureError
 from cosim.execution import Execution
 from cosim.fmu_description import describe_fmu
-from cosim.me_slave import MESlave
+from cosim.slave import FMUSlave
 from cosim.system import SystemStructure, read_ssp
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
@@ -58,7 +58,7 @@ def test_both_runs_as_co_simulation_by_default_and_as_me_when_asked(both):
         Execution(system_of(both, "any")).run()
     ex = Execution(system_of(both, "ModelExchange"), tolerance=1e-8, record=["M.x"])
     result = ex.run()
-    assert isinstance(ex.slaves[0], MESlave) and ex.slave_factory.interfaces == {"M": "ModelExchange"}
+    assert isinstance(ex.slaves[0], FMUSlave) and ex.slaves[0].capabilities.interface == "ModelExchange" and ex.slave_factory.interfaces == {"M": "ModelExchange"}
     assert close(result["M.x"], harmonic_exact(result.time)[0], rel=1e-5)
 
 

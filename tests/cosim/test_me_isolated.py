@@ -1,5 +1,5 @@
 """Model Exchange components in their own worker process (``--isolate``, cosim.worker.IsolatedMESlave):
-the worker hosts the MESlave and its CVODE solver, and the run is the in-process run bit for bit
+the worker hosts the Model Exchange FMUSlave and its CVODE solver, and the run is the in-process run bit for bit
 (float64 result arrays, solver statistics, event log); the FMU state rolls back through the worker;
 a crash in the FMU's code is reported as for a Co-Simulation FMU, and the results written so far
 survive."""
@@ -15,7 +15,7 @@ import cfmu_me_build
 from cfmu_me_build import bounce_times
 from cosim import read_timeseries
 from cosim.execution import Execution
-from cosim.me_slave import MESlave
+from cosim.slave import FMUSlave
 from cosim.system import SystemStructure
 from cosim.worker import IsolatedMESlave, WorkerCrashError, WorkerTimeoutError
 
@@ -38,7 +38,7 @@ def test_isolated_run_equals_the_in_process_run_bit_for_bit(c_me_fmus, tmp_path,
     fmu = c_me_fmus[name]
     ex_a, a = lone(fmu, stop, 0.01, tolerance=1e-10, record=record, output_dir=tmp_path / "in")
     ex_b, b = lone(fmu, stop, 0.01, tolerance=1e-10, record=record, output_dir=tmp_path / "iso", isolate="M")
-    assert isinstance(ex_a.slaves[0], MESlave) and isinstance(ex_b.slaves[0], IsolatedMESlave)
+    assert isinstance(ex_a.slaves[0], FMUSlave) and ex_a.slaves[0].capabilities.interface == "ModelExchange" and isinstance(ex_b.slaves[0], IsolatedMESlave)
     assert b.status == "completed" and a.table.data.dtype == b.table.data.dtype == np.float64
     assert np.array_equal(a.table.data, b.table.data)
     rec_a = json.loads((tmp_path / "in" / "run.json").read_text())
@@ -54,7 +54,7 @@ def test_isolated_run_equals_the_in_process_run_bit_for_bit(c_me_fmus, tmp_path,
 
 
 def test_tolerance_and_max_step_reach_the_isolated_solver(c_me_fmus):
-    """The run's --tolerance goes to the worker's MESlave (setup_experiment), and its default
+    """The run's --tolerance goes to the worker's Model Exchange FMUSlave (setup_experiment), and its default
     maximum step is the in-process one (a fiftieth of the run)."""
     ex, _ = lone(c_me_fmus["harmonic"], 1.0, 0.01, tolerance=1e-7, isolate="M")
     rec = ex.slaves[0].record()
@@ -96,7 +96,7 @@ def _roll_back(slave):
 def test_state_rolls_back_through_the_worker_as_in_process(c_me_fmus):
     fmu = c_me_fmus["bouncing_ball"]
     iso = _roll_back(_started(IsolatedMESlave, fmu, timeout=20))
-    local = _roll_back(_started(MESlave, fmu))
+    local = _roll_back(_started(FMUSlave, fmu, interface="ModelExchange"))
     first, log1, restored, log_restored, second, rec = iso
     assert restored == pytest.approx([1.0 - 0.5 * 9.81 * 0.4 ** 2, -9.81 * 0.4, 0], rel=1e-8)
     assert log_restored == [] and len(log1) == 1 and abs(log1[0]["time"] - bounce_times(1)[0]) < 1e-8

@@ -1,4 +1,4 @@
-"""Model Exchange FMUs as components of a co-simulation (cosim.me_slave): the hand-written C ME
+"""Model Exchange FMUs as components of a co-simulation (cosim.me_integration): the hand-written C ME
 FMUs (tests/cfmus_me/) integrated by the master, against their analytic solutions and against
 FMPy's own ME simulation at rtol 1e-10 (|a - b| <= 1e-6 max(|b|, nominal) on the output grid,
 samples within 1e-6 s of an event left out, event times compared on their own)."""
@@ -11,7 +11,7 @@ import cfmu_me_build
 from cfmu_me_build import (away_from_events, bounce_times, close, event_times, fmpy_me, harmonic_exact,
                            staircase_exact)
 from cosim.execution import Execution, NativeEngineError
-from cosim.me_slave import MESlave
+from cosim.slave import FMUSlave
 from cosim.system import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
@@ -103,7 +103,7 @@ def _loop_system(c_fmus, c_me_fmus):
 def test_feedthrough_me_in_an_algebraic_loop_with_a_cs_gain(c_fmus, c_me_fmus):
     ex = Execution(_loop_system(c_fmus, c_me_fmus), tolerance=1e-10, record=["F.y", "F.x", "G.y"])
     result = ex.run()
-    assert isinstance(ex.slaves[0], MESlave) and not isinstance(ex.slaves[1], MESlave)
+    assert ex.slaves[0].capabilities.interface == "ModelExchange" and ex.slaves[1].capabilities.interface == "CoSimulation"
     assert ex.init_iterations > 2
     assert result["F.y"] == pytest.approx(np.full(len(result.time), 4 / 3), rel=1e-6)
     assert result["G.y"] == pytest.approx(np.full(len(result.time), 8 / 3), rel=1e-6)
@@ -151,7 +151,7 @@ def test_compiled_loop_refuses_me_and_auto_falls_back(c_me_fmus):
 def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
     """Save at 0.4 s, before the first bounce (T1 = 0.4515 s), step over it, restore, step again:
     the same states and event log as the first pass (to the solver's tolerance)."""
-    slave = MESlave("M", c_me_fmus["bouncing_ball"])
+    slave = FMUSlave("M", c_me_fmus["bouncing_ball"], interface="ModelExchange")
     slave.instantiate()
     slave.setup_experiment(0.0, 1.0, tolerance=1e-10)
     slave.enter_initialization_mode()
@@ -163,15 +163,15 @@ def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
     saved = slave.get_state()
     assert slave.get_values("Real", vrs) == pytest.approx([1.0 - 0.5 * 9.81 * 0.4 ** 2, -9.81 * 0.4], rel=1e-8)
     assert slave.do_step(0.4, 0.1)
-    first, log1 = slave.get_values("Real", vrs), list(slave.events)
+    first, log1 = slave.get_values("Real", vrs), slave.record()["event_log"]
     assert len(log1) == 1 and abs(log1[0]["time"] - bounce_times(1)[0]) < 1e-8
     assert slave.do_step(0.5, 0.1)
     slave.set_state(saved)
-    assert slave.events == []
+    assert slave.record()["event_log"] == []
     assert slave.get_values("Real", vrs) == pytest.approx([1.0 - 0.5 * 9.81 * 0.4 ** 2, -9.81 * 0.4], rel=1e-8)
     assert slave.do_step(0.4, 0.1)
     assert slave.get_values("Real", vrs) == pytest.approx(first, rel=1e-8, abs=1e-9)
-    assert len(slave.events) == 1 and abs(slave.events[0]["time"] - log1[0]["time"]) < 1e-9
+    assert len(slave.record()["event_log"]) == 1 and abs(slave.record()["event_log"][0]["time"] - log1[0]["time"]) < 1e-9
     slave.free_state(saved)
     slave.terminate()
     slave.free()

@@ -1,8 +1,8 @@
-"""FMI 3.0 Co-Simulation slaves: an FMI 3.0 CS FMU in this process, loaded with FMPy
-(``fmpy.fmi3.FMU3Slave``), behind the master's array-batched :class:`cosim.slave.Slave` interface.
+"""The FMI 3.0 binding (:class:`cosim.fmi_binding.Binding`): an FMI 3.0 FMU loaded by FMPy
+(``fmpy.fmi3.FMU3Slave`` for Co-Simulation, ``FMU3Model`` for Model Exchange).
 
 The master addresses scalar elements (:mod:`cosim.fmi3_description`: each element of an array is
-one Variable whose ``vr`` is its number in the description); this slave maps them back to the
+one Variable whose ``vr`` is its number in the description); this binding maps them back to the
 FMU's value references and calls each ``fmi3Get<Type>``/``fmi3Set<Type>`` once per type with
 every array whole, as FMI 3.0 requires:
 
@@ -14,16 +14,24 @@ every array whole, as FMI 3.0 requires:
   0/1 in the master. Enumerations go through the Int64 calls.
 * **String and Binary** are set and read by value (``set_values``/``get_values``; Binary as
   ``bytes``, or a hex string when set), not exchanged in the hot path.
-* **stepping**: ``fmi3DoStep`` with ``noSetFMUStatePriorToCurrentPoint = false`` when the FMU can
-  get and set its state (the variable-step master may roll it back); ``terminateSimulation`` ends
-  the run cleanly (``do_step`` returns False); ``eventHandlingNeeded`` of an FMU with
-  ``hasEventMode`` (instantiated with ``eventModeUsed``) is handled at once: fmi3EnterEventMode,
-  fmi3UpdateDiscreteStates until no discrete state needs an update, fmi3EnterStepMode (the same
-  after fmi3ExitInitializationMode), each event kept in :attr:`events`; an early return is not
-  allowed (``earlyReturnAllowed = false``), and one returned all the same raises
-  :class:`~cosim.errors.FMIStatusError` with status 2 (discard), which the variable-step master
-  counts as a rejected step. Intermediate update is not used.
+* **Co-Simulation stepping** (:meth:`FMI3Binding.step`): ``fmi3DoStep`` with
+  ``noSetFMUStatePriorToCurrentPoint = false`` when the FMU can get and set its state (the
+  variable-step master may roll it back); ``terminateSimulation`` ends the run cleanly;
+  ``eventHandlingNeeded`` of an FMU with ``hasEventMode`` (instantiated with ``eventModeUsed``)
+  is left to the interface strategy (:attr:`FMI3Binding.event_needed`,
+  :mod:`cosim.cs_stepping`); an early return is not allowed (``earlyReturnAllowed = false``),
+  and one returned all the same raises :class:`~cosim.errors.FMIStatusError` with status 2
+  (discard), which the variable-step master counts as a rejected step. Intermediate update is
+  not used.
+* **the event iteration** (:meth:`FMI3Binding.event_update`): fmi3EnterEventMode,
+  fmi3UpdateDiscreteStates until no discrete state needs an update, then fmi3EnterStepMode
+  (Co-Simulation) or fmi3EnterContinuousTimeMode (Model Exchange);
+* **Model Exchange**: fmi3InstantiateModelExchange, the function names of
+  :data:`cosim.me_integrator.FMI3_FUNCTIONS`; the left limits are read with the output plan's
+  calls into blocks of their own (:meth:`FMI3Binding.bind_left_limits`);
 * **FMU state**: fmi3GetFMUState/SetFMUState/FreeFMUState.
+
+Times in seconds.
 """
 from __future__ import annotations
 
@@ -33,10 +41,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import SlaveError
+from .fmi_binding import KINDS, Binding, utf8_text
 from .lifecycle import SIGNALLED, StopSignal
-from .slave import KINDS, FMUSlave, utf8_text
+from .me_integrator import FMI3_FUNCTIONS
 
-__all__ = ["FMI3Slave", "DTYPES", "MAX_EVENT_ITERATIONS"]
+__all__ = ["FMI3Binding", "DTYPES", "MAX_EVENT_ITERATIONS"]
 
 #: the numpy dtype of each numeric FMI 3.0 type (Enumeration: Int64)
 DTYPES = {"Float32": np.float32, "Float64": np.float64, "Int8": np.int8, "UInt8": np.uint8, "Int16": np.int16,
@@ -83,30 +92,46 @@ class _Elements:
         return v.type, v.fmi_vr, k
 
 
-class FMI3Slave(FMUSlave):
-    """An FMI 3.0 Co-Simulation FMU in this process (see the module docstring)."""
+#: the FMI 3.0 types of the fmi3Get<Type>/fmi3Set<Type> functions
+_TYPES = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64", "Boolean",
+          "String", "Binary")
+_VALUES = tuple(f"fmi3{op}{t}" for op in ("Get", "Set") for t in _TYPES)
+_COMMON = ("fmi3EnterInitializationMode", "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3FreeInstance",
+           "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState", "fmi3EnterEventMode",
+           "fmi3UpdateDiscreteStates", *_VALUES)
 
-    fmpy_module = "fmpy.fmi3"
-    fmpy_class = "FMU3Slave"
-    fmi_prefix = "fmi3"
-    state_functions = ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState")
-    #: the bound of one event iteration (a Model Exchange slave's from its limits, cosim.me_limits)
-    max_event_iterations = MAX_EVENT_ITERATIONS
 
-    def __init__(self, name: str, path, description=None):
-        super().__init__(name, path, description)
+class FMI3Binding(Binding):
+    """One FMI 3.0 FMU instance (module docstring)."""
+
+    prefix = "fmi3"
+    FMPY_MODULE = "fmpy.fmi3"
+    FMPY_CLASSES = {"CoSimulation": "FMU3Slave", "ModelExchange": "FMU3Model"}
+    FUNCTIONS = {"CoSimulation": (*_COMMON, "fmi3DoStep", "fmi3EnterStepMode"),
+                 "ModelExchange": (*_COMMON, "fmi3SetTime", "fmi3SetContinuousStates",
+                                   "fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators",
+                                   "fmi3GetContinuousStates", "fmi3GetNominalsOfContinuousStates",
+                                   "fmi3CompletedIntegratorStep", "fmi3EnterContinuousTimeMode")}
+    STATE_FUNCTIONS = ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState")
+    INSTANTIATE = {"CoSimulation": "fmi3InstantiateCoSimulation", "ModelExchange": "fmi3InstantiateModelExchange"}
+    me_functions = FMI3_FUNCTIONS
+
+    def __init__(self, name: str, description):
+        super().__init__(name, description)
         d = self.description
         if d.clocks:
             self.free()
             raise SlaveError(f"component '{name}': the FMI 3.0 FMU {d.path} has clocks ({', '.join(d.clocks)}); "
                              f"clocked FMUs are not supported", name)
-        self._event_mode = d.has_event_mode
+        #: eventModeUsed (Co-Simulation with hasEventMode): the strategy handles the events
+        self.event_mode = d.has_event_mode and self.interface == "CoSimulation"
+        #: after :meth:`step`: the FMU asked for event handling (eventHandlingNeeded in event mode)
+        self.event_needed = False
+        self.last_successful_time: float | None = None
         self._tolerance: float | None = None
         self._start, self._stop = 0.0, None
-        self.events: list[dict] = []            # {time [s], kind, iterations} of each event handled
         # element number -> (FMI type, the FMU's value reference, flat index); per FMU value reference
-        # its FMI type, size and name
-        # (per FMI variable, not per element: cosim.fmi3_elements)
+        # its FMI type, size and name (per FMI variable, not per element: cosim.fmi3_elements)
         self._element = _Elements(d.variables)
         self._arrays: dict[int, tuple[str, int, str]] = {}
         self._shadow: dict[int, Any] = {}        # settable arrays: value reference -> values
@@ -118,63 +143,52 @@ class FMI3Slave(FMUSlave):
                 self._shadow[v.fmi_vr] = starts if v.type in ("String", "Binary") else np.array(starts, DTYPES[v.type])
         self._writes: list = []
         self._reads: list = []
-        self._do_step_f = self._f.get("fmi3DoStep")     # None: a Model Exchange FMU (cosim.fmi3_me_slave)
+        self._left_reads: list = []         # (function, name, vr, n, block, pointer, [(left, js, pos)])
+        self._do_step_f = self.f.get("fmi3DoStep")
         self._step_flags = (c_bool(), c_bool(), c_bool(), c_double())   # the flags fmi3DoStep returns
 
-    #: the FMI function that instantiates the FMU for this slave's interface
-    instantiate_function = "fmi3InstantiateCoSimulation"
-
     # ---- lifecycle
-    def _instantiate_options(self) -> dict:
-        """The interface's arguments of FMPy's ``instantiate`` beyond visible, loggingOn and logMessage."""
-        return {"eventModeUsed": self._event_mode, "earlyReturnAllowed": False}
-
     def instantiate(self, logging_on: bool = False) -> None:
         def log(env, status, category, message):
-            self._on_log(status, category, message)
+            self.on_log(status, category, message)
+        options = {"eventModeUsed": self.event_mode, "earlyReturnAllowed": False} \
+            if self.interface == "CoSimulation" else {}
         try:
-            self._fmu.instantiate(visible=False, loggingOn=logging_on, logMessage=log, **self._instantiate_options())
+            self.fmu.instantiate(visible=False, loggingOn=logging_on, logMessage=log, **options)
         except Exception as e:
-            detail = " | ".join(self._log)
-            raise SlaveError(f"component '{self.name}': {self.instantiate_function} failed ({e})"
-                             + (f"; FMU log: {detail}" if detail else ""), self.name) from e
-        self._comp = self._fmu.component
-        self._state = "instantiated"
-        self._enable_status_logging(logging_on)
+            raise self.instantiation_failed(self.INSTANTIATE[self.interface], e) from e
+        self.comp = self.fmu.component
+        self.state = "instantiated"
+        self.enable_status_logging(logging_on)
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
         """Keep the times [s] and the relative tolerance for fmi3EnterInitializationMode (FMI 3.0
         has no fmi3SetupExperiment); SlaveError for a tolerance that is not positive and finite."""
         if tolerance is not None:
-            self._checked_tolerance(tolerance, "fmi3EnterInitializationMode")
+            self.checked_tolerance(tolerance, "fmi3EnterInitializationMode")
         self._start, self._stop, self._tolerance = start_time, stop_time, tolerance
 
     def enter_initialization_mode(self) -> None:
         tol, stop = self._tolerance, self._stop
-        self._call("fmi3EnterInitializationMode", self._comp, tol is not None, tol if tol is not None else 0.0,
-                   self._start, stop is not None, stop if stop is not None else 0.0)
-        self._state = "initialization"
+        self.call("fmi3EnterInitializationMode", tol is not None, tol if tol is not None else 0.0,
+                  self._start, stop is not None, stop if stop is not None else 0.0)
+        self.state = "initialization"
 
     def exit_initialization_mode(self) -> None:
-        self._call("fmi3ExitInitializationMode", self._comp)
-        self._state = "step"
-        if self._event_mode:            # the FMU is in Event Mode now (eventModeUsed)
-            self._update_discrete_states(self._start, "initialization", entered=True)
+        """fmi3ExitInitializationMode (an FMU in event mode, ``event_mode``, is in Event Mode after it)."""
+        self.call("fmi3ExitInitializationMode")
+        self.state = "step"
 
-    def terminate(self) -> None:
-        if self._comp is not None and not self._fatal and self._state in ("step", "initialization"):
-            self._state = "terminated"
-            self._call("fmi3Terminate", self._comp)
-
-    def free(self) -> None:
-        if self._comp is not None and not self._fatal:
+    def names(self, kind: str, vrs: Sequence[int]) -> list[str]:
+        """The names of the elements numbered ``vrs``."""
+        out = []
+        for r in vrs:
             try:
-                self._f["fmi3FreeInstance"](self._comp)
-            except Exception:
-                pass
-            self._comp = None
-        super().free()
+                out.append(self.description.variables.by_number(int(r)).name)
+            except IndexError:
+                out.append(f"vr {int(r)}")
+        return out
 
     # ---- generic access (element numbers of the description)
     def _raw_get(self, t: str, vrs: Sequence[int]) -> list:
@@ -186,17 +200,17 @@ class FMI3Slave(FMUSlave):
         names = [self._arrays[r][2] for r in vrs]
         if t == "String":
             buf = (c_char_p * nv)()
-            self._call(name, self._comp, vr, n, buf, nv, variables=names)
+            self.call(name, vr, n, buf, nv, variables=names)
             owner = [nm for nm, size in zip(names, sizes) for _ in range(size)]
             flat = [utf8_text(b, self.name, nm, name) for b, nm in zip(buf, owner)]
         elif t == "Binary":
             size = (c_size_t * nv)()
             ptrs = (POINTER(c_uint8) * nv)()
-            self._call(name, self._comp, vr, n, size, ptrs, nv, variables=names)
+            self.call(name, vr, n, size, ptrs, nv, variables=names)
             flat = [bytes(cast(p, POINTER(c_uint8 * size[i])).contents) if p else b"" for i, p in enumerate(ptrs)]
         else:
             arr = np.zeros(nv, dtype=DTYPES[t])
-            self._call(name, self._comp, vr, n, _pointer(arr), nv, variables=names)
+            self.call(name, vr, n, _pointer(arr), nv, variables=names)
             flat = arr.tolist()
         out, a = [], 0
         for s in sizes:
@@ -213,16 +227,16 @@ class FMI3Slave(FMUSlave):
         if t == "String":
             flat = [s for r in vrs for s in self._shadow[r]]
             buf = (c_char_p * len(flat))(*[(s or "").encode("utf-8") for s in flat])
-            self._call(name, self._comp, vr, n, buf, len(flat), variables=names)
+            self.call(name, vr, n, buf, len(flat), variables=names)
         elif t == "Binary":
             flat = [b or b"" for r in vrs for b in self._shadow[r]]
             keep = [(c_uint8 * max(len(b), 1)).from_buffer_copy(b or b"\0") for b in flat]
             ptrs = (POINTER(c_uint8) * len(flat))(*[cast(k, POINTER(c_uint8)) for k in keep])
             size = (c_size_t * len(flat))(*[len(b) for b in flat])
-            self._call(name, self._comp, vr, n, size, ptrs, len(flat), variables=names)
+            self.call(name, vr, n, size, ptrs, len(flat), variables=names)
         else:
             arr = np.concatenate([self._shadow[r] for r in vrs]) if n > 1 else self._shadow[vrs[0]]
-            self._call(name, self._comp, vr, n, _pointer(arr), len(arr), variables=names)
+            self.call(name, vr, n, _pointer(arr), len(arr), variables=names)
 
     def _by_type(self, ids: Sequence[int]) -> dict[str, list[int]]:
         """The FMU value references of elements ``ids``, grouped by FMI type (each once, in order)."""
@@ -238,7 +252,7 @@ class FMI3Slave(FMUSlave):
         for i, value in zip(vrs, values):
             t, r, k = self._element[int(i)]
             if r not in self._shadow:
-                raise SlaveError(f"component '{self.name}': variable '{self._names(kind, [i])[0]}' cannot be set",
+                raise SlaveError(f"component '{self.name}': variable '{self.names(kind, [i])[0]}' cannot be set",
                                  self.name)
             if t == "Binary" and isinstance(value, str):
                 value = bytes.fromhex(value)
@@ -246,7 +260,7 @@ class FMI3Slave(FMUSlave):
                 self._shadow[r][k] = value
             except (OverflowError, ValueError, TypeError) as e:
                 raise SlaveError(f"component '{self.name}': value {value!r} does not fit variable "
-                                 f"'{self._names(kind, [i])[0]}' ({t}): {e}", self.name) from None
+                                 f"'{self.names(kind, [i])[0]}' ({t}): {e}", self.name) from None
         for t, rs in self._by_type(vrs).items():
             self._raw_set(t, rs)
 
@@ -265,7 +279,7 @@ class FMI3Slave(FMUSlave):
     def bind(self, inputs, outputs) -> None:
         """Bind the master's buffers (:meth:`cosim.slave.Slave.bind`): per FMI type one set (the
         input shadow, all arrays whole) and one get (into a staging array) per step."""
-        self._bound = (inputs, outputs)
+        self._bound_outputs = outputs
         self._writes, self._reads = self._plan(inputs, self._shadow_block), self._plan(outputs, self._staging_block)
 
     def _shadow_block(self, t: str, vrs: list[int]) -> np.ndarray:
@@ -293,7 +307,7 @@ class FMI3Slave(FMUSlave):
                                  f"of length {len(ids)}")
             for j, i in enumerate(ids):
                 t, r, k = self._element[int(i)]
-                per_type.setdefault(t, []).append((kind, buf, j, r, k, self._names(kind, [i])[0]))
+                per_type.setdefault(t, []).append((kind, buf, j, r, k, self.names(kind, [i])[0]))
         plan = []
         for t, items in per_type.items():
             if t in ("String", "Binary"):
@@ -318,12 +332,12 @@ class FMI3Slave(FMUSlave):
                     lo_hi = (info.min, info.max)
                 entries.append((buf, np.array(js, dtype=np.intp), np.array(pos, dtype=np.intp), lo_hi, names))
             fname = ("fmi3Set" if block_of == self._shadow_block else "fmi3Get") + _call_type(t)
-            plan.append((self._f[fname], fname, (c_uint * len(vrs))(*vrs), len(vrs), block,
+            plan.append((self.f[fname], fname, (c_uint * len(vrs))(*vrs), len(vrs), block,
                          _pointer(block), entries))
         return plan
 
     def write_inputs(self) -> None:
-        comp = self._comp
+        comp = self.comp
         for f, fname, vr, n, block, ptr, entries in self._writes:
             for buf, js, pos, lo_hi, names in entries:
                 values = buf[js]
@@ -332,7 +346,7 @@ class FMI3Slave(FMUSlave):
                 block[pos] = values
             st = f(comp, vr, n, ptr, len(block))
             if st:
-                self._check(fname, st, [self._arrays[r][2] for r in vr])
+                self.check(fname, st, [self._arrays[r][2] for r in vr])
 
     def _out_of_range(self, values, lo_hi, names) -> None:
         for value, name in zip(values.tolist(), names):
@@ -342,75 +356,95 @@ class FMI3Slave(FMUSlave):
                                  f"out of its range [{lo_hi[0]}, {lo_hi[1]}]", self.name, name)
 
     def read_outputs(self) -> None:
-        comp = self._comp
+        comp = self.comp
         for f, fname, vr, n, block, ptr, entries in self._reads:
             st = f(comp, vr, n, ptr, len(block))
             if st:
-                self._check(fname, st, [self._arrays[r][2] for r in vr])
+                self.check(fname, st, [self._arrays[r][2] for r in vr])
             for buf, js, pos, lo_hi, names in entries:
                 buf[js] = block[pos]
 
-    def do_step(self, t: float, h: float) -> bool:
+    # ---- Co-Simulation stepping
+    def step(self, t: float, h: float) -> bool:
+        """fmi3DoStep from ``t`` by ``h`` [s]: True done (:attr:`event_needed` tells whether the FMU
+        asks for event handling), False the FMU terminated (``last_successful_time`` kept)."""
         ev, term, early, last = self._step_flags
-        st = self._do_step_f(self._comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),
+        self.event_needed = False
+        st = self._do_step_f(self.comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),
                              byref(early), byref(last))
         if st:
             if st == 1:
-                self._logger.warning("fmi3DoStep returned fmi3Warning at t = %.9g s", t)
+                self.logger.warning("fmi3DoStep returned fmi3Warning at t = %.9g s", t)
             elif st == 2 and term.value:
-                self._state = "terminated-by-fmu"
+                self.state = "terminated-by-fmu"
                 self.last_successful_time = float(last.value)
                 return False
             else:
-                raise self._fail("fmi3DoStep", st, detail=f"step from t = {t:.9g} s by h = {h:.9g} s")
+                raise self.fail("fmi3DoStep", st, detail=f"step from t = {t:.9g} s by h = {h:.9g} s")
         if term.value:
-            self._state = "terminated-by-fmu"
+            self.state = "terminated-by-fmu"
             self.last_successful_time = float(last.value)
             return False
         if early.value:
-            raise self._fail("fmi3DoStep", 2, detail=f"the step from t = {t:.9g} s by h = {h:.9g} s returned "
-                             f"early at t = {last.value:.9g} s although early return was not allowed")
-        if ev.value and self._event_mode:
-            self._call("fmi3EnterEventMode", self._comp)
-            return self._update_discrete_states(t + h, "step", entered=True)
+            raise self.fail("fmi3DoStep", 2, detail=f"the step from t = {t:.9g} s by h = {h:.9g} s returned "
+                            f"early at t = {last.value:.9g} s although early return was not allowed")
+        self.event_needed = bool(ev.value) and self.event_mode
         return True
 
-    def _discrete_iteration(self, t: float) -> tuple[bool, float | None, int]:
+    # ---- the event iteration
+    def discrete_iteration(self, t: float, max_iterations: int) -> tuple[bool, float | None, int]:
         """fmi3UpdateDiscreteStates in Event Mode at ``t`` [s] until no discrete state needs an
         update: ``(True if the FMU asks to terminate, its nextEventTime [s] or None, calls made)``.
-        SlaveError after :attr:`max_event_iterations` calls. Each call starts from the standard's
+        SlaveError after ``max_iterations`` calls. Each call starts from the standard's
         defaults (every flag false), as FMPy's fresh arguments do: an FMU that writes no flag
         (pythonfmu3's Model Exchange FMUs) has nothing to update."""
         need, term = c_bool(), c_bool()
         nominals, values, next_defined, next_time = c_bool(), c_bool(), c_bool(), c_double()
-        for n in range(1, self.max_event_iterations + 1):
+        for n in range(1, max_iterations + 1):
             if SIGNALLED.signum is not None:
                 raise StopSignal(SIGNALLED.signum)
             need.value = term.value = nominals.value = values.value = next_defined.value = False
-            self._call("fmi3UpdateDiscreteStates", self._comp, byref(need), byref(term), byref(nominals),
-                       byref(values), byref(next_defined), byref(next_time))
+            self.call("fmi3UpdateDiscreteStates", byref(need), byref(term), byref(nominals),
+                      byref(values), byref(next_defined), byref(next_time))
             if term.value:
-                self._state = "terminated-by-fmu"
+                self.state = "terminated-by-fmu"
                 return True, None, n
             if not need.value:
                 return False, (float(next_time.value) if next_defined.value else None), n
         raise SlaveError(f"component '{self.name}': the event iteration at t = {t:.9g} s did not end after "
-                         f"{self.max_event_iterations} fmi3UpdateDiscreteStates calls", self.name)
+                         f"{max_iterations} fmi3UpdateDiscreteStates calls", self.name)
 
-    def _update_discrete_states(self, t: float, kind: str, entered: bool) -> bool:
-        """The event iteration in Event Mode at ``t`` [s], then fmi3EnterStepMode. False if the FMU
-        asks to terminate."""
-        terminate, _, n = self._discrete_iteration(t)
+    def event_update(self, t: float, enter: bool, max_iterations: int) -> tuple[bool, float | None, int]:
+        """The event iteration at ``t`` [s] (fmi3EnterEventMode first if ``enter``), then
+        fmi3EnterStepMode (Co-Simulation) or fmi3EnterContinuousTimeMode (Model Exchange):
+        ``(True if the FMU asks to terminate, its nextEventTime [s] or None, calls made)``."""
+        if enter:
+            self.call("fmi3EnterEventMode")
+        terminate, next_event, n = self.discrete_iteration(t, max_iterations)
         if terminate:
-            return False
-        self._call("fmi3EnterStepMode", self._comp)
-        if kind == "step":
-            self.events.append({"time": t, "kind": "event handling", "iterations": n})
-        return True
+            return True, None, n
+        self.call("fmi3EnterStepMode" if self.interface == "CoSimulation" else "fmi3EnterContinuousTimeMode")
+        return False, next_event, n
 
-    def record(self) -> dict:
-        """The events handled after a step (time [s], kind, iterations), for run.json."""
-        return {"events": list(self.events)}
+    # ---- Model Exchange: the left limits
+    def bind_left_limits(self) -> dict:
+        """Buffers of their own for the bound outputs' values before an event (after ``bind``),
+        read by the output plan's calls into blocks of their own."""
+        outputs = self._bound_outputs
+        left_of = {id(buf): np.empty_like(buf) for kind, (ids, buf) in outputs.items() if len(ids)}
+        self._left_reads = []
+        for f, fname, vr, n, block, ptr, entries in self._reads:
+            own = np.empty_like(block)
+            self._left_reads.append((f, fname, vr, n, own, own.ctypes.data_as(type(ptr)),
+                                     [(left_of[id(buf)], js, pos) for buf, js, pos, lo_hi, names in entries]))
+        return {kind: left_of[id(buf)] for kind, (ids, buf) in outputs.items() if len(ids)}
 
-    def __repr__(self) -> str:
-        return f"FMI3Slave({self.name!r}, {self.description.path!r})"
+    def read_left_limits(self) -> None:
+        """Read the bound outputs into the buffers of :meth:`bind_left_limits`."""
+        comp = self.comp
+        for f, fname, vr, n, block, ptr, entries in self._left_reads:
+            st = f(comp, vr, n, ptr, len(block))
+            if st:
+                self.check(fname, st, [self._arrays[r][2] for r in vr])
+            for left, js, pos in entries:
+                left[js] = block[pos]

@@ -1,20 +1,18 @@
-"""Model Exchange slaves: an ME FMU integrated by the master between communication points.
+"""The Model Exchange strategy of a slave: an ME FMU integrated by the master between communication points.
 
-:class:`ModelExchange` is the machinery, one for FMI 2.0 and 3.0: its ``do_step(t, h)``
+:class:`ModelExchangeIntegration` is the machinery, one for FMI 2.0 and 3.0: its ``do_step(t, h)``
 integrates the FMU from ``t`` to ``t + h`` [s] with CVODE (:class:`cosim.me_integrator.Integrator`)
 and handles every event on the way with the event iteration (EnterEventMode, the version's
 iteration until no discrete state needs an update, EnterContinuousTimeMode) and a
-re-initialization of the solver. It is combined with a slave class of the FMU's version for the
-loading, logging, status checks, parameter access and bound inputs/outputs:
+re-initialization of the solver. It drives the binding of the FMU's version
+(:class:`cosim.fmi2_binding.FMI2Binding`, :class:`cosim.fmi3_binding.FMI3Binding`), which does the
+loading, logging, status checks, parameter access and bound inputs/outputs; a slave
+(:class:`cosim.slave.FMUSlave`) of a Model Exchange description is the two composed.
 
-* :class:`MESlave` = ModelExchange + :class:`cosim.slave.FMUSlave` (FMI 2.0: fmi2NewDiscreteStates
-  with fmi2EventInfo);
-* :class:`cosim.fmi3_me_slave.FMI3MESlave` = ModelExchange + :class:`cosim.fmi3_slave.FMI3Slave`
-  (FMI 3.0: fmi3UpdateDiscreteStates).
-
-What differs between them is named, not copied: the function names (:class:`cosim.me_integrator.MEFunctions`),
-the event iteration (``_event_iteration``), and the reading of the bound outputs before an event
-into :attr:`ModelExchange.left` (``_keep_left_limits``). The events:
+What differs between the versions is the binding's: the function names
+(:class:`cosim.me_integrator.MEFunctions`), the event iteration (``event_update``:
+fmi2NewDiscreteStates with fmi2EventInfo, fmi3UpdateDiscreteStates) and the reading of the bound
+outputs before an event into :attr:`ModelExchangeIntegration.left` (``read_left_limits``). The events:
 
 * **state events**: a sign change of an event indicator, located by CVODE's root finding;
 * **time events**: the FMU's ``nextEventTime``; the solver stops there;
@@ -42,7 +40,7 @@ DefaultExperiment, :mod:`cosim.experiment`), else :data:`DEFAULT_TOLERANCE`; the
 tolerance of each state is that x its nominal. ``max_step`` [s] bounds the internal step
 (default: a fiftieth of the experiment, as FMPy's ``simulate_fmu``).
 
-Nothing an FMU does hangs the run (:mod:`cosim.me_limits`, set by :meth:`ModelExchange.set_me_limits`):
+Nothing an FMU does hangs the run (:mod:`cosim.me_limits`, set by :meth:`ModelExchangeIntegration.set_me_limits`):
 the event iteration, the events of one communication step and the solver's internal steps in it
 are bounded; ``nextEventTime`` is checked (+inf: no time event; NaN or a time before the event:
 refused); non-finite derivatives and indicators and bad nominals are refused by the solver
@@ -65,7 +63,7 @@ none: the row recorded at that time already holds the values before it.
 from __future__ import annotations
 
 import math
-from ctypes import byref, c_size_t, c_void_p
+from ctypes import byref, c_void_p
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,12 +71,11 @@ import numpy as np
 
 from .errors import SlaveError
 from .lifecycle import SIGNALLED, StopSignal
-from .me_integrator import FMI2_FUNCTIONS, SOLVER_NAME, STEP_AT_ROOT, Integrator, MEFunctions, untyped
+from .me_integrator import SOLVER_NAME, STEP_AT_ROOT, Integrator, untyped
 from .me_limits import MELimits, limit_names, next_event_time
 from .me_limits import record as limits_record
-from .slave import FMUSlave
 
-__all__ = ["ModelExchange", "MESlave", "MEState", "DEFAULT_TOLERANCE", "lost_record"]
+__all__ = ["ModelExchangeIntegration", "MEState", "DEFAULT_TOLERANCE", "lost_record"]
 
 #: relative tolerance when neither the run nor the FMU's DefaultExperiment gives one (FMPy's default)
 DEFAULT_TOLERANCE = 1e-5
@@ -86,7 +83,8 @@ DEFAULT_TOLERANCE = 1e-5
 
 @dataclass
 class MEState:
-    """A saved state of a :class:`ModelExchange` slave: the FMU's state and the slave's own (times in s)."""
+    """A saved state of a Model Exchange slave (:class:`ModelExchangeIntegration`): the FMU's state
+    and the slave's own (times in s)."""
 
     fmu: Any
     time: float
@@ -95,19 +93,17 @@ class MEState:
     n_events: int
 
 
-class ModelExchange:
-    """The Model Exchange machinery (module docstring), mixed in before a slave class of the FMU's
-    FMI version, which gives ``_f``, ``_comp``, ``_check``, ``_fail`` and the value access.
-    The version's class defines :attr:`me_functions`, ``_event_iteration(enter)`` and
-    ``_keep_left_limits(t)``, and fills :attr:`left` in ``bind``."""
+class ModelExchangeIntegration:
+    """The Model Exchange strategy (module docstring) over ``binding``, the FMU's
+    :class:`cosim.fmi_binding.Binding` of a Model Exchange description; ``max_step`` [s]: the
+    solver's largest internal step (None: a fiftieth of the experiment)."""
 
-    #: the FMI version's ME function names
-    me_functions: MEFunctions
+    interface = "ModelExchange"
 
-    def __init__(self, name: str, path, description=None, max_step: float | None = None):
-        from .fmu_description import describe_fmu
-        description = (description or describe_fmu(path)).for_interface("ModelExchange")
-        super().__init__(name, path, description)
+    def __init__(self, binding, max_step: float | None = None):
+        self.b = binding
+        self.name = binding.name
+        self.description = description = binding.description
         me = description.me
         self._nx, self._nz = len(me.states), me.n_event_indicators
         self._completed_step = me.needs_completed_integrator_step
@@ -123,6 +119,7 @@ class ModelExchange:
         self._inputs = np.zeros(0)
         self._reset_due = False
         self._statistics: dict[str, int] = {}      # the solver's, kept when it is freed
+        self._bound_inputs: dict = {}            # the master's input buffers (bind)
         self.events: list[dict] = []
         self.event_counts = {"state": 0, "time": 0, "step": 0, "input": 0}
         #: per kind of bound output, a buffer of its own for the values before an event (bind fills it)
@@ -132,20 +129,14 @@ class ModelExchange:
         self._free_running = False              # no inputs: the solver runs across communication points
         self._reached = 0.0                     # [s] how far the solver has integrated
         self._pending: tuple | None = None      # (time [s], kinds, root flags) of an event found ahead
-        boolean = self.me_functions.boolean
+        boolean = binding.me_functions.boolean
         self._enter, self._terminate = boolean(0), boolean(0)    # CompletedIntegratorStep's flags
         self._enter_ref, self._terminate_ref = byref(self._enter), byref(self._terminate)
 
     @property
     def last_successful_time(self) -> float | None:
         """[s] the time at which the FMU asked to terminate (None while it has not)."""
-        return self._t if self._state == "terminated-by-fmu" else None
-
-    # ---- FMI calls with status checks
-    def _fmi(self, function: str, *args) -> None:
-        st = self._f[function](self._comp, *args)
-        if st:
-            self._check(function, st)
+        return self._t if self.b.state == "terminated-by-fmu" else None
 
     def set_max_step(self, max_step: float) -> None:
         """Bound CVODE's internal step to ``max_step`` [s] (a positive number; math.inf: unbounded)."""
@@ -162,12 +153,11 @@ class ModelExchange:
         """The bounds of this component's work (:class:`cosim.me_limits.MELimits`; before
         ``exit_initialization_mode``)."""
         self.limits = limits
-        self.max_event_iterations = limits.event_iterations      # FMI 3.0's _discrete_iteration
 
     # ---- lifecycle
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
-        super().setup_experiment(start_time, stop_time, tolerance)
+        self.b.setup_experiment(start_time, stop_time, tolerance)
         self._t = float(start_time)
         self._stop = stop_time
         if tolerance is not None:
@@ -178,7 +168,7 @@ class ModelExchange:
     def exit_initialization_mode(self) -> None:
         """ExitInitializationMode, the event iteration of the initial event mode,
         continuous-time mode, and the solver created at the start time."""
-        super().exit_initialization_mode()
+        self.b.exit_initialization_mode()
         if not self._event_iteration(enter=False):
             raise SlaveError(f"component '{self.name}': the FMU asked to terminate the simulation in "
                              f"its initial event iteration at t = {self._t:.9g} s", self.name)
@@ -188,21 +178,23 @@ class ModelExchange:
             span = (self._stop - self._t) if self._stop is not None else math.inf
             max_step = span / 50.0 if 0.0 < span < math.inf else math.inf
         self._solver_max_step = max_step if max_step < math.inf else None
-        names = self.me_functions
-        self._solver = Integrator(self._fmi, (self._comp, self._f), self._check, self._nx, self._nz, self._t,
+        b = self.b
+        names = b.me_functions
+        self._solver = Integrator(b.call, (b.comp, b.f), b.check, self._nx, self._nz, self._t,
                                   self._rtol, max_step, names, self.name, self.description.me.states, self.limits)
         self._inputs = self._input_values()
         self._free_running = not self._input_buffers()
         self._reached, self._pending = self._t, None
-        self._set_time = self._f[names.set_time]
-        self._completed_f = untyped(self._f[names.completed_step])
-        self._completed_args = (c_void_p(self._comp), names.boolean(1), self._enter_ref, self._terminate_ref)
+        self._set_time = b.f[names.set_time]
+        self._completed_f = untyped(b.f[names.completed_step])
+        self._completed_args = (c_void_p(b.comp), names.boolean(1), self._enter_ref, self._terminate_ref)
+        b.make_reads_fast()
 
     def free(self) -> None:
+        """Keep the solver's statistics and free it (before the binding frees the instance)."""
         if self._solver is not None:
             self._statistics = self._solver.statistics()
         self._solver = None          # CVodeFree before the instance goes
-        super().free()
 
     # ---- events
     def _event(self, t: float, kinds: list[str], roots=None) -> bool:
@@ -238,10 +230,28 @@ class ModelExchange:
             return None
         return self.left
 
+    def bind(self, inputs, outputs) -> None:
+        """After the binding's ``bind``: the master's input buffers, and the left limits' buffers."""
+        self._bound_inputs = inputs
+        self.left = self.b.bind_left_limits()
+
+    def _event_iteration(self, enter: bool = True) -> bool:
+        """The version's event iteration at the current time (the binding's ``event_update``,
+        bounded by the limits); False if the FMU asks to terminate."""
+        terminate, next_event, _ = self.b.event_update(self._t, enter, self.limits.event_iterations)
+        if terminate:
+            return False
+        self._next_event = next_event
+        return True
+
+    def _keep_left_limits(self, t: float) -> None:
+        """Read the bound outputs before the event at the step's end ``t`` [s] into :attr:`left`."""
+        self.b.read_left_limits()
+        self.left_time = t
+
     def _input_buffers(self) -> list[np.ndarray]:
         """The master's bound input buffers (:meth:`cosim.slave.Slave.bind`; none before bind)."""
-        inputs = getattr(self, "_bound", ({}, {}))[0]
-        return [buf for ids, buf in inputs.values() if len(ids)]
+        return [buf for ids, buf in self._bound_inputs.values() if len(ids)]
 
     def _input_values(self) -> np.ndarray:
         """The bound inputs (:meth:`_input_buffers`) as one float64 array, to compare with the last step's."""
@@ -267,14 +277,14 @@ class ModelExchange:
         except SlaveError:
             raise
         except Exception as e:
-            raise self._fail(f"{self.fmi_prefix}DoStep", 3, detail=f"{SOLVER_NAME} failed integrating from "
+            raise self.b.fail(f"{self.b.prefix}DoStep", 3, detail=f"{SOLVER_NAME} failed integrating from "
                              f"t = {t:.9g} s by h = {h:.9g} s: {e}") from e
 
     def _restart_if_moved(self, t: float, eps: float) -> None:
         """Re-initialize the solver at ``t`` [s] after a restored state or a step from elsewhere (a
         step that does not start where the last one ended, by more than ``eps`` [s])."""
         if self._reset_due or abs(t - self._t) > eps:
-            self._fmi(self.me_functions.set_time, t)
+            self.b.call(self.b.me_functions.set_time, t)
             self._solver.reset(t)
             self._reset_due = False
             self._reached, self._pending = t, None
@@ -297,9 +307,9 @@ class ModelExchange:
         """CompletedIntegratorStep at ``time`` [s] (the FMU's states set there): appends "step" to
         ``kinds`` if the FMU asks for an event; False if it asks to terminate."""
         enter, terminate = self._enter, self._terminate
-        self._fmi(self.me_functions.completed_step, 1, self._enter_ref, self._terminate_ref)
+        self.b.call(self.b.me_functions.completed_step, 1, self._enter_ref, self._terminate_ref)
         if terminate.value:
-            self._state = "terminated-by-fmu"
+            self.b.state = "terminated-by-fmu"
             self._t = time
             return False
         if enter.value:
@@ -327,7 +337,7 @@ class ModelExchange:
             state_event, roots, time = solver.step(time, target)
             if abs(time - t_end) <= eps:
                 time = t_end
-            self._fmi(self.me_functions.set_time, time)
+            self.b.call(self.b.me_functions.set_time, time)
             kinds = ["state"] if state_event else []
             if te is not None and abs(time - te) <= eps:
                 kinds.insert(0, "time")
@@ -370,7 +380,7 @@ class ModelExchange:
                 if at_end:
                     time = t_end
                 solver.load_states()
-                self._fmi(self.me_functions.set_time, time)
+                self.b.call(self.b.me_functions.set_time, time)
                 if self._completed_step and not self._completed_integrator_step(time, kinds):
                     return False
                 if at_end and self.left:
@@ -404,16 +414,16 @@ class ModelExchange:
         the solver's time when that is within rounding of it), SetTime, and
         CompletedIntegratorStep with a step event it asks for; False if the FMU terminates."""
         self._solver.interpolate(t_int)
-        st = self._set_time(self._comp, t_end)
+        st = self._set_time(self.b.comp, t_end)
         if st:
-            self._check(self.me_functions.set_time, st)
+            self.b.check(self.b.me_functions.set_time, st)
         self._t = t_end
         if self._completed_step:
             st = self._completed_f(*self._completed_args)
             if st:
-                self._check(self.me_functions.completed_step, st)
+                self.b.check(self.b.me_functions.completed_step, st)
             if self._terminate.value:
-                self._state = "terminated-by-fmu"
+                self.b.state = "terminated-by-fmu"
                 return False
             if self._enter.value:             # a step event at t_end
                 if self.left:
@@ -425,10 +435,10 @@ class ModelExchange:
 
     # ---- FMU state
     def get_state(self) -> MEState:
-        return MEState(super().get_state(), self._t, self._next_event, self._inputs.copy(), len(self.events))
+        return MEState(self.b.get_state(), self._t, self._next_event, self._inputs.copy(), len(self.events))
 
     def set_state(self, state: MEState) -> None:
-        super().set_state(state.fmu)
+        self.b.set_state(state.fmu)
         self._t, self._next_event = state.time, state.next_event
         self._inputs = state.inputs.copy()
         del self.events[state.n_events:]
@@ -437,7 +447,7 @@ class ModelExchange:
 
     def free_state(self, state: MEState) -> None:
         if state is not None:
-            super().free_state(state.fmu)
+            self.b.free_state(state.fmu)
 
     # ---- the run record
     def record(self) -> dict:
@@ -448,79 +458,6 @@ class ModelExchange:
                 "max_step": self._solver_max_step, "limits": limits_record(self.limits),
                 "statistics": {**stats, "events": dict(self.event_counts)}, "event_log": list(self.events)}
 
-
-class MESlave(ModelExchange, FMUSlave):
-    """An FMI 2.0 Model Exchange FMU in this process (see the module docstring)."""
-
-    fmpy_class = "FMU2Model"
-    me_functions = FMI2_FUNCTIONS
-
-    def __init__(self, name: str, path, description=None, max_step: float | None = None):
-        super().__init__(name, path, description, max_step)
-        self._left_buffers: list = []           # per output batch: the _readers tuple for a buffer of its own
-        self._raw_readers: list | None = None   # read_outputs' untyped calls (after initialization)
-
-    def exit_initialization_mode(self) -> None:
-        super().exit_initialization_mode()
-        comp = c_void_p(self._comp)
-        self._raw_readers = [(untyped(f), (comp, vr, c_size_t(n), ptr), kind, vrs)
-                             for f, vr, n, ptr, kind, vrs, buf in self._readers]
-
-    def _event_iteration(self, enter: bool = True) -> bool:
-        """The FMI 2.0 event iteration at the current time; False if the FMU asks to terminate."""
-        from fmpy.fmi2 import fmi2EventInfo
-        if enter:
-            self._fmi("fmi2EnterEventMode")
-        info = fmi2EventInfo()
-        info.newDiscreteStatesNeeded = 1
-        info.terminateSimulation = 0
-        calls = 0
-        while info.newDiscreteStatesNeeded and not info.terminateSimulation:
-            calls += 1
-            if SIGNALLED.signum is not None:
-                raise StopSignal(SIGNALLED.signum)
-            if calls > self.limits.event_iterations:
-                raise SlaveError(f"component '{self.name}': the event iteration at t = {self._t:.9g} s did not end "
-                                 f"after {self.limits.event_iterations} fmi2NewDiscreteStates calls (newDiscrete"
-                                 f"StatesNeeded stayed true; {limit_names()['event_iterations']} raises the bound)",
-                                 self.name)
-            self._fmi("fmi2NewDiscreteStates", byref(info))
-        if info.terminateSimulation:
-            self._state = "terminated-by-fmu"
-            return False
-        self._fmi("fmi2EnterContinuousTimeMode")
-        self._next_event = float(info.nextEventTime) if info.nextEventTimeDefined else None
-        return True
-
-    def bind(self, inputs, outputs) -> None:
-        super().bind(inputs, outputs)
-        self._raw_readers = None
-        self._left_buffers = []
-        for f, vr, n, ptr, kind, vrs, buf in self._readers:
-            left = np.empty_like(buf)
-            self._left_buffers.append((f, vr, n, left.ctypes.data_as(type(ptr)), kind, vrs, left))
-        self.left = {kind: buf for *_, kind, vrs, buf in self._left_buffers}
-
-    def read_outputs(self) -> None:
-        """FMUSlave.read_outputs, with the calls' arguments made once (after initialization)."""
-        if self._raw_readers is None:
-            return super().read_outputs()
-        for f, args, kind, vrs in self._raw_readers:
-            st = f(*args)
-            if st:
-                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
-
-    def _keep_left_limits(self, t: float) -> None:
-        """Read the bound outputs before the event at the step's end ``t`` [s] into :attr:`left`."""
-        comp = self._comp
-        for f, vr, n, ptr, kind, vrs, buf in self._left_buffers:
-            st = f(comp, vr, n, ptr)
-            if st:
-                self._check_batch(f"fmi2Get{kind}", st, kind, vrs)
-        self.left_time = t
-
-    def __repr__(self) -> str:
-        return f"MESlave({self.name!r}, {self.description.path!r})"
 
 
 def lost_record(reason: str) -> dict:
