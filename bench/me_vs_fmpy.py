@@ -51,7 +51,7 @@ def build() -> dict[str, Path]:
 
 def ours(path: Path, stop: float, h: float, rtol: float, outputs: list[str]):
     from cosim.execution import Execution
-    from cosim.system import SystemStructure
+    from cosim.system_model import SystemStructure
     t0 = time.perf_counter()
     s = SystemStructure(name="lone", start_time=0.0, stop_time=stop, base_step=h)
     s.add_component("M", path)

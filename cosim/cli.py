@@ -207,9 +207,21 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
     pr.add_argument("--no-progress", action="store_true", help="no progress bar")
     pr.add_argument("--verbose", "-v", action="store_true", help="print the order, step multiples and more")
     pr.add_argument("--quiet", "-q", action="store_true", help="only warnings and errors")
-    from .sweep import add_sweep_parser
-    add_sweep_parser(sub)
+    add_plugin_commands(sub)
     return p
+
+
+#: the entry-point group of further ``cosim`` subcommands: each is a function ``add(subparsers)``
+#: adding its parser with ``set_defaults(func=<args -> exit status>)``. ``cosim sweep`` is one
+#: (the sweep runner, :mod:`cosim_sweep`, an application of the master: the master never imports it)
+COMMANDS_GROUP = "cosim.commands"
+
+
+def add_plugin_commands(subparsers) -> None:
+    """Add the subcommands of the installed distributions' :data:`COMMANDS_GROUP` entry points."""
+    from importlib.metadata import entry_points
+    for ep in sorted(entry_points(group=COMMANDS_GROUP), key=lambda e: e.name):
+        ep.load()(subparsers)
 
 
 def main(argv=None) -> int:
@@ -246,10 +258,9 @@ def _command(args) -> int:
             return info_command(args)
         if args.command == "validate":
             return _validate(args)
-        if args.command == "sweep":
-            from .sweep import run_sweep_command
-            return run_sweep_command(args)
-        return _run(args)
+        if args.command == "run":
+            return _run(args)
+        return args.func(args)        # a subcommand of an entry point (add_plugin_commands)
     except (OutputDirError, PluginError) as e:     # a usage error: the folder, an algorithm refused
         print(f"cosim: error: {e}", file=sys.stderr)
         return EXIT_USAGE
@@ -262,7 +273,7 @@ def _command(args) -> int:
 
 
 def _validate(args) -> int:
-    from .system import read_ssp
+    from .ssp_read import read_ssp
     from .system_check import check_run
     system = read_ssp(args.system, validate=True, allow_external_sources=args.allow_external_sources)
     # the checks of `cosim run` before its first step (cosim.execution.Execution.prepare)
@@ -416,7 +427,7 @@ def _write_report(output: Path, result, name: str) -> None:
 
 def _run(args) -> int:
     from .outputs import claim_results_dir, new_results_dir, release_results_dir
-    from .system import read_ssp
+    from .ssp_read import read_ssp
     system = read_ssp(args.system, validate=True,      # schema problems are warnings, as in cosim validate
                       allow_external_sources=args.allow_external_sources)
     existed = bool(args.output) and Path(args.output).is_dir()

@@ -36,7 +36,7 @@ def info_command(args) -> int:
     """``cosim info``: print the description of ``args.fmu`` (module docstring); exit status 0."""
     from .slave import describe_fmu
     if not str(args.fmu).lower().endswith(".fmu"):       # a system: its components and run settings
-        from .system import read_ssp
+        from .ssp_read import read_ssp
         system = read_ssp(args.fmu)
         print(f"system '{system.name}' ({args.fmu}): " + ", ".join(f"{c.name} ({c.source})" for c in system.components))
         print(f"  run settings: {settings_text(resolve_run_settings(system, {}))}")

@@ -3,7 +3,7 @@
 Kept in a module of its own, importing nothing of the master, so that any module (safety checks,
 slaves, the system reader and checks, the worker, results folders) can raise them without
 importing the others. The modules that raise them re-export them where they were first defined
-(``cosim.slave.SlaveError``, ``cosim.system.SystemStructureError``, ``cosim.safety.UnsafeInputError``,
+(``cosim.slave.SlaveError``, ``cosim.errors.SystemStructureError``, ``cosim.safety.UnsafeInputError``,
 ``cosim.worker.WorkerError`` ... are these classes).
 
 ::

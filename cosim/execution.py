@@ -1,6 +1,6 @@
 """Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors.
 
-:class:`Execution` runs a :class:`cosim.system.SystemStructure` with an algorithm object
+:class:`Execution` runs a :class:`cosim.system_model.SystemStructure` with an algorithm object
 (:class:`cosim.algorithm.Algorithm`, whose docstring gives the call order and who owns what), an
 initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cosim.observer.Observer`):
 
@@ -55,10 +55,11 @@ from .provenance import provenance, run_record
 from .run_result import RunInterrupted, RunResult, count_steps
 from .run_settings import resolve_run_settings
 from .slave import KINDS, Slave
-from .system import SystemStructure, read_ssp
+from .ssp_read import read_ssp
+from .system_model import SystemStructure
 from .system_check import check_run
 
-__all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
+__all__ = ["Execution", "RunResult", "InitializationError", "NonFiniteError", "NativeEngineError",
            "RunInterrupted", "count_steps"]
 
 
@@ -586,6 +587,3 @@ class Execution:
             except Exception:
                 pass
         self._freed = True
-
-
-from .api import run  # noqa: E402  (the public entry point; kept here for ``from cosim.execution import run``)

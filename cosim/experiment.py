@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 from .run_settings import ORIGIN_DEFAULT, ORIGIN_SYSTEM
-from .system import SystemStructure, SystemStructureError
+from .errors import SystemStructureError
+from .system_model import SystemStructure
 
 __all__ = ["Experiment", "resolve_experiment", "resolve_tolerances", "check_value", "ORIGIN_FMPY_STEP"]
 

@@ -28,7 +28,7 @@ import numpy as np
 from .errors import SlaveError
 from .fmi_binding import KINDS, Binding, utf8_text
 from .fmi_logging import LOG_ROUTER
-from .lifecycle import SIGNALLED, StopSignal
+from .stop import SIGNALLED, StopSignal
 from .me_integrator import FMI2_FUNCTIONS, untyped
 from .me_limits import limit_names
 

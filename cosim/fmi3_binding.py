@@ -42,7 +42,7 @@ import numpy as np
 
 from .errors import SlaveError
 from .fmi_binding import KINDS, Binding, utf8_text
-from .lifecycle import SIGNALLED, StopSignal
+from .stop import SIGNALLED, StopSignal
 from .me_integrator import FMI3_FUNCTIONS
 
 __all__ = ["FMI3Binding", "DTYPES", "MAX_EVENT_ITERATIONS"]

@@ -25,7 +25,7 @@ import os
 
 from .errors import SlaveError
 from .fmi3_elements import ElementNames, ElementVariables, element_names
-from .fmu_description import FMUDescription, check_root, interfaces_of, me_info_of, value_reference
+from .description_types import FMUDescription, check_root, interfaces_of, me_info_of, value_reference
 from .units import unit_from_fmpy
 
 __all__ = ["check_model_description_fmi3", "check_dimensions", "description_from_fmpy", "FMI3_TYPES", "element_names",

@@ -20,7 +20,7 @@ import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from itertools import product
 
-from .fmu_description import Variable
+from .description_types import Variable
 
 __all__ = ["element_names", "iter_element_names", "element_position", "ElementNames", "ElementVariables"]
 

@@ -35,6 +35,8 @@ import threading
 from contextlib import contextmanager
 from typing import Callable
 
+from .stop import SIGNALLED, StopRequest, StopSignal
+
 __all__ = ["STOP_SIGNALS", "StopRequest", "StopSignal", "SIGNALLED", "stop_on_signals", "exit_guard",
            "call_in_progress", "exit_report", "exit_code", "Interrupted", "signal_of", "raise_on_signals",
            "run_command", "EXIT_OK", "EXIT_FAILURE", "EXIT_USAGE", "EXIT_STATUS_HELP"]
@@ -57,29 +59,6 @@ def _native():
     from .native import extension
     module, _ = extension()
     return module if module is not None and hasattr(module, "request_stop") else None
-
-
-class StopRequest:
-    """What the signal handlers set: ``signum`` (None until a stop signal arrived)."""
-
-    def __init__(self):
-        self.signum: int | None = None
-
-    @property
-    def name(self) -> str | None:
-        """The signal's name, e.g. ``"SIGTERM"`` (None: no signal)."""
-        return None if self.signum is None else signal.Signals(self.signum).name
-
-
-class StopSignal(BaseException):
-    """A stop signal arrived while the master computed inside one step (the ME solver's callbacks,
-    its event loop): raised there and caught by the stepping loop, which ends the run at that
-    step's start. A BaseException, so that no ``except Exception`` on the way turns it into a failure."""
-
-
-#: the stop signal of the running :func:`stop_on_signals` (``signum``; None: none), for the code
-#: deep inside a step that cannot be handed the run's :class:`StopRequest`
-SIGNALLED = StopRequest()
 
 
 #: the exit status of the ``cosim`` and ``wetclutch`` commands (EXIT_STATUS_HELP lists them in --help)

@@ -70,7 +70,7 @@ from typing import Any
 import numpy as np
 
 from .errors import SlaveError
-from .lifecycle import SIGNALLED, StopSignal
+from .stop import SIGNALLED, StopSignal
 from .me_integrator import SOLVER_NAME, STEP_AT_ROOT, Integrator, untyped
 from .me_limits import MELimits, limit_names, next_event_time
 from .me_limits import record as limits_record

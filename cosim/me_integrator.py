@@ -22,8 +22,8 @@ on one FMU instance, with its hot path of its own:
   evaluations, error-test failures) summed over re-initializations (:meth:`statistics`);
 * guards (:mod:`cosim.me_limits`): the nominals are checked before CVODE is made; a NaN or
   infinite derivative or event indicator is refused in the callback, naming the component, the
-  state (or indicator) and the time; a stop signal (:data:`cosim.lifecycle.SIGNALLED`) is
-  honoured in the callbacks and after each CVode call (:class:`cosim.lifecycle.StopSignal`); the
+  state (or indicator) and the time; a stop signal (:data:`cosim.stop.SIGNALLED`) is
+  honoured in the callbacks and after each CVode call (:class:`cosim.stop.StopSignal`); the
   internal steps of one communication step are bounded (:meth:`Integrator.begin_step`, a
   SlaveError naming the bound and CVODE's last step).
 
@@ -45,7 +45,7 @@ from fmpy.sundials.sundials_context import SUNContext_PushErrHandler
 from fmpy.sundials.sundials_types import SUNContext, sunrealtype
 
 from .errors import SlaveError
-from .lifecycle import SIGNALLED, StopSignal
+from .stop import SIGNALLED, StopSignal
 from .me_limits import MELimits, check_nominals, limit_names, non_finite_message
 
 __all__ = ["Integrator", "MEFunctions", "FMI2_FUNCTIONS", "FMI3_FUNCTIONS", "SOLVER_NAME",

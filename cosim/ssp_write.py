@@ -11,19 +11,22 @@ from __future__ import annotations
 import os
 import shutil
 import zipfile
+from collections import namedtuple
 from pathlib import Path, PurePosixPath
 from typing import Any
 
 from .errors import CosimError
 from .ssp_names import NS, OSP_ANNOTATION, WC_ANNOTATION
-from .system_model import Connector, SystemStructure
 from .tempdirs import TEMP
 
 __all__ = ["system_to_xml", "write_ssd", "write_ssp", "fmu_descriptions", "used_connectors", "literal",
            "connector_from_description"]
 
+#: a connector declared from an FMU's description (the fields of a Connector that the file names)
+DeclaredConnector = namedtuple("DeclaredConnector", "name kind type unit", defaults=(None, None))
 
-def system_to_xml(system: SystemStructure, base_dir: Path | None = None, descriptions: dict | None = None) -> bytes:
+
+def system_to_xml(system: Any, base_dir: Path | None = None, descriptions: dict | None = None) -> bytes:
     """The SystemStructure.ssd text of ``system``; sources are written relative to ``base_dir`` where
     possible; ``descriptions`` (component -> :class:`cosim.fmu_description.FMUDescription`) give the
     type and unit of the connectors that connections use and the system does not declare."""
@@ -119,7 +122,7 @@ def system_to_xml(system: SystemStructure, base_dir: Path | None = None, descrip
     return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
 
-def used_connectors(system: SystemStructure) -> dict[str, list[str]]:
+def used_connectors(system: Any) -> dict[str, list[str]]:
     """component -> the connectors its connections use, in order of first use."""
     used: dict[str, list[str]] = {}
     for con in system.connections:
@@ -130,7 +133,7 @@ def used_connectors(system: SystemStructure) -> dict[str, list[str]]:
     return used
 
 
-def fmu_descriptions(system: SystemStructure) -> dict:
+def fmu_descriptions(system: Any) -> dict:
     """component -> its FMU's description, for the components whose FMU can be read."""
     from .fmu_description import describe_fmu
     out = {}
@@ -142,7 +145,7 @@ def fmu_descriptions(system: SystemStructure) -> dict:
     return out
 
 
-def write_ssd(system: SystemStructure, target: str | os.PathLike) -> Path:
+def write_ssd(system: Any, target: str | os.PathLike) -> Path:
     """Write ``SystemStructure.ssd`` (``target``: a folder, or a file name ending in .ssd).
 
     The FMU sources are written relative to the new file's folder, so the file runs from there
@@ -159,7 +162,7 @@ def write_ssd(system: SystemStructure, target: str | os.PathLike) -> Path:
     return target
 
 
-def write_ssp(system: SystemStructure, target: str | os.PathLike) -> Path:
+def write_ssp(system: Any, target: str | os.PathLike) -> Path:
     """Write a ``.ssp`` archive: SystemStructure.ssd with the FMUs under ``resources/``."""
     target = Path(target)
     tmp = Path(TEMP.mkdtemp("write_ssp"))
@@ -199,12 +202,12 @@ def literal(value: Any, type_: str) -> str:
     return str(value)
 
 
-def connector_from_description(desc, var: str) -> Connector:
+def connector_from_description(desc, var: str) -> DeclaredConnector:
     """The connector of FMU variable ``var`` with its kind, SSP 1.0 type (FMI 3.0's types mapped:
     :attr:`cosim.fmu_description.Variable.ssp_type`) and unit from ``desc`` (an input of unknown
     type if ``desc`` is None or lacks it)."""
     if desc is None or var not in desc.variables:
-        return Connector(var, "input")
+        return DeclaredConnector(var, "input")
     v = desc.variables[var]
     kind = v.causality if v.causality in ("input", "output", "parameter", "calculatedParameter") else "output"
-    return Connector(var, kind, v.ssp_type, v.unit.name if v.unit is not None else None)
+    return DeclaredConnector(var, kind, v.ssp_type, v.unit.name if v.unit is not None else None)

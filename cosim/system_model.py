@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
+from . import ssp_write
 from .errors import SystemStructureError
 
 __all__ = ["SystemStructureError", "Connector", "ParameterValue", "Component", "Connection", "SystemStructure",
@@ -185,18 +186,15 @@ class SystemStructure:
     def copy(self) -> "SystemStructure":
         return copy.deepcopy(self)
 
-    # ---- writing (cosim.ssp_write, imported here when used: it imports this module)
+    # ---- writing (cosim.ssp_write, which takes any system and imports nothing of this module)
     def to_xml(self, base_dir: Path | None = None, descriptions: dict | None = None) -> bytes:
         """The SystemStructure.ssd text (:func:`cosim.ssp_write.system_to_xml`)."""
-        from .ssp_write import system_to_xml
-        return system_to_xml(self, base_dir, descriptions)
+        return ssp_write.system_to_xml(self, base_dir, descriptions)
 
     def write_ssd(self, target: str | os.PathLike) -> Path:
         """Write ``SystemStructure.ssd`` (:func:`cosim.ssp_write.write_ssd`)."""
-        from .ssp_write import write_ssd
-        return write_ssd(self, target)
+        return ssp_write.write_ssd(self, target)
 
     def write_ssp(self, target: str | os.PathLike) -> Path:
         """Write a ``.ssp`` archive (:func:`cosim.ssp_write.write_ssp`)."""
-        from .ssp_write import write_ssp
-        return write_ssp(self, target)
+        return ssp_write.write_ssp(self, target)

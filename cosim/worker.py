@@ -59,7 +59,7 @@ from .errors import (CosimError, FMIStatusError, SlaveError, SystemStructureErro
 from .fmu_description import FMUDescription, describe_fmu
 from .fmi_logging import function_name
 from .interface_choice import local_slave
-from .lifecycle import SIGNALLED, StopSignal
+from .stop import SIGNALLED, StopSignal
 from .me_integration import lost_record
 from .slave import KINDS, Capabilities, Slave
 from .ssd_values import MAX_TIMEOUT

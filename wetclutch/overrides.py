@@ -36,6 +36,8 @@ from typing import Mapping
 
 from blocks import Block, ParameterError, flatten, nominal_parameters, with_overrides
 
+from .models import BUILDERS
+
 __all__ = ["COMPONENT_BLOCKS", "Target", "for_monolithic", "for_cosim", "apply", "canonical"]
 
 #: scenario -> co-simulated component -> the monolithic blocks (paths in the scenario's system) that make it
@@ -94,9 +96,8 @@ def _catalog(scenario: str) -> _Catalog:
     blocks built as its FMU script in fmu/ builds them), the leaves each FMU parameter sets."""
     from fmu.build import COMPONENTS
 
-    from . import scenarios
     nominal = nominal_parameters()
-    builder = {"downshift": scenarios.build_downshift, "charging": scenarios.build_charging}[scenario]
+    builder = BUILDERS[scenario]
     targets = tuple(sorted(Target(rel, name, key) for rel, name, key in _leaf_parameters(builder(nominal))))
     components: dict[str, dict[str, frozenset[Target]]] = {}
     for comp, prefixes in COMPONENT_BLOCKS[scenario].items():

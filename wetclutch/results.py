@@ -1,6 +1,6 @@
 """The result files of a ``wetclutch`` run, the same for both engines.
 
-A co-simulated run's time series and ``run.json`` are the master's (``cosim.observers``,
+A co-simulated run's time series and ``run.json`` are the master's (``cosim.observer.recorder``,
 ``cosim.provenance``). A monolithic run writes the same files with the same writers:
 
 * ``timeseries.csv``: the header (``time`` and every port and state, ``path.name``) is the first
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Mapping
 
 from cosim.observer.run_record import write_run_json
-from cosim.observers import TimeSeriesRecorder
+from cosim.observer.recorder import TimeSeriesRecorder
 from cosim.provenance import package_versions
 from cosim.result_files import refresh_manifest, write_whole
 
@@ -49,7 +49,7 @@ def _write_timeseries(folder: Path, result) -> dict[str, str]:
 def write_monolithic(folder: str | Path, result, run_info: Mapping) -> None:
     """The time series (when ``result`` has rows) and ``run.json`` of a monolithic run into
     ``folder``; ``run_info`` is the run's record (as in ``kpis.json``). Raises
-    :class:`cosim.observers.RecordingError` when a file cannot be written."""
+    :class:`cosim.observer.recorder.RecordingError` when a file cannot be written."""
     folder = Path(folder)
     units = _write_timeseries(folder, result) if result is not None else {}
     record = dict(run_info)

@@ -284,7 +284,7 @@ def report_markdown(summary: Mapping, factors: Mapping[str, float] | None = None
 
 
 def nominal_values(sweep) -> dict[str, float]:
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     system = read_ssp(sweep.system)
     return {f.name: sweep.nominal(f.name, system) for f in sweep.factors}
 

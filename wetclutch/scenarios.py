@@ -13,14 +13,10 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from blocks import Block, Result, System, simulate
-from blocks.library.control import ShiftController
-from blocks.library.gearset import Driveline
-from blocks.library.hydraulics import hydraulic_unit
-from blocks.library.motor import Motor
-from blocks.library.sources import constant
+from blocks import Result, System, simulate
 
 from . import kpis, overrides as override_model
+from .models import BUILDERS
 
 #: MODEL.md section 13: relative tolerance of the reference solver
 REFERENCE_RTOL = 1e-8
@@ -38,35 +34,6 @@ class ScenarioRun:
     overrides: dict[str, float] = field(default_factory=dict)
 
 
-def build_downshift(parameters: Mapping[str, float]) -> System:
-    """The 2->1 downshift: controller, hydraulic unit, motor and rigid driveline (MODEL.md M-4)."""
-    blocks_: list[Block | System] = [
-        ShiftController("controller", parameters),
-        hydraulic_unit("hydraulics", parameters),
-        Motor("motor", parameters),
-        Driveline("driveline", parameters),
-    ]
-    c = [("controller.duty_cycle", "hydraulics.duty_cycle"),
-         ("hydraulics.clutch_normal_force", "driveline.clutch_normal_force"),
-         ("hydraulics.brake_normal_force", "driveline.brake_normal_force"),
-         ("motor.torque", "driveline.motor_torque"),
-         ("driveline.motor_speed", "motor.speed"),
-         ("driveline.motor_acceleration", "motor.acceleration")]
-    for port in ("chamber_pressure", "supply_pressure", "piston_position", "piston_velocity"):
-        c.append((f"hydraulics.{port}", f"controller.{port}"))
-    for port in ("motor_speed", "motor_acceleration", "output_speed", "output_acceleration"):
-        c.append((f"driveline.{port}", f"controller.{port}"))
-    c += [("motor.torque", "controller.motor_torque"), ("motor.torque_rate", "controller.motor_torque_rate")]
-    return System("downshift", blocks_, c)
-
-
-def build_charging(parameters: Mapping[str, float], duty: float = 1.0) -> System:
-    """The test-bench step: the hydraulic unit alone under a constant duty cycle (MODEL.md 11)."""
-    return System("charging", [constant("duty", duty, "1"), hydraulic_unit("hydraulics", parameters)],
-                  [("duty.y", "hydraulics.duty_cycle")])
-
-
-#: canonical KPI signal -> column of the monolithic downshift result
 DOWNSHIFT_COLUMNS = {
     "duty_cycle": "downshift.controller.duty_cycle",
     "phase": "downshift.controller.phase",
@@ -119,7 +86,7 @@ def build(name: str, overrides: Mapping[str, float] | None = None) -> tuple[Syst
     (the nominal set with the nominal keys overridden). Raises ParameterError (one line) for an
     unknown name or a value out of range."""
     params, per_block = override_model.for_monolithic(name, overrides or {})
-    system = {"downshift": build_downshift, "charging": build_charging}[name](params)
+    system = BUILDERS[name](params)
     override_model.apply(system, per_block)
     return system, params
 

@@ -131,7 +131,7 @@ class Algorithm:
        system file's ``wc:RunSettings`` and the defaults.
     2. :meth:`setup` once, with the components and their couplings (:class:`AlgorithmSetup`);
        the FMUs are not instantiated yet: no FMI call. Raise
-       :class:`cosim.system.SystemStructureError` for an option that does not fit the system.
+       :class:`cosim.errors.SystemStructureError` for an option that does not fit the system.
     3. The initialization strategy (:mod:`cosim.initialization`) runs; then :meth:`initialize`
        once, with the initial outputs published in ``Y``.
     4. :meth:`step` for ``k = 0, 1, ...`` up to the run's last base step (in one or several

@@ -44,7 +44,7 @@ class _SlaveIO:
 class Coupling:
     """The master's arrays and index maps (see the module docstring).
 
-    ``links``: the checked connections (:class:`cosim.system.Link`), ``published``:
+    ``links``: the checked connections (:class:`cosim.system_check.Link`), ``published``:
     ``{component: [Variable, ...]}`` of extra variables to read at each communication point
     (recorded variables that are not connection sources).
     """

@@ -178,7 +178,7 @@ def _status_handler(slaves):
 
 class _RowSink:
     """Rows written by the compiled loop straight into the free rows of a
-    :class:`cosim.observers.TimeSeriesRecorder` (``free_rows`` / ``commit``)."""
+    :class:`cosim.observer.recorder.TimeSeriesRecorder` (``free_rows`` / ``commit``)."""
 
     def __init__(self, recorder):
         rows = recorder.free_rows()

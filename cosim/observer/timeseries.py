@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import SystemStructureError
 from ..slave import KINDS
-from ..system import close_matches, parse_endpoint
+from ..system_check import close_matches
+from ..system_model import parse_endpoint
 from .base import Observer, RunEvent
 from .column_types import VALUE_TYPES, source_view
 from .recorder import TimeSeriesRecorder

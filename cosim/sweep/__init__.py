@@ -28,7 +28,8 @@ A sweep is described by a TOML file (docs/sweeps.md)::
 The modules, one job each:
 
 ============== ===========================================================================
-``model``      the sweep: :class:`Factor`, :class:`Sweep` (its points and tasks), :class:`SweepError`
+``model``      the sweep: :class:`Factor`, :class:`Sweep` (its points and tasks)
+``errors``     :class:`SweepError`
 ``designs``    grid, random, one-at-a-time: the factor values of each run
 ``sweep_file`` reading and writing the TOML file
 ``identity``   the stable id of a run (a hash of its parameters and the run settings)
@@ -57,7 +58,8 @@ from .driver import SweepReport, default_output, run_sweep
 from .guard import SweepInterrupted
 from .identity import run_id
 from .kpis import KPI_BUILTINS, KPI_GROUP, final_values, flatten
-from .model import DISTRIBUTIONS, RUN_OPTIONS, Factor, Sweep, SweepError
+from .errors import SweepError
+from .model import DISTRIBUTIONS, RUN_OPTIONS, Factor, Sweep
 from .rows import BASE_COLUMNS, STATUS_FAILED, STATUS_INTERRUPTED, STATUS_OK, failed_row
 from .run_point import execute_run
 from .store import ResultStore

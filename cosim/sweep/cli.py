@@ -11,7 +11,7 @@ from typing import Sequence
 from ..errors import CosimError
 from .driver import default_output, run_sweep
 from .guard import SweepInterrupted
-from .model import SweepError
+from .errors import SweepError
 from .store import ResultStore
 from .sweep_file import read_sweep
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import os
 
-from .model import SweepError
+from .errors import SweepError
 
 __all__ = ["EXTRA_HINT", "MissingExtraError", "require_extra", "make_client"]
 

@@ -22,6 +22,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from .errors import SweepError
+
 __all__ = ["Design", "DESIGNS", "design_points", "count_points", "MAX_POINTS"]
 
 #: the most runs a sweep's design may have; override with COSIM_MAX_SWEEP_POINTS
@@ -73,9 +75,8 @@ DESIGNS: Mapping[str, Design] = MappingProxyType({
 def count_points(kind: str, factors: Sequence, samples: int = 0, centre: bool = False,
                  limit: int | None = None) -> int:
     """The number of runs of the design ``kind`` (the base point included when ``centre``),
-    counted without making them; ValueError (a SweepError from :mod:`cosim.sweep.model`) over
+    counted without making them; ValueError (a SweepError, :mod:`cosim.sweep.errors`) over
     ``limit`` (:data:`MAX_POINTS`)."""
-    from .model import SweepError
     limit = MAX_POINTS if limit is None else limit
     design = DESIGNS[kind]
     n = design.count(factors, samples) + (1 if centre and not design.centre else 0)

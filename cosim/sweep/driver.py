@@ -70,7 +70,8 @@ def default_output(sweep: Sweep) -> Path:
 
 def preflight(sweep: Sweep, tasks: Sequence[Mapping]) -> None:
     """Check the system and the parameters of the first run once, before anything is submitted."""
-    from ..system import check_system, read_ssp
+    from ..ssp_read import read_ssp
+    from ..system_check import check_system
     if not tasks:
         return
     system = read_ssp(sweep.system)

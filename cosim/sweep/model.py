@@ -10,6 +10,7 @@ import numpy as np
 
 from ..plugins import PluginError, check_plugin
 from .designs import DESIGNS, count_points, design_points
+from .errors import SweepError
 from .identity import run_id
 from .kpis import KPI_BUILTINS, KPI_GROUP
 
@@ -23,10 +24,6 @@ RUN_OPTIONS = ("step_size", "start_time", "stop_time", "algorithm", "order", "ex
 FILE_KEYS = ("name", "system", "kpi", "record", "run", "parameters", "factors", "design", "output", "save_timeseries")
 FACTOR_KEYS = ("values", "distribution", "low", "high", "mean", "std", "relative")
 DESIGN_KEYS = ("kind", "samples", "seed", "centre")
-
-
-class SweepError(ValueError):
-    """A sweep file or a sweep request is wrong (the message says where)."""
 
 
 @dataclass
@@ -170,7 +167,7 @@ class Sweep:
         if name in self.parameters:
             return float(self.parameters[name])
         from ..slave import describe_fmu
-        from ..system import read_ssp
+        from ..ssp_read import read_ssp
         system = system if system is not None else read_ssp(self.system)
         comp_name, _, var = name.partition(".")
         if not system.has_component(comp_name):
@@ -191,7 +188,7 @@ class Sweep:
         pts = design_points(self.design, self.factors, self.samples, self.seed, self.centre)
         system = None
         if any(f.relative for f in self.factors):
-            from ..system import read_ssp
+            from ..ssp_read import read_ssp
             system = read_ssp(self.system)
         nominal = {f.name: self.nominal(f.name, system) for f in self.factors if f.relative}
         out = []

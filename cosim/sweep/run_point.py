@@ -1,5 +1,5 @@
 """One run of a sweep, on a Dask worker (or in process): the task of :meth:`Sweep.tasks` in, its
-row out. The master is ``cosim.execution.run``, imported when a run starts (not when this module
+row out. The master is ``cosim.run`` (:mod:`cosim.api`), imported when a run starts (not when this module
 is), so a test may replace it and a worker imports the master only to run."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import time
 from typing import Mapping
 
 from .kpis import flatten, load_kpi
-from .model import SweepError
+from .errors import SweepError
 from .rows import STATUS_FAILED, STATUS_INTERRUPTED, STATUS_OK, assemble_row, error_text
 
 __all__ = ["execute_run"]
@@ -20,7 +20,7 @@ def execute_run(task: Mapping) -> dict:
     failure of the master or of the KPI function is a row with status ``failed`` and the error; a
     run stopped by a signal has status ``interrupted``). ``wall_time_s``: the run and its KPIs [s]."""
     from ..error_estimate import estimate_columns
-    from ..execution import run as cosim_run
+    from ..api import run as cosim_run
     t0 = time.perf_counter()
     row = {"run_id": task["run_id"], "index": int(task["index"]), "status": STATUS_FAILED, "error": None,
            "end_time": None, "steps": None, "wall_time_s": None, "worker": f"{socket.gethostname()}:{os.getpid()}"}

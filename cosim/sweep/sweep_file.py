@@ -7,7 +7,8 @@ import tomllib
 from pathlib import Path
 from typing import Mapping
 
-from .model import Sweep, SweepError
+from .errors import SweepError
+from .model import Sweep
 
 __all__ = ["read_sweep", "write_sweep"]
 

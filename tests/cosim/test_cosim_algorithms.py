@@ -7,7 +7,7 @@ import pytest
 from cfmu_build import chain_system, gain_loop_system
 
 from cosim import Execution, gauss_seidel_order, run
-from cosim.algorithms import feedback_count
+from cosim.algorithm import feedback_count
 
 
 def test_acyclic_is_topological_with_file_order_ties():

@@ -1,7 +1,7 @@
-"""The system and slave modules split by job: the old import paths still give the same objects,
-the error types live in cosim.errors, the leaf modules import nothing they should not, no module
+"""The system and slave modules split by job: the error types live in cosim.errors, the leaf modules import nothing they should not, no module
 imports another's private names, and the module-level caches are explicit registries."""
 import ast
+import importlib.util
 import shutil
 from pathlib import Path
 
@@ -9,42 +9,15 @@ import pytest
 
 import cosim.errors as errors
 
-COSIM = Path(__file__).resolve().parents[2] / "cosim"
-
-#: the public names of cosim.system and cosim.slave before the split, with the module that holds each now
-MOVED = {
-    "cosim.system": {
-        "cosim.system_model": ["Connector", "ParameterValue", "Component", "Connection", "SystemStructure",
-                               "parse_endpoint"],
-        "cosim.ssp_read": ["read_ssp"],
-        "cosim.ssp_names": ["NS", "OSP_ANNOTATION", "WC_ANNOTATION", "TYPES"],
-        "cosim.system_check": ["Problem", "Link", "Suggestion", "SystemCheck", "check_system", "parse_value",
-                               "step_multiple", "MAX_STEP_MULTIPLE"],
-        "cosim.errors": ["SystemStructureError", "UnsafeSystemFileError"],
-    },
-    "cosim.slave": {
-        "cosim.fmu_description": ["Variable", "FMUDescription", "describe_fmu", "check_model_description"],
-        "cosim.fmi_logging": ["STATUS_NAMES"],
-        "cosim.errors": ["CosimError", "SlaveError", "FMIStatusError"],
-    },
-    "cosim.safety": {"cosim.errors": ["UnsafeInputError"]},
-    "cosim.worker": {"cosim.errors": ["WorkerError", "WorkerCrashError", "WorkerTimeoutError"]},
-}
-
-#: the modules of this split (and the ones they were split from)
-SPLIT = ["system", "system_model", "ssp_names", "ssp_read", "ssp_write", "system_check", "ssd_values", "lone_fmu",
-         "safety", "slave", "fmu_description", "fmi_logging", "worker", "tempdirs", "units", "errors", "algebraic"]
+#: the modules of the system and slave split
+SPLIT = ["cosim.system_model", "cosim.ssp_names", "cosim.ssp_read", "cosim.ssp_write", "cosim.system_check",
+         "cosim.ssd_values", "cosim.lone_fmu", "cosim.safety", "cosim.slave", "cosim.fmu_description",
+         "cosim.fmi_logging", "cosim.worker", "cosim.tempdirs", "cosim.units", "cosim.errors", "cosim.algebraic"]
 
 
-@pytest.mark.parametrize("old", sorted(MOVED))
-def test_old_import_paths_give_the_objects_of_their_new_modules(old):
-    import importlib
-    facade = importlib.import_module(old)
-    for new, names in MOVED[old].items():
-        home = importlib.import_module(new)
-        for name in names:
-            assert getattr(facade, name) is getattr(home, name), f"{old}.{name}"
-            assert name in facade.__all__, f"{old}.__all__ lacks {name}"
+def source(module: str) -> Path:
+    """The file of the project module ``module`` (dotted), wherever its package puts it."""
+    return Path(importlib.util.find_spec(module).origin)
 
 
 def test_error_hierarchy():
@@ -59,15 +32,18 @@ def test_error_hierarchy():
     assert e.fatal and e.status == 4 and e.at_time(1.0) is e
 
 
-def imported_modules(path: Path) -> set[str]:
-    """The cosim modules that ``path`` imports, at any level (module, function, method)."""
+def imported_modules(module: str) -> set[str]:
+    """The cosim modules that ``module`` imports, at any level (module, function, method)."""
+    package = module.rpartition(".")[0]
     out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in ast.walk(ast.parse(source(module).read_text())):
         if isinstance(node, ast.ImportFrom) and node.module != "__future__":
-            base = "cosim." if node.level else ""
-            if node.level > 1 or (not node.level and not (node.module or "").startswith("cosim")):
-                continue
-            out.add(base + (node.module or ""))
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[:len(parts) - node.level + 1] + ([base] if base else []))
+            if base.startswith("cosim"):
+                out.add(base)
         elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name.startswith("cosim"))
     return out
@@ -76,8 +52,8 @@ def imported_modules(path: Path) -> set[str]:
 def test_the_error_and_safety_modules_are_leaves():
     """cosim.errors imports nothing of the master, cosim.safety only cosim.errors: the
     safety <-> slave import cycle is gone."""
-    assert imported_modules(COSIM / "errors.py") == set()
-    assert imported_modules(COSIM / "safety.py") == {"cosim.errors"}
+    assert imported_modules("cosim.errors") == set()
+    assert imported_modules("cosim.safety") == {"cosim.errors"}
 
 
 def private_uses(path: Path) -> list[str]:
@@ -98,12 +74,12 @@ def private_uses(path: Path) -> list[str]:
 
 @pytest.mark.parametrize("module", SPLIT)
 def test_no_private_names_of_other_modules(module):
-    assert private_uses(COSIM / f"{module}.py") == []
+    assert private_uses(source(module)) == []
 
 
 @pytest.mark.parametrize("module", SPLIT)
 def test_module_size(module):
-    assert len((COSIM / f"{module}.py").read_text().splitlines()) <= 600
+    assert len(source(module).read_text().splitlines()) <= 600
 
 
 def test_description_cache_reads_a_changed_file_again(c_fmus, tmp_path):  # noqa: F811

@@ -320,14 +320,14 @@ def test_fmu_slave_batch_access_and_state(c_fmus):
 
 
 def test_cosim_imports_no_blocks_fmu_or_wetclutch():
-    code = ("import sys, cosim, cosim.cli, cosim.execution, cosim.observers, cosim.units\n"
+    code = ("import sys, cosim, cosim.cli, cosim.execution, cosim.observer.recorder, cosim.units\n"
             "bad = [m for m in sys.modules if m.split('.')[0] in ('blocks', 'fmu', 'wetclutch')]\n"
             "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_recorder_writes_as_it_goes(tmp_path):
-    from cosim.observers import TimeSeriesRecorder
+    from cosim.observer.recorder import TimeSeriesRecorder
     Y = np.zeros(2)
     N = np.zeros(1, dtype=np.int32)
     rec = TimeSeriesRecorder(["A.y", "A.z", "A.n"], [(Y, 0), (Y, 1), (N, 0)], ["m", "", ""],

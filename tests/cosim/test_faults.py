@@ -453,7 +453,7 @@ def test_special_file_as_the_system(tmp_path, fifo, kind):
     assert r.returncode == 1, r.stderr
     assert r.stderr.strip().splitlines() == [f"cosim: error: {source} is {what}, not a regular file; refused as a "
                                              f"system before reading it (only regular files and folders are read)"]
-    from cosim.system import UnsafeSystemFileError
+    from cosim.errors import UnsafeSystemFileError
     import re
     with pytest.raises(UnsafeSystemFileError, match=re.escape(f"{source} is {what}")):   # and no hang in process
         read_ssp(source)

@@ -14,7 +14,7 @@ import cosim
 from cosim.errors import CosimError
 from cosim.fmu_description import describe_fmu
 from cosim.interface_choice import local_slave
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 from cosim.system_check import check_system
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
@@ -242,7 +242,7 @@ def test_info_shows_arrays_and_structural_parameters(c_fmi3_fmus, capsys):
 def test_ssp_file_with_fmi3_elements_round_trips(c_fmi3_fmus, c_fmus, tmp_path):
     """SSP 1.0 mapping: per-element connectors in FMI 3.0's structured names, ssc:Real for Float64,
     ssc:Integer for the integers; the file passes the SSP schema and runs as the structure does."""
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     s = _chain(c_fmi3_fmus)
     s.add_component("B", c_fmi3_fmus["types3"])
     s.connect("A.y[1]", "B.u_float32")

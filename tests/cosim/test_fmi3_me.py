@@ -21,7 +21,7 @@ from cosim.errors import SlaveError
 from cosim.execution import Execution
 from cosim.slave import FMUSlave
 from cosim.fmu_description import describe_fmu
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 from cosim.worker import IsolatedMESlave
 
 c_fmi3_me_fmus = cfmu3_me_build.c_fmi3_me_fmus     # the session fixtures

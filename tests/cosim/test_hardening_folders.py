@@ -19,7 +19,7 @@ import pytest
 from cfmu_build import chain_system, oscillator_system
 from cosim import read_timeseries, run
 from cosim.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 
 ROOT = Path(__file__).resolve().parents[2]
 COSIM = str(Path(sys.executable).parent / "cosim")

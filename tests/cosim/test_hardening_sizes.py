@@ -233,7 +233,7 @@ def test_sweep_designs_are_counted_before_they_are_made(tmp_path, capsys, design
 
 def test_the_sweep_limit_is_settable_and_counts_exactly(tmp_path, monkeypatch):
     from cosim.sweep import designs, read_sweep
-    from cosim.sweep.model import SweepError
+    from cosim.sweep.errors import SweepError
     p = _sweep(tmp_path, 'kind = "one-at-a-time"', '"A.a" = [1.0, 2.0, 3.0]\n"A.b" = [4.0, 5.0]\n')
     s = read_sweep(p)
     assert designs.count_points(s.design, s.factors, s.samples, s.centre) == len(s.points()) == 6
@@ -380,7 +380,7 @@ def test_an_unknown_compression_method_is_one_line(tmp_path, capsys, method):
     assert f"member 'modelDescription.xml' is compressed with method {method}, which cannot be read" in line
     (e,) = check_system(_system(fmu)).errors
     assert e.message.startswith("component 'A': ") and "compressed with method" in e.message
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     ssp = _with_method(_ssp(tmp_path / "p", "x.ssp"), method)       # an .ssp archive alike
     with pytest.raises(UnsafeInputError, match=f"is compressed with method {method}, which cannot be read"):
         read_ssp(ssp)
@@ -417,7 +417,7 @@ def _ssp(tmp_path: Path, name: str) -> Path:
 
 @pytest.mark.parametrize("name", ["plain.ssd", "UPPER.SSD"])
 def test_an_ssd_that_is_a_zip_archive_is_refused(tmp_path, capsys, name):
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     path = _ssp(tmp_path, name)
     with pytest.raises(UnsafeInputError, match="a .ssd file is XML, but this one is a zip archive"):
         read_ssp(path)
@@ -487,7 +487,7 @@ def test_numbers_that_overflow_are_one_line(c_fmus, tmp_path, extra, code, text)
 
 def test_huge_steps_and_time_outs_in_files_and_the_api(c_fmus, tmp_path):
     from cfmu_build import chain_system
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     r = cosim.run(chain_system(c_fmus), algorithm="variable", algorithm_options={"max_step": 1e300,
                                                                                  "initial_step": 1e300})
     assert r.time[-1] == pytest.approx(0.05)                 # a step longer than the run is the run

@@ -15,7 +15,8 @@ from cosim.errors import SlaveError, SystemStructureError
 from cosim.execution import Execution
 from cosim.fmu_description import describe_fmu
 from cosim.slave import FMUSlave
-from cosim.system import SystemStructure, read_ssp
+from cosim.ssp_read import read_ssp
+from cosim.system_model import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 

@@ -16,7 +16,7 @@ from cfmu_me_build import bounce_times
 from cosim import read_timeseries
 from cosim.execution import Execution
 from cosim.slave import FMUSlave
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 from cosim.worker import IsolatedMESlave, WorkerCrashError, WorkerTimeoutError
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture

@@ -12,7 +12,7 @@ from cfmu_me_build import (away_from_events, bounce_times, close, event_times, f
                            staircase_exact)
 from cosim.execution import Execution, NativeEngineError
 from cosim.slave import FMUSlave
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 

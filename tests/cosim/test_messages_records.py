@@ -19,7 +19,7 @@ from cosim.errors import WorkerCrashError
 from cosim.execution import Execution
 from cosim.fmi_logging import function_name
 from cosim.fmu_description import describe_fmu
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus          # the session fixture
 

@@ -23,7 +23,7 @@ import pytest
 from cosim import SystemStructure, read_timeseries, run
 from cosim.errors import CosimError
 from cosim.observer import recorder as observers
-from cosim.observers import RecordingError, TimeSeriesRecorder
+from cosim.observer.recorder import RecordingError, TimeSeriesRecorder
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -131,7 +131,7 @@ def test_csv_is_written_on_time_but_parquet_row_groups_stay_whole(tmp_path, monk
 CHILD = """
 import sys, time
 import numpy as np
-from cosim.observers import TimeSeriesRecorder
+from cosim.observer.recorder import TimeSeriesRecorder
 Y = np.zeros(2)
 rec = TimeSeriesRecorder(["A.x", "A.y"], [(Y, 0), (Y, 1)], ["m", ""], ["Real", "Real"], sys.argv[1],
                          flush_seconds=3600.0)

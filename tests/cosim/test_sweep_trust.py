@@ -226,7 +226,7 @@ def test_entry_point_kpi_by_name_and_by_value(osc_system, tmp_path, monkeypatch)
 def fake_run(interrupt: dict):
     """A cosim.run that reports ``interrupted`` (SIGTERM) for the runs in ``interrupt``
     (``{M1.k: times}``), else completes: one row, x = k."""
-    from cosim.observers import TimeSeries
+    from cosim.observer.recorder import TimeSeries
     import numpy as np
 
     def run(system, parameters, record=None, output_dir=None, raise_errors=True, **options):
@@ -250,9 +250,9 @@ def thread_client():
 def test_interrupted_run_is_retried_not_failed(osc_system, tmp_path, monkeypatch, thread_client):
     """A run whose RunResult is ``interrupted`` is not a row: submitted once more (ok the second
     time), or, interrupted again, left for the next call, which runs only it."""
-    import cosim.execution
+    import cosim.api
     interrupt = {1.0: 1, 2.0: 5}
-    monkeypatch.setattr(cosim.execution, "run", fake_run(interrupt))
+    monkeypatch.setattr(cosim.api, "run", fake_run(interrupt))
     s = sw.read_sweep(write(tmp_path, osc_system, "cosim.sweep:final_values", record=("M1.x",), values=(1.0, 2.0, 3.0)))
     rep = sw.run_sweep(s, tmp_path / "out", client=thread_client, progress=False)
     rows = {r["M1.k"]: r for r in sw.ResultStore(tmp_path / "out").rows()}
@@ -267,8 +267,8 @@ def test_interrupted_run_is_retried_not_failed(osc_system, tmp_path, monkeypatch
 
 @pytest.mark.parametrize("signum", [signal.SIGHUP, signal.SIGTERM])
 def test_sweep_stops_on_sighup_and_sigterm_as_on_ctrl_c(osc_system, tmp_path, monkeypatch, thread_client, signum):
-    import cosim.execution
-    monkeypatch.setattr(cosim.execution, "run", fake_run({}))
+    import cosim.api
+    monkeypatch.setattr(cosim.api, "run", fake_run({}))
     received = []
     previous = signal.signal(signum, lambda s, f: received.append(s))   # the test's own, restored after
     try:

@@ -8,7 +8,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from cosim.observers import read_timeseries
+from cosim.observer.recorder import read_timeseries
 from wetclutch import cli
 
 
