@@ -218,10 +218,17 @@ COMMANDS_GROUP = "cosim.commands"
 
 
 def add_plugin_commands(subparsers) -> None:
-    """Add the subcommands of the installed distributions' :data:`COMMANDS_GROUP` entry points."""
+    """Add the subcommands of the installed distributions' :data:`COMMANDS_GROUP` entry points; one
+    that cannot be loaded (a stale installation) is left out with a warning, the others work."""
     from importlib.metadata import entry_points
     for ep in sorted(entry_points(group=COMMANDS_GROUP), key=lambda e: e.name):
-        ep.load()(subparsers)
+        try:
+            add = ep.load()
+        except Exception as e:      # noqa: BLE001 -- any failure of foreign code: the command goes on
+            print(f"cosim: warning: the subcommand '{ep.name}' ({ep.value}) cannot be loaded: {e} (is the "
+                  f"installation older than the code? pip install -e .)", file=sys.stderr)
+            continue
+        add(subparsers)
 
 
 def main(argv=None) -> int:

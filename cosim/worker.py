@@ -138,7 +138,8 @@ class WorkerSlave(Slave):
         env["PYTHONSAFEPATH"] = "1"   # with -P: the working directory is never on the worker's sys.path
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-P", "-m", "cosim.worker_server", str(child.fileno())], pass_fds=(child.fileno(),),
+                [sys.executable, "-P", "-m", "cosim.worker_server", str(child.fileno())],
+                pass_fds=(child.fileno(),),
                 stdin=subprocess.DEVNULL, stdout=self._stderr, stderr=self._stderr, env=env, close_fds=True)
         except OSError as e:
             parent.close()

@@ -10,9 +10,10 @@ import pytest
 import cosim.errors as errors
 
 #: the modules of the system and slave split
-SPLIT = ["cosim.system_model", "cosim.ssp_names", "cosim.ssp_read", "cosim.ssp_write", "cosim.system_check",
-         "cosim.ssd_values", "cosim.lone_fmu", "cosim.safety", "cosim.slave", "cosim.fmu_description",
-         "cosim.fmi_logging", "cosim.worker", "cosim.tempdirs", "cosim.units", "cosim.errors", "cosim.algebraic"]
+SPLIT = ["cosim.system_model", "cosim.ssp_names", "cosim.ssp_read", "cosim.ssp_write",
+         "cosim.system_check", "cosim.ssd_values", "cosim.lone_fmu", "cosim.safety", "cosim.slave",
+         "cosim.fmu_description", "cosim.fmi_logging", "cosim.worker", "cosim.tempdirs", "cosim.units",
+         "cosim.errors", "cosim.algebraic"]
 
 
 def source(module: str) -> Path:

@@ -1,5 +1,5 @@
-"""FMI 3.0 Model Exchange FMUs in the master (cosim.slave.FMUSlave: cosim.fmi3_binding with cosim.me_integration): the hand-written C
-FMI 3.0 ME FMUs (tests/cfmus3_me/) integrated by the master, against FMPy's own FMI 3.0 ME
+"""FMI 3.0 Model Exchange FMUs in the master (cosim.slave.FMUSlave: cosim.fmi3_binding with
+cosim.me_integration): the hand-written C FMI 3.0 ME FMUs (tests/cfmus3_me/) integrated by the master, against FMPy's own FMI 3.0 ME
 simulation at rtol 1e-10 (|a - b| <= 1e-6 max(|b|, nominal) on the output grid, samples within
 1e-6 s of an event left out, event times compared on their own), against the analytic solutions,
 and against the master's run of their FMI 2.0 twins (tests/cfmus_me/): the same model, the same

@@ -327,8 +327,8 @@ def test_lock_is_per_process_and_released(tmp_path):
     released, another process takes it."""
     folder = tmp_path / "f"
     assert lock_results_dir(folder) is True and lock_results_dir(folder) is False
-    probe = [sys.executable, "-c", "import sys; from cosim.outputs import lock_results_dir as l; l(sys.argv[1])",
-             str(folder)]
+    probe = [sys.executable, "-c",
+             "import sys; from cosim.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
     busy = subprocess.run(probe, capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert busy.returncode == 1 and "is in use by another run or sweep" in busy.stderr
     release_results_dir(folder)
