@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ORDER", "compare", "estimate_after", "halved_schedule", "run_with_estimate", "print_estimate",
+__all__ = ["ORDER", "compare", "estimate_after", "run_with_estimate", "print_estimate",
            "estimate_columns"]
 
 #: the order of the fixed-step coupling (hold extrapolation): the Richardson factor is 2^p / (2^p - 1)
@@ -63,7 +63,7 @@ def estimate_after(ex, result, options: dict) -> dict:
     made with), compare, and put the estimate into its record's ``error_estimate``, ``result.info``
     and the run's ``run.json``. The run at half the step is what the algorithm declares
     (:meth:`cosim.algorithm.Algorithm.half_step_options`: the variable-step master replays its
-    accepted steps, each halved, :func:`halved_schedule`)."""
+    accepted steps, each halved, :func:`cosim.algorithm.step_control.halved_schedule`)."""
     import tempfile
     from pathlib import Path
     from .execution import Execution
@@ -82,21 +82,6 @@ def estimate_after(ex, result, options: dict) -> dict:
         from .observer.run_record import write_run_json
         write_run_json(rec.output_dir, run_record(rec, result.end_time))
     return estimate
-
-
-def halved_schedule(steps_ns: list[int], span_ns: int) -> list[int]:
-    """The accepted steps [ns] of a variable-step run, each split in two halves
-    (:func:`cosim.algorithm.step_control.halved`), and, when the run ended before ``span_ns`` (a
-    component terminated), continued with the last half step up to it: the run at half the step
-    may end a little later."""
-    from .algorithm.step_control import halved
-    out = halved(steps_ns)
-    rest = span_ns - sum(out)
-    last = out[-1] if out else span_ns
-    while rest > 0:
-        out.append(min(last, rest))
-        rest -= out[-1]
-    return out
 
 
 def run_with_estimate(system, raise_errors: bool = True, **options):

@@ -1,6 +1,6 @@
 """Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors.
 
-:class:`Execution` runs a :class:`cosim.system.SystemStructure` with an algorithm object
+:class:`Execution` runs a :class:`cosim.system_model.SystemStructure` with an algorithm object
 (:class:`cosim.algorithm.Algorithm`, whose docstring gives the call order and who owns what), an
 initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cosim.observer.Observer`):
 
@@ -9,7 +9,7 @@ initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cos
    each component against the sample periods its FMU declares; every problem is reported before
    anything is instantiated.
 2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`, or worker
-   processes, :mod:`cosim.worker`; Model Exchange components :class:`cosim.me_slave.MESlave`,
+   processes, :mod:`cosim.worker`; Model Exchange components a Model Exchange :class:`cosim.slave.FMUSlave`,
    :mod:`cosim.interface_choice`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
    ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
@@ -62,10 +62,11 @@ from .run_settings import resolve_run_settings
 from .run_state import ComponentRecord, Published, RunRecord
 from .slave import KINDS, Slave
 from .stepping import Stepping
-from .system import SystemStructure, read_ssp
+from .ssp_read import read_ssp
+from .system_model import SystemStructure
 from .system_check import check_run
 
-__all__ = ["Execution", "RunResult", "run", "InitializationError", "NonFiniteError", "NativeEngineError",
+__all__ = ["Execution", "RunResult", "InitializationError", "NonFiniteError", "NativeEngineError",
            "RunInterrupted", "count_steps"]
 
 
@@ -132,7 +133,7 @@ class Execution(Stepping):
         if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
             from .worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
-        # the interface per component (SSP implementation): ME components get an MESlave
+        # the interface per component (SSP implementation): ME components get a Model Exchange FMUSlave
         self.slave_factory = InterfaceFactory(slave_factory, {c.name: c.implementation for c in system.components})
         if isinstance(initialization, Initialization):      # a strategy object: the caller's
             v["initialization"], self.settings.origins["initialization"] = initialization.name, given_by
@@ -297,8 +298,8 @@ class Execution(Stepping):
         self.algorithm.setup(AlgorithmSetup(c, g.start, g.base_step, g.steps, names, edges, g))
         self._set_up = True
         record.published = Published(c.Y, c.position)
-        record.components = [ComponentRecord(s.name, s.description, s.description.interface, io.multiple,
-                                             s.get_values, getattr(s, "record", None))
+        record.components = [ComponentRecord(s.name, s.description, s.capabilities.interface, io.multiple,
+                                             s.get_values, s.record)
                              for s, io in zip(self.slaves, c.io)]
         # every Real output the master reads (connected or recorded) is checked for NaN/Inf
         reals = sorted((i, f"{comp}.{v}") for (comp, v), (kind, i) in c.position.items() if kind == "Real")
@@ -466,6 +467,3 @@ class Execution(Stepping):
             except Exception:
                 pass
         self._freed = True
-
-
-from .api import run  # noqa: E402  (the public entry point; kept here for ``from cosim.execution import run``)

@@ -6,7 +6,7 @@ FMI 3.0 becomes one Variable per element, named in FMI 3.0's structured form ``n
 ``name[i,j]`` (indices from 1, row-major order as the FMI 3.0 get/set functions serialize them).
 Each element's ``vr`` is its number in the description (unique per FMU: elements of one array
 share the FMU's value reference, which is ``fmi_vr``); ``index`` is its flat position in the
-array and ``shape`` the array's shape. :class:`cosim.fmi3_slave.FMI3Slave` maps the numbers back
+array and ``shape`` the array's shape. :class:`cosim.fmi3_binding.FMI3Binding` maps the numbers back
 to the FMU's value references.
 
 The sizes are counted from the modelDescription before FMPy reads it (:func:`check_dimensions`:
@@ -25,7 +25,7 @@ import os
 
 from .errors import SlaveError
 from .fmi3_elements import ElementNames, ElementVariables, element_names
-from .fmu_description import FMUDescription, check_root, interfaces_of, me_info_of, value_reference
+from .description_types import FMUDescription, check_root, interfaces_of, me_info_of, value_reference
 from .units import unit_from_fmpy
 
 __all__ = ["check_model_description_fmi3", "check_dimensions", "description_from_fmpy", "FMI3_TYPES", "element_names",

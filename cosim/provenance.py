@@ -138,10 +138,23 @@ def run_record(rec, end_time: float | None = None) -> dict:
         "algorithm_statistics": report.get("statistics"),
         "isolated": rec.isolated,
         "interfaces": rec.interfaces,
-        "model_exchange": {c.name: c.statistics() for c in rec.components if c.statistics is not None},
+        **_component_records(rec.components),
         "error": None if e is None else {"message": str(e), "type": type(e).__name__,
                                           "component": e.component, "variable": e.variable, "time": e.time},
         "units": recorder.units if recorder is not None else {},
         "files": written(rec.output_dir) if rec.output_dir is not None else [],   # the manifest (result_files)
         "provenance": rec.provenance or provenance(rec.system, rep.descriptions if rep is not None else {}),
     }
+
+
+def _component_records(components) -> dict:
+    """What each component's slave keeps (its ``record()``, :attr:`ComponentRecord.statistics`),
+    filed under its interface: ``model_exchange`` (solver, statistics, event log) and
+    ``co_simulation`` (an FMI 3.0 FMU's events in event mode)."""
+    out: dict = {"model_exchange": {}, "co_simulation": {}}
+    for c in components:
+        record = c.statistics() if c.statistics is not None else None
+        if record is not None:
+            key = "model_exchange" if c.interface == "ModelExchange" else "co_simulation"
+            out[key][c.name] = record
+    return out

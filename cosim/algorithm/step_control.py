@@ -20,8 +20,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["PIController", "StepStatistics", "read_schedule", "write_schedule", "halved", "SAFETY", "MIN_RATIO",
-           "MAX_RATIO", "DISCARD_RATIO", "MAX_SCHEDULE_BYTES"]
+__all__ = ["PIController", "StepStatistics", "read_schedule", "write_schedule", "halved", "halved_schedule", "SAFETY",
+           "MIN_RATIO", "MAX_RATIO", "DISCARD_RATIO", "MAX_SCHEDULE_BYTES"]
 
 #: the largest schedule file read (bytes: about 6 million steps); override with COSIM_MAX_SCHEDULE_BYTES
 MAX_SCHEDULE_BYTES = int(os.environ.get("COSIM_MAX_SCHEDULE_BYTES", str(64 * 1024 ** 2)))
@@ -152,4 +152,18 @@ def read_schedule(path: str | os.PathLike) -> list[int]:
         out.append(n)
     if not out:
         raise ValueError(f"--step-schedule {path}: no steps")
+    return out
+
+
+def halved_schedule(steps_ns: list[int], span_ns: int) -> list[int]:
+    """The accepted steps [ns] of a variable-step run, each split in two halves
+    (:func:`halved`), and, when the run ended before ``span_ns`` (a
+    component terminated), continued with the last half step up to it: the run at half the step
+    may end a little later."""
+    out = halved(steps_ns)
+    rest = span_ns - sum(out)
+    last = out[-1] if out else span_ns
+    while rest > 0:
+        out.append(min(last, rest))
+        rest -= out[-1]
     return out

@@ -84,12 +84,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..error_estimate import halved_schedule
 from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
-from .step_control import PIController, StepStatistics, read_schedule, write_schedule
+from .step_control import PIController, StepStatistics, halved_schedule, read_schedule, write_schedule
 
 __all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS", "EVENT_STEPS", "is_discard"]
 
@@ -517,7 +516,7 @@ class VariableStep(Algorithm):
 
     def half_step_options(self, folder: Path, stop_time: float) -> dict:
         """``--estimate-error`` compares with the replay of the accepted steps, each halved, at half
-        the base step (:func:`cosim.error_estimate.halved_schedule`): no estimate, no rejection."""
+        the base step (:func:`cosim.algorithm.step_control.halved_schedule`): no estimate, no rejection."""
         path = Path(folder) / "step_schedule.txt"
         write_schedule(path, halved_schedule(self.stats.steps_ns, round((stop_time - self.grid.start) * 1e9)),
                        "the accepted steps of a run, halved (--estimate-error)")

@@ -195,7 +195,7 @@ GRID_TOY = TOY.parent / "toy_variable_grid.py"
 
 def _ramp_system(c_fmus):
     """Integrator A (x0 = 1, u = 1 unconnected: x = 1 + t exactly) -> gain G (k = 3), 0.1 s of 1 ms."""
-    from cosim.system import SystemStructure
+    from cosim.system_model import SystemStructure
     s = SystemStructure(name="ramp", start_time=0.0, stop_time=0.1, base_step=1e-3)
     s.add_component("A", c_fmus["integrator"], parameters={"x0": 1.0})
     s.add_component("G", c_fmus["gain"], parameters={"k": 3.0})

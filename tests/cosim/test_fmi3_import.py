@@ -14,7 +14,7 @@ import cosim
 from cosim.errors import CosimError
 from cosim.fmu_description import describe_fmu
 from cosim.interface_choice import local_slave
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 from cosim.system_check import check_system
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
@@ -100,6 +100,21 @@ def test_events_equal_fmpy_after_each_event(c_fmi3_fmus):
     assert np.array_equal(ours.time, t)
     assert np.allclose(ours["events3.x"], cols["x"], rtol=1e-12, atol=1e-15)
     assert np.array_equal(ours["events3.level"], cols["level"]) and ours["events3.level"][-1] == 3
+
+
+def test_an_fmi3_co_simulation_fmus_events_are_filed_under_co_simulation(c_fmi3_fmus):
+    """run.json files the events an FMI 3.0 Co-Simulation FMU in event mode asked for under
+    ``co_simulation`` (it is no Model Exchange component): one per step of its level, at the end
+    of that step, each ended by one fmi3UpdateDiscreteStates call."""
+    ours = _ours(c_fmi3_fmus["events3"], 0.125, 2.0, {"events3.u": 0.75})
+    level = np.asarray(ours["events3.level"])
+    fired = np.asarray(ours.time)[1:][np.diff(level) > 0]
+    assert len(fired) == 3
+    assert ours.info["model_exchange"] == {}
+    events = ours.info["co_simulation"]["events3"]
+    assert events["interface"] == "CoSimulation"
+    assert [e["time"] for e in events["events"]] == pytest.approx(fired.tolist(), abs=1e-12)
+    assert {(e["kind"], e["iterations"]) for e in events["events"]} == {("event handling", 1)}
 
 
 def _chain(fmus, k=3.0):
@@ -227,7 +242,7 @@ def test_info_shows_arrays_and_structural_parameters(c_fmi3_fmus, capsys):
 def test_ssp_file_with_fmi3_elements_round_trips(c_fmi3_fmus, c_fmus, tmp_path):
     """SSP 1.0 mapping: per-element connectors in FMI 3.0's structured names, ssc:Real for Float64,
     ssc:Integer for the integers; the file passes the SSP schema and runs as the structure does."""
-    from cosim.system import read_ssp
+    from cosim.ssp_read import read_ssp
     s = _chain(c_fmi3_fmus)
     s.add_component("B", c_fmi3_fmus["types3"])
     s.connect("A.y[1]", "B.u_float32")

@@ -19,7 +19,7 @@ import pytest
 from cfmu_build import chain_system, oscillator_system
 from cosim import read_timeseries, run
 from cosim.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
-from cosim.system import SystemStructure
+from cosim.system_model import SystemStructure
 
 ROOT = Path(__file__).resolve().parents[2]
 COSIM = str(Path(sys.executable).parent / "cosim")
@@ -327,8 +327,8 @@ def test_lock_is_per_process_and_released(tmp_path):
     released, another process takes it."""
     folder = tmp_path / "f"
     assert lock_results_dir(folder) is True and lock_results_dir(folder) is False
-    probe = [sys.executable, "-c", "import sys; from cosim.outputs import lock_results_dir as l; l(sys.argv[1])",
-             str(folder)]
+    probe = [sys.executable, "-c",
+             "import sys; from cosim.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
     busy = subprocess.run(probe, capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert busy.returncode == 1 and "is in use by another run or sweep" in busy.stderr
     release_results_dir(folder)
