@@ -18,9 +18,16 @@
  *
  * The loop stops BEFORE a sub-step that would take an event indicator from > 0 to <= 0 and
  * reports it (RODAS3_EVENT): the Python stepper takes that sub-step itself, locates the event
- * and lets the block handle it. Include after <Python.h>: a model callback that fails leaves
- * its Python exception set and the loop returns RODAS3_ERROR; the error norm raises Python's
- * ZeroDivisionError where the Python code would divide by zero.
+ * and lets the block handle it. Included after <Python.h> (the extensions): a model callback
+ * that fails leaves its Python exception set and the loop returns RODAS3_ERROR; the error norm
+ * raises Python's ZeroDivisionError where the Python code would divide by zero. Included
+ * without it (the standalone components' runtime, fmu/standalone/runtime/wc_runtime.c): plain
+ * C99 and libm, the error norm's zero division returns -1 for the includer to report, and the
+ * Python argument helpers at the end are left out.
+ *
+ * Also shared: the LU with partial pivoting of the state block of the iteration matrix and the
+ * explicit solve of its quadrature rows (Stepper._lu, Stepper._solve), rodas3_lu_factor and
+ * rodas3_lu_solve, used by blocks.native._stepper and the standalone runtime.
  */
 #ifndef BLOCKS_NATIVE_RODAS3_H
 #define BLOCKS_NATIVE_RODAS3_H
@@ -147,7 +154,9 @@ static int rodas3_error_norm(int n, const double *y, const double *y_new, const 
     for (int i = 0; i < n; i++) {
         double den = atol[i] + rtol * py_max(fabs(y[i]), fabs(y_new[i]));
         if (den == 0.0) {
+#ifdef Py_PYTHON_H
             PyErr_SetString(PyExc_ZeroDivisionError, "float division by zero");
+#endif
             return -1;
         }
         double r = err[i] / den;
@@ -241,7 +250,90 @@ static int rodas3_integrate(const Rodas3Model *md, Rodas3Work *w, double *t_io, 
     return RODAS3_DONE;
 }
 
+/* Stepper._lu: the LU with partial pivoting (row-major, n x n, into A and perm) of the state
+ * block of I/(h/2) - J (J: at least n rows of n); a zero pivot replaced by 1e-300. */
+static inline void rodas3_lu_factor(int n, const double *J, double h, double *A, int *perm)
+{
+    double c = 2.0 / h;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++)
+            A[i * n + j] = -J[i * n + j];
+        A[i * n + i] += c;
+        perm[i] = i;
+    }
+    for (int k = 0; k < n; k++) {
+        int p = k;
+        double big = fabs(A[k * n + k]);
+        for (int i = k + 1; i < n; i++) {
+            double a = fabs(A[i * n + k]);
+            if (a > big) {
+                p = i;
+                big = a;
+            }
+        }
+        double *rk = A + k * n;
+        if (p != k) {
+            double *rp = A + p * n;
+            for (int j = 0; j < n; j++) {
+                double tmp = rk[j];
+                rk[j] = rp[j];
+                rp[j] = tmp;
+            }
+            int tmp = perm[k];
+            perm[k] = perm[p];
+            perm[p] = tmp;
+        }
+        double piv = rk[k];
+        if (piv == 0.0)
+            piv = rk[k] = 1e-300;
+        double inv = 1.0 / piv;
+        for (int i = k + 1; i < n; i++) {
+            double *ri = A + i * n;
+            double l = ri[k] * inv;
+            if (l != 0.0) {
+                ri[k] = l;
+                for (int j = k + 1; j < n; j++)
+                    ri[j] -= l * rk[j];
+            } else {
+                ri[k] = 0.0;
+            }
+        }
+    }
+}
+
+/* Stepper._solve: k = (I/(h/2) - J)^-1 r (m values) with the factors of rodas3_lu_factor; the
+ * m - n quadrature rows B (the rows of J below the state block) k_q / g - B k_x = r_q
+ * explicitly, g = h/2 (the iteration matrix is block lower triangular). */
+static inline void rodas3_lu_solve(int n, int m, const double *A, const int *perm, const double *B, double g,
+                            const double *r, double *k)
+{
+    for (int i = 0; i < n; i++)
+        k[i] = r[perm[i]];
+    for (int i = 1; i < n; i++) {
+        const double *ri = A + i * n;
+        double s = k[i];
+        for (int j = 0; j < i; j++)
+            s -= ri[j] * k[j];
+        k[i] = s;
+    }
+    for (int i = n - 1; i >= 0; i--) {
+        const double *ri = A + i * n;
+        double s = k[i];
+        for (int j = i + 1; j < n; j++)
+            s -= ri[j] * k[j];
+        k[i] = s / ri[i];
+    }
+    for (int q = 0; q < m - n; q++) {
+        const double *row = B + (size_t)q * n;
+        double s = r[n + q];
+        for (int j = 0; j < n; j++)
+            s += row[j] * k[j];
+        k[n + q] = g * s;
+    }
+}
+
 /* ------------------------------------ the arguments and results of integrate() */
+#ifdef Py_PYTHON_H
 
 /* A finite float from obj, or -1 with TypeError/ValueError naming `what`. */
 static int get_double(PyObject *obj, const char *what, double *out, int finite)
@@ -349,5 +441,7 @@ static PyObject *list_of(const double *v, int n)
     }
     return list;
 }
+
+#endif /* Py_PYTHON_H */
 
 #endif /* BLOCKS_NATIVE_RODAS3_H */

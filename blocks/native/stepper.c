@@ -183,92 +183,21 @@ static int driver_jacobian(void *ctx, double t, const double *y, const double *f
 
 /* ------------------------------------------------------ the linear solver */
 
-/* Stepper._lu: the LU with partial pivoting of the state block of I/(h/2) - J (a zero pivot
- * replaced by 1e-300); the quadrature rows of J are kept for the solve. */
+/* Stepper._lu (rodas3_lu_factor, shared with the standalone runtime); the quadrature rows of J
+ * are kept for the solve. */
 static void driver_factor(void *ctx, const double *J, double h)
 {
     Driver *d = ctx;
-    int n = d->n;
-    double *A = d->A;
-    double c = 2.0 / h;
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++)
-            A[i * n + j] = -J[i * n + j];
-        A[i * n + i] += c;
-        d->perm[i] = i;
-    }
-    for (int k = 0; k < n; k++) {
-        int p = k;
-        double big = fabs(A[k * n + k]);
-        for (int i = k + 1; i < n; i++) {
-            double a = fabs(A[i * n + k]);
-            if (a > big) {
-                p = i;
-                big = a;
-            }
-        }
-        double *rk = A + k * n;
-        if (p != k) {
-            double *rp = A + p * n;
-            for (int j = 0; j < n; j++) {
-                double tmp = rk[j];
-                rk[j] = rp[j];
-                rp[j] = tmp;
-            }
-            int tmp = d->perm[k];
-            d->perm[k] = d->perm[p];
-            d->perm[p] = tmp;
-        }
-        double piv = rk[k];
-        if (piv == 0.0)
-            piv = rk[k] = 1e-300;
-        double inv = 1.0 / piv;
-        for (int i = k + 1; i < n; i++) {
-            double *ri = A + i * n;
-            double l = ri[k] * inv;
-            if (l != 0.0) {
-                ri[k] = l;
-                for (int j = k + 1; j < n; j++)
-                    ri[j] -= l * rk[j];
-            } else {
-                ri[k] = 0.0;
-            }
-        }
-    }
-    d->B = J + (size_t)n * n;
+    rodas3_lu_factor(d->n, J, h, d->A, d->perm);
+    d->B = J + (size_t)d->n * d->n;
     d->g = 0.5 * h;
 }
 
-/* Stepper._solve: k = (I/(h/2) - J)^-1 r with the factors of driver_factor; the quadrature rows
- * k_q / g - B k_x = r_q explicitly (the iteration matrix is block lower triangular). */
+/* Stepper._solve with the factors of driver_factor (rodas3_lu_solve). */
 static void driver_solve(void *ctx, const double *r, double *k)
 {
     const Driver *d = ctx;
-    int n = d->n;
-    const double *A = d->A;
-    for (int i = 0; i < n; i++)
-        k[i] = r[d->perm[i]];
-    for (int i = 1; i < n; i++) {
-        const double *ri = A + i * n;
-        double s = k[i];
-        for (int j = 0; j < i; j++)
-            s -= ri[j] * k[j];
-        k[i] = s;
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        const double *ri = A + i * n;
-        double s = k[i];
-        for (int j = i + 1; j < n; j++)
-            s -= ri[j] * k[j];
-        k[i] = s / ri[i];
-    }
-    for (int q = 0; q < d->m - n; q++) {
-        const double *row = d->B + (size_t)q * n;
-        double s = r[n + q];
-        for (int j = 0; j < n; j++)
-            s += row[j] * k[j];
-        k[n + q] = d->g * s;
-    }
+    rodas3_lu_solve(d->n, d->m, d->A, d->perm, d->B, d->g, r, k);
 }
 
 /* ------------------------------------------------------------ argument parsing */

@@ -1,0 +1,402 @@
+"""Symbolic tracing of the blocks' hot-path methods: plain-float Python code run on tracer
+values that record an expression graph, every ``if`` on a traced value explored both ways.
+
+* :class:`Node` is a traced double (or, from a comparison, a traced truth value). Arithmetic
+  on it records the operation exactly as Python performs it (operand order, grouping; no
+  reassociation, no folding), so C code emitted from the graph rounds as the Python code does.
+  Nodes are hash-consed per :class:`Graph`: the same operation on the same operands is one node
+  (common subexpressions, and the same node on every explored path).
+* ``bool(node)`` (an ``if``, ``and``/``or``, ``min``/``max``, a conditional expression) asks the
+  active :class:`Explorer`: the first run of a function takes every new decision as True, and
+  :func:`explore` runs it again for every untried alternative, so every feasible path is seen
+  once. A decision already taken on a path (the same condition node) is answered from the path.
+* While tracing, the ``math`` module and the builtins ``float``/``int`` of the block modules are
+  replaced by tracing versions (:func:`tracing_modules`): ``math.sqrt(node)`` records a call.
+* An f-string of a node (an error message) formats to a placeholder that the C emitter turns
+  into the same formatting at run time (:data:`PLACEHOLDER`).
+
+Units: whatever the traced code computes; this module only records operations.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+import sys
+from typing import Any, Callable
+
+__all__ = ["Node", "Graph", "Explorer", "explore", "tracing_modules", "GenerationError", "PLACEHOLDER",
+           "Outliner", "Outlined"]
+
+
+class GenerationError(RuntimeError):
+    """The traced code does something the generator cannot turn into C (the message says what)."""
+
+
+#: an f-string field of a node inside an error message: \x01<node id>|<format spec>\x02
+PLACEHOLDER = re.compile("\x01([0-9]+)\\|([^\x02]*)\x02")
+
+_ACTIVE: list = []          # the (graph, explorer) of the trace running now
+
+
+def _active():
+    if not _ACTIVE:
+        raise GenerationError("a traced value was used outside a trace")
+    return _ACTIVE[-1]
+
+
+class Graph:
+    """The hash-consed nodes of one generated function (shared by all its paths)."""
+
+    def __init__(self):
+        self.nodes: list[Node] = []
+        self._table: dict[tuple, Node] = {}
+
+    def make(self, op: str, args: tuple, boolean: bool = False) -> "Node":
+        key = (op, boolean) + tuple(a.id if isinstance(a, Node) else (type(a).__name__, _bits(a)) for a in args)
+        node = self._table.get(key)
+        if node is None:
+            node = Node(self, op, args, boolean, len(self.nodes))
+            self.nodes.append(node)
+            self._table[key] = node
+        return node
+
+    def var(self, text: str, boolean: bool = False) -> "Node":
+        """A value read from the instance or an argument: ``text`` is its C expression."""
+        return self.make("var", (text,), boolean)
+
+
+def _bits(v):
+    if isinstance(v, float):
+        return v.hex() if not math.isnan(v) else "nan"
+    return v
+
+
+def _num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) or isinstance(v, bool)
+
+
+class Node:
+    """A traced value (see the module docstring). ``op``: "var", "const" (never: Python numbers
+    stay operands), an operator ("+", "-", "*", "/", "neg", "pow", "<", "<=", "==", "not"), or
+    "call:<libm function>"; ``args``: Nodes or Python numbers; ``boolean``: a truth value."""
+
+    __slots__ = ("graph", "op", "args", "boolean", "id")
+
+    def __init__(self, graph, op, args, boolean, id_):
+        self.graph, self.op, self.args, self.boolean, self.id = graph, op, args, boolean, id_
+
+    # ------------------------------------------------------------ arithmetic
+    def _bin(self, op, other, swap=False):
+        if isinstance(other, Node):
+            pass
+        elif _num(other):
+            other = float(other) if isinstance(other, bool) else other
+        else:
+            return NotImplemented
+        args = (other, self) if swap else (self, other)
+        return self.graph.make(op, args)
+
+    def __add__(self, o): return self._bin("+", o)
+    def __radd__(self, o): return self._bin("+", o, True)
+    def __sub__(self, o): return self._bin("-", o)
+    def __rsub__(self, o): return self._bin("-", o, True)
+    def __mul__(self, o): return self._bin("*", o)
+    def __rmul__(self, o): return self._bin("*", o, True)
+    def __truediv__(self, o): return self._bin("/", o)
+    def __rtruediv__(self, o): return self._bin("/", o, True)
+    def __pow__(self, o): return self._bin("pow", o)
+    def __rpow__(self, o): return self._bin("pow", o, True)
+    def __neg__(self): return self.graph.make("neg", (self,))
+    def __pos__(self): return self
+    def __abs__(self): return self.graph.make("call:fabs", (self,))
+
+    # ------------------------------------------------------------ comparisons
+    def _cmp(self, op, other, swap=False):
+        if not (isinstance(other, Node) or _num(other)):
+            return NotImplemented
+        a, b = (other, self) if swap else (self, other)
+        return self.graph.make(op, (a, b), boolean=True)
+
+    def __lt__(self, o): return self._cmp("<", o)
+    def __le__(self, o): return self._cmp("<=", o)
+    def __gt__(self, o): return self._cmp("<", o, True)      # a > b is b < a, NaN included
+    def __ge__(self, o): return self._cmp("<=", o, True)
+
+    def __eq__(self, o):
+        if isinstance(o, str):
+            raise GenerationError("a traced number compared with a string")
+        return self._cmp("==", o)
+
+    def __ne__(self, o):
+        eq = self.__eq__(o)
+        return NotImplemented if eq is NotImplemented else self.graph.make("not", (eq,), boolean=True)
+
+    __hash__ = object.__hash__
+
+    def __bool__(self):
+        if self.boolean:
+            return _active()[1].decide(self)
+        return _active()[1].decide(self.graph.make("not", (self.graph.make("==", (self, 0.0), True),), True))
+
+    # ------------------------------------------------------------ conversions
+    def __float__(self):
+        raise GenerationError("float() of a traced value outside the traced modules")
+
+    def __index__(self):
+        raise GenerationError("a traced value used as an index or int")
+
+    def __format__(self, spec):
+        return f"\x01{self.id}|{spec}\x02"
+
+    def __repr__(self):
+        if _ACTIVE:
+            return self.__format__("")
+        return f"Node({self.op}, #{self.id})"
+
+    __str__ = __repr__
+
+
+# ---------------------------------------------------------------------------- paths
+class Explorer:
+    """The decisions of one run: ``prefix`` answers the first decisions, every later new one is
+    True; :attr:`decisions` lists (condition node, answer) in the order they were asked."""
+
+    def __init__(self, prefix: tuple):
+        self.prefix = prefix
+        self.decisions: list[tuple[Node, bool]] = []
+        self._known: dict[int, bool] = {}
+
+    def decide(self, cond: Node) -> bool:
+        if cond.op == "not":
+            return not self.decide(cond.args[0])
+        known = self._known.get(cond.id)
+        if known is not None:
+            return known
+        i = len(self.decisions)
+        answer = self.prefix[i] if i < len(self.prefix) else True
+        self.decisions.append((cond, answer))
+        self._known[cond.id] = answer
+        return answer
+
+
+#: the most paths one function may have (a guard against an explosion of the path count)
+MAX_PATHS = 20000
+
+
+def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tuple[list, str, Any]]:
+    """Run ``fn`` on every path: [(decisions, "ok" or "error", result or message)].
+    ``catch``: exception types that end a path with their message (the blocks' errors)."""
+    out = []
+    todo = [()]
+    while todo:
+        prefix = todo.pop()
+        ex = Explorer(prefix)
+        _ACTIVE.append((graph, ex))
+        try:
+            try:
+                result = ("ok", fn())
+            except catch as exc:
+                result = ("error", str(exc))
+        finally:
+            _ACTIVE.pop()
+        out.append((ex.decisions, *result))
+        answers = tuple(v for _, v in ex.decisions)
+        for i in range(len(prefix), len(ex.decisions)):
+            todo.append(answers[:i] + (False,))
+        if len(out) > MAX_PATHS:
+            raise GenerationError(f"more than {MAX_PATHS} paths")
+    return out
+
+
+# ---------------------------------------------------------------------------- the modules
+def _call(name: str, real: Callable, boolean: bool = False) -> Callable:
+    def traced(*args):
+        if any(isinstance(a, Node) for a in args):
+            graph = next(a.graph for a in args if isinstance(a, Node))
+            return graph.make(f"call:{name}", tuple(args), boolean)
+        return real(*args)
+    traced.__name__ = name
+    return traced
+
+
+class _TracingMath:
+    """``math`` for traced code: the libm functions record calls on nodes."""
+
+    pi = math.pi
+    e = math.e
+    inf = math.inf
+    nan = math.nan
+
+    def __getattr__(self, name):
+        raise GenerationError(f"math.{name} is not supported by the C generator")
+
+
+for _name in ("sqrt", "exp", "log", "log1p", "expm1", "sin", "cos", "tan", "atan", "atan2", "tanh",
+              "sinh", "cosh", "asin", "acos", "hypot", "copysign", "fabs", "cbrt"):
+    if hasattr(math, _name):
+        setattr(_TracingMath, _name, staticmethod(_call(_name, getattr(math, _name))))
+_TracingMath.isfinite = staticmethod(_call("isfinite", math.isfinite, boolean=True))
+_TracingMath.isnan = staticmethod(_call("isnan", math.isnan, boolean=True))
+_TracingMath.pow = staticmethod(_call("pow", math.pow))
+
+
+def _traced_float(v=0.0):
+    return v if isinstance(v, Node) else float(v)
+
+
+def _traced_int(v=0, *args):
+    if isinstance(v, Node):
+        return v.graph.make("call:trunc", (v,))
+    return int(v, *args)
+
+
+@contextlib.contextmanager
+def tracing_modules(prefixes=("blocks.library.", "blocks.system", "blocks.kernels", "blocks.stepper"),
+                    outliner: "Outliner | None" = None, outlined: tuple = (), catch: tuple = ()):
+    """Replace ``math`` and the builtins ``float``/``int`` in the modules named ``prefix*``, and
+    the functions and methods ``outlined`` (module-level functions: in every such module that
+    holds them; methods: on their class) by the ``outliner``'s calls (exceptions ``catch``
+    become the call's status)."""
+    fake = _TracingMath()
+    saved = []
+    wrapped = {id(f): outliner.wrap(f, catch) for f in outlined} if outliner else {}
+    for name, module in list(sys.modules.items()):
+        if module is None or not any(name.startswith(p) for p in prefixes):
+            continue
+        ns = vars(module)
+        saved.append((ns, {k: ns.get(k, _MISSING) for k in ("math", "float", "int")}))
+        if ns.get("math") is math:
+            ns["math"] = fake
+        ns["float"] = _traced_float
+        ns["int"] = _traced_int
+        for k, v in list(ns.items()):
+            if callable(v) and id(v) in wrapped and k not in ("math", "float", "int"):
+                saved[-1][1][k] = v
+                ns[k] = wrapped[id(v)]
+            elif isinstance(v, type) and v.__module__ == name:
+                for attr, f in list(vars(v).items()):
+                    if id(f) in wrapped:
+                        saved.append((v, {attr: f}))
+                        setattr(v, attr, wrapped[id(f)])
+    try:
+        yield
+    finally:
+        for ns, old in saved:
+            for k, v in old.items():
+                if isinstance(ns, type):
+                    setattr(ns, k, v)
+                elif v is _MISSING:
+                    ns.pop(k, None)
+                else:
+                    ns[k] = v
+
+
+_MISSING = object()
+
+
+# ---------------------------------------------------------------------------- outlined calls
+class Outlined:
+    """One specialization of an outlined function: traced once on its own (argument i is the
+    C value ``a[i]``), emitted as ``wcm_outline_<k>``; the caller's graph gets a call node
+    (status: 0, or 1 + the index of the exception class raised) and one element node per result."""
+
+    def __init__(self, k: int, fn: Callable, keep: list):
+        self.k, self.fn, self.keep = k, fn, keep
+        self.paths: list = []
+        self.shape = None                 # None: a number; int n: a tuple of n numbers
+        self.raises: list[type] = []
+        self.messages: list[str] = []
+
+
+class Outliner:
+    """Replaces functions by outlined calls while tracing (:meth:`wrap`); ``specs`` lists the
+    traced specializations, in the order they were made."""
+
+    def __init__(self, graph: Graph):
+        self.graph = graph
+        self.specs: list[Outlined] = []
+        self._cache: dict[tuple, Outlined | None] = {}
+
+    def wrap(self, fn: Callable, catch: tuple) -> Callable:
+        def call(*args):
+            if not _contains(args):
+                return fn(*args)
+            key, inner, actual = self._specialize(fn, args)
+            spec = self._cache.get(key, False)
+            if spec is False:
+                spec = self._trace(fn, key, inner, args, catch)
+            if spec is None:              # not outlinable (its results): run inline
+                return fn(*args)
+            g = self.graph
+            node = g.make(f"outline:{spec.k}", tuple(actual), boolean=True)
+            for code, exc_type in enumerate(spec.raises, 1):
+                if node == code:
+                    raise exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
+            if spec.shape is None:
+                return g.make("elem", (node, 0))
+            return tuple(g.make("elem", (node, i)) for i in range(spec.shape))
+        call.__wrapped__ = fn
+        return call
+
+    def _specialize(self, fn, args):
+        """(cache key, the arguments with every node replaced by a[i], the nodes)."""
+        actual: list = []
+        keep: list = []
+
+        def walk(v):
+            if isinstance(v, Node):
+                actual.append(v)
+                return ("n",), self.graph.var(f"a[{len(actual) - 1}]")
+            if isinstance(v, (tuple, list)):
+                parts = [walk(e) for e in v]
+                rebuilt = tuple(p[1] for p in parts)
+                return (type(v).__name__,) + tuple(p[0] for p in parts), (rebuilt if isinstance(v, tuple)
+                                                                          else list(rebuilt))
+            if isinstance(v, (int, float, str, bool)) or v is None:
+                return ("c", type(v).__name__, _bits(v)), v
+            keep.append(v)
+            return ("o", id(v)), v
+
+        parts = [walk(a) for a in args]
+        return (fn, tuple(p[0] for p in parts)), [p[1] for p in parts], actual
+
+    def _trace(self, fn, key, inner, args, catch):
+        spec = Outlined(len(self.specs), fn, [a for a in args if not isinstance(a, (Node, tuple, list))])
+
+        def run():
+            try:
+                return ("ok", fn(*inner))
+            except catch as exc:
+                return ("raise", type(exc), str(exc))
+
+        paths = explore(self.graph, run)
+        shapes = set()
+        for _, _, result in paths:
+            if result[0] == "ok":
+                value = result[1]
+                if isinstance(value, tuple) and all(isinstance(e, (Node, int, float)) for e in value):
+                    shapes.add(len(value))
+                elif isinstance(value, (Node, int, float)):
+                    shapes.add(None)
+                else:
+                    shapes.add("other")
+            elif result[1] not in spec.raises:
+                spec.raises.append(result[1])
+                spec.messages.append(result[2])
+        if len(shapes) > 1 or "other" in shapes:
+            self._cache[key] = None
+            return None
+        spec.shape = shapes.pop() if shapes else None
+        spec.paths = paths
+        self.specs.append(spec)
+        self._cache[key] = spec
+        return spec
+
+
+def _contains(v) -> bool:
+    if isinstance(v, Node):
+        return True
+    if isinstance(v, (tuple, list)):
+        return any(_contains(e) for e in v)
+    return False
