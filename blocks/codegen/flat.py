@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import re
 import sys
 import types
 from dataclasses import dataclass, field
@@ -102,7 +103,7 @@ class FlatTracer:
             for i, slot in enumerate(self.flat.external_inputs.values()):
                 self.flat.signals[slot] = g.var(f"w->u[{i}]")
             with tracing_modules(outliner=self.outliner, outlined=self.outlined,
-                                 catch=(BlockError, ArithmeticError)):
+                                 catch=(BlockError, ArithmeticError, ValueError)):
                 yield
         finally:
             for block, attrs in saved:
@@ -250,7 +251,7 @@ class FlatTracer:
             value = body()
             return value, [dict(lf.block.memory) for lf in self.leaves]
         with self._installed():
-            return explore(self.graph, run, catch=(BlockError,))
+            return explore(self.graph, run, catch=(BlockError, ValueError, IndexError))
 
     def _check_growth(self, paths) -> bool:
         grew = False
@@ -365,11 +366,12 @@ class FlatTracer:
         return {f"outline:{s.k}": max(1, s.shape or 1) for s in self.outliner.specs}
 
     def outlined_functions(self) -> list[str]:
-        """The C of every outlined call (prototypes first: they call each other)."""
+        """The C of every outlined call the model functions use (prototypes first: they call
+        each other); call after all other functions are written."""
         protos, bodies = [], []
+        texts = {}
         for spec in self.outliner.specs:
             signature = f"static int wcm_outline_{spec.k}(const wc_instance *w, const double *a, double *r)"
-            protos.append(signature + ";")
 
             def leaf(writer, outcome, spec=spec):
                 result = outcome.result
@@ -380,8 +382,19 @@ class FlatTracer:
 
             body = self._writer().emit(decision_tree(spec.paths), leaf, all_return=True)
             name = getattr(spec.fn, "__qualname__", "?")
-            bodies.append("\n".join([f"/* {spec.fn.__module__}.{name} */", signature, "{",
-                                     "    (void)w; (void)a; (void)r;", *body, "}", ""]))
+            texts[spec.k] = (signature + ";", "\n".join([f"/* {spec.fn.__module__}.{name} */", signature, "{",
+                                                       "    (void)w; (void)a; (void)r;", *body, "}", ""]))
+        used: set[int] = set()
+        todo = "\n".join(self.functions)
+        while True:
+            found = {int(k) for k in re.findall(r"wcm_outline_([0-9]+)\(w,", todo)} - used
+            if not found:
+                break
+            used |= found
+            todo = "\n".join(texts[k][1] for k in found)
+        for k in sorted(used):
+            protos.append(texts[k][0])
+            bodies.append(texts[k][1])
         return protos + [""] + bodies
 
     # ------------------------------------------------------------ emission helpers

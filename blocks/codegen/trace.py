@@ -306,6 +306,7 @@ class Outlined:
         self.paths: list = []
         self.shape = None                 # None: a number; int n: a tuple of n numbers
         self.raises: list[type] = []
+        self.paths_ok = True
         self.messages: list[str] = []
 
 
@@ -317,6 +318,7 @@ class Outliner:
         self.graph = graph
         self.specs: list[Outlined] = []
         self._cache: dict[tuple, Outlined | None] = {}
+        self._count = 0
 
     def wrap(self, fn: Callable, catch: tuple) -> Callable:
         def call(*args):
@@ -328,6 +330,8 @@ class Outliner:
                 spec = self._trace(fn, key, inner, args, catch)
             if spec is None:              # not outlinable (its results): run inline
                 return fn(*args)
+            if not spec.paths_ok:         # it always raises
+                raise spec.raises[0](PLACEHOLDER.sub("?", spec.messages[0]))
             g = self.graph
             node = g.make(f"outline:{spec.k}", tuple(actual), boolean=True)
             for code, exc_type in enumerate(spec.raises, 1):
@@ -362,7 +366,8 @@ class Outliner:
         return (fn, tuple(p[0] for p in parts)), [p[1] for p in parts], actual
 
     def _trace(self, fn, key, inner, args, catch):
-        spec = Outlined(len(self.specs), fn, [a for a in args if not isinstance(a, (Node, tuple, list))])
+        spec = Outlined(self._count, fn, [a for a in args if not isinstance(a, (Node, tuple, list))])
+        self._count += 1
 
         def run():
             try:
@@ -384,9 +389,10 @@ class Outliner:
             elif result[1] not in spec.raises:
                 spec.raises.append(result[1])
                 spec.messages.append(result[2])
-        if len(shapes) > 1 or "other" in shapes:
+        if len(shapes) > 1 or "other" in shapes or (not shapes and len(spec.raises) != 1):
             self._cache[key] = None
             return None
+        spec.paths_ok = bool(shapes)
         spec.shape = shapes.pop() if shapes else None
         spec.paths = paths
         self.specs.append(spec)

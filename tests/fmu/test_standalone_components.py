@@ -27,9 +27,12 @@ STEP = 1e-4
 
 #: the components that are generated, with the end of the recorded downshift each test runs to [s]
 #: (the whole downshift: the Gearset's stick/slip events, the controller's phases)
-STOPS = {"Vehicle": 1.5, "Motor": 1.5, "Gearset": 1.5}
+STOPS = {"Vehicle": 1.5, "Motor": 1.5, "Gearset": 1.5, "ShiftController": 1.5}
 #: the events the Python stepper must see in that run (the test's own check that it has any)
 MIN_EVENTS = {"Gearset": 2}
+#: the generated ShiftController is about 47 000 lines (every path of its phase logic): generating
+#: and compiling it takes about a minute
+SLOW = {"ShiftController"}
 
 
 class PythonComponent:
@@ -82,7 +85,7 @@ def _run_both(reference, name, stop, c_model=None):
 _LIBS: dict = {}
 
 
-@pytest.fixture(scope="module", params=list(STOPS))
+@pytest.fixture(scope="module", params=[pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in STOPS])
 def component(request, tmp_path_factory):
     name = request.param
     if name not in _LIBS:
@@ -94,6 +97,8 @@ def test_generated_c_equals_the_python_stepper_bit_for_bit(component, downshift_
     a, b, py, c = _run_both(downshift_reference, component, STOPS[component])
     assert a.shape == b.shape and a.shape[0] > 1000
     assert py.stepper.stats.n_events >= MIN_EVENTS.get(component, 0)
+    if component == "ShiftController":     # every phase (a0)..(d), so every law, is compared
+        assert set(a[:, 1]) == {0.0, 1.0, 2.0, 3.0, 4.0}
     # the window is not trivial: the states move
     assert np.ptp(a[:, -1]) > 0.0 or np.ptp(a[:, 0]) > 0.0
     bad = np.argwhere(~((a == b) | (np.isnan(a) & np.isnan(b))))
