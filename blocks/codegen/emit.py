@@ -148,6 +148,8 @@ class CFunction:
                 self._line(f"double o{node.id}[{self.result_sizes.get(node.op, 1)}];")
                 call = f"wcm_outline_{node.op[8:]}(w, (const double[]){{{', '.join(args)}}}, o{node.id})"
                 self._line(f"const int b{node.id} = {call}; (void)b{node.id};")
+            elif node.op == "select" and not node.boolean:
+                self._line(f"const double t{node.id} = {_form(node.op, args)};")
             elif node.op == "elem":
                 self._line(f"const double t{node.id} = o{node.args[0].id}[{node.args[1]}];")
             else:
@@ -219,6 +221,12 @@ def _form(op: str, args: list[str]) -> str:
         return f"(-{args[0]})"
     if op == "not":
         return f"(!{args[0]})"
+    if op == "and":
+        return f"({args[0]} && {args[1]})"
+    if op == "or":
+        return f"({args[0]} || {args[1]})"
+    if op == "select":
+        return f"({args[0]} ? {args[1]} : {args[2]})"
     if op == "pow":
         return f"pow({args[0]}, {args[1]})"
     if op.startswith("call:"):

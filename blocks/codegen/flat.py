@@ -35,6 +35,7 @@ import types
 from dataclasses import dataclass, field
 
 from ..core import Block, BlockError
+from .brentq import RTOL, brentq
 from .emit import CFunction, c_string, decision_tree
 from .trace import GenerationError, Graph, Node, Outliner, explore, tracing_modules
 
@@ -48,6 +49,38 @@ class _MemSlot:
     start: int
     length: int | None            # None: one number; else a tuple of this length
     strings: list = field(default_factory=list)
+
+
+#: the exceptions a traced path may end with (the Python path raises them too: a C error there)
+_RAISES = (BlockError, ArithmeticError, ValueError, RuntimeError)
+
+
+def _brentq_core(code, globals_, a, b, cells, xtol, rtol, maxiter):
+    f = types.FunctionType(code, globals_, None, None, tuple(types.CellType(c) for c in cells))
+    return brentq(f, a, b, xtol=xtol, rtol=rtol, maxiter=maxiter)
+
+
+class _StrSlot:
+    """A string-valued memory entry while tracing (the contact mode "C"/"free"/"B"): the double
+    ``var`` holds the index into ``strings`` (in the order met: the initial value first)."""
+
+    def __init__(self, var: Node, strings: list):
+        self.var, self.strings = var, strings
+
+    def _index(self, other) -> float:
+        if not isinstance(other, str):
+            raise GenerationError("a string memory value compared with a non-string")
+        if other not in self.strings:
+            self.strings.append(other)
+        return float(self.strings.index(other))
+
+    def __eq__(self, other):
+        return self.var.graph.make("==", (self.var, self._index(other)), boolean=True)
+
+    def __ne__(self, other):
+        return self.var.graph.make("not", (self.__eq__(other),), boolean=True)
+
+    __hash__ = None
 
 
 def _is_plain_object(v) -> bool:
@@ -102,14 +135,32 @@ class FlatTracer:
                                    else g.var(f"w->c[{j}]"))
             for i, slot in enumerate(self.flat.external_inputs.values()):
                 self.flat.signals[slot] = g.var(f"w->u[{i}]")
-            with tracing_modules(outliner=self.outliner, outlined=self.outlined,
-                                 catch=(BlockError, ArithmeticError, ValueError)):
+            with tracing_modules(outliner=self.outliner, outlined=self.outlined, catch=_RAISES), \
+                    self._traced_brentq():
                 yield
         finally:
             for block, attrs in saved:
                 block.__dict__.clear()
                 block.__dict__.update(attrs)
             self.flat.signals[:] = signals
+
+    @contextlib.contextmanager
+    def _traced_brentq(self):
+        """scipy.optimize.brentq as an outlined call of :func:`blocks.codegen.brentq.brentq` (the
+        function's closure, e.g. the flow it is solved for, passed as arguments)."""
+        import scipy.optimize
+        core = self.outliner.wrap(_brentq_core, _RAISES)
+
+        def traced(f, a, b, xtol=2e-12, rtol=RTOL, maxiter=100):
+            cells = tuple(c.cell_contents for c in (f.__closure__ or ()))
+            return core(f.__code__, f.__globals__, a, b, cells, xtol, rtol, maxiter)
+
+        real = scipy.optimize.brentq
+        scipy.optimize.brentq = traced
+        try:
+            yield
+        finally:
+            scipy.optimize.brentq = real
 
     @staticmethod
     def _set_path(obj, path, value):
@@ -137,8 +188,11 @@ class FlatTracer:
         g = self.graph
         by_leaf: dict[int, dict] = {}
         for s in self.mem:
-            value = (g.var(f"w->m[{s.start}]") if s.length is None
-                     else tuple(g.var(f"w->m[{s.start + i}]") for i in range(s.length)))
+            if s.strings:
+                value = _StrSlot(g.var(f"w->m[{s.start}]"), s.strings)
+            else:
+                value = (g.var(f"w->m[{s.start}]") if s.length is None
+                         else tuple(g.var(f"w->m[{s.start + i}]") for i in range(s.length)))
             by_leaf.setdefault(s.leaf, {})[s.key] = value
         for li, lf in enumerate(self.leaves):
             lf.block.memory = dict(by_leaf.get(li, {}))
@@ -234,6 +288,10 @@ class FlatTracer:
         out = []
         for s in self.mem:
             v = memories[s.leaf].get(s.key, 0.0)
+            if isinstance(v, _StrSlot):
+                if v.var.args[0] != f"w->m[{s.start}]":
+                    out.append((f"w->m[{s.start}]", v.var))
+                continue
             if isinstance(v, str):
                 out.append((f"w->m[{s.start}]", float(s.strings.index(v))))
             elif s.length is None:
@@ -251,7 +309,7 @@ class FlatTracer:
             value = body()
             return value, [dict(lf.block.memory) for lf in self.leaves]
         with self._installed():
-            return explore(self.graph, run, catch=(BlockError, ValueError, IndexError))
+            return explore(self.graph, run, catch=_RAISES + (IndexError,))
 
     def _check_growth(self, paths) -> bool:
         grew = False
@@ -272,9 +330,12 @@ class FlatTracer:
         else:
             raise GenerationError("the memory layout does not settle")
         cases: dict[str, list[str]] = {"event": [], "sample": [], "period": []}
+        initial: list[str] = []
         for (signature, kind, _, extra), paths in traced:
             text = self._hot_function(signature, kind, paths, extra)
-            if kind in cases:
+            if kind.startswith("initial_"):
+                initial += text
+            elif kind in cases:
                 cases[kind] += [f"    case {extra}: {{", *("    " + line for line in text), "    }"]
             else:
                 self.functions.append(text)
@@ -285,6 +346,8 @@ class FlatTracer:
                        "size_t n)", "j", "return wc_fail(msg, n, \"no such sampled block\");"),
             "period": ("static double wcm_period(const wc_instance *w, int j)", "j", "return 0.0;"),
         }
+        self._function("static int wcm_initial(wc_instance *w, double *x0, char *msg, size_t n)",
+                       initial + ["    return WC_OK;"])
         for kind, (signature, var, default) in dispatch.items():
             body = ([f"    switch ({var}) {{", *cases[kind], "    default: break;", "    }"] if cases[kind] else [])
             self._function(signature, body + ["    " + default], unused=(var, "t", "x", "xn"))
@@ -306,9 +369,6 @@ class FlatTracer:
             return body
 
         specs = [
-            ("static int wcm_initial(wc_instance *w, double *x0, char *msg, size_t n)", "initial",
-             lambda: (list(flat.initial_state()),
-                      [lf.block.__setattr__("memory", lf.block.initial_memory()) for lf in self.leaves]), None),
             ("static int wcm_outputs(wc_instance *w, double t, const double *x, double *y, char *msg, size_t n)",
              "vector:y", lambda: [flat.evaluate(t, x)[s] for s in self.output_slots], None),
             ("static int wcm_rhs(wc_instance *w, double t, const double *y, double *f, char *msg, size_t n)",
@@ -320,10 +380,27 @@ class FlatTracer:
             ("static int wcm_system_indicators(wc_instance *w, double t, const double *x, double *g, char *msg, "
              "size_t n)", "vector:g", lambda: list(flat.event_indicators(t, x)) if flat.n_events else [], None),
         ]
+        # Stepper.initialize: every leaf's initial memory, then every leaf's initial state (each
+        # its own block of wcm_initial: a loop in one multiplies no paths of the others)
+        for li, lf in enumerate(self.leaves):
+            specs.append((None, "initial_memory",
+                          (lambda lf=lf: lf.block.__setattr__("memory", lf.block.initial_memory())), li))
+        for li, lf in enumerate(self.leaves):
+            specs.append((None, "initial_state", (lambda lf=lf: list(lf.block.initial_state())), li))
         for k in range(flat.n_events):
             specs.append((None, "event", (lambda k=k: [v for v in flat.handle_event(t, list(x), k)]), k))
         for j, lf in enumerate(flat.sampled):
             specs.append((None, "sample", (lambda lf=lf: flat.sample(t, x, [lf])), j))
+        if st._analytic:
+            specs.append(("static int wcm_jacobian(wc_instance *w, double t, const double *y, double *J, char *msg, "
+                          "size_t n)", "matrix:J", prepared(lambda: kernel.jacobian(t, y)), None))
+        if st._kernel_solver:
+            jv = [[g.var(f"J[{i * n + j}]") for j in range(n)] for i in range(n + n_avg)]
+            h = g.var("h")
+            r = [g.var(f"r[{i}]") for i in range(n + n_avg)]
+            specs.append(("static int wcm_solve(wc_instance *w, const double *J, double h, const double *r, "
+                          "double *k, char *msg, size_t n)", "vector:k",
+                          prepared(lambda: list(kernel.solver(jv, h)(r))), None))
         specs.append(("static int wcm_finished(const wc_instance *w, double t)", "finished",
                       lambda: bool(flat.finished(t)), None))
         for j, lf in enumerate(flat.sampled):
@@ -343,8 +420,14 @@ class FlatTracer:
             if kind == "period":
                 return [f"return {writer.value(value)};"]
             assigns = self._memory_writes(memories)
-            if kind == "initial":
-                assigns = [(f"x0[{i}]", v) for i, v in enumerate(value[0])] + assigns
+            if kind == "initial_state":
+                start = self.leaves[extra].state_slice.start
+                assigns = [(f"x0[{start + i}]", v) for i, v in enumerate(value)]
+            if kind.startswith("initial_"):
+                return self._assign(writer, assigns) + [f"goto wcm_{kind}_{extra};"]
+            elif kind == "matrix:J":
+                n_x = self.flat.n_states
+                assigns = [(f"J[{i * n_x + j}]", v) for i, row in enumerate(value) for j, v in enumerate(row)] + assigns
             elif kind.startswith("vector:"):
                 name = kind.split(":")[1]
                 assigns = [(f"{name}[{i}]", v) for i, v in enumerate(value)] + assigns
@@ -353,6 +436,8 @@ class FlatTracer:
             return self._assign(writer, assigns) + ["return WC_OK;"]
 
         body = self._writer().emit(decision_tree(paths), leaf, all_return=True)
+        if kind.startswith("initial_"):
+            return ["    {", *("    " + line for line in body), "    }", f"wcm_{kind}_{extra}: ;"]
         if kind in ("event", "sample", "period"):
             return body
         return self._function(signature, body, collect=False)
@@ -412,7 +497,7 @@ class FlatTracer:
                 f"  return wc_errorf(msg, n, {c_string(template)}, {len(args)}, a_); }}"]
 
     def _function(self, signature, body, collect=True, unused=()) -> str:
-        names = ["w", "msg", "n", "t", "x", "y", "f", "g", "dx", "x0", *unused]
+        names = ["w", "msg", "n", "t", "x", "y", "f", "g", "dx", "x0", "J", "h", "r", "k", *unused]
         params = [p.strip().split()[-1].lstrip("*") for p in signature[signature.index("(") + 1:-1].split(",")]
         voids = " ".join(f"(void){p};" for p in dict.fromkeys(names) if p in params)
         text = "\n".join([signature, "{", "    " + voids, *body, "}", ""])

@@ -174,6 +174,8 @@ class Explorer:
         if known is not None:
             return known
         i = len(self.decisions)
+        if i >= MAX_DECISIONS:
+            raise PathLimit(f"generated code: a traced loop ran past {MAX_DECISIONS} decisions")
         answer = self.prefix[i] if i < len(self.prefix) else True
         self.decisions.append((cond, answer))
         self._known[cond.id] = answer
@@ -182,6 +184,15 @@ class Explorer:
 
 #: the most paths one function may have (a guard against an explosion of the path count)
 MAX_PATHS = 20000
+#: the most decisions one path may take: a loop whose end the trace cannot decide (its bound is
+#: a traced value) is followed this far; beyond, the path ends in an error of the generated code
+#: (the block's own loops end far earlier: the relief valve's bracket doubling within about 50
+#: iterations, brentq and the phase-(c) iteration within their iteration limits)
+MAX_DECISIONS = 1000
+
+
+class PathLimit(ArithmeticError):
+    """A path ran past :data:`MAX_DECISIONS` (its outcome is an error of the generated code)."""
 
 
 def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tuple[list, str, Any]]:
@@ -196,6 +207,8 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
         try:
             try:
                 result = ("ok", fn())
+            except PathLimit as exc:
+                result = ("error", str(exc))
             except catch as exc:
                 result = ("error", str(exc))
         finally:
@@ -406,3 +419,37 @@ def _contains(v) -> bool:
     if isinstance(v, (tuple, list)):
         return any(_contains(e) for e in v)
     return False
+
+
+# ---------------------------------------------------------------------------- branch-free helpers
+def select(cond, a, b):
+    """``a if cond else b`` without a decision when ``cond`` is traced (C: ``cond ? a : b``;
+    both sides are computed, so they must be free of side effects)."""
+    if not isinstance(cond, Node):
+        return a if cond else b
+    if not isinstance(a, Node) and not isinstance(b, Node) and _bits(a) == _bits(b):
+        return a
+    return cond.graph.make("select", (cond, a, b))
+
+
+def both(a, b):
+    """``a and b`` of truth values without a decision (C: ``a && b``; both evaluated)."""
+    if not isinstance(a, Node) and not isinstance(b, Node):
+        return bool(a) and bool(b)
+    if not isinstance(a, Node):
+        return b if a else False
+    if not isinstance(b, Node):
+        return a if b else False
+    return a.graph.make("and", (a, b), boolean=True)
+
+
+def either(a, b):
+    """``a or b`` of truth values without a decision (C: ``a || b``)."""
+    if not isinstance(a, Node) and not isinstance(b, Node):
+        return bool(a) or bool(b)
+    if not isinstance(a, Node):
+        return True if a else b
+    if not isinstance(b, Node):
+        return True if b else a
+    return a.graph.make("or", (a, b), boolean=True)
+

@@ -16,8 +16,10 @@ from fmu.standalone.generate import generate
 
 __all__ = ["CModel", "CModelError", "compile_component", "CFLAGS"]
 
-#: how the component is compiled: C99, no contraction into FMAs (bit-identity with Python)
-CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter", "-ffp-contract=off",
+#: how the component is compiled: C99, no contraction into FMAs (bit-identity with Python); -O1:
+#: the big generated files (the ShiftController's, the HydraulicUnit's) compile in half the
+#: time of -O2, with the same results
+CFLAGS = ("-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter", "-ffp-contract=off",
           "-shared", "-fPIC")
 
 

@@ -27,12 +27,13 @@ STEP = 1e-4
 
 #: the components that are generated, with the end of the recorded downshift each test runs to [s]
 #: (the whole downshift: the Gearset's stick/slip events, the controller's phases)
-STOPS = {"Vehicle": 1.5, "Motor": 1.5, "Gearset": 1.5, "ShiftController": 1.5}
+STOPS = {"Vehicle": 1.5, "Motor": 1.5, "Gearset": 1.5, "ShiftController": 1.5, "HydraulicUnit": 1.5}
 #: the events the Python stepper must see in that run (the test's own check that it has any)
-MIN_EVENTS = {"Gearset": 2}
-#: the generated ShiftController is about 47 000 lines (every path of its phase logic): generating
-#: and compiling it takes about a minute
-SLOW = {"ShiftController"}
+MIN_EVENTS = {"Gearset": 2, "HydraulicUnit": 30}
+#: the generated ShiftController (every path of its phase logic) and HydraulicUnit (the relief
+#: valve's bracket loop and brentq unrolled for its initial supply pressure) are 47 000 and 54 000
+#: lines: generating and compiling each takes one to two minutes of CPU time
+SLOW = {"ShiftController", "HydraulicUnit"}
 
 
 class PythonComponent:

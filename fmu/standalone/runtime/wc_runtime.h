@@ -11,7 +11,8 @@
  * constants (what the blocks' setup() computes), WC_NU external inputs, WC_NY component
  * outputs, WC_NX continuous states, WC_NAVG step-averaged outputs, WC_NE event indicators,
  * WC_NM memory doubles (the blocks' discrete memory, flattened), WC_NSAMPLED sampled blocks,
- * WC_NCHECK parameter range checks.
+ * WC_NCHECK parameter range checks; WC_ANALYTIC_JACOBIAN, WC_OWN_SOLVER (0/1): the stepper's kernel
+ * brings an analytic Jacobian / its own linear solver (else forward differences / the LU).
  */
 #ifndef WC_RUNTIME_H
 #define WC_RUNTIME_H
@@ -61,6 +62,14 @@ static int wcm_outputs(wc_instance *w, double t, const double *x, double *y, cha
 static int wcm_rhs(wc_instance *w, double t, const double *y, double *f, char *msg, size_t n);
 /* the stepper's event indicators at the states x */
 static int wcm_indicators(wc_instance *w, double t, const double *x, double *g, char *msg, size_t n);
+#if WC_ANALYTIC_JACOBIAN
+/* the kernel's analytic Jacobian: WC_NYQ rows of WC_NX, row-major */
+static int wcm_jacobian(wc_instance *w, double t, const double *y, double *J, char *msg, size_t n);
+#endif
+#if WC_OWN_SOLVER
+/* the kernel's solver(J, h)(r): k = (I/(h/2) - J)^-1 r */
+static int wcm_solve(wc_instance *w, const double *J, double h, const double *r, double *k, char *msg, size_t n);
+#endif
 /* FlatSystem.derivatives and .event_indicators (Model Exchange, Stepper.initialize) */
 static int wcm_derivatives(wc_instance *w, double t, const double *x, double *dx, char *msg, size_t n);
 static int wcm_system_indicators(wc_instance *w, double t, const double *x, double *g, char *msg, size_t n);

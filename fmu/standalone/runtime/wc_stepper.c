@@ -30,6 +30,8 @@ typedef struct {
     wc_scratch *s;
     const double *B;       /* the quadrature rows of the factored Jacobian */
     double g;              /* h/2 of the factored matrix */
+    const double *J;       /* the factored Jacobian and step (a model's own solver) */
+    double h;
 } wc_ctx;
 
 static int wc_cb_rhs(void *ctx, double t, const double *y, double *f)
@@ -48,6 +50,11 @@ static int wc_cb_indicators(void *ctx, double t, const double *y, double *g)
 static int wc_cb_jacobian(void *ctx, double t, const double *y, const double *f0, double *J, Counts *counts)
 {
     wc_ctx *c = ctx;
+#if WC_ANALYTIC_JACOBIAN       /* the kernel's analytic Jacobian (Stepper._jacobian) */
+    (void)f0;
+    (void)counts;
+    return wcm_jacobian(c->w, t, y, J, c->w->err, sizeof c->w->err) == WC_OK ? 0 : -1;
+#endif
     wc_scratch *s = c->s;
     memcpy(s->yp, y, sizeof(double) * WC_NYQ);
     for (int j = 0; j < WC_NX; j++) {
@@ -73,6 +80,10 @@ static int wc_cb_jacobian(void *ctx, double t, const double *y, const double *f0
 static void wc_cb_factor(void *ctx, const double *J, double h)
 {
     wc_ctx *c = ctx;
+    c->J = J;
+    c->h = h;
+    if (WC_OWN_SOLVER)         /* the kernel's solver(J, h) works on J and h themselves */
+        return;
     rodas3_lu_factor(WC_NX, J, h, c->s->A, c->w->perm);
     c->B = J + (size_t)WC_NX * WC_NX;
     c->g = 0.5 * h;
@@ -81,6 +92,10 @@ static void wc_cb_factor(void *ctx, const double *J, double h)
 static void wc_cb_solve(void *ctx, const double *r, double *k)
 {
     const wc_ctx *c = ctx;
+#if WC_OWN_SOLVER
+    wcm_solve(c->w, c->J, c->h, r, k, c->w->err, sizeof c->w->err);
+    return;
+#endif
     rodas3_lu_solve(WC_NX, WC_NYQ, c->s->A, c->w->perm, c->B, c->g, r, k);
 }
 
@@ -188,7 +203,7 @@ static int wc_locate(wc_instance *w, wc_scratch *s, const Rodas3Model *md, doubl
 static int wc_integrate(wc_instance *w, wc_scratch *s, double *t, double *y, double t_end, int *event,
                         char *msg, size_t n)
 {
-    wc_ctx ctx = {w, s, NULL, 0.0};
+    wc_ctx ctx = {w, s, NULL, 0.0, NULL, 0.0};
     Rodas3Model md = {WC_NX, WC_NYQ, WC_NE, &ctx, wc_cb_rhs, wc_cb_jacobian, wc_cb_factor, wc_cb_solve,
                       WC_NE > 0 ? wc_cb_indicators : NULL};
     Counts counts = {0, 0, 0, 0};
