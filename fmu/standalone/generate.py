@@ -63,6 +63,8 @@ def _ints(values) -> str:
 
 def generate(name: str, outdir: str | Path) -> Path:
     """Write the C of component ``name`` into ``outdir`` (created); return the model file."""
+    # the traced graphs of unrolled loops are deep (the emitter and the tracer recurse over them)
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))
     cls = component_class(name)
     model = cls.build(nominal_parameters())
     flat = flatten(model, allow_external_inputs=True)
@@ -163,7 +165,6 @@ def main(argv=None) -> int:
         print("usage: python -m fmu.standalone.generate COMPONENT OUTDIR "
               f"(components: {', '.join(COMPONENTS)})", file=sys.stderr)
         return 2
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))
     print(generate(args[0], args[1]))
     return 0
 

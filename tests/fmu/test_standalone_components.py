@@ -171,3 +171,40 @@ def test_model_exchange_calls_equal_the_flattened_system(component):
         assert c.me_derivatives() == list(py.flat.derivatives(0.25, x))
         if py.flat.n_events:
             assert c.me_indicators() == list(py.flat.event_indicators(0.25, x))
+
+
+def test_model_exchange_event_iteration_as_the_model_exchange_slave(tmp_path_factory):
+    """wc_me_handle_events / wc_me_completed_step do what fmu/model_exchange.py's
+    new_discrete_states / completed_step do: the Gearset's clutch breaks away when its normal
+    force drops to zero (an indicator crossed by an input), the state is reset onto the
+    constraint, and the crossing is reported once."""
+    if "Gearset" not in _LIBS:
+        _LIBS["Gearset"] = compile_component("Gearset", tmp_path_factory.mktemp("standalone-Gearset"))
+    py = PythonComponent("Gearset")
+    c = CModel(_LIBS["Gearset"])
+    u = {"motor_torque": 300.0, "clutch_normal_force": 5000.0, "brake_normal_force": 0.0,
+         "output_speed": py.stepper.x[0], "output_acceleration": 0.0}
+    for m in (py, c):
+        m.set_inputs(u)
+    py.stepper.initialize(0.0)
+    c.initialize(0.0)
+    u["clutch_normal_force"] = 0.0
+    py.set_inputs(u)
+    c.set_inputs(u)
+    assert c.me_completed_step() is True            # crossed: the host must enter event mode
+    # the Python slave's event iteration (ModelExchangeSlave.new_discrete_states)
+    st, flat = py.stepper, py.flat
+    before, x, changed = list(st.g_last), st.x, False
+    while True:
+        now = flat.event_indicators(st.t, x)
+        crossed = [i for i, (a, b) in enumerate(zip(before, now)) if a > 0.0 >= b]
+        if not crossed:
+            break
+        x = flat.handle_event(st.t, x, crossed[0])
+        before[crossed[0]] = 0.0
+        changed = True
+    assert changed and c.me_handle_events() is True
+    assert c.states() == list(x)
+    assert c.me_indicators() == list(flat.event_indicators(st.t, x))
+    assert py.flat.leaves[0].block.memory["clutch"] != 0        # the clutch slips now
+    assert c.me_handle_events() is False and c.me_completed_step() is False

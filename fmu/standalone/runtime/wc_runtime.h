@@ -26,6 +26,13 @@
 /* switches floating-point contraction off for everything after it (bit-identity) */
 #include "rodas3.h"
 
+#ifndef WC_ANALYTIC_JACOBIAN
+#define WC_ANALYTIC_JACOBIAN 0
+#endif
+#ifndef WC_OWN_SOLVER
+#define WC_OWN_SOLVER 0
+#endif
+
 #define WC_DIM(n) ((n) > 0 ? (n) : 1)
 #define WC_NYQ (WC_NX + WC_NAVG)           /* the stepper's y: states + quadrature states */
 
