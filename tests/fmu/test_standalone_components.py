@@ -208,3 +208,34 @@ def test_model_exchange_event_iteration_as_the_model_exchange_slave(tmp_path_fac
     assert c.me_indicators() == list(flat.event_indicators(st.t, x))
     assert py.flat.leaves[0].block.memory["clutch"] != 0        # the clutch slips now
     assert c.me_handle_events() is False and c.me_completed_step() is False
+
+
+@pytest.mark.slow
+def test_finished_follows_the_controllers_end_of_run(downshift_reference, tmp_path_factory):
+    """With end_run = 1 the ShiftController asks to end the run (FlatSystem.finished) after the
+    brake lock + end_after_lock, or at hard_stop_time: the generated wc_finished answers as the
+    Python block does at every step (a tunable-free fixed parameter set before initialization)."""
+    if "ShiftController" not in _LIBS:
+        _LIBS["ShiftController"] = compile_component("ShiftController",
+                                                     tmp_path_factory.mktemp("standalone-ShiftController"))
+    py = PythonComponent("ShiftController")
+    c = CModel(_LIBS["ShiftController"])
+    for name, value in (("end_run", 1.0), ("hard_stop_time", 0.9)):
+        group = py.groups[name]
+        group.apply(group.check(value))
+        c.set_parameter(name, value)
+    py.stepper.initialize(0.0)
+    c.initialize(0.0)
+    n = n_steps_of(downshift_reference, STEP, stop=1.2)
+    inputs = recorded_inputs(downshift_reference, "ShiftController", STEP, n)
+    flags = []
+    for k in range(n):
+        u = {p: v[k] for p, v in inputs.items()}
+        py.set_inputs(u)
+        c.set_inputs(u)
+        assert c.refresh() == py.refresh()
+        flags.append(py.flat.finished(py.stepper.t))
+        assert c.finished() == flags[-1], k
+        py.stepper.advance(STEP)
+        c.do_step(STEP)
+    assert not flags[0] and flags[-1]          # the run asks to end within the window
