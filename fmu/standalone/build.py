@@ -1,0 +1,291 @@
+"""Build the standalone FMUs (``build_fmu.py --standalone``): the components as FMUs that need no
+Python at run time, FMI 2.0 / 3.0, Co-Simulation / Model Exchange, with their C sources.
+
+Each FMU holds
+
+* ``modelDescription.xml``: the pythonfmu FMU's of the same component and interface, minus what
+  is Python's (:mod:`fmu.standalone.description`), with FMI 2.0 ``<SourceFiles>``;
+* ``sources/``: the FMI shell, the variable table, the generated component and the headers
+  (:mod:`fmu.standalone.sources`), FMI 3.0 with ``buildDescription.xml``: a source-code FMU;
+* ``binaries/<platform>/<id>.so``: compiled from exactly those sources by :func:`compile_binaries`,
+  the one place where binaries are made (today the host's linux64 / x86_64-linux with the system
+  C compiler; the cross-compiling toolchain of ``fmu/standalone/toolchain.py`` plugs in there).
+
+Folders as the pythonfmu builds use them (``wetclutch downshift --fmu-dir DIR`` finds them the same
+way): Co-Simulation FMUs and the vendor C vehicle in DIR, the Model Exchange FMUs (Gearset, Motor,
+Vehicle) in ``DIR/me``, FMI 3.0 Co-Simulation in ``DIR/fmi3``, FMI 3.0 Model Exchange in
+``DIR/fmi3/me``; default DIR: ``build/fmus-standalone`` (:data:`DEFAULT_DIR`). The builds run under
+the folder's lock (:data:`fmu.build.LOCK`), each FMU made in a private folder and moved into place
+whole; :func:`ensure_built_standalone` rebuilds a folder whose stamp (:data:`STAMP`) is not the
+digest of the sources (:func:`sources_digest`).
+
+The component's C comes from the generator (:func:`fmu.standalone.generate.generate`) or, for
+tests and for C written elsewhere, from a folder per component (``generated=``).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Callable, Mapping
+
+from fmu.build import COMPONENTS, LOCK, MODEL_EXCHANGE_COMPONENTS, VENDOR_FMUS, WORK_PREFIX, BuildError
+from fmu.build import sources_digest as packages_digest
+from fmu.cfmu import CFmuError, compile_c_fmu
+from fmu.filelock import exclusive_lock
+from fmu.standalone import description as descriptions
+from fmu.standalone import sources
+
+#: the default folder of the standalone FMUs: build/fmus-standalone (beside build/fmus)
+DEFAULT_DIR = Path(os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build") \
+    / "fmus-standalone"
+#: the subfolder of each (interface, FMI version), as the pythonfmu builds use them
+SUBDIRS = {("cs", 2): "", ("me", 2): "me", ("cs", 3): "fmi3", ("me", 3): "fmi3/me"}
+#: the stamp of a folder of standalone FMUs (also what tells it from a pythonfmu folder)
+STAMP = ".standalone.sha256"
+#: the platform folder of the host's binary, per FMI version
+HOST_PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+#: how every binary is compiled: no contraction into FMAs (the Python path rounds each operation)
+CFLAGS = ("-std=gnu99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden")
+#: a compile that takes longer has hung [s]
+COMPILE_TIMEOUT = 300.0
+
+
+def slave_class(name: str):
+    """The pythonfmu slave class of component ``name`` (fmu/<module>.py)."""
+    if name not in COMPONENTS:
+        raise BuildError(f"unknown component {name!r}; choose from {', '.join(COMPONENTS)}")
+    module = importlib.import_module(f"fmu.{Path(COMPONENTS[name]).stem}")
+    return getattr(module, name)
+
+
+def names_for(interface: str) -> list[str]:
+    """The components built with ``interface`` (Model Exchange: the continuous ones)."""
+    return list(COMPONENTS) if interface == "cs" else list(MODEL_EXCHANGE_COMPONENTS)
+
+
+# ---------------------------------------------------------------------------- freshness
+def sources_digest(interface: str = "cs", fmi_version: int = 2, generated: Mapping[str, Path] | None = None) -> str:
+    """SHA-256 (hex) of what the standalone FMUs of a folder are made of: the packages the
+    generator and the descriptions read (:func:`fmu.build.sources_digest`: blocks, siunits, fmu
+    with the shells), the FMI headers, the compiler and its flags, the interface and version, and
+    the files of ``generated`` folders."""
+    h = hashlib.sha256(packages_digest().encode())
+    for name in sorted(sources.HEADERS.glob("fmi*.h")):
+        h.update(name.read_bytes())
+    h.update(" ".join([*_compiler(), *CFLAGS, interface, str(fmi_version)]).encode())
+    for comp, folder in sorted((generated or {}).items()):
+        for path in sorted(Path(folder).glob("*")):
+            if path.is_file():
+                h.update(f"{comp}/{path.name}".encode())
+                h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def folder(out: str | Path, interface: str, fmi_version: int) -> Path:
+    """The folder of ``interface`` / ``fmi_version`` FMUs below the standalone folder ``out``."""
+    return Path(out) / SUBDIRS[(interface, fmi_version)]
+
+
+def is_standalone_folder(path: str | Path) -> bool:
+    """Whether ``path`` holds standalone FMUs built here (its stamp)."""
+    return (Path(path) / STAMP).is_file()
+
+
+def ensure_built_standalone(out: str | Path = DEFAULT_DIR, log: Callable[[str], None] | None = None, *,
+                            fmi3: bool = False, generated: Mapping[str, Path] | None = None) -> dict[str, Path]:
+    """Build, where missing or older than their sources, the standalone FMUs the systems use into
+    ``out``: the components and the vendor vehicle as FMI 2.0 Co-Simulation FMUs, the Model
+    Exchange ones into ``out/me`` and, with ``fmi3``, the FMI 3.0 Co-Simulation ones into
+    ``out/fmi3``. Returns the FMI 2.0 Co-Simulation ones {name: path}."""
+    kinds = [("cs", 2), ("me", 2)] + ([("cs", 3)] if fmi3 else [])
+    result = {}
+    for interface, version in kinds:
+        target = folder(out, interface, version)
+        target.mkdir(parents=True, exist_ok=True)
+        names = names_for(interface) + (list(VENDOR_FMUS) if (interface, version) == ("cs", 2) else [])
+        paths = {name: target / f"{name}.fmu" for name in names}
+        with exclusive_lock(target / LOCK, wait_message=log):
+            digest = sources_digest(interface, version, generated)
+            stamp = target / STAMP
+            fresh = stamp.is_file() and stamp.read_text().strip() == digest and all(p.is_file() for p in paths.values())
+            if not fresh:
+                if log:
+                    log(f"building the standalone FMUs into {target} (missing or older than their sources)")
+                _build_locked(names, target, interface, version, generated)
+                _stamp(target, digest)
+        if (interface, version) == ("cs", 2):
+            result = paths
+    return result
+
+
+def _stamp(target: Path, digest: str) -> None:
+    tmp = target / f"{WORK_PREFIX}{os.getpid()}{STAMP}"
+    tmp.write_text(digest + "\n")
+    os.replace(tmp, target / STAMP)
+
+
+# ---------------------------------------------------------------------------- building
+def build_standalone(names: list[str] | None = None, out: str | Path = DEFAULT_DIR, interface: str = "cs",
+                     fmi_version: int = 2, log: Callable[[str], None] | None = None,
+                     generated: Mapping[str, Path] | None = None, slaves: Mapping[str, type] | None = None
+                     ) -> list[Path]:
+    """Build the named components (default: all of ``interface``) as standalone FMUs into the
+    folder ``out`` itself (not a subfolder) under its lock; return their paths. ``generated``:
+    {name: folder of its generated C} instead of the generator; ``slaves``: {name: pythonfmu
+    slave class} for components that are not ours (tests)."""
+    if interface not in ("cs", "me"):
+        raise BuildError(f"--standalone builds --interface cs or me, not {interface!r}")
+    if fmi_version not in (2, 3):
+        raise BuildError(f"FMI version {fmi_version!r}: choose 2 or 3")
+    default = names_for(interface) + (list(VENDOR_FMUS) if (interface, fmi_version) == ("cs", 2) else [])
+    choices = default + list(slaves or {})
+    names = list(names or default)
+    unknown = [n for n in names if n not in choices]
+    if unknown:
+        raise BuildError(f"{', '.join(unknown)}: not built standalone with --interface {interface} "
+                         f"(choose from {', '.join(choices)}; Model Exchange: the continuous components)")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with exclusive_lock(out / LOCK, wait_message=log):
+        (out / STAMP).unlink(missing_ok=True)        # a partial build: the folder is not fresh
+        built = _build_locked(names, out, interface, fmi_version, generated, slaves)
+        if set(names) >= set(default):
+            _stamp(out, sources_digest(interface, fmi_version, generated))
+    return built
+
+
+def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=None, slaves=None) -> list[Path]:
+    for stale in out.glob(WORK_PREFIX + "*"):
+        shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=f"{WORK_PREFIX}{os.getpid()}-standalone-", dir=out))
+    built = []
+    try:
+        for name in names:
+            if name in VENDOR_FMUS:       # already C: as the pythonfmu folder has it
+                try:
+                    made = compile_c_fmu(VENDOR_FMUS[name], work / f"{name}.fmu")
+                except CFmuError as exc:
+                    raise BuildError(f"building {name} from {VENDOR_FMUS[name]} failed: {exc}") from exc
+            else:
+                cls = (slaves or {}).get(name) or slave_class(name)
+                component = Path(generated[name]) if generated and name in generated else None
+                made = build_fmu(cls, work / name, interface, fmi_version, component)
+            final = out / f"{name}.fmu"
+            os.replace(made, final)
+            built.append(final)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return built
+
+
+def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, component: Path | None = None) -> Path:
+    """One standalone FMU of the component whose pythonfmu slave class is ``cls``, made in the
+    private folder ``work``; returns the .fmu in it. ``component``: the folder of its C (a
+    ``<name>_model.c`` or one .c file and what it includes; default: the generator's output)."""
+    name = cls.__name__
+    try:
+        desc = descriptions.describe(cls, interface, fmi_version)
+    except Exception as exc:  # the slave's construction: a block or parameter error
+        raise BuildError(f"building {name} standalone: its interface could not be made: "
+                         f"{type(exc).__name__}: {exc}") from exc
+    component = component or _generate(name, work / "generated")
+    unit = _model_unit(name, component)
+    tree_root = work / "fmu"
+    try:
+        tree = sources.write_sources(desc, component, unit, tree_root / "sources")
+    except (OSError, ValueError) as exc:
+        raise BuildError(f"building {name} standalone: {exc}") from exc
+    if fmi_version == 2:
+        descriptions.add_source_files(desc.root, tree.units)
+    (tree_root / "modelDescription.xml").write_bytes(desc.xml())
+    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version)
+    return _zip(tree_root, work / f"{name}.fmu")
+
+
+def _generate(name: str, dest: Path) -> Path:
+    """The generator's C of component ``name`` in ``dest`` (fmu/standalone/generate.py)."""
+    try:
+        from fmu.standalone.generate import generate
+    except ImportError as exc:
+        raise BuildError(f"building {name} standalone: the C generator fmu.standalone.generate is not "
+                         f"importable ({exc})") from exc
+    try:
+        generate(name, dest)
+    except Exception as exc:  # the generator's own errors name the block
+        raise BuildError(f"generating the C of {name} failed: {type(exc).__name__}: {exc}") from exc
+    return dest
+
+
+def _model_unit(name: str, component: Path) -> str:
+    """The one compile unit of a component folder: ``<name>_model.c``, else its only .c file."""
+    if (component / f"{name}_model.c").is_file():
+        return f"{name}_model.c"
+    units = sorted(p.name for p in component.glob("*.c"))
+    if len(units) != 1:
+        raise BuildError(f"the C of {name} in {component}: no {name}_model.c and {len(units)} .c files "
+                         "(one compile unit expected)")
+    return units[0]
+
+
+# ---------------------------------------------------------------------------- binaries
+def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int) -> list[Path]:
+    """Compile the sources ``tree`` into ``binaries/<platform>/<model_identifier>.<ext>``: the one
+    place where the FMUs' binaries are made (the cross-compiling toolchain adds its platforms
+    here); today the host's (linux64 / x86_64-linux) with the system C compiler. Each binary is
+    checked: it loads and its variable table fits the component (``wcStandaloneCheck``)."""
+    platform = HOST_PLATFORM[fmi_version]
+    target = binaries / platform / f"{model_identifier}.so"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [*_compiler(), *CFLAGS, f"-I{tree.root}", "-o", str(target), *(str(tree.root / u) for u in tree.units), "-lm"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=COMPILE_TIMEOUT)
+    except subprocess.TimeoutExpired as exc:
+        raise BuildError(f"compiling {model_identifier} ({platform}) took more than {COMPILE_TIMEOUT:g} s") from exc
+    if done.returncode != 0 or not target.is_file():
+        raise BuildError(f"compiling {model_identifier} ({platform}) failed ({' '.join(cmd)}):\n"
+                         f"{done.stderr.strip()[-4000:]}")
+    check_binary(target, model_identifier)
+    return [target]
+
+
+def check_binary(path: Path, model_identifier: str) -> None:
+    """BuildError unless the binary loads (in a child process: a crash is reported, not suffered)
+    and its variable table fits its component."""
+    probe = ("import ctypes, sys\n"
+             "lib = ctypes.CDLL(sys.argv[1])\n"
+             "err = ctypes.create_string_buffer(2048)\n"
+             "ok = lib.wcStandaloneCheck(err, ctypes.c_size_t(2048))\n"
+             "print(err.value.decode(errors='replace'))\n"
+             "sys.exit(0 if ok else 3)\n")
+    done = subprocess.run([sys.executable, "-c", probe, str(path)], capture_output=True, text=True, timeout=60)
+    if done.returncode != 0:
+        why = done.stdout.strip() or done.stderr.strip()[-2000:] or f"exit status {done.returncode}"
+        raise BuildError(f"the binary of {model_identifier} does not fit its modelDescription: {why}")
+
+
+def _compiler() -> list[str]:
+    from fmu.shim import ShimError, c_compiler
+    try:
+        return c_compiler("the standalone FMU binaries")
+    except ShimError as exc:
+        raise BuildError(str(exc)) from exc
+
+
+def _zip(root: Path, dest: Path) -> Path:
+    """``root`` zipped as an FMU (entries sorted, fixed dates: the same files, the same bytes)."""
+    with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(p for p in root.rglob("*") if p.is_file()):
+            info = zipfile.ZipInfo(path.relative_to(root).as_posix(), (2026, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, path.read_bytes())
+    return dest
+
+
