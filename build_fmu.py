@@ -1,6 +1,6 @@
 """Build the component FMUs (FMI 2.0 Co-Simulation by default) with pythonfmu.
 
-    python build_fmu.py [--interface cs|me|both] [--fmi-version 2|3] [--out DIR] [NAME ...]
+    python build_fmu.py [--interface cs|me|both] [--fmi-version 2|3] [--standalone] [--out DIR] [NAME ...]
 
 Builds HydraulicUnit, Gearset, ShiftController, Motor and Vehicle, and the
 vendor C FMU vehicle_kmh (fmu/vendor/) by default into build/fmus/ (or
@@ -13,6 +13,9 @@ both interfaces (build/fmus/both/); the default ``cs`` is Co-Simulation.
 (pythonfmu3 and the FMI 3.0 front end of fmu/fmi3/) into build/fmus/fmi3/. Each component FMU is
 self-contained: it runs where Python 3 with numpy and scipy is installed,
 without this project (see the README's import guide). A C compiler is needed.
+``--standalone`` builds FMUs that need no Python at run time (fmu/standalone/: the components'
+generated C in an FMI shell, with their sources; FMI 2.0 or 3.0, Co-Simulation or, with
+``--interface me``, Model Exchange) into build/fmus-standalone/ (me/, fmi3/, fmi3/me/ as above).
 Several builds into one folder may run at once: they take turns (a lock file
 in the folder) and every FMU is moved into place whole.
 """
@@ -48,7 +51,12 @@ def main(argv=None) -> int:
                         help="FMI 2.0 Co-Simulation (default), Model Exchange, or both in one FMU")
     parser.add_argument("--fmi-version", choices=("2", "3"), default="2",
                         help="FMI 2.0 (default) or FMI 3.0 Co-Simulation (the five components)")
+    parser.add_argument("--standalone", action="store_true",
+                        help="FMUs without Python: the generated C in an FMI shell, with its sources "
+                             "(default folder build/fmus-standalone)")
     args = parser.parse_args(argv)
+    if args.standalone:
+        return _standalone(parser, args)
     if args.fmi_version == "3" and args.interface != "cs":
         parser.error("--fmi-version 3 builds Co-Simulation FMUs only (--interface cs)")
     if args.out is None:
@@ -71,6 +79,29 @@ def main(argv=None) -> int:
         return 1
     except KeyboardInterrupt:  # Ctrl-C: the FMUs already moved into place are whole, the others untouched
         print(f"build_fmu.py: interrupted by SIGINT; the FMUs built so far are in {args.out}", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _standalone(parser, args) -> int:
+    """``--standalone``: fmu.standalone.build."""
+    from fmu.standalone.build import DEFAULT_DIR, build_standalone, folder
+    if args.interface == "both":
+        parser.error("--standalone builds --interface cs or me (one interface per FMU)")
+    version = int(args.fmi_version)
+    out = args.out or folder(DEFAULT_DIR, args.interface, version)
+    try:
+        for path in build_standalone(args.names, out, args.interface, version,
+                                     log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr)):
+            print(f"built {path}")
+    except BuildError as exc:
+        print(f"build_fmu.py: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"build_fmu.py: cannot build into {out}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"build_fmu.py: interrupted by SIGINT; the FMUs built so far are in {out}", file=sys.stderr)
         return 130
     return 0
 

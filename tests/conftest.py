@@ -18,6 +18,7 @@ os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypot
 import pytest  # noqa: E402
 from cfmu_build import c_fmus  # noqa: F401,E402  (the C test FMUs, a session fixture for every test module)
 from checkout_guard import CheckoutGuard  # noqa: E402
+from standalone_build import standalone_fmus, standalone_probes  # noqa: F401,E402  (fmu/standalone's FMUs)
 
 from wetclutch import reference_cache  # noqa: E402
 

@@ -1,0 +1,36 @@
+"""Session fixtures of the standalone FMUs (fmu/standalone/), imported by tests/conftest.py:
+
+* ``standalone_probes``: the one-state test component of tests/standalone_probe/ (hand-written C)
+  as a standalone FMU of each kind {"cs2", "me2", "cs3", "me3"} (FMI 2.0 / 3.0, CS / ME);
+* ``standalone_fmus``: our five components as standalone FMUs in one folder laid out as
+  build/fmus (CS and the vendor vehicle in it, ``me/``, ``fmi3/``, ``fmi3/me/``), from the
+  generated C (fmu/standalone/generate.py).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fmu.standalone.build import build_standalone, ensure_built_standalone, folder
+
+#: the kinds of standalone FMU: name -> (interface, FMI version)
+KINDS = {"cs2": ("cs", 2), "me2": ("me", 2), "cs3": ("cs", 3), "me3": ("me", 3)}
+
+
+@pytest.fixture(scope="session")
+def standalone_probes(tmp_path_factory) -> dict[str, Path]:
+    from standalone_probe import C_SOURCES, Charge
+    out = tmp_path_factory.mktemp("standalone_probes")
+    return {kind: build_standalone(["Charge"], out / kind, interface, version,
+                                   generated={"Charge": C_SOURCES[0].parent}, slaves={"Charge": Charge})[0]
+            for kind, (interface, version) in KINDS.items()}
+
+
+@pytest.fixture(scope="session")
+def standalone_fmus(tmp_path_factory) -> Path:
+    """The folder of the standalone FMUs of the five components (every kind)."""
+    out = tmp_path_factory.mktemp("standalone_fmus")
+    ensure_built_standalone(out, fmi3=True)
+    build_standalone(None, folder(out, "me", 3), "me", 3)
+    return out
