@@ -4,16 +4,21 @@
   as a standalone FMU of each kind {"cs2", "me2", "cs3", "me3"} (FMI 2.0 / 3.0, CS / ME);
 * ``standalone_fmus``: our five components as standalone FMUs in one folder laid out as
   build/fmus (CS and the vendor vehicle in it, ``me/``, ``fmi3/``, ``fmi3/me/``), from the
-  generated C (fmu/standalone/generate.py).
+  generated C (fmu/standalone/generate.py), or from ``$WETCLUTCH_STANDALONE_C/<Component>/`` where
+  that folder has it (C generated elsewhere, e.g. in another checkout:
+  ``python -m fmu.standalone.generate <Component> DIR/<Component>``).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 from fmu.standalone.build import build_standalone, ensure_built_standalone, folder
 
+#: the folder of generated C to use instead of the generator (one subfolder per component)
+GENERATED_ENV = "WETCLUTCH_STANDALONE_C"
 #: the kinds of standalone FMU: name -> (interface, FMI version)
 KINDS = {"cs2": ("cs", 2), "me2": ("me", 2), "cs3": ("cs", 3), "me3": ("me", 3)}
 
@@ -31,6 +36,8 @@ def standalone_probes(tmp_path_factory) -> dict[str, Path]:
 def standalone_fmus(tmp_path_factory) -> Path:
     """The folder of the standalone FMUs of the five components (every kind)."""
     out = tmp_path_factory.mktemp("standalone_fmus")
-    ensure_built_standalone(out, fmi3=True)
-    build_standalone(None, folder(out, "me", 3), "me", 3)
+    given = Path(os.environ[GENERATED_ENV]) if os.environ.get(GENERATED_ENV) else None
+    generated = {d.name: d for d in given.iterdir() if d.is_dir()} if given else None
+    ensure_built_standalone(out, fmi3=True, generated=generated)
+    build_standalone(None, folder(out, "me", 3), "me", 3, generated=generated)
     return out

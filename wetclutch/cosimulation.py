@@ -81,8 +81,14 @@ def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None
     (:func:`fmu.build.ensure_built`, under each folder's lock): our five and the vendor C vehicle
     as Co-Simulation FMUs, and the Model Exchange builds of ours (Gearset, Motor, Vehicle) into
     ``fmu_dir/me``; with ``fmi3``, also the five as FMI 3.0 FMUs into ``fmu_dir/fmi3``
-    (:func:`fmu.fmi3.build.ensure_built_fmi3`). Returns the FMI 2.0 Co-Simulation ones {name: path}."""
+    (:func:`fmu.fmi3.build.ensure_built_fmi3`). A folder of standalone FMUs (``build_fmu.py
+    --standalone``, :func:`fmu.standalone.build.is_standalone_folder`) is kept standalone, in the
+    same layout (:func:`fmu.standalone.build.ensure_built_standalone`). Returns the FMI 2.0
+    Co-Simulation ones {name: path}."""
     from fmu.build import ensure_built
+    from fmu.standalone.build import ensure_built_standalone, is_standalone_folder
+    if is_standalone_folder(fmu_dir):   # build_fmu.py --standalone's: kept standalone (issue 26)
+        return ensure_built_standalone(fmu_dir, log, fmi3=fmi3)
     paths = ensure_built(fmu_dir, log)
     ensure_built(Path(fmu_dir) / systems.ME_SUBDIR, log, interface="me")
     if fmi3:

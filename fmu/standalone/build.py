@@ -103,7 +103,9 @@ def ensure_built_standalone(out: str | Path = DEFAULT_DIR, log: Callable[[str], 
     """Build, where missing or older than their sources, the standalone FMUs the systems use into
     ``out``: the components and the vendor vehicle as FMI 2.0 Co-Simulation FMUs, the Model
     Exchange ones into ``out/me`` and, with ``fmi3``, the FMI 3.0 Co-Simulation ones into
-    ``out/fmi3``. Returns the FMI 2.0 Co-Simulation ones {name: path}."""
+    ``out/fmi3``. Returns the FMI 2.0 Co-Simulation ones {name: path}. ``generated`` (see
+    :func:`build_standalone`) is remembered in each folder's stamp: a later call without it
+    builds from the same folders of C."""
     kinds = [("cs", 2), ("me", 2)] + ([("cs", 3)] if fmi3 else [])
     result = {}
     for interface, version in kinds:
@@ -112,22 +114,38 @@ def ensure_built_standalone(out: str | Path = DEFAULT_DIR, log: Callable[[str], 
         names = names_for(interface) + (list(VENDOR_FMUS) if (interface, version) == ("cs", 2) else [])
         paths = {name: target / f"{name}.fmu" for name in names}
         with exclusive_lock(target / LOCK, wait_message=log):
-            digest = sources_digest(interface, version, generated)
-            stamp = target / STAMP
-            fresh = stamp.is_file() and stamp.read_text().strip() == digest and all(p.is_file() for p in paths.values())
+            given = generated if generated is not None else stamp_origin(target)
+            stamp = _stamp_text(sources_digest(interface, version, given), given)
+            fresh = (target / STAMP).is_file() and (target / STAMP).read_text() == stamp \
+                and all(p.is_file() for p in paths.values())
             if not fresh:
                 if log:
                     log(f"building the standalone FMUs into {target} (missing or older than their sources)")
-                _build_locked(names, target, interface, version, generated)
-                _stamp(target, digest)
+                _build_locked(names, target, interface, version, given)
+                _stamp(target, stamp)
         if (interface, version) == ("cs", 2):
             result = paths
     return result
 
 
-def _stamp(target: Path, digest: str) -> None:
+def _stamp_text(digest: str, generated: Mapping[str, Path] | None) -> str:
+    """The stamp: the digest, then the folders of C it was built from (``generated`` NAME DIR lines)."""
+    lines = [digest] + [f"generated {name} {Path(d).resolve()}" for name, d in sorted((generated or {}).items())]
+    return "\n".join(lines) + "\n"
+
+
+def stamp_origin(target: Path) -> dict[str, Path] | None:
+    """The folders of C a standalone folder's stamp names (None: the generator's)."""
+    stamp = Path(target) / STAMP
+    if not stamp.is_file():
+        return None
+    found = dict(line.split(" ", 2)[1:] for line in stamp.read_text().splitlines() if line.startswith("generated "))
+    return {name: Path(d) for name, d in found.items()} or None
+
+
+def _stamp(target: Path, text: str) -> None:
     tmp = target / f"{WORK_PREFIX}{os.getpid()}{STAMP}"
-    tmp.write_text(digest + "\n")
+    tmp.write_text(text)
     os.replace(tmp, target / STAMP)
 
 
@@ -157,7 +175,7 @@ def build_standalone(names: list[str] | None = None, out: str | Path = DEFAULT_D
         (out / STAMP).unlink(missing_ok=True)        # a partial build: the folder is not fresh
         built = _build_locked(names, out, interface, fmi_version, generated, slaves)
         if set(names) >= set(default):
-            _stamp(out, sources_digest(interface, fmi_version, generated))
+            _stamp(out, _stamp_text(sources_digest(interface, fmi_version, generated), generated))
     return built
 
 
