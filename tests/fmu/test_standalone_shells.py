@@ -29,6 +29,7 @@ from fmu import shim
 
 RATE, GAIN, X0 = 2.0, 3.0, 1.0
 HOST_SOURCE = Path(__file__).resolve().parents[1] / "c_host" / "host.c"
+HOST3_SOURCE = Path(__file__).resolve().parents[1] / "c_host_fmi3" / "host3.c"
 
 
 @pytest.mark.parametrize("kind", ["cs2", "me2", "cs3", "me3"])
@@ -276,3 +277,36 @@ def test_fmpy_source_build_gives_the_shipped_results(standalone_probes, tmp_path
     rebuilt = fmpy.simulate_fmu(str(root), **args)
     for name in ("y", "z"):
         assert np.array_equal(shipped[name], rebuilt[name])
+
+
+def test_plain_fmi3_c_host_without_python(standalone_probes, tmp_path):
+    """tests/c_host_fmi3/host3.c runs the FMI 3.0 CS probe under env -i, with an FMU state round trip."""
+    host = tmp_path / "host3"
+    subprocess.run([*shim.c_compiler(), "-std=gnu11", "-O2", "-o", str(host), str(HOST3_SOURCE), "-ldl"], check=True,
+                   capture_output=True, text=True, timeout=120)
+    path = standalone_probes["cs3"]
+    root = extract(str(path), str(tmp_path / "fmu"))
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    steps = [f"step {k * 0.01!r} 0.01" for k in range(10)]
+    script = "\n".join(["inst probe", "enter 0", f"set {vr['u']} 0.25", "exit", *steps[:5], "save", *steps[5:],
+                        f"get {vr['y']} {vr['time']}", "restore", *steps[5:], f"get {vr['y']} {vr['time']}", "free"])
+    proc = subprocess.run(["env", "-i", str(host), root, "Charge", md.instantiationToken], input=script + "\n",
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "status" not in proc.stdout, proc.stdout
+    first, second = [s for s in proc.stdout.splitlines() if s.startswith("get ")]
+    y, t = map(float, first.split()[1:])
+    assert math.isclose(y, GAIN * (X0 + RATE * 0.25 * 0.1), rel_tol=1e-14) and math.isclose(t, 0.1, rel_tol=1e-14)
+    assert second == first                                # after the restored state: the same, bit for bit
+
+
+def test_libcosim_runs_it_as_fmpy_does(standalone_probes):
+    import fmu_runs as fr
+    n = 200
+    inputs = {"u": 0.2 + 0.1 * np.sin(np.arange(n + 1) * 0.05)}
+    ours = fr.run_libcosim(standalone_probes["cs2"], inputs, 1_000_000, n, ["y", "z"])
+    fmpy_run = fr.run_fmpy(standalone_probes["cs2"], inputs, 1e-3, n, ["y", "z"], read="after_step",
+                           time_points=fr.libcosim_time_points(1_000_000, n))
+    for name in ("y", "z"):
+        np.testing.assert_array_equal(ours.outputs[name], fmpy_run.outputs[name])
