@@ -6,6 +6,9 @@ against the pythonfmu FMUs of the same components:
   needsExecutionTool, FMI 2.0 SourceFiles), for FMI 2.0 CS and ME and FMI 3.0 CS; FMI 3.0 ME is
   the FMI 3.0 CS description with a ModelExchange element and the event indicators added;
 * fmpy validate and simulate (its DefaultExperiment) of every kind;
+* bad input (an out-of-range parameter, a fixed parameter while stepping, a NaN input, a step
+  across the ShiftController's sample instant, a step at the wrong time): the same status and
+  the same message as the pythonfmu FMU's;
 * (slow) each component driven by the inputs recorded from the monolithic downshift, in FMPy:
   the outputs of the standalone FMU equal the pythonfmu FMU's bit for bit.
 """
@@ -18,6 +21,7 @@ from xml.etree import ElementTree
 import fmpy
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from fmu.build import COMPONENTS, MODEL_EXCHANGE_COMPONENTS
@@ -102,3 +106,62 @@ def test_recorded_downshift_inputs_give_the_pythonfmu_outputs_bit_for_bit(built_
     ours = fr.run_fmpy(standalone_fmus / f"{name}.fmu", inputs, step, n, outputs)
     for column in outputs:
         assert np.array_equal(ours.outputs[column], theirs.outputs[column]), column
+
+
+def _errors_of(path: Path, action) -> tuple[int, list[str]]:
+    """(the status of the failing call, the error messages) of ``action(instance)`` in FMPy."""
+    with fr.FmpyInstance(path, "probe") as inst:
+        try:
+            action(inst)
+            status = 0
+        except FMICallException as exc:
+            status = exc.status
+        return status, [m.message for m in inst.errors()]
+
+
+#: bad input of each kind, as the pythonfmu FMUs refuse it: (component, what is done)
+BAD_INPUT = {
+    "out-of-range parameter": ("Vehicle", lambda inst: inst.set({"vehicle_mass": -1.0})),
+    "fixed parameter while stepping": ("Vehicle", lambda inst: (inst.initialize(), inst.set({"vehicle_mass": 1e4}))),
+    "NaN input": ("Gearset", lambda inst: (inst.initialize(), inst.set({"motor_torque": float("nan")}),
+                                           inst.fmu.doStep(0.0, 1e-4))),
+    "step across a sample instant": ("ShiftController", lambda inst: (inst.initialize(), inst.fmu.doStep(0.0, 1.5e-3))),
+    "doStep at the wrong time": ("Motor", lambda inst: (inst.initialize(), inst.fmu.doStep(0.5, 1e-4))),
+}
+
+
+@pytest.mark.parametrize("case", BAD_INPUT)
+def test_bad_input_gives_the_pythonfmu_fmus_error(built_fmus, standalone_fmus, case):
+    """The same status (fmi2Error) and the same message, naming the variable or the block."""
+    name, action = BAD_INPUT[case]
+    theirs = _errors_of(built_fmus[name], action)
+    ours = _errors_of(standalone_fmus / f"{name}.fmu", action)
+    assert theirs[0] == 3 and theirs[1], theirs
+    assert ours == theirs
+
+
+def synthetic_inputs(path: Path, n: int, step: float) -> dict[str, np.ndarray]:
+    """Smooth inputs about an operating point of each unit, inside the declared ranges."""
+    scale = {"rad/s": 300.0, "rad/s2": 20.0, "N.m": 80.0, "N.m/s": 500.0, "N": 2000.0, "Pa": 1.5e6, "m": 1e-3,
+             "m/s": 1e-2, "1": 0.6}
+    t = np.arange(n + 1) * step
+    out = {}
+    for i, v in enumerate(x for x in fmpy.read_model_description(str(path)).modelVariables if x.causality == "input"):
+        values = scale.get(v.unit or "1", 1.0) * (0.6 + 0.3 * np.sin(2 * np.pi * 40.0 * t + i))
+        out[v.name] = np.clip(values, float(v.min) if v.min is not None else -np.inf,
+                              float(v.max) if v.max is not None else np.inf)
+    return out
+
+
+@pytest.mark.parametrize("name", COMPONENTS)
+def test_fmu_state_serialized_mid_run_continues_bit_for_bit_in_a_new_instance(standalone_fmus, name):
+    path = standalone_fmus / f"{name}.fmu"
+    step = 1e-3 if name == "ShiftController" else 1e-4
+    n, k = 60, 30
+    inputs = synthetic_inputs(path, n, step)
+    outputs = fr.output_names(path)
+    whole = fr.run_fmpy(path, inputs, step, n, outputs, save_states_at=[k])
+    tail = fr.run_fmpy(path, {c: v[k:] for c, v in inputs.items()}, step, n - k, outputs, k0=k,
+                       warm_start=(whole.states[k], k * step))
+    for column in outputs:
+        assert np.array_equal(tail.outputs[column], whole.outputs[column][k:]), column
