@@ -165,3 +165,22 @@ def test_fmu_state_serialized_mid_run_continues_bit_for_bit_in_a_new_instance(st
                        warm_start=(whole.states[k], k * step))
     for column in outputs:
         assert np.array_equal(tail.outputs[column], whole.outputs[column][k:]), column
+
+
+@pytest.mark.parametrize("name,interface,version", [("Gearset", "cs", 2), ("Vehicle", "me", 3)], ids=str)
+def test_fmpy_source_build_gives_the_shipped_results(standalone_fmus, tmp_path, name, interface, version):
+    """sources/ of a component FMU built by FMPy (CMake, the host's compiler) into a binary of its
+    own: the results of the shipped binary, bit for bit (the Gearset with its stick/slip events)."""
+    from fmpy import extract
+    from fmpy.build import build_platform_binary
+    path = folder(standalone_fmus, interface, version) / f"{name}.fmu"
+    fmi_type = "ModelExchange" if interface == "me" else "CoSimulation"
+    shipped = fmpy.simulate_fmu(str(path), fmi_type=fmi_type, stop_time=0.05)
+    root = Path(extract(str(path), str(tmp_path / "unpacked")))
+    for binary in (root / "binaries").glob("*/*"):
+        binary.unlink()
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(str(root), build_dir=str(tmp_path / "cmake"))
+    rebuilt = fmpy.simulate_fmu(str(root), fmi_type=fmi_type, stop_time=0.05)
+    for column in shipped.dtype.names:
+        assert np.array_equal(shipped[column], rebuilt[column]), column
