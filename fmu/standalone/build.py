@@ -256,8 +256,9 @@ def _model_unit(name: str, component: Path) -> str:
 def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int) -> list[Path]:
     """Compile the sources ``tree`` into ``binaries/<platform>/<model_identifier>.<ext>``: the one
     place where the FMUs' binaries are made (the cross-compiling toolchain adds its platforms
-    here); today the host's (linux64 / x86_64-linux) with the system C compiler. Each binary is
-    checked: it loads and its variable table fits the component (``wcStandaloneCheck``)."""
+    here); today the host's (linux64 / x86_64-linux) with the system C compiler. The host's binary
+    is checked: it instantiates (:func:`check_binary`). ``binaries.parent`` holds the unpacked FMU
+    (its modelDescription.xml written)."""
     platform = HOST_PLATFORM[fmi_version]
     target = binaries / platform / f"{model_identifier}.so"
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -269,20 +270,46 @@ def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier:
     if done.returncode != 0 or not target.is_file():
         raise BuildError(f"compiling {model_identifier} ({platform}) failed ({' '.join(cmd)}):\n"
                          f"{done.stderr.strip()[-4000:]}")
-    check_binary(target, model_identifier)
+    check_binary(binaries.parent, model_identifier)
     return [target]
 
 
-def check_binary(path: Path, model_identifier: str) -> None:
-    """BuildError unless the binary loads (in a child process: a crash is reported, not suffered)
-    and its variable table fits its component."""
-    probe = ("import ctypes, sys\n"
-             "lib = ctypes.CDLL(sys.argv[1])\n"
-             "err = ctypes.create_string_buffer(2048)\n"
-             "ok = lib.wcStandaloneCheck(err, ctypes.c_size_t(2048))\n"
-             "print(err.value.decode(errors='replace'))\n"
-             "sys.exit(0 if ok else 3)\n")
-    done = subprocess.run([sys.executable, "-c", probe, str(path)], capture_output=True, text=True, timeout=60)
+#: the child process that instantiates a built FMU (unpacked at argv[1]) through FMPy and frees it
+_PROBE = """
+import sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.fmi3 import FMU3Model, FMU3Slave
+root = sys.argv[1]
+md = read_model_description(root)
+messages = []
+me = md.coSimulation is None
+ident = (md.modelExchange if me else md.coSimulation).modelIdentifier
+if md.fmiVersion == "2.0":
+    fmu = (FMU2Model if me else FMU2Slave)(guid=md.guid, unzipDirectory=root, modelIdentifier=ident)
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                              messages.append(message.decode(errors="replace")))
+    try:
+        fmu.instantiate(callbacks=callbacks)
+    except Exception:
+        print("; ".join(messages) or "fmi2Instantiate returned NULL"); sys.exit(3)
+else:
+    fmu = (FMU3Model if me else FMU3Slave)(guid=md.instantiationToken, unzipDirectory=root, modelIdentifier=ident)
+    try:
+        fmu.instantiate(logMessage=lambda env, status, category, message:
+                        messages.append(message.decode(errors="replace")))
+    except Exception:
+        print("; ".join(messages) or "the instantiation returned NULL"); sys.exit(3)
+fmu.freeInstance()
+"""
+
+
+def check_binary(root: Path, model_identifier: str) -> None:
+    """BuildError unless the host's binary of the FMU unpacked at ``root`` instantiates (in a
+    child process, through FMPy: a crash is reported, not suffered), which it does only when its
+    variable table fits its component (names, kinds)."""
+    done = subprocess.run([sys.executable, "-c", _PROBE, str(root)], capture_output=True, text=True, timeout=120)
     if done.returncode != 0:
         why = done.stdout.strip() or done.stderr.strip()[-2000:] or f"exit status {done.returncode}"
         raise BuildError(f"the binary of {model_identifier} does not fit its modelDescription: {why}")

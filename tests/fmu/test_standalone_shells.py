@@ -310,3 +310,17 @@ def test_libcosim_runs_it_as_fmpy_does(standalone_probes):
                            time_points=fr.libcosim_time_points(1_000_000, n))
     for name in ("y", "z"):
         np.testing.assert_array_equal(ours.outputs[name], fmpy_run.outputs[name])
+
+
+def test_a_component_that_does_not_fit_the_description_is_refused_at_the_build(tmp_path):
+    """C whose output is named otherwise than the block's: the build says which variable, and no FMU is left."""
+    from standalone_probe import C_SOURCES, Charge
+
+    from fmu.build import BuildError
+    from fmu.standalone.build import build_standalone
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "charge.c").write_text(C_SOURCES[0].read_text().replace('{"z", "y"}', '{"w", "y"}'))
+    with pytest.raises(BuildError, match="variable 'z' is not among the outputs of the component Charge"):
+        build_standalone(["Charge"], tmp_path / "out", generated={"Charge": broken}, slaves={"Charge": Charge})
+    assert not list((tmp_path / "out").glob("*.fmu"))

@@ -550,17 +550,3 @@ int sh_state_restore(sh_model *m, const void *state, size_t size) {
     return 1;
 }
 
-/* ---------------------------------------------------------------- the build's check (not an FMI function) */
-#if defined(_WIN32) || defined(__CYGWIN__)
-#define SH_EXPORT __declspec(dllexport)
-#else
-#define SH_EXPORT __attribute__((visibility("default")))
-#endif
-
-/* 1 when the table and the component fit (an instance can be made); else 0 with why in err */
-SH_EXPORT int wcStandaloneCheck(char *err, size_t n) {
-    sh_model *m = sh_new("check", NULL, NULL, err, n);
-    if (!m) return 0;
-    sh_free(m);
-    return 1;
-}
