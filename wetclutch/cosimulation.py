@@ -76,18 +76,18 @@ class CosimRun:
 
 # ---------------------------------------------------------------------------- the FMUs
 def ensure_fmus(fmu_dir: str | Path = systems.FMU_DIR, log: Callable[[str], None] | None = None,
-                fmi3: bool = False) -> dict[str, Path]:
+                fmi3: bool = False, standalone: bool = False) -> dict[str, Path]:
     """Build the FMUs the systems use into ``fmu_dir`` if one is missing or the sources changed
     (:func:`fmu.build.ensure_built`, under each folder's lock): our five and the vendor C vehicle
     as Co-Simulation FMUs, and the Model Exchange builds of ours (Gearset, Motor, Vehicle) into
     ``fmu_dir/me``; with ``fmi3``, also the five as FMI 3.0 FMUs into ``fmu_dir/fmi3``
     (:func:`fmu.fmi3.build.ensure_built_fmi3`). A folder of standalone FMUs (``build_fmu.py
     --standalone``, :func:`fmu.standalone.build.is_standalone_folder`) is kept standalone, in the
-    same layout (:func:`fmu.standalone.build.ensure_built_standalone`). Returns the FMI 2.0
-    Co-Simulation ones {name: path}."""
+    same layout (:func:`fmu.standalone.build.ensure_built_standalone`), and so is any folder with
+    ``standalone``. Returns the FMI 2.0 Co-Simulation ones {name: path}."""
     from fmu.build import ensure_built
     from fmu.standalone.build import ensure_built_standalone, is_standalone_folder
-    if is_standalone_folder(fmu_dir):   # build_fmu.py --standalone's: kept standalone (issue 26)
+    if standalone or is_standalone_folder(fmu_dir):   # build_fmu.py --standalone's: kept standalone (issue 26)
         return ensure_built_standalone(fmu_dir, log, fmi3=fmi3)
     paths = ensure_built(fmu_dir, log)
     ensure_built(Path(fmu_dir) / systems.ME_SUBDIR, log, interface="me")
@@ -108,13 +108,15 @@ def build_missing_fmu(path: str | Path, log: Callable[[str], None] | None = None
     ours = {*systems.COMPONENT_NAMES, Path(systems.NATIVE_VEHICLE_FMU).stem}
     if path.suffix != ".fmu" or path.stem not in ours:
         return False
-    for base in dict.fromkeys((systems.CHECKOUT_FMU_DIR.absolute(), systems.FMU_DIR.absolute())):
+    bases = (systems.CHECKOUT_FMU_DIR.absolute(), systems.FMU_DIR.absolute())
+    for base in dict.fromkeys((*bases, *map(systems.standalone_dir, bases))):
+        standalone = base.name == systems.STANDALONE_DIRNAME
         for sub in ("", systems.ME_SUBDIR, systems.FMI3_SUBDIR):
             if path.parent.resolve() == (base / sub).resolve():
                 if log is not None:
                     log(f"{path} is missing: building the FMUs into {base} (wetclutch, as `wetclutch downshift` "
-                        f"does; `python build_fmu.py` builds them by hand)")
-                ensure_fmus(base, log, fmi3=sub == systems.FMI3_SUBDIR)
+                        f"does; `python build_fmu.py{' --standalone' if standalone else ''}` builds them by hand)")
+                ensure_fmus(base, log, fmi3=sub == systems.FMI3_SUBDIR, standalone=standalone)
                 return path.is_file()
     return False
 
@@ -212,7 +214,12 @@ def run_downshift_cosim(overrides: Mapping[str, float] | None = None, *, step_si
     ``run_options`` go to :func:`cosim.run` as they are (e.g. ``feedthrough_tolerance``, an
     algorithm's own options)."""
     overrides = dict(overrides or {})
-    fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log, fmi3=systems.uses_fmi3(system))
+    from fmu.standalone.build import is_standalone_folder
+    fmu_dir = fmu_dir or systems.FMU_DIR
+    standalone = systems.uses_standalone(system)
+    if standalone and not is_standalone_folder(fmu_dir):   # the standalone folder beside the FMU folder
+        fmu_dir = systems.standalone_dir(fmu_dir)
+    fmus = ensure_fmus(fmu_dir, log, fmi3=systems.uses_fmi3(system), standalone=standalone)
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, for_cosim("downshift", overrides))
     result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,

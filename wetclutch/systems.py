@@ -7,6 +7,8 @@
 * ``downshift-native-vehicle``: ``downshift`` with our Vehicle replaced by a vendor's C vehicle
   FMU that declares ``driveshaft_speed`` in rpm and ``vehicle_speed`` in km/h; the master
   converts by the declared units (one ``source`` differs, nothing else);
+* ``downshift-standalone``: ``downshift`` on the standalone FMUs (no Python in them, issue 26:
+  ``build_fmu.py --standalone``, ``build/fmus-standalone/``), for the tools that have no Python;
 * ``downshift-me-vehicle``: ``downshift`` with our Vehicle as an FMI 2.0 Model Exchange FMU
   (``build/fmus/me/Vehicle.fmu``, SSP ``implementation="ModelExchange"``), integrated by the
   master between communication points (CVODE) inside the algebraic loop with the Gearset.
@@ -46,12 +48,14 @@ NATIVE_VEHICLE_FMU = "vehicle_kmh.fmu"
 ME_SUBDIR = "me"
 #: the subfolder of the FMU folder that holds the FMI 3.0 builds (fmu.fmi3.build)
 FMI3_SUBDIR = "fmi3"
+#: the folder of the standalone FMUs, beside the FMU folder (fmu.standalone.build's layout)
+STANDALONE_DIRNAME = "fmus-standalone"
 #: the components of the mixed FMI 2.0 / 3.0 downshift that are FMI 3.0 FMUs (the Gearset-Vehicle
 #: feedthrough loop and the hydraulic forces then cross versions in both directions)
 MIXED_FMI3 = ("HydraulicUnit", "Vehicle")
 
 NAMES = ("downshift", "charging", "downshift-native-vehicle", "downshift-me-vehicle", "downshift-fmi3",
-         "downshift-fmi3-mixed")
+         "downshift-fmi3-mixed", "downshift-standalone")
 #: the five components of the downshift
 COMPONENT_NAMES = ("ShiftController", "HydraulicUnit", "Gearset", "Vehicle", "Motor")
 BASE_STEP = 1e-4
@@ -64,6 +68,16 @@ RUN_SETTINGS = {"algorithm": "jacobi", "extrapolation": "hold", "feedthrough": "
 
 def _fmu(fmu_dir: Path, name: str) -> Path:
     return Path(fmu_dir) / f"{name}.fmu"
+
+
+def uses_standalone(name: str) -> bool:
+    """Whether system ``name`` runs on the standalone FMUs (the folder :func:`standalone_dir`)."""
+    return name.endswith("-standalone")
+
+
+def standalone_dir(fmu_dir: Path = FMU_DIR) -> Path:
+    """The standalone FMU folder that belongs to the FMU folder ``fmu_dir`` (beside it)."""
+    return Path(fmu_dir).parent / STANDALONE_DIRNAME
 
 
 def uses_fmi3(name: str) -> bool:
@@ -129,6 +143,8 @@ def structure(name: str, fmu_dir: Path = FMU_DIR) -> SystemStructure:
         return downshift_structure(fmu_dir, name=name, fmi3=COMPONENT_NAMES)
     if name == "downshift-fmi3-mixed":
         return downshift_structure(fmu_dir, name=name, fmi3=MIXED_FMI3)
+    if name == "downshift-standalone":
+        return downshift_structure(standalone_dir(fmu_dir), name=name)
     raise KeyError(f"unknown system '{name}'; the systems are {', '.join(NAMES)}")
 
 

@@ -223,7 +223,7 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     if fmi_version == 2:
         descriptions.add_source_files(desc.root, tree.units)
     (tree_root / "modelDescription.xml").write_bytes(desc.xml())
-    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version)
+    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version, desc.interfaces)
     return _zip(tree_root, work / f"{name}.fmu")
 
 
@@ -253,10 +253,15 @@ def _model_unit(name: str, component: Path) -> str:
 
 
 # ---------------------------------------------------------------------------- binaries
-def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int) -> list[Path]:
-    """Compile the sources ``tree`` into ``binaries/<platform>/<model_identifier>.<ext>``: the one
-    place where the FMUs' binaries are made (the cross-compiling toolchain adds its platforms
-    here); today the host's (linux64 / x86_64-linux) with the system C compiler. The host's binary
+def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int,
+                     interfaces: tuple[str, ...] = ("CoSimulation",)) -> list[Path]:
+    """Compile the sources ``tree`` (its compile units ``tree.units``, headers in ``tree.root``)
+    into ``binaries/<platform>/<model_identifier>.<ext>``: the one place where the FMUs' binaries
+    are made. Today the host's (linux64 / x86_64-linux) with the system C compiler; the
+    cross-compiling toolchain (``fmu/standalone/toolchain.py``, ``compile_binaries(sources,
+    include_dirs, model_identifier, fmi_version, out_dir, platforms, interfaces, extra_flags)``)
+    adds the other platforms here, with ``extra_flags`` ``-ffp-contract=off`` (:data:`CFLAGS`: no
+    FMA contraction, the Python path's rounding) and the FMU's ``interfaces``. The host's binary
     is checked: it instantiates (:func:`check_binary`). ``binaries.parent`` holds the unpacked FMU
     (its modelDescription.xml written)."""
     platform = HOST_PLATFORM[fmi_version]

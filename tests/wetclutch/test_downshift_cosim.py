@@ -24,6 +24,10 @@ def test_committed_systems_are_what_the_generator_writes(built_fmus, tmp_path):
         shutil.copy(path, fmus / path.name)
     shutil.copytree(_fmu_dir(built_fmus) / systems.ME_SUBDIR, fmus / systems.ME_SUBDIR)   # the ME builds
     shutil.copytree(_fmu_dir(built_fmus) / systems.FMI3_SUBDIR, fmus / systems.FMI3_SUBDIR)   # the FMI 3.0 ones
+    # downshift-standalone's folder: the interfaces of the standalone FMUs are the pythonfmu ones
+    # (tests/fmu/test_standalone_fmus.py), and an .ssd holds only the interfaces
+    shutil.copytree(fmus, systems.standalone_dir(fmus), ignore=shutil.ignore_patterns(systems.ME_SUBDIR,
+                                                                                      systems.FMI3_SUBDIR))
     written = systems.write_systems(tmp_path / "systems", fmus)
     for path in written:
         committed = systems.SYSTEMS_DIR / path.parent.name / "SystemStructure.ssd"

@@ -2,7 +2,7 @@
 in the FMUs) equals the one on the pythonfmu FMUs: every recorded column within 1e-9 of the
 pythonfmu run relative to the column's range (bit-identical where the operation order allows),
 for the FMI 2.0 Co-Simulation system, the Model Exchange vehicle (``downshift-me-vehicle``) and
-FMI 3.0 (``downshift-fmi3``). The runs go through the API of ``wetclutch downshift --fmu-dir DIR``
+FMI 3.0 (``downshift-fmi3``), and ``systems/downshift-standalone``. The runs go through the API of ``wetclutch downshift --fmu-dir DIR``
 (:func:`wetclutch.cosimulation.run_downshift_cosim` with ``fmu_dir``), the standalone folder
 built by the session fixture ``standalone_fmus``; and once through the command itself.
 """
@@ -38,15 +38,20 @@ def assert_same_columns(ours, theirs) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("system", ["downshift", "downshift-me-vehicle", "downshift-fmi3"])
-def test_standalone_downshift_equals_the_pythonfmu_one(built_fmus, standalone_fmus, system):
+@pytest.mark.parametrize("system,standalone_system", [("downshift", "downshift"),
+                                                      ("downshift-me-vehicle", "downshift-me-vehicle"),
+                                                      ("downshift-fmi3", "downshift-fmi3"),
+                                                      ("downshift", "downshift-standalone")])
+def test_standalone_downshift_equals_the_pythonfmu_one(built_fmus, standalone_fmus, system, standalone_system):
+    """``system`` on the pythonfmu FMUs and ``standalone_system`` (the same, or systems/downshift-standalone)
+    on the standalone ones."""
     pythonfmu_dir = next(iter(built_fmus.values())).parent
-    structure = load_system(system, standalone_fmus)              # what the run below loads
+    structure = load_system(standalone_system, standalone_fmus)     # what the run below loads
     assert all(Path(c.source).resolve().is_relative_to(standalone_fmus.resolve()) for c in structure.components)
     theirs = run_downshift_cosim(system=system, fmu_dir=pythonfmu_dir)
-    ours = run_downshift_cosim(system=system, fmu_dir=standalone_fmus)
+    ours = run_downshift_cosim(system=standalone_system, fmu_dir=standalone_fmus)
     worst = assert_same_columns(ours, theirs)
-    print(f"{system}: the largest difference of a column is {worst:.3g} of its range")
+    print(f"{standalone_system}: the largest difference of a column is {worst:.3g} of its range")
 
 
 @pytest.mark.slow
