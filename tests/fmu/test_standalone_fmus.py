@@ -9,6 +9,8 @@ against the pythonfmu FMUs of the same components:
 * bad input (an out-of-range parameter, a fixed parameter while stepping, a NaN input, a step
   across the ShiftController's sample instant, a step at the wrong time): the same status and
   the same message as the pythonfmu FMU's;
+* Model Exchange in FMPy's CVODE: the pythonfmu FMU's results bit for bit;
+* the FMU state serialized mid-run continues bit for bit in a new instance; FMPy's source build;
 * (slow) each component driven by the inputs recorded from the monolithic downshift, in FMPy:
   the outputs of the standalone FMU equal the pythonfmu FMU's bit for bit.
 """
@@ -184,3 +186,20 @@ def test_fmpy_source_build_gives_the_shipped_results(standalone_fmus, tmp_path, 
     rebuilt = fmpy.simulate_fmu(str(root), fmi_type=fmi_type, stop_time=0.05)
     for column in shipped.dtype.names:
         assert np.array_equal(shipped[column], rebuilt[column]), column
+
+
+@pytest.mark.parametrize("name", MODEL_EXCHANGE_COMPONENTS)
+def test_model_exchange_in_fmpy_gives_the_pythonfmu_results_bit_for_bit(me_fmus, standalone_fmus, name):
+    """FMPy's CVODE over the FMI 2.0 Model Exchange FMU, with the same inputs: the standalone FMU
+    answers every call as the pythonfmu FMU does, so the whole run is the same, bit for bit."""
+    path = folder(standalone_fmus, "me", 2) / f"{name}.fmu"
+    inputs = synthetic_inputs(path, 200, 1e-4)
+    signals = np.zeros(201, dtype=[("time", float)] + [(n, float) for n in inputs])
+    signals["time"] = np.arange(201) * 1e-4
+    for n, values in inputs.items():
+        signals[n] = values
+    args = dict(fmi_type="ModelExchange", stop_time=0.02, output_interval=1e-4, input=signals)
+    theirs = fmpy.simulate_fmu(str(me_fmus[name]), **args)
+    ours = fmpy.simulate_fmu(str(path), **args)
+    for column in theirs.dtype.names:
+        assert np.array_equal(ours[column], theirs[column]), column
