@@ -203,3 +203,16 @@ def test_model_exchange_in_fmpy_gives_the_pythonfmu_results_bit_for_bit(me_fmus,
     ours = fmpy.simulate_fmu(str(path), **args)
     for column in theirs.dtype.names:
         assert np.array_equal(ours[column], theirs[column]), column
+
+
+@pytest.mark.parametrize("name,interface,version", KINDS, ids=lambda v: str(v))
+def test_no_python_in_the_binary(standalone_fmus, tmp_path, name, interface, version):
+    """ldd names no libpython, no Py* symbol is undefined: the FMU needs nothing but a C runtime."""
+    import subprocess
+    with zipfile.ZipFile(folder(standalone_fmus, interface, version) / f"{name}.fmu") as z:
+        (inside,) = [n for n in z.namelist() if n.startswith("binaries/") and n.endswith(".so")]
+        binary = Path(z.extract(inside, tmp_path))
+    ldd = subprocess.run(["ldd", str(binary)], capture_output=True, text=True, timeout=30)
+    assert ldd.returncode == 0 and "python" not in ldd.stdout.lower(), ldd.stdout
+    nm = subprocess.run(["nm", "-D", "--undefined-only", str(binary)], capture_output=True, text=True, timeout=30)
+    assert nm.returncode == 0 and not [s for s in nm.stdout.split() if s.startswith("Py")], nm.stdout
