@@ -77,7 +77,7 @@ VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
 PACKAGES = {"blocks": Path(blocks.__file__).parent, "siunits": Path(siunits.__file__).parent,
             "fmu": Path(fmu.__file__).parent}
 #: what of ``fmu/`` only builds FMUs and is left out of their resources
-BUILD_ONLY = ("build.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor")
+BUILD_ONLY = ("build.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor", "standalone")
 
 #: the stamp of a built folder: the digest of the sources its FMUs were built from
 STAMP = ".sources.sha256"
