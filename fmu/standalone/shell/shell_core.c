@@ -269,8 +269,8 @@ int sh_set_real(sh_model *m, const char *call, const unsigned int vr[], size_t n
     for (size_t j = 0; j < n; j++) {
         const sh_variable *v = sh_variable_of(m, vr[j]);
         char text[48], why[1536] = "";
-        sh_repr(value[j], text, sizeof text);
         if (!v) {
+            sh_repr(value[j], text, sizeof text);
             say(m, SH_ERROR, "logStatusError", "%s refused 'value reference %u' = %s: no Real variable with value "
                 "reference %u", call, vr[j], text, vr[j]);
             status = SH_ERROR;
@@ -297,6 +297,7 @@ int sh_set_real(sh_model *m, const char *call, const unsigned int vr[], size_t n
             case SH_TOLERANCE:
                 if (!rtol_in_range(value[j])) {
                     char lo[32], hi[32];
+                    sh_repr(value[j], text, sizeof text);
                     snprintf(lo, sizeof lo, "%g", SH_TABLE.rtol_min);
                     snprintf(hi, sizeof hi, "%g", SH_TABLE.rtol_max);
                     snprintf(why, sizeof why, "solver_relative_tolerance = %s is outside [%s, %s]", text, lo, hi);
@@ -312,7 +313,8 @@ int sh_set_real(sh_model *m, const char *call, const unsigned int vr[], size_t n
             default:
                 snprintf(why, sizeof why, "'%s' is read-only", v->name);
         }
-        if (why[0]) {
+        if (why[0]) {       /* the value as Python's repr writes it, only for the message (strtod is slow) */
+            sh_repr(value[j], text, sizeof text);
             say(m, SH_ERROR, "logStatusError", "%s refused '%s' = %s: %s", call, v->name, text, why);
             status = SH_ERROR;
         }
@@ -361,9 +363,13 @@ int sh_exit_initialization(sh_model *m) {
     return status;
 }
 
-/* "a, b and c"-free list as the Python code joins names: ", " */
+/* the names of the variables of kind whose values are not finite, joined by ", " as the Python code does */
 static void bad_names(sh_model *m, int kind, const double *values, char *out, size_t n) {
     out[0] = '\0';
+    int count = kind == SH_INPUT ? WC_INFO.n_inputs : kind == SH_OUTPUT ? WC_INFO.n_outputs : WC_INFO.n_states;
+    int all_finite = 1;
+    for (int i = 0; i < count; i++) all_finite &= isfinite(values[i]) != 0;
+    if (all_finite) return;            /* the usual case: no name to look up */
     for (size_t i = 0; i < SH_TABLE.n_variables; i++) {
         const sh_variable *v = &SH_TABLE.variables[i];
         if (v->kind != kind || isfinite(values[m->index[v->vr]])) continue;
