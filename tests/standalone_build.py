@@ -10,6 +10,7 @@
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -35,9 +36,14 @@ def standalone_probes(tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def standalone_fmus(tmp_path_factory) -> Path:
     """The folder of the standalone FMUs of the five components (every kind)."""
-    out = tmp_path_factory.mktemp("standalone_fmus")
+    from fmu.build import COMPONENTS
     given = Path(os.environ[GENERATED_ENV]) if os.environ.get(GENERATED_ENV) else None
     generated = {d.name: d for d in given.iterdir() if d.is_dir()} if given else None
+    if set(COMPONENTS) - set(generated or ()) and importlib.util.find_spec("fmu.standalone.generate") is None:
+        # only in a checkout without the generator (branch std-fmu before its merge with std-gen)
+        pytest.skip("the C generator fmu/standalone/generate.py is not in this checkout, and "
+                    f"${GENERATED_ENV} has not the C of every component")
+    out = tmp_path_factory.mktemp("standalone_fmus")
     ensure_built_standalone(out, fmi3=True, generated=generated)
     build_standalone(None, folder(out, "me", 3), "me", 3, generated=generated)
     return out
