@@ -24,6 +24,7 @@ tests and for C written elsewhere, from a folder per component (``generated=``).
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import importlib
 import os
@@ -52,7 +53,7 @@ STAMP = ".standalone.sha256"
 #: the platform folder of the host's binary, per FMI version
 HOST_PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 #: how every binary is compiled: no contraction into FMAs (the Python path rounds each operation)
-CFLAGS = ("-std=gnu99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden")
+CFLAGS = ("-std=gnu99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden")
 #: a compile that takes longer has hung [s]
 COMPILE_TIMEOUT = 300.0
 
@@ -79,7 +80,7 @@ def sources_digest(interface: str = "cs", fmi_version: int = 2, generated: Mappi
     h = hashlib.sha256(packages_digest().encode())
     for name in sorted(sources.HEADERS.glob("fmi*.h")):
         h.update(name.read_bytes())
-    h.update(" ".join([*_compiler(), *CFLAGS, interface, str(fmi_version)]).encode())
+    h.update(" ".join([*_compiler(), *CFLAGS, "-shared", interface, str(fmi_version)]).encode())
     for comp, folder in sorted((generated or {}).items()):
         for path in sorted(Path(folder).glob("*")):
             if path.is_file():
@@ -267,16 +268,48 @@ def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier:
     platform = HOST_PLATFORM[fmi_version]
     target = binaries / platform / f"{model_identifier}.so"
     target.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [*_compiler(), *CFLAGS, f"-I{tree.root}", "-o", str(target), *(str(tree.root / u) for u in tree.units), "-lm"]
+    what = f"{model_identifier} ({platform})"
+    objects = [_object(tree, unit, what) for unit in tree.units]
+    _run([*_compiler(), "-shared", "-o", str(target), *map(str, objects), "-lm"], what, "linking")
+    check_binary(binaries.parent, model_identifier)
+    return [target]
+
+
+#: compiled objects of this process by the digest of what they are compiled from (the generated
+#: component is one object for all the FMUs of a build: its FMI 2.0 and 3.0, CS and ME ones)
+_OBJECTS: dict[str, Path] = {}
+
+
+def _object(tree: sources.SourceTree, unit: str, what: str) -> Path:
+    """The object file of compile unit ``unit`` of ``tree``: compiled, or the one this process
+    compiled from the same files (the component's unit depends on the component's files only)."""
+    files = tree.model_files if unit == tree.model_unit else tree.files
+    h = hashlib.sha256(" ".join([*_compiler(), *CFLAGS, unit]).encode())
+    for name in sorted(set(files) | {unit}):
+        h.update(name.encode())
+        h.update((tree.root / name).read_bytes())
+    key = h.hexdigest()
+    cached = _OBJECTS.get(key)
+    if cached is not None and cached.is_file():
+        return cached
+    folder_ = Path(tempfile.gettempdir()) / f"wetclutch-standalone-objects-{os.getpid()}"
+    folder_.mkdir(exist_ok=True)
+    if not _OBJECTS:
+        atexit.register(shutil.rmtree, folder_, True)
+    out = folder_ / f"{key[:24]}-{Path(unit).stem}.o"
+    _run([*_compiler(), *CFLAGS, "-c", f"-I{tree.root}", "-o", str(out), str(tree.root / unit)], what,
+         f"compiling {unit}")
+    _OBJECTS[key] = out
+    return out
+
+
+def _run(cmd: list[str], what: str, doing: str) -> None:
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=COMPILE_TIMEOUT)
     except subprocess.TimeoutExpired as exc:
-        raise BuildError(f"compiling {model_identifier} ({platform}) took more than {COMPILE_TIMEOUT:g} s") from exc
-    if done.returncode != 0 or not target.is_file():
-        raise BuildError(f"compiling {model_identifier} ({platform}) failed ({' '.join(cmd)}):\n"
-                         f"{done.stderr.strip()[-4000:]}")
-    check_binary(binaries.parent, model_identifier)
-    return [target]
+        raise BuildError(f"{doing} for {what} took more than {COMPILE_TIMEOUT:g} s") from exc
+    if done.returncode != 0:
+        raise BuildError(f"{doing} for {what} failed ({' '.join(cmd)}):\n{done.stderr.strip()[-4000:]}")
 
 
 #: the child process that instantiates a built FMU (unpacked at argv[1]) through FMPy and frees it

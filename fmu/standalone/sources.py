@@ -54,11 +54,14 @@ TOLERANCE = "solver_relative_tolerance"
 
 @dataclass
 class SourceTree:
-    """A written ``sources/`` folder: its compile units and every file, relative to it."""
+    """A written ``sources/`` folder: its compile units and every file, relative to it; the
+    component's compile unit and the files of the component (what that unit is made of)."""
 
     root: Path
     units: list[str]
     files: list[str]
+    model_unit: str = ""
+    model_files: tuple[str, ...] = ()
 
 
 def c_string(text: str) -> str:
@@ -190,7 +193,8 @@ def write_sources(desc: Description, component_dir: Path, model_unit: str, dest:
     copy(CONTRACT)
     (dest / TABLE).write_text(table_source(desc))
     files.append(TABLE)
-    tree = SourceTree(dest, [*units, TABLE, model_unit], sorted(files))
+    model_files = tuple(sorted({p.name for p in component_files} | {CONTRACT.name}))
+    tree = SourceTree(dest, [*units, TABLE, model_unit], sorted(files), model_unit, model_files)
     if desc.fmi_version == 3:
         (dest / "buildDescription.xml").write_bytes(build_description(desc, tree.units))
         tree.files.append("buildDescription.xml")
