@@ -1,0 +1,49 @@
+"""Session fixtures of the standalone FMUs (fmu/standalone/), imported by tests/conftest.py:
+
+* ``standalone_probes``: the one-state test component of tests/standalone_probe/ (hand-written C)
+  as a standalone FMU of each kind {"cs2", "me2", "cs3", "me3"} (FMI 2.0 / 3.0, CS / ME);
+* ``standalone_fmus``: our five components as standalone FMUs in one folder laid out as
+  build/fmus (CS and the vendor vehicle in it, ``me/``, ``fmi3/``, ``fmi3/me/``), from the
+  generated C (fmu/standalone/generate.py), or from ``$WETCLUTCH_STANDALONE_C/<Component>/`` where
+  that folder has it (C generated elsewhere, e.g. in another checkout:
+  ``python -m fmu.standalone.generate <Component> DIR/<Component>``).
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import pytest
+
+from fmu.standalone.build import build_standalone, ensure_built_standalone, folder
+
+#: the folder of generated C to use instead of the generator (one subfolder per component)
+GENERATED_ENV = "WETCLUTCH_STANDALONE_C"
+#: the kinds of standalone FMU: name -> (interface, FMI version)
+KINDS = {"cs2": ("cs", 2), "me2": ("me", 2), "cs3": ("cs", 3), "me3": ("me", 3)}
+
+
+@pytest.fixture(scope="session")
+def standalone_probes(tmp_path_factory) -> dict[str, Path]:
+    from standalone_probe import C_SOURCES, Charge
+    out = tmp_path_factory.mktemp("standalone_probes")
+    return {kind: build_standalone(["Charge"], out / kind, interface, version,
+                                   generated={"Charge": C_SOURCES[0].parent}, slaves={"Charge": Charge})[0]
+            for kind, (interface, version) in KINDS.items()}
+
+
+@pytest.fixture(scope="session")
+def standalone_fmus(tmp_path_factory) -> Path:
+    """The folder of the standalone FMUs of the five components (every kind)."""
+    from fmu.build import COMPONENTS
+    given = Path(os.environ[GENERATED_ENV]) if os.environ.get(GENERATED_ENV) else None
+    generated = {d.name: d for d in given.iterdir() if d.is_dir()} if given else None
+    if set(COMPONENTS) - set(generated or ()) and importlib.util.find_spec("fmu.standalone.generate") is None:
+        # only in a checkout without the generator (branch std-fmu before its merge with std-gen)
+        pytest.skip("the C generator fmu/standalone/generate.py is not in this checkout, and "
+                    f"${GENERATED_ENV} has not the C of every component")
+    out = tmp_path_factory.mktemp("standalone_fmus")
+    ensure_built_standalone(out, fmi3=True, generated=generated)
+    build_standalone(None, folder(out, "me", 3), "me", 3, generated=generated)
+    return out
