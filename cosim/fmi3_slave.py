@@ -350,10 +350,41 @@ class FMI3Slave(FMUSlave):
             for buf, js, pos, lo_hi, names in entries:
                 buf[js] = block[pos]
 
+    # ---- for the compiled loop (cosim.native), which makes the same calls with the same flags
+    def loop_handles(self) -> tuple:
+        """``(instance, fmi3DoStep, writes, reads, flags, noSetFMUStatePriorToCurrentPoint,
+        eventModeUsed)`` for :mod:`cosim.native` (valid after ``bind``): the plans of
+        ``write_inputs``/``read_outputs`` and the ctypes flags that ``do_step`` passes and
+        :meth:`step_status` reads."""
+        return (self._comp, self._do_step_f, self._writes, self._reads, self._step_flags,
+                not self.description.can_get_set_state, self._event_mode)
+
+    def writer_status(self, j: int, st: int) -> None:
+        """The status ``st`` of the ``j``-th set of ``write_inputs`` (-1: a value out of its range,
+        found before the call), as ``write_inputs`` handles it."""
+        f, fname, vr, n, block, ptr, entries = self._writes[j]
+        if st == -1:
+            for buf, js, pos, lo_hi, names in entries:
+                values = buf[js]
+                if lo_hi is not None and (values.min() < lo_hi[0] or values.max() > lo_hi[1]):
+                    self._out_of_range(values, lo_hi, names)
+        self._check(fname, st, [self._arrays[r][2] for r in vr])
+
+    def reader_status(self, j: int, st: int) -> None:
+        """The status ``st`` of the ``j``-th get of ``read_outputs`` (see writer_status)."""
+        f, fname, vr, n, block, ptr, entries = self._reads[j]
+        self._check(fname, st, [self._arrays[r][2] for r in vr])
+
     def do_step(self, t: float, h: float) -> bool:
         ev, term, early, last = self._step_flags
         st = self._do_step_f(self._comp, t, h, not self.description.can_get_set_state, byref(ev), byref(term),
                              byref(early), byref(last))
+        return self.step_status(st, t, h)
+
+    def step_status(self, st: int, t: float, h: float) -> bool:
+        """The outcome of fmi3DoStep from ``t`` by ``h`` [s] with status ``st`` and the flags it wrote
+        into ``_step_flags`` (the module docstring); True: go on, False: the FMU terminated."""
+        ev, term, early, last = self._step_flags
         if st:
             if st == 1:
                 self._logger.warning("fmi3DoStep returned fmi3Warning at t = %.9g s", t)

@@ -51,23 +51,48 @@
 #include <string.h>
 #include <signal.h>
 #include <stdlib.h>
+#include <stdbool.h>
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
 #endif
 
-#define PROGRAM_VERSION 1
+#define PROGRAM_VERSION 2
 
 enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2 };
 enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
-enum { KIND_REAL = 0, KIND_INT32 = 1 };
+enum { KIND_REAL = 0, KIND_INT32 = 1, KIND_INT64 = 2 };
 
 typedef int (*set_fn)(void *, const unsigned int *, size_t, const void *);
 typedef int (*get_fn)(void *, const unsigned int *, size_t, void *);
 typedef int (*step_fn)(void *, double, double, int);
+/* FMI 3.0: fmi3Set<Type>/fmi3Get<Type> with nValues, fmi3DoStep with its four output flags */
+typedef int (*set3_fn)(void *, const unsigned int *, size_t, const void *, size_t);
+typedef int (*get3_fn)(void *, const unsigned int *, size_t, void *, size_t);
+typedef int (*step3_fn)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
-typedef struct { void *fn; const unsigned int *vr; size_t n; void *buf; } Batch;
-typedef struct { void *comp; step_fn dostep; int nw, nr; Batch w[3], r[3]; } Slave;
+/* the FMI 3.0 types of a batch's block (cosim.fmi3_slave.DTYPES; Enumeration is Int64) */
+enum { FT_F64 = 0, FT_F32, FT_I8, FT_U8, FT_I16, FT_U16, FT_I32, FT_U32, FT_I64, FT_U64, FT_BOOL, FT_NTYPES };
+/* the master's buffer kinds (cosim.slave.KINDS: Real, Integer and Boolean, Int64, UInt64) */
+enum { K_F64 = 0, K_I32 = 1, K_I64 = 2, K_U64 = 3 };
+
+/* FMI 3.0: one master buffer's part of a batch: block[pos[a]] = buf[js[a]] (set) or back (get),
+ * converted as numpy converts; checked: lo <= buf[js[a]] <= hi before a set (a narrower integer) */
+typedef struct { int kind, checked; void *buf; const int64_t *js, *pos; Py_ssize_t n; int64_t lo, hi; } Part;
+/* one fmi2Set/Get (FMI 2.0: buf is the master's buffer, nparts 0) or one fmi3Set/Get<Type> of
+ * the whole arrays (buf the block of nvalues values of FMI 3.0 type, the parts scattered into it) */
+typedef struct { void *fn; const unsigned int *vr; size_t n; void *buf; size_t nvalues; int type, nparts; Part *part; } Batch;
+typedef struct {
+    int fmi3;                          /* 0: FMI 2.0, 1: FMI 3.0 */
+    void *comp; void *dostep;
+    int nw, nr;
+    Batch *w, *r;
+    /* FMI 3.0: noSetFMUStatePriorToCurrentPoint, eventModeUsed, and the flags fmi3DoStep writes
+     * (the slave's own ctypes objects, which its Python handler reads) */
+    int no_set_prior, event_mode;
+    bool *ev, *term, *early;
+    double *last;
+} Slave;
 typedef struct { int kind; const void *y; void *u; const int64_t *src; Py_ssize_t n; } Take;
 typedef struct { double *u; const double *f, *o; Py_ssize_t n; } Transform;
 typedef struct { int ntake, ntr; Take *take; Transform *tr; } Gather;
@@ -162,14 +187,31 @@ static void *alloc(Loop *L, Py_ssize_t count, size_t size) {
     return p;
 }
 
-static int read_batches(Reader *r, Batch *b, int *count) {
-    if (next_int(r, count, 0, 3, "batches") < 0) return -1;
+static int read_batches(Loop *L, Reader *r, Batch **out, int *count, int fmi3) {
+    Batch *b;
+    if (next_int(r, count, 0, fmi3 ? 16 : 3, "batches") < 0 || !(b = *out = alloc(L, *count, sizeof(Batch))))
+        return -1;
     for (int j = 0; j < *count; j++) {
         int64_t n;
         if (next_ptr(r, &b[j].fn) < 0 || next_ptr(r, (void **)&b[j].vr) < 0 || next(r, &n) < 0
             || next_ptr(r, &b[j].buf) < 0)
             return -1;
         b[j].n = (size_t)n;
+        if (!fmi3) continue;
+        /* FMI 3.0: nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts */
+        if (next(r, &n) < 0 || next_int(r, &b[j].type, 0, FT_NTYPES - 1, "FMI 3.0 type") < 0
+            || next_int(r, &b[j].nparts, 0, 4, "buffers of a batch") < 0
+            || !(b[j].part = alloc(L, b[j].nparts, sizeof(Part))))
+            return -1;
+        b[j].nvalues = (size_t)n;
+        for (int q = 0; q < b[j].nparts; q++) {
+            Part *p = &b[j].part[q];
+            if (next_int(r, &p->kind, 0, 3, "kind") < 0 || next_ptr(r, &p->buf) < 0 || next_ptr(r, (void **)&p->js) < 0
+                || next_ptr(r, (void **)&p->pos) < 0 || next(r, &n) < 0 || next_int(r, &p->checked, 0, 1, "check") < 0
+                || next(r, &p->lo) < 0 || next(r, &p->hi) < 0)
+                return -1;
+            p->n = (Py_ssize_t)n;
+        }
     }
     return 0;
 }
@@ -178,8 +220,15 @@ static int read_slaves(Loop *L, Reader *r) {
     if (!(L->slaves = alloc(L, L->nslaves, sizeof(Slave)))) return -1;
     for (int i = 0; i < L->nslaves; i++) {
         Slave *s = &L->slaves[i];
-        if (next_ptr(r, &s->comp) < 0 || next_ptr(r, (void **)&s->dostep) < 0
-            || read_batches(r, s->w, &s->nw) < 0 || read_batches(r, s->r, &s->nr) < 0)
+        if (next_int(r, &s->fmi3, 0, 1, "FMI version") < 0 || next_ptr(r, &s->comp) < 0
+            || next_ptr(r, &s->dostep) < 0)
+            return -1;
+        if (s->fmi3 && (next_int(r, &s->no_set_prior, 0, 1, "noSetFMUStatePriorToCurrentPoint") < 0
+                        || next_int(r, &s->event_mode, 0, 1, "eventModeUsed") < 0
+                        || next_ptr(r, (void **)&s->ev) < 0 || next_ptr(r, (void **)&s->term) < 0
+                        || next_ptr(r, (void **)&s->early) < 0 || next_ptr(r, (void **)&s->last) < 0))
+            return -1;
+        if (read_batches(L, r, &s->w, &s->nw, s->fmi3) < 0 || read_batches(L, r, &s->r, &s->nr, s->fmi3) < 0)
             return -1;
     }
     return 0;
@@ -194,7 +243,7 @@ static int read_gathers(Loop *L, Reader *r) {
             return -1;
         for (int j = 0; j < G->ntake; j++) {
             Take *t = &G->take[j];
-            if (next_int(r, &t->kind, 0, 1, "kind") < 0 || next_ptr(r, (void **)&t->y) < 0
+            if (next_int(r, &t->kind, 0, KIND_INT64, "kind") < 0 || next_ptr(r, (void **)&t->y) < 0
                 || next_ptr(r, &t->u) < 0 || next_ptr(r, (void **)&t->src) < 0 || next(r, &n) < 0)
                 return -1;
             t->n = (Py_ssize_t)n;
@@ -329,14 +378,63 @@ static int on_status(Loop *L, int slave, int op, int j, int status, double t, do
     return go;
 }
 
+/* ---- FMI 3.0 conversions: a part scattered into its block (set) or gathered from it (get), each
+ * value converted by a C cast, which is what numpy's assignment between these dtypes does: exact
+ * for the wider integer and float32 -> float64, round to nearest for float64 -> float32, != 0
+ * for Boolean, modulo 2^n from Int64 (Enumeration) to the master's int32 */
+
+#define SCATTER(DT, ST) do { DT *d = b->buf; const ST *v = p->buf; \
+        for (Py_ssize_t a = 0; a < p->n; a++) d[p->pos[a]] = (DT)v[p->js[a]]; } while (0)
+#define GATHER(DT, ST) do { const DT *d = b->buf; ST *v = p->buf; \
+        for (Py_ssize_t a = 0; a < p->n; a++) v[p->js[a]] = (ST)d[p->pos[a]]; } while (0)
+/* each FMI 3.0 type with the C type of its values, the master's kind and that kind's C type */
+#define EACH_PAIR(X, ST_F64, ST_I32, ST_I64, ST_U64) \
+    switch (b->type) { \
+    case FT_F64: X(double, ST_F64); break;    case FT_F32: X(float, ST_F64); break; \
+    case FT_I8: X(int8_t, ST_I32); break;     case FT_U8: X(uint8_t, ST_I32); break; \
+    case FT_I16: X(int16_t, ST_I32); break;   case FT_U16: X(uint16_t, ST_I32); break; \
+    case FT_I32: X(int32_t, ST_I32); break;   case FT_BOOL: X(bool, ST_I32); break; \
+    case FT_U32: X(uint32_t, ST_I64); break; \
+    case FT_I64: if (p->kind == K_I32) X(int64_t, ST_I32); else X(int64_t, ST_I64); break; \
+    case FT_U64: X(uint64_t, ST_U64); break; \
+    }
+
+static void scatter(const Batch *b, const Part *p) { EACH_PAIR(SCATTER, double, int32_t, int64_t, uint64_t) }
+static void gather3(const Batch *b, const Part *p) { EACH_PAIR(GATHER, double, int32_t, int64_t, uint64_t) }
+
+/* 1 when the values of a checked part are within [lo, hi] (a narrower integer type: cosim.fmi3_slave
+ * refuses the set, never wraps) */
+static int in_range(const Part *p) {
+    if (!p->checked) return 1;
+    for (Py_ssize_t a = 0; a < p->n; a++) {
+        int64_t v = p->kind == K_I32 ? ((const int32_t *)p->buf)[p->js[a]] : ((const int64_t *)p->buf)[p->js[a]];
+        if (v < p->lo || v > p->hi) return 0;
+    }
+    return 1;
+}
+
 static int write_inputs(Loop *L, int i) {
     const Slave *s = &L->slaves[i];
     for (int j = 0; j < s->nw; j++) {
         const Batch *b = &s->w[j];
         int st;
+        if (s->fmi3) {
+            for (int q = 0; q < b->nparts; q++) {
+                if (!in_range(&b->part[q])) {    /* the handler raises the slave's own error */
+                    if (on_status(L, i, OP_SET, j, -1, 0.0, 0.0) >= 0) {
+                        PyGILState_STATE gil = PyGILState_Ensure();
+                        PyErr_SetString(PyExc_RuntimeError, "cosim.native._loop: an input out of its range was accepted");
+                        PyGILState_Release(gil);
+                    }
+                    return -1;
+                }
+                scatter(b, &b->part[q]);
+            }
+        }
         L->busy_slave = i;
         L->busy_op = OP_SET;
-        st = ((set_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        st = s->fmi3 ? ((set3_fn)b->fn)(s->comp, b->vr, b->n, b->buf, b->nvalues)
+                     : ((set_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
         if (st && on_status(L, i, OP_SET, j, st, 0.0, 0.0) < 0) return -1;
     }
     return 0;
@@ -349,20 +447,29 @@ static int read_outputs(Loop *L, int i) {
         int st;
         L->busy_slave = i;
         L->busy_op = OP_GET;
-        st = ((get_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
+        st = s->fmi3 ? ((get3_fn)b->fn)(s->comp, b->vr, b->n, b->buf, b->nvalues)
+                     : ((get_fn)b->fn)(s->comp, b->vr, b->n, b->buf);
         if (st && on_status(L, i, OP_GET, j, st, 0.0, 0.0) < 0) return -1;
+        for (int q = 0; q < b->nparts; q++) gather3(b, &b->part[q]);
     }
     return 0;
 }
 
-/* 1 done, 0 terminated, -1 error */
+/* 1 done, 0 terminated, -1 error. FMI 3.0: a status other than OK, terminateSimulation, an early
+ * return or eventHandlingNeeded (of an FMU in event mode) goes to the slave's handler, which reads
+ * the flags fmi3DoStep wrote (its own ctypes objects) and handles the event as the Python path does. */
 static int do_step(Loop *L, int i, double t, double h) {
     const Slave *s = &L->slaves[i];
     int st;
     L->busy_slave = i;
     L->busy_op = OP_STEP;
-    st = s->dostep(s->comp, t, h, 1);
-    if (st == 0) return 1;
+    if (s->fmi3) {
+        st = ((step3_fn)s->dostep)(s->comp, t, h, s->no_set_prior, s->ev, s->term, s->early, s->last);
+        if (st == 0 && !*s->term && !*s->early && !(*s->ev && s->event_mode)) return 1;
+    } else {
+        st = ((step_fn)s->dostep)(s->comp, t, h, 1);
+        if (st == 0) return 1;
+    }
     return on_status(L, i, OP_STEP, 0, st, t, h);
 }
 
@@ -374,9 +481,13 @@ static void gather(const Loop *L, int g) {
             const double *y = t->y;
             double *u = t->u;
             for (Py_ssize_t a = 0; a < t->n; a++) u[a] = y[t->src[a]];
-        } else {
+        } else if (t->kind == KIND_INT32) {
             const int32_t *y = t->y;
             int32_t *u = t->u;
+            for (Py_ssize_t a = 0; a < t->n; a++) u[a] = y[t->src[a]];
+        } else {                         /* int64 or uint64: the bits */
+            const int64_t *y = t->y;
+            int64_t *u = t->u;
             for (Py_ssize_t a = 0; a < t->n; a++) u[a] = y[t->src[a]];
         }
     }

@@ -4,11 +4,15 @@
 does not re-derive the schedule: it translates the objects the Python path steps with, so both
 paths do the same operations in the same order:
 
-* per slave (:class:`cosim.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
+* per FMI 2.0 slave (:class:`cosim.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
   pointer and, per kind, the fmi2Set*/fmi2Get* pointer, the ctypes value-reference array, its
   length and the buffer address (a slice of the master's ``U``/``Y``), from
   ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
+* per FMI 3.0 slave (:class:`cosim.fmi3_slave.FMI3Slave`, ``loop_handles()``): the same for its
+  per-type plans (one fmi3Set/Get<Type> of whole arrays into a block of the FMI type, the
+  master's buffers scattered into it with the conversion and range check of ``write_inputs``),
+  and the ctypes flags its ``do_step`` passes to fmi3DoStep, which its ``step_status`` reads;
 * per :class:`cosim.algorithm.coupling.Gather`: its takes (``Y``, the ``U`` view, the index array) and
   transformations (the ``U`` view, factor, offset);
 * Jacobi: the phase table ``Jacobi.phases`` (index ``k % period``: the gather, the stepping
@@ -23,11 +27,15 @@ The program is a flat int64 array (layout below, read by ``loop.c``) and four do
 array they point into is kept alive by the plan (and by the Execution, which owns them).
 
 Layout: ``version, ns, tn, hn, nslaves, ngathers, gauss_seidel, nphases, nrefresh, max_sweeps``;
-per slave ``comp, doStep, nw, (fn, vr, n, buf) * nw, nr, (fn, vr, n, buf) * nr``; per gather
+per slave ``0, comp, doStep, nw, (fn, vr, n, buf) * nw, nr, (fn, vr, n, buf) * nr`` (FMI 2.0) or
+``1, comp, doStep, noSetFMUStatePriorToCurrentPoint, eventModeUsed, the addresses of the four
+flags fmi3DoStep writes, nw, batch * nw, nr, batch * nr`` (FMI 3.0) with per batch ``fn, vr, n,
+block, nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts``; per gather
 ``ntake, (kind, Y, U, src, n) * ntake, ntr, (U, factor, offset, n) * ntr``; Jacobi per phase
 ``gather|-1, nstep, (slave, m) * nstep, nread, slave * nread`` or Gauss-Seidel per entry
 ``slave, m, gather``; per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
-address * nfinite, ncols, (kind, address) * ncols``. kind 0 is float64, 1 int32.
+address * nfinite, ncols, (kind, address) * ncols``. kind 0 is float64, 1 int32, 2 int64 or uint64
+(a gather's only; the recorder reads those as float64 views).
 """
 from __future__ import annotations
 
@@ -37,6 +45,7 @@ import numpy as np
 
 from ..algorithm import GaussSeidel, Jacobi
 from ..algorithm.coupling import Gather
+from ..fmi3_slave import FMI3Slave
 from ..observer import TimeSeriesObserver
 from ..slave import FMUSlave
 from . import extension
@@ -46,6 +55,9 @@ __all__ = ["NativeLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 #: the algorithms the compiled loop runs: exactly these classes (a subclass may step differently)
 ALGORITHMS = (Jacobi, GaussSeidel)
 
+#: the layout of the program (module docstring) that this module writes and loop.c reads
+PROGRAM_VERSION = 2
+
 #: base steps per call into C at most: progress reports, Ctrl-C and the recorder's time-based
 #: flush are handled between calls, at a cost of a few microseconds per call
 CHUNK = 1000
@@ -53,6 +65,9 @@ CHUNK = 1000
 #: the FMUSlave methods whose behaviour the compiled loop reproduces; a subclass that overrides
 #: one of them (a timing wrapper, a fault injector) runs in Python
 _HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "_check_batch")
+#: the same for :class:`cosim.fmi3_slave.FMI3Slave`
+_HOT_PATH_FMI3 = ("write_inputs", "read_outputs", "do_step", "step_status", "_check", "_out_of_range",
+                  "writer_status", "reader_status")
 
 
 def unsupported(execution) -> str | None:
@@ -60,12 +75,12 @@ def unsupported(execution) -> str | None:
     capability check. It runs the algorithms of :data:`ALGORITHMS` with hold extrapolation;
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
-    between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s (not a Model
-    Exchange :class:`cosim.me_slave.MESlave`, not FMI 3.0)."""
+    between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s, FMI 2.0 or
+    3.0 (:class:`cosim.fmi3_slave.FMI3Slave`; not a Model Exchange slave, :mod:`cosim.me_slave`)."""
     module, why = extension()
     if module is None:
         return why
-    if not hasattr(module, "STOPPED"):
+    if getattr(module, "PROGRAM_VERSION", None) != PROGRAM_VERSION:
         return ("the extension cosim.native._loop is older than its source loop.c; rebuild it with "
                 "'python setup.py build_ext --inplace'")
     alg = execution.algorithm
@@ -103,11 +118,10 @@ def _slave_reason(s) -> str | None:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
         return f"component '{s.name}' is a {type(s).__name__}, not an in-process FMUSlave"
-    if s.description.fmi_version.startswith("3"):
-        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi3_slave), stepped by the Python loop"
-    for name in _HOT_PATH:
-        if getattr(type(s), name) is not getattr(FMUSlave, name):
-            return f"component '{s.name}': {type(s).__name__} overrides FMUSlave.{name}"
+    base, hot = (FMI3Slave, _HOT_PATH_FMI3) if isinstance(s, FMI3Slave) else (FMUSlave, _HOT_PATH)
+    for name in hot:
+        if getattr(type(s), name) is not getattr(base, name):
+            return f"component '{s.name}': {type(s).__name__} overrides {base.__name__}.{name}"
     return None
 
 
@@ -221,7 +235,7 @@ class _Program:
         refresh = alg.refresh
         ns = isinstance(alg.grid_origin, int)
         gs = isinstance(alg, GaussSeidel)
-        self.put(1, ns, alg.grid_origin if ns else 0, alg.grid_step if ns else 0, nslaves, ngathers, gs,
+        self.put(PROGRAM_VERSION, ns, alg.grid_origin if ns else 0, alg.grid_step if ns else 0, nslaves, ngathers, gs,
                  len(alg.schedule) if gs else len(alg.phases), len(refresh.due) if refresh else 0,
                  refresh.max_sweeps if refresh else 1)
         self.doubles = [0.0 if ns else alg.grid_origin, 0.0 if ns else alg.grid_step, alg.grid_divisor,
@@ -265,11 +279,11 @@ class _Program:
         return a.ctypes.data
 
     def _slave(self, s: FMUSlave) -> None:
+        if isinstance(s, FMI3Slave):
+            self._slave3(s)
+            return
         comp, do_step, writers, readers = s.loop_handles()
-        comp = getattr(comp, "value", comp)               # FMPy keeps the fmi2Component as an int
-        if not comp:
-            raise RuntimeError(f"component '{s.name}': the FMU is not instantiated (or was freed)")
-        self.put(comp, _function(do_step))
+        self.put(0, _instance(s, comp), _function(do_step))
         for table in (writers, readers):
             self.put(len(table))
             for f, vr, n, ptr, kind, vrs, buf in table:
@@ -287,6 +301,54 @@ class _Program:
         self.put(len(g.tr))
         for view, f, o in g.tr:
             self.put(self.address(view), self.address(f), self.address(o), len(view))
+
+
+    def _slave3(self, s: FMI3Slave) -> None:
+        """An FMI 3.0 slave: its fmi3DoStep arguments and flags, then per FMI type of
+        ``write_inputs``/``read_outputs`` the call, its block and the parts of the master's
+        buffers scattered into it (``FMI3Slave.loop_handles``)."""
+        comp, do_step, writes, reads, flags, no_set_prior, event_mode = s.loop_handles()
+        self.put(1, _instance(s, comp), _function(do_step), no_set_prior, event_mode,
+                 *[ctypes.addressof(f) for f in flags])
+        self.keep.append(flags)
+        for table in (writes, reads):
+            self.put(len(table))
+            for f, fname, vr, n, block, ptr, entries in table:
+                self.keep.append(vr)
+                ftype = _FMI3_TYPES.get(block.dtype.type)
+                if ftype is None:
+                    raise RuntimeError(f"component '{s.name}': no compiled loop for {fname} of {block.dtype}")
+                self.put(_function(f), ctypes.addressof(vr), n, self.address(block), len(block), ftype, len(entries))
+                for buf, js, pos, lo_hi, names in entries:
+                    kind = _KIND3.get(buf.dtype.type)
+                    if kind not in _PAIRS[ftype] or (lo_hi is not None and kind not in (1, 2)):
+                        raise RuntimeError(f"component '{s.name}': no compiled loop for {fname} from {buf.dtype}")
+                    lo, hi = lo_hi if lo_hi is not None else (0, 0)
+                    self.put(kind, self.address(buf), self.address(_index(js)), self.address(_index(pos)), len(js),
+                             lo_hi is not None, lo, hi)
+
+
+def _instance(s, comp) -> int:
+    """The address of the FMU instance (FMPy keeps the fmi2Component as an int or c_void_p)."""
+    comp = getattr(comp, "value", comp)
+    if not comp:
+        raise RuntimeError(f"component '{s.name}': the FMU is not instantiated (or was freed)")
+    return comp
+
+
+def _index(a: np.ndarray) -> np.ndarray:
+    if a.dtype != np.int64:
+        raise RuntimeError("the compiled loop needs int64 index arrays")
+    return a
+
+
+#: loop.c's code of each FMI 3.0 block dtype (T_F64 ... T_BOOL) and of each master buffer dtype
+#: (K_F64 ... K_U64), and which buffer kinds each FMI 3.0 type is exchanged with
+#: (cosim.fmu_description.KIND_OF_TYPE; Enumeration is called as Int64 with an int32 buffer)
+_FMI3_TYPES = {np.float64: 0, np.float32: 1, np.int8: 2, np.uint8: 3, np.int16: 4, np.uint16: 5, np.int32: 6,
+               np.uint32: 7, np.int64: 8, np.uint64: 9, np.bool_: 10}
+_KIND3 = {np.float64: 0, np.int32: 1, np.int64: 2, np.uint64: 3}
+_PAIRS = {0: (0,), 1: (0,), 2: (1,), 3: (1,), 4: (1,), 5: (1,), 6: (1,), 7: (2,), 8: (1, 2), 9: (3,), 10: (1,)}
 
 
 def _gathers_of(alg) -> list[Gather]:
@@ -308,6 +370,8 @@ def _kind(a: np.ndarray) -> int:
         return 0
     if a.dtype == np.int32:
         return 1
+    if a.dtype in (np.int64, np.uint64):      # FMI 3.0's 64-bit integers, copied as they are
+        return 2
     raise RuntimeError(f"no compiled loop for buffers of {a.dtype}")
 
 
