@@ -11,7 +11,16 @@ import os
 import shutil
 import tempfile
 
-os.environ["WETCLUTCH_BUILD_DIR"] = _SESSION_BUILD = tempfile.mkdtemp(prefix="wetclutch-test-build-")
+#: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
+#: inherit its environment): the FMUs are built and the references run once per session, under the file
+#: locks of fmu.build and wetclutch.reference_cache; only the controlling process checks the checkout and
+#: removes the folder at the end
+_WORKER = "PYTEST_XDIST_WORKER" in os.environ and "_WETCLUTCH_TEST_SESSION_BUILD" in os.environ
+if _WORKER:
+    _SESSION_BUILD = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"]
+else:
+    _SESSION_BUILD = tempfile.mkdtemp(prefix="wetclutch-test-build-")
+os.environ["WETCLUTCH_BUILD_DIR"] = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"] = _SESSION_BUILD
 # hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout
 os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypothesis")
 
@@ -25,10 +34,13 @@ _GUARD = CheckoutGuard()
 
 
 def pytest_sessionstart(session):
-    _GUARD.snapshot()
+    if not _WORKER:
+        _GUARD.snapshot()
 
 
 def pytest_sessionfinish(session, exitstatus):
+    if _WORKER:
+        return
     changed = _GUARD.changes()
     shutil.rmtree(_SESSION_BUILD, ignore_errors=True)
     if changed:
@@ -63,9 +75,15 @@ def built_fmus():
     """The five component FMUs built by fmu.build (with the source digest that tells the
     wetclutch runs they are fresh; the vendor vehicle_kmh.fmu beside them, the Model Exchange
     builds in me/, the FMI 3.0 builds in fmi3/): {model name: path}."""
-    from fmu.build import COMPONENTS
+    from fmu.build import COMPONENTS, ensure_built
+    from fmu.fmi3.build import ensure_built_fmi3
     from wetclutch import systems
     from wetclutch.cosimulation import ensure_fmus
+    if os.environ.get("PYTEST_XDIST_WORKER", "gw0") != "gw0":
+        # the other workers build the folders in the other order: two workers build two folders at once
+        # (each folder under its own lock), and ensure_fmus below finds them fresh
+        ensure_built_fmi3(systems.FMU_DIR / systems.FMI3_SUBDIR)
+        ensure_built(systems.FMU_DIR / systems.ME_SUBDIR, interface="me")
     # the session's build folder (WETCLUTCH_BUILD_DIR above): the wetclutch runs of the tests find them there
     return {name: path for name, path in ensure_fmus(systems.FMU_DIR, fmi3=True).items() if name in COMPONENTS}
 

@@ -12,15 +12,19 @@
 from __future__ import annotations
 
 import atexit
+import os
 import ctypes
 import shutil
 import tempfile
+from math import isclose
 from pathlib import Path
+from unittest import mock
 from typing import Sequence
 
 import numpy as np
 import pytest
 from fmpy import calloc, extract, free, read_model_description, simulate_fmu
+from fmpy import simulation as fmpy_simulation
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Model, FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
@@ -29,7 +33,6 @@ import fmu_runs as fr
 
 #: relative tolerance of FMPy's CVODE in the component runs (absolute: rtol x nominal)
 RTOL = 1e-8
-_cache: dict = {}
 
 
 @pytest.fixture(scope="session")
@@ -43,10 +46,11 @@ def me_fmus(built_fmus) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
-def both_fmus(tmp_path_factory) -> dict[str, Path]:
-    """The same with both interfaces."""
+def both_fmus() -> dict[str, Path]:
+    """The same with both interfaces, in the session's build folder (``WETCLUTCH_BUILD_DIR``, shared
+    by pytest-xdist's workers: built once, under fmu.build's lock)."""
     from fmu.build import ensure_built
-    return ensure_built(tmp_path_factory.mktemp("fmus_both"), interface="both")
+    return ensure_built(Path(os.environ["WETCLUTCH_BUILD_DIR"]) / "test-fmus-both", interface="both")
 
 
 class MeInstance:
@@ -155,23 +159,37 @@ def rows_after_events(result: np.ndarray, times: np.ndarray) -> np.ndarray:
     return result[idx]
 
 
+def _next_event(self, time):
+    """FMPy's ``Input.nextEvent`` (the first input event time after ``time`` that is not close to
+    it, else inf) found by bisection in the sorted event times: FMPy scans them from the first at
+    every call, which is quadratic in the number of input events (a zero-order hold has one per
+    step: about 30 s of the 15,000-step downshift went there). The same value, bit for bit."""
+    if self.t is None:
+        return float("Inf")
+    events = self.t_events
+    i = int(np.searchsorted(events, time, side="right"))       # the first event time > time
+    while i < len(events) and isclose(events[i], time):
+        i += 1
+    return events[i] if i < len(events) else float("Inf")
+
+
 def me_component_run(path, reference, name: str, step: float, outputs: Sequence[str]) -> fr.Run:
     """FMPy's Model Exchange run of the FMU at ``path`` (component ``name``) over the whole
     monolithic run on its recorded inputs held over ``step``: ``outputs`` at t_k = k step.
 
     One run per FMU and step in a session: it records every output of the FMU (recording does
-    not change FMPy's integration) and is cached, so the tests that look at other outputs of the
-    same run share it."""
-    key = (str(path), name, step)
-    if key not in _cache:
+    not change FMPy's integration) and is cached (:func:`fmu_runs.shared`), so the tests that look
+    at other outputs of the same run share it."""
+    def compute() -> fr.Run:
         n = fr.n_steps_of(reference, step)
         times = np.arange(n + 1) * step
         inputs = fr.recorded_inputs(reference, name, step, n)
         recorded = fr.output_names(path)
-        result = simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=float(times[-1]),
-                              output_interval=step, input=zoh_table(times, inputs),
-                              relative_tolerance=RTOL, output=recorded)
+        with mock.patch.object(fmpy_simulation.Input, "nextEvent", _next_event):
+            result = simulate_fmu(str(path), fmi_type="ModelExchange", stop_time=float(times[-1]),
+                                  output_interval=step, input=zoh_table(times, inputs),
+                                  relative_tolerance=RTOL, output=recorded)
         rows = rows_after_events(result, times)
-        _cache[key] = fr.Run(times, {q: np.asarray(rows[q], dtype=float) for q in recorded})
-    run = _cache[key]
+        return fr.Run(times, {q: np.asarray(rows[q], dtype=float) for q in recorded})
+    run = fr.shared(("me", str(path), name, step), compute)
     return fr.Run(run.time, {q: run.outputs[q] for q in outputs})

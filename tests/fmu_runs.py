@@ -6,8 +6,9 @@ Use from a test module::
 
     from fmu_runs import component_run, recorded_inputs, ...
 
-Runs are cached in this module by their arguments, so a run that both test modules use
-is made once per test session. They use the session fixtures ``downshift_reference`` and
+Runs are cached by their arguments (:func:`shared`: in this module, and in the session's build
+folder for pytest-xdist's other workers), so a run that both test modules use is made once per
+test session. They use the session fixtures ``downshift_reference`` and
 ``built_fmus`` of tests/conftest.py (passed in by the caller); nothing here builds an
 FMU or reruns the monolithic downshift.
 
@@ -23,11 +24,14 @@ comparison.
 from __future__ import annotations
 
 import atexit
+import hashlib
+import os
+import pickle
 import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -326,6 +330,31 @@ def run_libcosim(path, inputs: Mapping[str, np.ndarray], step_ns: int, n_steps: 
 # ----------------------------------------------------------------------------- cached runs
 _cache: dict[tuple, object] = {}
 
+
+def shared(key: tuple, compute: Callable[[], object]) -> object:
+    """``compute()`` once per test session for ``key`` (a tuple of str, int and float): kept in
+    this process, and pickled into the session's build folder (``WETCLUTCH_BUILD_DIR``, made by
+    tests/conftest.py for the session) under a lock of its own, so pytest-xdist's workers make
+    each run once between them. Outside a test session (no build folder): this process only."""
+    if key in _cache:
+        return _cache[key]
+    folder = os.environ.get("WETCLUTCH_BUILD_DIR")
+    if not folder:
+        _cache[key] = compute()
+        return _cache[key]
+    from fmu.filelock import exclusive_lock
+    path = Path(folder) / "test-runs" / hashlib.sha256(repr(key).encode()).hexdigest()[:32]
+    with exclusive_lock(path.with_suffix(".lock")):
+        if path.with_suffix(".pickle").is_file():
+            value = pickle.loads(path.with_suffix(".pickle").read_bytes())
+        else:
+            value = compute()
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_bytes(pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
+            os.replace(tmp, path.with_suffix(".pickle"))
+    _cache[key] = value
+    return value
+
 #: full standalone runs keep the serialized FMU state every STATE_EVERY [s] (probe states
 #: for the feedthrough tests, warm starts for windows)
 STATE_EVERY = 0.01
@@ -347,12 +376,10 @@ def component_run(built_fmus, reference, name: str, step: float) -> Run:
     inputs (cached): every output of the FMU at t_k = k step, and the serialized state at
     every multiple of STATE_EVERY (taken before the inputs at that time are set)."""
     n = n_steps_of(reference, step)
-    key = ("full", name, step)
-    if key not in _cache:
-        every = round(STATE_EVERY / step)
-        _cache[key] = run_fmpy(built_fmus[name], recorded_inputs(reference, name, step, n), step, n,
-                               output_names(built_fmus[name]), save_states_at=range(0, n + 1, every))
-    return _cache[key]
+    every = round(STATE_EVERY / step)
+    return shared(("full", str(built_fmus[name]), name, step),
+                  lambda: run_fmpy(built_fmus[name], recorded_inputs(reference, name, step, n), step, n,
+                                   output_names(built_fmus[name]), save_states_at=range(0, n + 1, every)))
 
 
 def state_at(built_fmus, reference, name: str, t: float, step: float = 1e-4) -> bytes:
@@ -366,14 +393,13 @@ def window_run(built_fmus, reference, name: str, step: float, start: float, stop
     """A standalone run of FMU ``name`` at ``step`` over [start, stop] (cached), started from
     the FMU's own state at ``start`` in its full run at ``warm_step`` (from its initial state
     when ``start`` is 0)."""
-    key = ("window", name, step, start, stop, warm_step)
-    if key not in _cache:
+    def compute():
         k0 = round(start / step)
         n = n_steps_of(reference, step, k0, stop)
         warm = None if start == 0.0 else (state_at(built_fmus, reference, name, start, warm_step), start)
-        _cache[key] = run_fmpy(built_fmus[name], recorded_inputs(reference, name, step, n, k0), step, n,
-                               output_names(built_fmus[name]), k0=k0, warm_start=warm)
-    return _cache[key]
+        return run_fmpy(built_fmus[name], recorded_inputs(reference, name, step, n, k0), step, n,
+                        output_names(built_fmus[name]), k0=k0, warm_start=warm)
+    return shared(("window", str(built_fmus[name]), name, step, start, stop, warm_step), compute)
 
 
 def cross_check_runs(built_fmus, reference, name: str, step: float, stop: float | None = None) -> tuple[Run, Run]:
@@ -381,8 +407,8 @@ def cross_check_runs(built_fmus, reference, name: str, step: float, stop: float 
     outputs read after each step (libcosim's order), with the same communication points
     (those libcosim derives from integer nanoseconds); cached."""
     n = n_steps_of(reference, step, 0, stop)
-    key = ("cross", name, step, n)
-    if key not in _cache:
+
+    def compute():
         outs = output_names(built_fmus[name])
         inputs = recorded_inputs(reference, name, step, n)
         step_ns = round(step * 1e9)
@@ -390,8 +416,8 @@ def cross_check_runs(built_fmus, reference, name: str, step: float, stop: float 
         fmpy_run = run_fmpy(built_fmus[name], inputs, step, n, outs, read="after_step",
                             time_points=libcosim_time_points(step_ns, n))
         cosim_run = run_libcosim(built_fmus[name], inputs, step_ns, n, outs)
-        _cache[key] = (fmpy_run, cosim_run)
-    return _cache[key]
+        return fmpy_run, cosim_run
+    return shared(("cross", str(built_fmus[name]), name, step, n), compute)
 
 
 # ----------------------------------------------------------------------------- fine monolithic windows
@@ -402,9 +428,10 @@ def monolithic_hydraulics_window(reference, start: float, stop: float, output_st
     duty held over each controller period. Returns (time [s], {output: values}); cached.
     Used to form the 0.1 ms interval means of the step-averaged pack forces, which the
     0.1 ms grid of the downshift cannot resolve (the packs ring at about 10.7 kHz)."""
-    key = ("fine", start, stop, output_step)
-    if key in _cache:
-        return _cache[key]
+    return shared(("fine", start, stop, output_step), lambda: _hydraulics_window(reference, start, stop, output_step))
+
+
+def _hydraulics_window(reference, start: float, stop: float, output_step: float):
     from blocks import Output, SampledBlock, System, simulate
     from blocks.library.hydraulics import hydraulic_unit
     from wetclutch.scenarios import REFERENCE_RTOL
@@ -439,5 +466,4 @@ def monolithic_hydraulics_window(reference, start: float, stop: float, output_st
     result = simulate(system, stop - start, rtol=REFERENCE_RTOL, output_step=output_step)
     outputs = {name: np.asarray(result[f"window.hydraulics.{name}"], dtype=float)
                for name in OUTPUTS["HydraulicUnit"]}
-    _cache[key] = (np.asarray(result.time) + start, outputs)
-    return _cache[key]
+    return np.asarray(result.time) + start, outputs

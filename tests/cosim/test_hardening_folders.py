@@ -96,6 +96,7 @@ def test_isolated_workers_import_nothing_from_the_working_directory(chain, tmp_p
     assert list(got["B.x"]) == list(reference["B.x"])                    # bit-identical, in process
 
 
+@pytest.mark.slow   # a Dask cluster of worker processes (the slow marker, pyproject.toml)
 def test_a_sweep_of_isolated_components_imports_nothing_from_the_working_directory(c_fmus, tmp_path):
     """`cosim sweep` started in a folder with a `cosim.py` (that would hand over to the real package):
     neither its Dask workers nor the FMUs' worker processes under them import it."""

@@ -85,6 +85,7 @@ def test_kpi_outside_the_allowed_forms_is_refused(tmp_path, kpi):
     assert "'cosim.kpis'" in msg and "PATH.py:FUNCTION" in msg
 
 
+@pytest.mark.slow   # a Dask cluster of worker processes (the slow marker, pyproject.toml)
 def test_subprocess_run_attack_runs_nothing(osc_system, tmp_path, monkeypatch):
     """``kpi = "subprocess:run"`` called with the table runs ``time M1.x ...``: with a program
     ``M1.x`` on PATH that is the record list naming a script. Refused by the CLI (one line, exit 1)
@@ -109,6 +110,7 @@ def test_subprocess_run_attack_runs_nothing(osc_system, tmp_path, monkeypatch):
     assert not marker.exists()
 
 
+@pytest.mark.slow   # a Dask cluster of worker processes (the slow marker, pyproject.toml)
 def test_python_m_in_the_sweep_folder_imports_nothing_from_it(osc_system, tmp_path):
     """`python -m cosim.sweep` started in the sweep's folder: a kpi naming a module beside the sweep
     file is refused, and modules that the sweep and its Dask workers import later (dask, tqdm,
@@ -150,6 +152,7 @@ def kpis(table):
 '''
 
 
+@pytest.mark.slow   # a Dask cluster of worker processes (the slow marker, pyproject.toml)
 def test_explicit_file_kpi_on_the_workers(osc_system, tmp_path):
     """``kpi = "kpis/mine.py:kpis"``, relative to the sweep file's folder: loaded on the Dask
     workers from that file (not via sys.path); the KPIs are the function's."""
@@ -292,6 +295,7 @@ def test_sweep_stops_on_sighup_and_sigterm_as_on_ctrl_c(osc_system, tmp_path, mo
     assert rep.complete and rep.skipped == len(seen) and rep.computed == 8 - len(seen)
 
 
+@pytest.mark.slow   # a Dask cluster of worker processes (the slow marker, pyproject.toml)
 def test_cli_sigterm_keeps_the_runs_and_resumes(osc_system, tmp_path):
     """`python -m cosim.sweep` under SIGTERM: exit 143, the finished runs in the table, no
     temporary left; run again: only the missing runs."""

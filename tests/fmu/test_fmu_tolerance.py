@@ -92,6 +92,7 @@ def _digest(table: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
+@pytest.mark.slow   # two whole downshifts (the slow marker, pyproject.toml)
 def test_the_downshift_is_bit_identical_with_the_default_experiment_tolerance(built_fmus, monkeypatch):
     """run_downshift_cosim() with every FMU given its DefaultExperiment tolerance at
     fmi2SetupExperiment, against the same run with no tolerance given to any."""
