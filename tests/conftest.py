@@ -9,6 +9,7 @@ and pytest's own caches) was created, changed or removed while it ran (:mod:`che
 """
 import os
 import shutil
+import sys
 import tempfile
 
 #: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
@@ -21,6 +22,13 @@ if _WORKER:
 else:
     _SESSION_BUILD = tempfile.mkdtemp(prefix="wetclutch-test-build-")
 os.environ["WETCLUTCH_BUILD_DIR"] = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"] = _SESSION_BUILD
+# With PYTHONDONTWRITEBYTECODE set (no __pycache__ in the checkout), every process of the session (each
+# xdist worker, each `cosim` or `wetclutch` command a test starts) compiled the project's modules again, and
+# pytest rewrote every test module again: their bytecode is kept in the session's build folder instead
+# (PYTHONPYCACHEPREFIX; still nothing written into the checkout, and removed with the folder at the end)
+if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
+    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", os.path.join(_SESSION_BUILD, "pycache"))
+    sys.dont_write_bytecode = False
 # hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout
 os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypothesis")
 

@@ -130,7 +130,7 @@ def test_setup_lines_are_what_ci_runs():
         elif argv[0] in (".", "source"):
             assert re.search(r"^\. .*bin/activate", ci, flags=re.M)
         elif "pytest" in argv:
-            assert "python -m pytest -q" in ci and argv[-1] == "-q"
+            assert re.search(rf"^{re.escape(shlex.join(argv))}(\s+#.*)?$", ci, flags=re.M)   # exactly the README's
         else:
             assert "pip install" in ci and "-e" in argv and ".[test]" in argv
 
