@@ -56,6 +56,9 @@ def main(argv=None) -> int:
         for key in ("wall", "cpu"):
             two, three = best["FMI 2.0", native, key], best["FMI 3.0", native, key]
             rows.append([loop, key, two, three, three / two])
+    for key in ("wall", "cpu"):      # before issue 28: FMI 3.0 components ran in the Python loop only
+        two, three = best["FMI 2.0", True, key], best["FMI 3.0", False, key]
+        rows.append(["FMI 2.0 compiled, FMI 3.0 Python (before)", key, two, three, three / two])
     print(table(["stepping loop", "time", "FMI 2.0 call s", "FMI 3.0 call s", "FMI 3.0 / FMI 2.0"], rows,
                 "downshift co-simulation call at 1e-4 s (target: FMI 3.0 / FMI 2.0 <= 1.2 with the compiled loop)"))
     return 0

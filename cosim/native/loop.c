@@ -18,6 +18,16 @@
  *   record   a row [t, values...] into the recorder's block at every record_every-th base step
  *            and at the stop bound; then every Real output is checked for NaN/Inf.
  *
+ * FMI 3.0 Co-Simulation slaves (cosim/fmi3_slave.py: FMI3Slave._writes, _reads, _step_flags) are
+ * stepped the same way: per FMI type one fmi3Set<Type>/fmi3Get<Type> of the whole arrays, from and
+ * into the slave's own block of that type, the master's buffers scattered into it (and gathered
+ * back) by C casts, which are numpy's conversions between these dtypes, with the slave's range
+ * check of the narrower integers before a set (out of range: on_status with status -1, whose
+ * handler raises the slave's error); fmi3DoStep writes the slave's own ctypes flags, and a status
+ * other than OK, terminateSimulation, an early return or eventHandlingNeeded (in Event Mode) goes
+ * to on_status(op 2), i.e. FMI3Slave.step_status, which reads those flags (and runs the event
+ * iteration) as the Python path does.
+ *
  * A status other than fmi2OK calls the Python handler on_status(slave, op, j, status, t, h) at
  * the point where the Python path calls FMUSlave's own handlers (op 0: the j-th fmi2Set*, 1: the
  * j-th fmi2Get*, 2: fmi2DoStep). It logs a warning and returns True (the loop goes on exactly as

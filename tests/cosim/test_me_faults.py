@@ -274,9 +274,14 @@ def test_a_signal_during_the_solve_interrupts_the_run(hostile_me_fmus, tmp_path,
     args = [sys.executable, "-m", "cosim.cli", "run", str(hostile_me_fmus["hostile_me"]), "--step-size", "0.01",
             "--output", str(out), "--no-progress", "-q", "--no-report", "--param", f"hostile_me.mode={mode}",
             *map(str, extra)]
+    started = time.monotonic()
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(4.0)                      # well into the endless step (the rows to it are written)
+        # well into the endless step (the rows to it are written): 4 s, and at least 2 s after the run
+        # opened its results (a loaded machine, e.g. the other pytest-xdist worker, slows the start)
+        while not (out / "timeseries.csv").exists() and time.monotonic() - started < 60 and proc.poll() is None:
+            time.sleep(0.05)
+        time.sleep(max(2.0, 4.0 - (time.monotonic() - started)))
         assert proc.poll() is None, proc.communicate()
         sig = getattr(signal, signame)
         proc.send_signal(sig)
