@@ -50,9 +50,20 @@ class CoSimulationStepping:
         """Nothing of its own: the binding holds the bound buffers."""
 
     def do_step(self, t: float, h: float) -> bool:
-        b = self.b
-        if not b.step(t, h):
+        if not self.b.step(t, h):
             return False
+        return self._after_step(t, h)
+
+    def step_status(self, st: int, t: float, h: float) -> bool:
+        """The outcome of a doStep from ``t`` by ``h`` [s] that the compiled loop (:mod:`cosim.native`)
+        made with status ``st`` (and, FMI 3.0, the flags it wrote into the binding's): what
+        :meth:`do_step` does after its call, event handling included."""
+        if not self.b.step_status(st, t, h):
+            return False
+        return self._after_step(t, h)
+
+    def _after_step(self, t: float, h: float) -> bool:
+        b = self.b
         if b.event_needed:
             terminate, _, n = b.event_update(t + h, True, MAX_EVENT_ITERATIONS)
             if terminate:

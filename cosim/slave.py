@@ -75,9 +75,8 @@ class Capabilities:
         """The capabilities of a slave of ``description`` (its interface the one it runs with),
         in this process or in a worker process (``isolated``: no compiled loop)."""
         me = description.interface == "ModelExchange"
-        fmi2 = not str(description.fmi_version).startswith("3")
         return cls(description.interface, state=bool(description.can_get_set_state), solver=me, left_limits=me,
-                   compiled_loop=not isolated and not me and fmi2, isolated=isolated)
+                   compiled_loop=not isolated and not me, isolated=isolated)
 
 
 # ---- the slave interface ---------------------------------------------------------------------------
@@ -309,9 +308,10 @@ class FMUSlave(Slave):
         self.binding.reader_status(j, st)
 
     def step_status(self, st: int, t: float, h: float) -> bool:
-        """A non-OK status ``st`` of fmi2DoStep from ``t`` by ``h`` [s] (for the compiled loop):
-        True on fmi2Warning, False if the FMU terminated, else raises FMIStatusError."""
-        return self.binding.step_status(st, t, h)
+        """The outcome of a doStep from ``t`` by ``h`` [s] that the compiled loop made with status
+        ``st`` (FMI 2.0: a non-OK status; FMI 3.0: also OK with flags to handle): True go on (after
+        any event handling), False the FMU terminated, else raises FMIStatusError."""
+        return self.strategy.step_status(st, t, h)
 
     # ---- FMU state
     def get_state(self):
