@@ -209,11 +209,19 @@ PUBLIC_UNDERSCORE = {"_replace", "_asdict", "_fields", "_make", "_field_defaults
 #:   FMU front ends dlclose their library with it);
 #: * fmu/fmi3/slave.py: pythonfmu's FMU-state hooks (pythonfmu's protocol names them
 #:   _get_fmu_state/_set_fmu_state), forwarded to the FMI 2.0 component slave it wraps;
+#: * the C generator (blocks/codegen/flat.py, fmu/standalone/generate.py) traces a component's
+#:   Stepper and blocks: it puts tracer values into a block's parameter values and follows the
+#:   stepper's model exactly as the sub-step loops call it (its kernel, rhs and indicators, whether
+#:   the Jacobian is analytic or the kernel solves, the tolerances and scales), so that the C is
+#:   the same computation; a public view of these on blocks.stepper.Stepper would be the way out;
 #: * hydraulic_fast.py: the fast hydraulic unit reads the constants the hydraulic blocks derive
 #:   (blocks/library/hydraulics.py), the single source of both paths' constants
 PRIVATE_READS_ALLOWED = {
     ("fmu/fmi3/front_end.py", "_handle"), ("fmu/me_front_end.py", "_handle"), ("fmu/value_cache.py", "_handle"),
     ("fmu/fmi3/slave.py", "_get_fmu_state"), ("fmu/fmi3/slave.py", "_set_fmu_state"),
+    *(("blocks/codegen/flat.py", a) for a in ("_parameter_values", "_kernel", "_model_rhs", "_model_indicators",
+                                              "_analytic", "_kernel_solver")),
+    *(("fmu/standalone/generate.py", a) for a in ("_analytic", "_kernel_solver", "_atol", "_scale")),
     *(("blocks/library/hydraulic_fast.py", a) for a in (
         "_g", "_dp_reg", "_p0", "_A_c", "_V0", "_beta", "_A_b", "_m", "_c", "_k", "_x0", "_h", "_k_non", "_c_non",
         "_delta", "_Q_p", "_c_s", "_p_k", "_w", "_gain")),

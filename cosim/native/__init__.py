@@ -33,7 +33,8 @@ worker process, a test or timing wrapper), while the communication points in nan
 Statuses other than fmi2OK are handled by :class:`cosim.slave.FMUSlave`'s own handlers, called
 back from C at the point where the Python path calls them, so errors, warnings, termination and
 partial results are those of the Python path; for FMI 3.0 also terminateSimulation, an early
-return and eventHandlingNeeded (``FMUSlave.step_status``: the binding's, then the Co-Simulation strategy's event iteration).
+return and eventHandlingNeeded (``FMUSlave.step_status``: the binding's, then the
+Co-Simulation strategy's event iteration).
 
 Building
 --------

@@ -9,7 +9,7 @@ paths do the same operations in the same order:
   length and the buffer address (a slice of the master's ``U``/``Y``), from
   ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
-* per FMI 3.0 slave (the same FMUSlave over :class:`cosim.fmi3_binding.FMI3Binding`, ``loop_handles()``): the same for its
+* per FMI 3.0 slave (an FMUSlave over :class:`cosim.fmi3_binding.FMI3Binding`, ``loop_handles()``): the same for its
   per-type plans (one fmi3Set/Get<Type> of whole arrays into a block of the FMI type, the
   master's buffers scattered into it with the conversion and range check of ``write_inputs``),
   and the ctypes flags its ``do_step`` passes to fmi3DoStep, which its ``step_status`` reads;
