@@ -103,7 +103,7 @@ def test_arrays_events_and_a_mixed_system(c_fmi3_fmus, c_fmus, algorithm):
                        record=["*"])
         r = ex.run()
         assert r.info["engine"] == ("native" if native else "python")
-        records.append((r, [e["time"] for e in ex.slaves[3].events]))
+        records.append((r, [e["time"] for e in ex.slaves[3].record()["events"]]))
     (py, py_events), (nat, nat_events) = records
     assert_same(py, nat)
     assert nat_events == py_events and len(nat_events) == 3 and nat["E.level"][-1] == 3
@@ -158,14 +158,14 @@ def _set_get(suffix: str):
 def _wrap_do_step(slave, change):
     """fmi3DoStep replaced by one that calls the real one, then ``change(t, flags) -> status or None``
     (flags: eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime pointers)."""
-    real = slave._do_step_f
+    real = slave.binding._do_step_f
 
     @_DO_STEP
     def do_step(comp, t, h, no_set, ev, term, early, last):
         st = real(comp, t, h, no_set, ev, term, early, last)
         forced = change(t, (ev, term, early, last))
         return st if forced is None else forced
-    slave._do_step_f = do_step
+    slave.binding._do_step_f = do_step
     return do_step
 
 
@@ -173,7 +173,7 @@ def _wrap_batch(slave, table: str, suffix: str, status_at, poke=None):
     """The fmi3Set/Get<suffix> of ``write_inputs`` (table ``_writes``) or ``read_outputs``
     (``_reads``) replaced by one that calls the real one, then ``poke(values, call number)`` if
     given, and returns ``status_at(call number)`` when that is not None."""
-    plans = getattr(slave, table)
+    plans = getattr(slave.binding, table)
     j = next(j for j, p in enumerate(plans) if p[1].endswith(suffix))
     f, *rest = plans[j]
     calls = [0]
