@@ -64,8 +64,9 @@ COMPONENTS = {
 #: the interfaces :func:`build` makes: Co-Simulation, Model Exchange, both
 INTERFACES = ("cs", "me", "both")
 #: the components that are also exported as Model Exchange FMUs; the others stay Co-Simulation:
-#: the HydraulicUnit's pack forces are averages over the communication step, the
-#: ShiftController is a sampled controller
+#: the HydraulicUnit integrates its stiff pack contacts (3e10 N/m) with its own solver inside each
+#: step (a Model Exchange form of it is neither built nor tested), the ShiftController is a
+#: sampled controller
 MODEL_EXCHANGE_COMPONENTS = ("Gearset", "Motor", "Vehicle")
 #: the modelDescription interfaces of each non-default interface
 _ME_INTERFACES = {"me": ("ModelExchange",), "both": ("ModelExchange", "CoSimulation")}
@@ -231,7 +232,7 @@ def build(names: list[str] | None = None, out: str | Path = "build/fmus",
     cs_only = [n for n in names if n not in choices]
     if cs_only:
         raise BuildError(f"{', '.join(cs_only)}: Co-Simulation only (--interface {interface} builds "
-                         f"{', '.join(choices)}: the HydraulicUnit's pack forces are step averages, the "
+                         f"{', '.join(choices)}: the HydraulicUnit integrates its stiff packs itself, the "
                          "ShiftController is sampled, vehicle_kmh is a vendor C FMU)")
     out = Path(out)
     with exclusive_lock(out / LOCK, wait_message=log):

@@ -1,8 +1,12 @@
 """HydraulicUnit FMU: PWM on-off valve, chamber, piston with return spring, seal friction
 and pack contacts, pump and relief valve (MODEL.md section 4).
 
-The clutch and brake normal forces are averaged over each communication step:
-the packs ring at about 10.7 kHz and a sampled force would alias (ARCHITECTURE.md).
+The clutch and brake normal forces are published at the communication point, as every other
+output: the instantaneous force, which the monolithic Gearset sees and, through the accelerations
+it gives, the sampled controller. Their mean over the step just taken (published until issue 28)
+lags the instant by half a step in the 10.7 kHz pack transient; the controller latches a sample
+of it at the start of phase (c), and the co-simulation did not converge as the step fell
+(docs/accuracy.md, "Pack forces at the point").
 """
 from blocks.library.hydraulic_fast import kernel_for
 from blocks.library.hydraulics import hydraulic_unit
@@ -12,7 +16,6 @@ from fmu.component_slave import ComponentSlave
 class HydraulicUnit(ComponentSlave):
     description = ("Wet-clutch hydraulic unit: PWM on-off valve, chamber, piston with return spring, "
                    "seal friction and damped disk contact, pump line with relief valve")
-    averaged_outputs = ("clutch_normal_force", "brake_normal_force")
 
     @staticmethod
     def build(parameters):

@@ -5,8 +5,8 @@ FMPy and libcosim give equal outputs for the same inputs and step.
 Protocol (tests/fmu_runs.py): zero-order hold, the recorded inputs at t_k are set at the
 start of each communication step, outputs are read after the inputs at t_k were set.
 Error measure: max |FMU - monolithic| / peak |monolithic| over the whole downshift, with
-the samples within one communication step of an event masked. The step-averaged pack
-forces are compared with interval means of the monolithic force.
+the samples within one communication step of an event masked (the pack forces too: the
+HydraulicUnit publishes them at the communication point, as every other output).
 """
 from __future__ import annotations
 
@@ -23,7 +23,6 @@ HYDRAULIC_STEP = 1e-3  # the hydraulic unit also at 1 ms, over the whole run
 #: 0.1 ms windows of the hydraulic unit [s]: the pre-fill from rest, the clutch pack lift-off
 #: (about 0.148 s) and the brake pack contact (about 0.4865 s) with the start of phase (c)
 HYDRAULIC_WINDOWS = ((0.0, 0.01), (0.13, 0.16), (0.48, 0.51))
-AVERAGED = ("clutch_normal_force", "brake_normal_force")
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -58,15 +57,6 @@ def check(errors: dict, tol: float = TOL, what: str = "") -> None:
                       for n, (m, u, t) in errors.items())
     bad = [n for n, (m, _, _) in errors.items() if not m <= tol]
     assert not bad, f"{what}: error / peak above {tol:g} for {', '.join(bad)}:\n{table}"
-
-
-def interval_means(t_fine: np.ndarray, f_fine: np.ndarray, t_rows: np.ndarray) -> np.ndarray:
-    """Trapezoid mean of a finely sampled signal over [t_rows[k-1], t_rows[k]], k = 1..N."""
-    dt = t_fine[1] - t_fine[0]
-    idx = np.rint((t_rows - t_fine[0]) / dt).astype(int)
-    assert np.allclose(t_fine[idx], t_rows, atol=1e-9 * dt + 1e-12)
-    return np.array([np.trapezoid(f_fine[a:b + 1], dx=dt) / (t_fine[b] - t_fine[a])
-                     for a, b in zip(idx[:-1], idx[1:])])
 
 
 # ----------------------------------------------------------------------------- Motor, Vehicle, controller
@@ -133,51 +123,30 @@ def _hydraulic_peaks(ref):
 
 
 def test_hydraulic_unit_at_1ms_reproduces_the_monolithic_run(built_fmus, downshift_reference):
-    """The whole downshift at a 1 ms step: sampled outputs against the monolithic samples,
-    the step-averaged pack forces against the trapezoid means over the same 1 ms intervals
-    of the monolithic 0.1 ms grid."""
+    """The whole downshift at a 1 ms step: every output, the pack forces included, against the
+    monolithic samples at the same instants."""
     ref = downshift_reference
     run = fr.component_run(built_fmus, ref, "HydraulicUnit", HYDRAULIC_STEP)
-    n = len(run.time) - 1
-    expected = fr.recorded_outputs(ref, "HydraulicUnit", HYDRAULIC_STEP, n)
-    peaks = _hydraulic_peaks(ref)
+    expected = fr.recorded_outputs(ref, "HydraulicUnit", HYDRAULIC_STEP, len(run.time) - 1)
     masked = fr.event_mask(run.time, events(ref), HYDRAULIC_STEP)
-    sampled = {q: y for q, y in expected.items() if q not in AVERAGED}
-    check(relative_errors(run.time, run.outputs, sampled, peaks, masked), what="HydraulicUnit at 1 ms")
-    t_ref = ref.result.time
-    means = {q: interval_means(t_ref, fr.column(ref, fr.OUTPUTS["HydraulicUnit"][q]), run.time) for q in AVERAGED}
-    got = {q: run.outputs[q][1:] for q in AVERAGED}   # row k: the mean over [t_k-1, t_k]
-    check(relative_errors(run.time[1:], got, means, peaks, masked[1:]), what="HydraulicUnit averages at 1 ms")
+    check(relative_errors(run.time, run.outputs, expected, _hydraulic_peaks(ref), masked),
+          what="HydraulicUnit at 1 ms")
 
 
 @pytest.mark.parametrize("window", HYDRAULIC_WINDOWS, ids=lambda w: f"{w[0]:g}-{w[1]:g}s")
 def test_hydraulic_unit_at_0_1ms_reproduces_the_monolithic_run(window, built_fmus, downshift_reference):
     """Windows at a 0.1 ms step, each started from the FMU's own state at the window start in
-    its 1 ms run: sampled outputs against the monolithic samples; step-averaged forces against
-    the interval means of a monolithic run of the hydraulic unit on a 10 us grid over the
-    window (the 0.1 ms grid aliases the 10.7 kHz pack ringing)."""
+    its 1 ms run: every output, the pack forces in their contact transients included, against
+    the monolithic samples at the same instants."""
     ref = downshift_reference
     start, stop = window
     run = fr.window_run(built_fmus, ref, "HydraulicUnit", STEP, start, stop, warm_step=HYDRAULIC_STEP)
     n = len(run.time) - 1
     assert run.time[0] == pytest.approx(start) and run.time[-1] == pytest.approx(stop)
     expected = fr.recorded_outputs(ref, "HydraulicUnit", STEP, n, k0=round(start / STEP))
-    peaks = _hydraulic_peaks(ref)
     masked = fr.event_mask(run.time, events(ref), STEP)
-    sampled = {q: y for q, y in expected.items() if q not in AVERAGED}
-    check(relative_errors(run.time, run.outputs, sampled, peaks, masked),
+    check(relative_errors(run.time, run.outputs, expected, _hydraulic_peaks(ref), masked),
           what=f"HydraulicUnit at 0.1 ms over {start:g}-{stop:g} s")
-    t_fine, fine = fr.monolithic_hydraulics_window(ref, start, stop)
-    # the fine monolithic window, restarted from the downshift's state, agrees with the
-    # downshift itself on the common grid (a guard against a misaligned reference)
-    for q in expected:
-        coarse = fine[q][::10][:n + 1]
-        assert np.max(np.abs(coarse - expected[q])) <= 0.1 * TOL * peaks[q] if q in AVERAGED \
-            else np.max(np.abs(coarse - expected[q])) <= TOL * peaks[q], q
-    means = {q: interval_means(t_fine, fine[q], run.time) for q in AVERAGED}
-    got = {q: run.outputs[q][1:] for q in AVERAGED}
-    check(relative_errors(run.time[1:], got, means, peaks, masked[1:]),
-          what=f"HydraulicUnit averages at 0.1 ms over {start:g}-{stop:g} s")
 
 
 # ----------------------------------------------------------------------------- FMPy vs libcosim

@@ -34,8 +34,6 @@ import fmu_runs as fr
 NAMES = fr.FMU_NAMES
 FMI_DISCARD, FMI_ERROR = 2, 3
 NEEDS_SHIM = "needs the C front end (status mapping)"
-#: the step-averaged outputs of each FMU (ARCHITECTURE.md: the pack forces)
-AVERAGED = {"HydraulicUnit": {"clutch_normal_force", "brake_normal_force"}}
 
 
 def model_of(name: str):
@@ -49,19 +47,18 @@ def model_of(name: str):
 def declared_feedthrough(name: str) -> dict[str, set[str]]:
     """{output: inputs it depends on directly} from the block's declarations: an Output's
     ``depends_on``; every input for a sampled block (its held outputs take the inputs at its
-    sample instants); nothing for a step average; for a system, through its connections."""
+    sample instants); for a system, through its connections."""
     model = model_of(name)
-    averaged = AVERAGED.get(name, set())
     if isinstance(model, Block):
         if isinstance(model, SampledBlock):
             return {o: set(model.input_specs) for o in model.output_specs}
-        return {o: set() if o in averaged else set(spec.depends_on) for o, spec in model.output_specs.items()}
+        return {o: set(spec.depends_on) for o, spec in model.output_specs.items()}
     flat = flatten(model, allow_external_inputs=True)
     out = {}
     for o in model.exposed_outputs:
         path = f"{model.name}.{o}"
         slot = flat.signal_names.index(flat.aliases.get(path, path))
-        out[o] = set() if o in averaged else flat.external_dependencies(slot)
+        out[o] = flat.external_dependencies(slot)
     return out
 
 
@@ -136,9 +133,6 @@ def test_ports_have_the_blocks_names_causalities_and_units(name, descriptions):
             assert v.variability == "continuous" and v.description, v.name
         if v.causality == "output":
             assert v.initial == "calculated", v.name
-    for port in AVERAGED.get(name, ()):
-        assert "Averaged over the communication step" in md.modelVariables[
-            [v.name for v in md.modelVariables].index(port)].description
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -14,6 +14,8 @@ pytestmark = pytest.mark.slow   # whole downshifts (our master, libcosim, the mo
 
 #: the controller is due every 1 ms; the run must pass the brake lock (about 0.59 s) for the KPIs
 LIBCOSIM_END = 0.7
+#: issue 25 item 2: the largest relative friction-work error against the monolithic run, per step [s]
+TARGET = {1e-3: 0.01, 1e-4: 0.005}
 
 
 def _fmu_dir(built_fmus):
@@ -35,7 +37,7 @@ def test_plain_exchange_at_1ms_within_1_percent_friction_work(plain, downshift_r
     run = plain[1e-3]
     assert run.kpis["shift_completed"]
     err = _relative(run.kpis["friction_work_J"], downshift_reference.kpis["friction_work_J"])
-    assert abs(err) < 0.01, f"friction work {err:+.2%} against the monolithic reference"
+    assert abs(err) < TARGET[1e-3], f"friction work {err:+.2%} against the monolithic reference"
 
 
 def test_plain_exchange_sees_no_false_slip_in_locked_second_gear(plain, downshift_reference):
@@ -48,17 +50,11 @@ def test_plain_exchange_sees_no_false_slip_in_locked_second_gear(plain, downshif
         assert run.kpis["phase_start_s"]["a"] >= downshift_reference.kpis["phase_start_s"]["a"] - 1e-9, h
 
 
-def test_plain_exchange_at_0_1ms_within_the_1ms_target(plain, downshift_reference):
-    """A guard at 1e-4 s: no worse than the 1 % target of the coarser step."""
-    err = _relative(plain[1e-4].kpis["friction_work_J"], downshift_reference.kpis["friction_work_J"])
-    assert abs(err) < 0.01, f"friction work {err:+.2%}"
-
-
-@pytest.mark.xfail(strict=True, reason="+0.66 %: the 1 ms controller publishes its duty one controller period "
-                                       "late under plain exchange (docs/model-notes.md); not the shaft split")
 def test_plain_exchange_at_0_1ms_within_half_a_percent(plain, downshift_reference):
+    """The 0.5 % target at 1e-4 s (+0.08 % measured; +0.66 % while the HydraulicUnit published
+    its pack forces as step means: docs/accuracy.md, "Pack forces at the point")."""
     err = _relative(plain[1e-4].kpis["friction_work_J"], downshift_reference.kpis["friction_work_J"])
-    assert abs(err) < 0.005, f"friction work {err:+.2%}"
+    assert abs(err) < TARGET[1e-4], f"friction work {err:+.2%}"
 
 
 def _libcosim_kpis(built_fmus, tmp_path, step):
@@ -79,13 +75,13 @@ def _libcosim_kpis(built_fmus, tmp_path, step):
 
 
 @pytest.mark.parametrize("step", [1e-3, 1e-4])
-def test_libcosim_plain_exchange_within_1_percent_and_equal_to_ours(built_fmus, downshift_reference, tmp_path, step):
-    """libcosim on the same system file: within 1 % of the monolithic friction work (the 1e-3 s
-    target; at 1e-4 s it misses 0.5 % as our master does) and equal to our master's run."""
+def test_libcosim_plain_exchange_within_the_target_and_equal_to_ours(built_fmus, downshift_reference, tmp_path, step):
+    """libcosim on the same system file: within the target of the step (1 % of the monolithic
+    friction work at 1e-3 s, 0.5 % at 1e-4 s) and equal to our master's run."""
     pytest.importorskip("libcosimpy")
     theirs = _libcosim_kpis(built_fmus, tmp_path, step)
     err = _relative(theirs["friction_work_J"], downshift_reference.kpis["friction_work_J"])
-    assert abs(err) < 0.01, f"libcosim friction work {err:+.2%} against the monolithic reference"
+    assert abs(err) < TARGET[step], f"libcosim friction work {err:+.2%} against the monolithic reference"
     # our master started as libcosim starts (its propagation passes leave the Gearset-Vehicle loop
     # unconverged at t = 0) gives the same run
     ours = cosimulation.run_downshift_cosim(step_size=step, feedthrough="none", fmu_dir=_fmu_dir(built_fmus),
