@@ -34,12 +34,10 @@ TRAJECTORIES = {"motor_speed": "rad/s", "chamber_pressure": "Pa", "piston_positi
 VARIABLE_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
 #: the variable-step runs' base step [s]: the resolution of their step size
 VARIABLE_RESOLUTION = 1e-5
-#: their minimum communication step [s]. The HydraulicUnit publishes the pack forces as their mean
-#: over the step just taken; a step shorter than the period of the pack ringing (10.7 kHz, 93 us)
-#: resolves the ringing, and the next, longer step holds one sample of it (aliasing): with steps
-#: down to 1e-5 s the friction work and the filtered jerk keep errors of -0.4 ... -0.9 % and
-#: +0.8 % at every tolerance (docs/accuracy.md). Steps are doubled, so the accepted steps are at
-#: least half of it, 5e-5 s.
+#: their minimum communication step [s], chosen while the HydraulicUnit published the pack forces as
+#: step means: with steps down to 1e-5 s the friction work and the filtered jerk kept errors of
+#: -0.4 ... -0.9 % and +0.8 % at every tolerance (docs/accuracy.md, "Why smaller steps do not
+#: converge"). Steps are doubled, so the accepted steps are at least half of it, 5e-5 s.
 VARIABLE_MIN_STEP = 1e-4
 #: the tolerance of the step-size plot
 PLOT_TOLERANCE = 1e-3

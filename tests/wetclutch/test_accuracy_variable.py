@@ -63,8 +63,8 @@ def test_the_default_variable_step_downshift_completes_at_every_tolerance(mono):
     steps above the tolerance at the minimum step accepted as events) completes at every tolerance and
     meets the targets the default fixed-step run is held to (friction work and shift duration within
     1 %, filtered jerk within 3 %: tests/wetclutch/test_downshift_cosim.py). Not the 0.5 % of issue 28:
-    at the 1e-4 s resolution the step-averaged pack forces keep the error of the fixed 1e-4 s run
-    (docs/accuracy.md, "Why smaller steps do not converge")."""
+    the steps grow long in the quiet first 5 ms and the Gearset sees the clutch breakaway late
+    (friction work -0.6 % at every tolerance; docs/accuracy.md, "Why smaller steps do not converge")."""
     for tol in (1e-2, 1e-3, 1e-4, 1e-5):
         run = run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable", algorithm_options={"step_tolerance": tol})
         errors = {k: run.kpis[k] / mono[k] - 1 for k in TARGET}
