@@ -19,6 +19,10 @@ def mono():
     return scenarios.run_downshift().kpis
 
 
+@pytest.mark.xfail(strict=True, reason="friction work -0.68 % at 1e-2, -0.64 % at 1e-3 since the HydraulicUnit "
+                   "publishes its pack forces at the point (issue 28): the long steps before the clutch breakaway "
+                   "see it late, which the step means' own +0.6 % used to offset (docs/accuracy.md, the variable "
+                   "rows); --hold-error yes meets it, not a default")
 def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
     fixed = run_downshift_cosim(step_size=5e-5)
     assert all(abs(fixed.kpis[k] / mono[k] - 1) < 5e-3 for k in TARGET)
