@@ -45,7 +45,9 @@ class ComponentFmu:
 
 #: FMU model name -> the component; the order of the builds
 COMPONENTS: dict[str, ComponentFmu] = {c.name: c for c in (
-    ComponentFmu("HydraulicUnit", "hydraulic_unit.py", False, "its pack forces are averages over the step"),
+    ComponentFmu("HydraulicUnit", "hydraulic_unit.py", False,
+                 "it integrates its stiff pack contacts (3e10 N/m) with its own solver inside each step "
+                 "(a Model Exchange form is neither built nor tested)"),
     ComponentFmu("Gearset", "gearset.py", True),
     ComponentFmu("ShiftController", "shift_controller.py", False, "it is a sampled controller"),
     ComponentFmu("Motor", "motor.py", True),
