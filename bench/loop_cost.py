@@ -38,7 +38,7 @@ def child(root: str, fmus: dict, repeat: int) -> dict:
     sys.path.insert(0, root)
     import tempfile
     import cosim
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     assert Path(cosim.__file__).resolve().is_relative_to(Path(root).resolve()), cosim.__file__
     out: dict = {}
     with tempfile.TemporaryDirectory(prefix="bench-loop-") as tmp:

@@ -18,7 +18,7 @@ def run(system, *, algorithm=None, observers=(), **options):
     observers               extra :class:`cosim.observer.Observer` s, called with ``notify(event)``
     algorithm_options       ``{name: value}`` of a plug-in algorithm's own options
     {RUN_OPTIONS}
-    me_max_event_iterations the ME components' bounds (cosim.me_limits): calls of one event
+    me_max_event_iterations the ME components' bounds (cosim.fmi.me_limits): calls of one event
     me_max_events           iteration (default 100), events per communication step (10000),
     me_max_solver_steps     internal solver steps per communication step (100000)
     parameters              ``{"Component.variable": value}`` parameter and start values
@@ -41,8 +41,8 @@ def run(system, *, algorithm=None, observers=(), **options):
     from .execution import Execution
     raise_errors = options.pop("raise_errors", True)
     options.update(algorithm=algorithm, observers=observers)
-    if options.pop("estimate_error", False):        # and again at half the step: cosim.error_estimate
-        from .error_estimate import run_with_estimate
+    if options.pop("estimate_error", False):        # and again at half the step: cosim.algorithm.error_estimate
+        from .algorithm.error_estimate import run_with_estimate
         return run_with_estimate(system, raise_errors=raise_errors, **options)
     return Execution(system, **options).run(raise_errors=raise_errors)
 

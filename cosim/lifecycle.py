@@ -6,7 +6,7 @@
   signal's name. A second such signal acts as the handler installed before (SIGINT: a
   ``KeyboardInterrupt``; SIGTERM/SIGHUP by default, and under :func:`raise_on_signals` too: the
   process ends at once), for a run that does not reach its next step. Code that can run long
-  inside one step (the Model Exchange solver and its event handling, :mod:`cosim.me_integrator`)
+  inside one step (the Model Exchange solver and its event handling, :mod:`cosim.fmi.me_integrator`)
   looks at :data:`SIGNALLED` and raises :class:`StopSignal`; the run then ends at the start of
   that step (the rows recorded so far, ``run.json`` status ``interrupted``). A signal that was
   ignored before (``nohup``) stays ignored. Handlers are
@@ -236,7 +236,7 @@ def exit_report(record, status: int) -> None:
             write_run_json(out, run_record(record, t))
             print(f"cosim: results up to t = {t:.9g} s are in {out}", file=sys.stderr, flush=True)
     finally:
-        from .tempdirs import TEMP
+        from .files.tempdirs import TEMP
         TEMP.remove_all()
         for stream in (sys.stdout, sys.stderr):
             try:

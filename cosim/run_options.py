@@ -5,7 +5,7 @@ From these declarations, and nowhere else, come:
 
 * the run settings of ``wc:RunSettings`` and their master defaults (:data:`SETTINGS`, read by
   :mod:`cosim.run_settings`): the options with ``setting`` (attribute ``attribute``, else the name);
-* the keys of a sweep file's ``[run]`` table (:data:`SWEEP_KEYS`, :mod:`cosim.sweep.model`): the
+* the keys of a sweep file's ``[run]`` table (:data:`SWEEP_KEYS`, :mod:`cosim_sweep.model`): the
   options with ``sweep``, the algorithm and its run settings;
 * the ``cosim run`` flags of the run options with a ``flag`` (:func:`add_run_options`; the
   algorithms' options are added by :func:`cosim.algorithm.registry.add_algorithm_options`) and the
@@ -27,12 +27,12 @@ from dataclasses import dataclass
 from .algorithm.base import Option
 from .algorithm.gauss_seidel import GaussSeidel
 from .algorithm.registry import builtin_options
-from .initialization import INITIALIZATIONS as _STRATEGIES
+from .algorithm.initialization import INITIALIZATIONS as _STRATEGIES
 
 __all__ = ["RunOption", "RUN_OPTIONS", "SETTINGS", "ATTRIBUTES", "SWEEP_KEYS", "INITIALIZATIONS", "setting_option",
            "finite_float", "add_run_options", "given_on_command_line", "run_table_rows"]
 
-#: the initialization strategies by name (cosim.initialization)
+#: the initialization strategies by name (cosim.algorithm.initialization)
 INITIALIZATIONS = tuple(_STRATEGIES)
 
 

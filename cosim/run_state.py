@@ -74,7 +74,7 @@ class Published:
 
 @dataclass
 class ComponentRecord:
-    """One component: ``name``, ``description`` (:class:`cosim.fmu_description.FMUDescription`),
+    """One component: ``name``, ``description`` (:class:`cosim.fmi.fmu_description.FMUDescription`),
     ``interface`` (``CoSimulation``/``ModelExchange``), ``multiple`` (its step multiple), ``read``
     (``read(kind, value_references) -> values``: the current values of variables the master does not
     exchange, String and Binary) and ``statistics`` (``() -> dict``: what its interface reports for

@@ -152,7 +152,7 @@ class Algorithm:
     2. :meth:`setup` once, with the components and their couplings (:class:`AlgorithmSetup`);
        the FMUs are not instantiated yet: no FMI call. Raise
        :class:`cosim.errors.SystemStructureError` for an option that does not fit the system.
-    3. The initialization strategy (:mod:`cosim.initialization`) runs; then :meth:`initialize`
+    3. The initialization strategy (:mod:`cosim.algorithm.initialization`) runs; then :meth:`initialize`
        once, with the initial outputs published in ``Y``.
     4. :meth:`do_step` ``(k)`` from the communication point ``k`` (base steps from the start:
        ``k = 0`` first, then the ``end`` of the :class:`Step` it returned), until the run's last
@@ -172,7 +172,7 @@ class Algorithm:
 
     **Ownership**: the execution owns the slaves (it creates, instantiates, terminates and frees
     them; an algorithm calls only ``write_inputs``, ``do_step``, ``read_outputs``, ``set_values``
-    and the state functions of the :class:`cosim.slave.Slave` interface), the step counter ``k``
+    and the state functions of the :class:`cosim.fmi.slave.Slave` interface), the step counter ``k``
     and the stop. The :class:`Coupling` owns the buffers ``U`` (inputs) and ``Y`` (published
     outputs): the algorithm fills ``U`` and has the slaves read into ``Y``, and never reallocates
     them (observers and the compiled loop hold their addresses). The execution owns the time grid
@@ -245,7 +245,7 @@ class Algorithm:
 
     def half_step_options(self, folder: Path, stop_time: float) -> dict:
         """The options of the run at half the base step up to ``stop_time`` [s] that
-        ``--estimate-error`` compares this run with (:mod:`cosim.error_estimate`), beyond the halved
+        ``--estimate-error`` compares this run with (:mod:`cosim.algorithm.error_estimate`), beyond the halved
         base step; files it needs go into the temporary ``folder``. Default: the same options (a
         fixed-step run at half its step)."""
         return {}

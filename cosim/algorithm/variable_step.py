@@ -14,7 +14,7 @@ its period at its instants only, and publishes at the end of the period.
 **Error estimate (step doubling).** From the point ``T`` the system is stepped once over ``H``
 and, after the states are restored, twice over ``H/2``. For every exchanged Real output ``i``
 (every Real output when nothing is connected) the local error of the coarse step is estimated as
-for ``--estimate-error`` (:mod:`cosim.error_estimate`), by Richardson's factor for the first-order
+for ``--estimate-error`` (:mod:`cosim.algorithm.error_estimate`), by Richardson's factor for the first-order
 hold coupling, ``e_i = 2 |y_H - y_{H/2,H/2}|``, and normalized,
 ``err = max_i e_i / (TOL * s_i)``, with the scale ``s_i = max(1, largest |y_i| so far)``. A step
 with ``err <= 1`` is accepted and the run goes on with the two half steps (both are accepted
@@ -85,7 +85,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CosimError, FMIStatusError, SystemStructureError
-from ..slave import KINDS
+from ..fmi.slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
 from .step_control import PIController, StepStatistics, halved_schedule, read_schedule, write_schedule

@@ -4,12 +4,12 @@
 does not re-derive the schedule: it translates the objects the Python path steps with, so both
 paths do the same operations in the same order:
 
-* per FMI 2.0 slave (:class:`cosim.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
+* per FMI 2.0 slave (:class:`cosim.fmi.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
   pointer and, per kind, the fmi2Set*/fmi2Get* pointer, the ctypes value-reference array, its
   length and the buffer address (a slice of the master's ``U``/``Y``), from
   ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
-* per FMI 3.0 slave (an FMUSlave over :class:`cosim.fmi3_binding.FMI3Binding`, ``loop_handles()``): the same for its
+* per FMI 3.0 slave (an FMUSlave over :class:`cosim.fmi.fmi3_binding.FMI3Binding`, ``loop_handles()``): the same for its
   per-type plans (one fmi3Set/Get<Type> of whole arrays into a block of the FMI type, the
   master's buffers scattered into it with the conversion and range check of ``write_inputs``),
   and the ctypes flags its ``do_step`` passes to fmi3DoStep, which its ``step_status`` reads;
@@ -46,7 +46,7 @@ import numpy as np
 from ..algorithm import GaussSeidel, Jacobi
 from ..algorithm.coupling import Gather
 from ..observer import TimeSeriesObserver
-from ..slave import FMUSlave
+from ..fmi.slave import FMUSlave
 from . import extension
 
 __all__ = ["NativeLoop", "unsupported", "ALGORITHMS", "CHUNK"]
@@ -72,7 +72,7 @@ def unsupported(execution) -> str | None:
     capability check. It runs the algorithms of :data:`ALGORITHMS` with hold extrapolation;
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
-    between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s, FMI 2.0 or 3.0
+    between its calls; in-process Co-Simulation :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or 3.0
     (``capabilities.compiled_loop``; not a Model Exchange slave)."""
     module, why = extension()
     if module is None:
@@ -109,7 +109,7 @@ def _slave_reason(s) -> str | None:
     caps = s.capabilities
     if caps.interface == "ModelExchange":
         return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
-                f"(cosim.me_integration) in Python")
+                f"(cosim.fmi.me_integration) in Python")
     if caps.isolated:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
@@ -341,7 +341,7 @@ def _index(a: np.ndarray) -> np.ndarray:
 
 #: loop.c's code of each FMI 3.0 block dtype (T_F64 ... T_BOOL) and of each master buffer dtype
 #: (K_F64 ... K_U64), and which buffer kinds each FMI 3.0 type is exchanged with
-#: (cosim.fmu_description.KIND_OF_TYPE; Enumeration is called as Int64 with an int32 buffer)
+#: (cosim.fmi.fmu_description.KIND_OF_TYPE; Enumeration is called as Int64 with an int32 buffer)
 _FMI3_TYPES = {np.float64: 0, np.float32: 1, np.int8: 2, np.uint8: 3, np.int16: 4, np.uint16: 5, np.int32: 6,
                np.uint32: 7, np.int64: 8, np.uint64: 9, np.bool_: 10}
 _KIND3 = {np.float64: 0, np.int32: 1, np.int64: 2, np.uint64: 3}

@@ -178,7 +178,7 @@ def test_a_system_file_names_no_python_file(c_fmus, tmp_path):
 
 
 def test_an_initialization_strategy_is_an_object_of_its_own(c_fmus):
-    from cosim.initialization import FixedPoint, LibcosimPasses
+    from cosim.algorithm.initialization import FixedPoint, LibcosimPasses
     system = chain_system(c_fmus)
     links = cosim.check_system(system).links
     passes = len(system.components) + sum(1 for link in links if link.origin == "ssp")   # libcosim's count
@@ -195,7 +195,7 @@ GRID_TOY = TOY.parent / "toy_variable_grid.py"
 
 def _ramp_system(c_fmus):
     """Integrator A (x0 = 1, u = 1 unconnected: x = 1 + t exactly) -> gain G (k = 3), 0.1 s of 1 ms."""
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name="ramp", start_time=0.0, stop_time=0.1, base_step=1e-3)
     s.add_component("A", c_fmus["integrator"], parameters={"x0": 1.0})
     s.add_component("G", c_fmus["gain"], parameters={"k": 3.0})

@@ -273,7 +273,7 @@ def test_an_error_from_get_float64(c_fmi3_fmus):
 
 def test_native_true_runs_fmi3(c_fmi3_fmus, c_fmus):
     """FMI 3.0 components no longer send the run to Python; a subclass of the slave still does."""
-    from cosim.slave import FMUSlave
+    from cosim.fmi.slave import FMUSlave
 
     class Timed(FMUSlave):
         def do_step(self, t, h):

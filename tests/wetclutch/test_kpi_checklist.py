@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import sweep as sw
+import cosim_sweep as sw
 from wetclutch import cosimulation, robustness
 
 pytestmark = pytest.mark.slow   # a Dask cluster and two co-simulated starts of the downshift
