@@ -24,7 +24,7 @@ import common  # noqa: F401
 import numpy as np
 from common import machine, now, our_fmus, table
 
-from cosim.slave import FMUSlave
+from cosim.fmi.slave import FMUSlave
 
 TIMES: dict = defaultdict(float)
 CALLS: dict = defaultdict(int)

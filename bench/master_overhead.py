@@ -26,7 +26,7 @@ H = 1e-3
 
 
 def chain_ssp(fmu: Path, n: int, steps: int, folder: Path) -> Path:
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name=f"chain{n}", start_time=0.0, stop_time=steps * H, base_step=H)
     for i in range(1, n + 1):
         s.add_component(f"G{i}", fmu, parameters={"k": 1.0})

@@ -16,7 +16,7 @@ atol = rtol x nominal in both), stop time and output grid:
   magnitude (at least 1: the acceptance measure of the ME tests, |a - b| / max(|b|, nominal)).
 
 Ours integrates an FMU without inputs across the communication points (one internal CVODE step
-at a time, the outputs from CVODE's interpolant, :mod:`cosim.me_integration`); FMPy's loop asks CVODE
+at a time, the outputs from CVODE's interpolant, :mod:`cosim.fmi.me_integration`); FMPy's loop asks CVODE
 for each output point (``CV_NORMAL``, which steps past the point and interpolates too). Ours
 never steps past the stop time (``CVodeSetStopTime``), so the last steps differ: the results
 agree to well within the tolerance (the last column), not bit for bit.
@@ -51,7 +51,7 @@ def build() -> dict[str, Path]:
 
 def ours(path: Path, stop: float, h: float, rtol: float, outputs: list[str]):
     from cosim.execution import Execution
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     t0 = time.perf_counter()
     s = SystemStructure(name="lone", start_time=0.0, stop_time=stop, base_step=h)
     s.add_component("M", path)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from common import BUILD, ROOT  # noqa: F401  (sys.path)
 
-from cosim import sweep as sw
+import cosim_sweep as sw
 
 
 def downshift_sweep(out: Path, runs: int, step: float):
@@ -35,7 +35,7 @@ def oscillator_sweep(out: Path, runs: int, step: float):
     import cfmu_build
     fmus = {"oscillator": cfmu_build.build_fmu("oscillator", BUILD / "cfmus")}
     cfmu_build.oscillator_system(fmus, base_step=step, stop_time=20.0).write_ssd(out / "osc")
-    return sw.Sweep.from_dict({"system": str(out / "osc"), "kpi": "cosim.sweep:final_values",
+    return sw.Sweep.from_dict({"system": str(out / "osc"), "kpi": "cosim_sweep:final_values",
                                "record": ["M1.x", "M2.x"], "run": {"step_size": step},
                                "design": {"kind": "random", "samples": runs, "seed": 3},
                                "factors": {"M1.k": {"distribution": "uniform", "low": 0.5, "high": 2.0}}})

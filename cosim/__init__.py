@@ -20,11 +20,11 @@ from .plugins import drop_working_directory as _drop_working_directory
 
 _drop_working_directory()   # python -m cosim...: nothing is imported from the working directory
 
-from .slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
+from .fmi.slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
 from .errors import SystemStructureError
-from .ssp_read import read_ssp
-from .system_check import SystemCheck, check_system
-from .system_model import Component, Connection, Connector, ParameterValue, SystemStructure
+from .ssp.ssp_read import read_ssp
+from .ssp.system_check import SystemCheck, check_system
+from .ssp.system_model import Component, Connection, Connector, ParameterValue, SystemStructure
 from .algorithm import Algorithm, AlgorithmSetup, Coupling, GaussSeidel, Jacobi, Option, gauss_seidel_order
 from .execution import Execution, InitializationError, NativeEngineError, NonFiniteError, RunInterrupted, RunResult
 from .api import run

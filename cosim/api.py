@@ -20,7 +20,7 @@ def run(system, *, algorithm=None, observers=(), **options):
     tolerance, tolerances   FMU relative tolerance, for all / ``{component: tol}``
     me_max_step             largest internal step [s] of the Model Exchange components' solver
                             (default: a fiftieth of the run, as FMPy)
-    me_max_event_iterations the ME components' bounds (cosim.me_limits): calls of one event
+    me_max_event_iterations the ME components' bounds (cosim.fmi.me_limits): calls of one event
     me_max_events           iteration (default 100), events per communication step (10000),
     me_max_solver_steps     internal solver steps per communication step (100000)
     parameters              ``{"Component.variable": value}`` parameter and start values

@@ -20,7 +20,7 @@ from .algorithm.registry import add_algorithm_options, algorithm_in_argv
 from .cli_info import info_command
 from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings_text
 from .lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE, exit_code, run_command
-from .me_limits import OPTIONS as ME_LIMIT_OPTIONS
+from .fmi.me_limits import OPTIONS as ME_LIMIT_OPTIONS
 from .native import ENGINES
 
 __all__ = ["main", "build_parser", "TerminalProgress"]
@@ -65,8 +65,8 @@ def _finite(positive: bool):
 
 
 def _timeout(text: str) -> float:
-    """An argparse type: a time-out [s], positive and at most :data:`cosim.ssd_values.MAX_TIMEOUT`."""
-    from .ssd_values import MAX_TIMEOUT
+    """An argparse type: a time-out [s], positive and at most :data:`cosim.ssp.ssd_values.MAX_TIMEOUT`."""
+    from .ssp.ssd_values import MAX_TIMEOUT
     x = _finite(True)(text)
     if x > MAX_TIMEOUT:
         raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_TIMEOUT:g} s")
@@ -257,9 +257,9 @@ def _main(argv=None) -> int:
 
 def _command(args) -> int:
     """The subcommand of ``args``: its exit status; the errors of the master as one line."""
-    from .outputs import OutputDirError
+    from .results.outputs import OutputDirError
     from .plugins import PluginError
-    from .slave import CosimError
+    from .fmi.slave import CosimError
     try:
         if args.command == "info":
             return info_command(args)
@@ -280,8 +280,8 @@ def _command(args) -> int:
 
 
 def _validate(args) -> int:
-    from .ssp_read import read_ssp
-    from .system_check import check_run
+    from .ssp.ssp_read import read_ssp
+    from .ssp.system_check import check_run
     system = read_ssp(args.system, validate=True, allow_external_sources=args.allow_external_sources)
     # the checks of `cosim run` before its first step (cosim.execution.Execution.prepare)
     rep, exp = check_run(system, _params(args.param), start=args.start_time, stop=args.stop_time,
@@ -393,7 +393,7 @@ def _prepare(args, system, output: Path):
     from .execution import Execution
     from .algorithm import algorithm_class
     from .algorithm.registry import builtin_options
-    from .interface_choice import apply_interfaces
+    from .fmi.interface_choice import apply_interfaces
     apply_interfaces(system, args.interface)
     tolerance, tolerances = _tolerances(args.tolerance)
     cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
@@ -421,10 +421,10 @@ def _prepare(args, system, output: Path):
 
 
 def _write_report(output: Path, result, name: str) -> None:
-    """``report.html`` of the run (:mod:`cosim.report_page`); a page that cannot be written is a
+    """``report.html`` of the run (:mod:`cosim.results.report_page`); a page that cannot be written is a
     warning, not a failure of the run."""
-    from .report_page import write_report
-    from .result_files import refresh_manifest
+    from .results.report_page import write_report
+    from .results.result_files import refresh_manifest
     try:
         write_report(output, title=f"{name}: {result.status}", series=result.table)
         refresh_manifest(output)              # run.json's files name the page too (what --overwrite removes)
@@ -433,8 +433,8 @@ def _write_report(output: Path, result, name: str) -> None:
 
 
 def _run(args) -> int:
-    from .outputs import claim_results_dir, new_results_dir, release_results_dir
-    from .ssp_read import read_ssp
+    from .results.outputs import claim_results_dir, new_results_dir, release_results_dir
+    from .ssp.ssp_read import read_ssp
     system = read_ssp(args.system, validate=True,      # schema problems are warnings, as in cosim validate
                       allow_external_sources=args.allow_external_sources)
     existed = bool(args.output) and Path(args.output).is_dir()
@@ -443,12 +443,12 @@ def _run(args) -> int:
     try:
         return _run_in(args, system, output, existed)
     finally:
-        release_results_dir(output)       # the folder's lock (cosim.outputs), held from the claim
+        release_results_dir(output)       # the folder's lock (cosim.results.outputs), held from the claim
 
 
 def _run_in(args, system, output: Path, existed: bool) -> int:
     """``cosim run`` in the claimed results folder ``output``."""
-    from .outputs import remove_if_unused
+    from .results.outputs import remove_if_unused
     try:
         ex, options = _prepare(args, system, output)
     except BaseException:

@@ -34,9 +34,9 @@ def _interface_json(d, i) -> dict:
 
 def info_command(args) -> int:
     """``cosim info``: print the description of ``args.fmu`` (module docstring); exit status 0."""
-    from .slave import describe_fmu
+    from .fmi.slave import describe_fmu
     if not str(args.fmu).lower().endswith(".fmu"):       # a system: its components and run settings
-        from .ssp_read import read_ssp
+        from .ssp.ssp_read import read_ssp
         system = read_ssp(args.fmu)
         print(f"system '{system.name}' ({args.fmu}): " + ", ".join(f"{c.name} ({c.source})" for c in system.components))
         print(f"  run settings: {settings_text(resolve_run_settings(system, {}))}")
@@ -137,7 +137,7 @@ def _listed(d):
 
 def _depends_on(deps) -> list[str] | None:
     """The inputs an output depends on, for ``cosim info``: by element, or for FMI 3.0 arrays (an
-    :class:`cosim.fmi3_description.ElementNames`) by variable, ``u`` for all elements of ``u``."""
+    :class:`cosim.fmi.fmi3_description.ElementNames`) by variable, ``u`` for all elements of ``u``."""
     if deps is None:
         return None
     return [n for n, _ in deps.variables] if hasattr(deps, "variables") else list(deps)

@@ -3,8 +3,8 @@
 Kept in a module of its own, importing nothing of the master, so that any module (safety checks,
 slaves, the system reader and checks, the worker, results folders) can raise them without
 importing the others. The modules that raise them re-export them where they were first defined
-(``cosim.slave.SlaveError``, ``cosim.errors.SystemStructureError``, ``cosim.safety.UnsafeInputError``,
-``cosim.worker.WorkerError`` ... are these classes).
+(``cosim.fmi.slave.SlaveError``, ``cosim.errors.SystemStructureError``, ``cosim.files.safety.UnsafeInputError``,
+``cosim.fmi.worker.WorkerError`` ... are these classes).
 
 ::
 
@@ -81,12 +81,12 @@ class UnsafeInputError(CosimError):
 
 
 class UnsafeSystemFileError(SystemStructureError, UnsafeInputError):
-    """A system file or archive refused by :mod:`cosim.safety` (a SystemStructureError and an
+    """A system file or archive refused by :mod:`cosim.files.safety` (a SystemStructureError and an
     UnsafeInputError)."""
 
 
 class WorkerError(FMIStatusError):
-    """The worker process of an isolated FMU (:mod:`cosim.worker`) failed (crash or time-out); fatal
+    """The worker process of an isolated FMU (:mod:`cosim.fmi.worker`) failed (crash or time-out); fatal
     for that FMU. ``returncode``: the worker's exit status (negative: the signal), if it ended."""
 
     def __init__(self, message: str, component: str, function: str, time: float | None,

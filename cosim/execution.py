@@ -1,16 +1,16 @@
 """Execution: checks, slaves, initialization, the stepping loop, stop conditions, errors.
 
-:class:`Execution` runs a :class:`cosim.system_model.SystemStructure` with an algorithm object
+:class:`Execution` runs a :class:`cosim.ssp.system_model.SystemStructure` with an algorithm object
 (:class:`cosim.algorithm.Algorithm`, whose docstring gives the call order and who owns what), an
-initialization strategy (:mod:`cosim.initialization`) and observers (:class:`cosim.observer.Observer`):
+initialization strategy (:mod:`cosim.algorithm.initialization`) and observers (:class:`cosim.observer.Observer`):
 
-1. **Checks** (:func:`cosim.system_check.check_run`, the same as ``cosim validate``): FMU files,
+1. **Checks** (:func:`cosim.ssp.system_check.check_run`, the same as ``cosim validate``): FMU files,
    connection endpoints, causality, types, units, parameter bindings, the experiment, the step of
    each component against the sample periods its FMU declares; every problem is reported before
    anything is instantiated.
-2. **Slaves** are created (``slave_factory``, default :class:`cosim.slave.FMUSlave`, or worker
-   processes, :mod:`cosim.worker`; Model Exchange components a Model Exchange :class:`cosim.slave.FMUSlave`,
-   :mod:`cosim.interface_choice`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
+2. **Slaves** are created (``slave_factory``, default :class:`cosim.fmi.slave.FMUSlave`, or worker
+   processes, :mod:`cosim.fmi.worker`; Model Exchange components a Model Exchange :class:`cosim.fmi.slave.FMUSlave`,
+   :mod:`cosim.fmi.interface_choice`) and bound to the master's arrays (:class:`cosim.algorithm.Coupling`);
    ``algorithm.setup``; the observers get ``prepared``.
 3. **Initialization**: ``fmi2SetupExperiment``; parameters and start values; initialization mode;
    the strategy propagates outputs to inputs; exit; ``algorithm.initialize``; ``initialized``.
@@ -39,25 +39,25 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .accuracy_warnings import plain_exchange_warnings
+from .ssp.accuracy_warnings import plain_exchange_warnings
 from .algorithm import Algorithm, AlgorithmSetup, Coupling, algorithm_class
 from .errors import CosimError, FMIStatusError, NativeEngineError, NonFiniteError, SystemStructureError
 from .experiment import check_value, resolve_tolerances
-from .initialization import (Initialization, InitializationError, captured_warnings, initialization_for,
-                             set_parameters, warn_changed_on_exit)
-from .interface_choice import InterfaceFactory
+from .algorithm.initialization import (Initialization, InitializationError, captured_warnings, initialization_for,
+                                       set_parameters, warn_changed_on_exit)
+from .fmi.interface_choice import InterfaceFactory
 from .lifecycle import StopRequest, StopSignal, exit_guard, exit_report, stop_on_signals
-from .me_limits import check_max_step, limits_from
+from .fmi.me_limits import check_max_step, limits_from
 from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
 from .observer.event_rows import event_rows_for
-from .outputs import release_results_dir, take_results_dir
+from .results.outputs import release_results_dir, take_results_dir
 from .provenance import provenance, run_record
-from .run_result import RunInterrupted, RunResult, count_steps
+from .results.run_result import RunInterrupted, RunResult, count_steps
 from .run_settings import resolve_run_settings
-from .slave import KINDS, Slave
-from .ssp_read import read_ssp
-from .system_model import SystemStructure
-from .system_check import check_run
+from .fmi.slave import KINDS, Slave
+from .ssp.ssp_read import read_ssp
+from .ssp.system_model import SystemStructure
+from .ssp.system_check import check_run
 
 __all__ = ["Execution", "RunResult", "InitializationError", "NonFiniteError", "NativeEngineError",
            "RunInterrupted", "count_steps"]
@@ -119,8 +119,8 @@ class Execution:
         self.parameters = dict(parameters or {})
         self.output_dir = Path(output_dir) if output_dir is not None else None
         self.record_every = int(record_every)
-        if slave_factory is None:      # isolation: cosim.worker (SSP wc:Isolation, isolate, step_timeout)
-            from .worker import slave_factory_for
+        if slave_factory is None:      # isolation: cosim.fmi.worker (SSP wc:Isolation, isolate, step_timeout)
+            from .fmi.worker import slave_factory_for
             slave_factory = slave_factory_for(system, isolate, step_timeout)
         # the interface per component (SSP implementation): ME components get a Model Exchange FMUSlave
         self.slave_factory = InterfaceFactory(slave_factory, {c.name: c.implementation for c in system.components})

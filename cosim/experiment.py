@@ -32,7 +32,7 @@ from typing import Mapping
 
 from .run_settings import ORIGIN_DEFAULT, ORIGIN_SYSTEM
 from .errors import SystemStructureError
-from .system_model import SystemStructure
+from .ssp.system_model import SystemStructure
 
 __all__ = ["Experiment", "resolve_experiment", "resolve_tolerances", "check_value", "ORIGIN_FMPY_STEP"]
 
@@ -75,7 +75,7 @@ def _from_fmus(descriptions: Mapping, attr: str, pick) -> tuple[float, str] | No
 def resolve_experiment(system: SystemStructure, descriptions: Mapping, *, start: float | None = None,
                        stop: float | None = None, step: float | None = None, given_by: str = "caller") -> Experiment:
     """The run's start, stop and base step [s] (see the module docstring); ``descriptions`` maps
-    component names to their :class:`cosim.slave.FMUDescription`. ``stop``/``step`` stay None when
+    component names to their :class:`cosim.fmi.slave.FMUDescription`. ``stop``/``step`` stay None when
     nothing gives them (the caller reports it with its other checks)."""
     values: dict[str, float | None] = {}
     origins: dict[str, str] = {}

@@ -4,7 +4,7 @@ A distribution that knows how to make FMUs registers a function in the entry-poi
 ``cosim.fmu_builders``: ``builder(path: Path, log: Callable[[str], None]) -> bool`` makes the FMU
 ``path`` when it is one of its own (and says so through ``log``), and returns whether it did; any
 other path it leaves alone and returns False. :func:`build_missing` is called by the system check
-(:func:`cosim.system_check.check_system`, so ``cosim validate`` and ``cosim run`` alike) for each
+(:func:`cosim.ssp.system_check.check_system`, so ``cosim validate`` and ``cosim run`` alike) for each
 component whose file does not exist, before it is described. The builders are installed code,
 like the ``cosim.kpis`` plug-ins: a system file names a path only, and a path no builder claims
 stays "FMU file not found". This project's ``wetclutch`` registers

@@ -6,7 +6,7 @@
   signal's name. A second such signal acts as the handler installed before (SIGINT: a
   ``KeyboardInterrupt``; SIGTERM/SIGHUP by default, and under :func:`raise_on_signals` too: the
   process ends at once), for a run that does not reach its next step. Code that can run long
-  inside one step (the Model Exchange solver and its event handling, :mod:`cosim.me_integrator`)
+  inside one step (the Model Exchange solver and its event handling, :mod:`cosim.fmi.me_integrator`)
   looks at :data:`SIGNALLED` and raises :class:`StopSignal`; the run then ends at the start of
   that step (the rows recorded so far, ``run.json`` status ``interrupted``). A signal that was
   ignored before (``nohup``) stays ignored. Handlers are
@@ -212,10 +212,10 @@ def call_in_progress(execution) -> tuple[str | None, str | None, int | None]:
     """``(component, FMI call (as its FMI version names it), base step)`` the run is in, for a
     callback from inside an FMU call (None where unknown): from the compiled loop's
     ``busy_slave``/``busy_op``, else from the Python frames of the calling thread (the innermost
-    :class:`cosim.slave.Slave` method and the loop's ``k``; the base step is None during
+    :class:`cosim.fmi.slave.Slave` method and the loop's ``k``; the base step is None during
     initialization)."""
-    from .fmi_logging import function_name
-    from .slave import Slave
+    from .fmi.fmi_logging import function_name
+    from .fmi.slave import Slave
     loop = getattr(execution, "_native", None)
     if loop is not None and loop.loop.busy_slave >= 0:
         slave = execution.slaves[loop.loop.busy_slave]
@@ -264,7 +264,7 @@ def exit_report(execution, status: int) -> None:
             write_run_json(out, execution.info(t))
             print(f"cosim: results up to t = {t:.9g} s are in {out}", file=sys.stderr, flush=True)
     finally:
-        from .tempdirs import TEMP
+        from .files.tempdirs import TEMP
         TEMP.remove_all()
         for stream in (sys.stdout, sys.stderr):
             try:

@@ -1,6 +1,6 @@
 """Plug-ins named in a file or on a command line: one rule for every plug-in group.
 
-The groups: ``cosim.kpis`` (a sweep's KPI function, :mod:`cosim.sweep`) and ``cosim.algorithms``
+The groups: ``cosim.kpis`` (a sweep's KPI function, :mod:`cosim_sweep`) and ``cosim.algorithms``
 (a master algorithm class, :mod:`cosim.algorithm.registry`: ``--algorithm``, ``algorithm=``, a
 sweep file, a system file's ``wc:RunSettings``). A name is one of three forms, and no other:
 

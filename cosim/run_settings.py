@@ -119,7 +119,7 @@ def read_run_settings(root, system, ssd) -> None:
     ``ssd:System``) into ``system.run_settings``; a bad or unknown attribute is a SystemStructureError
     naming the file and the attribute."""
     from .errors import SystemStructureError
-    from .ssp_names import NS, WC_ANNOTATION
+    from .ssp.ssp_names import NS, WC_ANNOTATION
     for owner in ("ssd:DefaultExperiment", "ssd:System"):
         for ann in root.findall(f"{owner}/ssd:Annotations/ssc:Annotation", NS):
             el = ann.find("wc:RunSettings", NS) if ann.get("type") == WC_ANNOTATION else None
@@ -146,7 +146,7 @@ def write_run_settings(de, settings: Mapping[str, Any]) -> None:
     """Append the ``wc:RunSettings`` annotation of ``settings`` (checked) to the lxml element ``de``
     (an ``ssd:DefaultExperiment``), into its ``ssd:Annotations``."""
     from lxml import etree
-    from .ssp_names import NS, WC_ANNOTATION
+    from .ssp.ssp_names import NS, WC_ANNOTATION
     attrib = {SETTINGS[k][0]: _text(check_setting(k, v, f"run_settings[{k!r}]"))
               for k, v in settings.items() if v is not None}
     if not attrib:

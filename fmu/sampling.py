@@ -14,7 +14,7 @@ such an instant (:meth:`blocks.stepper.Stepper.advance`). So:
   before the run instead of failing at the first sample instant: FMI 2.0
   ``<VendorAnnotations><Tool name="wetclutch-cosim"><Sampling period="0.001"/></Tool>``, FMI 3.0
   ``<Annotations><Annotation type="wetclutch-cosim"><Sampling period="0.001"/></Annotation>``
-  (read by :func:`cosim.fmu_description.sample_periods_of`; the contract: every communication
+  (read by :func:`cosim.fmi.fmu_description.sample_periods_of`; the contract: every communication
   step starts at a multiple of ``period`` [s] or between two, and does not cross the next one).
 """
 from __future__ import annotations

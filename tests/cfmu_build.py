@@ -82,7 +82,7 @@ def c_fmus(tmp_path_factory) -> dict[str, Path]:
 def gain_loop_system(fmus: dict[str, Path]):
     """G1.u = G2.y + 1, G2.u = G1.y: an algebraic loop, y1 = k1 (k2 y1 + 1) = 4 for k1 = 2,
     k2 = 0.25 (the fixed-point iteration contracts by k1 k2 = 0.5 per sweep)."""
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name="loop", start_time=0.0, stop_time=0.003, base_step=1e-3)
     s.add_component("G1", fmus["gain"], parameters={"k": 2.0})
     s.add_component("G2", fmus["gain"], parameters={"k": 0.25})
@@ -94,7 +94,7 @@ def gain_loop_system(fmus: dict[str, Path]):
 def chain_system(fmus: dict[str, Path], stop_time: float = 0.05, base_step: float = 1e-3):
     """Integrator A (x0 = 1, u = 1: x = 1 + t) -> Gain G (k = 3, every 2 base steps) -> Integrator B
     through a LinearTransformation (factor 2, offset 0.5), and B.x fed back into a second gain H."""
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name="chain", start_time=0.0, stop_time=stop_time, base_step=base_step)
     s.add_component("A", fmus["integrator"], parameters={"x0": 1.0})
     s.add_component("G", fmus["gain"], parameters={"k": 3.0}, step_size_hint=2 * base_step)
@@ -108,7 +108,7 @@ def chain_system(fmus: dict[str, Path], stop_time: float = 0.05, base_step: floa
 
 def oscillator_system(fmus: dict[str, Path], base_step: float, stop_time: float = 4.0):
     """Two masses coupled by a spring, one FMU each (M1: m=1, k=1, x0=1; M2: m=1.5, k=2; kc=1)."""
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name="oscillator", start_time=0.0, stop_time=stop_time, base_step=base_step)
     s.add_component("M1", fmus["oscillator"], parameters={"m": 1.0, "k": 1.0, "kc": 1.0, "x0": 1.0})
     s.add_component("M2", fmus["oscillator"], parameters={"m": 1.5, "k": 2.0, "kc": 1.0})
@@ -131,7 +131,7 @@ def vehicle_system(fmus: dict[str, Path], stop_time: float = 1.0, base_step: flo
                    controller_step: float | None = 1e-2):
     """The C vehicle (rpm, km/h outputs) under the SI speed controller Cruise (no transformations in
     the file: the master converts by the declared units)."""
-    from cosim.system_model import SystemStructure
+    from cosim.ssp.system_model import SystemStructure
     s = SystemStructure(name="vehicle", start_time=0.0, stop_time=stop_time, base_step=base_step)
     s.add_component("Vehicle", fmus["vehicle_kmh"])
     s.add_component("Cruise", fmus["cruise"], step_size_hint=controller_step)

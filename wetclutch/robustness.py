@@ -10,7 +10,7 @@ while the ShiftController keeps its nominal design model:
 ``Vehicle.vehicle_mass``         +-10 %   payload
 ==============================  =======  ====================================
 
-(The Gearset uses none of them.) The runs are a :mod:`cosim.sweep` (the sweep file is written
+(The Gearset uses none of them.) The runs are a :mod:`cosim_sweep` (the sweep file is written
 into the results folder, so ``cosim sweep DIR/robustness.toml`` runs it too); the KPI function of
 the sweep is :func:`downshift_sweep_kpis`. :func:`analyse` gives the distributions of friction
 work, peak filtered jerk (the primary KPI), shift duration and tracking error, and the
@@ -31,7 +31,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from blocks import nominal_parameters
-from cosim.result_files import replacing, write_whole
+from cosim.results.result_files import replacing, write_whole
 from cosim.lifecycle import EXIT_FAILURE, exit_code
 
 from . import kpis, systems
@@ -88,10 +88,10 @@ def record_list() -> list[str]:
 def study_sweep(output: str | Path, *, design: str = "random", samples: int = 50, seed: int = 1,
                 step_size: float = DEFAULT_STEP, fmu_dir: str | Path | None = None,
                 factors: Mapping[str, float] | None = None):
-    """The robustness sweep (a :class:`cosim.sweep.Sweep`), its system written into ``output/system``
+    """The robustness sweep (a :class:`cosim_sweep.Sweep`), its system written into ``output/system``
     with the FMU sources pointing at ``fmu_dir`` (built there if needed), and its sweep file
     written to ``output/robustness.toml``."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     from .cosimulation import ensure_fmus, load_system
     if design not in DESIGNS:
         raise ValueError(f"design must be one of {DESIGNS}")
@@ -207,7 +207,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
     fig.suptitle(f"Downshift under plant mismatch: {len(ok)} runs (controller at nominal)")
     fig.tight_layout()
     paths.append(folder / "distributions.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
         fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
 
@@ -223,7 +223,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
         ax.set_xlabel("change at the upper bound [%]")
     fig.tight_layout()
     paths.append(folder / "sensitivity.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
         fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
 
@@ -240,7 +240,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
             ax.tick_params(labelsize=7)
     fig.tight_layout()
     paths.append(folder / "scatter.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
         fig.savefig(fh, format="png", dpi=100)
     plt.close(fig)
     return paths
@@ -284,14 +284,14 @@ def report_markdown(summary: Mapping, factors: Mapping[str, float] | None = None
 
 
 def nominal_values(sweep) -> dict[str, float]:
-    from cosim.ssp_read import read_ssp
+    from cosim.ssp.ssp_read import read_ssp
     system = read_ssp(sweep.system)
     return {f.name: sweep.nominal(f.name, system) for f in sweep.factors}
 
 
 def analyse_folder(output: str | Path, sweep=None) -> dict:
     """Read ``output/results.parquet`` (and parts), analyse, plot; write summary.json and report.md."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     output = Path(output)
     if sweep is None:
         sweep = sw.read_sweep(output / "robustness.toml")
@@ -336,7 +336,7 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
 
 def run_robustness_command(args) -> int:
     import logging
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     logging.getLogger("distributed").setLevel(logging.WARNING)
     samples = args.samples if args.design == "random" else ""
     out = args.output or Path("results") / f"robustness-{args.design}{samples}-h{args.step_size:g}"

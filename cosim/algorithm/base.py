@@ -132,7 +132,7 @@ class Algorithm:
     2. :meth:`setup` once, with the components and their couplings (:class:`AlgorithmSetup`);
        the FMUs are not instantiated yet: no FMI call. Raise
        :class:`cosim.errors.SystemStructureError` for an option that does not fit the system.
-    3. The initialization strategy (:mod:`cosim.initialization`) runs; then :meth:`initialize`
+    3. The initialization strategy (:mod:`cosim.algorithm.initialization`) runs; then :meth:`initialize`
        once, with the initial outputs published in ``Y``.
     4. :meth:`step` for ``k = 0, 1, ...`` up to the run's last base step (in one or several
        calls of :meth:`cosim.execution.Execution.run`/``step``; the run may stop earlier: a stop
@@ -146,7 +146,7 @@ class Algorithm:
 
     **Ownership**: the execution owns the slaves (it creates, instantiates, terminates and frees
     them; an algorithm calls only ``write_inputs``, ``do_step``, ``read_outputs``, ``set_values``
-    and the state functions of the :class:`cosim.slave.Slave` interface), the step counter ``k``
+    and the state functions of the :class:`cosim.fmi.slave.Slave` interface), the step counter ``k``
     and the stop. The :class:`Coupling` owns the buffers ``U`` (inputs) and ``Y`` (published
     outputs): the algorithm fills ``U`` and has the slaves read into ``Y``, and never reallocates
     them (observers and the compiled loop hold their addresses). The algorithm owns the time

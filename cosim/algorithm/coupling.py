@@ -2,7 +2,7 @@
 
 The master's data live in a :class:`Coupling`: per variable kind (Real, Integer, Boolean) one array
 ``Y`` of the *published* output values of all slaves (each slave owns a contiguous slice, bound
-to it with :meth:`cosim.slave.Slave.bind`, so ``read_outputs`` writes straight into it) and one
+to it with :meth:`cosim.fmi.slave.Slave.bind`, so ``read_outputs`` writes straight into it) and one
 array ``U`` of the connected inputs (also one contiguous slice per slave). A connection is an index
 pair ``U[dst] = factor * Y[src] + offset``; gathering a slave's inputs is one ``numpy.take`` per
 kind (plus a multiply-add when a transformation applies, see :class:`Gather`). Nothing in a step
@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..slave import KINDS, Slave
+from ..fmi.slave import KINDS, Slave
 from .ordering import gauss_seidel_order
 
 __all__ = ["Coupling", "Gather", "FeedthroughRefresh", "DEFAULT_REFRESH_TOLERANCE", "DEFAULT_REFRESH_SWEEPS"]
@@ -44,7 +44,7 @@ class _SlaveIO:
 class Coupling:
     """The master's arrays and index maps (see the module docstring).
 
-    ``links``: the checked connections (:class:`cosim.system_check.Link`), ``published``:
+    ``links``: the checked connections (:class:`cosim.ssp.system_check.Link`), ``published``:
     ``{component: [Variable, ...]}`` of extra variables to read at each communication point
     (recorded variables that are not connection sources).
     """

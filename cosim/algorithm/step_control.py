@@ -13,7 +13,7 @@ estimate without rollback. Errors are floored at 1e-10 (a step without error gro
 **Schedule file** (``step_schedule.txt`` in the results folder, ``--step-schedule FILE``): one
 accepted communication step per line, its length in integer nanoseconds; ``#`` starts a comment.
 A regular file of at most :data:`MAX_SCHEDULE_BYTES` bytes (a FIFO or device is refused before it
-is opened, :func:`cosim.safety.refuse_special`).
+is opened, :func:`cosim.files.safety.refuse_special`).
 """
 from __future__ import annotations
 
@@ -106,7 +106,7 @@ class StepStatistics:
 def write_schedule(path: str | os.PathLike, steps_ns: list[int], note: str = "") -> None:
     """Write the accepted steps [ns], one a line (module docstring)."""
     head = f"# accepted communication steps [ns], one a line{'; ' + note if note else ''}\n"
-    from ..result_files import write_whole
+    from ..results.result_files import write_whole
     write_whole(path, head + "".join(f"{n}\n" for n in steps_ns))     # never through a link, whole
 
 
@@ -121,7 +121,7 @@ def halved(steps_ns: list[int]) -> list[int]:
 def read_schedule(path: str | os.PathLike) -> list[int]:
     """The steps [ns] of a schedule file; ValueError naming the file and line for a bad one."""
     from ..errors import UnsafeInputError
-    from ..safety import refuse_special
+    from ..files.safety import refuse_special
     out = []
     try:
         refuse_special(path, "a step schedule")

@@ -71,7 +71,7 @@ import math
 import numpy as np
 
 from ..errors import CosimError, FMIStatusError, SystemStructureError
-from ..slave import KINDS
+from ..fmi.slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option
 from .coupling import FeedthroughRefresh, Gather
 from .step_control import PIController, StepStatistics, read_schedule, write_schedule

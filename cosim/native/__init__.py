@@ -24,11 +24,11 @@ requires it (:class:`cosim.execution.NativeEngineError` says why not); ``native=
 Python. It runs exactly the algorithm classes of :data:`cosim.native.plan.ALGORITHMS` (Jacobi
 and Gauss-Seidel; a subclass or a plug-in runs in Python) with hold extrapolation, exactly one
 :class:`cosim.observer.TimeSeriesObserver` (whose rows it writes) beside observers that want no
-``step`` events, and in-process :class:`cosim.slave.FMUSlave` s (not an isolated component in a
+``step`` events, and in-process :class:`cosim.fmi.slave.FMUSlave` s (not an isolated component in a
 worker process, a test or timing wrapper), while the communication points in nanoseconds fit
 64-bit integers. ``run.json`` records the engine that ran and, when it was not native, why.
 
-Statuses other than fmi2OK are handled by :class:`cosim.slave.FMUSlave`'s own handlers, called
+Statuses other than fmi2OK are handled by :class:`cosim.fmi.slave.FMUSlave`'s own handlers, called
 back from C at the point where the Python path calls them, so errors, warnings, termination and
 partial results are those of the Python path.
 

@@ -4,7 +4,7 @@
 does not re-derive the schedule: it translates the objects the Python path steps with, so both
 paths do the same operations in the same order:
 
-* per slave (:class:`cosim.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
+* per slave (:class:`cosim.fmi.slave.FMUSlave` after ``bind``): its fmi2Component, the fmi2DoStep
   pointer and, per kind, the fmi2Set*/fmi2Get* pointer, the ctypes value-reference array, its
   length and the buffer address (a slice of the master's ``U``/``Y``), from
   ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
@@ -38,7 +38,7 @@ import numpy as np
 from ..algorithm import GaussSeidel, Jacobi
 from ..algorithm.coupling import Gather
 from ..observer import TimeSeriesObserver
-from ..slave import FMUSlave
+from ..fmi.slave import FMUSlave
 from . import extension
 
 __all__ = ["NativeLoop", "unsupported", "ALGORITHMS", "CHUNK"]
@@ -61,7 +61,7 @@ def unsupported(execution) -> str | None:
     capability check. It runs the algorithms of :data:`ALGORITHMS` with hold extrapolation;
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
-    between its calls; in-process Co-Simulation :class:`cosim.slave.FMUSlave` s (not a Model
+    between its calls; in-process Co-Simulation :class:`cosim.fmi.slave.FMUSlave` s (not a Model
     Exchange slave, not FMI 3.0: ``capabilities.compiled_loop``)."""
     module, why = extension()
     if module is None:
@@ -98,13 +98,13 @@ def _slave_reason(s) -> str | None:
     caps = s.capabilities
     if caps.interface == "ModelExchange":
         return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
-                f"(cosim.me_integration) in Python")
+                f"(cosim.fmi.me_integration) in Python")
     if caps.isolated:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
         return f"component '{s.name}' is a {type(s).__name__}, not an in-process FMUSlave"
     if not caps.compiled_loop:
-        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi3_binding), stepped by the Python loop"
+        return f"component '{s.name}' is an FMI 3.0 FMU (cosim.fmi.fmi3_binding), stepped by the Python loop"
     for name in _HOT_PATH:
         if getattr(type(s), name) is not getattr(FMUSlave, name):
             return f"component '{s.name}': {type(s).__name__} overrides FMUSlave.{name}"

@@ -16,7 +16,7 @@ the ``run.json`` record) without taking part in it.
 **Left limits** (an optional second callback): :meth:`Observer.left_limit` ``(event)``, with
 ``event.kind`` ``"left_limit"``, is called at an observed communication point where a component
 handled an event exactly at that time (a Model Exchange component's state, time or step event at
-the end of its step: :meth:`cosim.slave.Slave.left_limits`), just before that point's
+the end of its step: :meth:`cosim.fmi.slave.Slave.left_limits`), just before that point's
 ``step`` event and with the same ``time`` and ``step``. During the call the published values hold,
 for the outputs of the components that had the event, their values just before it (the left
 limits), and the other outputs as published; after it they hold the values after the event again

@@ -3,7 +3,7 @@ back (:mod:`cosim.observer.recorder` and :class:`~cosim.observer.recorder.TimeSe
 
 A table is one float64 block (a row per recorded instant). Real, Float32, Float64 and the integers
 up to 32 bits are held as their float64 values (exact). The 64-bit integer kinds (FMI 3.0's
-UInt32 and Int64 travel as Int64, UInt64 as UInt64: :data:`cosim.slave.KINDS`) are held **bit for
+UInt32 and Int64 travel as Int64, UInt64 as UInt64: :data:`cosim.fmi.slave.KINDS`) are held **bit for
 bit** (the int64/uint64 pattern stored in the float64 cell), so 2**64 - 1 survives; a column of
 such a type is read through :func:`column_values`, never as a float.
 

@@ -1,8 +1,8 @@
 """The left limits of events at communication points, shown to the observers: :class:`EventRows`.
 
 A Model Exchange slave that handled an event exactly at the end of its step keeps its outputs
-from just before it (:meth:`cosim.slave.Slave.left_limits`, also through the worker process:
-:meth:`cosim.worker.IsolatedMESlave.left_limits`). At an observed communication point the master
+from just before it (:meth:`cosim.fmi.slave.Slave.left_limits`, also through the worker process:
+:meth:`cosim.fmi.worker.IsolatedMESlave.left_limits`). At an observed communication point the master
 calls :meth:`EventRows.observe` before the point's ``step`` event: if any slave has left limits at
 that time, their values are written into the slave's slices of the published arrays
 (``coupling.Y``), each observer's :meth:`cosim.observer.base.Observer.left_limit` is called, and the

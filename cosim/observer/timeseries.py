@@ -25,9 +25,9 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import SystemStructureError
-from ..slave import KINDS
-from ..system_check import close_matches
-from ..system_model import parse_endpoint
+from ..fmi.slave import KINDS
+from ..ssp.system_check import close_matches
+from ..ssp.system_model import parse_endpoint
 from .base import Observer, RunEvent
 from .column_types import VALUE_TYPES, source_view
 from .recorder import TimeSeriesRecorder

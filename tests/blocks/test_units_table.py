@@ -11,7 +11,7 @@ from xml.etree import ElementTree
 import pytest
 
 import blocks.units
-import cosim.units
+import cosim.fmi.units
 import siunits
 from siunits import IncompatibleUnitsError, UnitError, conversion, parse_unit
 
@@ -110,7 +110,7 @@ def test_hz_is_not_rad_per_second():
         conversion(parse_unit("Hz"), parse_unit("rad/s"))
 
 
-@pytest.mark.parametrize("module", [blocks.units, cosim.units], ids=["blocks", "cosim"])
+@pytest.mark.parametrize("module", [blocks.units, cosim.fmi.units], ids=["blocks", "cosim"])
 @pytest.mark.parametrize("text,exponents,factor", [
     ("%", {}, 0.01), ("V", {"kg": 1, "m": 2, "s": -3, "A": -1}, 1.0), ("t", {"kg": 1}, 1e3),
     ("us", {"s": 1}, 1e-6),
@@ -121,8 +121,8 @@ def test_blocks_and_cosim_read_the_disputed_units_alike(module, text, exponents,
 
 
 def test_blocks_and_cosim_share_one_table():
-    assert blocks.units.parse_unit is cosim.units.parse_unit is siunits.parse_unit
-    assert blocks.units.Unit is cosim.units.Unit and blocks.units.UnitError is cosim.units.UnitError
+    assert blocks.units.parse_unit is cosim.fmi.units.parse_unit is siunits.parse_unit
+    assert blocks.units.Unit is cosim.fmi.units.Unit and blocks.units.UnitError is cosim.fmi.units.UnitError
 
 
 @pytest.mark.parametrize("text", ["", "-", "1", " 1 "])

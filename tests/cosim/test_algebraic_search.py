@@ -1,4 +1,4 @@
-"""cosim.algebraic.algebraic_loops: the loop search is iterative (no recursion limit) and gives the
+"""cosim.ssp.algebraic.algebraic_loops: the loop search is iterative (no recursion limit) and gives the
 cycles the recursive Tarjan search gave, in the same order.
 
 The reference is the recursive search as it was (kept here as the oracle, with its recursion
@@ -8,11 +8,11 @@ from types import SimpleNamespace
 
 from hypothesis import given, settings, strategies as st
 
-from cosim.algebraic import algebraic_loops
+from cosim.ssp.algebraic import algebraic_loops
 
 
 def recursive_reference(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The recursive search of cosim/algebraic.py before it was made iterative (same graph input)."""
+    """The recursive search of cosim/ssp/algebraic.py before it was made iterative (same graph input)."""
     index, low, on, stack, sccs = {}, {}, set(), [], []
     counter = [0]
 

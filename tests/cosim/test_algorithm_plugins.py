@@ -178,7 +178,7 @@ def test_a_system_file_names_no_python_file(c_fmus, tmp_path):
 
 
 def test_an_initialization_strategy_is_an_object_of_its_own(c_fmus):
-    from cosim.initialization import FixedPoint, LibcosimPasses
+    from cosim.algorithm.initialization import FixedPoint, LibcosimPasses
     system = chain_system(c_fmus)
     links = cosim.check_system(system).links
     passes = len(system.components) + sum(1 for link in links if link.origin == "ssp")   # libcosim's count

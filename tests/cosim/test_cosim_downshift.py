@@ -18,7 +18,7 @@ import pytest
 from cfmu_build import libcosim_run
 
 from cosim import check_system, read_ssp, run
-from cosim.system_model import SystemStructure
+from cosim.ssp.system_model import SystemStructure
 from wetclutch.systems import downshift_structure
 
 pytestmark = pytest.mark.slow   # the downshift through our master and libcosim

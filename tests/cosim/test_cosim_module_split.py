@@ -10,10 +10,10 @@ import pytest
 import cosim.errors as errors
 
 #: the modules of the system and slave split
-SPLIT = ["cosim.system_model", "cosim.ssp_names", "cosim.ssp_read", "cosim.ssp_write",
-         "cosim.system_check", "cosim.ssd_values", "cosim.lone_fmu", "cosim.safety", "cosim.slave",
-         "cosim.fmu_description", "cosim.fmi_logging", "cosim.worker", "cosim.tempdirs", "cosim.units",
-         "cosim.errors", "cosim.algebraic"]
+SPLIT = ["cosim.ssp.system_model", "cosim.ssp.ssp_names", "cosim.ssp.ssp_read", "cosim.ssp.ssp_write",
+         "cosim.ssp.system_check", "cosim.ssp.ssd_values", "cosim.ssp.lone_fmu", "cosim.files.safety", "cosim.fmi.slave",
+         "cosim.fmi.fmu_description", "cosim.fmi.fmi_logging", "cosim.fmi.worker", "cosim.files.tempdirs", "cosim.fmi.units",
+         "cosim.errors", "cosim.ssp.algebraic"]
 
 
 def source(module: str) -> Path:
@@ -51,10 +51,10 @@ def imported_modules(module: str) -> set[str]:
 
 
 def test_the_error_and_safety_modules_are_leaves():
-    """cosim.errors imports nothing of the master, cosim.safety only cosim.errors: the
+    """cosim.errors imports nothing of the master, cosim.files.safety only cosim.errors: the
     safety <-> slave import cycle is gone."""
     assert imported_modules("cosim.errors") == set()
-    assert imported_modules("cosim.safety") == {"cosim.errors"}
+    assert imported_modules("cosim.files.safety") == {"cosim.errors"}
 
 
 def private_uses(path: Path) -> list[str]:
@@ -84,7 +84,7 @@ def test_module_size(module):
 
 
 def test_description_cache_reads_a_changed_file_again(c_fmus, tmp_path):  # noqa: F811
-    from cosim.fmu_description import DESCRIPTIONS, describe_fmu
+    from cosim.fmi.fmu_description import DESCRIPTIONS, describe_fmu
     target = tmp_path / "x.fmu"
     shutil.copy(c_fmus["gain"], target)
     first = describe_fmu(target)
@@ -98,7 +98,7 @@ def test_description_cache_reads_a_changed_file_again(c_fmus, tmp_path):  # noqa
 
 
 def test_log_router_routes_by_id_and_prints_the_unknown(capsys):
-    from cosim.fmi_logging import LogRouter
+    from cosim.fmi.fmi_logging import LogRouter
     router = LogRouter()
     got = []
     a = router.register(lambda *m: got.append(("a",) + m))
@@ -115,7 +115,7 @@ def test_log_router_routes_by_id_and_prints_the_unknown(capsys):
 
 
 def test_a_raising_log_callback_does_not_raise_through_c():
-    from cosim.fmi_logging import LogRouter
+    from cosim.fmi.fmi_logging import LogRouter
     router = LogRouter()
 
     def boom(*m):
@@ -125,7 +125,7 @@ def test_a_raising_log_callback_does_not_raise_through_c():
 
 
 def test_fmu_slave_unzip_dir_holds_the_extracted_fmu(c_fmus):  # noqa: F811
-    from cosim.slave import FMUSlave
+    from cosim.fmi.slave import FMUSlave
     s = FMUSlave("G", c_fmus["gain"])
     try:
         assert (Path(s.unzip_dir) / "modelDescription.xml").is_file()
@@ -138,7 +138,7 @@ def test_loop_handles_are_the_functions_and_buffers_the_compiled_loop_calls(c_fm
     fmi2DoStep and fmi2GetReal by hand moves the bound buffers as write_inputs/do_step/read_outputs
     do: the gain FMU (k = 2) gives y = 2 u."""
     import numpy as np
-    from cosim.slave import FMUSlave
+    from cosim.fmi.slave import FMUSlave
     s = FMUSlave("G", c_fmus["gain"])
     try:
         s.instantiate()

@@ -22,7 +22,7 @@ import fmpy
 from cosim import Execution, FMIStatusError, NonFiniteError, SystemStructure, read_timeseries, run
 from cosim.execution import NativeEngineError
 from cosim.native import extension
-from cosim.slave import FMUSlave
+from cosim.fmi.slave import FMUSlave
 
 needs_native = pytest.mark.skipif(extension()[0] is None, reason=str(extension()[1]))
 

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st  #
 
 from cosim import CosimError, SystemStructure, check_system, read_ssp  # noqa: E402
 from cosim.errors import SystemStructureError  # noqa: E402
-from cosim.system_model import Connector, ParameterValue  # noqa: E402
+from cosim.ssp.system_model import Connector, ParameterValue  # noqa: E402
 
 SETTINGS = dict(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                      HealthCheck.too_slow])

@@ -16,7 +16,7 @@ import pytest
 from cfmu_build import libcosim_run
 
 from cosim import check_system, read_ssp, run
-from cosim.system_model import SystemStructure
+from cosim.ssp.system_model import SystemStructure
 
 pytest.importorskip("pythonfmu")
 

@@ -10,7 +10,7 @@ from cfmu_build import chain_system, gain_loop_system, vehicle_system
 
 from cosim import (CosimError, Execution, FMIStatusError, FMUSlave, InitializationError, NonFiniteError,
                    SystemStructure, SystemStructureError, read_timeseries, run)
-from cosim.slave import Slave
+from cosim.fmi.slave import Slave
 
 
 def integrator(fmus, **params):
@@ -320,7 +320,7 @@ def test_fmu_slave_batch_access_and_state(c_fmus):
 
 
 def test_cosim_imports_no_blocks_fmu_or_wetclutch():
-    code = ("import sys, cosim, cosim.cli, cosim.execution, cosim.observer.recorder, cosim.units\n"
+    code = ("import sys, cosim, cosim.cli, cosim.execution, cosim.observer.recorder, cosim.fmi.units\n"
             "bad = [m for m in sys.modules if m.split('.')[0] in ('blocks', 'fmu', 'wetclutch')]\n"
             "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True)

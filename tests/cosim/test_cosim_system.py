@@ -7,8 +7,8 @@ import pytest
 from cfmu_build import chain_system, vehicle_system
 
 from cosim import SystemStructureError, check_system, read_ssp
-from cosim.ssp_names import NS
-from cosim.system_model import SystemStructure
+from cosim.ssp.ssp_names import NS
+from cosim.ssp.system_model import SystemStructure
 
 SSD_HEADER = ('<?xml version="1.0" encoding="UTF-8"?>\n'
               '<ssd:SystemStructureDescription version="1.0" name="handmade" '
@@ -271,7 +271,7 @@ def test_parameter_bindings_checked(c_fmus):
 
 def test_parameter_unit_converted(c_fmus):
     s = vehicle_system(c_fmus)
-    from cosim.system_model import ParameterValue
+    from cosim.ssp.system_model import ParameterValue
     s.component("Vehicle").parameters["initial_vehicle_speed"] = ParameterValue("36", "Real", "km/h")
     rep = check_system(s)
     assert rep.ok
@@ -298,7 +298,7 @@ def test_python_assembly_errors(c_fmus):
 
 
 def test_a_step_multiple_beyond_the_integer_range_is_an_error_naming_the_component(c_fmus):
-    from cosim.system_check import step_multiple
+    from cosim.ssp.system_check import step_multiple
     assert step_multiple(1e-3, 1e-4) == 10
     with pytest.raises(ValueError, match="more than"):
         step_multiple(1.0, 5e-324)

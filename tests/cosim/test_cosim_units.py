@@ -1,9 +1,9 @@
-"""cosim.units: units from the FMUs' UnitDefinitions and names, and conversions between them."""
+"""cosim.fmi.units: units from the FMUs' UnitDefinitions and names, and conversions between them."""
 import math
 
 import pytest
 
-from cosim.units import IncompatibleUnitsError, Unit, conversion, parse_unit, unit_from_fmpy
+from cosim.fmi.units import IncompatibleUnitsError, Unit, conversion, parse_unit, unit_from_fmpy
 
 
 @pytest.mark.parametrize("src,dst,factor,offset", [

@@ -17,7 +17,7 @@ from cosim import read_timeseries
 from cosim.execution import Execution
 from cosim.observer.base import Observer, RunEvent
 from cosim.observer.event_rows import event_rows_for
-from cosim.system_model import SystemStructure
+from cosim.ssp.system_model import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 

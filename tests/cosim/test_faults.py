@@ -19,8 +19,8 @@ from cfmu_build import chain_system
 
 from cosim import (CosimError, FMIStatusError, NonFiniteError, SlaveError, SystemStructure,
                    SystemStructureError, read_ssp, read_timeseries, run)
-from cosim.safety import UnsafeInputError, parse_xml, safe_extract
-from cosim.worker import WorkerCrashError, WorkerSlave, WorkerTimeoutError
+from cosim.files.safety import UnsafeInputError, parse_xml, safe_extract
+from cosim.fmi.worker import WorkerCrashError, WorkerSlave, WorkerTimeoutError
 
 FAULT_T = 0.02          # the faults happen in the step from 0.02 s
 ROWS = 21               # rows on disk then: t = 0, 0.001, ..., 0.02
@@ -287,7 +287,7 @@ def test_corrupt_archive_found_when_extracting(hostile_fmus, tmp_path):
 
 
 def test_archive_size_limit(c_fmus, tmp_path, monkeypatch):
-    import cosim.safety as safety
+    import cosim.files.safety as safety
     monkeypatch.setattr(safety, "MAX_ARCHIVE_BYTES", 10_000)
     with pytest.raises(UnsafeInputError, match=r"more than 10000 bytes uncompressed"):
         safe_extract(c_fmus["integrator"], tmp_path / "x")
@@ -368,7 +368,7 @@ def test_hostile_ssp_archives(ssd_dir, c_fmus, tmp_path):
 def test_safe_parser_never_expands(tmp_path):
     """The parser itself (after the screen) loads no DTD and resolves no entity."""
     from lxml import etree
-    from cosim.safety import xml_parser
+    from cosim.files.safety import xml_parser
     root = etree.fromstring(b'<!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]><r>&x;</r>', xml_parser())
     assert "root" not in (root.text or "") and not any("root:" in (e.text or "") for e in root.iter())
     with pytest.raises(UnsafeInputError):
@@ -475,7 +475,7 @@ def test_special_file_as_parameter_file_or_archive(ssd_dir, fifo, tmp_path):
 
 def test_refuse_special_names_what_the_path_is(tmp_path, fifo):
     import socket
-    from cosim.safety import refuse_special
+    from cosim.files.safety import refuse_special
     sock_path = tmp_path / "s.sock"
     sock = socket.socket(socket.AF_UNIX)
     sock.bind(str(sock_path))

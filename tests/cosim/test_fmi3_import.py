@@ -1,7 +1,7 @@
 """FMI 3.0 Co-Simulation FMUs in the master (issue 18, import): the C FMI 3.0 test FMUs of
 tests/cfmus3/ run by the master equal FMPy's FMI 3.0 simulation of the same FMU at the same step
 (to 1e-12), String and Binary go through by value, a chain of them and a mixed FMI 2.0 / 3.0 system
-give the hand-computed results, and the type rules of cosim.type_rules hold (narrowing warned and
+give the hand-computed results, and the type rules of cosim.ssp.type_rules hold (narrowing warned and
 range-checked, different kinds and clocks refused)."""
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ from fmpy import simulate_fmu
 import cfmu3_build
 import cosim
 from cosim.errors import CosimError
-from cosim.fmu_description import describe_fmu
-from cosim.interface_choice import local_slave
-from cosim.system_model import SystemStructure
-from cosim.system_check import check_system
+from cosim.fmi.fmu_description import describe_fmu
+from cosim.fmi.interface_choice import local_slave
+from cosim.ssp.system_model import SystemStructure
+from cosim.ssp.system_check import check_system
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
 
@@ -242,7 +242,7 @@ def test_info_shows_arrays_and_structural_parameters(c_fmi3_fmus, capsys):
 def test_ssp_file_with_fmi3_elements_round_trips(c_fmi3_fmus, c_fmus, tmp_path):
     """SSP 1.0 mapping: per-element connectors in FMI 3.0's structured names, ssc:Real for Float64,
     ssc:Integer for the integers; the file passes the SSP schema and runs as the structure does."""
-    from cosim.ssp_read import read_ssp
+    from cosim.ssp.ssp_read import read_ssp
     s = _chain(c_fmi3_fmus)
     s.add_component("B", c_fmi3_fmus["types3"])
     s.connect("A.y[1]", "B.u_float32")

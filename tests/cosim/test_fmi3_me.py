@@ -1,5 +1,5 @@
-"""FMI 3.0 Model Exchange FMUs in the master (cosim.slave.FMUSlave: cosim.fmi3_binding with
-cosim.me_integration): the hand-written C FMI 3.0 ME FMUs (tests/cfmus3_me/) integrated by the master, against FMPy's own FMI 3.0 ME
+"""FMI 3.0 Model Exchange FMUs in the master (cosim.fmi.slave.FMUSlave: cosim.fmi.fmi3_binding with
+cosim.fmi.me_integration): the hand-written C FMI 3.0 ME FMUs (tests/cfmus3_me/) integrated by the master, against FMPy's own FMI 3.0 ME
 simulation at rtol 1e-10 (|a - b| <= 1e-6 max(|b|, nominal) on the output grid, samples within
 1e-6 s of an event left out, event times compared on their own), against the analytic solutions,
 and against the master's run of their FMI 2.0 twins (tests/cfmus_me/): the same model, the same
@@ -19,10 +19,10 @@ from cosim.api import run
 from cosim.cli import main
 from cosim.errors import SlaveError
 from cosim.execution import Execution
-from cosim.slave import FMUSlave
-from cosim.fmu_description import describe_fmu
-from cosim.system_model import SystemStructure
-from cosim.worker import IsolatedMESlave
+from cosim.fmi.slave import FMUSlave
+from cosim.fmi.fmu_description import describe_fmu
+from cosim.ssp.system_model import SystemStructure
+from cosim.fmi.worker import IsolatedMESlave
 
 c_fmi3_me_fmus = cfmu3_me_build.c_fmi3_me_fmus     # the session fixtures
 c_me_fmus = cfmu_me_build.c_me_fmus

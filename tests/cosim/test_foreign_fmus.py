@@ -23,7 +23,7 @@ import pytest
 from cosim import run
 from cosim.errors import SlaveError
 from cosim.experiment import ORIGIN_FMPY_STEP
-from cosim.fmu_description import describe_fmu
+from cosim.fmi.fmu_description import describe_fmu
 
 pytest.importorskip("pythonfmu3")
 pytest.importorskip("pythonfmu")

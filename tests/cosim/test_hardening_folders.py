@@ -18,8 +18,8 @@ import pytest
 
 from cfmu_build import chain_system, oscillator_system
 from cosim import read_timeseries, run
-from cosim.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
-from cosim.system_model import SystemStructure
+from cosim.results.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
+from cosim.ssp.system_model import SystemStructure
 
 ROOT = Path(__file__).resolve().parents[2]
 COSIM = str(Path(sys.executable).parent / "cosim")
@@ -112,7 +112,7 @@ def test_a_sweep_of_isolated_components_imports_nothing_from_the_working_directo
                           capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stderr
     assert not marker.exists()
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     rows = sw.ResultStore(folder / "out").rows()
     assert [r["status"] for r in rows] == ["ok", "ok"] and rows[0]["M1.x.final"] != rows[1]["M1.x.final"]
 
@@ -286,7 +286,7 @@ def test_two_runs_on_one_output_folder(long_chain, tmp_path):
 
 
 _HOLD = """import sys, time
-from cosim.outputs import lock_results_dir
+from cosim.results.outputs import lock_results_dir
 lock_results_dir(sys.argv[1], what="sweep")
 print("held", flush=True)
 time.sleep(60)
@@ -310,7 +310,7 @@ def held_folder(tmp_path):
 def test_a_sweep_or_a_run_on_a_folder_in_use_is_refused(osc_sweep, held_folder, thread_client):
     """Two sweeps on one output folder would interleave their rows: the second (or a run) is refused,
     and nothing is written into the folder."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     folder, pid = held_folder
     with pytest.raises(OutputDirError, match=rf"results folder {folder} is in use by another run or sweep "
                                              rf"\(pid {pid}: .*\); this sweep is refused"):
@@ -328,7 +328,7 @@ def test_lock_is_per_process_and_released(tmp_path):
     folder = tmp_path / "f"
     assert lock_results_dir(folder) is True and lock_results_dir(folder) is False
     probe = [sys.executable, "-c",
-             "import sys; from cosim.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
+             "import sys; from cosim.results.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
     busy = subprocess.run(probe, capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert busy.returncode == 1 and "is in use by another run or sweep" in busy.stderr
     release_results_dir(folder)
@@ -339,7 +339,7 @@ def test_lock_is_per_process_and_released(tmp_path):
 SWEEP = """
 name = "osc"
 system = "{system}"
-kpi = "cosim.sweep:final_values"
+kpi = "cosim_sweep:final_values"
 record = ["M1.x"]
 [run]
 step_size = 1e-3
@@ -357,7 +357,7 @@ def osc_dir(c_fmus, tmp_path_factory):
 
 
 def _sweep(osc_dir: Path, values):
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     path = osc_dir / f"sweep-{len(values)}.toml"
     path.write_text(SWEEP.format(system=osc_dir / "osc", values=list(values)))
     return sw.read_sweep(path)
@@ -420,7 +420,7 @@ def test_a_tampered_table_is_set_aside_and_its_runs_computed_again(osc_dir, tmp_
     schema: a forged row of a run that never ran is set aside with a warning and the run computed;
     the table ends with the values a fresh sweep gives. `--dry-run` before it shows the forged run
     as to do and moves nothing."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     reference = sw.run_sweep(_sweep(osc_dir, (1.0, 2.0, 3.0)), tmp_path / "ref", client=thread_client, progress=False)
     want = {r["M1.k"]: r["M1.x.final"] for r in sw.ResultStore(tmp_path / "ref").rows()}
     assert reference.complete and len(want) == 3
@@ -436,7 +436,7 @@ def test_a_tampered_table_is_set_aside_and_its_runs_computed_again(osc_dir, tmp_
     done_before = 1 if kind == "compacted table" else 2
     assert f"osc: 3 runs (grid), {done_before} done" in dry and f"{task3['run_id']} todo" in dry
     assert not (out / "rejected").exists()
-    caplog.set_level("WARNING", logger="cosim.sweep")
+    caplog.set_level("WARNING", logger="cosim_sweep")
     rep = sw.run_sweep(full, out, client=thread_client, progress=False)
     warnings = [r.getMessage() for r in caplog.records if "set aside as" in r.getMessage()]
     assert len(warnings) == 1 and fault in warnings[0], warnings
@@ -478,7 +478,7 @@ def test_wetclutch_results_are_named_in_the_manifest_and_never_written_through_a
 def test_a_link_planted_in_a_sweep_folder_is_never_followed(osc_dir, tmp_path, thread_client):
     """A sweep folder whose `parts` is a link to another folder is refused before anything is written
     there; a `sweep.json` or `results.parquet` planted as a link is replaced, its target untouched."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     out = tmp_path / "out"

@@ -20,8 +20,8 @@ import cosim
 from cosim import SystemStructure, SystemStructureError, check_system
 from cosim.cli import main
 from cosim.errors import CosimError, SlaveError, UnsafeInputError
-from cosim.fmi3_elements import ElementNames, element_names
-from cosim.fmu_description import describe_fmu
+from cosim.fmi.fmi3_elements import ElementNames, element_names
+from cosim.fmi.fmu_description import describe_fmu
 
 ROOT = Path(__file__).resolve().parents[2]
 ARRAYS3 = ROOT / "tests" / "cfmus3" / "arrays3"
@@ -34,7 +34,7 @@ def _cli(*args, timeout=120):
 
 def _one_line(text: str) -> str:
     """The one line of ``text``, besides the warning of a lone FMU's unconnected inputs
-    (cosim.system_check.check_unconnected_inputs)."""
+    (cosim.ssp.system_check.check_unconnected_inputs)."""
     lines = [line for line in text.strip().splitlines() if not line.startswith("WARNING: input not connected")]
     assert len(lines) == 1, text[-2000:]
     return lines[0]
@@ -88,15 +88,15 @@ def test_array_sizes_over_the_limit_are_refused_before_allocation(tmp_path, caps
 
 
 def test_the_element_limit_is_settable(tmp_path, monkeypatch):
-    import cosim.fmi3_description as f3
-    from cosim.fmu_description import DESCRIPTIONS
+    import cosim.fmi.fmi3_description as f3
+    from cosim.fmi.fmu_description import DESCRIPTIONS
     fmu = _md_fmu(tmp_path / "m.fmu", _sized("1000"))
     assert len(describe_fmu(fmu).variables) == 1002           # time, n, y[1] ... y[1000]
     DESCRIPTIONS.clear()
     monkeypatch.setattr(f3, "MAX_ELEMENTS", 500)
     with pytest.raises(SlaveError, match="variable 'y' makes 1000 elements .*limit of 500"):
         describe_fmu(fmu)
-    r = subprocess.run([sys.executable, "-c", "import cosim.fmi3_description as f; print(f.MAX_ELEMENTS)"],
+    r = subprocess.run([sys.executable, "-c", "import cosim.fmi.fmi3_description as f; print(f.MAX_ELEMENTS)"],
                        env={**os.environ, "COSIM_MAX_ARRAY_ELEMENTS": "1234"}, capture_output=True, text=True,
                        timeout=60, cwd=ROOT)
     assert r.stdout.strip() == "1234"
@@ -232,8 +232,8 @@ def test_sweep_designs_are_counted_before_they_are_made(tmp_path, capsys, design
 
 
 def test_the_sweep_limit_is_settable_and_counts_exactly(tmp_path, monkeypatch):
-    from cosim.sweep import designs, read_sweep
-    from cosim.sweep.errors import SweepError
+    from cosim_sweep import designs, read_sweep
+    from cosim_sweep.errors import SweepError
     p = _sweep(tmp_path, 'kind = "one-at-a-time"', '"A.a" = [1.0, 2.0, 3.0]\n"A.b" = [4.0, 5.0]\n')
     s = read_sweep(p)
     assert designs.count_points(s.design, s.factors, s.samples, s.centre) == len(s.points()) == 6
@@ -309,7 +309,7 @@ def _renamed(src: Path, out: Path, old: bytes, new: bytes) -> Path:
 
 
 def test_recorded_names_that_collide_are_refused(c_fmus, tmp_path):
-    from cosim.system_model import Component
+    from cosim.ssp.system_model import Component
     bc = _renamed(c_fmus["gain"], tmp_path / "bc.fmu", b'name="y"', b'name="b.c"')
     c = _renamed(c_fmus["gain"], tmp_path / "c.fmu", b'name="y"', b'name="c"')
     s = SystemStructure(name="clash", start_time=0.0, stop_time=0.01, base_step=1e-3)
@@ -349,7 +349,7 @@ def test_a_string_parameter_that_is_not_utf8_is_refused(tmp_path, value):
 
 @pytest.mark.parametrize("raw, where", [(b"ok\xff", "at byte 2"), (b"\xe2\x82", "at byte 0")])
 def test_a_string_that_is_not_utf8_names_component_and_variable(raw, where):
-    from cosim.slave import utf8_text
+    from cosim.fmi.slave import utf8_text
     assert utf8_text("grün".encode(), "A", "s", "fmi2GetString") == "grün" and utf8_text(None, "A", "s", "f") is None
     with pytest.raises(SlaveError) as e:
         utf8_text(raw, "A", "label", "fmi3GetString")
@@ -380,7 +380,7 @@ def test_an_unknown_compression_method_is_one_line(tmp_path, capsys, method):
     assert f"member 'modelDescription.xml' is compressed with method {method}, which cannot be read" in line
     (e,) = check_system(_system(fmu)).errors
     assert e.message.startswith("component 'A': ") and "compressed with method" in e.message
-    from cosim.ssp_read import read_ssp
+    from cosim.ssp.ssp_read import read_ssp
     ssp = _with_method(_ssp(tmp_path / "p", "x.ssp"), method)       # an .ssp archive alike
     with pytest.raises(UnsafeInputError, match=f"is compressed with method {method}, which cannot be read"):
         read_ssp(ssp)
@@ -388,7 +388,7 @@ def test_an_unknown_compression_method_is_one_line(tmp_path, capsys, method):
 
 @pytest.mark.parametrize("depth, refused", [(2000, True), (65, True), (64, False)])
 def test_a_member_too_many_folders_deep_is_one_line(tmp_path, depth, refused):
-    from cosim.safety import check_archive, safe_extract
+    from cosim.files.safety import check_archive, safe_extract
     fmu = _md_fmu(tmp_path / "deep.fmu", _sized("3"))
     with zipfile.ZipFile(fmu, "a") as z:
         z.writestr("resources/" + "d/" * (depth - 1) + "f.txt", "x")
@@ -417,7 +417,7 @@ def _ssp(tmp_path: Path, name: str) -> Path:
 
 @pytest.mark.parametrize("name", ["plain.ssd", "UPPER.SSD"])
 def test_an_ssd_that_is_a_zip_archive_is_refused(tmp_path, capsys, name):
-    from cosim.ssp_read import read_ssp
+    from cosim.ssp.ssp_read import read_ssp
     path = _ssp(tmp_path, name)
     with pytest.raises(UnsafeInputError, match="a .ssd file is XML, but this one is a zip archive"):
         read_ssp(path)
@@ -428,7 +428,7 @@ def test_an_ssd_that_is_a_zip_archive_is_refused(tmp_path, capsys, name):
 
 
 def test_the_extraction_budget_is_per_run(tmp_path, monkeypatch):
-    import cosim.safety as safety
+    import cosim.files.safety as safety
     fmu = _md_fmu(tmp_path / "m.fmu", _sized("3"))
     size = sum(i.file_size for i in safety.check_archive(fmu))
     monkeypatch.setattr(safety, "MAX_ARCHIVE_BYTES", int(2.5 * size))
@@ -487,7 +487,7 @@ def test_numbers_that_overflow_are_one_line(c_fmus, tmp_path, extra, code, text)
 
 def test_huge_steps_and_time_outs_in_files_and_the_api(c_fmus, tmp_path):
     from cfmu_build import chain_system
-    from cosim.ssp_read import read_ssp
+    from cosim.ssp.ssp_read import read_ssp
     r = cosim.run(chain_system(c_fmus), algorithm="variable", algorithm_options={"max_step": 1e300,
                                                                                  "initial_step": 1e300})
     assert r.time[-1] == pytest.approx(0.05)                 # a step longer than the run is the run

@@ -16,7 +16,7 @@ import cfmu3_build
 import cfmu3_me_build
 import cfmu_me_build
 from cosim import run
-from cosim.system_model import SystemStructure
+from cosim.ssp.system_model import SystemStructure
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus           # the session fixtures
 c_me_fmus = cfmu_me_build.c_me_fmus

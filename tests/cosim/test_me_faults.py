@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 hostile_me_fmus = cfmu_me_build.hostile_me_fmus       # the session fixture
 FAULT_TIME = 0.02      # [s] hostile_me's fault_time
 TIMEOUT = 120          # [s] for one run of the command: a hang fails the test
-#: the warning of a lone FMU's input, which nothing can feed (cosim.system_check.check_unconnected_inputs)
+#: the warning of a lone FMU's input, which nothing can feed (cosim.ssp.system_check.check_unconnected_inputs)
 UNCONNECTED = "WARNING: input not connected"
 
 

@@ -1,4 +1,4 @@
-"""Choosing the FMI interface of a component (cosim.interface_choice): an FMU with both
+"""Choosing the FMI interface of a component (cosim.fmi.interface_choice): an FMU with both
 interfaces runs as Co-Simulation by default; SSP's ``implementation`` attribute and
 ``cosim run --interface`` choose; ``cosim info`` shows both interfaces."""
 from __future__ import annotations
@@ -13,10 +13,10 @@ from cfmu_me_build import close, harmonic_exact
 from cosim.cli import main
 from cosim.errors import SlaveError, SystemStructureError
 from cosim.execution import Execution
-from cosim.fmu_description import describe_fmu
-from cosim.slave import FMUSlave
-from cosim.ssp_read import read_ssp
-from cosim.system_model import SystemStructure
+from cosim.fmi.fmu_description import describe_fmu
+from cosim.fmi.slave import FMUSlave
+from cosim.ssp.ssp_read import read_ssp
+from cosim.ssp.system_model import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 

@@ -1,4 +1,4 @@
-"""Model Exchange components in their own worker process (``--isolate``, cosim.worker.IsolatedMESlave):
+"""Model Exchange components in their own worker process (``--isolate``, cosim.fmi.worker.IsolatedMESlave):
 the worker hosts the Model Exchange FMUSlave and its CVODE solver, and the run is the in-process run bit for bit
 (float64 result arrays, solver statistics, event log); the FMU state rolls back through the worker;
 a crash in the FMU's code is reported as for a Co-Simulation FMU, and the results written so far
@@ -15,9 +15,9 @@ import cfmu_me_build
 from cfmu_me_build import bounce_times
 from cosim import read_timeseries
 from cosim.execution import Execution
-from cosim.slave import FMUSlave
-from cosim.system_model import SystemStructure
-from cosim.worker import IsolatedMESlave, WorkerCrashError, WorkerTimeoutError
+from cosim.fmi.slave import FMUSlave
+from cosim.ssp.system_model import SystemStructure
+from cosim.fmi.worker import IsolatedMESlave, WorkerCrashError, WorkerTimeoutError
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 

@@ -1,4 +1,4 @@
-"""Model Exchange FMUs as components of a co-simulation (cosim.me_integration): the hand-written C ME
+"""Model Exchange FMUs as components of a co-simulation (cosim.fmi.me_integration): the hand-written C ME
 FMUs (tests/cfmus_me/) integrated by the master, against their analytic solutions and against
 FMPy's own ME simulation at rtol 1e-10 (|a - b| <= 1e-6 max(|b|, nominal) on the output grid,
 samples within 1e-6 s of an event left out, event times compared on their own)."""
@@ -11,8 +11,8 @@ import cfmu_me_build
 from cfmu_me_build import (away_from_events, bounce_times, close, event_times, fmpy_me, harmonic_exact,
                            staircase_exact)
 from cosim.execution import Execution, NativeEngineError
-from cosim.slave import FMUSlave
-from cosim.system_model import SystemStructure
+from cosim.fmi.slave import FMUSlave
+from cosim.ssp.system_model import SystemStructure
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixture
 
@@ -132,7 +132,7 @@ def test_feedthrough_refresh_reaches_the_me_component(c_fmus, c_me_fmus):
 
 
 def test_both_interfaces_runs_as_co_simulation_by_default(c_fmus, c_me_fmus):
-    from cosim.fmu_description import describe_fmu
+    from cosim.fmi.fmu_description import describe_fmu
     d = describe_fmu(c_me_fmus["harmonic"])
     assert (d.interface, list(d.interfaces), d.me.states) == ("ModelExchange", ["ModelExchange"], ("x", "v"))
     g = describe_fmu(c_fmus["gain"])

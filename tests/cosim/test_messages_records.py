@@ -17,9 +17,9 @@ from cosim import run
 from cosim.cli import main
 from cosim.errors import WorkerCrashError
 from cosim.execution import Execution
-from cosim.fmi_logging import function_name
-from cosim.fmu_description import describe_fmu
-from cosim.system_model import SystemStructure
+from cosim.fmi.fmi_logging import function_name
+from cosim.fmi.fmu_description import describe_fmu
+from cosim.ssp.system_model import SystemStructure
 
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus          # the session fixture
 

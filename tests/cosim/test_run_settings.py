@@ -172,7 +172,7 @@ def test_cosim_run_downshift_takes_the_feedthrough_from_the_system_file(downshif
 
 def test_sweep_base_point_equals_wetclutch_downshift(downshift_checkout, cosim_downshift, tmp_path):
     """A sweep with no [run] options but the step gives the KPIs of ``wetclutch downshift`` (1e-4 s)."""
-    from cosim.sweep import execute_run, read_sweep
+    from cosim_sweep import execute_run, read_sweep
     (tmp_path / "s.toml").write_text(
         f'system = "{downshift_checkout}"\nkpi = "wetclutch.downshift"\nrecord = ["*"]\n'
         '[run]\nstep_size = 1e-4\n[design]\nkind = "grid"\ncentre = true\n'

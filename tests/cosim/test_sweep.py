@@ -1,4 +1,4 @@
-"""Parameter sweeps (cosim.sweep): sweep files, designs, the Dask execution against serial runs,
+"""Parameter sweeps (cosim_sweep): sweep files, designs, the Dask execution against serial runs,
 a worker killed mid-sweep, resume after an interruption; the downshift KPI adapter of
 wetclutch.robustness. The systems are the C test FMUs (the coupled oscillator, ~0.1 s a run)."""
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 import dask.distributed  # noqa: F401  (the sweep extra, part of .[test]: without it these tests fail, never skip)
 
 from cfmu_build import oscillator_system
-from cosim import sweep as sw
+import cosim_sweep as sw
 
 pytestmark = pytest.mark.slow   # Dask clusters
 
@@ -62,7 +62,7 @@ def osc_dir(c_fmus, tmp_path_factory):
     return d
 
 
-def write_sweep(folder: Path, name="sweep.toml", kpi="cosim.sweep:final_values", stop=2.0) -> Path:
+def write_sweep(folder: Path, name="sweep.toml", kpi="cosim_sweep:final_values", stop=2.0) -> Path:
     path = folder / name
     path.write_text(SWEEP_TOML.format(kpi=kpi, stop=stop))
     return path
@@ -212,11 +212,11 @@ def test_resume_after_interrupt(osc_dir, client, tmp_path):
 
 
 def test_cli_interrupt_and_resume(osc_dir, tmp_path):
-    """`python -m cosim.sweep FILE` interrupted by SIGINT, then run again: only the missing runs."""
+    """`python -m cosim_sweep FILE` interrupted by SIGINT, then run again: only the missing runs."""
     path = write_sweep(osc_dir, name="slow.toml", stop=12.0)    # ~0.6 s a run
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "cosim.sweep", str(path), "-o", str(out), "--workers", "2", "--no-progress"]
+    cmd = [sys.executable, "-m", "cosim_sweep", str(path), "-o", str(out), "--workers", "2", "--no-progress"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list((out / "parts").glob("*.parquet"))) < 3:

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from cfmu_build import oscillator_system
-from cosim import sweep as sw
-from cosim.sweep import designs
+import cosim_sweep as sw
+from cosim_sweep import designs
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "cosim" / "sweep"
@@ -65,9 +65,9 @@ def test_cosim_run_imports_neither_dask_nor_tqdm(osc_system, tmp_path):
     assert (tmp_path / "out-absent" / "timeseries.parquet").is_file()
 
 
-@pytest.mark.parametrize("entry", ["cosim.sweep.cli", "cosim.cli"])
+@pytest.mark.parametrize("entry", ["cosim_sweep.cli", "cosim.cli"])
 def test_sweep_without_the_extra_is_one_line(osc_system, tmp_path, entry):
-    """Without Dask: `cosim sweep` (and `python -m cosim.sweep`) exits 1 with one line naming
+    """Without Dask: `cosim sweep` (and `python -m cosim_sweep`) exits 1 with one line naming
     the extra; nothing is run; `--dry-run` needs no Dask."""
     path = tmp_path / "study.toml"
     path.write_text(SWEEP.format(system=osc_system))

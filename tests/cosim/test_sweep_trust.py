@@ -1,7 +1,7 @@
 """What a sweep file may make the machine do (issue 13, items 8, 3 and 5 on the sweep side).
 
 A KPI is a built-in, a ``cosim.kpis`` entry point or an explicit ``PATH.py:FUNCTION``; nothing
-else is imported, neither from the working directory (``python -m cosim.sweep`` in the sweep's
+else is imported, neither from the working directory (``python -m cosim_sweep`` in the sweep's
 folder) nor from the standard library. A run stopped by a signal on its worker is not a result
 (run again); the sweep stops on SIGTERM/SIGHUP as on Ctrl-C, resumable; no ``*.tmp`` is left.
 The system is the C oscillator pair (~0.1 s a run)."""
@@ -20,7 +20,7 @@ import dask.distributed  # noqa: F401  (the sweep extra, part of .[test]: withou
 
 from cfmu_build import oscillator_system
 from cosim import plugins
-from cosim import sweep as sw
+import cosim_sweep as sw
 from cosim.execution import RunResult
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -81,7 +81,7 @@ def test_kpi_outside_the_allowed_forms_is_refused(tmp_path, kpi):
         sw.read_sweep(path)
     msg = str(e.value)
     assert "\n" not in msg and msg.startswith(f"{path}: kpi = {kpi!r} is not allowed")
-    assert "built-in (cosim.sweep:final_values, final_values)" in msg
+    assert "built-in (cosim_sweep:final_values, final_values)" in msg
     assert "'cosim.kpis'" in msg and "PATH.py:FUNCTION" in msg
 
 
@@ -95,7 +95,7 @@ def test_subprocess_run_attack_runs_nothing(osc_system, tmp_path, monkeypatch):
     marker_script(bindir / "M1.x", marker)
     env = {**os.environ, "PATH": f"{bindir}{os.pathsep}{os.environ['PATH']}"}
     path = write(tmp_path / "attack", osc_system, "subprocess:run")
-    cmd = [sys.executable, "-m", "cosim.sweep", str(path), "--workers", "1", "--no-progress"]
+    cmd = [sys.executable, "-m", "cosim_sweep", str(path), "--workers", "1", "--no-progress"]
     proc = subprocess.run(cmd, env=env, cwd=tmp_path / "attack", capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stderr
     line = one_line_error(proc.stderr)
@@ -110,7 +110,7 @@ def test_subprocess_run_attack_runs_nothing(osc_system, tmp_path, monkeypatch):
 
 
 def test_python_m_in_the_sweep_folder_imports_nothing_from_it(osc_system, tmp_path):
-    """`python -m cosim.sweep` started in the sweep's folder: a kpi naming a module beside the sweep
+    """`python -m cosim_sweep` started in the sweep's folder: a kpi naming a module beside the sweep
     file is refused, and modules that the sweep and its Dask workers import later (dask, tqdm,
     multiprocessing) are not taken from there, under `python -m` and `cosim sweep`; the sweep runs."""
     folder = tmp_path / "study"
@@ -121,11 +121,11 @@ def test_python_m_in_the_sweep_folder_imports_nothing_from_it(osc_system, tmp_pa
         shadow_module(folder / f"{name}.py", markers / name)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONSAFEPATH")}
     bad = write(folder, osc_system, "mykpi:kpis", name="bad.toml")
-    proc = subprocess.run([sys.executable, "-m", "cosim.sweep", bad.name, "--workers", "1"], env=env, cwd=folder,
+    proc = subprocess.run([sys.executable, "-m", "cosim_sweep", bad.name, "--workers", "1"], env=env, cwd=folder,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1 and "kpi = 'mykpi:kpis' is not allowed" in one_line_error(proc.stderr)
-    good = write(folder, osc_system, "cosim.sweep:final_values", name="good.toml")
-    for out, cmd in (("out-m", [sys.executable, "-m", "cosim.sweep"]),
+    good = write(folder, osc_system, "cosim_sweep:final_values", name="good.toml")
+    for out, cmd in (("out-m", [sys.executable, "-m", "cosim_sweep"]),
                      ("out-cli", [str(Path(sys.executable).parent / "cosim"), "sweep"])):
         proc = subprocess.run([*cmd, good.name, "--workers", "1", "-o", out], env=env, cwd=folder,
                               capture_output=True, text=True, timeout=180)
@@ -189,11 +189,11 @@ def test_explicit_file_without_the_function(tmp_path):
     assert str(e.value) == f"s.toml: kpi = 'mine.py:kpis': AttributeError: {tmp_path / 'mine.py'} has no 'kpis'"
 
 
-@pytest.mark.parametrize("argv, dropped", [(["python", "-m", "cosim.sweep", "f.toml"], True),
+@pytest.mark.parametrize("argv, dropped", [(["python", "-m", "cosim_sweep", "f.toml"], True),
                                            (["python", "-X", "dev", "-mcosim.cli", "run"], True),
                                            (["python", "-m", "pytest", "-m", "cosim"], False),
-                                           (["python", "script.py", "-m", "cosim.sweep"], False),
-                                           (["python", "-c", "pass", "-m", "cosim.sweep"], False)])
+                                           (["python", "script.py", "-m", "cosim_sweep"], False),
+                                           (["python", "-c", "pass", "-m", "cosim_sweep"], False)])
 def test_working_directory_dropped_only_under_python_m_cosim(tmp_path, monkeypatch, argv, dropped):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sys, "orig_argv", argv)
@@ -253,7 +253,7 @@ def test_interrupted_run_is_retried_not_failed(osc_system, tmp_path, monkeypatch
     import cosim.api
     interrupt = {1.0: 1, 2.0: 5}
     monkeypatch.setattr(cosim.api, "run", fake_run(interrupt))
-    s = sw.read_sweep(write(tmp_path, osc_system, "cosim.sweep:final_values", record=("M1.x",), values=(1.0, 2.0, 3.0)))
+    s = sw.read_sweep(write(tmp_path, osc_system, "cosim_sweep:final_values", record=("M1.x",), values=(1.0, 2.0, 3.0)))
     rep = sw.run_sweep(s, tmp_path / "out", client=thread_client, progress=False)
     rows = {r["M1.k"]: r for r in sw.ResultStore(tmp_path / "out").rows()}
     assert sorted(rows) == [1.0, 3.0] and all(r["status"] == "ok" for r in rows.values())
@@ -272,7 +272,7 @@ def test_sweep_stops_on_sighup_and_sigterm_as_on_ctrl_c(osc_system, tmp_path, mo
     received = []
     previous = signal.signal(signum, lambda s, f: received.append(s))   # the test's own, restored after
     try:
-        s = sw.read_sweep(write(tmp_path, osc_system, "cosim.sweep:final_values", values=[float(i) for i in range(8)]))
+        s = sw.read_sweep(write(tmp_path, osc_system, "cosim_sweep:final_values", values=[float(i) for i in range(8)]))
         seen = []
 
         def signal_after_three(row):
@@ -293,11 +293,11 @@ def test_sweep_stops_on_sighup_and_sigterm_as_on_ctrl_c(osc_system, tmp_path, mo
 
 
 def test_cli_sigterm_keeps_the_runs_and_resumes(osc_system, tmp_path):
-    """`python -m cosim.sweep` under SIGTERM: exit 143, the finished runs in the table, no
+    """`python -m cosim_sweep` under SIGTERM: exit 143, the finished runs in the table, no
     temporary left; run again: only the missing runs."""
-    path = write(tmp_path, osc_system, "cosim.sweep:final_values", stop=12.0, values=[0.5 + 0.1 * i for i in range(12)])
+    path = write(tmp_path, osc_system, "cosim_sweep:final_values", stop=12.0, values=[0.5 + 0.1 * i for i in range(12)])
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cosim.sweep", str(path), "-o", str(out), "--workers", "2", "--no-progress"]
+    cmd = [sys.executable, "-m", "cosim_sweep", str(path), "-o", str(out), "--workers", "2", "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and len(list((out / "parts").glob("*.parquet"))) < 3:
@@ -336,7 +336,7 @@ def test_interrupted_part_write_leaves_no_temporary(tmp_path, monkeypatch):
 def test_resumed_sweep_removes_stale_temporaries(tmp_path):
     """The ``*.tmp`` of a sweep that died (its pid gone; an older version's, without a pid) are
     removed by the next sweep; the one of a sweep still running is kept."""
-    s = sw.read_sweep(write(tmp_path, tmp_path / "osc", "cosim.sweep:final_values"))
+    s = sw.read_sweep(write(tmp_path, tmp_path / "osc", "cosim_sweep:final_values"))
     out = tmp_path / "out"
     parts = out / "parts"
     parts.mkdir(parents=True)

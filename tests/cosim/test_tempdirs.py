@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cfmu_build import chain_system
 
-from cosim.tempdirs import PATTERN, TempRegistry
+from cosim.files.tempdirs import PATTERN, TempRegistry
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -115,8 +115,8 @@ def test_a_killed_run_is_cleaned_up_by_the_next(c_fmus, tmp_path):
     r = master(f"""
         import os, signal
         from cosim import read_ssp
-        from cosim.slave import FMUSlave
-        from cosim.worker import WorkerSlave
+        from cosim.fmi.slave import FMUSlave
+        from cosim.fmi.worker import WorkerSlave
         s = read_ssp({str(ssp)!r})
         a = FMUSlave("A", s.component("A").path)
         w = WorkerSlave("G", s.component("G").path)
@@ -135,7 +135,7 @@ def test_a_killed_run_is_cleaned_up_by_the_next(c_fmus, tmp_path):
             break
         time.sleep(0.05)
     r2 = master("""
-        from cosim.tempdirs import TEMP
+        from cosim.files.tempdirs import TEMP
         print(TEMP.mkdtemp("next"))
         """, tmp)
     assert r2.returncode == 0, r2.stderr

@@ -10,8 +10,8 @@ import pytest
 
 
 from cosim import SlaveError, describe_fmu
-from cosim.slave import FMUSlave
-from cosim.worker import WorkerSlave
+from cosim.fmi.slave import FMUSlave
+from cosim.fmi.worker import WorkerSlave
 
 REAL = {"tolerance": 1, "start_time": 2, "stop_time": 3}
 INT = {"tolerance_defined": 1, "stop_time_defined": 2}

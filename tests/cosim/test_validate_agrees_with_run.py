@@ -1,5 +1,5 @@
 """``cosim validate`` finds what ``cosim run`` refuses before its first step, with the same check
-(:func:`cosim.system_check.check_run`), and an input left unconnected is a warning naming it
+(:func:`cosim.ssp.system_check.check_run`), and an input left unconnected is a warning naming it
 (issue 24 item 3)."""
 import json
 import subprocess
@@ -9,8 +9,8 @@ import pytest
 from cfmu_build import chain_system
 
 from cosim.cli import main
-from cosim.fmu_description import describe_fmu
-from cosim.system_check import check_run
+from cosim.fmi.fmu_description import describe_fmu
+from cosim.ssp.system_check import check_run
 
 
 def _both(capsys, system, *extra, output):

@@ -273,9 +273,9 @@ def test_estimate_error_on_the_command_line(c_fmus, tmp_path, capsys):
 def test_a_sweep_runs_the_variable_algorithm(c_fmus, tmp_path):
     """A sweep file's [run] algorithm = "variable": each run is the variable-step master's (its final
     values equal a direct run with the same parameters, and differ from fixed-step Jacobi's)."""
-    from cosim import sweep as sw
+    import cosim_sweep as sw
     oscillator_system(c_fmus, base_step=1e-3, stop_time=4.0).write_ssd(tmp_path / "osc")
-    (tmp_path / "sweep.toml").write_text('name = "osc-variable"\nsystem = "osc"\nkpi = "cosim.sweep:final_values"\n'
+    (tmp_path / "sweep.toml").write_text('name = "osc-variable"\nsystem = "osc"\nkpi = "cosim_sweep:final_values"\n'
                                          'record = ["M1.x", "M2.x"]\n[run]\nalgorithm = "variable"\n'
                                          'stop_time = 2.0\n[design]\nkind = "grid"\n[factors]\n'
                                          '"M1.k" = { values = [0.5, 2.0] }\n')

@@ -8,7 +8,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from cosim.fmu_description import describe_fmu
+from cosim.fmi.fmu_description import describe_fmu
 
 KINDS = {"cs": "", "me": "me", "fmi3": "fmi3"}
 NAMES = {"cs": ("ShiftController", "HydraulicUnit", "Gearset", "Vehicle", "Motor", "vehicle_kmh"),

@@ -95,7 +95,7 @@ def _digest(table: dict[str, np.ndarray]) -> str:
 def test_the_downshift_is_bit_identical_with_the_default_experiment_tolerance(built_fmus, monkeypatch):
     """run_downshift_cosim() with every FMU given its DefaultExperiment tolerance at
     fmi2SetupExperiment, against the same run with no tolerance given to any."""
-    from cosim.slave import FMUSlave
+    from cosim.fmi.slave import FMUSlave
     from wetclutch.cosimulation import run_downshift_cosim
 
     setup = FMUSlave.setup_experiment
