@@ -279,3 +279,14 @@ def test_no_reads_of_another_modules_private_attributes():
                 continue
             bad.append(f"{rel}:{line}: {code}")
     assert not bad, "reads of another module's private attributes: " + "; ".join(sorted(bad))
+
+
+# ---- the master's rooms ------------------------------------------------------------------------
+
+#: at most this many modules at the top of cosim/: the rest lives in its rooms (docs/architecture.md)
+MAX_TOP_LEVEL_MODULES = 15
+
+
+def test_the_master_keeps_few_modules_at_its_top_level():
+    top = sorted(p.name for p in (ROOT / "cosim").glob("*.py") if p.name not in ("__init__.py", "__main__.py"))
+    assert len(top) <= MAX_TOP_LEVEL_MODULES, f"cosim/ has {len(top)} top-level modules: {', '.join(top)}"
