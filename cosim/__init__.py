@@ -7,13 +7,15 @@ It runs FMUs from any vendor (it imports nothing of ``blocks``, ``fmu`` or ``wet
                  output_dir="results/chain")
     result["Vehicle.vehicle_speed"], result.time
 
-See docs/cosim.md and the modules: ``api`` (:func:`run`, its parameters in one table), ``system``
-(SSP read/write, checks), ``slave`` (FMU instances), ``algorithm`` (the Algorithm interface, Jacobi,
-Gauss-Seidel, ordering, the registry of names and plug-ins), ``initialization`` (fixed point,
-libcosim passes), ``observer`` (the Observer interface, recorder, progress, run.json),
+See docs/cosim.md and docs/architecture.md (every module): ``api`` (:func:`run`, its parameters in
+one table), ``ssp`` (the system: SSP read/write, checks), ``fmi`` (FMU instances: slaves, their
+FMI-version bindings and interface strategies, workers, descriptions), ``algorithm`` (the
+Algorithm interface, Jacobi, Gauss-Seidel, ordering, the registry of names and plug-ins,
+initialization), ``observer`` (the Observer interface, recorder, progress, run.json), ``results``
+(the RunResult, results folders and files, report.html), ``files`` (safe archives, temporaries),
 ``execution`` (the run: checks, stepping, stop conditions),
 ``experiment`` (start, stop, step, tolerances and their fallbacks), ``lifecycle`` (signals, an FMU
-calling exit()), ``provenance`` (run.json's content), ``units``,
+calling exit()), ``provenance`` (run.json's content),
 ``native`` (the compiled stepping loop), ``cli`` (the ``cosim`` command).
 """
 from .plugins import drop_working_directory as _drop_working_directory

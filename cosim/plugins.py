@@ -136,12 +136,13 @@ def _load_file(path: str, attr: str):
     return obj
 
 
-def drop_working_directory() -> None:
-    """Under ``python -m cosim...``: remove the working directory that Python put first on
-    ``sys.path``, and set ``PYTHONSAFEPATH=1`` for the processes started from here (Dask's
-    spawned workers), so that a ``.py`` in the working directory is never imported. Nothing
-    otherwise (a program of the user's keeps its ``sys.path``)."""
-    if _main_module().split(".")[0] != "cosim":
+def drop_working_directory(package: str = "cosim") -> None:
+    """Under ``python -m <package>...`` (``cosim``; a package above the master calls it with its
+    own name first thing, as ``cosim_sweep`` does): remove the working directory that Python put
+    first on ``sys.path``, and set ``PYTHONSAFEPATH=1`` for the processes started from here
+    (Dask's spawned workers), so that a ``.py`` in the working directory is never imported.
+    Nothing otherwise (a program of the user's keeps its ``sys.path``)."""
+    if _main_module().split(".")[0] != package:
         return
     if sys.path and (sys.path[0] in ("", ".") or os.path.realpath(sys.path[0]) == os.path.realpath(os.getcwd())):
         del sys.path[0]

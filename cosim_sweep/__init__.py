@@ -51,6 +51,10 @@ code: the KPI function is named in the sweep file.
 """
 from __future__ import annotations
 
+from cosim.plugins import drop_working_directory
+
+drop_working_directory("cosim_sweep")   # python -m cosim_sweep: nothing imported from the working directory
+
 from .cli import add_sweep_parser, main, run_sweep_command
 from .cluster import EXTRA_HINT, MissingExtraError, make_client
 from .designs import DESIGNS

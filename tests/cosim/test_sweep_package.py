@@ -18,7 +18,7 @@ import cosim_sweep as sw
 from cosim_sweep import designs
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGE = ROOT / "cosim" / "sweep"
+PACKAGE = Path(sw.__file__).parent          # cosim_sweep/, above the master
 HINT = "pip install 'wetclutch-cosim[sweep]'"
 #: what a process without the sweep extra cannot import (None in sys.modules: ImportError)
 BLOCK_EXTRA = ("import sys\n"
