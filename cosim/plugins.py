@@ -136,13 +136,14 @@ def _load_file(path: str, attr: str):
     return obj
 
 
-def drop_working_directory(package: str = "cosim") -> None:
-    """Under ``python -m <package>...`` (``cosim``; a package above the master calls it with its
-    own name first thing, as ``cosim_sweep`` does): remove the working directory that Python put
-    first on ``sys.path``, and set ``PYTHONSAFEPATH=1`` for the processes started from here
-    (Dask's spawned workers), so that a ``.py`` in the working directory is never imported.
-    Nothing otherwise (a program of the user's keeps its ``sys.path``)."""
-    if _main_module().split(".")[0] != package:
+def drop_working_directory() -> None:
+    """Under ``python -m cosim...`` (or ``python -m cosim_<name>...``: a package of the master's
+    family above it, as ``cosim_sweep``, which imports cosim before anything else): remove the
+    working directory that Python put first on ``sys.path``, and set ``PYTHONSAFEPATH=1`` for the
+    processes started from here (Dask's spawned workers), so that a ``.py`` in the working
+    directory is never imported. Nothing otherwise (a program of the user's keeps its ``sys.path``)."""
+    top = _main_module().split(".")[0]
+    if top != "cosim" and not top.startswith("cosim_"):
         return
     if sys.path and (sys.path[0] in ("", ".") or os.path.realpath(sys.path[0]) == os.path.realpath(os.getcwd())):
         del sys.path[0]

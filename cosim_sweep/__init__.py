@@ -51,9 +51,7 @@ code: the KPI function is named in the sweep file.
 """
 from __future__ import annotations
 
-from cosim.plugins import drop_working_directory
-
-drop_working_directory("cosim_sweep")   # python -m cosim_sweep: nothing imported from the working directory
+import cosim  # noqa: F401  (first: under python -m cosim_sweep it drops the working directory from sys.path)
 
 from .cli import add_sweep_parser, main, run_sweep_command
 from .cluster import EXTRA_HINT, MissingExtraError, make_client

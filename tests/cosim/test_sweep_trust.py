@@ -199,8 +199,7 @@ def test_working_directory_dropped_only_under_python_m_cosim(tmp_path, monkeypat
     monkeypatch.setattr(sys, "orig_argv", argv)
     monkeypatch.setattr(sys, "path", [str(tmp_path), "/elsewhere"])
     monkeypatch.delenv("PYTHONSAFEPATH", raising=False)
-    plugins.drop_working_directory()                 # as cosim/__init__.py calls it
-    plugins.drop_working_directory("cosim_sweep")    # as cosim_sweep/__init__.py calls it
+    plugins.drop_working_directory()
     assert sys.path == (["/elsewhere"] if dropped else [str(tmp_path), "/elsewhere"])
     assert (os.environ.get("PYTHONSAFEPATH") == "1") == dropped
 
