@@ -200,6 +200,7 @@ def test_no_stack_frame_reads():
     what an error report needs is kept as data, so renaming a local variable changes nothing."""
     found = set().union(*(_frame_reads(p) for p in SOURCES))
     assert found - FRAME_READS_ALLOWED == set(), f"stack-frame reads: {sorted(found - FRAME_READS_ALLOWED)}"
+    assert FRAME_READS_ALLOWED <= found, f"remove from FRAME_READS_ALLOWED (gone): {sorted(FRAME_READS_ALLOWED - found)}"
 
 
 # ---- no reads of another module's private attributes -------------------------------------------
@@ -271,14 +272,19 @@ def test_no_reads_of_another_modules_private_attributes():
     for p, tree in trees.items():
         for n in _private_definitions(tree):
             defined_in.setdefault(n, set()).add(p)
-    bad = []
+    bad, used = [], set()
     for p, tree in trees.items():
         rel = str(p.relative_to(ROOT))
         for name, line, code in _private_reads(tree):
-            if defined_in.get(name) == {p} or (rel, name) in PRIVATE_READS_ALLOWED:
+            if defined_in.get(name) == {p}:
+                continue
+            if (rel, name) in PRIVATE_READS_ALLOWED:
+                used.add((rel, name))
                 continue
             bad.append(f"{rel}:{line}: {code}")
     assert not bad, "reads of another module's private attributes: " + "; ".join(sorted(bad))
+    assert used == PRIVATE_READS_ALLOWED, \
+        f"remove from PRIVATE_READS_ALLOWED (gone): {sorted(PRIVATE_READS_ALLOWED - used)}"
 
 
 # ---- the master's rooms ------------------------------------------------------------------------
