@@ -114,7 +114,7 @@ def test_build_fmu_reports_an_unwritable_folder_in_one_line(tmp_path):
 
 # ----------------------------------------------------------------------------- the vendor C FMU
 def test_ensure_built_provides_every_fmu_the_systems_name(tmp_path):
-    """The systems (downshift-native-vehicle, downshift-me-vehicle and the FMI 3.0 ones among them)
+    """The systems on pythonfmu FMUs (downshift-native-vehicle, downshift-me-vehicle and the FMI 3.0 ones among them)
     find every FMU they name in the folder that wetclutch's ensure_fmus fills (ensure_built for the
     Co-Simulation FMUs, for the Model Exchange ones in me/, the FMI 3.0 ones in fmi3/); the vendor
     vehicle is a C FMU with its rpm and km/h ports."""
@@ -124,6 +124,8 @@ def test_ensure_built_provides_every_fmu_the_systems_name(tmp_path):
     paths = ensure_fmus(tmp_path / "fmus", fmi3=True)
     assert paths["vehicle_kmh"] == tmp_path / "fmus" / systems.NATIVE_VEHICLE_FMU
     for name in systems.NAMES:
+        if systems.uses_standalone(name):
+            continue    # its FMUs are the standalone folder's (tests/wetclutch/test_standalone_downshift.py)
         for component in systems.structure(name, tmp_path / "fmus").components:
             assert Path(component.source).is_file(), (name, component.source)
     md = read_model_description(str(paths["vehicle_kmh"]))
