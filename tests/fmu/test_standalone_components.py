@@ -154,10 +154,15 @@ def test_a_bad_parameter_gives_the_python_message(component):
     assert c.states() == list(py.stepper.x)
 
 
+#: the components with a Model Exchange form: no sampled block, no step averages (the ShiftController
+#: is sampled); the HydraulicUnit's ME calls are those of its FMI 3.0 states and derivatives
+CONTINUOUS = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in STOPS if n != "ShiftController"]
+
+
+@pytest.mark.parametrize("component", CONTINUOUS, indirect=True)
 def test_model_exchange_calls_equal_the_flattened_system(component):
     py = PythonComponent(component)
-    if py.flat.sampled or py.stepper.averaged:
-        pytest.skip("no Model Exchange form (sampled or averaged)")
+    assert not (py.flat.sampled or py.stepper.averaged), f"{component} has no Model Exchange form"
     c = CModel(_LIBS[component])
     c.initialize(0.0)
     rng = np.random.default_rng(26)
