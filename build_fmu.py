@@ -15,7 +15,10 @@ self-contained: it runs where Python 3 with numpy and scipy is installed,
 without this project (see the README's import guide). A C compiler is needed.
 ``--standalone`` builds FMUs that need no Python at run time (fmu/standalone/: the components'
 generated C in an FMI shell, with their sources; FMI 2.0 or 3.0, Co-Simulation or, with
-``--interface me``, Model Exchange) into build/fmus-standalone/ (me/, fmi3/, fmi3/me/ as above).
+``--interface me``, Model Exchange) into build/fmus-standalone/ (me/, fmi3/, fmi3/me/ as above),
+with the binaries of ``--platforms`` (default ``all``: x86-64 Linux and Windows, aarch64 Linux,
+x86-64 and aarch64 macOS, cross-compiled with the PyPI package ziglang; ``native``: the host's only;
+or a comma-separated list of platform tuples).
 Several builds into one folder may run at once: they take turns (a lock file
 in the folder) and every FMU is moved into place whole.
 """
@@ -54,9 +57,15 @@ def main(argv=None) -> int:
     parser.add_argument("--standalone", action="store_true",
                         help="FMUs without Python: the generated C in an FMI shell, with its sources "
                              "(default folder build/fmus-standalone)")
+    parser.add_argument("--platforms", default=None, metavar="LIST",
+                        help="with --standalone: the binaries, 'all' (default: x86_64-linux, x86_64-windows, "
+                             "aarch64-linux, x86_64-darwin, aarch64-darwin), 'native' (the host's) or a "
+                             "comma-separated list")
     args = parser.parse_args(argv)
     if args.standalone:
         return _standalone(parser, args)
+    if args.platforms is not None:
+        parser.error("--platforms: with --standalone only (the pythonfmu FMUs run on x86-64 Linux)")
     if args.fmi_version == "3" and args.interface != "cs":
         parser.error("--fmi-version 3 builds Co-Simulation FMUs only (--interface cs)")
     if args.out is None:
@@ -85,14 +94,16 @@ def main(argv=None) -> int:
 
 def _standalone(parser, args) -> int:
     """``--standalone``: fmu.standalone.build."""
-    from fmu.standalone.build import DEFAULT_DIR, build_standalone, folder
+    from fmu.standalone.build import DEFAULT_DIR, build_standalone, folder, parse_platforms
     if args.interface == "both":
         parser.error("--standalone builds --interface cs or me (one interface per FMU)")
     version = int(args.fmi_version)
     out = args.out or folder(DEFAULT_DIR, args.interface, version)
     try:
+        platforms = parse_platforms(args.platforms or "all")
         for path in build_standalone(args.names, out, args.interface, version,
-                                     log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr)):
+                                     log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr),
+                                     platforms=platforms):
             print(f"built {path}")
     except BuildError as exc:
         print(f"build_fmu.py: {exc}", file=sys.stderr)

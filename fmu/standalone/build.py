@@ -7,9 +7,11 @@ Each FMU holds
   is Python's (:mod:`fmu.standalone.description`), with FMI 2.0 ``<SourceFiles>``;
 * ``sources/``: the FMI shell, the variable table, the generated component and the headers
   (:mod:`fmu.standalone.sources`), FMI 3.0 with ``buildDescription.xml``: a source-code FMU;
-* ``binaries/<platform>/<id>.so``: compiled from exactly those sources by :func:`compile_binaries`,
-  the one place where binaries are made (today the host's linux64 / x86_64-linux with the system
-  C compiler; the cross-compiling toolchain of ``fmu/standalone/toolchain.py`` plugs in there).
+* ``binaries/<platform>/<id>.<ext>``: compiled from exactly those sources by :func:`compile_binaries`,
+  the one place where binaries are made: the host's linux64 / x86_64-linux with the system C
+  compiler, and with ``platforms`` (:data:`ALL_PLATFORMS`, ``build_fmu.py --standalone``'s default)
+  the other platforms with the cross-compiling toolchain of ``fmu/standalone/toolchain.py``
+  (:data:`NATIVE`, the host's only, is what :func:`ensure_built_standalone` and the tests build).
 
 Folders as the pythonfmu builds use them (``wetclutch downshift --fmu-dir DIR`` finds them the same
 way): Co-Simulation FMUs and the vendor C vehicle in DIR, the Model Exchange FMUs (Gearset, Motor,
@@ -52,10 +54,41 @@ SUBDIRS = {("cs", 2): "", ("me", 2): "me", ("cs", 3): "fmi3", ("me", 3): "fmi3/m
 STAMP = ".standalone.sha256"
 #: the platform folder of the host's binary, per FMI version
 HOST_PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-#: how every binary is compiled: no contraction into FMAs (the Python path rounds each operation)
-CFLAGS = ("-std=gnu99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden")
+#: the environment variable that sets the optimization level of the host's binaries (``-O0``,
+#: ``-O1``, ``-O2``; unset: ``-O2``). The test fixtures use ``-O1`` (tests/standalone_build.py): the
+#: same results to the bit (no FMA contraction, no fast-math at any level) for a much shorter build
+OPT_ENV = "WETCLUTCH_STANDALONE_OPT"
+OPT_LEVELS = ("-O0", "-O1", "-O2")
+#: the platforms a build may name: the toolchain's (x86_64-linux the host's, with the system compiler)
+ALL_PLATFORMS = ("x86_64-linux", "x86_64-windows", "aarch64-linux", "x86_64-darwin", "aarch64-darwin")
+#: the host's binary only (what the runs and the tests use; quick)
+NATIVE = ("x86_64-linux",)
 #: a compile that takes longer has hung [s]
 COMPILE_TIMEOUT = 300.0
+
+
+def cflags() -> tuple[str, ...]:
+    """How every binary is compiled: no contraction into FMAs (the Python path rounds each
+    operation), at the optimization level of :data:`OPT_ENV` (default ``-O2``)."""
+    level = os.environ.get(OPT_ENV) or "-O2"
+    if level not in OPT_LEVELS:
+        raise BuildError(f"${OPT_ENV}={level!r}: choose one of {', '.join(OPT_LEVELS)}")
+    return ("-std=gnu99", level, "-ffp-contract=off", "-fPIC", "-fvisibility=hidden")
+
+
+def parse_platforms(text: str) -> tuple[str, ...]:
+    """``all``, ``native`` or a comma-separated list of :data:`ALL_PLATFORMS` as a platform tuple
+    (always with the host's x86_64-linux: every FMU is checked on it)."""
+    if text == "all":
+        return ALL_PLATFORMS
+    if text == "native":
+        return NATIVE
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in ALL_PLATFORMS]
+    if unknown or not names:
+        raise BuildError(f"--platforms {text!r}: unknown {', '.join(unknown) or 'empty list'} "
+                         f"(choose all, native or from {', '.join(ALL_PLATFORMS)})")
+    return tuple(dict.fromkeys([*NATIVE, *names]))
 
 
 def slave_class(name: str):
@@ -80,7 +113,7 @@ def sources_digest(interface: str = "cs", fmi_version: int = 2, generated: Mappi
     h = hashlib.sha256(packages_digest().encode())
     for name in sorted(sources.HEADERS.glob("fmi*.h")):
         h.update(name.read_bytes())
-    h.update(" ".join([*_compiler(), *CFLAGS, "-shared", interface, str(fmi_version)]).encode())
+    h.update(" ".join([*_compiler(), *cflags(), "-shared", interface, str(fmi_version)]).encode())
     for comp, folder in sorted((generated or {}).items()):
         for path in sorted(Path(folder).glob("*")):
             if path.is_file():
@@ -153,12 +186,13 @@ def _stamp(target: Path, text: str) -> None:
 # ---------------------------------------------------------------------------- building
 def build_standalone(names: list[str] | None = None, out: str | Path = DEFAULT_DIR, interface: str = "cs",
                      fmi_version: int = 2, log: Callable[[str], None] | None = None,
-                     generated: Mapping[str, Path] | None = None, slaves: Mapping[str, type] | None = None
-                     ) -> list[Path]:
+                     generated: Mapping[str, Path] | None = None, slaves: Mapping[str, type] | None = None,
+                     platforms: tuple[str, ...] = NATIVE) -> list[Path]:
     """Build the named components (default: all of ``interface``) as standalone FMUs into the
     folder ``out`` itself (not a subfolder) under its lock; return their paths. ``generated``:
     {name: folder of its generated C} instead of the generator; ``slaves``: {name: pythonfmu
-    slave class} for components that are not ours (tests)."""
+    slave class} for components that are not ours (tests); ``platforms``: the binaries each FMU
+    carries (:data:`NATIVE` or more of :data:`ALL_PLATFORMS`; the vendor vehicle: the host's)."""
     if interface not in ("cs", "me"):
         raise BuildError(f"--standalone builds --interface cs or me, not {interface!r}")
     if fmi_version not in (2, 3):
@@ -174,13 +208,14 @@ def build_standalone(names: list[str] | None = None, out: str | Path = DEFAULT_D
     out.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(out / LOCK, wait_message=log):
         (out / STAMP).unlink(missing_ok=True)        # a partial build: the folder is not fresh
-        built = _build_locked(names, out, interface, fmi_version, generated, slaves)
+        built = _build_locked(names, out, interface, fmi_version, generated, slaves, platforms)
         if set(names) >= set(default):
             _stamp(out, _stamp_text(sources_digest(interface, fmi_version, generated), generated))
     return built
 
 
-def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=None, slaves=None) -> list[Path]:
+def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=None, slaves=None,
+                  platforms: tuple[str, ...] = NATIVE) -> list[Path]:
     for stale in out.glob(WORK_PREFIX + "*"):
         shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f"{WORK_PREFIX}{os.getpid()}-standalone-", dir=out))
@@ -195,7 +230,7 @@ def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=
             else:
                 cls = (slaves or {}).get(name) or slave_class(name)
                 component = Path(generated[name]) if generated and name in generated else None
-                made = build_fmu(cls, work / name, interface, fmi_version, component)
+                made = build_fmu(cls, work / name, interface, fmi_version, component, platforms)
             final = out / f"{name}.fmu"
             os.replace(made, final)
             built.append(final)
@@ -204,10 +239,12 @@ def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=
     return built
 
 
-def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, component: Path | None = None) -> Path:
+def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, component: Path | None = None,
+              platforms: tuple[str, ...] = NATIVE) -> Path:
     """One standalone FMU of the component whose pythonfmu slave class is ``cls``, made in the
     private folder ``work``; returns the .fmu in it. ``component``: the folder of its C (a
-    ``<name>_model.c`` or one .c file and what it includes; default: the generator's output)."""
+    ``<name>_model.c`` or one .c file and what it includes; default: the generator's output);
+    ``platforms``: its binaries (:func:`compile_binaries`)."""
     name = cls.__name__
     try:
         desc = descriptions.describe(cls, interface, fmi_version)
@@ -224,7 +261,7 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     if fmi_version == 2:
         descriptions.add_source_files(desc.root, tree.units)
     (tree_root / "modelDescription.xml").write_bytes(desc.xml())
-    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version, desc.interfaces)
+    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version, desc.interfaces, platforms)
     return _zip(tree_root, work / f"{name}.fmu")
 
 
@@ -255,16 +292,16 @@ def _model_unit(name: str, component: Path) -> str:
 
 # ---------------------------------------------------------------------------- binaries
 def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int,
-                     interfaces: tuple[str, ...] = ("CoSimulation",)) -> list[Path]:
+                     interfaces: tuple[str, ...] = ("CoSimulation",), platforms: tuple[str, ...] = NATIVE
+                     ) -> list[Path]:
     """Compile the sources ``tree`` (its compile units ``tree.units``, headers in ``tree.root``)
     into ``binaries/<platform>/<model_identifier>.<ext>``: the one place where the FMUs' binaries
-    are made. Today the host's (linux64 / x86_64-linux) with the system C compiler; the
-    cross-compiling toolchain (``fmu/standalone/toolchain.py``, ``compile_binaries(sources,
-    include_dirs, model_identifier, fmi_version, out_dir, platforms, interfaces, extra_flags)``)
-    adds the other platforms here, with ``extra_flags`` ``-ffp-contract=off`` (:data:`CFLAGS`: no
-    FMA contraction, the Python path's rounding) and the FMU's ``interfaces``. The host's binary
-    is checked: it instantiates (:func:`check_binary`). ``binaries.parent`` holds the unpacked FMU
-    (its modelDescription.xml written)."""
+    are made. The host's (linux64 / x86_64-linux) with the system C compiler, checked: it
+    instantiates (:func:`check_binary`); the other ``platforms`` with the cross-compiling toolchain
+    (:func:`fmu.standalone.toolchain.compile_binaries`: ``-O2 -ffp-contract=off``, the Python
+    path's rounding, and ``-std=gnu99`` as here), each checked for the exports of ``interfaces``.
+    ``binaries.parent`` holds the unpacked FMU (its modelDescription.xml written). A missing
+    ``ziglang`` package or a failed cross-compile: :class:`BuildError`."""
     platform = HOST_PLATFORM[fmi_version]
     target = binaries / platform / f"{model_identifier}.so"
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -272,7 +309,18 @@ def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier:
     objects = [_object(tree, unit, what) for unit in tree.units]
     _run([*_compiler(), "-shared", "-o", str(target), *map(str, objects), "-lm"], what, "linking")
     check_binary(binaries.parent, model_identifier)
-    return [target]
+    others = [p for p in platforms if p not in NATIVE]
+    if not others:
+        return [target]
+    from fmu.standalone import toolchain
+    from fmu.standalone.binary_check import BinaryCheckError
+    try:
+        made = toolchain.compile_binaries([tree.root / u for u in tree.units], [tree.root], model_identifier,
+                                          fmi_version, binaries.parent, others, interfaces, ["-std=gnu99"])
+    except (toolchain.ToolchainError, BinaryCheckError) as exc:
+        raise BuildError(f"{model_identifier}: the binaries for {', '.join(others)}: {str(exc).splitlines()[0]}"
+                         ) from exc
+    return [target, *made.values()]
 
 
 #: compiled objects of this process by the digest of what they are compiled from (the generated
@@ -284,7 +332,7 @@ def _object(tree: sources.SourceTree, unit: str, what: str) -> Path:
     """The object file of compile unit ``unit`` of ``tree``: compiled, or the one this process
     compiled from the same files (the component's unit depends on the component's files only)."""
     files = tree.model_files if unit == tree.model_unit else tree.files
-    h = hashlib.sha256(" ".join([*_compiler(), *CFLAGS, unit]).encode())
+    h = hashlib.sha256(" ".join([*_compiler(), *cflags(), unit]).encode())
     for name in sorted(set(files) | {unit}):
         h.update(name.encode())
         h.update((tree.root / name).read_bytes())
@@ -297,7 +345,7 @@ def _object(tree: sources.SourceTree, unit: str, what: str) -> Path:
     if not _OBJECTS:
         atexit.register(shutil.rmtree, folder_, True)
     out = folder_ / f"{key[:24]}-{Path(unit).stem}.o"
-    _run([*_compiler(), *CFLAGS, "-c", f"-I{tree.root}", "-o", str(out), str(tree.root / unit)], what,
+    _run([*_compiler(), *cflags(), "-c", f"-I{tree.root}", "-o", str(out), str(tree.root / unit)], what,
          f"compiling {unit}")
     _OBJECTS[key] = out
     return out

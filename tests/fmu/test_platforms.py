@@ -1,14 +1,22 @@
 """FMU binaries for every platform (issue 26, item 4), verified by running them where this machine can:
 C FMUs of the repository (the vendor vehicle, test FMUs of FMI 2.0 and 3.0) cross-compiled by
 :func:`fmu.standalone.toolchain.compile_binaries` for x86-64 Linux and Windows, aarch64 Linux and
-both macOS architectures, then
+both macOS architectures, and standalone FMUs of our components (the Vehicle, FMI 2.0 CS and ME; the
+Gearset, FMI 3.0 CS and ME) built by ``build_fmu.py --standalone``'s path with every platform
+(:func:`fmu.standalone.build.build_standalone`, ``platforms=ALL_PLATFORMS``), then
 
 - the Windows DLL loaded and run by the C test host built for Windows, under wine,
 - the aarch64 Linux library run by the C test host built for aarch64, under qemu-user,
 - both compared with the same host script on x86-64 Linux: the whole output (every value printed
   with 17 digits, every status and log line) must be the same text, i.e. bit-identical results;
 - the macOS binaries (no emulator here) read only: exports, architectures, code signature, the
-  libraries they need.
+  libraries they need;
+- the standalone FMUs (issue 26, item 7): the checks of fmuCheck with no warning and no error
+  (:func:`any_host.fmu_check`, CS and ME), no binary of any platform tied to Python, and a run in
+  the C test host with an empty environment and no Python on the PATH (``env -i``).
+
+The ShiftController and HydraulicUnit are not cross-compiled here (their generated C is tens of
+thousands of lines: minutes per platform); docs/import-guide.md says how they were verified.
 
 Builds and the wine session are made once per test session (fixtures below).
 """
@@ -22,13 +30,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu, supported_platforms
+from fmpy import extract, read_model_description, simulate_fmu, supported_platforms
 from fmpy.validation import validate_fmu
 
 import cfmu3_build
 import cfmu_me_build
+from any_host import fmu_check, fmu_python_references, run_without_python
 from cfmu3_build import FMI3_HEADER
 from fmu.cfmu import COMMON_HEADER, VENDOR_DIR, fmi_headers
+from fmu.standalone.build import ALL_PLATFORMS, build_standalone
 from fmu.standalone import toolchain
 from fmu.standalone.binary_check import BinaryCheckError, check_exports, describe
 from fmu.standalone.toolchain import PLATFORMS, ToolchainError, add_binaries, build_fmu_binaries, compile_binaries
@@ -43,6 +53,11 @@ FMUS = {"vehicle_kmh": (2, VENDOR_DIR / "vehicle_kmh", COMMON_HEADER, {}),
                        {"c": 0.3, "x0": 0.01, "v0": -0.2, "k": 40.0}),
         "gain3": (3, ROOT / "tests" / "cfmus3" / "gain3", FMI3_HEADER, {}),
         "events3": (3, ROOT / "tests" / "cfmus3" / "events3", FMI3_HEADER, {"threshold": 0.3})}
+#: the standalone FMUs built for every platform: key -> (component, interface, FMI version)
+STANDALONE = {"standalone-Vehicle-cs2": ("Vehicle", "cs", 2), "standalone-Vehicle-me2": ("Vehicle", "me", 2),
+              "standalone-Gearset-cs3": ("Gearset", "cs", 3), "standalone-Gearset-me3": ("Gearset", "me", 3)}
+#: the FMUs the C test hosts run (Co-Simulation)
+HOSTED = [*FMUS, *(k for k, (_, interface, _) in STANDALONE.items() if interface == "cs")]
 c_me_fmus = cfmu_me_build.c_me_fmus          # the session fixtures
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus
 N_STEPS = 200
@@ -65,12 +80,17 @@ class Built:
             zf.write(src / "modelDescription.xml", "modelDescription.xml")
             zf.write(src / f"{name}.c", f"sources/{name}.c")
         add_binaries(self.fmu, self.binaries)
+        self._describe()
+
+    def _describe(self) -> None:
         self.md = read_model_description(str(self.fmu))
         self.token = self.md.guid if self.fmi_version == 2 else self.md.instantiationToken
+        self.interfaces = tuple(kind for attr, kind in (("coSimulation", "CoSimulation"),
+                                                        ("modelExchange", "ModelExchange")) if getattr(self.md, attr))
 
     def script(self) -> str:
         """The host commands: parameters, initialization, N_STEPS steps with smooth inputs, the outputs
-        after each; FMI 3.0 also saves the state halfway, runs on, restores and repeats the last step."""
+        after each; FMI 3.0 also saves the state halfway, runs on, restores and repeats the step after the saved one."""
         by_name = {v.name: v for v in self.md.modelVariables}
         inputs = [v for v in self.md.modelVariables if v.causality == "input" and v.type in ("Real", "Float64")]
         outputs = " ".join(str(v.valueReference) for v in self.md.modelVariables
@@ -78,8 +98,12 @@ class Built:
         h = float(self.md.defaultExperiment.stepSize or 1e-3)
         params = " ".join(f"{by_name[n].valueReference} {x!r}" for n, x in self.parameters.items())
 
+        def value(i, v, t):            # smooth, and within the input's declared minimum
+            x = (1 + i) * 40.0 * math.sin(7.0 * t + i)
+            return x if v.min is None else float(v.min) + abs(x)
+
         def inputs_at(t):
-            return " ".join(f"{v.valueReference} {(1 + i) * 40.0 * math.sin(7.0 * t + i)!r}" for i, v in enumerate(inputs))
+            return " ".join(f"{v.valueReference} {value(i, v, t)!r}" for i, v in enumerate(inputs))
         if self.fmi_version == 2:
             lines = ["inst 0 m 1", "setup 0 0", "enter 0", *([f"set 0 {params}"] if params else []), "exit 0"]
             for k in range(N_STEPS):
@@ -90,14 +114,41 @@ class Built:
         for k in range(N_STEPS):
             lines += [f"set {inputs_at(k * h)}"] if inputs else []
             lines += [f"step {k * h!r} {h!r}", f"get {outputs}"] + (["save"] if k == N_STEPS // 2 else [])
-        lines += ["restore", f"step {N_STEPS // 2 * h!r} {h!r}", f"get {outputs}", "term", "free"]
+        lines += ["restore", f"step {(N_STEPS // 2 + 1) * h!r} {h!r}", f"get {outputs}", "term", "free"]
         return "\n".join(lines) + "\n"
+
+
+class StandaloneBuilt(Built):
+    """A standalone FMU of a component built with the binaries of every platform, unpacked."""
+
+    def __init__(self, key: str, out: Path):
+        self.name, interface, self.fmi_version = STANDALONE[key]
+        self.parameters = {}
+        self.fmu = build_standalone([self.name], out / key, interface, self.fmi_version, platforms=ALL_PLATFORMS)[0]
+        self.dir = Path(extract(str(self.fmu), unzipdir=str(out / key / "unpacked")))
+        with zipfile.ZipFile(self.fmu) as zf:
+            self.binaries = {n: self.dir / n for n in zf.namelist() if n.startswith("binaries/") and not n.endswith("/")}
+        self._describe()
 
 
 @pytest.fixture(scope="session")
 def platform_fmus(tmp_path_factory) -> dict[str, Built]:
     out = tmp_path_factory.mktemp("platform_fmus")
     return {name: Built(name, out) for name in FMUS}
+
+
+@pytest.fixture(scope="session")
+def standalone_platform_fmus(tmp_path_factory) -> dict[str, Built]:
+    out = tmp_path_factory.mktemp("standalone_platform_fmus")
+    return {key: StandaloneBuilt(key, out) for key in STANDALONE}
+
+
+@pytest.fixture
+def built(request):
+    """``built(key)``: the FMU ``key`` of :data:`FMUS` or :data:`STANDALONE` (only its fixture is made)."""
+    def get(key: str) -> Built:
+        return request.getfixturevalue("standalone_platform_fmus" if key in STANDALONE else "platform_fmus")[key]
+    return get
 
 
 @pytest.fixture(scope="session")
@@ -112,49 +163,52 @@ def wine(tmp_path_factory):
     yield from ph.wine_session(tmp_path_factory)
 
 
-@pytest.fixture(scope="session")
-def linux_runs(platform_fmus, hosts) -> dict[str, list[str]]:
-    """The reference: each FMU's script in the x86-64 Linux host on the x86-64 Linux binary."""
-    runs = {}
-    for name, b in platform_fmus.items():
-        proc = subprocess.run([str(hosts[b.fmi_version, "x86_64-linux"]), str(b.dir), name, b.token],
+_LINUX_RUNS: dict[str, list[str]] = {}
+
+
+def linux_run(key: str, b: Built, hosts) -> list[str]:
+    """The reference: the FMU's script in the x86-64 Linux host on its x86-64 Linux binary (once a session)."""
+    if key not in _LINUX_RUNS:
+        proc = subprocess.run([str(hosts[b.fmi_version, "x86_64-linux"]), str(b.dir), b.name, b.token],
                               input=b.script(), capture_output=True, text=True, timeout=120)
-        runs[name] = ph.output_lines(proc, f"the Linux host on {name}")
-    return runs
+        _LINUX_RUNS[key] = ph.output_lines(proc, f"the Linux host on {key}")
+    return _LINUX_RUNS[key]
 
 
-def test_the_linux_reference_runs_real_dynamics(linux_runs, platform_fmus):
+@pytest.mark.parametrize("key", HOSTED)
+def test_the_linux_reference_runs_real_dynamics(key, built, hosts):
     """The comparison means something: every FMU ran all its steps with no error and its outputs vary."""
-    for name, lines in linux_runs.items():
-        gets = [line for line in lines if line.startswith("get")]
-        assert len(gets) == N_STEPS + (1 if platform_fmus[name].fmi_version == 3 else 0), name
-        assert not [line for line in lines if line.startswith("status")], (name, lines[:5])
-        assert len({line for line in gets}) > N_STEPS // 2, f"{name}: the outputs hardly change"
+    b = built(key)
+    lines = linux_run(key, b, hosts)
+    gets = [line for line in lines if line.startswith("get")]
+    assert len(gets) == N_STEPS + (1 if b.fmi_version == 3 else 0), key
+    assert not [line for line in lines if line.startswith("status")], (key, lines[:5])
+    assert len({line for line in gets}) > N_STEPS // 2, f"{key}: the outputs hardly change"
 
 
-@pytest.mark.parametrize("name", FMUS)
-def test_windows_dll_in_a_windows_host_under_wine_equals_linux(name, platform_fmus, hosts, wine, linux_runs):
-    b = platform_fmus[name]
-    proc = wine.run(hosts[b.fmi_version, "x86_64-windows"], [ph.windows_path(b.dir), name, b.token], b.script())
-    assert ph.output_lines(proc, f"the Windows host under wine on {name}") == linux_runs[name]
+@pytest.mark.parametrize("key", HOSTED)
+def test_windows_dll_in_a_windows_host_under_wine_equals_linux(key, built, hosts, wine):
+    b = built(key)
+    proc = wine.run(hosts[b.fmi_version, "x86_64-windows"], [ph.windows_path(b.dir), b.name, b.token], b.script())
+    assert ph.output_lines(proc, f"the Windows host under wine on {key}") == linux_run(key, b, hosts)
 
 
-@pytest.mark.parametrize("name", FMUS)
-def test_aarch64_library_in_an_aarch64_host_under_qemu_equals_linux(name, platform_fmus, hosts, linux_runs):
-    b = platform_fmus[name]
-    proc = ph.run_aarch64(hosts[b.fmi_version, "aarch64-linux"], [str(b.dir), name, b.token], b.script())
-    assert ph.output_lines(proc, f"the aarch64 host under qemu on {name}") == linux_runs[name]
+@pytest.mark.parametrize("key", HOSTED)
+def test_aarch64_library_in_an_aarch64_host_under_qemu_equals_linux(key, built, hosts):
+    b = built(key)
+    proc = ph.run_aarch64(hosts[b.fmi_version, "aarch64-linux"], [str(b.dir), b.name, b.token], b.script())
+    assert ph.output_lines(proc, f"the aarch64 host under qemu on {key}") == linux_run(key, b, hosts)
 
 
-@pytest.mark.parametrize("name", FMUS)
-def test_every_binary_exports_the_fmi_functions_and_needs_only_the_system(name, platform_fmus):
+@pytest.mark.parametrize("key", [*FMUS, *STANDALONE])
+def test_every_binary_exports_the_fmi_functions_and_needs_only_the_system(key, built):
     """Read from the files (the macOS binaries are checked this way only: no macOS here)."""
-    b = platform_fmus[name]
+    b = built(key)
     folders = {p.split("/")[1] for p in b.binaries}
     assert folders == ({"linux64", "win64", "aarch64-linux", "darwin64"} if b.fmi_version == 2 else set(PLATFORMS))
     archs = []
     for inside, path in b.binaries.items():
-        for s in check_exports(path, b.fmi_version):
+        for s in check_exports(path, b.fmi_version, b.interfaces):
             archs.append((inside.split("/")[1], s["format"], s["arch"]))
             if s["format"] == "PE":
                 assert {lib.lower() for lib in s["libraries"]} <= {"kernel32.dll"} | {
@@ -279,3 +333,21 @@ def test_build_fmu_binaries_compiles_the_files_the_model_description_names(c_fmu
     assert len(build_fmu_binaries(fmu, platforms=["x86_64-linux", "x86_64-windows"])) == 2
     with zipfile.ZipFile(fmu) as zf:
         assert {"binaries/linux64/oscillator.so", "binaries/win64/oscillator.dll", "sources/stray.c"} <= set(zf.namelist())
+
+
+@pytest.mark.parametrize("key", STANDALONE)
+def test_the_standalone_fmu_passes_fmu_check_and_no_binary_needs_python(key, standalone_platform_fmus):
+    """Issue 26, item 7, on the FMU with every platform's binary: fmuCheck's checks (the model
+    description, the exports, a simulation of its interface) with 0 warnings and 0 errors; no binary
+    of any platform needs libpython or a Py* symbol."""
+    b = standalone_platform_fmus[key]
+    assert fmu_check(b.fmu) == {"warnings": [], "errors": []}
+    assert len(b.binaries) == (4 if b.fmi_version == 2 else 5) and fmu_python_references(b.fmu) == {}
+
+
+@pytest.mark.parametrize("key", [k for k in HOSTED if k in STANDALONE])
+def test_the_standalone_fmu_runs_in_the_c_host_with_an_empty_environment(key, built, hosts):
+    """``env -i`` with no Python on the PATH: the same output as in the usual environment."""
+    b = built(key)
+    bare = run_without_python([str(hosts[b.fmi_version, "x86_64-linux"]), str(b.dir), b.name, b.token], b.script())
+    assert ph.output_lines(bare, f"the Linux host under env -i on {key}") == linux_run(key, b, hosts)
