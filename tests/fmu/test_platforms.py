@@ -351,3 +351,29 @@ def test_the_standalone_fmu_runs_in_the_c_host_with_an_empty_environment(key, bu
     b = built(key)
     bare = run_without_python([str(hosts[b.fmi_version, "x86_64-linux"]), str(b.dir), b.name, b.token], b.script())
     assert ph.output_lines(bare, f"the Linux host under env -i on {key}") == linux_run(key, b, hosts)
+
+
+def test_build_fmu_platforms_and_a_missing_toolchain_give_one_line_errors(tmp_path, monkeypatch, capsys):
+    """``build_fmu.py --standalone --platforms``: an unknown platform and a missing ziglang package
+    are one-line errors; ``native`` builds the host's binary only (no cross-compiler needed)."""
+    import build_fmu
+    from standalone_probe import C_SOURCES, Charge
+    from fmu.build import BuildError
+    with pytest.raises(SystemExit):
+        build_fmu.main(["--platforms", "native", "Vehicle"])          # the pythonfmu FMUs: x86-64 Linux only
+    assert "error: --platforms: with --standalone only" in capsys.readouterr().err
+    assert build_fmu.main(["--standalone", "--platforms", "x86_64-linux,riscv64-linux", "--out", str(tmp_path),
+                           "Vehicle"]) == 1
+    assert capsys.readouterr().err.strip() == ("build_fmu.py: --platforms 'x86_64-linux,riscv64-linux': unknown "
+                                               "riscv64-linux (choose all, native or from x86_64-linux, x86_64-windows, "
+                                               "aarch64-linux, x86_64-darwin, aarch64-darwin)")
+    monkeypatch.setattr(toolchain.importlib.util, "find_spec", lambda name: None)
+    probe = {"generated": {"Charge": C_SOURCES[0].parent}, "slaves": {"Charge": Charge}}
+    native = build_standalone(["Charge"], tmp_path / "native", **probe)[0]
+    with zipfile.ZipFile(native) as zf:
+        assert [n for n in zf.namelist() if n.startswith("binaries/")] == ["binaries/linux64/Charge.so"]
+    with pytest.raises(BuildError) as info:
+        build_standalone(["Charge"], tmp_path / "all", platforms=ALL_PLATFORMS, **probe)
+    assert "\n" not in str(info.value)
+    assert str(info.value).startswith("Charge: the binaries for x86_64-windows, aarch64-linux, x86_64-darwin, "
+                                      "aarch64-darwin: cross-compiling FMU binaries needs the PyPI package ziglang")
