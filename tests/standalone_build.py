@@ -7,6 +7,12 @@
   generated C (fmu/standalone/generate.py), or from ``$WETCLUTCH_STANDALONE_C/<Component>/`` where
   that folder has it (C generated elsewhere, e.g. in another checkout:
   ``python -m fmu.standalone.generate <Component> DIR/<Component>``).
+
+The tests build the host's binaries at ``-O1`` (:data:`fmu.standalone.build.OPT_ENV`, set here for
+the session and the processes it starts, unless already set): the five components of every kind
+build in about three quarters of the time at ``-O2`` and run the downshift to the same bit (all 87
+recorded columns of downshift, downshift-me-vehicle and downshift-fmi3 compared once by hand;
+tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset).
 """
 from __future__ import annotations
 
@@ -16,10 +22,13 @@ from pathlib import Path
 
 import pytest
 
-from fmu.standalone.build import build_standalone, ensure_built_standalone, folder
+from fmu.standalone.build import OPT_ENV, build_standalone, ensure_built_standalone, folder
 
 #: the folder of generated C to use instead of the generator (one subfolder per component)
 GENERATED_ENV = "WETCLUTCH_STANDALONE_C"
+#: the optimization level of the tests' standalone binaries (module docstring)
+TEST_OPT_LEVEL = "-O1"
+os.environ.setdefault(OPT_ENV, TEST_OPT_LEVEL)
 #: the kinds of standalone FMU: name -> (interface, FMI version)
 KINDS = {"cs2": ("cs", 2), "me2": ("me", 2), "cs3": ("cs", 3), "me3": ("me", 3)}
 
