@@ -192,7 +192,7 @@ def build_standalone(names: list[str] | None = None, out: str | Path = DEFAULT_D
     folder ``out`` itself (not a subfolder) under its lock; return their paths. ``generated``:
     {name: folder of its generated C} instead of the generator; ``slaves``: {name: pythonfmu
     slave class} for components that are not ours (tests); ``platforms``: the binaries each FMU
-    carries (:data:`NATIVE` or more of :data:`ALL_PLATFORMS`; the vendor vehicle: the host's)."""
+    carries (:data:`NATIVE` or more of :data:`ALL_PLATFORMS`)."""
     if interface not in ("cs", "me"):
         raise BuildError(f"--standalone builds --interface cs or me, not {interface!r}")
     if fmi_version not in (2, 3):
@@ -227,6 +227,7 @@ def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=
                     made = compile_c_fmu(VENDOR_FMUS[name], work / f"{name}.fmu")
                 except CFmuError as exc:
                     raise BuildError(f"building {name} from {VENDOR_FMUS[name]} failed: {exc}") from exc
+                _add_platforms(made, name, platforms)
             else:
                 cls = (slaves or {}).get(name) or slave_class(name)
                 component = Path(generated[name]) if generated and name in generated else None
@@ -321,6 +322,20 @@ def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier:
         raise BuildError(f"{model_identifier}: the binaries for {', '.join(others)}: {str(exc).splitlines()[0]}"
                          ) from exc
     return [target, *made.values()]
+
+
+def _add_platforms(fmu: Path, name: str, platforms: tuple[str, ...]) -> None:
+    """The binaries of ``platforms`` but the host's, compiled from the C sources the FMU archive
+    ``fmu`` carries (the vendor vehicle: :func:`fmu.standalone.toolchain.build_fmu_binaries`)."""
+    others = [p for p in platforms if p not in NATIVE]
+    if not others:
+        return
+    from fmu.standalone import toolchain
+    from fmu.standalone.binary_check import BinaryCheckError
+    try:
+        toolchain.build_fmu_binaries(fmu, others, ["-ffp-contract=off"])
+    except (toolchain.ToolchainError, BinaryCheckError) as exc:
+        raise BuildError(f"{name}: the binaries for {', '.join(others)}: {str(exc).splitlines()[0]}") from exc
 
 
 #: compiled objects of this process by the digest of what they are compiled from (the generated
