@@ -9,10 +9,13 @@
   ``python -m fmu.standalone.generate <Component> DIR/<Component>``).
 
 The tests build the host's binaries at ``-O1`` (:data:`fmu.standalone.build.OPT_ENV`, set here for
-the session and the processes it starts, unless already set): the five components of every kind
-build in about three quarters of the time at ``-O2`` and run the downshift to the same bit (all 87
-recorded columns of downshift, downshift-me-vehicle and downshift-fmi3 compared once by hand;
-tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset).
+the session and the processes it starts, unless already set): the compiler's CPU time of the five
+components of every kind drops from 53 s to 37 s, and the downshift's results stay the same to the
+bit (all 87 recorded columns of downshift, downshift-me-vehicle and downshift-fmi3 compared once by
+hand; tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset). Most of
+``standalone_fmus``' time is the generator's (about 30 s for the HydraulicUnit), run once per
+component and process (:func:`fmu.standalone.build._generate`): 78 s for the whole fixture, was
+179 s (one shared, loaded 2-core machine).
 """
 from __future__ import annotations
 

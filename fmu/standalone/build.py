@@ -252,7 +252,7 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     except Exception as exc:  # the slave's construction: a block or parameter error
         raise BuildError(f"building {name} standalone: its interface could not be made: "
                          f"{type(exc).__name__}: {exc}") from exc
-    component = component or _generate(name, work / "generated")
+    component = component or _generate(name)
     unit = _model_unit(name, component)
     tree_root = work / "fmu"
     try:
@@ -266,8 +266,24 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     return _zip(tree_root, work / f"{name}.fmu")
 
 
-def _generate(name: str, dest: Path) -> Path:
-    """The generator's C of component ``name`` in ``dest`` (fmu/standalone/generate.py)."""
+#: the generator's folders of this process by component and digest of the packages it reads: the
+#: component's C is the same for every kind (FMI 2.0 / 3.0, CS / ME), generated once (the
+#: HydraulicUnit's takes about 30 s)
+_GENERATED: dict[str, Path] = {}
+
+
+def _generate(name: str) -> Path:
+    """The folder of the generator's C of component ``name`` (fmu/standalone/generate.py): the one
+    this process generated from the same packages, else a new one kept for the process."""
+    key = f"{name} {packages_digest()}"
+    cached = _GENERATED.get(key)
+    if cached is not None and (cached / f"{name}_model.c").is_file():
+        return cached
+    keep = Path(tempfile.gettempdir()) / f"wetclutch-standalone-generated-{os.getpid()}"
+    if not _GENERATED:
+        atexit.register(shutil.rmtree, keep, True)
+    dest = keep / f"{len(_GENERATED)}-{name}"
+    shutil.rmtree(dest, ignore_errors=True)
     try:
         from fmu.standalone.generate import generate
     except ImportError as exc:
@@ -277,6 +293,7 @@ def _generate(name: str, dest: Path) -> Path:
         generate(name, dest)
     except Exception as exc:  # the generator's own errors name the block
         raise BuildError(f"generating the C of {name} failed: {type(exc).__name__}: {exc}") from exc
+    _GENERATED[key] = dest
     return dest
 
 
