@@ -16,9 +16,11 @@ without this project (see the README's import guide). A C compiler is needed.
 ``--standalone`` builds FMUs that need no Python at run time (fmu/standalone/: the components'
 generated C in an FMI shell, with their sources; FMI 2.0 or 3.0, Co-Simulation or, with
 ``--interface me``, Model Exchange) into build/fmus-standalone/ (me/, fmi3/, fmi3/me/ as above),
-with the binaries of ``--platforms`` (default ``all``: x86-64 Linux and Windows, aarch64 Linux,
-x86-64 and aarch64 macOS, cross-compiled with the PyPI package ziglang; ``native``: the host's only;
-or a comma-separated list of platform tuples).
+with the binaries of ``--platforms`` (default ``native``: the host's only; ``all``: x86-64 Linux and
+Windows, aarch64 Linux, x86-64 and aarch64 macOS, cross-compiled with the PyPI package ziglang; or a
+comma-separated list of platform tuples). ``native`` is the default because the generated C of the
+ShiftController and the HydraulicUnit is large: cross-compiling those two for the four other
+platforms takes many minutes each (the other components take seconds).
 Several builds into one folder may run at once: they take turns (a lock file
 in the folder) and every FMU is moved into place whole.
 """
@@ -58,9 +60,9 @@ def main(argv=None) -> int:
                         help="FMUs without Python: the generated C in an FMI shell, with its sources "
                              "(default folder build/fmus-standalone)")
     parser.add_argument("--platforms", default=None, metavar="LIST",
-                        help="with --standalone: the binaries, 'all' (default: x86_64-linux, x86_64-windows, "
-                             "aarch64-linux, x86_64-darwin, aarch64-darwin), 'native' (the host's) or a "
-                             "comma-separated list")
+                        help="with --standalone: the binaries, 'native' (default: the host's), 'all' "
+                             "(x86_64-linux, x86_64-windows, aarch64-linux, x86_64-darwin, aarch64-darwin; "
+                             "slow for ShiftController and HydraulicUnit) or a comma-separated list")
     args = parser.parse_args(argv)
     if args.standalone:
         return _standalone(parser, args)
@@ -100,7 +102,7 @@ def _standalone(parser, args) -> int:
     version = int(args.fmi_version)
     out = args.out or folder(DEFAULT_DIR, args.interface, version)
     try:
-        platforms = parse_platforms(args.platforms or "all")
+        platforms = parse_platforms(args.platforms or "native")
         for path in build_standalone(args.names, out, args.interface, version,
                                      log=lambda m: print(f"build_fmu.py: {m}", file=sys.stderr),
                                      platforms=platforms):
