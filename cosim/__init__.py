@@ -11,7 +11,7 @@ See docs/cosim.md and docs/architecture.md (every module): ``api`` (:func:`run`,
 one table), ``ssp`` (the system: SSP read/write, checks), ``fmi`` (FMU instances: slaves, their
 FMI-version bindings and interface strategies, workers, descriptions), ``algorithm`` (the
 Algorithm interface, Jacobi, Gauss-Seidel, ordering, the registry of names and plug-ins,
-initialization), ``observer`` (the Observer interface, recorder, progress, run.json), ``results``
+initialization), ``observer`` (the Observer interface, recorder, progress, run.json), ``output``
 (the RunResult, results folders and files, report.html), ``files`` (safe archives, temporaries),
 ``execution`` (the run: checks, stepping, stop conditions),
 ``experiment`` (start, stop, step, tolerances and their fallbacks), ``lifecycle`` (signals, an FMU

@@ -228,7 +228,7 @@ def _main(argv=None) -> int:
 
 def _command(args) -> int:
     """The subcommand of ``args``: its exit status; the errors of the master as one line."""
-    from .results.outputs import OutputDirError
+    from .output.outputs import OutputDirError
     from .plugins import PluginError
     from .fmi.slave import CosimError
     try:
@@ -391,10 +391,10 @@ def _prepare(args, system, output: Path):
 
 
 def _write_report(output: Path, result, name: str) -> None:
-    """``report.html`` of the run (:mod:`cosim.results.report_page`); a page that cannot be written is a
+    """``report.html`` of the run (:mod:`cosim.output.report_page`); a page that cannot be written is a
     warning, not a failure of the run."""
-    from .results.report_page import write_report
-    from .results.result_files import refresh_manifest
+    from .output.report_page import write_report
+    from .output.result_files import refresh_manifest
     try:
         write_report(output, title=f"{name}: {result.status}", series=result.table)
         refresh_manifest(output)              # run.json's files name the page too (what --overwrite removes)
@@ -403,7 +403,7 @@ def _write_report(output: Path, result, name: str) -> None:
 
 
 def _run(args) -> int:
-    from .results.outputs import claim_results_dir, new_results_dir, release_results_dir
+    from .output.outputs import claim_results_dir, new_results_dir, release_results_dir
     from .ssp.ssp_read import read_ssp
     system = read_ssp(args.system, validate=True,      # schema problems are warnings, as in cosim validate
                       allow_external_sources=args.allow_external_sources)
@@ -413,12 +413,12 @@ def _run(args) -> int:
     try:
         return _run_in(args, system, output, existed)
     finally:
-        release_results_dir(output)       # the folder's lock (cosim.results.outputs), held from the claim
+        release_results_dir(output)       # the folder's lock (cosim.output.outputs), held from the claim
 
 
 def _run_in(args, system, output: Path, existed: bool) -> int:
     """``cosim run`` in the claimed results folder ``output``."""
-    from .results.outputs import remove_if_unused
+    from .output.outputs import remove_if_unused
     try:
         ex, options = _prepare(args, system, output)
     except BaseException:

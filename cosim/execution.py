@@ -54,9 +54,9 @@ from .lifecycle import StopRequest, StopSignal, exit_guard, exit_report, stop_on
 from .fmi.me_limits import check_max_step, limits_from
 from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
 from .observer.event_rows import event_rows_for
-from .results.outputs import release_results_dir, take_results_dir
+from .output.outputs import release_results_dir, take_results_dir
 from .provenance import provenance, run_record
-from .results.run_result import RunInterrupted, RunResult, count_steps
+from .output.run_result import RunInterrupted, RunResult, count_steps
 from .run_options import SETTINGS
 from .run_settings import resolve_run_settings
 from .run_state import ComponentRecord, Published, RunRecord

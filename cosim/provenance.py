@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Mapping
 
-from .results.result_files import written
+from .output.result_files import written
 
 __all__ = ["run_record", "settings_record", "provenance", "package_versions", "sha256_of"]
 

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from cosim.results.outputs import holding_results_dir
+from cosim.output.outputs import holding_results_dir
 from cosim.plugins import load_plugin
-from cosim.results.result_files import write_whole
+from cosim.output.result_files import write_whole
 from .cluster import make_client, require_extra
 from .guard import remove_stale_temporaries, stop_on_signals
 from .identity import canonical

@@ -13,7 +13,7 @@ import os
 import signal
 from pathlib import Path
 
-from cosim.results.result_files import replacing
+from cosim.output.result_files import replacing
 
 __all__ = ["SweepInterrupted", "stop_on_signals", "write_parquet_atomic", "remove_stale_temporaries"]
 
@@ -58,7 +58,7 @@ def stop_on_signals():
 
 def write_parquet_atomic(table, path: str | os.PathLike) -> Path:
     """Write a ``pyarrow.Table`` to ``path``: to ``path.<pid>.tmp`` (created exclusively, not
-    through a link: :func:`cosim.results.result_files.replacing`), fsynced, renamed; the
+    through a link: :func:`cosim.output.result_files.replacing`), fsynced, renamed; the
     temporary is removed on any exception (an interrupt included), so a file under the final name
     is whole and none is left under the temporary one."""
     import pyarrow.parquet as pq

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from cosim.results.result_files import replacing, write_whole
+from cosim.output.result_files import replacing, write_whole
 
 from . import cosimulation, scenarios
 from .signals import SIGNALS
@@ -170,7 +170,7 @@ def plot_steps(table: dict, tol: float, out: Path) -> Path:
     ax.legend(fontsize=8, loc="lower right")
     phase_key(fig, codes, 0.01)
     path = out / "variable_steps.png"
-    with replacing(path) as fh:          # whole, never through a link (cosim.results.result_files)
+    with replacing(path) as fh:          # whole, never through a link (cosim.output.result_files)
         fig.savefig(fh, format="png", dpi=110)
     return path
 
@@ -261,6 +261,6 @@ def plot_study(study: dict, out: Path) -> Path:
     fig.suptitle("co-simulated downshift against the monolithic reference")
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     path = out / "accuracy.png"
-    with replacing(path) as fh:          # whole, never through a link (cosim.results.result_files)
+    with replacing(path) as fh:          # whole, never through a link (cosim.output.result_files)
         fig.savefig(fh, format="png", dpi=110)
     return path

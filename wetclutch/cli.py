@@ -12,7 +12,7 @@ series (``timeseries.csv``, the header its first line, and ``timeseries.parquet`
 field metadata), ``run.json`` (the master's, or the monolithic solver's; with the units),
 ``kpis.json`` (a ``kpis`` object and a ``run`` object with run time and solver statistics), PNG
 plots and ``report.html`` (one self-contained page: the KPI table, the settings with their origins
-and every recorded variable against time, with the reference's: :mod:`cosim.results.report_page`), and
+and every recorded variable against time, with the reference's: :mod:`cosim.output.report_page`), and
 prints the KPI table. A co-simulated run also runs the monolithic reference
 (unless ``--no-reference``) for the overlay figure and the table's reference column; it is kept
 in ``build/cache/references/`` and taken from there while the model, the parameters and the
@@ -44,8 +44,8 @@ from cosim.lifecycle import exit_code, run_command, signal_of
 from blocks.parameters import NOMINAL_FILE, catalog
 from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE
-from cosim.results.outputs import claim_results_dir, new_results_dir, release_results_dir
-from cosim.results.result_files import refresh_manifest
+from cosim.output.outputs import claim_results_dir, new_results_dir, release_results_dir
+from cosim.output.result_files import refresh_manifest
 from fmu.build import BuildError
 
 from . import accuracy, cosimulation, reference_cache, report, results, robustness, scenarios, signals, systems
@@ -230,7 +230,7 @@ def _resolve_overrides(args) -> "override_model.Overrides":
 
 
 def _claim_folder(args, started: _dt.datetime) -> Path:
-    """The results folder: ``--output`` claimed (cosim.results.outputs.claim_results_dir), else a new
+    """The results folder: ``--output`` claimed (cosim.output.outputs.claim_results_dir), else a new
     ``results/<command>-<timestamp>[-N]``; OutputDirError (one line) when it cannot be."""
     if args.output is not None:
         return claim_results_dir(args.output, overwrite=args.overwrite)
@@ -251,8 +251,8 @@ def run_scenario(args) -> int:
             return _run_monolithic(args, overrides, folder, run_info)
         return _run_cosim(args, overrides, folder, run_info)
     finally:
-        refresh_manifest(folder)          # run.json's files: the plots too (cosim.results.result_files)
-        release_results_dir(folder)       # the folder's lock, held from the claim (cosim.results.outputs)
+        refresh_manifest(folder)          # run.json's files: the plots too (cosim.output.result_files)
+        release_results_dir(folder)       # the folder's lock, held from the claim (cosim.output.outputs)
 
 
 def _run_monolithic(args, overrides: "override_model.Overrides", folder: Path, run_info: dict) -> int:
@@ -434,7 +434,7 @@ def run_accuracy(args) -> int:
     try:
         study = accuracy.run_study(args.steps, fmu_dir=args.fmu_dir, out_dir=folder, log=log)
     finally:
-        release_results_dir(folder)       # the folder's lock, held from the claim (cosim.results.outputs)
+        release_results_dir(folder)       # the folder's lock, held from the claim (cosim.output.outputs)
     print(accuracy.format_table(study))
     print(f"\nresults in {folder}")
     return 0

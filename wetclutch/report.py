@@ -13,7 +13,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from cosim.results.result_files import replacing
+from cosim.output.result_files import replacing
 
 from . import kpis as kpi_module
 
@@ -278,11 +278,11 @@ def plot_overlay(table: Mapping[str, np.ndarray], reference: Mapping[str, np.nda
 
 def write_page(folder: str | Path, title: str, kpi_text: str, *, reference_table: Mapping | None = None,
                columns: Mapping[str, str | tuple] | None = None, visible: Sequence[str] = (), series=None) -> Path:
-    """``report.html`` of a run (:func:`cosim.results.report_page.write_report`): the KPI table ``kpi_text`` (the
+    """``report.html`` of a run (:func:`cosim.output.report_page.write_report`): the KPI table ``kpi_text`` (the
     console's, :func:`format_kpi_table`) and, with ``reference_table`` (canonical signals, ``time`` [s])
     and ``columns`` (canonical signal -> recorded column, as :func:`wetclutch.signals.cosim_columns`;
     summed columns are left out), the reference drawn under each recorded column it has."""
-    from cosim.results.report_page import write_report
+    from cosim.output.report_page import write_report
     overlays = {}
     if reference_table is not None and columns:
         tr = np.asarray(reference_table["time"])

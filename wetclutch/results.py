@@ -12,7 +12,7 @@ A co-simulated run's time series and ``run.json`` are the master's (``cosim.obse
 
 and both engines write ``kpis.json`` (:func:`write_kpis`). Every file is written whole under a
 temporary name and renamed, never through a link, and named in ``run.json``'s ``files``
-(:mod:`cosim.results.result_files`), so ``--overwrite`` removes exactly these.
+(:mod:`cosim.output.result_files`), so ``--overwrite`` removes exactly these.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from typing import Mapping
 from cosim.observer.run_record import write_run_json
 from cosim.observer.recorder import TimeSeriesRecorder
 from cosim.provenance import package_versions
-from cosim.results.result_files import refresh_manifest, write_whole
+from cosim.output.result_files import refresh_manifest, write_whole
 
 from .scenarios import finite_or_none
 

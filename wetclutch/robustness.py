@@ -31,7 +31,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from blocks import nominal_parameters
-from cosim.results.result_files import replacing, write_whole
+from cosim.output.result_files import replacing, write_whole
 from cosim.lifecycle import EXIT_FAILURE, exit_code
 
 from . import kpis, signals, systems
@@ -207,7 +207,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
     fig.suptitle(f"Downshift under plant mismatch: {len(ok)} runs (controller at nominal)")
     fig.tight_layout()
     paths.append(folder / "distributions.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.output.result_files)
         fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
 
@@ -223,7 +223,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
         ax.set_xlabel("change at the upper bound [%]")
     fig.tight_layout()
     paths.append(folder / "sensitivity.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.output.result_files)
         fig.savefig(fh, format="png", dpi=110)
     plt.close(fig)
 
@@ -240,7 +240,7 @@ def plot(rows: list[dict], summary: Mapping, nominal: Mapping[str, float], folde
             ax.tick_params(labelsize=7)
     fig.tight_layout()
     paths.append(folder / "scatter.png")
-    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.results.result_files)
+    with replacing(paths[-1]) as fh:     # whole, never through a link (cosim.output.result_files)
         fig.savefig(fh, format="png", dpi=100)
     plt.close(fig)
     return paths

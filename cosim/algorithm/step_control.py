@@ -106,7 +106,7 @@ class StepStatistics:
 def write_schedule(path: str | os.PathLike, steps_ns: list[int], note: str = "") -> None:
     """Write the accepted steps [ns], one a line (module docstring)."""
     head = f"# accepted communication steps [ns], one a line{'; ' + note if note else ''}\n"
-    from ..results.result_files import write_whole
+    from ..output.result_files import write_whole
     write_whole(path, head + "".join(f"{n}\n" for n in steps_ns))     # never through a link, whole
 
 

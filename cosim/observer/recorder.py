@@ -26,7 +26,7 @@ Files and what a crash leaves (the flush policy):
   ``timeseries.parquet`` is always a closed, readable file; an interrupted process leaves only the
   ``.part``. Opening a recorder removes an earlier ``timeseries.parquet`` of the folder. Both files
   are created exclusively, never through a link planted under their names
-  (:func:`cosim.results.result_files.create_exclusive`).
+  (:func:`cosim.output.result_files.create_exclusive`).
 * A failing write (``ENOSPC`` and any other ``OSError``) raises :class:`RecordingError` naming the file
   and the simulation time of the first row not written; the CSV keeps its whole rows, the
   ``.part`` is removed (it has no footer, and its space is wanted for ``run.json``) and nothing more is
@@ -48,7 +48,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import CosimError
-from ..results.result_files import create_exclusive, note_removed, note_renamed
+from ..output.result_files import create_exclusive, note_removed, note_renamed
 from .column_types import BIT_TYPES, VALUE_TYPES, arrow_type, column_values, csv_format, stored_values
 
 __all__ = ["TimeSeriesRecorder", "TimeSeries", "RecordingError", "read_timeseries"]
@@ -178,7 +178,7 @@ class TimeSeriesRecorder:
             self.parquet_path.unlink(missing_ok=True)          # never an earlier run's beside this one
             if "csv" in self.formats:
                 path = self.csv_path
-                self._csv = create_exclusive(self.csv_path)       # never through a link (cosim.results.result_files)
+                self._csv = create_exclusive(self.csv_path)       # never through a link (cosim.output.result_files)
                 self._write_csv(header_line(self.columns).encode(), None)
             if "parquet" in self.formats:
                 import pyarrow as pa

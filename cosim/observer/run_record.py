@@ -7,7 +7,7 @@ import logging
 import os
 from pathlib import Path
 
-from ..results.result_files import note_written, write_whole, written
+from ..output.result_files import note_written, write_whole, written
 from .base import Observer, RunEvent
 from .recorder import RecordingError
 
@@ -18,7 +18,7 @@ log = logging.getLogger("cosim")
 
 def write_run_json(folder: Path, info: dict) -> None:
     """``folder/run.json`` written whole or not at all, never through a link (temporary name, then
-    ``os.replace``: :func:`cosim.results.result_files.replacing`), with ``files``: the manifest of what
+    ``os.replace``: :func:`cosim.output.result_files.replacing`), with ``files``: the manifest of what
     this run wrote into the folder, run.json included; RecordingError naming the file when it
     cannot be (a full disk)."""
     path = Path(folder) / "run.json"

@@ -18,7 +18,7 @@ import pytest
 
 from cfmu_build import chain_system, oscillator_system
 from cosim import read_timeseries, run
-from cosim.results.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
+from cosim.output.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
 from cosim.ssp.system_model import SystemStructure
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -287,7 +287,7 @@ def test_two_runs_on_one_output_folder(long_chain, tmp_path):
 
 
 _HOLD = """import sys, time
-from cosim.results.outputs import lock_results_dir
+from cosim.output.outputs import lock_results_dir
 lock_results_dir(sys.argv[1], what="sweep")
 print("held", flush=True)
 time.sleep(60)
@@ -329,7 +329,7 @@ def test_lock_is_per_process_and_released(tmp_path):
     folder = tmp_path / "f"
     assert lock_results_dir(folder) is True and lock_results_dir(folder) is False
     probe = [sys.executable, "-c",
-             "import sys; from cosim.results.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
+             "import sys; from cosim.output.outputs import lock_results_dir as l; l(sys.argv[1])", str(folder)]
     busy = subprocess.run(probe, capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert busy.returncode == 1 and "is in use by another run or sweep" in busy.stderr
     release_results_dir(folder)

@@ -1,4 +1,4 @@
-"""report.html (cosim.results.report_page): written by ``cosim run`` for any system, self-contained (it opens
+"""report.html (cosim.output.report_page): written by ``cosim run`` for any system, self-contained (it opens
 offline and requests nothing), its plot rendered in headless Chromium, its traces the recorded rows
 (every peak kept where the page reduces a long series)."""
 import re
@@ -10,7 +10,7 @@ from browser import figure_of, render, screenshot, values_of
 from cfmu_build import chain_system
 from cosim import read_timeseries
 from cosim.cli import main
-from cosim.results.report_page import MAX_POINTS, reduced_indices
+from cosim.output.report_page import MAX_POINTS, reduced_indices
 
 
 @pytest.fixture(scope="module")

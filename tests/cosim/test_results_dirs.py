@@ -9,7 +9,7 @@ from datetime import datetime
 
 import pytest
 
-from cosim.results.outputs import OutputDirError, claim_results_dir, new_results_dir
+from cosim.output.outputs import OutputDirError, claim_results_dir, new_results_dir
 from fmu.filelock import exclusive_lock
 
 STAMP = datetime(2026, 12, 17, 11, 22, 33)

@@ -172,14 +172,14 @@ def test_slaves_freed_when_prepare_or_the_run_fails(c_fmus, tmp_path):
 
 def test_default_folders_are_never_shared(c_fmus, tmp_path, monkeypatch, capsys):
     from datetime import datetime
-    import cosim.results.outputs
+    import cosim.output.outputs
 
     class Frozen(datetime):
         @classmethod
         def now(cls, tz=None):
             return datetime(2026, 1, 2, 3, 4, 5)
 
-    monkeypatch.setattr(cosim.results.outputs, "datetime", Frozen)
+    monkeypatch.setattr(cosim.output.outputs, "datetime", Frozen)
     ssd = chain_system(c_fmus).write_ssd(tmp_path / "chain")
     monkeypatch.chdir(tmp_path)
     assert main(["run", str(ssd), "-q"]) == 0

@@ -4,14 +4,14 @@ runs it from the command line): Jacobi with hold whose communication steps grow 
 each, 1, 2, 3, ... base steps (cut at the stop). It declares what a non-uniform algorithm declares:
 ``uniform_grid = False`` (one row per point, a ``step_size`` column), its result file
 (:meth:`ToyGrid.write_results`: ``toy_steps.txt``, written whole and named in run.json's manifest
-by :func:`cosim.results.result_files.write_whole`), its statistics for run.json and the run that
+by :func:`cosim.output.result_files.write_whole`), its statistics for run.json and the run that
 ``--estimate-error`` compares with (:meth:`ToyGrid.half_step_options`: at half the base step, the
 same first step in seconds)."""
 from pathlib import Path
 
 from cosim.algorithm import Algorithm, Option, Step
 from cosim.algorithm.coupling import Gather
-from cosim.results.result_files import write_whole
+from cosim.output.result_files import write_whole
 
 
 class ToyGrid(Algorithm):

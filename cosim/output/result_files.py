@@ -13,7 +13,7 @@ Every result file is written one of two ways, and both note its name for the fol
   link, so a link planted between the two makes the creation fail instead of writing through it.
 
 The manifest (:func:`written`) is what this process wrote into a folder; ``run.json`` lists it
-(``files``), and :func:`cosim.results.outputs.claim_results_dir` with ``overwrite`` removes exactly those
+(``files``), and :func:`cosim.output.outputs.claim_results_dir` with ``overwrite`` removes exactly those
 names (:func:`manifest_of`). :func:`refresh_manifest` rewrites ``run.json``'s list after files
 written after it (the ``wetclutch`` command's ``kpis.json`` and plots).
 """

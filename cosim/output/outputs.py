@@ -8,7 +8,7 @@ Three rules, shared by ``cosim run``, ``cosim sweep`` and the ``wetclutch`` comm
 * :func:`claim_results_dir` takes a folder the *user* named: created when missing; refused when it
   is a file, or when it already holds results (a name of :data:`RESULT_FILES`, or a ``run.json``)
   unless ``overwrite``, which removes exactly what the earlier run wrote: the names of its
-  ``run.json`` manifest (``files``, :mod:`cosim.results.result_files`), or for a run without one (killed,
+  ``run.json`` manifest (``files``, :mod:`cosim.output.result_files`), or for a run without one (killed,
   or an older version) the names of :data:`RESULT_FILES`. Other files in the folder are left alone.
 * A folder in use is locked: both take ``flock(LOCK_EX | LOCK_NB)`` on the folder itself (no lock
   file is left in it; :func:`lock_results_dir`) before they look into it, and hold it until
