@@ -113,9 +113,12 @@ OPTIONS = (
     Option("accept_at_min_step", "choice", "yes", "yes accepts a step at the minimum step whose estimate "
            "is above the tolerance (with a warning; an event in the statistics), no stops the run there",
            choices=("no", "yes")),
-    Option("hold_error", "choice", "no", "yes bounds also the error of holding each exchanged output of a "
-           "continuous component over a step (half its change): steps fall with the tolerance before events "
-           "that step doubling cannot see, for more doSteps", choices=("no", "yes")),
+    Option("hold_error", "choice", "instants", "bounds also the error of holding each exchanged output of a "
+           "continuous component, by the tolerance like the estimate: instants (default) over the step that ends "
+           "at an instant of a sampled component (its change over that step), so that what a sampled component "
+           "reads there has every event of the continuous ones registered within the tolerance; yes over every "
+           "step (half its change; steps fall with the tolerance everywhere, for more doSteps); no never",
+           choices=("instants", "yes", "no")),
     Option("step_schedule", "text", None, "replay the accepted steps of an earlier run from its "
            "step_schedule.txt (one step [ns] a line): no estimate, no rejection", metavar="FILE"),
     FEEDTHROUGH_OPTION, FEEDTHROUGH_TOLERANCE, FEEDTHROUGH_SWEEPS,
@@ -173,11 +176,12 @@ class VariableStep(Algorithm):
         self.est = np.array(src if src else sorted(where), dtype=np.intp)
         self.est_names = [where[i] for i in self.est]
         self.controller = PIController(2 if self.rollback else 1)
-        # the estimated outputs whose hold error is bounded (hold_error = "yes"): those of continuous components
+        # the estimated outputs whose hold error is bounded (hold_error instants, yes): of continuous components
         owner = {i: comp for (comp, _), (kind, i) in c.position.items() if kind == "Real"}
         multiple = dict(zip(self.names, self.multiple))
         self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
-                     if v["hold_error"] == "yes" else None)
+                     if v["hold_error"] != "no" else None)
+        self.hold_everywhere = v["hold_error"] == "yes"
         self.gathers: dict[tuple, Gather] = {}
         self.refresh = None
         if v["feedthrough"] == "refresh":
@@ -263,6 +267,10 @@ class VariableStep(Algorithm):
             if m > 1:
                 H = min(H, m - k % m)
         return H
+
+    def _at_instant(self, k: int) -> bool:
+        """Whether the base step ``k`` is an instant of a sampled component (step multiple > 1)."""
+        return any(m > 1 and k % m == 0 for m in self.multiple)
 
     def _sub(self, k: int, H: int):
         """One Jacobi step of ``H`` base steps from ``k`` (sampled components at their instants over their
@@ -376,8 +384,10 @@ class VariableStep(Algorithm):
         end = c.Y["Real"][self.est]
         e = 2.0 * np.abs(coarse - end)
         if self.held is not None:
-            hold = 0.5 * np.abs(end - y0[("Y", "Real")][self.est])
-            e = np.maximum(e, np.where(self.held, hold, 0.0))
+            if self.hold_everywhere:
+                e = np.maximum(e, np.where(self.held, 0.5 * np.abs(end - y0[("Y", "Real")][self.est]), 0.0))
+            elif self._at_instant(k + H):
+                e = np.maximum(e, np.where(self.held, np.abs(end - mid[("Y", "Real")][self.est]), 0.0))
         err, j = self._error(e)
         return None, err, j, mid
 
