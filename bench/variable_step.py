@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/variable_step.py [--oscillator-only] [--tolerances 1e-2,1e-3]
         [--downshift-tolerances 1e-2,1e-3,1e-4,1e-5] [--resolution 1e-5] [--min-step 1e-4]
+    .venv/bin/python bench/variable_step.py --defaults [--downshift-tolerances ...]
 
 * the split oscillator of tests/cfmu_build.py (4 s, base step 1e-4 s): max error of both positions
   against the analytic solution, accepted and rejected steps, FMU doSteps, wall time;
@@ -11,7 +12,12 @@
   step too) against the monolithic run (``wetclutch.scenarios.run_downshift()``) and fixed-step
   Jacobi at 1e-4 and 5e-5 s: friction work, shift duration and filtered jerk relative to the
   monolithic run, total FMU doSteps (all components, rejected steps included) and wall time, in one
-  process one after the other.
+  process one after the other;
+* with ``--defaults`` instead: the downshift as ``--algorithm variable --step-tolerance TOL`` runs it
+  (the system file's settings, every other option the algorithm's default), ending at the KPI window
+  (``wetclutch.accuracy.END_AT_WINDOW``), against the monolithic run and the fixed-step Jacobi run at the
+  system's base step (the variable master's resolution, which it converges to): the table of
+  docs/accuracy.md, "The default variable-step run".
 """
 from __future__ import annotations
 
@@ -79,9 +85,41 @@ def downshift(tolerances: list[float], resolution: float, min_step: float) -> st
                   "doSteps", "wall [s]"], rows, "downshift against the monolithic run")
 
 
+def downshift_defaults(tolerances: list[float]) -> str:
+    from wetclutch import scenarios
+    from wetclutch.accuracy import END_AT_WINDOW, fixed_do_steps
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = Path(next(iter(our_fmus().values()))).parent
+    mono = scenarios.run_downshift().kpis
+    t0 = now()
+    fixed = run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir)
+    rows = [["jacobi (the system's)", *rel_to(fixed.kpis, mono), "-", fixed_do_steps(fixed.result.info),
+             f"{now() - t0:.1f}"]]
+    for tol in tolerances:
+        with tempfile.TemporaryDirectory(prefix="bench-vs-") as tmp:
+            t0 = now()
+            run = run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir, algorithm="variable", output_dir=tmp,
+                                      algorithm_options={"step_tolerance": tol})
+            wall = now() - t0
+            st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
+        rows.append([f"variable {tol:g}", *rel_to(run.kpis, mono), f"{st['accepted_steps']}/{st['rejected_steps']}",
+                     st["do_steps_total"], f"{wall:.1f}"])
+    return table(["run", *[n for _, n in KPIS], "clutch work", "brake work", "accepted/rejected", "doSteps",
+                  "wall [s]"], rows, "default variable-step downshift (the system's base step) against the monolithic "
+                 "run")
+
+
+def rel_to(kp: dict, mono: dict) -> list[str]:
+    """The KPIs of :data:`KPIS` and the clutch and brake work relative to the monolithic run's."""
+    keys = [k for k, _ in KPIS] + ["clutch_friction_work_J", "brake_friction_work_J"]
+    return [f"{100 * (kp[k] - mono[k]) / mono[k]:+.3f} %" for k in keys]
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--oscillator-only", action="store_true")
+    p.add_argument("--defaults", action="store_true", help="only the default variable-step downshift (no option "
+                   "but the tolerance) against the monolithic and the system's fixed-step run")
     p.add_argument("--tolerances", default="1e-2,1e-3,1e-4,1e-5")
     p.add_argument("--downshift-tolerances", default="1e-2,1e-3,1e-4,1e-5")
     p.add_argument("--resolution", type=float, default=1e-5, help="the downshift's base step [s]")
@@ -89,6 +127,9 @@ def main() -> None:
                    help="the downshift's minimum step [s] (default wetclutch.accuracy.VARIABLE_MIN_STEP)")
     a = p.parse_args()
     print(machine())
+    if a.defaults:
+        print(downshift_defaults([float(x) for x in a.downshift_tolerances.split(",")]))
+        return
     print(oscillator([float(x) for x in a.tolerances.split(",")]))
     if not a.oscillator_only:
         from wetclutch.accuracy import VARIABLE_MIN_STEP

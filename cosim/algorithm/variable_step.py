@@ -32,16 +32,28 @@ when its error allows growth.
 the step a rejection (``discarded_steps`` counts them apart): the states are restored and the step
 is retried at half its length. At the minimum step, and without rollback, it stays the FMU's error.
 
-**Hold error** (``hold_error = "yes"``, default no). Step doubling measures how much the
-consumers' outputs react to the held inputs; a consumer that does not react until an event of
-its own (a locked clutch until the force on it falls below the transmitted torque) shows no
-estimate, the steps grow to the largest, and the event comes late by up to a step: an error the
-tolerance does not control. With this option the error of holding each exchanged output of a
-continuous component (step multiple 1) is bounded too, ``e_i = max(2 |y_H - y_{H/2,H/2}|,
-|y_i(T+H) - y_i(T)| / 2)`` (the second term: the estimate without rollback below, first order in
-``H``); a sampled component's outputs are exact under hold between its instants and are left out.
-The steps then fall with the tolerance wherever an exchanged signal changes (more doSteps;
-docs/accuracy.md measures it on the downshift).
+**Hold error** (``hold_error``). Step doubling measures how much the consumers' outputs react to
+the held inputs; a consumer that does not react until an event of its own (a locked clutch until the
+force on it falls below the transmitted torque) shows no estimate when neither the step nor its halves
+register the event, and the event comes late by up to a step: an error the tolerance does not control.
+When a sampled component reads the consumer at its next instant, such a late event changes what it
+reads, and it answers a period late (the downshift's clutch breakaway 0.13 ms before the 5 ms
+controller sample: friction work -0.67 % at every tolerance, docs/accuracy.md). So the error of
+holding each exchanged output of a continuous component (step multiple 1; a sampled component's
+outputs are exact under hold between its instants) is bounded by the tolerance too:
+
+* ``"instants"`` (the default): over each step that ends at an instant of a sampled component,
+  ``e_i = max(2 |y_H - y_{H/2,H/2}|, |y_i(T+H) - y_i(T+H/2)|)``, the change over the accepted half
+  step that ends at the instant. What a sampled component reads at its instant then reflects every
+  event the continuous components had before it, to within the tolerance on the signals that trigger
+  them (an event inside that last step is registered after the instant, but its triggering input
+  moved by at most TOL of its scale over the step);
+  between instants step doubling alone decides (a few more doSteps per period). A system without a
+  sampled component (the split oscillator, the charging scenario) runs as with ``"no"``, bit for bit.
+* ``"yes"``: over every step, ``e_i = max(2 |y_H - y_{H/2,H/2}|, |y_i(T+H) - y_i(T)| / 2)`` (the
+  second term: the estimate without rollback below, first order in ``H``): the steps fall with the
+  tolerance wherever an exchanged signal changes (many more doSteps).
+* ``"no"``: step doubling alone.
 
 **Events.** At a discontinuity of an exchanged signal (a lock, a breakaway, a valve opening) the
 estimate does not fall with the step; with ``accept_at_min_step = "yes"`` (the default) the step is

@@ -328,3 +328,51 @@ def test_a_sweep_runs_the_variable_algorithm(c_fmus, tmp_path):
         final = [k for k in row if k.startswith("M1.x") and k.endswith("final")]
         assert final and row[final[0]] == direct["M1.x"][-1] != fixed["M1.x"][-1]
         assert row["step_size.final"] == direct["step_size"][-1] > 0      # the variable master's column
+
+
+def _with_sampled_gain(fmus, stop_time=1.0):
+    """The split oscillator with a gain G sampled every 0.01 s reading M1.x (G.y = 3 M1.x)."""
+    s = oscillator_system(fmus, base_step=1e-4, stop_time=stop_time)
+    s.add_component("G", fmus["gain"], parameters={"k": 3.0}, step_size_hint=0.01)
+    s.connect("M1.x", "G.u")
+    return s
+
+
+def test_hold_error_at_the_instants_of_a_sampled_component(c_fmus, tmp_path):
+    """By default (hold_error "instants") the change of each exchanged output of a continuous component
+    over the step that ends at an instant of a sampled component is at most TOL of its scale (here
+    max(1, |x|) = 1: x1(0) = 1 is the largest) unless that step is the smallest (one base step, 1e-4 s);
+    elsewhere step doubling alone decides (larger changes than at the instants, fewer doSteps than
+    bounding every step); with "no" the steps that end at instants are not bounded."""
+    tol = 1e-3
+    runs, stats = {}, {}
+    for mode in ("instants", "yes", "no"):
+        runs[mode] = cosim.run(_with_sampled_gain(c_fmus), algorithm="variable", record=["M1.x", "M2.x"],
+                               output_dir=tmp_path / mode, algorithm_options={"step_tolerance": tol,
+                                                                              "hold_error": mode})
+        stats[mode] = _stats(tmp_path / mode)
+    default = cosim.run(_with_sampled_gain(c_fmus), algorithm="variable", record=["M1.x", "M2.x"],
+                        algorithm_options={"step_tolerance": tol})
+    assert np.array_equal(default.table.data, runs["instants"].table.data)
+
+    def changes(r):
+        ns = np.round(r.time * 1e9).astype(np.int64)
+        change = np.maximum(np.abs(np.diff(r["M1.x"])), np.abs(np.diff(r["M2.x"])))
+        at = ns[1:] % 10_000_000 == 0
+        return change, at, np.diff(r.time)
+    change, at, steps = changes(runs["instants"])
+    assert at.sum() == 100
+    assert np.all((change[at] <= tol * (1 + 1e-9)) | (steps[at] <= 1e-4 * (1 + 1e-9))), change[at].max()
+    assert change[~at].max() > 2 * tol                              # between instants step doubling alone
+    change, at, steps = changes(runs["no"])
+    assert change[at].max() > 2 * tol
+    assert stats["no"]["do_steps_total"] < stats["instants"]["do_steps_total"] < stats["yes"]["do_steps_total"]
+
+
+def test_without_a_sampled_component_the_default_is_step_doubling_alone(c_fmus, tmp_path):
+    """The split oscillator (no sampled component) runs bit for bit as with hold_error "no": the default
+    bound at the sampled instants changes nothing where there are none."""
+    a = _run(c_fmus, tmp_path / "a", stop_time=1.0, step_tolerance=1e-4)
+    b = _run(c_fmus, tmp_path / "b", stop_time=1.0, step_tolerance=1e-4, hold_error="no")
+    assert np.array_equal(a.table.data, b.table.data)
+    assert _stats(tmp_path / "a")["do_steps"] == _stats(tmp_path / "b")["do_steps"]
