@@ -1,7 +1,8 @@
-"""The variable-step master on the downshift (issue 16): at two adjacent step tolerances friction
+"""The variable-step master on the downshift (issues 16, 28): at two adjacent step tolerances friction
 work, shift duration and filtered jerk within 0.5 % of the monolithic run, with fewer FMU doSteps
 (all components, rejected and estimating steps included) than the fixed-step run that first meets
-0.5 % (5e-5 s); the study's rows and its plot of the step size."""
+0.5 % (5e-5 s); by default (no option but the tolerance) within 0.5 % at every tolerance 1e-2 ... 1e-5
+and converging as the tolerance falls; the study's rows and its plot of the step size."""
 import json
 
 import pytest
@@ -19,10 +20,6 @@ def mono():
     return scenarios.run_downshift().kpis
 
 
-@pytest.mark.xfail(strict=True, reason="friction work -0.68 % at 1e-2, -0.64 % at 1e-3 since the HydraulicUnit "
-                   "publishes its pack forces at the point (issue 28): the long steps before the clutch breakaway "
-                   "see it late, which the step means' own +0.6 % used to offset (docs/accuracy.md, the variable "
-                   "rows); --hold-error yes meets it, not a default")
 def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
     fixed = run_downshift_cosim(step_size=5e-5)
     assert all(abs(fixed.kpis[k] / mono[k] - 1) < 5e-3 for k in TARGET)
@@ -62,17 +59,48 @@ def test_the_downshift_command_summarizes_the_variable_steps(tmp_path, capsys):
     assert f"{stats['do_steps_total']} FMU doSteps" in line
 
 
-def test_the_default_variable_step_downshift_completes_at_every_tolerance(mono):
-    """`--algorithm variable` with nothing else (the system's 1e-4 s base step, the default minimum step,
-    steps above the tolerance at the minimum step accepted as events) completes at every tolerance and
-    meets the targets the default fixed-step run is held to (friction work and shift duration within
-    1 %, filtered jerk within 3 %: tests/wetclutch/test_downshift_cosim.py). Not the 0.5 % of issue 28:
-    the steps grow long in the quiet first 5 ms and the Gearset sees the clutch breakaway late
-    (friction work -0.6 % at every tolerance; docs/accuracy.md, "Why smaller steps do not converge")."""
-    for tol in (1e-2, 1e-3, 1e-4, 1e-5):
-        run = run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable", algorithm_options={"step_tolerance": tol})
+LADDER = (1e-2, 1e-3, 1e-4, 1e-5)
+#: the KPIs compared over the tolerance ladder: the three targets and the two parts of the friction work
+PARTS = TARGET + ("clutch_friction_work_J", "brake_friction_work_J")
+
+
+@pytest.fixture(scope="module")
+def ladder():
+    """The default variable-step downshift (nothing but the tolerance: the system's 1e-4 s base step, the
+    default minimum step and hold error at the sampled instants) at each tolerance of :data:`LADDER`, and
+    the fixed-step run of the system (Jacobi at that base step), each ending at the KPI window."""
+    fixed = run_downshift_cosim(accuracy.END_AT_WINDOW)
+    runs = {tol: run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable",
+                                     algorithm_options={"step_tolerance": tol}) for tol in LADDER}
+    return fixed, runs
+
+
+def test_the_default_variable_step_downshift_meets_half_a_percent_at_every_tolerance(mono, ladder):
+    """`--algorithm variable` with nothing else completes at every tolerance 1e-2 ... 1e-5 and meets
+    issue 28's 0.5 % of the monolithic run on friction work, shift duration and filtered jerk (before
+    the hold error at the sampled instants: friction work -0.63 ... -0.67 %, the clutch breakaway seen
+    after the 5 ms controller sample; docs/accuracy.md)."""
+    for tol, run in ladder[1].items():
         errors = {k: run.kpis[k] / mono[k] - 1 for k in TARGET}
         print(f"default variable, TOL {tol:g}: {errors}")
         assert run.result.status == "terminated" and run.kpis["shift_completed"]
-        assert abs(errors["friction_work_J"]) < 0.01 and abs(errors["shift_duration_s"]) < 0.01, errors
-        assert abs(errors["peak_jerk_filtered_m_s3"]) < 0.03, errors
+        assert all(abs(e) < 5e-3 for e in errors.values()), (tol, errors)
+
+
+def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mono, ladder):
+    """As the tolerance falls 1e-2 -> 1e-5 the default run converges to the fixed-step run at its
+    resolution (the system's base step): the distance of every KPI of :data:`PARTS` to that run does not
+    grow (within 1e-6 of it: the rounding of runs that take the same steps). Against the monolithic run
+    the errors of the clutch and brake work, the shift duration and the jerk do not grow either; the
+    friction work's does, by less than the fixed run's own -0.057 %, from a cancellation of its parts at
+    the coarse tolerances (docs/accuracy.md)."""
+    fixed, runs = ladder
+    to_fixed = {k: [abs(r.kpis[k] / fixed.kpis[k] - 1) for r in runs.values()] for k in PARTS}
+    to_mono = {k: [abs(r.kpis[k] / mono[k] - 1) for r in runs.values()] for k in PARTS}
+    print(f"against the fixed run: {to_fixed}\nagainst the monolithic run: {to_mono}")
+    for k, errors in to_fixed.items():
+        assert all(b <= a + 1e-6 for a, b in zip(errors, errors[1:])), (k, errors)
+    for k in PARTS[1:]:
+        assert all(b <= a + 1e-6 for a, b in zip(to_mono[k], to_mono[k][1:])), (k, to_mono[k])
+    assert abs(fixed.kpis["friction_work_J"] / mono["friction_work_J"] - 1) < 1e-3
+    assert max(to_fixed["friction_work_J"][-2:]) < 1e-4          # converged to the fixed run at 1e-4 and 1e-5
