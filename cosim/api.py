@@ -1,9 +1,12 @@
 """The public entry point: :func:`run` (``cosim.run``)."""
 from __future__ import annotations
 
-from .run_options import run_table_rows
+from .run_options import check_keywords, run_table_rows
 
-__all__ = ["run"]
+__all__ = ["run", "check_options"]
+
+#: the keywords :func:`run` handles itself
+_OWN = ("raise_errors", "estimate_error")
 
 
 def run(system, *, algorithm=None, observers=(), **options):
@@ -18,9 +21,6 @@ def run(system, *, algorithm=None, observers=(), **options):
     observers               extra :class:`cosim.observer.Observer` s, called with ``notify(event)``
     algorithm_options       ``{name: value}`` of a plug-in algorithm's own options
     {RUN_OPTIONS}
-    me_max_event_iterations the ME components' bounds (cosim.fmi.me_limits): calls of one event
-    me_max_events           iteration (default 100), events per communication step (10000),
-    me_max_solver_steps     internal solver steps per communication step (100000)
     parameters              ``{"Component.variable": value}`` parameter and start values
     record                  ``["Comp.var", "Comp.*", "*"]``; default every connected output
     output_dir              folder for timeseries.csv/.parquet and run.json; None: memory only
@@ -45,6 +45,21 @@ def run(system, *, algorithm=None, observers=(), **options):
         from .algorithm.error_estimate import run_with_estimate
         return run_with_estimate(system, raise_errors=raise_errors, **options)
     return Execution(system, **options).run(raise_errors=raise_errors)
+
+
+def check_options(options, where: str = "cosim.run()", exclude: tuple[str, ...] = ()) -> None:
+    """TypeError naming a keyword of ``options`` that :func:`run` does not take (or one of
+    ``exclude``, which the caller passes itself), and the nearest one it takes: a caller that passes
+    :func:`run`'s options on (``wetclutch.cosimulation``) checks them before anything is built."""
+    import inspect
+    from .execution import Execution
+    explicit = tuple(name for name, p in inspect.signature(Execution.__init__).parameters.items()
+                     if p.kind is p.KEYWORD_ONLY)
+    check_keywords({k: v for k, v in options.items() if k not in exclude}, where,
+                   also=tuple(k for k in explicit + _OWN if k not in exclude))
+    given = [k for k in options if k in exclude]
+    if given:
+        raise TypeError(f"{where}: {', '.join(given)} is given by {where.rstrip('()')} itself")
 
 
 # the rows of the run's own options come from their declarations (cosim.run_options)

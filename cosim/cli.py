@@ -42,6 +42,10 @@ ALLOW_EXTERNAL_HELP = ("let an .ssp archive's components load FMUs from outside 
                        "default: the archive could run any FMU of this machine)")
 
 
+#: the run options ``cosim validate`` takes (what its checks of the experiment need), as ``cosim run``
+VALIDATE_OPTIONS = ("step_size", "start_time", "stop_time")
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors in one line, ``cosim: error: ...``, exit status 2."""
 
@@ -56,23 +60,6 @@ def _timeout(text: str) -> float:
     if x > MAX_TIMEOUT:
         raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_TIMEOUT:g} s")
     return x
-
-
-def _tolerances(items) -> tuple[float | None, dict[str, float]]:
-    """``--tolerance TOL`` (every FMU) and ``--tolerance COMPONENT=TOL`` (repeatable)."""
-    every, per = None, {}
-    check = finite_float(True)
-    for item in items or ():
-        name, sep, value = item.rpartition("=")
-        try:
-            tol = check(value.strip())
-        except argparse.ArgumentTypeError as e:
-            raise ValueError(f"--tolerance {item!r}: {e}") from None
-        if sep:
-            per[name.strip()] = tol
-        else:
-            every = tol
-    return every, per
 
 
 def _params(items) -> dict[str, str]:
@@ -115,10 +102,7 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                                     "FMUs declare; an input left unconnected is a warning. Exit status 1 if "
                                     "there are errors.")
     pv.add_argument("system")
-    for flag, positive, metavar, what in (("--step-size", True, None, "base step"),
-                                          ("--start-time", False, "T0", "start time"),
-                                          ("--stop-time", False, "T", "stop time")):
-        pv.add_argument(flag, type=finite_float(positive), metavar=metavar, help=f"{what} [s] (default: as cosim run)")
+    add_run_options(pv, VALIDATE_OPTIONS)         # declared in cosim.run_options, as cosim run's
     pv.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE", help="parameter override")
     pv.add_argument("--write-fixed", metavar="PATH",
                     help="write a copy of the system with every declared-unit conversion as an explicit "
@@ -130,14 +114,8 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                                     "timeseries.parquet, run.json and report.html into the output folder.",
                         epilog=EXPERIMENT_HELP)
     pr.add_argument("system")
-    add_run_options(pr, ("step_size", "start_time", "stop_time"))       # declared in cosim.run_options
-    pr.add_argument("--tolerance", action="append", metavar="TOL|COMPONENT=TOL",
-                    help="relative tolerance passed to the FMUs' fmi2SetupExperiment: TOL for every FMU, "
-                         "COMPONENT=TOL for one (repeatable, before TOL); default: the component's "
-                         "tolerance annotation, else the FMU's DefaultExperiment tolerance, else not defined")
-    add_run_options(pr, ("me_max_step",))
-    for name, (_, flag, text) in ME_LIMIT_OPTIONS.items():
-        pr.add_argument(flag, dest=name, type=int, metavar="N", help=text)
+    # the run's options with a flag (declared in cosim.run_options) and the algorithms' (registry)
+    add_run_options(pr, ("step_size", "start_time", "stop_time", "tolerance", "me_max_step", *ME_LIMIT_OPTIONS))
     add_algorithm_options(pr, extra=algorithm)
     pr.add_argument("--param", action="append", metavar="COMPONENT.VAR=VALUE",
                     help="set a parameter or start value (repeatable; overrides the file's bindings)")
@@ -168,10 +146,7 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                          "when the extension is built and the run allows it (in-process FMUs, hold "
                          "extrapolation), else python. run.json records the engine that ran")
     pr.add_argument("--allow-external-sources", action="store_true", help=ALLOW_EXTERNAL_HELP)
-    pr.add_argument("--estimate-error", action="store_true",
-                    help="run again at half the base step and report, per recorded output, the largest "
-                         "difference relative to its range and the Richardson estimate of this run's error "
-                         "(in the summary and run.json error_estimate)")
+    add_run_options(pr, ("estimate_error",))
     pr.add_argument("--no-report", action="store_true",
                     help="write no report.html (the page of the run: settings with their origins, every recorded "
                          "variable plotted against time; self-contained, opens offline)")
@@ -368,7 +343,6 @@ def _prepare(args, system, output: Path):
     from .algorithm.registry import builtin_options
     from .fmi.interface_choice import apply_interfaces
     apply_interfaces(system, args.interface)
-    tolerance, tolerances = _tolerances(args.tolerance)
     cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
     builtin = builtin_options()
     own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if not o.setting}
@@ -377,9 +351,7 @@ def _prepare(args, system, output: Path):
                    parameters=_params(args.param), output_dir=output, record=args.record,
                    progress=None if args.no_progress else TerminalProgress(),
                    isolate=args.isolate, step_timeout=args.step_timeout, native=ENGINES[args.engine],
-                   tolerance=tolerance, tolerances=tolerances, given_by="command line",
-                   **{name: getattr(args, name) for name in ME_LIMIT_OPTIONS},
-                   algorithm_options={k: x for k, x in own.items() if x is not None})
+                   given_by="command line", algorithm_options={k: x for k, x in own.items() if x is not None})
     ex = Execution(system, **options)
     declared = {o.name for o in type(ex.algorithm).options}
     for name in builtin:

@@ -51,13 +51,13 @@ from .algorithm.initialization import (Initialization, InitializationError, capt
                                        set_parameters, warn_changed_on_exit)
 from .fmi.interface_choice import InterfaceFactory
 from .lifecycle import StopRequest, StopSignal, exit_guard, exit_report, stop_on_signals
-from .fmi.me_limits import check_max_step, limits_from
+from .fmi.me_limits import OPTIONS as ME_LIMIT_OPTIONS, check_max_step, limits_from
 from .observer import Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeriesObserver
 from .observer.event_rows import event_rows_for
 from .output.outputs import release_results_dir, take_results_dir
 from .provenance import provenance, run_record
 from .output.run_result import RunInterrupted, RunResult, count_steps
-from .run_options import SETTINGS
+from .run_options import SETTINGS, run_keywords
 from .run_settings import resolve_run_settings
 from .run_state import ComponentRecord, Published, RunRecord
 from .fmi.slave import KINDS, Slave
@@ -86,35 +86,31 @@ class Execution(Stepping):
     system file's, else ``jacobi``. ``algorithm_options``: ``{name: value}`` of the options a
     plug-in algorithm declares beyond the run settings. ``observers``: observers called beside the
     default ones (the recorder of ``record``/``output_dir``, the ``progress`` callback, ``run.json``
-    in ``output_dir``). The run settings (``algorithm`` ... ``init_tolerance``, ``tolerance``)
-    default to None, "not given": the system file's ``wc:RunSettings``, else the master's default
-    (:mod:`cosim.run_settings`); ``given_by`` is the origin recorded for those given.
+    in ``output_dir``). ``options``: the run options, declared in :mod:`cosim.run_options` (the
+    step, start and stop times, the run settings, the tolerances, the Model Exchange bounds; a
+    keyword not declared there is a TypeError naming the nearest one). The run settings
+    (``algorithm`` ... ``init_tolerance``, ``tolerance``) default to None, "not given": the system
+    file's ``wc:RunSettings``, else the master's default (:mod:`cosim.run_settings`); ``given_by``
+    is the origin recorded for those given.
     """
 
-    def __init__(self, system: SystemStructure | str | os.PathLike, *, step_size: float | None = None,
-                 start_time: float | None = None, stop_time: float | None = None,
+    def __init__(self, system: SystemStructure | str | os.PathLike, *,
                  algorithm: str | Algorithm | type[Algorithm] | None = None,
-                 order: Sequence[str] | None = None, extrapolation: str | None = None,
-                 parameters: dict[str, Any] | None = None, output_dir: str | os.PathLike | None = None,
-                 record: Sequence[str] | None = None, record_every: int = 1,
-                 slave_factory: Callable[..., Slave] | None = None,
-                 initialization: str | Initialization | None = None,
-                 feedthrough: str | None = None, feedthrough_tolerance: float | None = None,
-                 feedthrough_sweeps: int | None = None, init_max_iterations: int | None = None,
-                 init_tolerance: float | None = None, check_finite: bool = True, given_by: str = "caller",
-                 progress: Callable[[float, float], None] | None = None, keep_in_memory: bool = True,
+                 algorithm_options: dict[str, Any] | None = None, parameters: dict[str, Any] | None = None,
+                 output_dir: str | os.PathLike | None = None, record: Sequence[str] | None = None,
+                 observers: Sequence[Observer] = (), progress: Callable[[float, float], None] | None = None,
+                 keep_in_memory: bool = True, slave_factory: Callable[..., Slave] | None = None,
                  isolate: str | Sequence[str] | None = None, step_timeout: float | None = None,
-                 native: bool | str = "auto", tolerance: float | None = None,
-                 tolerances: dict[str, float] | None = None, observers: Sequence[Observer] = (),
-                 algorithm_options: dict[str, Any] | None = None, me_max_step: float | None = None,
-                 me_max_event_iterations: int | None = None, me_max_events: int | None = None,
-                 me_max_solver_steps: int | None = None):
+                 native: bool | str = "auto", given_by: str = "caller", **options):
+        # the run options (step, times, run settings, tolerances, ME bounds): declared in cosim.run_options,
+        # an unknown one a TypeError naming the nearest
+        o = run_keywords(options, "Execution()")
         if not isinstance(system, SystemStructure):
             system = read_ssp(system, validate=True)     # its schema problems are warnings, as in cosim validate
         self.system = system
         self.given_by = given_by       # the origin of the options given here ("command line", "sweep file")
-        arguments = locals()
-        given = {key: arguments[key] for key in SETTINGS}      # the run settings (declared in cosim.run_options)
+        given = {key: o.get(key) for key in SETTINGS}      # the run settings (declared in cosim.run_options)
+        initialization = o["initialization"]
         given["algorithm"] = algorithm if isinstance(algorithm, str) else None
         given["initialization"] = initialization if not isinstance(initialization, Initialization) else None
         if isinstance(algorithm, Algorithm):      # an instance: its options are its own
@@ -124,6 +120,7 @@ class Execution(Stepping):
             self.settings.values["algorithm"], self.settings.origins["algorithm"] = algorithm.name, given_by
         self.algorithm = self._make_algorithm(algorithm, dict(algorithm_options or {}))
         v = self.settings.values
+        record_every = o["record_every"]
         if record_every < 1:
             raise ValueError("record_every must be at least 1")
         self.algorithm_name = v["algorithm"]
@@ -144,7 +141,7 @@ class Execution(Stepping):
         self.record = RunRecord(system, self.settings, self.algorithm, self.parameters, self.output_dir,
                                 self.record_every, given_by, self.initialization,
                                 isolated=self.slave_factory.isolated, interfaces=self.slave_factory.interfaces)
-        self.check_finite = check_finite
+        self.check_finite = o["check_finite"]
         if native not in (True, False, "auto"):
             raise ValueError(f"native must be True, False or 'auto', got {native!r}")
         self.native = native
@@ -153,16 +150,15 @@ class Execution(Stepping):
         try:          # finite (a step and a tolerance positive), so that nothing later overflows
             self._step_size, self._start_time, self._stop_time, self._tolerance = (
                 None if v is None else check_value(name, v, "given", positive=positive) for name, v, positive in
-                (("step size", step_size, True), ("start time", start_time, False),
-                 ("stop time", stop_time, False), ("tolerance", tolerance, True)))
+                (("step size", o["step_size"], True), ("start time", o["start_time"], False),
+                 ("stop time", o["stop_time"], False), ("tolerance", o["tolerance"], True)))
         except SystemStructureError as e:
             raise ValueError(str(e)) from None
-        self._tolerances = dict(tolerances or {})
+        self._tolerances = dict(o["tolerances"] or {})
         #: [s] the largest internal step of the ME components' solver (None: a fiftieth of the run)
-        self.me_max_step = (check_value("the maximum ME solver step", me_max_step, given_by, positive=True)
-                            if me_max_step is not None else None)
-        self.me_limits = limits_from(dict(me_max_event_iterations=me_max_event_iterations, me_max_events=me_max_events,
-                                          me_max_solver_steps=me_max_solver_steps), given_by)
+        self.me_max_step = (check_value("the maximum ME solver step", o["me_max_step"], given_by, positive=True)
+                            if o["me_max_step"] is not None else None)
+        self.me_limits = limits_from({name: o[name] for name in ME_LIMIT_OPTIONS}, given_by)
         self.stop_request = StopRequest()
         self.slaves: list[Slave] = []
         self.coupling: Coupling | None = None

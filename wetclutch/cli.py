@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import inspect
 import math
 import signal
 import sys
@@ -44,6 +43,7 @@ from cosim.lifecycle import exit_code, run_command, signal_of
 from blocks.parameters import NOMINAL_FILE, catalog
 from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE
+from cosim.run_options import add_run_options
 from cosim.output.outputs import claim_results_dir, new_results_dir, release_results_dir
 from cosim.output.result_files import refresh_manifest
 from fmu.build import BuildError
@@ -52,6 +52,9 @@ from . import accuracy, cosimulation, reference_cache, report, results, robustne
 from . import overrides as override_model
 
 ENGINES = ("cosim", "monolithic")
+#: the run options (cosim.run_options) ``downshift`` and ``charging`` take for the co-simulation:
+#: the step; the others (times, recording, tolerances) are the system file's, which the KPIs need
+RUN_OPTIONS = ("step_size",)
 
 EXAMPLES = """\
 examples:
@@ -140,8 +143,8 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
                        metavar="NAME=VALUE", help="override a parameter (SI units); repeatable; NAME below")
         p.add_argument("--rtol", type=_positive, default=scenarios.REFERENCE_RTOL,
                        help="monolithic: relative tolerance of the solver (default: %(default)g, MODEL.md 13)")
-        p.add_argument("--step-size", type=_positive, default=cosimulation.DEFAULT_STEP,
-                       help="cosim: communication step [s] (default: %(default)g)")
+        # the co-simulation's flags: the run options (cosim.run_options) and the algorithms' (registry)
+        add_run_options(p, RUN_OPTIONS, defaults={"step_size": cosimulation.DEFAULT_STEP}, prefix="cosim: ")
         if name == "downshift":
             add_algorithm_options(p, default=cosimulation.DEFAULT_ALGORITHM, extra=algorithm, prefix="cosim: ")
             p.set_defaults(extrapolation=cosimulation.DEFAULT_EXTRAPOLATION,
@@ -321,39 +324,33 @@ def _write_page(args, folder: Path, kpi_text: str, reference=None, series=None) 
               f"{getattr(exc, 'strerror', None) or exc}", file=sys.stderr)
 
 
-def _algorithm_config(args, runner) -> dict:
-    """The master's algorithm and the options given for it (registry: cosim.algorithm.registry);
-    ValueError naming an option the co-simulation runner does not pass on."""
+def _cosim_config(args) -> dict:
+    """The keywords of the co-simulation runner from the command line: the run options of
+    :data:`RUN_OPTIONS` and, for the downshift, the algorithm with its options as the registry
+    declares them (cosim.algorithm.registry): the run settings as keywords (None: the system
+    file's), an algorithm's own under ``algorithm_options``; and the system."""
+    config = {name: getattr(args, name) for name in RUN_OPTIONS}
+    if args.command != "downshift":
+        return config
     from cosim.algorithm import BUILTIN, algorithm_class
-    cls = algorithm_class(args.algorithm, key="--algorithm")
-    declared = options_of(list(BUILTIN.values()) + [cls])
-    config = {"algorithm": args.algorithm, "order": args.order, "extrapolation": args.extrapolation,
-              "feedthrough": args.feedthrough}
+    declared = options_of(list(BUILTIN.values()) + [algorithm_class(args.algorithm, key="--algorithm")])
+    config["algorithm"] = args.algorithm
+    config.update({name: getattr(args, name) for name, (o, _) in declared.items() if o.setting})
     own = {name: getattr(args, name) for name, (o, _) in declared.items()
            if not o.setting and getattr(args, name, None) is not None}
-    extra = {name: getattr(args, name) for name, (o, _) in declared.items()
-             if o.setting and name not in config and getattr(args, name, None) is not None}
     if own:
-        extra["algorithm_options"] = own
-    accepts = inspect.signature(runner).parameters
-    refused = [name for name in extra if name not in accepts and not any(
-        p.kind is inspect.Parameter.VAR_KEYWORD for p in accepts.values())]
-    if refused:
-        raise ValueError(f"{', '.join(refused)}: not passed to the co-simulation by "
-                         f"{runner.__module__}.{runner.__name__}")
-    return {**config, **extra}
+        config["algorithm_options"] = own
+    return {**config, "system": args.system}
 
 
 def _run_cosim(args, overrides: "override_model.Overrides", folder: Path, run_info: dict) -> int:
     log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
     progress = None if args.quiet else _Progress(args.command)
     runner = cosimulation.run_downshift_cosim if args.command == "downshift" else cosimulation.run_charging_cosim
-    config = {"step_size": args.step_size}
-    if args.command == "downshift":
-        try:
-            config.update(_algorithm_config(args, runner), system=args.system)
-        except (cosim.CosimError, ValueError) as exc:
-            return _usage_error(args, exc)
+    try:
+        config = _cosim_config(args)
+    except (cosim.CosimError, ValueError) as exc:
+        return _usage_error(args, exc)
     run_info.update(config)
     if log:
         log(f"co-simulating ({', '.join(f'{k} {v}' for k, v in config.items() if v is not None)}); "

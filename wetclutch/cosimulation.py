@@ -15,6 +15,7 @@ import numpy as np
 
 import cosim
 from blocks import ParameterError
+from cosim.api import check_options
 from fmu.build import all_names, ensure_built
 
 from . import kpis, signals, systems
@@ -26,6 +27,8 @@ DEFAULT_STEP = systems.BASE_STEP
 DEFAULT_ALGORITHM = systems.RUN_SETTINGS["algorithm"]
 DEFAULT_EXTRAPOLATION = systems.RUN_SETTINGS["extrapolation"]
 DEFAULT_FEEDTHROUGH = systems.RUN_SETTINGS["feedthrough"]
+#: [s] the end of the charging step test
+CHARGING_STOP = 0.4
 
 
 @dataclass
@@ -160,20 +163,24 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     return kpis.from_prefixed(raw, columns)
 
 
+#: the keywords of cosim.run the runners give themselves
+_THEIRS = ("parameters", "output_dir", "record", "progress")
+
+
 def run_downshift_cosim(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
-                        step_size: float | None = None,
-                        algorithm: str | None = None, extrapolation: str | None = None,
-                        feedthrough: str | None = None, order=None, system: str = "downshift",
-                        fmu_dir: str | Path | None = None,
+                        system: str = "downshift", fmu_dir: str | Path | None = None,
                         output_dir: str | Path | None = None,
                         progress: Callable[[float, float], None] | None = None,
                         log: Callable[[str], None] | None = None, **run_options) -> CosimRun:
     """The downshift co-simulated through ``cosim`` (to the system's stop time, the controller
     holding the new gear after the shift; the KPIs over the window up to lock + 0.15 s; with
-    ``ShiftController.end_run=1`` in ``overrides`` the controller ends the run there). The step
-    [s], algorithm, extrapolation and feedthrough not given (None) are the system file's;
-    ``run_options`` go to :func:`cosim.run` as they are (e.g. ``feedthrough_tolerance``, an
-    algorithm's own options)."""
+    ``ShiftController.end_run=1`` in ``overrides`` the controller ends the run there).
+    ``run_options`` are keywords of :func:`cosim.run`, its run options as declared in
+    :mod:`cosim.run_options` and the algorithms' :class:`~cosim.algorithm.Option` s (``step_size``,
+    ``algorithm``, ``extrapolation``, ``feedthrough``, ``order``, ...; one not given, or None, is
+    the system file's) and its others (``algorithm_options``, ``native``, ...); an unknown one is a
+    TypeError naming the nearest, before anything is built."""
+    check_options(run_options, "run_downshift_cosim()", exclude=_THEIRS)
     overrides = override_model.resolved("downshift", overrides)
     from fmu.standalone.build import is_standalone_folder
     fmu_dir = fmu_dir or systems.FMU_DIR
@@ -184,9 +191,8 @@ def run_downshift_cosim(overrides: "override_model.Overrides | Mapping[str, floa
     structure = load_system(system, Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, overrides.cosim)
     columns = signals.cosim_columns("downshift")
-    result = cosim.run(structure, step_size=step_size, algorithm=algorithm, extrapolation=extrapolation,
-                       feedthrough=feedthrough, order=order, parameters=params, output_dir=output_dir,
-                       record=record_list(structure, columns), progress=progress, **run_options)
+    result = cosim.run(structure, parameters=params, output_dir=output_dir, record=record_list(structure, columns),
+                       progress=progress, **run_options)
     nominal = overrides.parameters
     table = _canonical(result, structure, columns, nominal)
     values = kpis.downshift_kpis(table, free_travel=nominal["free_travel"], after_lock=nominal["end_after_lock"],
@@ -194,24 +200,25 @@ def run_downshift_cosim(overrides: "override_model.Overrides | Mapping[str, floa
     info = result.info
     config = {"system": system, "step_size": info["base_step"], "algorithm": info["algorithm"],
               "extrapolation": info["extrapolation"], "feedthrough": info["feedthrough"],
-              "order": list(order) if order else None}
+              "order": list(run_options["order"]) if run_options.get("order") else None}
     return CosimRun("downshift", result, table, values, nominal, config)
 
 
 def run_charging_cosim(overrides: "override_model.Overrides | Mapping[str, float] | None" = None, *,
-                       step_size: float | None = None,
-                       stop_time: float = 0.4, fmu_dir: str | Path | None = None,
-                       output_dir: str | Path | None = None,
+                       fmu_dir: str | Path | None = None, output_dir: str | Path | None = None,
                        progress: Callable[[float, float], None] | None = None,
-                       log: Callable[[str], None] | None = None) -> CosimRun:
-    """The bench step test through the master (the hydraulic unit alone, duty 1)."""
+                       log: Callable[[str], None] | None = None, **run_options) -> CosimRun:
+    """The bench step test through the master (the hydraulic unit alone, duty 1), to ``stop_time``
+    0.4 s unless ``run_options`` (keywords of :func:`cosim.run`, as :func:`run_downshift_cosim`) say."""
+    check_options(run_options, "run_charging_cosim()", exclude=_THEIRS)
+    run_options.setdefault("stop_time", CHARGING_STOP)
     overrides = override_model.resolved("charging", overrides)
     fmus = ensure_fmus(fmu_dir or systems.FMU_DIR, log)
     structure = load_system("charging", Path(next(iter(fmus.values()))).parent)
     params = component_parameters(structure, overrides.cosim)
     columns = signals.cosim_columns("charging")
-    result = cosim.run(structure, step_size=step_size, stop_time=stop_time, parameters=params,
-                       output_dir=output_dir, record=record_list(structure, columns), progress=progress)
+    result = cosim.run(structure, parameters=params, output_dir=output_dir, record=record_list(structure, columns),
+                       progress=progress, **run_options)
     nominal = overrides.parameters
     table = _canonical(result, structure, columns, nominal)
     values = kpis.charging_kpis(table, free_travel=nominal["free_travel"],

@@ -33,6 +33,7 @@ import numpy as np
 from blocks import nominal_parameters
 from cosim.output.result_files import replacing, write_whole
 from cosim.lifecycle import EXIT_FAILURE, exit_code
+from cosim.run_options import add_run_options
 
 from . import kpis, signals, systems
 from .cosimulation import DEFAULT_ALGORITHM, DEFAULT_EXTRAPOLATION, DEFAULT_STEP
@@ -321,8 +322,7 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
                         "one-at-a-time: each factor at its bounds (9 runs); all with the nominal plant")
     p.add_argument("--samples", type=int, default=50, help="random: number of samples (default: %(default)s)")
     p.add_argument("--seed", type=int, default=1, help="random: seed (default: %(default)s)")
-    p.add_argument("--step-size", type=float, default=DEFAULT_STEP,
-                   help="communication step [s] (default: %(default)g)")
+    add_run_options(p, ("step_size",), defaults={"step_size": DEFAULT_STEP})     # declared in cosim.run_options
     p.add_argument("--output", "-o", type=Path, metavar="DIR",
                    help="results folder (default: results/robustness-<design>-<step>/; the same folder resumes)")
     p.add_argument("--fmu-dir", type=Path, help="where the FMUs are built (default: build/fmus)")

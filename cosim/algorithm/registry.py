@@ -133,17 +133,19 @@ def add_algorithm_options(parser, *, default=None, extra=None, prefix: str = "")
         if cls is not None and cls not in classes:
             classes.append(cls)
     names = algorithm_names()
-    parser.add_argument("--algorithm", metavar="|".join(names) + "|PATH.py:CLASS", default=default,
+    chooser = parser.add_argument("--algorithm", metavar="|".join(names) + "|PATH.py:CLASS", default=default,
                         help=f"{prefix}co-simulation algorithm: {', '.join(names)} (built-in, or an entry point of "
                              f"the group {GROUP}), or a class in a file PATH.py:CLASS (default: "
                              f"{default or 'the system file wc:RunSettings, else jacobi'})")
+    chooser.declared_option = "algorithm"      # the run setting of the registry's names
     for name, (o, owners) in options_of(classes).items():
         default_text = ", ".join(o.default) if isinstance(o.default, (list, tuple)) else o.default
         which = "" if set(owners) >= set(BUILTIN) else f"{', '.join(owners)}: "
         default = ("" if o.default is None and not o.setting else
                    f" (default: the system file's wc:RunSettings, else {default_text})" if o.setting else
                    f" (default {default_text})")
-        parser.add_argument(o.flag, dest=name, type=_arg_type(o), default=None,
-                            metavar=o.metavar or ("|".join(o.choices) if o.choices else None),
-                            help=f"{prefix}{which}{o.help}{default}")
+        action = parser.add_argument(o.flag, dest=name, type=_arg_type(o), default=None,
+                                     metavar=o.metavar or ("|".join(o.choices) if o.choices else None),
+                                     help=f"{prefix}{which}{o.help}{default}")
+        action.declared_option = o      # derived from the declaration (tests/test_options_declared_once.py)
     return classes
