@@ -160,7 +160,9 @@ def test_cosim_run_documents_every_parameter_in_one_table():
     rules = [i for i, line in enumerate(lines) if line.startswith("=====")]
     rows = lines[rules[1] + 1:rules[2]]                    # between the second and the third rule
     documented = {n.strip() for line in rows if line[:1].strip() for n in line[:24].split(",") if n.strip()}
-    parameters = set(inspect.signature(Execution).parameters) | {"system", "estimate_error", "raise_errors"}
+    from cosim.run_options import execution_keywords          # Execution's **options (the declared run options)
+    explicit = {n for n, p in inspect.signature(Execution).parameters.items() if p.kind is not p.VAR_KEYWORD}
+    parameters = explicit | set(execution_keywords()) | {"system", "estimate_error", "raise_errors"}
     assert documented == parameters
     assert all(len(line) <= 100 for line in doc.splitlines())
     assert re.search(r"algorithm\s+``\"jacobi\"``", doc)
