@@ -21,7 +21,7 @@ from .run_settings import libcosim_cannot_honour, resolve_run_settings, settings
 from .lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE, exit_code, run_command
 from .fmi.me_limits import OPTIONS as ME_LIMIT_OPTIONS
 from .native import ENGINES
-from .run_options import finite_float, add_run_options, given_on_command_line
+from .run_options import add_run_options, execution_keywords, finite_float, given_on_command_line
 
 __all__ = ["main", "build_parser", "TerminalProgress"]
 
@@ -345,7 +345,8 @@ def _prepare(args, system, output: Path):
     apply_interfaces(system, args.interface)
     cls = algorithm_class(args.algorithm, key="--algorithm") if args.algorithm else None
     builtin = builtin_options()
-    own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if not o.setting}
+    keywords = execution_keywords()       # the run settings among the options (a plug-in's own: its options)
+    own = {o.name: getattr(args, o.name) for o in (cls.options if cls else ()) if o.name not in keywords}
     settings = {name: getattr(args, name) for name in builtin if builtin[name].setting}   # the algorithms' settings
     options = dict(given_on_command_line(args), algorithm=args.algorithm, **settings,
                    parameters=_params(args.param), output_dir=output, record=args.record,

@@ -43,7 +43,7 @@ from cosim.lifecycle import exit_code, run_command, signal_of
 from blocks.parameters import NOMINAL_FILE, catalog
 from cosim.algorithm.registry import add_algorithm_options, algorithm_in_argv, options_of
 from cosim.lifecycle import EXIT_FAILURE, EXIT_STATUS_HELP, EXIT_USAGE
-from cosim.run_options import add_run_options
+from cosim.run_options import add_run_options, execution_keywords
 from cosim.output.outputs import claim_results_dir, new_results_dir, release_results_dir
 from cosim.output.result_files import refresh_manifest
 from fmu.build import BuildError
@@ -334,10 +334,11 @@ def _cosim_config(args) -> dict:
         return config
     from cosim.algorithm import BUILTIN, algorithm_class
     declared = options_of(list(BUILTIN.values()) + [algorithm_class(args.algorithm, key="--algorithm")])
+    keywords = execution_keywords()       # the run settings among them (a plug-in's own: its options)
     config["algorithm"] = args.algorithm
-    config.update({name: getattr(args, name) for name, (o, _) in declared.items() if o.setting})
-    own = {name: getattr(args, name) for name, (o, _) in declared.items()
-           if not o.setting and getattr(args, name, None) is not None}
+    config.update({name: getattr(args, name) for name in declared if name in keywords})
+    own = {name: getattr(args, name) for name in declared
+           if name not in keywords and getattr(args, name, None) is not None}
     if own:
         config["algorithm_options"] = own
     return {**config, "system": args.system}
