@@ -3,13 +3,13 @@
 FMUs and SSP archives come from strangers. Everything the master opens goes through here first:
 
 * :func:`check_archive` / :func:`safe_extract` / :func:`read_member`: a zip archive is listed and
-  checked before anything is written: no absolute paths, drive letters, backslashes, ``..`` parts,
-  NUL characters or duplicate names; no symbolic links or other special files; no encrypted
-  members; no compression method zipfile cannot read (stored, deflate, bzip2 and LZMA only); no
-  member more than :data:`MAX_DEPTH` folders deep; at most :data:`MAX_MEMBERS` members and
-  :data:`MAX_ARCHIVE_BYTES` uncompressed bytes in all (counted while extracting too, so headers
-  that lie do not help). A truncated or corrupt archive (no central directory, bad CRC, short
-  data) is refused with a clear message.
+  checked, every member (also when only some are extracted), before anything is written: no
+  absolute paths, drive letters, backslashes, ``..`` parts, NUL characters or duplicate names; no
+  symbolic links or other special files; no encrypted members; no compression method zipfile
+  cannot read (stored, deflate, bzip2 and LZMA only); no member more than :data:`MAX_DEPTH`
+  folders deep; at most :data:`MAX_MEMBERS` members and :data:`MAX_ARCHIVE_BYTES` uncompressed
+  bytes in all (counted while extracting too, so headers that lie do not help). A truncated or
+  corrupt archive (no central directory, bad CRC, short data) is refused with a clear message.
 * :func:`check_extraction_budget`: the archives a run extracts (its ``.ssp``, and one FMU per
   component, so an FMU named by three components counts three times) add up to at most
   :data:`MAX_ARCHIVE_BYTES` per run.
@@ -36,8 +36,8 @@ from pathlib import Path, PurePosixPath
 from ..errors import UnsafeInputError
 
 __all__ = ["UnsafeInputError", "MAX_ARCHIVE_BYTES", "MAX_MEMBERS", "MAX_DEPTH", "MAX_XML_BYTES", "refuse_special",
-           "check_archive", "check_extraction_budget", "safe_extract", "read_member", "screen_xml", "parse_xml",
-           "xml_parser"]
+           "check_archive", "check_extraction_budget", "wanted", "safe_extract", "read_member", "screen_xml",
+           "parse_xml", "xml_parser"]
 
 #: total uncompressed size of an archive that is extracted (bytes); override with COSIM_MAX_ARCHIVE_BYTES
 MAX_ARCHIVE_BYTES = int(os.environ.get("COSIM_MAX_ARCHIVE_BYTES", str(4 * 1024 ** 3)))
@@ -168,16 +168,28 @@ def check_extraction_budget(archives, max_total: int | None = None) -> int:
     return total
 
 
+def wanted(name: str, only: tuple[str, ...] | None) -> bool:
+    """Whether the member ``name`` is one of ``only``: a name that ends in ``/`` stands for a
+    folder and everything below it, any other for that member alone (None: every member)."""
+    if only is None:
+        return True
+    return any(name.startswith(o) if o.endswith("/") else name == o for o in only)
+
+
 def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_total: int | None = None,
-                 max_members: int | None = None) -> Path:
+                 max_members: int | None = None, only: tuple[str, ...] | None = None) -> Path:
     """Extract a zip archive into the folder ``target`` after :func:`check_archive`; returns ``target``.
 
-    Files are created exclusively (never through an existing link), the bytes written are counted
-    against ``max_total``, and every member's CRC is checked. On any failure the partial
-    extraction is left for the caller to remove and UnsafeInputError is raised.
+    The whole archive is checked, every member; with ``only`` (member names, ``"folder/"`` for a
+    folder and what is below it: :func:`wanted`) just those members are written, e.g. what loading
+    an FMU needs, not its ``sources/`` or ``documentation/``. Files are created exclusively (never
+    through an existing link), the bytes written are counted against ``max_total``, and every
+    written member's CRC is checked. On any failure the partial extraction is left for the caller
+    to remove and UnsafeInputError is raised.
     """
     max_total = MAX_ARCHIVE_BYTES if max_total is None else max_total
-    infos = check_archive(archive, max_total=max_total, max_members=max_members)
+    infos = [i for i in check_archive(archive, max_total=max_total, max_members=max_members)
+             if wanted(i.filename, only)]
     root = Path(target)
     root.mkdir(parents=True, exist_ok=True)
     root = root.resolve()

@@ -6,7 +6,10 @@ strategy of its interface (:class:`cosim.fmi.cs_stepping.CoSimulationStepping`,
 :class:`cosim.fmi.me_integration.ModelExchangeIntegration`). :class:`Binding` is what the two versions
 share:
 
-* **loading**: the FMU is extracted to a temporary folder (``cosim-<pid>-<name>-...``,
+* **loading**: the FMU is checked whole and what running it reads (:func:`run_members`: the
+  modelDescription, ``resources/`` and the host's ``binaries/<platform>/``; not ``sources/``,
+  ``documentation/`` or other platforms' binaries) is extracted to a temporary folder
+  (``cosim-<pid>-<name>-...``,
   :data:`cosim.files.tempdirs.TEMP`: removed at once if loading fails, else at process exit), its
   modelDescription's guid checked against the one that was described, and its shared library
   loaded by FMPy's class of the version and interface (:attr:`Binding.FMPY_CLASSES`), which also
@@ -45,7 +48,7 @@ from ..run_state import CALL
 from ..files.safety import parse_xml, safe_extract
 from ..files.tempdirs import TEMP
 
-__all__ = ["Binding", "FunctionTable", "STATUS_CATEGORIES", "KINDS", "utf8_text"]
+__all__ = ["Binding", "FunctionTable", "run_members", "STATUS_CATEGORIES", "KINDS", "utf8_text"]
 
 #: the FMI log categories of messages with a status (FMI 3.0's recommended names, also pythonfmu's)
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
@@ -66,6 +69,18 @@ def utf8_text(raw: bytes | None, component: str, variable: str, call: str) -> st
         raise SlaveError(f"component '{component}': {call} gave String variable '{variable}' bytes that are not "
                          f"UTF-8 ({raw[:24]!r}: {e.reason} at byte {e.start}); FMI strings are UTF-8 text",
                          component, variable) from None
+
+
+def run_members(fmi_version: str) -> tuple[str, ...]:
+    """The members of an FMU that loading and running it reads (:func:`cosim.files.safety.wanted`'s
+    form): ``modelDescription.xml``, ``resources/`` (the FMU's resource location) and the
+    binaries of this host's platform, in the folder FMPy loads them from (FMI 2.0
+    ``binaries/linux64/``, FMI 3.0 ``binaries/x86_64-linux/``, ...; with the shared libraries they
+    depend on). The FMI standard gives an FMU no other files at run time; a standalone FMU's
+    generated ``sources/`` (tens of MB) are not unpacked."""
+    import fmpy
+    platform = fmpy.platform_tuple if str(fmi_version).startswith("3") else fmpy.platform
+    return ("modelDescription.xml", "resources/", f"binaries/{platform}/")
 
 
 class FunctionTable(dict):
@@ -114,7 +129,7 @@ class Binding:
         self.state = "created"
         self.unzip_dir = TEMP.mkdtemp(name)
         try:
-            safe_extract(description.path, self.unzip_dir)
+            safe_extract(description.path, self.unzip_dir, only=run_members(description.fmi_version))
             self._check_extracted_guid()
             fmpy_class = getattr(importlib.import_module(self.FMPY_MODULE), self.FMPY_CLASSES[self.interface])
             self.fmu = fmpy_class(guid=description.guid, unzipDirectory=self.unzip_dir,

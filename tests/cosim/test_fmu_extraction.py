@@ -1,0 +1,76 @@
+"""Loading an FMU extracts what running it reads, not the whole archive (issue 26 item 6: a
+standalone FMU carries tens of MB of generated C in ``sources/``), and the whole archive is
+still checked: a hostile member where nothing is extracted is refused as before."""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from cosim.errors import CosimError
+from cosim.files.safety import safe_extract, wanted
+from cosim.fmi.fmi_binding import run_members
+from cosim.fmi.slave import FMUSlave
+
+
+def _with(src: Path, dst: Path, extra) -> Path:
+    """A copy of the FMU ``src`` with the members ``extra`` ((name, bytes)) added."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            zout.writestr(info, zin.read(info))
+        for name, data in extra:
+            zout.writestr(name, data)
+    return dst
+
+
+def _files(root: Path) -> set[str]:
+    return {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
+
+
+def test_wanted_names_folders_and_members():
+    only = ("modelDescription.xml", "resources/", "binaries/linux64/")
+    assert wanted("modelDescription.xml", only) and wanted("resources/a/b.txt", only)
+    assert wanted("binaries/linux64/m.so", only)
+    assert not wanted("binaries/win64/m.dll", only) and not wanted("resourcesX", only)
+    assert not wanted("sources/m.c", only) and not wanted("modelDescription.xml.bak", only)
+    assert wanted("anything", None)
+    assert run_members("3.0")[-1].startswith("binaries/") and run_members("3.0") != run_members("2.0")
+
+
+def test_loading_extracts_the_description_resources_and_this_platforms_binaries(c_fmus, tmp_path):  # noqa: F811
+    src = c_fmus["gain"]
+    with zipfile.ZipFile(src) as z:
+        members = {i.filename for i in z.infolist() if not i.is_dir()}
+    fmu = _with(src, tmp_path / "gain.fmu", [("sources/generated.c", b"/* big */\n" * 100_000),
+                                             ("documentation/index.html", b"<html/>"),
+                                             ("binaries/win64/gain.dll", b"MZ"),
+                                             ("resources/table.txt", b"1 2 3")])
+    s = FMUSlave("G", fmu)
+    try:
+        got = _files(Path(s.unzip_dir))
+        expected = {m for m in members if wanted(m, run_members("2.0"))} | {"resources/table.txt"}
+        assert got == expected
+        assert "modelDescription.xml" in got and any(m.startswith("binaries/linux64/") for m in got)
+        s.instantiate()                                  # and it runs: the gain, k = 2
+        s.setup_experiment(0.0)
+        s.enter_initialization_mode()
+        s.exit_initialization_mode()
+        s.set_values("Real", [1], [1.25])
+        assert s.do_step(0.0, 1e-3)
+        assert s.get_values("Real", [2]) == [2.5]
+        s.terminate()
+    finally:
+        s.free()
+
+
+@pytest.mark.parametrize("name, text", [("sources/../../evil.txt", "'..' part"),
+                                        ("/tmp/evil-absolute.txt", "absolute path")])
+def test_a_bad_member_that_would_not_be_extracted_is_still_refused(c_fmus, tmp_path, name, text):  # noqa: F811
+    fmu = _with(c_fmus["gain"], tmp_path / "bad.fmu", [(name, b"pwned")])
+    with pytest.raises(CosimError, match=text):
+        safe_extract(fmu, tmp_path / "out", only=run_members("2.0"))
+    assert not (tmp_path / "out").exists() or not _files(tmp_path / "out")    # nothing written
+    with pytest.raises(CosimError, match=text):
+        FMUSlave("G", fmu)
+    assert not (tmp_path.parent / "evil.txt").exists()
