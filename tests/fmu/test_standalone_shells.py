@@ -139,6 +139,52 @@ def test_fmu_state_round_trip_serialized_and_into_another_instance(probe, kind):
     assert len(blob) > 12
 
 
+@pytest.mark.parametrize("kind", ["cs2", "cs3"])
+def test_fmu_state_refusals_name_the_call_and_keep_the_instance(probe, kind):
+    """The FMU state code both shells share (shell_core.c): bytes that are not a state of this FMU
+    (another magic, a state of another FMI version, a short buffer, an impossible instance state)
+    are refused with fmiError naming the call, and the instance goes on."""
+    a = probe(kind, "a")
+    a.start()
+    a.step(0.0, 1e-3)
+    word = "FMUState" if a.fmi3 else "FMUstate"
+    deserialize = a.fmu.deserializeFMUState if a.fmi3 else a.fmu.deSerializeFMUstate
+    blob = (a.fmu.serializeFMUState if a.fmi3 else a.fmu.serializeFMUstate)(
+        (a.fmu.getFMUState if a.fmi3 else a.fmu.getFMUstate)())
+    other = (b"FMS1" if a.fmi3 else b"FMS3") + blob[4:]       # the other version's magic
+    two_states = blob[:4] + (3).to_bytes(4, "little") + blob[8:]
+    call = "fmi3DeserializeFMUState" if a.fmi3 else "fmi2DeSerializeFMUstate"
+    for bad in (other, blob[:-1], two_states, b"\0" * len(blob)):
+        a.messages.clear()
+        with pytest.raises(FMICallException):
+            deserialize(bad)
+        assert a.texts(3) == [f"a: {call} refused: the bytes are not an FMU state serialized by this FMU"]
+    a.messages.clear()
+    foreign = (ctypes.c_double * 8)()                         # memory that is not a state
+    with pytest.raises(FMICallException):
+        (a.fmu.setFMUState if a.fmi3 else a.fmu.setFMUstate)(ctypes.c_void_p(ctypes.addressof(foreign)))
+    assert a.texts(3) == [f"a: fmi{3 if a.fmi3 else 2}Set{word} refused: the {word} is not an FMU state of this FMU"]
+    (a.fmu.setFMUState if a.fmi3 else a.fmu.setFMUstate)(deserialize(blob))    # a good one still works
+    a.step(1e-3, 1e-3)
+    assert math.isfinite(a.get("y")[0])
+
+
+@pytest.mark.parametrize("kind", ["me2", "me3"])
+def test_model_exchange_arrays_of_the_wrong_size_are_refused(probe, kind):
+    p = probe(kind, "m")
+    p.start()
+    x = (ctypes.c_double * 4)()
+    call = "fmi3GetContinuousStates" if p.fmi3 else "fmi2GetContinuousStates"
+    for n, text in ((2, "2 values given, but the FMU has 1 continuous states"),
+                    (1, "the array of 1 continuous states is NULL")):
+        p.messages.clear()
+        with pytest.raises(FMICallException):
+            p.fmu.getContinuousStates(x if n == 2 else None, n)
+        assert p.texts(3) == [f"m: {call} refused: {text}"]
+    p.fmu.getContinuousStates(x, 1)
+    assert x[0] == X0
+
+
 @pytest.mark.parametrize("kind", ["cs2", "cs3", "me2", "me3"])
 def test_out_of_range_parameter_is_refused_naming_it(probe, kind):
     p = probe(kind)

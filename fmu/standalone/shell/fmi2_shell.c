@@ -27,30 +27,21 @@
 
 #include "fmi2_states.h"
 
-#define MAX_CATEGORIES 16
-
 typedef struct {
     sh_model *m;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
-    int logging_on;
-    size_t n_categories;
-    char categories[MAX_CATEGORIES][64];
+    sh_categories log;            /* the host's debug logging */
     int state;                    /* fmi2_states.h */
     int terminated;               /* the model asked to end the simulation */
     int me;                       /* made with fmi2ModelExchange */
     char name[256];
 } Instance;
 
-/* ------------------------------------------------------------------ logging */
-static int category_enabled(const Instance *c, const char *category) {
-    if (!c->logging_on) return 0;
-    if (c->n_categories == 0) return 1;
-    for (size_t i = 0; i < c->n_categories; i++)
-        if (!strcmp(c->categories[i], category) || !strcmp(c->categories[i], "logAll")) return 1;
-    return 0;
-}
+/* the FMU states of this shell (shell_core.h): fmi2_states.h's magic */
+static const sh_state_kind STATES = {STATE_MAGIC, "FMUstate", ST_ANY_BUT_FATAL};
 
+/* ------------------------------------------------------------------ logging */
 static void forward_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env, const char *name,
                          fmi2Status status, const char *category, const char *text) {
     char buffer[8192];
@@ -65,7 +56,7 @@ static void forward_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env
 
 static void shell_logger(void *env, int status, const char *category, const char *message) {
     Instance *c = (Instance *)env;
-    if (c->logger && (status >= fmi2Error || category_enabled(c, category)))
+    if (c->logger && (status >= fmi2Error || sh_category_enabled(&c->log, category)))
         forward_text(c->logger, c->env, c->name, (fmi2Status)status, category, message);
 }
 
@@ -141,6 +132,7 @@ static void load_variables(void) {
     variables.loaded = 1;
     done = 1;
     (void)read_variables;         /* fmi2_states.h's reader of resources/fmi_variables.txt: not needed here */
+    (void)unwrap;                 /* and its FMU state of the front end: this shell's is sh_saved */
 }
 
 /* ------------------------------------------------------------------ life cycle */
@@ -171,7 +163,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     if (c) {
         c->logger = logger;
         c->env = env;
-        c->logging_on = loggingOn ? 1 : 0;
+        c->log.on = loggingOn ? 1 : 0;
         c->state = ST_INSTANTIATED;
         c->me = fmuType == fmi2ModelExchange;
         snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
@@ -201,13 +193,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean 
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
     if (!allowed(c, "fmi2SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi2Error;
-    c->logging_on = loggingOn ? 1 : 0;
-    c->n_categories = 0;
-    for (size_t i = 0; i < nCategories && categories; i++) {
-        if (!categories[i]) continue;
-        if (c->n_categories == MAX_CATEGORIES) break;
-        snprintf(c->categories[c->n_categories++], sizeof c->categories[0], "%s", categories[i]);
-    }
+    sh_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi2OK;
 }
 
@@ -283,104 +269,45 @@ NO_VALUES(fmi2SetBoolean, VT_BOOLEAN, 1, const fmi2Boolean)
 NO_VALUES(fmi2SetString, VT_STRING, 1, const fmi2String)
 
 /* ------------------------------------------------------------------ FMU state */
+/* the call's result: refused with why (shell_core.h), else fmi2OK */
+static fmi2Status done(Instance *c, const char *call, const char *why) {
+    return why ? refuse(c, call, why) : fmi2OK;
+}
+
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state) {
     INSTANCE("fmi2GetFMUstate", ST_ANY_BUT_FATAL)
-    if (!state) return refuse(c, "fmi2GetFMUstate", "the FMUstate pointer is NULL");
-    WrappedState *w = unwrap(*state);
-    if (*state && !w) return refuse(c, "fmi2GetFMUstate", "*FMUstate is neither NULL nor an FMU state of this FMU");
-    if (!w) {
-        w = calloc(1, sizeof *w);
-        if (w) w->inner = malloc(sh_state_size(c->m));
-        if (!w || !w->inner) {
-            free(w);
-            return refuse(c, "fmi2GetFMUstate", "out of memory");
-        }
-    }
-    w->magic = STATE_MAGIC;
-    sh_state_save(c->m, w->inner);
-    w->state = c->state;
-    w->terminated = c->terminated;
-    *state = w;
-    return fmi2OK;
+    char why[256];
+    return done(c, "fmi2GetFMUstate", sh_saved_get(c->m, &STATES, state, c->state, c->terminated, why, sizeof why));
 }
 
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state) {
     INSTANCE("fmi2SetFMUstate", ST_ANY_BUT_FATAL)
-    WrappedState *w = unwrap(state);
-    if (!w || !sh_state_restore(c->m, w->inner, sh_state_size(c->m)))
-        return refuse(c, "fmi2SetFMUstate", "the FMUstate is not an FMU state of this FMU");
-    c->state = w->state;
-    c->terminated = w->terminated;
-    return fmi2OK;
+    char why[256];
+    return done(c, "fmi2SetFMUstate", sh_saved_set(c->m, &STATES, state, &c->state, &c->terminated, why, sizeof why));
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state) {
     INSTANCE("fmi2FreeFMUstate", ST_ANY_BUT_FATAL)
-    if (!state || !*state) return fmi2OK;
-    WrappedState *w = unwrap(*state);
-    if (!w) return refuse(c, "fmi2FreeFMUstate", "the FMUstate is not an FMU state of this FMU");
-    free(w->inner);
-    w->magic = 0;
-    free(w);
-    *state = NULL;
-    return fmi2OK;
+    char why[256];
+    return done(c, "fmi2FreeFMUstate", sh_saved_free(&STATES, state, why, sizeof why));
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size) {
     INSTANCE("fmi2SerializedFMUstateSize", ST_ANY_BUT_FATAL)
-    if (!unwrap(state) || !size)
-        return refuse(c, "fmi2SerializedFMUstateSize", "not an FMU state of this FMU, or size is NULL");
-    *size = STATE_HEADER + sh_state_size(c->m);
-    return fmi2OK;
-}
-
-static void put_le32(fmi2Byte *at, uint32_t v) {
-    for (int i = 0; i < 4; i++) at[i] = (fmi2Byte)((v >> (8 * i)) & 0xffu);
-}
-
-static uint32_t get_le32(const fmi2Byte *at) {
-    uint32_t v = 0;
-    for (int i = 0; i < 4; i++) v |= (uint32_t)(unsigned char)at[i] << (8 * i);
-    return v;
+    return done(c, "fmi2SerializedFMUstateSize", sh_saved_size(c->m, &STATES, state, size));
 }
 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[],
                                              size_t size) {
     INSTANCE("fmi2SerializeFMUstate", ST_ANY_BUT_FATAL)
-    WrappedState *w = unwrap(state);
-    if (!w || !bytes || size < STATE_HEADER + sh_state_size(c->m))
-        return refuse(c, "fmi2SerializeFMUstate", "not an FMU state of this FMU, or the buffer is too small");
-    put_le32(bytes, STATE_MAGIC);
-    put_le32(bytes + 4, (uint32_t)w->state);
-    put_le32(bytes + 8, (uint32_t)w->terminated);
-    memcpy(bytes + STATE_HEADER, w->inner, sh_state_size(c->m));
-    return fmi2OK;
+    return done(c, "fmi2SerializeFMUstate", sh_saved_serialize(c->m, &STATES, state, (unsigned char *)bytes, size));
 }
 
 FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
                                                fmi2FMUstate *state) {
     INSTANCE("fmi2DeSerializeFMUstate", ST_ANY_BUT_FATAL)
-    size_t n = sh_state_size(c->m);
-    if (!state || !bytes || size != STATE_HEADER + n || get_le32(bytes) != STATE_MAGIC
-        || !((int)get_le32(bytes + 4) & ST_ANY_BUT_FATAL) || __builtin_popcount(get_le32(bytes + 4)) != 1)
-        return refuse(c, "fmi2DeSerializeFMUstate", "the bytes are not an FMU state serialized by this FMU");
-    WrappedState *w = calloc(1, sizeof *w);
-    if (w) w->inner = malloc(n);
-    if (!w || !w->inner) {
-        free(w);
-        return refuse(c, "fmi2DeSerializeFMUstate", "out of memory");
-    }
-    memcpy(w->inner, bytes + STATE_HEADER, n);
-    if (!sh_state_valid(c->m, w->inner, n)) {
-        free(w->inner);
-        free(w);
-        return refuse(c, "fmi2DeSerializeFMUstate", "the bytes are not an FMU state serialized by this FMU");
-    }
-    w->magic = STATE_MAGIC;
-    w->state = (int32_t)get_le32(bytes + 4);
-    w->terminated = get_le32(bytes + 8) != 0;
-    *state = w;
-    return fmi2OK;
+    return done(c, "fmi2DeSerializeFMUstate",
+                sh_saved_deserialize(c->m, &STATES, (const unsigned char *)bytes, size, state));
 }
 
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fmi2ValueReference unknown[],
@@ -476,11 +403,7 @@ static Instance *me_instance(fmi2Component component, const char *call) {
 
 static int me_sizes(Instance *c, const char *call, const void *values, size_t n, size_t expected, const char *what) {
     char why[256];
-    if (n != expected) snprintf(why, sizeof why, "%zu values given, but the FMU has %zu %s", n, expected, what);
-    else if (n && !values) snprintf(why, sizeof why, "the array of %zu %s is NULL", n, what);
-    else return 1;
-    refuse(c, call, why);
-    return 0;
+    return done(c, call, sh_me_sizes(values, n, expected, what, why, sizeof why)) == fmi2OK;
 }
 
 #define ME_CALL(call, states)                                  \

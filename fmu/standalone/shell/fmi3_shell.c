@@ -22,9 +22,7 @@
 #include "shell_core.h"
 
 #define EXPORT FMI3_Export
-#define MAX_CATEGORIES 16
 #define STATE_MAGIC 0x33534d46u    /* "FMS3" */
-#define STATE_HEADER 12
 
 enum { ST_INSTANTIATED = 1, ST_INIT = 2, ST_STEP = 4, ST_EVENT = 8, ST_CONTINUOUS = 16, ST_TERMINATED = 32,
        ST_ERROR = 64, ST_FATAL = 128 };
@@ -36,18 +34,13 @@ typedef struct {
     sh_model *m;
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
-    int logging_on;
-    size_t n_categories;
-    char categories[MAX_CATEGORIES][64];
+    sh_categories log;            /* the host's debug logging */
     int state, terminated, me;
     char name[256];
 } Instance;
 
-typedef struct {
-    uint32_t magic;
-    int32_t state, terminated;
-    void *data;                   /* sh_state_size bytes */
-} SavedState;
+/* the FMU states of this shell (shell_core.h) */
+static const sh_state_kind STATES = {STATE_MAGIC, "FMUState", ST_ANY_BUT_FATAL};
 
 static const char *state_name(int state) {
     switch (state) {
@@ -62,17 +55,9 @@ static const char *state_name(int state) {
     }
 }
 
-static int category_enabled(const Instance *c, const char *category) {
-    if (!c->logging_on) return 0;
-    if (c->n_categories == 0) return 1;
-    for (size_t i = 0; i < c->n_categories; i++)
-        if (!strcmp(c->categories[i], category) || !strcmp(c->categories[i], "logAll")) return 1;
-    return 0;
-}
-
 static void shell_logger(void *env, int status, const char *category, const char *message) {
     Instance *c = (Instance *)env;
-    if (c->logger && (status >= fmi3Error || category_enabled(c, category)))
+    if (c->logger && (status >= fmi3Error || sh_category_enabled(&c->log, category)))
         c->logger(c->env, (fmi3Status)status, category, message);
 }
 
@@ -176,7 +161,7 @@ static fmi3Instance instantiate(const char *call, int me, fmi3String instanceNam
     if (c) {
         c->logger = logger;
         c->env = env;
-        c->logging_on = loggingOn ? 1 : 0;
+        c->log.on = loggingOn ? 1 : 0;
         c->state = ST_INSTANTIATED;
         c->me = me;
         snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
@@ -250,13 +235,7 @@ EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean logging
     Instance *c = (Instance *)instance;
     if (!c) return fmi3Error;
     if (!allowed(c, "fmi3SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi3Error;
-    c->logging_on = loggingOn ? 1 : 0;
-    c->n_categories = 0;
-    for (size_t i = 0; i < nCategories && categories; i++) {
-        if (!categories[i]) continue;
-        if (c->n_categories == MAX_CATEGORIES) break;
-        snprintf(c->categories[c->n_categories++], sizeof c->categories[0], "%s", categories[i]);
-    }
+    sh_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi3OK;
 }
 
@@ -327,105 +306,45 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunica
 }
 
 /* ------------------------------------------------------------------ FMU state */
-static SavedState *saved(fmi3FMUState s) {
-    SavedState *w = (SavedState *)s;
-    return w && w->magic == STATE_MAGIC ? w : NULL;
+/* the call's result: refused with why (shell_core.h), else fmi3OK */
+static fmi3Status done(Instance *c, const char *call, const char *why) {
+    return why ? refuse(c, call, why) : fmi3OK;
 }
 
 EXPORT fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     INSTANCE("fmi3GetFMUState", ST_ANY_BUT_FATAL)
-    if (!FMUState) return refuse(c, "fmi3GetFMUState", "the FMUState pointer is NULL");
-    SavedState *w = saved(*FMUState);
-    if (*FMUState && !w) return refuse(c, "fmi3GetFMUState", "*FMUState is neither NULL nor an FMU state of this FMU");
-    if (!w) {
-        w = calloc(1, sizeof *w);
-        if (w) w->data = malloc(sh_state_size(c->m));
-        if (!w || !w->data) {
-            free(w);
-            return refuse(c, "fmi3GetFMUState", "out of memory");
-        }
-    }
-    w->magic = STATE_MAGIC;
-    sh_state_save(c->m, w->data);
-    w->state = c->state;
-    w->terminated = c->terminated;
-    *FMUState = w;
-    return fmi3OK;
+    char why[256];
+    return done(c, "fmi3GetFMUState", sh_saved_get(c->m, &STATES, FMUState, c->state, c->terminated, why, sizeof why));
 }
 
 EXPORT fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     INSTANCE("fmi3SetFMUState", ST_ANY_BUT_FATAL)
-    SavedState *w = saved(FMUState);
-    if (!w || !sh_state_restore(c->m, w->data, sh_state_size(c->m)))
-        return refuse(c, "fmi3SetFMUState", "the FMUState is not an FMU state of this FMU");
-    c->state = w->state;
-    c->terminated = w->terminated;
-    return fmi3OK;
+    char why[256];
+    return done(c, "fmi3SetFMUState", sh_saved_set(c->m, &STATES, FMUState, &c->state, &c->terminated, why,
+                                                   sizeof why));
 }
 
 EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     INSTANCE("fmi3FreeFMUState", ST_ANY_BUT_FATAL)
-    if (!FMUState || !*FMUState) return fmi3OK;
-    SavedState *w = saved(*FMUState);
-    if (!w) return refuse(c, "fmi3FreeFMUState", "the FMUState is not an FMU state of this FMU");
-    free(w->data);
-    w->magic = 0;
-    free(w);
-    *FMUState = NULL;
-    return fmi3OK;
+    char why[256];
+    return done(c, "fmi3FreeFMUState", sh_saved_free(&STATES, FMUState, why, sizeof why));
 }
 
 EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     INSTANCE("fmi3SerializedFMUStateSize", ST_ANY_BUT_FATAL)
-    if (!saved(FMUState) || !size)
-        return refuse(c, "fmi3SerializedFMUStateSize", "not an FMU state of this FMU, or size is NULL");
-    *size = STATE_HEADER + sh_state_size(c->m);
-    return fmi3OK;
-}
-
-static void put_le32(fmi3Byte *at, uint32_t v) {
-    for (int i = 0; i < 4; i++) at[i] = (fmi3Byte)((v >> (8 * i)) & 0xffu);
-}
-
-static uint32_t get_le32(const fmi3Byte *at) {
-    uint32_t v = 0;
-    for (int i = 0; i < 4; i++) v |= (uint32_t)at[i] << (8 * i);
-    return v;
+    return done(c, "fmi3SerializedFMUStateSize", sh_saved_size(c->m, &STATES, FMUState, size));
 }
 
 EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                         size_t size) {
     INSTANCE("fmi3SerializeFMUState", ST_ANY_BUT_FATAL)
-    SavedState *w = saved(FMUState);
-    if (!w || !serializedState || size < STATE_HEADER + sh_state_size(c->m))
-        return refuse(c, "fmi3SerializeFMUState", "not an FMU state of this FMU, or the buffer is too small");
-    put_le32(serializedState, STATE_MAGIC);
-    put_le32(serializedState + 4, (uint32_t)w->state);
-    put_le32(serializedState + 8, (uint32_t)w->terminated);
-    memcpy(serializedState + STATE_HEADER, w->data, sh_state_size(c->m));
-    return fmi3OK;
+    return done(c, "fmi3SerializeFMUState", sh_saved_serialize(c->m, &STATES, FMUState, serializedState, size));
 }
 
 EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                           fmi3FMUState *FMUState) {
     INSTANCE("fmi3DeserializeFMUState", ST_ANY_BUT_FATAL)
-    size_t n = sh_state_size(c->m);
-    uint32_t state = serializedState && size >= STATE_HEADER ? get_le32(serializedState + 4) : 0;
-    if (!FMUState || !serializedState || size != STATE_HEADER + n || get_le32(serializedState) != STATE_MAGIC
-        || !(state & ST_ANY_BUT_FATAL) || (state & (state - 1)) || !sh_state_valid(c->m, serializedState + STATE_HEADER, n))
-        return refuse(c, "fmi3DeserializeFMUState", "the bytes are not an FMU state serialized by this FMU");
-    SavedState *w = calloc(1, sizeof *w);
-    if (w) w->data = malloc(n);
-    if (!w || !w->data) {
-        free(w);
-        return refuse(c, "fmi3DeserializeFMUState", "out of memory");
-    }
-    memcpy(w->data, serializedState + STATE_HEADER, n);
-    w->magic = STATE_MAGIC;
-    w->state = (int32_t)state;
-    w->terminated = get_le32(serializedState + 8) != 0;
-    *FMUState = w;
-    return fmi3OK;
+    return done(c, "fmi3DeserializeFMUState", sh_saved_deserialize(c->m, &STATES, serializedState, size, FMUState));
 }
 
 /* ------------------------------------------------------------------ Model Exchange */
@@ -441,11 +360,7 @@ static Instance *me_instance(fmi3Instance instance, const char *call) {
 
 static int me_sizes(Instance *c, const char *call, const void *values, size_t n, size_t expected, const char *what) {
     char why[256];
-    if (n != expected) snprintf(why, sizeof why, "%zu values given, but the FMU has %zu %s", n, expected, what);
-    else if (n && !values) snprintf(why, sizeof why, "the array of %zu %s is NULL", n, what);
-    else return 1;
-    refuse(c, call, why);
-    return 0;
+    return done(c, call, sh_me_sizes(values, n, expected, what, why, sizeof why)) == fmi3OK;
 }
 
 #define ME_CALL(call, states)                                  \

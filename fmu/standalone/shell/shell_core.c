@@ -556,3 +556,135 @@ int sh_state_restore(sh_model *m, const void *state, size_t size) {
     return 1;
 }
 
+
+/* ---------------------------------------------------------------- what both FMI shells share */
+void sh_categories_set(sh_categories *l, int on, size_t n, const char *const names[]) {
+    l->on = on ? 1 : 0;
+    l->n = 0;
+    for (size_t i = 0; i < n && names; i++) {
+        if (!names[i]) continue;
+        if (l->n == SH_MAX_CATEGORIES) break;
+        snprintf(l->names[l->n++], sizeof l->names[0], "%s", names[i]);
+    }
+}
+
+int sh_category_enabled(const sh_categories *l, const char *category) {
+    if (!l->on) return 0;
+    if (l->n == 0) return 1;
+    for (size_t i = 0; i < l->n; i++)
+        if (!strcmp(l->names[i], category) || !strcmp(l->names[i], "logAll")) return 1;
+    return 0;
+}
+
+const char *sh_me_sizes(const void *values, size_t n, size_t expected, const char *what, char *why, size_t len) {
+    if (n != expected) snprintf(why, len, "%zu values given, but the FMU has %zu %s", n, expected, what);
+    else if (n && !values) snprintf(why, len, "the array of %zu %s is NULL", n, what);
+    else return NULL;
+    return why;
+}
+
+static sh_saved *saved_of(const sh_state_kind *k, void *s) {
+    sh_saved *w = (sh_saved *)s;
+    return w && w->magic == k->magic ? w : NULL;
+}
+
+static void put_le32(unsigned char *at, uint32_t v) {
+    for (int i = 0; i < 4; i++) at[i] = (unsigned char)((v >> (8 * i)) & 0xffu);
+}
+
+static uint32_t get_le32(const unsigned char *at) {
+    uint32_t v = 0;
+    for (int i = 0; i < 4; i++) v |= (uint32_t)at[i] << (8 * i);
+    return v;
+}
+
+static sh_saved *new_saved(const sh_model *m) {
+    sh_saved *w = calloc(1, sizeof *w);
+    if (w) w->data = malloc(sh_state_size(m));
+    if (w && !w->data) {
+        free(w);
+        w = NULL;
+    }
+    return w;
+}
+
+const char *sh_saved_get(const sh_model *m, const sh_state_kind *k, void **slot, int state, int terminated,
+                         char *why, size_t len) {
+    if (!slot) {
+        snprintf(why, len, "the %s pointer is NULL", k->word);
+        return why;
+    }
+    sh_saved *w = saved_of(k, *slot);
+    if (*slot && !w) {
+        snprintf(why, len, "*%s is neither NULL nor an FMU state of this FMU", k->word);
+        return why;
+    }
+    if (!w && !(w = new_saved(m))) return "out of memory";
+    w->magic = k->magic;
+    sh_state_save(m, w->data);
+    w->state = state;
+    w->terminated = terminated;
+    *slot = w;
+    return NULL;
+}
+
+const char *sh_saved_set(sh_model *m, const sh_state_kind *k, void *saved, int *state, int *terminated, char *why,
+                         size_t len) {
+    sh_saved *w = saved_of(k, saved);
+    if (!w || !sh_state_restore(m, w->data, sh_state_size(m))) {
+        snprintf(why, len, "the %s is not an FMU state of this FMU", k->word);
+        return why;
+    }
+    *state = w->state;
+    *terminated = w->terminated;
+    return NULL;
+}
+
+const char *sh_saved_free(const sh_state_kind *k, void **slot, char *why, size_t len) {
+    if (!slot || !*slot) return NULL;
+    sh_saved *w = saved_of(k, *slot);
+    if (!w) {
+        snprintf(why, len, "the %s is not an FMU state of this FMU", k->word);
+        return why;
+    }
+    free(w->data);
+    w->magic = 0;
+    free(w);
+    *slot = NULL;
+    return NULL;
+}
+
+const char *sh_saved_size(const sh_model *m, const sh_state_kind *k, void *saved, size_t *size) {
+    if (!saved_of(k, saved) || !size) return "not an FMU state of this FMU, or size is NULL";
+    *size = SH_STATE_HEADER + sh_state_size(m);
+    return NULL;
+}
+
+const char *sh_saved_serialize(const sh_model *m, const sh_state_kind *k, void *saved, unsigned char *bytes,
+                               size_t size) {
+    sh_saved *w = saved_of(k, saved);
+    if (!w || !bytes || size < SH_STATE_HEADER + sh_state_size(m))
+        return "not an FMU state of this FMU, or the buffer is too small";
+    put_le32(bytes, k->magic);
+    put_le32(bytes + 4, (uint32_t)w->state);
+    put_le32(bytes + 8, (uint32_t)w->terminated);
+    memcpy(bytes + SH_STATE_HEADER, w->data, sh_state_size(m));
+    return NULL;
+}
+
+const char *sh_saved_deserialize(const sh_model *m, const sh_state_kind *k, const unsigned char *bytes, size_t size,
+                                 void **slot) {
+    size_t n = sh_state_size(m);
+    uint32_t state = bytes && size >= SH_STATE_HEADER ? get_le32(bytes + 4) : 0;
+    if (!slot || !bytes || size != SH_STATE_HEADER + n || get_le32(bytes) != k->magic
+        || !(state & (uint32_t)k->states) || (state & (state - 1)) || !sh_state_valid(m, bytes + SH_STATE_HEADER, n))
+        return "the bytes are not an FMU state serialized by this FMU";
+    sh_saved *w = new_saved(m);
+    if (!w) return "out of memory";
+    memcpy(w->data, bytes + SH_STATE_HEADER, n);
+    w->magic = k->magic;
+    w->state = (int32_t)state;
+    w->terminated = get_le32(bytes + 8) != 0;
+    *slot = w;
+    return NULL;
+}

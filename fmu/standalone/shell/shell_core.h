@@ -23,6 +23,7 @@
 #ifndef SHELL_CORE_H
 #define SHELL_CORE_H
 #include <stddef.h>
+#include <stdint.h>
 
 #include "wc_component.h"
 
@@ -96,5 +97,50 @@ int sh_state_restore(sh_model *m, const void *state, size_t size);   /* 0: not a
 
 /* the shortest text that reads back as v, as Python's repr(float) writes it */
 void sh_repr(double v, char *out, size_t n);
+
+/* ---- what the FMI 2.0 and FMI 3.0 shells share (fmi2_shell.c, fmi3_shell.c) --------------------
+ * Each call below returns NULL when it is done, else why the FMI call is refused: the shell logs
+ * "<instance>: <call> refused: <why>" and returns Error (the texts are the same in both versions
+ * but for the name of the FMU state, sh_state_kind.word). */
+
+/* the host's debug logging (fmi2SetDebugLogging / fmi3SetDebugLogging) */
+#define SH_MAX_CATEGORIES 16
+typedef struct {
+    int on;                       /* loggingOn */
+    size_t n;                     /* 0: every category */
+    char names[SH_MAX_CATEGORIES][64];
+} sh_categories;
+void sh_categories_set(sh_categories *l, int on, size_t n, const char *const names[]);
+int sh_category_enabled(const sh_categories *l, const char *category);   /* 1: forward a message of it */
+
+/* Model Exchange: n values given where the FMU has `expected` `what` (continuous states, ...) */
+const char *sh_me_sizes(const void *values, size_t n, size_t expected, const char *what, char *why, size_t len);
+
+/* The FMU state of a shell: the instance's FMI state and terminated flag with the block of
+ * sh_state_save; serialized: SH_STATE_HEADER bytes (magic, state, terminated: little-endian
+ * int32), then the block. */
+#define SH_STATE_HEADER 12
+typedef struct {
+    uint32_t magic;               /* of the version's states ("FMS1", "FMS3"), 0 once freed */
+    int32_t state, terminated;
+    void *data;                   /* sh_state_size bytes */
+} sh_saved;
+typedef struct {
+    uint32_t magic;
+    const char *word;             /* the version's name of it: "FMUstate" (2.0), "FMUState" (3.0) */
+    int states;                   /* the instance states one may hold (one bit each) */
+} sh_state_kind;
+/* *slot: NULL (a new state) or one to overwrite */
+const char *sh_saved_get(const sh_model *m, const sh_state_kind *k, void **slot, int state, int terminated,
+                         char *why, size_t len);
+/* the instance's FMI state and terminated flag set from it */
+const char *sh_saved_set(sh_model *m, const sh_state_kind *k, void *saved, int *state, int *terminated, char *why,
+                         size_t len);
+const char *sh_saved_free(const sh_state_kind *k, void **slot, char *why, size_t len);
+const char *sh_saved_size(const sh_model *m, const sh_state_kind *k, void *saved, size_t *size);
+const char *sh_saved_serialize(const sh_model *m, const sh_state_kind *k, void *saved, unsigned char *bytes,
+                               size_t size);
+const char *sh_saved_deserialize(const sh_model *m, const sh_state_kind *k, const unsigned char *bytes, size_t size,
+                                 void **slot);
 
 #endif
