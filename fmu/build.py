@@ -133,14 +133,31 @@ def _check_extensions(staged: dict[str, Path]) -> None:
 
 
 # ---------------------------------------------------------------------------- freshness
+def _files_below(root: Path, suffixes: tuple[str, ...]) -> list[tuple[tuple[str, ...], str]]:
+    """``(parts, path)`` of each regular file below ``root`` whose suffix is one of ``suffixes``:
+    ``parts`` the path relative to ``root``'s parent, split; sorted as ``sorted(root.rglob("*"))``
+    sorts them (by parts), with :func:`os.walk` (a few ms where pathlib's rglob took ~10 per call:
+    the freshness check runs on every ``wetclutch downshift``)."""
+    base = str(root.parent)
+    found = []
+    for folder, _, names in os.walk(root, followlinks=True):
+        rel = tuple(os.path.relpath(folder, base).split(os.sep))
+        for name in names:
+            path = os.path.join(folder, name)
+            if os.path.splitext(name)[1] in suffixes and os.path.isfile(path):
+                found.append(((*rel, name), path))
+    return sorted(found)
+
+
 def hash_sources(h, roots) -> None:
     """Feed ``h`` (a hashlib object) with the path and bytes of each source file under ``roots``
     (files with a suffix in :data:`SOURCE_SUFFIXES`, in sorted order, paths relative to each
     root's parent)."""
     for root in map(Path, roots):
-        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()):
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(path.read_bytes())
+        for parts, path in _files_below(root, SOURCE_SUFFIXES):
+            h.update("/".join(parts).encode())
+            with open(path, "rb") as fh:
+                h.update(fh.read())
 
 
 def sources_digest() -> str:
@@ -151,8 +168,8 @@ def sources_digest() -> str:
     h = hashlib.sha256()
     hash_sources(h, PACKAGES.values())
     for root in PACKAGES.values():
-        for path in sorted(root.rglob("*.so")):
-            h.update(str(path.relative_to(root.parent)).encode())
+        for parts, _ in _files_below(root, (".so",)):
+            h.update("/".join(parts).encode())
     return h.hexdigest()
 
 

@@ -105,12 +105,13 @@ def names_for(interface: str) -> list[str]:
 
 
 # ---------------------------------------------------------------------------- freshness
-def sources_digest(interface: str = "cs", fmi_version: int = 2, generated: Mapping[str, Path] | None = None) -> str:
+def sources_digest(interface: str = "cs", fmi_version: int = 2, generated: Mapping[str, Path] | None = None,
+                   packages: str | None = None) -> str:
     """SHA-256 (hex) of what the standalone FMUs of a folder are made of: the packages the
-    generator and the descriptions read (:func:`fmu.build.sources_digest`: blocks, siunits, fmu
-    with the shells), the FMI headers, the compiler and its flags, the interface and version, and
-    the files of ``generated`` folders."""
-    h = hashlib.sha256(packages_digest().encode())
+    generator and the descriptions read (:func:`fmu.build.sources_digest`, or ``packages`` when
+    the caller has it: blocks, siunits, fmu with the shells), the FMI headers, the compiler and its
+    flags, the interface and version, and the files of ``generated`` folders."""
+    h = hashlib.sha256((packages or packages_digest()).encode())
     for name in sorted(sources.HEADERS.glob("fmi*.h")):
         h.update(name.read_bytes())
     h.update(" ".join([*_compiler(), *cflags(), "-shared", interface, str(fmi_version)]).encode())
@@ -142,6 +143,7 @@ def ensure_built_standalone(out: str | Path = DEFAULT_DIR, log: Callable[[str], 
     builds from the same folders of C."""
     kinds = [("cs", 2), ("me", 2)] + ([("cs", 3)] if fmi3 else [])
     result = {}
+    packages = packages_digest()                 # once for every folder (it reads the packages' sources)
     for interface, version in kinds:
         target = folder(out, interface, version)
         target.mkdir(parents=True, exist_ok=True)
@@ -149,7 +151,7 @@ def ensure_built_standalone(out: str | Path = DEFAULT_DIR, log: Callable[[str], 
         paths = {name: target / f"{name}.fmu" for name in names}
         with exclusive_lock(target / LOCK, wait_message=log):
             given = generated if generated is not None else stamp_origin(target)
-            stamp = _stamp_text(sources_digest(interface, version, given), given)
+            stamp = _stamp_text(sources_digest(interface, version, given, packages), given)
             fresh = (target / STAMP).is_file() and (target / STAMP).read_text() == stamp \
                 and all(p.is_file() for p in paths.values())
             if not fresh:
