@@ -7,7 +7,10 @@ at least 20x faster), side by side in one run, alternating.
   --fmu-dir DIR`` runs: loading, initialization, the run with the compiled loop, the KPIs) with
   the pythonfmu FMUs of build/fmus and with the standalone FMUs (``build_fmu.py --standalone``,
   default build/fmus-standalone, built when stale at the optimization level of
-  $WETCLUTCH_STANDALONE_OPT, default -O2), the two alternating ``--repeat`` times; minimum of each;
+  $WETCLUTCH_STANDALONE_OPT, default -O2), the two alternating ``--repeat`` times; minimum of each,
+  in wall time and in the process's CPU time (``time.process_time``: the in-process FMUs included;
+  the steady figure on a shared, loaded machine, where the wall time depends on how the load
+  falls on each run);
 * **cosim.run**: the master's part of that call (``RunResult.info["wall_time_s"]``: loading the
   FMUs, initialization, the run);
 * **stepping loop**: the same, the loop alone (``Execution.step`` after ``prepare`` and
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import common  # noqa: F401
@@ -36,10 +40,11 @@ from common import machine, now, our_fmus, table
 
 
 def whole_call(fmu_dir: Path, h: float):
+    """(wall s, CPU s, the run) of one whole call."""
     from wetclutch.cosimulation import run_downshift_cosim
-    t0 = now()
+    t0, c0 = now(), time.process_time()
     run = run_downshift_cosim(step_size=h, fmu_dir=fmu_dir)
-    return now() - t0, run
+    return now() - t0, time.process_time() - c0, run
 
 
 def execution(fmu_dir: Path, h: float, **options):
@@ -110,31 +115,36 @@ def main(argv=None) -> int:
                                                             log=lambda m: print(m, file=sys.stderr)).values())).parent}
     h = args.step
     best = {k: float("inf") for k in dirs}
+    best_cpu = {k: float("inf") for k in dirs}
     best_run = {k: float("inf") for k in dirs}
     best_loop = {k: float("inf") for k in dirs}
     runs, info = {}, {}
     for r in range(args.repeat):                          # alternating: the shared machine's load drifts
         for kind, d in dirs.items():
-            dt, runs[kind] = whole_call(d, h)
+            dt, cpu, runs[kind] = whole_call(d, h)
             best[kind] = min(best[kind], dt)
+            best_cpu[kind] = min(best_cpu[kind], cpu)
             best_run[kind] = min(best_run[kind], runs[kind].result.info["wall_time_s"])
             dt_loop, steps, engine = loop(d, h)
             best_loop[kind] = min(best_loop[kind], dt_loop)
             info[kind] = (steps, engine)
-            print(f"  round {r + 1} {kind}: whole call {dt:.3f} s, loop {dt_loop:.3f} s ({engine})", file=sys.stderr)
+            print(f"  round {r + 1} {kind}: whole call {dt:.3f} s (CPU {cpu:.3f} s), loop {dt_loop:.3f} s ({engine})",
+                  file=sys.stderr)
     rows = []
     for kind, d in dirs.items():
         wall, step, io, steps = split(d, h)
-        rows.append([kind, info[kind][1], info[kind][0], best[kind], best_run[kind], best_loop[kind],
+        rows.append([kind, info[kind][1], info[kind][0], best[kind], best_cpu[kind], best_run[kind], best_loop[kind],
                      best_loop[kind] / info[kind][0] * 1e6, wall / steps * 1e6, step / steps * 1e6,
                      io / steps * 1e6, (wall - step - io) / steps * 1e6])
-    print(table(["FMUs", "loop engine", "base steps", "whole call s", "cosim.run s", "loop s", "loop us/step",
+    print(table(["FMUs", "loop engine", "base steps", "whole call s", "whole call CPU s", "cosim.run s", "loop s",
+                 "loop us/step",
                  "Python loop us/step", "doStep us/step", "set/get us/step", "master us/step"], rows,
                 f"downshift co-simulation at h = {h:g} s, minimum of {args.repeat} alternating runs"))
-    print(f"\nstandalone speed-up: whole call {best['pythonfmu'] / best['standalone']:.1f}x, "
+    print(f"\nstandalone speed-up: whole call {best['pythonfmu'] / best['standalone']:.1f}x "
+          f"(CPU time {best_cpu['pythonfmu'] / best_cpu['standalone']:.1f}x), "
           f"cosim.run {best_run['pythonfmu'] / best_run['standalone']:.1f}x, "
           f"stepping loop {best_loop['pythonfmu'] / best_loop['standalone']:.1f}x, doStep in the Python loop "
-          f"{rows[0][8] / rows[1][8]:.1f}x (issue 26 item 6 asks >= 20x)")
+          f"{rows[0][9] / rows[1][9]:.1f}x (issue 26 item 6 asks >= 20x)")
     print(f"largest difference of a recorded column, relative to its range: "
           f"{worst_difference(runs['standalone'], runs['pythonfmu']):.3g}")
     return 0
