@@ -1,0 +1,40 @@
+"""The FMUs' freshness digest (fmu/build.py) walks the packages with os.walk: the files, their
+order and so the digest are those of the pathlib walk it replaced (sorted ``rglob("*")``), so a
+folder built before the change is not rebuilt for it."""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from fmu.build import PACKAGES, SOURCE_SUFFIXES, _files_below, hash_sources
+
+
+def _pathlib_digest(roots) -> str:
+    h = hashlib.sha256()
+    for root in map(Path, roots):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()):
+            h.update(str(path.relative_to(root.parent)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def test_the_walk_is_the_sorted_rglob(tmp_path):
+    root = tmp_path / "pkg"
+    for name in ("a.py", "a/b.py", "a-b.py", "a/c/d.h", "a/c.toml", ".hidden.py", "x.txt", "Z.c", "a/c/e.xml",
+                 "b.so", "deep/er/still/f.py"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(name)
+    (root / "folder.py").mkdir()                          # a folder with a source suffix is not a file
+    expected = sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file())
+    got = _files_below(root, SOURCE_SUFFIXES)
+    assert [Path(path) for _, path in got] == expected
+    assert ["/".join(parts) for parts, _ in got] == [str(p.relative_to(tmp_path)) for p in expected]
+    h = hashlib.sha256()
+    hash_sources(h, [root])
+    assert h.hexdigest() == _pathlib_digest([root])
+
+
+def test_the_packages_digest_is_the_pathlib_one():
+    h = hashlib.sha256()
+    hash_sources(h, PACKAGES.values())
+    assert h.hexdigest() == _pathlib_digest(PACKAGES.values())
