@@ -41,7 +41,8 @@ from fmu.value_cache import FMI2_PLATFORM_DIR as PLATFORM_DIR
 
 SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
 #: the headers it includes from its folder
-HEADERS = (SOURCE.parent / "fmi2_states.h", SOURCE.parent / "python_loader.h", SOURCE.parent / "value_cache.h")
+HEADERS = (SOURCE.parent / "fmi2_states.h", SOURCE.parent / "python_loader.h", SOURCE.parent / "value_cache.h",
+           SOURCE.parent / "log_categories.h")
 ENV_FILE = "resources/python_env.txt"
 VARIABLES_FILE = "resources/fmi_variables.txt"
 INNER_SUFFIX = "_pythonfmu.so"

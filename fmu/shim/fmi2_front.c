@@ -105,6 +105,7 @@ typedef struct {
 #define MIN_MINOR 11 /* Python 3.11 or newer */
 
 #include "fmi2_states.h"
+#include "log_categories.h"   /* the host's debug logging, shared with the standalone shells */
 
 /* ------------------------------------------------------------------ the wrapped library */
 #define FMI2_FUNCTIONS(X)                                                                        \
@@ -208,7 +209,6 @@ static void resources_dir(const char *resource_uri, char *out, size_t size) {
 
 
 /* ------------------------------------------------------------------ instances */
-#define MAX_CATEGORIES 16
 /* the model's Model Exchange function (fmu/me_front_end.py): operation op (ME_* below) with
  * time t, n_in values in, n_out values out and the flags of the operation; it returns an
  * fmi2Status and may write a message (NUL-terminated, at most message_size bytes) */
@@ -219,9 +219,7 @@ typedef struct {
     fmi2CallbackFunctions callbacks;     /* given to pythonfmu: our logger, env = this */
     fmi2CallbackLogger host_logger;
     fmi2ComponentEnvironment host_env;
-    int logging_on;                       /* the host's debug-logging setting */
-    size_t n_categories;
-    char categories[MAX_CATEGORIES][64];
+    log_categories log;                   /* the host's debug-logging setting (log_categories.h) */
     volatile int error_logged;            /* a message with status >= fmi2Error in this call */
     volatile int terminated;              /* the slave logged in category TERMINATED_CATEGORY */
     int state;                            /* the FMI 2.0 state (fmi2_states.h) */
@@ -249,14 +247,6 @@ static const char *status_category(fmi2Status status) {
     }
 }
 
-static int category_enabled(const Instance *c, const char *category) {
-    if (!c->logging_on) return 0;
-    if (c->n_categories == 0) return 1;
-    for (size_t i = 0; i < c->n_categories; i++)
-        if (!strcmp(c->categories[i], category) || !strcmp(c->categories[i], "logAll")) return 1;
-    return 0;
-}
-
 /* Forward finished text to a host logger as its format, every '%' doubled and no arguments:
  * hosts that cannot read varargs (FMPy's ctypes logger) print the format as it is, and a
  * '%' in a message is never read as a conversion (pythonfmu 0.7 passes its text that way). */
@@ -282,7 +272,7 @@ static void front_logger(fmi2ComponentEnvironment env, fmi2String instance_name,
     if (category && !strcmp(category, TERMINATED_CATEGORY)) c->terminated = 1;
     const char *cat = category && category[0] ? category : status_category(status);
     if (!c->host_logger) return;
-    if (status >= fmi2Error || category_enabled(c, cat))
+    if (status >= fmi2Error || log_category_enabled(&c->log, cat))
         forward_text(c->host_logger, c->host_env, instance_name, status, cat, message);
 }
 
@@ -352,7 +342,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     c->callbacks.componentEnvironment = c;
     c->state = ST_INSTANTIATED;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
-    c->logging_on = loggingOn ? 1 : 0;
+    c->log.on = loggingOn ? 1 : 0;
     creating = c;                          /* the model's constructor may attach a value cache */
     creating_me = c->me ? c : NULL;        /* and must attach its Model Exchange function */
     /* pythonfmu has Co-Simulation only: a Model Exchange instance is one underneath */
@@ -419,13 +409,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggi
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
     if (!allowed(c, "fmi2SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi2Error;
-    c->logging_on = loggingOn ? 1 : 0;
-    c->n_categories = 0;
-    for (size_t i = 0; i < nCategories && categories; i++) {
-        if (!categories[i]) continue;
-        if (c->n_categories == MAX_CATEGORIES) break;
-        snprintf(c->categories[c->n_categories++], sizeof c->categories[0], "%s", categories[i]);
-    }
+    log_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi2OK;
 }
 

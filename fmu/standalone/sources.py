@@ -4,7 +4,8 @@ compiled from (:mod:`fmu.standalone.build`):
 
 * the FMI shell of the FMU's FMI version (``shell/fmi2_shell.c`` with the FMI 2.0 state machine
   ``fmu/shim/fmi2_states.h`` of the pythonfmu FMUs' front end, or ``shell/fmi3_shell.c``) and
-  ``shell/shell_core.c`` (the semantics of ``fmu/component_slave.py``) with its header;
+  ``shell/shell_core.c`` (the semantics of ``fmu/component_slave.py``) with its header and the
+  debug-logging categories ``fmu/shim/log_categories.h`` of both pythonfmu front ends;
 * ``fmu_table.c``: the FMU's variables as the shell needs them (:func:`table_source`), written
   from the FMU's modelDescription.xml, the one source of the names, value references,
   causalities, variabilities and ranges;
@@ -32,6 +33,8 @@ HERE = Path(__file__).resolve().parent
 SHELL = HERE / "shell"
 #: the FMI 2.0 state machine, shared with the pythonfmu FMUs' front end
 FMI2_STATES = HERE.parent / "shim" / "fmi2_states.h"
+#: the host's debug logging, shared with the pythonfmu front ends (included by shell_core.h)
+LOG_CATEGORIES = HERE.parent / "shim" / "log_categories.h"
 #: the contract with the generated component
 CONTRACT = HERE / "include" / "wc_component.h"
 #: the FMI headers of the standard (FMPy's copies)
@@ -179,6 +182,7 @@ def write_sources(desc: Description, component_dir: Path, model_unit: str, dest:
 
     for name in (*units, *included):
         copy(SHELL / name)
+    copy(LOG_CATEGORIES)
     if desc.fmi_version == 2:
         copy(FMI2_STATES)
     for name in HEADER_NAMES[desc.fmi_version]:

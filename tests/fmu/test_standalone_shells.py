@@ -259,6 +259,27 @@ def test_the_run_ends_where_the_model_says_so(probe, kind):
     assert math.isclose(p.get("y")[0], GAIN * (X0 + RATE * 0.5 * 0.3), rel_tol=1e-14)
 
 
+@pytest.mark.parametrize("categories, shown", [(None, False), ([], True), (["logStatusWarning"], True),
+                                               (["logEvents"], False), (["logEvents", "logAll"], True)])
+@pytest.mark.parametrize("kind", ["cs2", "cs3"])
+def test_debug_logging_passes_the_categories_the_host_asked_for(standalone_probes, tmp_path, kind, categories,
+                                                                shown):
+    """fmu/shim/log_categories.h (the front ends' and the shells' one copy): the range warning
+    (category logStatusWarning) reaches the host when logging is on for no category in particular,
+    for its own or for logAll; not when logging is off or on for another; errors always do."""
+    p = Probe(standalone_probes[kind], tmp_path, kind)
+    if categories is not None:
+        p.fmu.setDebugLogging(True, categories)
+    p.start()
+    p.set(u=5.0)                                         # z = 15 > 10
+    p.step(0.0, 0.1)
+    assert any("left its declared range" in m for s, _, m in p.messages if s == 1) == shown
+    with pytest.raises(FMICallException):
+        p.set(rate=11.0)                                 # an error is logged whatever the categories
+    assert any("'rate'" in m for m in p.texts(3))
+    p.fmu.freeInstance()
+
+
 @pytest.mark.parametrize("kind", ["cs2", "cs3"])
 def test_an_output_leaving_its_range_is_warned_once(standalone_probes, tmp_path, kind):
     p = Probe(standalone_probes[kind], tmp_path, kind)

@@ -113,6 +113,7 @@ static void resources_dir(const char *resource, char *out, size_t size);  /* bel
     }
 #define LOADER_RESOLVE_INNER FMI3_FUNCTIONS(RESOLVE)
 #include "../../shim/python_loader.h"   /* shared with the FMI 2.0 front end */
+#include "../../shim/log_categories.h"  /* the host's debug logging: also the standalone shells' */
 #undef RESOLVE
 
 /* the FMU's resources/ directory: beside our binaries/x86_64-linux/, else the host's path */
@@ -156,14 +157,11 @@ static void read_variables(const char *resources) {
 }
 
 /* ------------------------------------------------------------------ instances */
-#define MAX_CATEGORIES 16
 typedef struct {
     fmi3Instance inner;
     fmi3LogMessageCallback host_logger;
     fmi3InstanceEnvironment host_env;
-    int logging_on;
-    size_t n_categories;
-    char categories[MAX_CATEGORIES][64];
+    log_categories log;           /* the host's debug logging (log_categories.h) */
     volatile int error_logged;            /* a message with status >= fmi3Error in this call */
     int state;
     char name[256];
@@ -189,20 +187,12 @@ static const char *status_category(fmi3Status status) {
     }
 }
 
-static int category_enabled(const Instance *c, const char *category) {
-    if (!c->logging_on) return 0;
-    if (c->n_categories == 0) return 1;
-    for (size_t i = 0; i < c->n_categories; i++)
-        if (!strcmp(c->categories[i], category) || !strcmp(c->categories[i], "logAll")) return 1;
-    return 0;
-}
-
 static void front_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
     Instance *c = (Instance *)env;
     if (!c) return;
     if (status >= fmi3Error) c->error_logged = 1;
     const char *cat = category && category[0] ? category : status_category(status);
-    if (c->host_logger && (status >= fmi3Error || category_enabled(c, cat)))
+    if (c->host_logger && (status >= fmi3Error || log_category_enabled(&c->log, cat)))
         c->host_logger(c->host_env, status, cat, message ? message : "");
 }
 
@@ -337,7 +327,7 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3Str
     }
     c->host_logger = logMessage;
     c->host_env = instanceEnvironment;
-    c->logging_on = loggingOn ? 1 : 0;
+    c->log.on = loggingOn ? 1 : 0;
     c->state = ST_INSTANTIATED;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
     /* pythonfmu3 always logs (the filter is ours); no intermediate update (the FMU provides none) */
@@ -396,13 +386,7 @@ EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean logging
     Instance *c = (Instance *)instance;
     if (!c) return fmi3Error;
     if (!allowed(c, "fmi3SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi3Error;
-    c->logging_on = loggingOn ? 1 : 0;
-    c->n_categories = 0;
-    for (size_t i = 0; i < nCategories && categories; i++) {
-        if (!categories[i]) continue;
-        if (c->n_categories == MAX_CATEGORIES) break;
-        snprintf(c->categories[c->n_categories++], sizeof c->categories[0], "%s", categories[i]);
-    }
+    log_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi3OK;
 }
 

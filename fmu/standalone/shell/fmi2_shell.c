@@ -31,7 +31,7 @@ typedef struct {
     sh_model *m;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
-    sh_categories log;            /* the host's debug logging */
+    log_categories log;            /* the host's debug logging */
     int state;                    /* fmi2_states.h */
     int terminated;               /* the model asked to end the simulation */
     int me;                       /* made with fmi2ModelExchange */
@@ -56,7 +56,7 @@ static void forward_text(fmi2CallbackLogger logger, fmi2ComponentEnvironment env
 
 static void shell_logger(void *env, int status, const char *category, const char *message) {
     Instance *c = (Instance *)env;
-    if (c->logger && (status >= fmi2Error || sh_category_enabled(&c->log, category)))
+    if (c->logger && (status >= fmi2Error || log_category_enabled(&c->log, category)))
         forward_text(c->logger, c->env, c->name, (fmi2Status)status, category, message);
 }
 
@@ -193,7 +193,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean 
     Instance *c = (Instance *)component;
     if (!c) return fmi2Error;
     if (!allowed(c, "fmi2SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi2Error;
-    sh_categories_set(&c->log, loggingOn, nCategories, categories);
+    log_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi2OK;
 }
 

@@ -34,7 +34,7 @@ typedef struct {
     sh_model *m;
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
-    sh_categories log;            /* the host's debug logging */
+    log_categories log;            /* the host's debug logging */
     int state, terminated, me;
     char name[256];
 } Instance;
@@ -57,7 +57,7 @@ static const char *state_name(int state) {
 
 static void shell_logger(void *env, int status, const char *category, const char *message) {
     Instance *c = (Instance *)env;
-    if (c->logger && (status >= fmi3Error || sh_category_enabled(&c->log, category)))
+    if (c->logger && (status >= fmi3Error || log_category_enabled(&c->log, category)))
         c->logger(c->env, (fmi3Status)status, category, message);
 }
 
@@ -235,7 +235,7 @@ EXPORT fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean logging
     Instance *c = (Instance *)instance;
     if (!c) return fmi3Error;
     if (!allowed(c, "fmi3SetDebugLogging", ST_ANY_BUT_FATAL)) return fmi3Error;
-    sh_categories_set(&c->log, loggingOn, nCategories, categories);
+    log_categories_set(&c->log, loggingOn, nCategories, categories);
     return fmi3OK;
 }
 

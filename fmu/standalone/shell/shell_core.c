@@ -558,24 +558,6 @@ int sh_state_restore(sh_model *m, const void *state, size_t size) {
 
 
 /* ---------------------------------------------------------------- what both FMI shells share */
-void sh_categories_set(sh_categories *l, int on, size_t n, const char *const names[]) {
-    l->on = on ? 1 : 0;
-    l->n = 0;
-    for (size_t i = 0; i < n && names; i++) {
-        if (!names[i]) continue;
-        if (l->n == SH_MAX_CATEGORIES) break;
-        snprintf(l->names[l->n++], sizeof l->names[0], "%s", names[i]);
-    }
-}
-
-int sh_category_enabled(const sh_categories *l, const char *category) {
-    if (!l->on) return 0;
-    if (l->n == 0) return 1;
-    for (size_t i = 0; i < l->n; i++)
-        if (!strcmp(l->names[i], category) || !strcmp(l->names[i], "logAll")) return 1;
-    return 0;
-}
-
 const char *sh_me_sizes(const void *values, size_t n, size_t expected, const char *what, char *why, size_t len) {
     if (n != expected) snprintf(why, len, "%zu values given, but the FMU has %zu %s", n, expected, what);
     else if (n && !values) snprintf(why, len, "the array of %zu %s is NULL", n, what);

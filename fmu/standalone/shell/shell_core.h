@@ -25,6 +25,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "log_categories.h"
 #include "wc_component.h"
 
 enum { SH_OK = 0, SH_WARNING = 1, SH_DISCARD = 2, SH_ERROR = 3, SH_FATAL = 4 };
@@ -103,15 +104,7 @@ void sh_repr(double v, char *out, size_t n);
  * "<instance>: <call> refused: <why>" and returns Error (the texts are the same in both versions
  * but for the name of the FMU state, sh_state_kind.word). */
 
-/* the host's debug logging (fmi2SetDebugLogging / fmi3SetDebugLogging) */
-#define SH_MAX_CATEGORIES 16
-typedef struct {
-    int on;                       /* loggingOn */
-    size_t n;                     /* 0: every category */
-    char names[SH_MAX_CATEGORIES][64];
-} sh_categories;
-void sh_categories_set(sh_categories *l, int on, size_t n, const char *const names[]);
-int sh_category_enabled(const sh_categories *l, const char *category);   /* 1: forward a message of it */
+/* the host's debug logging: log_categories.h (shared with the pythonfmu front ends) */
 
 /* Model Exchange: n values given where the FMU has `expected` `what` (continuous states, ...) */
 const char *sh_me_sizes(const void *values, size_t n, size_t expected, const char *what, char *why, size_t len);
