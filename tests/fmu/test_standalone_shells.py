@@ -139,6 +139,52 @@ def test_fmu_state_round_trip_serialized_and_into_another_instance(probe, kind):
     assert len(blob) > 12
 
 
+@pytest.mark.parametrize("kind", ["cs2", "cs3"])
+def test_fmu_state_refusals_name_the_call_and_keep_the_instance(probe, kind):
+    """The FMU state code both shells share (shell_core.c): bytes that are not a state of this FMU
+    (another magic, a state of another FMI version, a short buffer, an impossible instance state)
+    are refused with fmiError naming the call, and the instance goes on."""
+    a = probe(kind, "a")
+    a.start()
+    a.step(0.0, 1e-3)
+    word = "FMUState" if a.fmi3 else "FMUstate"
+    deserialize = a.fmu.deserializeFMUState if a.fmi3 else a.fmu.deSerializeFMUstate
+    blob = (a.fmu.serializeFMUState if a.fmi3 else a.fmu.serializeFMUstate)(
+        (a.fmu.getFMUState if a.fmi3 else a.fmu.getFMUstate)())
+    other = (b"FMS1" if a.fmi3 else b"FMS3") + blob[4:]       # the other version's magic
+    two_states = blob[:4] + (3).to_bytes(4, "little") + blob[8:]
+    call = "fmi3DeserializeFMUState" if a.fmi3 else "fmi2DeSerializeFMUstate"
+    for bad in (other, blob[:-1], two_states, b"\0" * len(blob)):
+        a.messages.clear()
+        with pytest.raises(FMICallException):
+            deserialize(bad)
+        assert a.texts(3) == [f"a: {call} refused: the bytes are not an FMU state serialized by this FMU"]
+    a.messages.clear()
+    foreign = (ctypes.c_double * 8)()                         # memory that is not a state
+    with pytest.raises(FMICallException):
+        (a.fmu.setFMUState if a.fmi3 else a.fmu.setFMUstate)(ctypes.c_void_p(ctypes.addressof(foreign)))
+    assert a.texts(3) == [f"a: fmi{3 if a.fmi3 else 2}Set{word} refused: the {word} is not an FMU state of this FMU"]
+    (a.fmu.setFMUState if a.fmi3 else a.fmu.setFMUstate)(deserialize(blob))    # a good one still works
+    a.step(1e-3, 1e-3)
+    assert math.isfinite(a.get("y")[0])
+
+
+@pytest.mark.parametrize("kind", ["me2", "me3"])
+def test_model_exchange_arrays_of_the_wrong_size_are_refused(probe, kind):
+    p = probe(kind, "m")
+    p.start()
+    x = (ctypes.c_double * 4)()
+    call = "fmi3GetContinuousStates" if p.fmi3 else "fmi2GetContinuousStates"
+    for n, text in ((2, "2 values given, but the FMU has 1 continuous states"),
+                    (1, "the array of 1 continuous states is NULL")):
+        p.messages.clear()
+        with pytest.raises(FMICallException):
+            p.fmu.getContinuousStates(x if n == 2 else None, n)
+        assert p.texts(3) == [f"m: {call} refused: {text}"]
+    p.fmu.getContinuousStates(x, 1)
+    assert x[0] == X0
+
+
 @pytest.mark.parametrize("kind", ["cs2", "cs3", "me2", "me3"])
 def test_out_of_range_parameter_is_refused_naming_it(probe, kind):
     p = probe(kind)
@@ -211,6 +257,27 @@ def test_the_run_ends_where_the_model_says_so(probe, kind):
     if not p.fmi3:
         assert p.fmu.getBooleanStatus(3) == 1            # fmi2Terminated
     assert math.isclose(p.get("y")[0], GAIN * (X0 + RATE * 0.5 * 0.3), rel_tol=1e-14)
+
+
+@pytest.mark.parametrize("categories, shown", [(None, False), ([], True), (["logStatusWarning"], True),
+                                               (["logEvents"], False), (["logEvents", "logAll"], True)])
+@pytest.mark.parametrize("kind", ["cs2", "cs3"])
+def test_debug_logging_passes_the_categories_the_host_asked_for(standalone_probes, tmp_path, kind, categories,
+                                                                shown):
+    """fmu/shim/log_categories.h (the front ends' and the shells' one copy): the range warning
+    (category logStatusWarning) reaches the host when logging is on for no category in particular,
+    for its own or for logAll; not when logging is off or on for another; errors always do."""
+    p = Probe(standalone_probes[kind], tmp_path, kind)
+    if categories is not None:
+        p.fmu.setDebugLogging(True, categories)
+    p.start()
+    p.set(u=5.0)                                         # z = 15 > 10
+    p.step(0.0, 0.1)
+    assert any("left its declared range" in m for s, _, m in p.messages if s == 1) == shown
+    with pytest.raises(FMICallException):
+        p.set(rate=11.0)                                 # an error is logged whatever the categories
+    assert any("'rate'" in m for m in p.texts(3))
+    p.fmu.freeInstance()
 
 
 @pytest.mark.parametrize("kind", ["cs2", "cs3"])
