@@ -51,9 +51,24 @@ class Stepping:
         self._notify("progress", t, k, k / self.record.grid.steps)
 
     def _loop(self, until: int | None = None) -> None:
-        if self.record.engine == "native":
+        if self.record.engine == "native" and self.algorithm.uniform_grid:
             self._native_loop(until)
             return
+        if self.record.engine != "native":
+            self._python_loop(until)
+            return
+        # the variable step: this loop, its policy in Python, its Jacobi steps in C (cosim.native.plan.SubLoop)
+        from .native.plan import SubLoop
+        if self._native is None:
+            self._native = SubLoop(self)
+        CALL.native, CALL.names = self._native.loop, [s.name for s in self.slaves]
+        self.algorithm.native = self._native
+        try:
+            self._python_loop(until)
+        finally:
+            self.algorithm.native = CALL.native = None
+
+    def _python_loop(self, until: int | None) -> None:
         rec = self.record
         grid = rec.grid
         n = grid.steps if until is None else until

@@ -135,6 +135,10 @@ class VariableStep(Algorithm):
     uniform_grid = False
     consistent_at_termination = False
 
+    #: the compiled mechanics of :meth:`_sub` (:class:`cosim.native.plan.SubLoop`), set by the execution
+    #: when its engine is native; None: Python
+    native = None
+
     def __init__(self, **options):
         super().__init__(**options)
         v = self.option_values
@@ -264,33 +268,56 @@ class VariableStep(Algorithm):
                 H = min(H, m - k % m)
         return H
 
+    def gather(self, stepping: tuple) -> Gather:
+        """The gather of the inputs of the components ``stepping`` (indices), made once."""
+        g = self.gathers.get(stepping)
+        if g is None:
+            c = self.c
+            g = self.gathers[stepping] = Gather(c, [c.io[i] for i in stepping], self.h_ns / 1e9, None)
+        return g
+
     def _sub(self, k: int, H: int):
         """One Jacobi step of ``H`` base steps from ``k`` (sampled components at their instants over their
-        period; they publish at its end). Returns the slave that terminated, or None."""
+        period; they publish at its end). Returns the slave that terminated, or None. Its mechanics
+        run in C (:class:`cosim.native.plan.SubLoop`, the same FMU calls in the same order) when the
+        execution's engine is native (``self.native`` set), else in Python (``native = False``)."""
         c = self.c
         stepping = tuple(i for i, m in enumerate(self.multiple) if m == 1 or k % m == 0)
-        gather = self.gathers.get(stepping)
-        if gather is None:
-            gather = self.gathers[stepping] = Gather(c, [c.io[i] for i in stepping], self.h_ns / 1e9, None)
+        gather = self.gather(stepping)
+        steps = [(i, k + (H if self.multiple[i] == 1 else self.multiple[i])) for i in stepping
+                 if self.sampled_from.get(i) != k]
+        reads = [i for i, m in enumerate(self.multiple) if m == 1 or (k + H) % m == 0]
+        if self.native is not None:
+            return self._sub_native(k, H, gather, steps, reads)
         t = self.time(k)
         gather(t)
         stats = self.stats.do_steps
-        for i in stepping:
-            if self.sampled_from.get(i) == k:
-                continue
-            s, m = c.slaves[i], self.multiple[i]
+        for i, end in steps:
+            s = c.slaves[i]
             s.write_inputs()
             stats[s.name] += 1
-            if not s.do_step(t, self.time(k + (H if m == 1 else m)) - t):
+            if not s.do_step(t, self.time(end) - t):
                 return s
-            if m > 1:
+            if self.multiple[i] > 1:
                 self.sampled_from[i] = k
-        for s, m in zip(c.slaves, self.multiple):
-            if m == 1 or (k + H) % m == 0:
-                s.read_outputs()
+        for i in reads:
+            c.slaves[i].read_outputs()
         if self.refresh is not None:
             self.refresh(k + H, self.time(k + H))
         return None
+
+    def _sub_native(self, k: int, H: int, gather: Gather, steps: list, reads: list):
+        """:meth:`_sub` through the compiled loop, with the same bookkeeping (also when it raises)."""
+        native = self.native
+        try:
+            ended = native.sub(k, gather, steps, reads, k + H if self.refresh is not None else -1)
+        finally:
+            stats = self.stats.do_steps
+            for n, (i, _) in enumerate(steps[:native.called]):
+                stats[self.names[i]] += 1
+                if n < native.stepped and self.multiple[i] > 1:
+                    self.sampled_from[i] = k
+        return None if ended is None else self.c.slaves[ended]
 
     def _plain(self, k: int, H: int, planned: float, cut: bool):
         """A step taken once: one base step, or any step without rollback (estimate: half the change)."""

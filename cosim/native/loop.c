@@ -67,11 +67,14 @@
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
 #endif
 
-#define PROGRAM_VERSION 2
+#define PROGRAM_VERSION 3
 
 enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2 };
 enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
 enum { KIND_REAL = 0, KIND_INT32 = 1, KIND_INT64 = 2 };
+/* the schedule of the program: Jacobi's phases, Gauss-Seidel's entries, or none (sub-steps: the
+ * variable-step master calls sub() per Jacobi step of its own choosing) */
+enum { MODE_JACOBI = 0, MODE_GAUSS_SEIDEL = 1, MODE_SUB = 2 };
 
 typedef int (*set_fn)(void *, const unsigned int *, size_t, const void *);
 typedef int (*get_fn)(void *, const unsigned int *, size_t, void *);
@@ -123,8 +126,8 @@ typedef struct {
     int nslaves, ngathers;
     Slave *slaves;
     Gather *gathers;
-    int gauss_seidel;
-    int nphases;             /* Jacobi: period of the phase table; Gauss-Seidel: entries */
+    int gauss_seidel;        /* the mode: MODE_JACOBI, MODE_GAUSS_SEIDEL or MODE_SUB */
+    int nphases;             /* Jacobi: period of the phase table; Gauss-Seidel: entries; sub: 0 */
     Phase *phases;
     Entry *entries;
     int nrefresh;            /* phases of the refresh table (0: no refresh) */
@@ -143,6 +146,10 @@ typedef struct {
     Py_ssize_t nblocks;
     /* results of the last run(), read by Python */
     long long k, rows, slave, sweeps, calls;
+    /* sub(): the doSteps called (after their inputs were set) and those that succeeded */
+    long long called, stepped;
+    int *sub_slave, *sub_read;   /* sub(): its steps and reads, nslaves each at most */
+    int64_t *sub_end;
     /* where the loop is, for the exit guard: slave and op of the fmi2 call in progress (-1: none) */
     long long busy_slave, busy_op;
 } Loop;
@@ -348,8 +355,9 @@ static int read_program(Loop *L, Reader *r, const double *d) {
         || next_int(r, &L->ns, 0, 1, "time mode") < 0 || next(r, &L->tn) < 0 || next(r, &L->hn) < 0
         || next_int(r, &L->nslaves, 0, INT32_MAX, "slaves") < 0
         || next_int(r, &L->ngathers, 0, INT32_MAX, "gathers") < 0
-        || next_int(r, &L->gauss_seidel, 0, 1, "algorithm") < 0
-        || next_int(r, &L->nphases, 1, INT32_MAX, "phases") < 0
+        || next_int(r, &L->gauss_seidel, MODE_JACOBI, MODE_SUB, "algorithm") < 0
+        || next_int(r, &L->nphases, L->gauss_seidel == MODE_SUB ? 0 : 1, L->gauss_seidel == MODE_SUB ? 0 : INT32_MAX,
+                    "phases") < 0
         || next_int(r, &L->nrefresh, 0, INT32_MAX, "refresh phases") < 0
         || next_int(r, &L->max_sweeps, 1, INT32_MAX, "sweeps") < 0)
         return -1;
@@ -358,7 +366,12 @@ static int read_program(Loop *L, Reader *r, const double *d) {
     L->div = d[2];
     L->tol = d[3];
     if (read_slaves(L, r) < 0 || read_gathers(L, r) < 0) return -1;
-    if ((L->gauss_seidel ? read_gauss_seidel(L, r) : read_jacobi(L, r)) < 0) return -1;
+    if (L->gauss_seidel == MODE_SUB) {
+        if (!(L->sub_slave = alloc(L, L->nslaves, sizeof(int))) || !(L->sub_read = alloc(L, L->nslaves, sizeof(int)))
+            || !(L->sub_end = alloc(L, L->nslaves, sizeof(int64_t))))
+            return -1;
+    } else if ((L->gauss_seidel ? read_gauss_seidel(L, r) : read_jacobi(L, r)) < 0)
+        return -1;
     if (read_refresh(L, r) < 0 || read_cells(L, r) < 0) return -1;
     if (r->i != r->n) {
         PyErr_SetString(PyExc_ValueError, "cosim.native._loop: the program has trailing data");
@@ -583,6 +596,86 @@ static int step_gauss_seidel(Loop *L, int64_t k) {
     return 1;
 }
 
+/* VariableStep._sub's mechanics (MODE_SUB): from base step k the gather g (-1: none), then per
+ * entry j of the steps its inputs set and fmi2DoStep(t_k, t_{end[j]} - t_k) (L->called counts the
+ * doSteps begun, L->stepped those that succeeded), the outputs of the reading slaves read, and the
+ * feedthrough refresh of base step refresh_k (-1: none). 1 done, 0 terminated (L->slave), -1 error */
+static int sub_step(Loop *L, int64_t k, int g, int nsteps, int nreads, int64_t refresh_k) {
+    double t = time_of(L, k);
+    if (g >= 0) gather(L, g);
+    for (int j = 0; j < nsteps; j++) {
+        int i = L->sub_slave[j], r;
+        if (write_inputs(L, i) < 0) return -1;
+        L->called++;
+        r = do_step(L, i, t, time_of(L, L->sub_end[j]) - t);
+        if (r <= 0) {
+            L->slave = i;
+            return r;
+        }
+        L->stepped++;
+    }
+    for (int j = 0; j < nreads; j++)
+        if (read_outputs(L, L->sub_read[j]) < 0) return -1;
+    if (refresh_k >= 0 && L->nrefresh && refresh(L, refresh_k) < 0) return -1;
+    return 1;
+}
+
+/* the ints of a tuple into out[] (at most cap), each within [lo, hi]; the count, -1 on error */
+static int tuple_ints(PyObject *tup, int *out32, int64_t *out64, int stride, int cap, long long lo, long long hi) {
+    Py_ssize_t n = PyTuple_GET_SIZE(tup);
+    if (n % stride || n / stride > cap) {
+        PyErr_SetString(PyExc_ValueError, "sub(): a tuple of steps or reads is too long or odd");
+        return -1;
+    }
+    for (Py_ssize_t a = 0; a < n; a++) {
+        long long v = PyLong_AsLongLong(PyTuple_GET_ITEM(tup, a));
+        if (v == -1 && PyErr_Occurred()) return -1;
+        if (stride == 2 && a % 2) {          /* the end base step of a step */
+            if (v < 0) {
+                PyErr_SetString(PyExc_ValueError, "sub(): a step ends before the grid's origin");
+                return -1;
+            }
+            out64[a / 2] = v;
+            continue;
+        }
+        if (v < lo || v > hi) {
+            PyErr_SetString(PyExc_ValueError, "sub(): a slave index out of range");
+            return -1;
+        }
+        out32[a / stride] = (int)v;
+    }
+    return (int)(n / stride);
+}
+
+static PyObject *Loop_sub(Loop *L, PyObject *args) {
+    long long k, refresh_k;
+    int g, nsteps, nreads, r;
+    PyObject *steps, *reads;
+    if (!PyArg_ParseTuple(args, "LiO!O!L:sub", &k, &g, &PyTuple_Type, &steps, &PyTuple_Type, &reads, &refresh_k))
+        return NULL;
+    if (!L->ready || L->gauss_seidel != MODE_SUB) {
+        PyErr_SetString(PyExc_RuntimeError, "sub() on a Loop whose program has a schedule of its own (or none)");
+        return NULL;
+    }
+    if (k < 0 || g < -1 || g >= L->ngathers) {
+        PyErr_SetString(PyExc_ValueError, "sub(k, gather, steps, reads, refresh_k): bad base step or gather");
+        return NULL;
+    }
+    if ((nsteps = tuple_ints(steps, L->sub_slave, L->sub_end, 2, L->nslaves, 0, L->nslaves - 1)) < 0
+        || (nreads = tuple_ints(reads, L->sub_read, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0)
+        return NULL;
+    L->called = L->stepped = 0;
+    L->slave = -1;
+    L->busy_slave = L->busy_op = -1;
+    L->k = k;
+    Py_BEGIN_ALLOW_THREADS
+    r = sub_step(L, k, g, nsteps, nreads, refresh_k);
+    Py_END_ALLOW_THREADS
+    L->busy_slave = L->busy_op = -1;
+    if (r < 0) return NULL;
+    return PyLong_FromLongLong(r == 0 ? L->slave : -1);
+}
+
 static void record_row(const Loop *L, double *row, int64_t k) {
     row[0] = time_of(L, k);
     for (int j = 0; j < L->ncols; j++) {
@@ -607,8 +700,8 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
     double *rows;
     if (!PyArg_ParseTuple(args, "LLLLpKn:run", &k, &stop, &end, &every, &check, &row_addr, &free_rows))
         return NULL;
-    if (!L->ready) {
-        PyErr_SetString(PyExc_RuntimeError, "run() on a Loop whose program was not read");
+    if (!L->ready || L->gauss_seidel == MODE_SUB) {
+        PyErr_SetString(PyExc_RuntimeError, "run() on a Loop whose program was not read (or has no schedule)");
         return NULL;
     }
     if (k < 0 || every < 1 || free_rows < 1 || !row_addr || end > stop) {
@@ -739,6 +832,12 @@ static PyMethodDef Loop_methods[] = {
      "BLOCK_FULL, TERMINATED (Loop.slave terminated in step Loop.k), NONFINITE (after step\n"
      "Loop.k - 1) or STOPPED (request_stop(True) was called; step Loop.k not begun). Loop.k is the next base step (on an exception: the step that failed),\n"
      "Loop.rows the rows written."},
+    {"sub", (PyCFunction)Loop_sub, METH_VARARGS,
+     "sub(k, gather, steps, reads, refresh_k) -> the slave that terminated, or -1\n\n"
+     "One Jacobi step of the variable-step master from base step k (a program without a schedule):\n"
+     "the gather (-1: none), per (slave, end base step) pair of the flat tuple steps its inputs set and\n"
+     "its doStep to t(end), the outputs of the slaves in reads read, then the feedthrough refresh of\n"
+     "base step refresh_k (-1: none). Loop.called and Loop.stepped count the doSteps begun and done."},
     {NULL, NULL, 0, NULL}};
 
 static PyMemberDef Loop_members[] = {
@@ -747,6 +846,8 @@ static PyMemberDef Loop_members[] = {
     {"slave", T_LONGLONG, offsetof(Loop, slave), READONLY, "the slave that terminated (-1: none)"},
     {"sweeps", T_LONGLONG, offsetof(Loop, sweeps), READONLY, "feedthrough refresh sweeps made"},
     {"calls", T_LONGLONG, offsetof(Loop, calls), READONLY, "components refreshed"},
+    {"called", T_LONGLONG, offsetof(Loop, called), READONLY, "sub(): the doSteps begun (their inputs set)"},
+    {"stepped", T_LONGLONG, offsetof(Loop, stepped), READONLY, "sub(): the doSteps that succeeded"},
     {"busy_slave", T_LONGLONG, offsetof(Loop, busy_slave), READONLY, "the slave in an fmi2 call (-1: none)"},
     {"busy_op", T_LONGLONG, offsetof(Loop, busy_op), READONLY, "that call: OP_SET, OP_GET, OP_STEP (-1: none)"},
     {NULL, 0, 0, 0, NULL}};

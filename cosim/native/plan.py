@@ -45,17 +45,22 @@ import numpy as np
 
 from ..algorithm import GaussSeidel, Jacobi
 from ..algorithm.coupling import Gather
+from ..algorithm.variable_step import VariableStep
 from ..observer import TimeSeriesObserver
 from ..fmi.slave import FMUSlave
 from . import extension
 
-__all__ = ["NativeLoop", "unsupported", "ALGORITHMS", "CHUNK"]
+__all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 
-#: the algorithms the compiled loop runs: exactly these classes (a subclass may step differently)
-ALGORITHMS = (Jacobi, GaussSeidel)
+#: the algorithms the compiled loop runs: exactly these classes (a subclass may step differently);
+#: VariableStep keeps its policy in Python and steps through :class:`SubLoop`
+ALGORITHMS = (Jacobi, GaussSeidel, VariableStep)
 
 #: the layout of the program (module docstring) that this module writes and loop.c reads
-PROGRAM_VERSION = 2
+PROGRAM_VERSION = 3
+
+#: sampled components of a variable-step run at most: a gather per subset of them is compiled
+SUB_SAMPLED = 8
 
 #: base steps per call into C at most: progress reports, Ctrl-C and the recorder's time-based
 #: flush are handled between calls, at a cost of a few microseconds per call
@@ -84,6 +89,8 @@ def unsupported(execution) -> str | None:
     if type(alg) not in ALGORITHMS:
         return (f"it runs the algorithms {', '.join(a.name for a in ALGORITHMS)}, not {alg.name} "
                 f"({type(alg).__module__}.{type(alg).__qualname__})")
+    if type(alg) is VariableStep:
+        return _sub_reason(execution)
     if alg.extrapolation != "hold":
         return f"{alg.extrapolation} extrapolation runs in Python only"
     recorders = [o for o in execution.observers if type(o) is TimeSeriesObserver]
@@ -102,6 +109,20 @@ def unsupported(execution) -> str | None:
         reach = max(execution.multiples.values(), default=1) + execution.n_steps
         if abs(alg.grid_origin) + reach * abs(alg.grid_step) >= 2 ** 63:
             return "the communication points in nanoseconds exceed 64-bit integers"
+    return None
+
+
+def _sub_reason(execution) -> str | None:
+    """Why :class:`SubLoop` cannot step this variable-step run (its loop and observers stay Python's)."""
+    for s in execution.slaves:
+        reason = _slave_reason(s)
+        if reason:
+            return reason
+    alg = execution.algorithm
+    if sum(m > 1 for m in alg.multiple) > SUB_SAMPLED:
+        return f"more than {SUB_SAMPLED} sampled components (a compiled gather per subset of them)"
+    if abs(alg.grid.origin) + (max(alg.multiple, default=1) + alg.n) * abs(alg.grid.unit) >= 2 ** 63:
+        return "the communication points in nanoseconds exceed 64-bit integers"
     return None
 
 
@@ -168,6 +189,54 @@ class NativeLoop:
             self._sweeps, self._calls = self.loop.sweeps, self.loop.calls
 
 
+class SubLoop:
+    """The mechanics of :meth:`cosim.algorithm.variable_step.VariableStep._sub` in C, for a variable-step
+    run whose policy (estimate, accept/reject, next step, state save/restore) stays in Python.
+
+    Its program has the slaves, the gathers of every set of stepping components (continuous ones and
+    any subset of the sampled ones: ``VariableStep.gather``, the objects the Python path uses) and
+    the feedthrough refresh, and no schedule; ``sub(k, gather, steps, reads, refresh_k)`` makes one
+    Jacobi step (loop.c ``Loop.sub``) and returns the slave index that terminated or None;
+    ``called`` and ``stepped`` tell how many of ``steps`` were begun and done (also after an
+    exception). The refresh counters of the Python refresh object are kept up to date."""
+
+    def __init__(self, execution):
+        self.module, why = extension()
+        if self.module is None:
+            raise RuntimeError(why)
+        alg = execution.algorithm
+        sampled = [i for i, m in enumerate(alg.multiple) if m > 1]
+        continuous = [i for i, m in enumerate(alg.multiple) if m == 1]
+        for mask in range(1 << len(sampled)):
+            alg.gather(tuple(sorted(continuous + [i for b, i in enumerate(sampled) if mask >> b & 1])))
+        self.refresh = alg.refresh
+        program = _Program(execution)
+        self.loop = self.module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
+                                     _status_handler(list(execution.slaves)))
+        self.gather_id = program.gather_id
+        self._keep = program.keep
+        self._sweeps = self._calls = 0
+
+    @property
+    def called(self) -> int:
+        return self.loop.called
+
+    @property
+    def stepped(self) -> int:
+        return self.loop.stepped
+
+    def sub(self, k: int, gather: Gather, steps: list[tuple[int, int]], reads: list[int], refresh_k: int):
+        try:
+            ended = self.loop.sub(k, self.gather_id[id(gather)], tuple(v for step in steps for v in step),
+                                  tuple(reads), refresh_k)
+        finally:
+            if self.refresh is not None:
+                self.refresh.sweeps += self.loop.sweeps - self._sweeps
+                self.refresh.calls += self.loop.calls - self._calls
+                self._sweeps, self._calls = self.loop.sweeps, self.loop.calls
+        return None if ended < 0 else ended
+
+
 def _status_handler(slaves):
     """``on_status(slave, op, j, status, t, h)`` for loop.c: FMUSlave's own handlers, called where
     the Python path calls them (op 0: the j-th batch of write_inputs, 1: of read_outputs, 2:
@@ -211,7 +280,7 @@ class _Program:
 
     def __init__(self, execution):
         c, alg = execution.coupling, execution.algorithm
-        if not isinstance(alg, (Jacobi, GaussSeidel)):
+        if type(alg) not in ALGORITHMS:
             raise RuntimeError(f"no compiled loop for the algorithm {alg.name}")
         self.ints: list[int] = []
         self.keep: list = []
@@ -230,16 +299,20 @@ class _Program:
     def _header(self, alg, nslaves: int, ngathers: int) -> None:
         """Time (int64 nanoseconds or floats, as Algorithm.time), sizes, the refresh's bounds."""
         refresh = alg.refresh
-        ns = isinstance(alg.grid_origin, int)
-        gs = isinstance(alg, GaussSeidel)
-        self.put(PROGRAM_VERSION, ns, alg.grid_origin if ns else 0, alg.grid_step if ns else 0, nslaves, ngathers, gs,
-                 len(alg.schedule) if gs else len(alg.phases), len(refresh.due) if refresh else 0,
+        g = alg.grid
+        ns = isinstance(g.origin, int)
+        mode = _MODES[type(alg)]
+        phases = len(alg.phases) if mode == 0 else len(alg.schedule) if mode == 1 else 0
+        self.put(PROGRAM_VERSION, ns, g.origin if ns else 0, g.unit if ns else 0, nslaves, ngathers, mode,
+                 phases, len(refresh.due) if refresh else 0,
                  refresh.max_sweeps if refresh else 1)
-        self.doubles = [0.0 if ns else alg.grid_origin, 0.0 if ns else alg.grid_step, alg.grid_divisor,
+        self.doubles = [0.0 if ns else g.origin, 0.0 if ns else g.unit, g.divisor,
                         refresh.tol if refresh else 0.0]
 
     def _schedule(self, alg) -> None:
-        """Gauss-Seidel's entries in its order, or Jacobi's phase table."""
+        """Gauss-Seidel's entries in its order, or Jacobi's phase table (none: the variable step's)."""
+        if isinstance(alg, VariableStep):
+            return
         if isinstance(alg, GaussSeidel):
             for i, m, _, g in alg.schedule:
                 self.put(i, m, self.gather_id[id(g)])
@@ -258,7 +331,11 @@ class _Program:
                 self.put(self.index[id(s)], self.gather_id[id(g)], self.address(view), len(view))
 
     def _cells(self, execution) -> None:
-        """The Real outputs the NaN/Inf check reads, then the recorded values (kind, address)."""
+        """The Real outputs the NaN/Inf check reads, then the recorded values (kind, address); none
+        for the variable step, whose loop (and its checks and rows) is Python's."""
+        if isinstance(execution.algorithm, VariableStep):
+            self.put(0, 0)
+            return
         finite = [self.address(a) + int(i) * a.itemsize for a, idx, _ in execution.finite_checks for i in idx]
         self.put(len(finite), *finite)
         sources = execution.timeseries.sources
@@ -348,10 +425,16 @@ _KIND3 = {np.float64: 0, np.int32: 1, np.int64: 2, np.uint64: 3}
 _PAIRS = {0: (0,), 1: (0,), 2: (1,), 3: (1,), 4: (1,), 5: (1,), 6: (1,), 7: (2,), 8: (1, 2), 9: (3,), 10: (1,)}
 
 
+#: loop.c's mode of each algorithm: MODE_JACOBI, MODE_GAUSS_SEIDEL, MODE_SUB
+_MODES = {Jacobi: 0, GaussSeidel: 1, VariableStep: 2}
+
+
 def _gathers_of(alg) -> list[Gather]:
     """Every _Gather the algorithm steps with, once each, in order of first use."""
     found: dict[int, Gather] = {}
-    if isinstance(alg, GaussSeidel):
+    if isinstance(alg, VariableStep):
+        candidates = list(alg.gathers.values())
+    elif isinstance(alg, GaussSeidel):
         candidates = [g for _, _, _, g in alg.schedule]
     else:
         candidates = [g for g, _, _ in alg.phases if g is not None]

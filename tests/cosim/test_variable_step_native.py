@@ -1,0 +1,115 @@
+"""The variable-step master with its Jacobi steps in the compiled loop (cosim.native.plan.SubLoop)
+against the same master stepping in Python (``native=False``): the same results bit for bit and the
+same statistics (accepted, rejected and discarded steps, FMU doSteps, saves, restores, events), on
+the C test FMUs: the split oscillator with rejections, a sampled component inside events, the
+feedthrough refresh, a step an FMU discards, and a component that terminates the run.
+
+The downshift (its pythonfmu components, the sampled controller, the refresh) is compared in
+tests/wetclutch/test_variable_step_native_downshift.py (slow)."""
+import json
+
+import pytest
+
+import cosim
+from cfmu_build import chain_system, oscillator_system
+from cosim.native import extension
+
+pytestmark = pytest.mark.skipif(extension()[0] is None, reason=str(extension()[1]))
+
+
+def both(make, tmp_path, **options):
+    """(Python, native) of ``cosim.run(make(), algorithm="variable", ...)`` with their run.json."""
+    out = []
+    for native in (False, True):
+        folder = tmp_path / ("native" if native else "python")
+        r = cosim.run(make(), algorithm="variable", native=native, output_dir=folder, **options)
+        assert r.info["engine"] == ("native" if native else "python"), r.info.get("engine_note")
+        out.append((r, json.loads((folder / "run.json").read_text())))
+    return out
+
+
+def assert_same(pair):
+    (py, py_json), (nat, nat_json) = pair
+    assert nat.columns == py.columns and nat.status == py.status and nat.end_time == py.end_time
+    assert py.table.data.shape == nat.table.data.shape and py.table.data.tobytes() == nat.table.data.tobytes()
+    for key in ("rows", "feedthrough_sweeps_made", "terminated_by", "steps"):
+        assert nat.info[key] == py.info[key], key
+    assert nat_json["algorithm_statistics"] == py_json["algorithm_statistics"]
+    assert (py_json["engine"], nat_json["engine"]) == ("python", "native")
+
+
+def test_oscillator_with_rejections(c_fmus, tmp_path):
+    pair = both(lambda: oscillator_system(c_fmus, base_step=1e-4, stop_time=2.0), tmp_path,
+                algorithm_options={"step_tolerance": 1e-4, "initial_step": 0.2}, record=["M1.x", "M2.x", "M1.v"])
+    assert_same(pair)
+    st = pair[1][1]["algorithm_statistics"]
+    assert st["rejected_steps"] > 0 and st["accepted_steps"] > 20 and st["state_restores"]["M1"] > 0
+
+
+def test_sampled_component_inside_events(c_fmus, tmp_path):
+    """A sampled gain (period 0.01 s) stepped once per instant, in doubled steps, repeated ones and
+    inside events (accepted at the minimum step)."""
+    def make():
+        s = oscillator_system(c_fmus, base_step=1e-4, stop_time=0.5)
+        s.add_component("G", c_fmus["gain"], parameters={"k": 3.0}, step_size_hint=0.01)
+        s.connect("M1.x", "G.u")
+        return s
+    pair = both(make, tmp_path, record=["M1.x", "M2.x", "G.y"],
+                algorithm_options={"step_tolerance": 1e-9, "min_step": 0.004, "accept_at_min_step": "yes",
+                                   "initial_step": 0.01})
+    assert_same(pair)
+    st = pair[1][1]["algorithm_statistics"]
+    assert st["do_steps"]["G"] == 50 and st["events"] and st["rejected_steps"] > 0
+
+
+def test_feedthrough_refresh(c_fmus, tmp_path):
+    def make():
+        s = chain_system(c_fmus, stop_time=0.2, base_step=1e-3)
+        s.components[1].step_size_hint = None                            # G steps with the others
+        return s
+    pair = both(make, tmp_path, step_size=1e-4, feedthrough="refresh", record=["A.x", "G.y", "B.x", "H.y"],
+                algorithm_options={"step_tolerance": 1e-6, "initial_step": 0.1})
+    assert_same(pair)
+    assert pair[1][0].info["feedthrough_sweeps_made"] > 0 and pair[1][1]["algorithm_statistics"]["rejected_steps"]
+
+
+@pytest.fixture(scope="module")
+def discard_fmu(tmp_path_factory):
+    from cfmu_discard_build import build_discard_fmu
+    return build_discard_fmu(tmp_path_factory.mktemp("cfmu-discard"))
+
+
+def test_discarded_steps(c_fmus, discard_fmu, tmp_path):
+    """M2 discards every step longer than 0.02 s: the discard raised from C is the same rejection."""
+    def make():
+        s = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0)
+        s.components[1].source = str(discard_fmu)
+        return s
+    pair = both(make, tmp_path, algorithm_options={"step_tolerance": 1e-2, "initial_step": 0.1},
+                record=["M1.x", "M2.x"], parameters={"M2.h_max": 0.02})
+    assert_same(pair)
+    assert pair[1][1]["algorithm_statistics"]["discarded_steps"] > 0
+
+
+def test_a_discard_at_the_minimum_step_is_the_same_error(c_fmus, discard_fmu):
+    def run(native):
+        s = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0)
+        s.components[1].source = str(discard_fmu)
+        with pytest.raises(cosim.FMIStatusError, match="component 'M2': fmi2DoStep returned fmi2Discard") as info:
+            cosim.run(s, algorithm="variable", native=native, parameters={"M2.h_max": 0.02},
+                      algorithm_options={"step_tolerance": 1e-2, "initial_step": 0.1, "min_step": 0.05})
+        return str(info.value)
+    assert run(True) == run(False)
+
+
+def test_termination(c_fmus, tmp_path):
+    """The Stair FMU terminates the run in the step that crosses t = 9 s (fmi2Discard with fmi2Terminated),
+    a step made in C; the run ends at that step's start (the variable step is not consistent past it)."""
+    def make():
+        s = oscillator_system(c_fmus, base_step=1e-3, stop_time=12.0)
+        s.add_component("S", c_fmus["stair"])
+        return s
+    pair = both(make, tmp_path, record=["M1.x", "S.counter"], algorithm_options={"step_tolerance": 1e-3})
+    assert_same(pair)
+    nat = pair[1][0]
+    assert nat.status == "terminated" and nat.info["terminated_by"] == "S" and 8.0 < nat.end_time < 9.0
