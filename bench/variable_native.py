@@ -1,0 +1,113 @@
+"""The variable-step master with its Jacobi steps compiled (``native``) or in Python, against
+fixed-step Jacobi at 1e-4 s (compiled), on the downshift and on the split oscillator (issue 28 item 4).
+
+    .venv/bin/python bench/variable_native.py [--repeat 3] [--tolerance 1e-3] [--resolution 1e-5]
+        [--min-step 1e-4] [--oscillator-only]
+
+The runs alternate (fixed, variable Python, variable native) ``--repeat`` times in one process;
+each figure is the minimum wall time and the minimum CPU time of the process (``time.process_time``:
+less sensitive than the wall time to the load of this shared machine) over the repeats, with the
+FMU doSteps of every component (rejected steps included). The downshift's variable-step run uses
+the accuracy study's settings (``wetclutch.accuracy``: base step 1e-5 s, minimum step 1e-4 s, accepted
+at the minimum step) with the system file's feedthrough refresh; the oscillator (tests/cfmu_build.py,
+C FMUs, 4 s) the variable step's defaults at a base step of 1e-4 s.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import common  # noqa: F401
+from common import machine, our_fmus, table
+
+
+def timed(fn):
+    """(wall [s], CPU [s], result) of ``fn()``."""
+    w, c = time.perf_counter(), time.process_time()
+    r = fn()
+    return time.perf_counter() - w, time.process_time() - c, r
+
+
+def side_by_side(runs: dict, repeat: int) -> dict:
+    """{name: [best wall, best CPU, doSteps]} of each ``runs[name]() -> doSteps``, alternating."""
+    best = {name: [float("inf"), float("inf"), None] for name in runs}
+    for _ in range(repeat):
+        for name, fn in runs.items():
+            wall, cpu, steps = timed(fn)
+            b = best[name]
+            b[0], b[1], b[2] = min(b[0], wall), min(b[1], cpu), steps
+    return best
+
+
+def downshift(repeat: int, tol: float, resolution: float, min_step: float) -> str:
+    from wetclutch.accuracy import fixed_do_steps
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = Path(next(iter(our_fmus().values()))).parent
+    opts = {"step_tolerance": tol, "accept_at_min_step": "yes", "min_step": min_step}
+
+    def fixed():
+        return fixed_do_steps(run_downshift_cosim(step_size=1e-4, fmu_dir=fmu_dir).result.info)
+
+    def variable(native):
+        def go():
+            run = run_downshift_cosim(step_size=resolution, fmu_dir=fmu_dir, algorithm="variable",
+                                      algorithm_options=opts, native=native)
+            assert run.result.info["engine"] == ("native" if native else "python")
+            return run.result.info["algorithm_statistics"]["do_steps_total"]
+        return go
+    best = side_by_side({"jacobi 1e-4 s (native)": fixed, f"variable {tol:g} (python)": variable(False),
+                         f"variable {tol:g} (native)": variable(True)}, repeat)
+    return _table(best, f"downshift, minimum of {repeat} runs; variable: base step {resolution:g} s, "
+                        f"minimum step {min_step:g} s")
+
+
+def oscillator(repeat: int, tol: float) -> str:
+    import cfmu_build
+    import cosim
+    fmus = cfmu_build.build_all(Path(tempfile.mkdtemp(prefix="bench-vn-")) / "cfmus")
+
+    def system():
+        return cfmu_build.oscillator_system(fmus, base_step=1e-4, stop_time=4.0)
+
+    def fixed():
+        return 2 * cosim.run(system(), record=["M1.x"]).steps
+
+    def variable(native):
+        def go():
+            r = cosim.run(system(), algorithm="variable", algorithm_options={"step_tolerance": tol}, native=native,
+                          record=["M1.x"])
+            return r.info["algorithm_statistics"]["do_steps_total"]
+        return go
+    best = side_by_side({"jacobi 1e-4 s (native)": fixed, f"variable {tol:g} (python)": variable(False),
+                         f"variable {tol:g} (native)": variable(True)}, repeat)
+    return _table(best, f"split oscillator (C FMUs), 4 s, minimum of {repeat} runs")
+
+
+def _table(best: dict, title: str) -> str:
+    w0, c0 = best[next(iter(best))][:2]
+    rows = [[name, steps, f"{w:.3f}", f"{w / w0:.2f}", f"{c:.3f}", f"{c / c0:.2f}"]
+            for name, (w, c, steps) in best.items()]
+    return table(["run", "doSteps", "wall [s]", "wall / fixed", "CPU [s]", "CPU / fixed"], rows, title)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--tolerance", type=float, default=1e-3, help="the step tolerance (default: the algorithm's)")
+    p.add_argument("--resolution", type=float, default=1e-5, help="the downshift's base step [s]")
+    p.add_argument("--min-step", type=float, default=None,
+                   help="the downshift's minimum step [s] (default wetclutch.accuracy.VARIABLE_MIN_STEP)")
+    p.add_argument("--oscillator-only", action="store_true")
+    a = p.parse_args()
+    print(machine())
+    print(oscillator(a.repeat, a.tolerance))
+    if not a.oscillator_only:
+        from wetclutch.accuracy import VARIABLE_MIN_STEP
+        print(downshift(a.repeat, a.tolerance, a.resolution, a.min_step or VARIABLE_MIN_STEP))
+    print(machine())
+
+
+if __name__ == "__main__":
+    main()
