@@ -2,7 +2,8 @@
 against the same master stepping in Python (``native=False``): the same results bit for bit and the
 same statistics (accepted, rejected and discarded steps, FMU doSteps, saves, restores, events), on
 the C test FMUs: the split oscillator with rejections, a sampled component inside events, the
-feedthrough refresh, a step an FMU discards, and a component that terminates the run.
+feedthrough refresh, a step an FMU discards, a component that terminates the run, and FMI 3.0
+components (events in Event Mode, arrays) beside an FMI 2.0 one.
 
 The downshift (its pythonfmu components, the sampled controller, the refresh) is compared in
 tests/wetclutch/test_variable_step_native_downshift.py (slow)."""
@@ -10,9 +11,13 @@ import json
 
 import pytest
 
+import cfmu3_build
 import cosim
 from cfmu_build import chain_system, oscillator_system
+from cosim import SystemStructure
 from cosim.native import extension
+
+c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
 
 pytestmark = pytest.mark.skipif(extension()[0] is None, reason=str(extension()[1]))
 
@@ -113,3 +118,25 @@ def test_termination(c_fmus, tmp_path):
     assert_same(pair)
     nat = pair[1][0]
     assert nat.status == "terminated" and nat.info["terminated_by"] == "S" and 8.0 < nat.end_time < 9.0
+
+
+def test_fmi3_components_with_events(c_fmi3_fmus, c_fmus, tmp_path):
+    """events3 (integrate and fire, Event Mode) -> gain3 -> arrays3 -> gain3 -> an FMI 2.0 gain: the
+    fmi3 calls, their flags and the event iteration of the slave's handler, called back from C."""
+    def make():
+        s = SystemStructure(name="chain3", start_time=0.0, stop_time=2.0, base_step=1e-3)
+        s.add_component("E", c_fmi3_fmus["events3"], parameters={"u": 0.75})
+        s.add_component("G", c_fmi3_fmus["gain3"], parameters={"k": 3.0})
+        s.add_component("A", c_fmi3_fmus["arrays3"])
+        s.add_component("H", c_fmi3_fmus["gain3"], parameters={"k": 0.5})
+        s.add_component("F", c_fmus["gain"], parameters={"k": 4.0})
+        s.connect("E.x", "G.u")
+        s.connect("G.y", "A.u[2]")
+        s.connect("A.sum", "H.u")
+        s.connect("H.y", "F.u")
+        return s
+    pair = both(make, tmp_path, record=["E.x", "E.level", "A.sum", "F.y"],
+                algorithm_options={"step_tolerance": 1e-3, "initial_step": 0.1})
+    assert_same(pair)
+    nat, st = pair[1][0], pair[1][1]["algorithm_statistics"]
+    assert nat["E.level"][-1] >= 2 and st["rejected_steps"] > 0
