@@ -12,6 +12,12 @@ extrapolation, the linear transformations of the connections, the feedthrough re
 (tolerance, bound of sweeps, skipping the components whose inputs did not change), the
 recording rows and the NaN/Inf check of every Real output at every step.
 
+The variable-step master (:class:`cosim.algorithm.variable_step.VariableStep`) keeps its policy
+(estimate, accept/reject, step control, FMU state save/restore) and its loop over the accepted
+points in Python; each of its Jacobi steps (``VariableStep._sub``: the gather, the inputs set,
+the doSteps, the outputs read, the feedthrough refresh) is one call into C
+(:class:`cosim.native.plan.SubLoop`, ``Loop.sub``).
+
 It repeats the Python path operation by operation (:mod:`cosim.native.plan` writes its program
 from the Python algorithm objects themselves), so results are bit for bit those of the Python
 path, which stays the reference; the tests compare both with ``numpy.array_equal``.
@@ -22,9 +28,10 @@ When it runs
 its capability check (:func:`cosim.native.plan.unsupported`) accepts the run; ``native=True``
 requires it (:class:`cosim.execution.NativeEngineError` says why not); ``native=False`` runs
 Python. It runs exactly the algorithm classes of :data:`cosim.native.plan.ALGORITHMS` (Jacobi
-and Gauss-Seidel; a subclass or a plug-in runs in Python) with hold extrapolation, exactly one
-:class:`cosim.observer.TimeSeriesObserver` (whose rows it writes) beside observers that want no
-``step`` events, and in-process :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or FMI 3.0 Co-Simulation
+and Gauss-Seidel, the variable step's Jacobi steps; a subclass or a plug-in runs in Python) with
+hold extrapolation, exactly one :class:`cosim.observer.TimeSeriesObserver` (whose rows it writes)
+beside observers that want no ``step`` events (the variable step: any observers, its loop is
+Python's), and in-process :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or FMI 3.0 Co-Simulation
 (:class:`cosim.fmi.fmi3_binding.FMI3Binding`: its per-type fmi3Set/Get<Type> plans with their conversions
 and range checks, fmi3DoStep with its flags; not Model Exchange, not an isolated component in a
 worker process, a test or timing wrapper), while the communication points in nanoseconds fit

@@ -28,6 +28,14 @@
  * to on_status(op 2), i.e. FMUSlave.step_status (FMI3Binding.step_status, then cosim/cs_stepping.py), which reads those flags (and runs the event
  * iteration) as the Python path does.
  *
+ * The variable-step master (cosim/algorithm/variable_step.py) keeps its policy in Python and its loop
+ * over the accepted points; a program of MODE_SUB has the slaves, the gathers (one per set of stepping
+ * components) and the refresh, no schedule, and Loop.sub(k, gather, steps, reads, refresh_k) makes
+ * one of its Jacobi steps (VariableStep._sub): the gather, per (slave, end) pair its inputs set and
+ * its doStep from t_k to t_end, the outputs of the reading slaves read, the refresh at refresh_k;
+ * Loop.called and Loop.stepped tell how far it got (for the master's bookkeeping, also after an
+ * exception). run() refuses such a program, sub() any other.
+ *
  * A status other than fmi2OK calls the Python handler on_status(slave, op, j, status, t, h) at
  * the point where the Python path calls FMUSlave's own handlers (op 0: the j-th fmi2Set*, 1: the
  * j-th fmi2Get*, 2: fmi2DoStep). It logs a warning and returns True (the loop goes on exactly as

@@ -26,14 +26,19 @@ The program is a flat int64 array (layout below, read by ``loop.c``) and four do
 ``t0, h, div, tol``; addresses are taken from numpy (``.ctypes.data``) and ctypes, and every
 array they point into is kept alive by the plan (and by the Execution, which owns them).
 
-Layout: ``version, ns, tn, hn, nslaves, ngathers, gauss_seidel, nphases, nrefresh, max_sweeps``;
+For the variable-step master (:class:`SubLoop`) the program has no schedule (mode 2, no phases):
+the gathers are ``VariableStep.gather`` of every set of stepping components (the continuous ones
+with any subset of the sampled ones), and each ``VariableStep._sub`` is one ``Loop.sub`` call.
+
+Layout: ``version, ns, tn, hn, nslaves, ngathers, mode (0 Jacobi, 1 Gauss-Seidel, 2 sub-steps),
+nphases, nrefresh, max_sweeps``;
 per slave ``0, comp, doStep, nw, (fn, vr, n, buf) * nw, nr, (fn, vr, n, buf) * nr`` (FMI 2.0) or
 ``1, comp, doStep, noSetFMUStatePriorToCurrentPoint, eventModeUsed, the addresses of the four
 flags fmi3DoStep writes, nw, batch * nw, nr, batch * nr`` (FMI 3.0) with per batch ``fn, vr, n,
 block, nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts``; per gather
 ``ntake, (kind, Y, U, src, n) * ntake, ntr, (U, factor, offset, n) * ntr``; Jacobi per phase
 ``gather|-1, nstep, (slave, m) * nstep, nread, slave * nread`` or Gauss-Seidel per entry
-``slave, m, gather``; per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
+``slave, m, gather`` (nothing in mode 2); per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
 address * nfinite, ncols, (kind, address) * ncols``. kind 0 is float64, 1 int32, 2 int64 or uint64
 (a gather's only; the recorder reads those as float64 views).
 """

@@ -84,7 +84,7 @@ def test_unknown_algorithm_options_are_refused(c_fmus):
 @pytest.mark.skipif(extension()[0] is None, reason="the extension cosim.native._loop is not built")
 def test_the_compiled_loop_refuses_the_toy_by_its_capability_check(c_fmus):
     toy = algorithm_class(f"{TOY}:Toy")
-    with pytest.raises(NativeEngineError, match=r"it runs the algorithms jacobi, gauss-seidel, not toy \("):
+    with pytest.raises(NativeEngineError, match=r"it runs the algorithms jacobi, gauss-seidel, variable, not toy \("):
         cosim.run(chain_system(c_fmus), algorithm=toy, native=True)
     auto = cosim.run(chain_system(c_fmus), algorithm=toy)
     assert auto.info["engine"] == "python" and "not toy" in auto.info["engine_note"]
