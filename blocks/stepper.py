@@ -47,7 +47,6 @@ arithmetic.
 """
 from __future__ import annotations
 
-import copy
 import functools
 import math
 from dataclasses import dataclass
@@ -56,7 +55,7 @@ from typing import Sequence
 import numpy as np
 
 from . import native as extensions
-from .core import BlockError
+from .core import BlockError, copy_memory
 from .system import FlatSystem
 
 #: the default of ``Stepper(native=None)``: compiled sub-steps where they are available
@@ -555,11 +554,11 @@ class Stepper:
 
     # ------------------------------------------------------------ state capture
     def get_state(self) -> dict:
-        """Everything the next steps depend on, as plain values (deep-copied)."""
+        """Everything the next steps depend on, as plain values (deep copies: blocks.core.copy_memory)."""
         return {"t": self.t, "x": list(self.x), "h_guess": self.h_guess,
                 "averages": list(self.averages), "g_last": list(self.g_last),
                 "sampled_at": self._sampled_at,
-                "pre_sample_memory": copy.deepcopy(self._pre_sample_memory),
+                "pre_sample_memory": copy_memory(self._pre_sample_memory),
                 "memory": self.flat.get_memory()}
 
     def set_state(self, state: dict) -> None:
@@ -569,7 +568,7 @@ class Stepper:
         self.averages = list(state["averages"])
         self.g_last = list(state["g_last"])
         self._sampled_at = state["sampled_at"]
-        self._pre_sample_memory = copy.deepcopy(state["pre_sample_memory"])
+        self._pre_sample_memory = copy_memory(state["pre_sample_memory"])
         self.flat.set_memory(state["memory"])
 
 

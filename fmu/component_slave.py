@@ -137,6 +137,9 @@ class ComponentSlave(Fmi2Slave):
         self.variables = VariableTable()
         #: batches of output value references read before -> their signal slots
         self._output_reads: dict[tuple, list[int]] = {}
+        #: {FMI parameter name: value} as currently applied, shared by the FMU states taken under
+        #: these values and never mutated (None: changed since, rebuilt when a state is taken)
+        self._parameters: dict[str, float] | None = None
         self._rtol, self._rtol_bound = self.default_rtol, False   # bound: set by the host
         self._register_parameters()
         self._register_ports()
@@ -246,6 +249,7 @@ class ComponentSlave(Fmi2Slave):
         if self._mode == "stepping" and not all(s.tunable for s in group.specs):
             raise BlockError(f"parameter '{group.name}' is fixed: it cannot change after initialization")
         group.apply(group.check(value))
+        self._parameters = None
         self._dirty = True
         if self._mode != "stepping":
             self._needs_init = True
@@ -384,17 +388,35 @@ class ComponentSlave(Fmi2Slave):
         return True
 
     # ------------------------------------------------------------ state capture
+    def _current_parameters(self) -> dict[str, float]:
+        """The current parameter values: the same dict until a parameter is set (see ``_parameters``)."""
+        if self._parameters is None:
+            self._parameters = {name: g.value() for name, g in self._parameter_groups.items()}
+        return self._parameters
+
+    def _restore_parameters(self, saved: dict[str, float]) -> None:
+        """Apply the parameter values of a state. Nothing to do for a state taken under the current
+        values (the same dict: a master's save and restore around a rejected step); otherwise (a
+        parameter set since, a deserialized state) each value that differs is applied, which
+        recomputes the derived constants of its blocks as a full re-application would."""
+        if saved is self._parameters:
+            return
+        current, self._parameters = self._current_parameters(), None
+        for name, value in saved.items():
+            if current[name] != value:
+                self._parameter_groups[name].apply(value)
+        self._parameters = saved
+
     @_synced
     def _get_fmu_state(self) -> dict:
         return {"stepper": self.stepper.get_state(), "signals": list(self.flat.signals),
-                "parameters": {name: g.value() for name, g in self._parameter_groups.items()},
+                "parameters": self._current_parameters(),
                 "rtol": self._rtol, "rtol_bound": self._rtol_bound, "mode": self._mode, "t_start": self._t_start,
                 "needs_init": self._needs_init}
 
     @_synced
     def _set_fmu_state(self, state: dict) -> None:
-        for name, value in state["parameters"].items():
-            self._parameter_groups[name].apply(value)
+        self._restore_parameters(state["parameters"])
         self._rtol = self.stepper.rtol = state["rtol"]
         self.flat.signals[:] = state["signals"]
         self.stepper.set_state(state["stepper"])
