@@ -2,7 +2,7 @@
 fixed-step Jacobi at 1e-4 s (compiled), on the downshift and on the split oscillator (issue 28 item 4).
 
     .venv/bin/python bench/variable_native.py [--repeat 3] [--tolerance 1e-3] [--resolution 1e-5]
-        [--min-step 1e-4] [--oscillator-only]
+        [--min-step 1e-4] [--oscillator-only] [--per-do-step]
 
 The runs alternate (fixed, variable Python, variable native) ``--repeat`` times in one process;
 each figure is the minimum wall time and the minimum CPU time of the process (``time.process_time``:
@@ -10,7 +10,9 @@ less sensitive than the wall time to the load of this shared machine) over the r
 FMU doSteps of every component (rejected steps included). The downshift's variable-step run uses
 the accuracy study's settings (``wetclutch.accuracy``: base step 1e-5 s, minimum step 1e-4 s, accepted
 at the minimum step) with the system file's feedthrough refresh; the oscillator (tests/cfmu_build.py,
-C FMUs, 4 s) the variable step's defaults at a base step of 1e-4 s.
+C FMUs, 4 s) the variable step's defaults at a base step of 1e-4 s. ``--per-do-step``: instead, the CPU
+time of one doStep of each pythonfmu component and its integrator's sub-steps per doStep, in fixed-step
+downshifts at 1e-4, 5e-4 and 1e-3 s (what a longer step costs the FMUs).
 """
 from __future__ import annotations
 
@@ -85,6 +87,37 @@ def oscillator(repeat: int, tol: float) -> str:
     return _table(best, f"split oscillator (C FMUs), 4 s, minimum of {repeat} runs")
 
 
+def per_do_step(repeat: int) -> str:
+    """The minimum over ``repeat`` rounds of each component's CPU time per doStep, by step size."""
+    from fmu.component_slave import ComponentSlave
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = Path(next(iter(our_fmus().values()))).parent
+    do_step = ComponentSlave.do_step
+    calls: dict = {}
+
+    def counted(self, t, h):    # the FMUs run in this interpreter: their slaves are this class
+        stats, n0, c0 = self.stepper.stats, self.stepper.stats.n_substeps, time.process_time()
+        ok = do_step(self, t, h)
+        c = calls.setdefault((self.modelName, round(h, 9)), [0, 0.0, 0])
+        c[0], c[1], c[2] = c[0] + 1, c[1] + time.process_time() - c0, c[2] + stats.n_substeps - n0
+        return ok
+    best: dict = {}
+    ComponentSlave.do_step = counted
+    try:
+        for _ in range(repeat):
+            for step in (1e-4, 5e-4, 1e-3):
+                calls.clear()
+                run_downshift_cosim(step_size=step, fmu_dir=fmu_dir)
+                for key, (n, cpu, sub) in calls.items():
+                    b = best.setdefault(key, [float("inf"), sub / n])
+                    b[0] = min(b[0], 1e6 * cpu / n)
+    finally:
+        ComponentSlave.do_step = do_step
+    rows = [[name, f"{h:g}", f"{us:.1f}", f"{sub:.2f}"] for (name, h), (us, sub) in sorted(best.items())]
+    return table(["component", "step [s]", "CPU per doStep [us]", "sub-steps per doStep"], rows,
+                 f"fixed-step downshifts, minimum of {repeat} rounds")
+
+
 def _table(best: dict, title: str) -> str:
     w0, c0 = best[next(iter(best))][:2]
     rows = [[name, steps, f"{w:.3f}", f"{w / w0:.2f}", f"{c:.3f}", f"{c / c0:.2f}"]
@@ -100,8 +133,12 @@ def main() -> None:
     p.add_argument("--min-step", type=float, default=None,
                    help="the downshift's minimum step [s] (default wetclutch.accuracy.VARIABLE_MIN_STEP)")
     p.add_argument("--oscillator-only", action="store_true")
+    p.add_argument("--per-do-step", action="store_true", help="the components' cost per doStep by step size")
     a = p.parse_args()
     print(machine())
+    if a.per_do_step:
+        print(per_do_step(a.repeat))
+        return
     print(oscillator(a.repeat, a.tolerance))
     if not a.oscillator_only:
         from wetclutch.accuracy import VARIABLE_MIN_STEP

@@ -32,7 +32,9 @@ What the slave adds to pythonfmu (with the modules it uses):
 * **Integration** over each step by :class:`blocks.stepper.Stepper` (RODAS3 with located
   events) restarted from plain arrays, so the **whole state** (states, block memory, phase
   logic, references, stick/slip modes, step-size guess) is captured by ``fmi2GetFMUstate``
-  and serialized as JSON; the integrator's relative tolerance as :mod:`fmu.tolerance` says.
+  and serialized as JSON, with the parameter values it was taken under (``fmi2SetFMUstate``
+  applies those that differ from the current ones: none for a master's save and restore around
+  a rejected step); the integrator's relative tolerance as :mod:`fmu.tolerance` says.
 * **A complete modelDescription** (:mod:`fmu.model_description`), with
   ``DefaultExperiment`` (and the tolerance) and ``canGetAndSetFMUstate``/``canSerializeFMUstate``.
 * **The value cache of the C front end** (:mod:`fmu.value_cache`): every entry point first
