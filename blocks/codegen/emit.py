@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from .helpers import Helpers
 from .trace import PLACEHOLDER, GenerationError, Node
 
 __all__ = ["decision_tree", "CFunction", "c_literal", "c_string"]
@@ -107,18 +108,64 @@ class _Scope:
 
 class CFunction:
     """Writes one function body from its decision tree; ``leaf(writer, leaf_outcome)`` returns
-    the C lines of an outcome, using ``writer.value(v)`` for the C expression of a value."""
+    the C lines of an outcome, using ``writer.value(v)`` for the C expression of a value.
 
-    def __init__(self, indent: str = "    ", result_sizes: dict | None = None):
+    ``helpers``, ``params`` (the function's parameter list) and ``args`` (the same as call
+    arguments): where given, every subtree of a function whose outcomes all return (or go to
+    their label) is written as a shared function of :class:`Helpers` (see there), unless small."""
+
+    def __init__(self, indent: str = "    ", result_sizes: dict | None = None, helpers: Helpers | None = None,
+                 params: str = "", args: str = "", _parent: "CFunction | None" = None):
         self.indent = indent
         #: "outline:<k>" -> the number of results of that outlined function
         self.result_sizes = result_sizes or {}
+        self.helpers, self.params, self.args = helpers, params, args
         self.lines: list[str] = []
         self._scope = _Scope()
         self._depth = 1
+        self._parent = _parent
+        self._names: dict[int, str] = {}          # canonical names (a subtree's writer)
+        self._pnames: dict[int, str] = {}         # node id -> "p[i]" (values from the callers)
+        self.pargs: list[str] = []                # the caller's expression of each p[i]
+        self._outer: dict[int, bool] = {}         # node id -> the callers have it
+        #: the labels the outcomes written here go to (``goto``: the blocks of ``wcm_initial``)
+        self.labels: set[str] = set()
 
     def _line(self, text: str) -> None:
+        if text.startswith("goto "):
+            self.labels.add(text[5:-1])
         self.lines.append(self.indent * self._depth + text)
+
+    # ------------------------------------------------------------ names
+    def _suffix(self, node) -> str:
+        if self._parent is None:
+            return str(node.id)
+        name = self._names.get(node.id)
+        if name is None:
+            name = self._names[node.id] = str(len(self._names))
+        return name
+
+    def _from_callers(self, v) -> bool:
+        """``v`` was computed by a caller of this subtree's function (it becomes a ``p[i]``); an
+        outlined call's result element counts when the call was."""
+        if self._parent is None:
+            return False
+        known = self._outer.get(v.id)
+        if known is None:
+            known = self._parent._has(v) or (v.op == "elem" and self._parent._has(v.args[0]))
+            self._outer[v.id] = known
+        return known
+
+    def _has(self, v) -> bool:
+        return v.id in self._scope.done or v.id in self._pnames or self._from_callers(v)
+
+    def _param(self, v) -> str:
+        name = self._pnames.get(v.id)
+        if name is None:
+            outer = self._parent.value(v)     # an element of the callers' result array: read there
+            name = self._pnames[v.id] = f"p[{len(self.pargs)}]"
+            self.pargs.append(outer)
+        return name
 
     def value(self, v) -> str:
         """The C expression of ``v`` (a Node or a Python number) in the current scope, computing
@@ -127,35 +174,38 @@ class CFunction:
             return c_literal(v)
         if v.op == "var":
             return v.args[0]
-        name = f"{'b' if v.boolean else 't'}{v.id}"
         if v.id in self._scope.done:
-            return name
+            return f"{'b' if v.boolean else 't'}{self._suffix(v)}"
+        if self._from_callers(v) or v.id in self._pnames:
+            return self._param(v)
         # operands first (iteratively: traced loops make deep graphs)
         stack = [v]
         while stack:
             node = stack[-1]
-            pending = [a for a in node.args if isinstance(a, Node) and a.op != "var"
-                       and a.id not in self._scope.done]
+            pending = [a for a in node.args if isinstance(a, Node) and a.op != "var" and not self._has(a)]
             if pending:
                 stack.extend(pending)
                 continue
             stack.pop()
             if node.id in self._scope.done:
                 continue
+            name = self._suffix(node)
+            if node.op == "elem":
+                self._line(f"const double t{name} = o{self._suffix(node.args[0])}[{node.args[1]}];")
+                self._scope.done.add(node.id)
+                continue
             args = [self.value(a) for a in node.args]
             kind = "int" if node.boolean else "double"
             if node.op.startswith("outline:"):
-                self._line(f"double o{node.id}[{self.result_sizes.get(node.op, 1)}];")
-                call = f"wcm_outline_{node.op[8:]}(w, (const double[]){{{', '.join(args)}}}, o{node.id})"
-                self._line(f"const int b{node.id} = {call}; (void)b{node.id};")
+                self._line(f"double o{name}[{self.result_sizes.get(node.op, 1)}];")
+                call = f"wcm_outline_{node.op[8:]}(w, (const double[]){{{', '.join(args)}}}, o{name})"
+                self._line(f"const int b{name} = {call}; (void)b{name};")
             elif node.op == "select" and not node.boolean:
-                self._line(f"const double t{node.id} = {_form(node.op, args)};")
-            elif node.op == "elem":
-                self._line(f"const double t{node.id} = o{node.args[0].id}[{node.args[1]}];")
+                self._line(f"const double t{name} = {_form(node.op, args)};")
             else:
-                self._line(f"const {kind} {'b' if node.boolean else 't'}{node.id} = {_form(node.op, args)};")
+                self._line(f"const {kind} {'b' if node.boolean else 't'}{name} = {_form(node.op, args)};")
             self._scope.done.add(node.id)
-        return name
+        return self.value(v)
 
     def message(self, text: str) -> tuple[str, list[str]]:
         """(C template, C argument expressions) of an error message with placeholders."""
@@ -187,10 +237,22 @@ class CFunction:
             raise GenerationError("a decision with an unexplored side")
         cond = self.value(tree.cond)
         outer = self._scope
+        if self._all_return:
+            # every side ends in a return: no else, the other side follows at this level (traced
+            # loops make long chains of decisions); each side a shared function where it is one
+            self._line(f"if ({cond}) {{")
+            self._depth += 1
+            self._scope = _Scope(outer)
+            self._side(tree.yes, leaf)
+            self._depth -= 1
+            self._scope = outer
+            self._line("}")
+            self._side(tree.no, leaf)
+            return
         # a side that is an error leaf (it returns) needs no else: the other side follows at this
-        # level (traced loops make long chains of such decisions)
+        # level
         for side, other, test in ((tree.yes, tree.no, cond), (tree.no, tree.yes, f"!{cond}")):
-            if isinstance(side, Leaf) and (side.status == "error" or self._all_return):
+            if isinstance(side, Leaf) and side.status == "error":
                 self._line(f"if ({test}) {{")
                 self._depth += 1
                 self._scope = _Scope(outer)
@@ -212,6 +274,29 @@ class CFunction:
         self._depth -= 1
         self._scope = outer
         self._line("}")
+
+    def _side(self, tree, leaf) -> None:
+        """One side of a decision of an all-return function: a call of its shared function, or
+        (small, or no helpers) its lines here."""
+        if self.helpers is None:
+            self._emit(tree, leaf)
+            return
+        sub = CFunction(self.indent, self.result_sizes, self.helpers, self.params, self.args, _parent=self)
+        sub.emit(tree, leaf, all_return=True)
+        if len(sub.lines) <= Helpers.SMALL and not self.helpers.known(self.params, sub.lines, sub.labels):
+            self._emit(tree, leaf)
+            return
+        k = self.helpers.call(self.params, sub.lines, sub.labels)
+        p = f"(const double[]){{{', '.join(sub.pargs)}}}" if sub.pargs else "0"
+        call = f"wcm_sub_{k}({self.args}, {p})"
+        if not sub.labels:
+            self._line(f"return {call};")
+        elif self._parent is not None:           # a shared function: its outcomes return WC_OK
+            self.labels |= sub.labels
+            self._line(f"return {call};")
+        else:
+            self._line(f"{{ const int s_ = {call}; if (s_ != WC_OK) return s_; }}")
+            self._line(f"goto {next(iter(sub.labels))};")
 
 
 def _form(op: str, args: list[str]) -> str:

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from ..core import Block, BlockError
 from .brentq import RTOL, brentq
 from .emit import CFunction, c_string, decision_tree
+from .helpers import Helpers
 from .trace import GenerationError, Graph, Node, Outliner, explore, tracing_modules
 
 __all__ = ["FlatTracer"]
@@ -115,6 +116,7 @@ class FlatTracer:
         self.functions: list[str] = []
         self.outliner = Outliner(self.graph)
         self.outlined = library_functions()
+        self.helpers = Helpers()
 
     # ------------------------------------------------------------ installing traced values
     @contextlib.contextmanager
@@ -340,14 +342,11 @@ class FlatTracer:
             else:
                 self.functions.append(text)
         dispatch = {
-            "event": ("static int wcm_event(wc_instance *w, int k, double t, const double *x, double *xn, "
-                      "char *msg, size_t n)", "k", "return wc_fail(msg, n, \"no such event\");"),
-            "sample": ("static int wcm_sample(wc_instance *w, int j, double t, const double *x, char *msg, "
-                       "size_t n)", "j", "return wc_fail(msg, n, \"no such sampled block\");"),
-            "period": ("static double wcm_period(const wc_instance *w, int j)", "j", "return 0.0;"),
+            "event": (_SIGNATURES["event"], "k", "return wc_fail(msg, n, \"no such event\");"),
+            "sample": (_SIGNATURES["sample"], "j", "return wc_fail(msg, n, \"no such sampled block\");"),
+            "period": (_SIGNATURES["period"], "j", "return 0.0;"),
         }
-        self._function("static int wcm_initial(wc_instance *w, double *x0, char *msg, size_t n)",
-                       initial + ["    return WC_OK;"])
+        self._function(_SIGNATURES["initial"], initial + ["    return WC_OK;"])
         for kind, (signature, var, default) in dispatch.items():
             body = ([f"    switch ({var}) {{", *cases[kind], "    default: break;", "    }"] if cases[kind] else [])
             self._function(signature, body + ["    " + default], unused=(var, "t", "x", "xn"))
@@ -435,7 +434,9 @@ class FlatTracer:
                 assigns = [(f"xn[{i}]", v) for i, v in enumerate(value)] + assigns
             return self._assign(writer, assigns) + ["return WC_OK;"]
 
-        body = self._writer().emit(decision_tree(paths), leaf, all_return=True)
+        own = signature or _SIGNATURES["initial" if kind.startswith("initial_") else kind]
+        writer = self._writer(None if kind == "period" else own)
+        body = writer.emit(decision_tree(paths), leaf, all_return=True)
         if kind.startswith("initial_"):
             return ["    {", *("    " + line for line in body), "    }", f"wcm_{kind}_{extra}: ;"]
         if kind in ("event", "sample", "period"):
@@ -443,8 +444,14 @@ class FlatTracer:
         return self._function(signature, body, collect=False)
 
     # ------------------------------------------------------------ outlined functions
-    def _writer(self) -> CFunction:
-        return CFunction(result_sizes=self._sizes)
+    def _writer(self, signature: str | None = None) -> CFunction:
+        """A writer of a function; ``signature`` (of a function returning int whose outcomes all
+        return): its subtrees are shared functions of :attr:`helpers` with its parameters."""
+        if signature is None:
+            return CFunction(result_sizes=self._sizes)
+        params = signature[signature.index("(") + 1:signature.rindex(")")]
+        args = ", ".join(p.strip().split()[-1].lstrip("*") for p in params.split(","))
+        return CFunction(result_sizes=self._sizes, helpers=self.helpers, params=params, args=args)
 
     @property
     def _sizes(self) -> dict:
@@ -465,14 +472,19 @@ class FlatTracer:
                 values = [result[1]] if spec.shape is None else list(result[1])
                 return self._assign(writer, [(f"r[{i}]", v) for i, v in enumerate(values)]) + ["return 0;"]
 
-            body = self._writer().emit(decision_tree(spec.paths), leaf, all_return=True)
+            body = self._writer(signature).emit(decision_tree(spec.paths), leaf, all_return=True)
             name = getattr(spec.fn, "__qualname__", "?")
             texts[spec.k] = (signature + ";", "\n".join([f"/* {spec.fn.__module__}.{name} */", signature, "{",
                                                        "    (void)w; (void)a; (void)r;", *body, "}", ""]))
-        used: set[int] = set()
+        for k, (proto, text) in self.helpers.functions().items():
+            texts[("sub", k)] = (proto, text)
+        texts = {k: (proto, self.helpers.rewrite(text)) for k, (proto, text) in texts.items()}
+        self.functions[:] = [self.helpers.rewrite(text) for text in self.functions]
+        texts = {(key if isinstance(key, tuple) else ("outline", key)): v for key, v in texts.items()}
+        used: set[tuple] = set()
         todo = "\n".join(self.functions)
         while True:
-            found = {int(k) for k in re.findall(r"wcm_outline_([0-9]+)\(w,", todo)} - used
+            found = {(kind, int(k)) for kind, k in re.findall(r"wcm_(outline|sub)_([0-9]+)\(", todo)} - used
             if not found:
                 break
             used |= found
@@ -504,6 +516,16 @@ class FlatTracer:
         if collect:
             self.functions.append(text)
         return text
+
+
+#: the signatures of the model functions that dispatch over cases (events, sampled blocks) or
+#: hold one block per leaf (the initial memory and state)
+_SIGNATURES = {
+    "event": "static int wcm_event(wc_instance *w, int k, double t, const double *x, double *xn, char *msg, size_t n)",
+    "sample": "static int wcm_sample(wc_instance *w, int j, double t, const double *x, char *msg, size_t n)",
+    "period": "static double wcm_period(const wc_instance *w, int j)",
+    "initial": "static int wcm_initial(wc_instance *w, double *x0, char *msg, size_t n)",
+}
 
 
 def library_functions() -> tuple:
