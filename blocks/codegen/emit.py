@@ -1,8 +1,11 @@
 """C code from the explored paths of a traced function (:mod:`blocks.codegen.trace`).
 
 The paths of a function form a decision tree (each path: the conditions it met, in order, and
-its outcome); :func:`decision_tree` builds it and :class:`CFunction` writes it as nested
-``if``/``else`` blocks. A node is computed once per scope, into a ``const`` temporary, just
+its outcome); :func:`decision_tree` builds it and :class:`CFunction` writes it as ``if``
+blocks: in a function whose outcomes all return, one side of a decision in braces and the other
+after it at the same level, each side a shared function of :mod:`blocks.codegen.helpers` where
+it is not small (the same subtree elsewhere calls the same function); otherwise nested
+``if``/``else``. A node is computed once per scope, into a ``const`` temporary, just
 before its first use there, with its operands in Python's order and grouping (every binary
 operation parenthesized): with floating-point contraction off, the C code rounds as the traced
 Python code does, operation for operation. An outcome is written by a callback (the leaf

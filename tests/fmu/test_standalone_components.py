@@ -30,9 +30,9 @@ STEP = 1e-4
 STOPS = {"Vehicle": 1.5, "Motor": 1.5, "Gearset": 1.5, "ShiftController": 1.5, "HydraulicUnit": 1.5}
 #: the events the Python stepper must see in that run (the test's own check that it has any)
 MIN_EVENTS = {"Gearset": 2, "HydraulicUnit": 30}
-#: the generated ShiftController (every path of its phase logic) and HydraulicUnit (the relief
-#: valve's bracket loop and brentq unrolled for its initial supply pressure) are 47 000 and 54 000
-#: lines: generating and compiling each takes one to two minutes of CPU time
+#: the ShiftController (every path of its phase logic) and the HydraulicUnit (the relief valve's
+#: bracket loop and brentq traced pass by pass for its initial supply pressure) take 15 and 50 s
+#: of CPU time to generate (12 000 and 3 000 lines of C once the traced loops are rolled)
 SLOW = {"ShiftController", "HydraulicUnit"}
 
 
