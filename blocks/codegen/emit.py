@@ -155,11 +155,12 @@ class CFunction:
             return False
         known = self._outer.get(v.id)
         if known is None:
-            known = self._parent._has(v) or (v.op == "elem" and self._parent._has(v.args[0]))
+            known = self._parent.has(v) or (v.op == "elem" and self._parent.has(v.args[0]))
             self._outer[v.id] = known
         return known
 
-    def _has(self, v) -> bool:
+    def has(self, v) -> bool:
+        """``v`` is computed here (in the current scope) or by a caller of this subtree."""
         return v.id in self._scope.done or v.id in self._pnames or self._from_callers(v)
 
     def _param(self, v) -> str:
@@ -185,7 +186,7 @@ class CFunction:
         stack = [v]
         while stack:
             node = stack[-1]
-            pending = [a for a in node.args if isinstance(a, Node) and a.op != "var" and not self._has(a)]
+            pending = [a for a in node.args if isinstance(a, Node) and a.op != "var" and not self.has(a)]
             if pending:
                 stack.extend(pending)
                 continue
