@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from fmu_runs import n_steps_of, recorded_inputs
 
+import blocks.native
 from blocks import Block, BlockError, flatten, nominal_parameters
 from blocks.stepper import Stepper
 from fmu.standalone.ctypes_model import CModel, CModelError, compile_component
@@ -50,7 +51,8 @@ class PythonComponent:
             path = f"{self.model.name}.{o}"
             self.slots.append(self.flat.signal_names.index(self.flat.aliases.get(path, path)))
         averaged = [self.slots[names.index(a)] for a in cls.averaged_outputs]
-        self.stepper = Stepper(self.flat, averaged=averaged, kernel=cls.kernel(self.flat, averaged))
+        self.kernel = cls.kernel(self.flat, averaged)
+        self.stepper = Stepper(self.flat, averaged=averaged, kernel=self.kernel)
         self.groups = parameter_groups(self.flat, single_block=single)
         self.stepper.initialize(0.0)
 
@@ -102,6 +104,10 @@ def test_generated_c_equals_the_python_stepper_bit_for_bit(component, downshift_
         assert set(a[:, 1]) == {0.0, 1.0, 2.0, 3.0, 4.0}
     # the window is not trivial: the states move
     assert np.ptp(a[:, -1]) > 0.0 or np.ptp(a[:, 0]) > 0.0
+    if component == "HydraulicUnit" and blocks.native.hydraulic() is not None:
+        # the Python side's sub-steps ran in the hand-kept blocks/native/hydraulic.c (the C is
+        # generated from the Python kernel): this proves the two equal over the whole downshift
+        assert py.kernel.native_integrate is not None
     bad = np.argwhere(~((a == b) | (np.isnan(a) & np.isnan(b))))
     assert bad.size == 0, (f"{component}: first difference at step {bad[0][0]}, column {bad[0][1]}: "
                            f"python {a[tuple(bad[0])]!r}, C {b[tuple(bad[0])]!r}")
