@@ -68,7 +68,12 @@ def test_signal_stops_the_run_and_keeps_its_rows(c_fmus, tmp_path, signame, engi
         time.sleep(0.05)
     sig = getattr(signal, signame)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:     # it did not stop: never leave a run to 1e5 s filling the disk
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 128 + sig, err
     info = _consistent(out)
     assert info["status"] == "interrupted" and info["signal"] == signame and info["error"] is None
