@@ -154,23 +154,49 @@ def hash_sources(h, roots) -> None:
     (files with a suffix in :data:`SOURCE_SUFFIXES`, in sorted order, paths relative to each
     root's parent)."""
     for root in map(Path, roots):
-        for parts, path in _files_below(root, SOURCE_SUFFIXES):
-            h.update("/".join(parts).encode())
-            with open(path, "rb") as fh:
-                h.update(fh.read())
+        _hash_files(h, _files_below(root, SOURCE_SUFFIXES))
+
+
+def _hash_files(h, files) -> None:
+    for parts, path in files:
+        h.update("/".join(parts).encode())
+        with open(path, "rb") as fh:
+            h.update(fh.read())
+
+
+#: the last :func:`sources_digest` of this process: (the files' stat signature, the digest)
+_LAST_DIGEST: dict[str, tuple] = {}
 
 
 def sources_digest() -> str:
     """SHA-256 (hex) over the files the FMUs are made of (the sources and data of
     :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the names of the compiled
     extensions packed with them (an FMU built before ``blocks.native`` was compiled runs the
-    pure-Python path: it is rebuilt once it is)."""
+    pure-Python path: it is rebuilt once it is).
+
+    The packages are walked on every call; their files are read again only when one was added,
+    removed, replaced or written since the last call of this process (its path, inode, size,
+    modification and change times [ns]: a file rebuilt or edited between two calls is seen)."""
+    found = [_files_below(root, (*SOURCE_SUFFIXES, ".so")) for root in PACKAGES.values()]
+    signature = []
+    for files in found:
+        for _, path in files:
+            st = os.stat(path)
+            signature.append((path, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns))
+    signature = tuple(signature)
+    last = _LAST_DIGEST.get("packages")
+    if last is not None and last[0] == signature:
+        return last[1]
     h = hashlib.sha256()
-    hash_sources(h, PACKAGES.values())
-    for root in PACKAGES.values():
-        for parts, _ in _files_below(root, (".so",)):
-            h.update("/".join(parts).encode())
-    return h.hexdigest()
+    for files in found:
+        _hash_files(h, [f for f in files if os.path.splitext(f[1])[1] in SOURCE_SUFFIXES])
+    for files in found:
+        for parts, path in files:
+            if path.endswith(".so"):
+                h.update("/".join(parts).encode())
+    digest = h.hexdigest()
+    _LAST_DIGEST["packages"] = (signature, digest)
+    return digest
 
 
 def all_names(interface: str = "cs") -> list[str]:

@@ -142,11 +142,12 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     unit (a vendor's rpm or km/h), and the vehicle's energy terms reconstructed from its
     speed with the nominal vehicle data when its FMU does not report them."""
     raw = {"time": result.time}
+    variables = {c.name: cosim.describe_fmu(c.path).variables for c in structure.components}   # each FMU once
     for name in result.columns:
         if name == "time" or "." not in name:      # the master's own columns (time, step_size)
             continue
         comp, var = name.split(".", 1)
-        unit = cosim.describe_fmu(structure.component(comp).path).variables[var].unit
+        unit = variables[comp][var].unit
         factor, offset = (unit.factor, unit.offset) if unit is not None and unit.known else (1.0, 0.0)
         raw[name] = np.asarray(result[name]) * factor + offset
     if "Vehicle.kinetic_energy" not in raw and "Vehicle.driveshaft_speed" in raw:

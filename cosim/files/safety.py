@@ -108,16 +108,26 @@ def check_archive(archive: str | os.PathLike, *, max_total: int | None = None,
 
     Raises UnsafeInputError for an unsafe, oversized, truncated or corrupt archive.
     """
-    max_total = MAX_ARCHIVE_BYTES if max_total is None else max_total
-    max_members = MAX_MEMBERS if max_members is None else max_members
+    with _open_archive(archive) as zf:
+        return _checked_members(archive, zf.infolist(), max_total, max_members)
+
+
+def _open_archive(archive: str | os.PathLike) -> zipfile.ZipFile:
+    """The zip archive opened (its central directory read), or UnsafeInputError."""
     refuse_special(archive, "an archive")
     try:
-        with zipfile.ZipFile(archive) as zf:
-            infos = zf.infolist()
+        return zipfile.ZipFile(archive)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, ValueError, zlib.error) as e:
         raise _corrupt(archive, e) from None
     except OSError as e:
         raise UnsafeInputError(f"{archive}: cannot read the archive: {e}") from None
+
+
+def _checked_members(archive, infos: list[zipfile.ZipInfo], max_total: int | None,
+                     max_members: int | None) -> list[zipfile.ZipInfo]:
+    """:func:`check_archive`'s checks of the members ``infos`` of ``archive``; returns them."""
+    max_total = MAX_ARCHIVE_BYTES if max_total is None else max_total
+    max_members = MAX_MEMBERS if max_members is None else max_members
     if len(infos) > max_members:
         raise UnsafeInputError(f"{archive}: {len(infos)} members, more than the limit of {max_members}")
     seen: set[str] = set()
@@ -188,14 +198,19 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
     to remove and UnsafeInputError is raised.
     """
     max_total = MAX_ARCHIVE_BYTES if max_total is None else max_total
-    infos = [i for i in check_archive(archive, max_total=max_total, max_members=max_members)
-             if wanted(i.filename, only)]
-    root = Path(target)
-    root.mkdir(parents=True, exist_ok=True)
-    root = root.resolve()
+    zf = _open_archive(archive)           # once: the members checked are the members extracted
+    try:
+        infos = [i for i in _checked_members(archive, zf.infolist(), max_total, max_members)
+                 if wanted(i.filename, only)]
+        root = Path(target)
+        root.mkdir(parents=True, exist_ok=True)
+        root = root.resolve()
+    except BaseException:
+        zf.close()
+        raise
     written = 0
     try:
-        with zipfile.ZipFile(archive) as zf:
+        with zf:
             for info in infos:
                 dest = root.joinpath(*PurePosixPath(info.filename).parts)
                 if root not in dest.parents and dest != root:

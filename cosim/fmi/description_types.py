@@ -135,6 +135,7 @@ class FMUDescription:
     warnings: tuple[str, ...] = ()                           # what was accepted although not valid
     sample_periods: tuple[float, ...] = ()        # [s] the periods it samples at (sample_periods_of)
     log_categories: tuple[str, ...] = ()          # the names of its LogCategories
+    xml_sha256: str = ""                          # SHA-256 (hex) of the modelDescription.xml bytes checked
 
     def for_interface(self, name: str) -> "FMUDescription":
         """This description with the flags of interface ``name`` ("CoSimulation" or

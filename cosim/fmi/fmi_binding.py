@@ -32,6 +32,7 @@ Log messages reach the binding through :data:`cosim.fmi.fmi_logging.LOG_ROUTER`.
 from __future__ import annotations
 
 import collections
+import hashlib
 import importlib
 import logging
 import math
@@ -149,8 +150,12 @@ class Binding:
 
     def _check_extracted_guid(self) -> None:
         """The extracted modelDescription must be the one that was checked (same guid): the file may
-        have been replaced between the check and the extraction."""
+        have been replaced between the check and the extraction. The same bytes as those checked
+        (``description.xml_sha256``) are the same guid without parsing them again."""
         md = Path(self.unzip_dir) / "modelDescription.xml"
+        if self.description.xml_sha256 and md.is_file() \
+                and hashlib.sha256(md.read_bytes()).hexdigest() == self.description.xml_sha256:
+            return
         root = parse_xml(md, f"{self.description.path}: modelDescription.xml") if md.is_file() else None
         guid = None if root is None else root.get("guid") or root.get("instantiationToken")
         if guid != self.description.guid:

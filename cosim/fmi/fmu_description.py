@@ -10,6 +10,7 @@ writer use it.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -120,6 +121,7 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         desc.warnings = notes
         desc.sample_periods = sample_periods_of(root, where)
         desc.log_categories = _log_categories(root)
+        desc.xml_sha256 = hashlib.sha256(data).hexdigest()
         DESCRIPTIONS.put(key, desc)
         return desc
     units = {}
@@ -155,7 +157,8 @@ def describe_fmu(path: str | os.PathLike) -> FMUDescription:
         max_output_derivative_order=first.max_output_derivative_order,
         instantiate_once_per_process=first.instantiate_once_per_process,
         units=units, interface=first.name, interfaces=interfaces, me=me, warnings=notes,
-        sample_periods=sample_periods_of(root, where), log_categories=_log_categories(root))
+        sample_periods=sample_periods_of(root, where), log_categories=_log_categories(root),
+        xml_sha256=hashlib.sha256(data).hexdigest())
     DESCRIPTIONS.put(key, desc)
     return desc
 

@@ -59,10 +59,18 @@ class Component:
     step_timeout: float | None = None        # seconds per FMI call when isolated (wc:Isolation timeout)
     tolerance: float | None = None           # relative solver tolerance for fmi2SetupExperiment (wc:Solver)
     implementation: str | None = None        # SSP: "ModelExchange", "CoSimulation" or "any" (None: not given)
+    # ((source, base_dir), the resolved path): :attr:`path` is asked for dozens of times per run
+    _resolved: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def path(self) -> Path:
-        """The FMU file."""
+        """The FMU file (resolved once per ``source`` and ``base_dir``: changing either resolves again)."""
+        key = (self.source, self.base_dir)
+        if self._resolved is None or self._resolved[0] != key:
+            self._resolved = (key, self._resolve())
+        return self._resolved[1]
+
+    def _resolve(self) -> Path:
         p = Path(self.source)
         if self.source.startswith("file:"):
             from urllib.parse import urlparse, unquote

@@ -74,3 +74,41 @@ def test_a_bad_member_that_would_not_be_extracted_is_still_refused(c_fmus, tmp_p
     with pytest.raises(CosimError, match=text):
         FMUSlave("G", fmu)
     assert not (tmp_path.parent / "evil.txt").exists()
+
+
+def _rewritten(src: Path, dst: Path, edit) -> Path:
+    """A copy of the FMU ``src`` whose modelDescription.xml is ``edit(its bytes)``."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            zout.writestr(info, edit(data) if info.filename == "modelDescription.xml" else data)
+    return dst
+
+
+def test_an_fmu_replaced_after_its_check_is_refused_unless_its_guid_is_the_same(c_fmus, tmp_path,  # noqa: F811
+                                                                               monkeypatch):
+    """The extracted modelDescription is the one checked: the same bytes load without a second
+    parse; other bytes load only with the same guid (a new guid: the one-line GUID mismatch)."""
+    from cosim.errors import SlaveError
+    from cosim.fmi.fmu_description import describe_fmu
+    import hashlib
+    import re
+    fmu = _rewritten(c_fmus["gain"], tmp_path / "gain.fmu", lambda b: b)
+    checked = describe_fmu(fmu)
+    with zipfile.ZipFile(fmu) as z:
+        assert checked.xml_sha256 == hashlib.sha256(z.read("modelDescription.xml")).hexdigest()
+    from cosim.fmi import fmi_binding
+
+    def no_parse(*a, **k):
+        raise AssertionError("the checked bytes parsed again")
+    with monkeypatch.context() as m:
+        m.setattr(fmi_binding, "parse_xml", no_parse)
+        FMUSlave("G", fmu, description=checked).free()
+    same_guid = _rewritten(c_fmus["gain"], tmp_path / "same.fmu", lambda b: b + b"\n<!-- edited -->\n")
+    same_guid.replace(fmu)                               # other bytes, the same guid: still loads
+    FMUSlave("G", fmu, description=checked).free()
+    new_guid = _rewritten(c_fmus["gain"], tmp_path / "new.fmu",
+                          lambda b: re.sub(rb'guid="[^"]*"', b'guid="{00000000-0000-0000-0000-000000000000}"', b))
+    new_guid.replace(fmu)
+    with pytest.raises(SlaveError, match=r"GUID mismatch: the FMU .* now has guid '\{00000000"):
+        FMUSlave("G", fmu, description=checked)

@@ -38,3 +38,37 @@ def test_the_packages_digest_is_the_pathlib_one():
     h = hashlib.sha256()
     hash_sources(h, PACKAGES.values())
     assert h.hexdigest() == _pathlib_digest(PACKAGES.values())
+
+
+def test_the_digest_sees_a_file_changed_between_two_calls(tmp_path, monkeypatch):
+    """sources_digest reads the files again only when their stat changed: a file rewritten with
+    the same size, one added and one removed between two calls of one process are each seen."""
+    import fmu.build as build
+    root = tmp_path / "pkg"
+    root.mkdir()
+    (root / "a.py").write_text("x = 1\n")
+    (root / "b.c").write_text("int b;\n")
+    monkeypatch.setattr(build, "PACKAGES", {"pkg": root})
+    monkeypatch.setattr(build, "_LAST_DIGEST", {})
+
+    def fresh() -> str:                      # the digest as the memo-less walk computes it
+        h = hashlib.sha256()
+        hash_sources(h, [root])
+        for parts, _ in _files_below(root, (".so",)):
+            h.update("/".join(parts).encode())
+        return h.hexdigest()
+
+    first = build.sources_digest()
+    assert first == fresh() and build.sources_digest() == first
+    (root / "a.py").write_text("x = 2\n")     # same size, new bytes
+    second = build.sources_digest()
+    assert second != first and second == fresh()
+    (root / "c.h").write_text("")
+    third = build.sources_digest()
+    assert third not in (first, second) and third == fresh()
+    (root / "_ext.cpython.so").write_bytes(b"\0")
+    fourth = build.sources_digest()
+    assert fourth != third and fourth == fresh()
+    (root / "c.h").unlink()
+    (root / "_ext.cpython.so").unlink()
+    assert build.sources_digest() == second
