@@ -322,12 +322,29 @@ def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.nd
     a += [0.0] * (n - len(a))
     z = [0.0] * n
     b0, bs, as_ = b[0], b[1:], a[1:]
+    xs = np.asarray(x, dtype=float).tolist()
+    if n == 3:                       # the jerk filter's 2nd order, unrolled: the same operations
+        return np.array(_lfilter2(b0, bs, as_, xs), dtype=float)
     out = np.empty(len(x))
-    for i, xi in enumerate(np.asarray(x, dtype=float).tolist()):
+    for i, xi in enumerate(xs):
         yi = z[0] + b0 * xi
         for k in range(n - 1):
             z[k] = z[k + 1] + xi * bs[k] - yi * as_[k]
         out[i] = yi
+    return out
+
+
+def _lfilter2(b0: float, bs: list[float], as_: list[float], xs: list[float]) -> list[float]:
+    """:func:`lfilter`'s loop for three coefficients, in its order of operations (``z[2]`` stays 0.0)."""
+    b1, b2 = bs
+    a1, a2 = as_
+    z0 = z1 = z2 = 0.0
+    out = []
+    for xi in xs:
+        yi = z0 + b0 * xi
+        z0 = z1 + xi * b1 - yi * a1
+        z1 = z2 + xi * b2 - yi * a2
+        out.append(yi)
     return out
 
 
