@@ -211,6 +211,8 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
     written = 0
     try:
         with zf:
+            st = os.fstat(zf.fp.fileno())     # the file being read, whatever its path names now
+            archive_id = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
             for info in infos:
                 dest = root.joinpath(*PurePosixPath(info.filename).parts)
                 if root not in dest.parents and dest != root:
@@ -222,16 +224,23 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
                 if root not in dest.parent.resolve().parents and dest.parent.resolve() != root:
                     raise UnsafeInputError(f"{archive}: member {info.filename!r} leaves the extraction folder")
                 fd = os.open(dest, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
-                with os.fdopen(fd, "wb") as out, zf.open(info) as src:
-                    while True:
-                        chunk = src.read(_CHUNK)
-                        if not chunk:
-                            break
+                key = (archive_id, info.filename, info.CRC, info.file_size, info.compress_size, info.header_offset)
+                known = _MEMBERS.get(key)
+                with os.fdopen(fd, "wb") as out:
+                    fresh = known is None or zlib.crc32(known) != info.CRC
+                    # inflated before, from this very file (its CRC checked again), or now
+                    chunks = _inflate(zf, info) if fresh else [known]
+                    kept = []
+                    for chunk in chunks:
                         written += len(chunk)
                         if written > max_total:
                             raise UnsafeInputError(f"{archive}: more than {max_total} bytes when extracted "
                                                    f"(limit; set COSIM_MAX_ARCHIVE_BYTES to raise it)")
                         out.write(chunk)
+                        if info.file_size <= _MEMBER_CACHE_BYTES // 8:
+                            kept.append(chunk)
+                    if kept and fresh:          # read to its end: zipfile checked its CRC
+                        _remember(key, b"".join(kept))
     except UnsafeInputError:
         raise
     except (zipfile.BadZipFile, EOFError, zlib.error, ValueError) as e:
@@ -239,6 +248,31 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
     except OSError as e:
         raise UnsafeInputError(f"{archive}: extraction failed: {e}") from None
     return root
+
+
+#: [bytes] the most :func:`safe_extract` keeps of the members it inflated (one process)
+_MEMBER_CACHE_BYTES = 64 * 1024 ** 2
+#: the members inflated by :func:`safe_extract`, keyed by the archive file (device, inode, size,
+#: modification and change times [ns]) and the member's central-directory entry (name, CRC, sizes,
+#: offset): an FMU loaded again (one instance per component and run) is not inflated again; the
+#: kept bytes are written only when their CRC is the entry's
+_MEMBERS: dict[tuple, bytes] = {}
+
+
+def _inflate(zf: zipfile.ZipFile, info: zipfile.ZipInfo):
+    """The member's bytes, chunk by chunk (zipfile checks the CRC at the end)."""
+    with zf.open(info) as src:
+        while True:
+            chunk = src.read(_CHUNK)
+            if not chunk:
+                return
+            yield chunk
+
+
+def _remember(key: tuple, data: bytes) -> None:
+    if sum(map(len, _MEMBERS.values())) + len(data) > _MEMBER_CACHE_BYTES:
+        _MEMBERS.clear()
+    _MEMBERS[key] = data
 
 
 def read_member(archive: str | os.PathLike, name: str, *, max_bytes: int | None = None,

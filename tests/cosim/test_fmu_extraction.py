@@ -112,3 +112,26 @@ def test_an_fmu_replaced_after_its_check_is_refused_unless_its_guid_is_the_same(
     new_guid.replace(fmu)
     with pytest.raises(SlaveError, match=r"GUID mismatch: the FMU .* now has guid '\{00000000"):
         FMUSlave("G", fmu, description=checked)
+
+
+def test_an_archive_extracted_again_is_not_inflated_again_until_it_changes(c_fmus, tmp_path, monkeypatch):  # noqa: F811
+    """safe_extract keeps the members it inflated: the same file extracts the same bytes without
+    inflating them; the file rewritten (other bytes in a member) is inflated again."""
+    from cosim.files import safety
+    monkeypatch.setattr(safety, "_MEMBERS", {})
+    fmu = _with(c_fmus["gain"], tmp_path / "gain.fmu", [("resources/table.txt", b"1 2 3")])
+    first = safe_extract(fmu, tmp_path / "a")
+    inflated = safety._inflate
+
+    def refused(*a):
+        raise AssertionError("inflated again")
+    with monkeypatch.context() as m:
+        m.setattr(safety, "_inflate", refused)
+        second = safe_extract(fmu, tmp_path / "b")
+    assert _files(first) == _files(second)
+    assert all((first / f).read_bytes() == (second / f).read_bytes() for f in _files(first))
+    _with(c_fmus["gain"], tmp_path / "new.fmu", [("resources/table.txt", b"4 5 6")]).replace(fmu)
+    calls = []
+    monkeypatch.setattr(safety, "_inflate", lambda zf, info: calls.append(info.filename) or inflated(zf, info))
+    third = safe_extract(fmu, tmp_path / "c")
+    assert (third / "resources/table.txt").read_bytes() == b"4 5 6" and "resources/table.txt" in calls
