@@ -27,6 +27,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..ssp.algebraic import algebraic_loops
+from ..ssp.array_bindings import WholeArray
 from ..errors import CosimError
 from ..fmi.fmi_logging import function_name
 from ..fmi.slave import KINDS
@@ -152,13 +153,19 @@ def initialization_for(name: str, max_iterations: int, tolerance: float) -> Init
 
 def set_parameters(slaves, parameters: dict) -> None:
     """Set each slave's checked parameter values (``parameters``: component name -> [(Variable,
-    value)], :attr:`SystemCheck.parameters`), one call per variable kind, before initialization mode."""
+    value)], :attr:`SystemCheck.parameters`; an FMI 3.0 array bound whole: its element 0 and a
+    :class:`cosim.ssp.array_bindings.WholeArray` of the values of its consecutive elements), one call
+    per variable kind, before initialization mode."""
     for s in slaves:
         by_kind: dict[str, tuple[list, list]] = {}
         for var, value in parameters.get(s.name, []):
             vrs, vals = by_kind.setdefault(var.kind, ([], []))
-            vrs.append(var.vr)
-            vals.append(value)
+            if isinstance(value, WholeArray):
+                vrs.extend(range(var.vr, var.vr + len(value)))
+                vals.extend(value.values)
+            else:
+                vrs.append(var.vr)
+                vals.append(value)
         for kind, (vrs, vals) in by_kind.items():
             s.set_values(kind, vrs, vals)
 

@@ -80,6 +80,22 @@ def _parse(t: str, text: str | None) -> Any:
     return int(text)
 
 
+def _parse_starts(t: str, texts: list) -> list:
+    """:func:`_parse` of each start value, each distinct text once (an array of a million
+    elements has one start value or a few)."""
+    parsed: dict = {}
+    return [parsed[x] if x in parsed else parsed.setdefault(x, _parse(t, x)) for x in texts]
+
+
+def _consecutive(vrs: Sequence[int], j: int, limit: int) -> int:
+    """How many of ``vrs[j:]``, at most ``limit`` (at least 1), are the consecutive numbers from ``vrs[j]``."""
+    if limit <= 1:
+        return 1
+    run = np.asarray(vrs[j:j + limit], dtype=np.int64)
+    off = np.flatnonzero(run != run[0] + np.arange(len(run)))
+    return int(off[0]) if off.size else len(run)
+
+
 class _Elements:
     """``elements[number]``: ``(FMI type, the FMU's value reference, flat index)`` of an element of
     an FMI 3.0 description's :class:`~cosim.fmi.fmi3_elements.ElementVariables`, found when asked."""
@@ -139,7 +155,7 @@ class FMI3Binding(Binding):
             self._arrays[v.fmi_vr] = (v.type, size, v.name)
             if v.causality in ("input", "parameter", "structuralParameter") and v.variability != "constant" \
                     and v.fmi_vr not in self._shadow:
-                starts = [_parse(v.type, x) for x in d.variables.starts(v.name)]
+                starts = _parse_starts(v.type, d.variables.starts(v.name))
                 self._shadow[v.fmi_vr] = starts if v.type in ("String", "Binary") else np.array(starts, DTYPES[v.type])
         self._writes: list = []
         self._reads: list = []
@@ -249,20 +265,39 @@ class FMI3Binding(Binding):
         return groups
 
     def set_values(self, kind: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
-        for i, value in zip(vrs, values):
-            t, r, k = self._element[int(i)]
+        """Into the shadows, then one fmi3Set<Type> per FMI type; consecutive element numbers of one
+        numeric array (a whole array bound: :class:`cosim.ssp.array_bindings.WholeArray`) are
+        copied as one slice, the others element by element."""
+        j, n = 0, len(vrs)
+        groups: dict[str, dict[int, None]] = {}         # FMI type -> the value references set, in order
+        while j < n:
+            t, r, k = self._element[int(vrs[j])]
+            groups.setdefault(t, {})[r] = None
             if r not in self._shadow:
-                raise SlaveError(f"component '{self.name}': variable '{self.names(kind, [i])[0]}' cannot be set",
-                                 self.name)
-            if t == "Binary" and isinstance(value, str):
-                value = bytes.fromhex(value)
-            try:
-                self._shadow[r][k] = value
-            except (OverflowError, ValueError, TypeError) as e:
-                raise SlaveError(f"component '{self.name}': value {value!r} does not fit variable "
-                                 f"'{self.names(kind, [i])[0]}' ({t}): {e}", self.name) from None
-        for t, rs in self._by_type(vrs).items():
-            self._raw_set(t, rs)
+                raise SlaveError(f"component '{self.name}': variable '{self.names(kind, [vrs[j]])[0]}' cannot be "
+                                 f"set", self.name)
+            shadow = self._shadow[r]
+            m = _consecutive(vrs, j, min(len(shadow) - k, n - j)) if isinstance(shadow, np.ndarray) else 1
+            if m > 1:
+                try:
+                    shadow[k:k + m] = values[j:j + m]
+                    j += m
+                    continue
+                except (OverflowError, ValueError, TypeError):
+                    pass                # element by element below, naming the one at fault
+            for i, value in zip(vrs[j:j + m], values[j:j + m]):
+                t, r, k = self._element[int(i)]
+                groups.setdefault(t, {})[r] = None
+                if t == "Binary" and isinstance(value, str):
+                    value = bytes.fromhex(value)
+                try:
+                    self._shadow[r][k] = value
+                except (OverflowError, ValueError, TypeError) as e:
+                    raise SlaveError(f"component '{self.name}': value {value!r} does not fit variable "
+                                     f"'{self.names(kind, [i])[0]}' ({t}): {e}", self.name) from None
+            j += m
+        for t, rs in groups.items():
+            self._raw_set(t, list(rs))
 
     def get_values(self, kind: str, vrs: Sequence[int]) -> list:
         groups = self._by_type(vrs)

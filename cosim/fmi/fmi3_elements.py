@@ -22,7 +22,8 @@ from itertools import product
 
 from .description_types import Variable
 
-__all__ = ["element_names", "iter_element_names", "element_position", "ElementNames", "ElementVariables"]
+__all__ = ["element_names", "iter_element_names", "element_name", "element_position", "ElementNames",
+           "ElementVariables"]
 
 
 def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
@@ -38,6 +39,12 @@ def iter_element_names(name: str, shape: tuple[int, ...]) -> Iterator[str]:
         return
     for ix in product(*(range(1, n + 1) for n in shape)):
         yield f"{name}[{','.join(map(str, ix))}]"
+
+
+def element_name(name: str, shape: tuple[int, ...], k: int) -> str:
+    """The structured name of the element at flat row-major position ``k`` of array ``name`` of
+    ``shape`` (``name`` itself for a scalar)."""
+    return f"{name}[{','.join(str(x + 1) for x in _unravel(k, shape))}]" if shape else name
 
 
 _ELEMENT = re.compile(r"(.+)\[([1-9][0-9]*(?:,[1-9][0-9]*)*)\]")
@@ -85,7 +92,7 @@ class ElementNames(Sequence):
         for n, shape in self.variables:
             size = math.prod(shape)
             if i < size:
-                return n if not shape else f"{n}[{','.join(str(x + 1) for x in _unravel(i, shape))}]"
+                return element_name(n, shape, i)
             i -= size
         raise IndexError(i)
 
@@ -115,8 +122,6 @@ def _unravel(i: int, shape: tuple[int, ...]) -> list[int]:
         i, r = divmod(i, n)
         out.append(r)
     return out[::-1]
-
-
 
 
 class ElementVariables(Mapping):
@@ -151,7 +156,7 @@ class ElementVariables(Mapping):
         if not template.shape:
             return template
         if name is None:
-            name = f"{template.name}[{','.join(str(i + 1) for i in _unravel(k, template.shape))}]"
+            name = element_name(template.name, template.shape, k)
         t = template          # positional, in the field order of Variable (dataclasses.replace is 10 times slower)
         return Variable(name, first + k, t.type, t.causality, t.variability, t.initial, starts[k] if starts else None,
                         t.unit, t.description, t.depends_on, t.fmi_vr, k, t.shape, t.relative_quantity,

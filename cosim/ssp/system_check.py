@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable
 
 from ..errors import CosimError, SystemStructureError
-from ..fmi.fmi3_elements import iter_element_names
 from ..fmu_builders import build_missing
 from ..fmi.fmu_description import describe_fmu
 from ..files.safety import check_extraction_budget
+from .array_bindings import WholeArray, bindings, parse_elements, unfed_inputs
 from .system_model import Connection, ParameterValue, SystemStructure, parse_endpoint
 from .type_rules import connection_notes, finite_float, parse_typed
 from ..fmi.units import IncompatibleUnitsError, UnitError, conversion, parse_unit
@@ -85,7 +85,8 @@ class SystemCheck:
     system: SystemStructure
     descriptions: dict[str, Any] = field(default_factory=dict)
     links: list[Link] = field(default_factory=list)
-    parameters: dict[str, list[tuple[Any, Any]]] = field(default_factory=dict)   # comp -> [(Variable, value)]
+    # comp -> [(Variable, value)]; an FMI 3.0 array bound whole: (its element 0, WholeArray)
+    parameters: dict[str, list[tuple[Any, Any]]] = field(default_factory=dict)
     step_multiples: dict[str, int] = field(default_factory=dict)
     base_step: float | None = None
     errors: list[Problem] = field(default_factory=list)
@@ -252,21 +253,24 @@ def check_run(system: SystemStructure, overrides: dict[str, Any] | None = None, 
 def check_unconnected_inputs(system: SystemStructure, rep: SystemCheck, overrides: dict[str, Any] | None) -> None:
     """One warning naming the inputs that nothing feeds (no connection, no parameter binding in the
     file, no override): they keep their start values for the whole run."""
-    fed = {(c.end_element, c.end_connector) for c in system.connections}
-    fed |= {(c.start_element, c.start_connector) for c in system.connections}
+    fed: dict[str, set[str]] = {c.name: set(c.parameters) for c in system.components}
+    for c in system.connections:
+        fed.setdefault(c.end_element, set()).add(c.end_connector)
+        fed.setdefault(c.start_element, set()).add(c.start_connector)
     for key in overrides or {}:
         comp, _, var = str(key).partition(".")
-        fed.add((comp, var))
-    left = []
+        fed.setdefault(comp, set()).add(var)
+    left, count = [], 0                  # the first 12 (component, Variable), how many in all
     for comp in system.components:
         d = rep.descriptions.get(comp.name)
         if d is not None:
-            left += [(comp.name, v) for v in d.inputs
-                     if (comp.name, v.name) not in fed and v.name not in comp.parameters]
+            some, n = unfed_inputs(comp.name, d, fed[comp.name])
+            left += [(comp.name, v) for v in some]
+            count += n
     if left:
         shown = ", ".join(f"{c}.{v.name} = {v.start if v.start is not None else 'no start value'}"
-                          for c, v in left[:12]) + (f" and {len(left) - 12} more" if len(left) > 12 else "")
-        many = len(left) > 1
+                          for c, v in left[:12]) + (f" and {count - 12} more" if count > 12 else "")
+        many = count > 1
         rep.warnings.append(Problem(f"input{'s' if many else ''} not connected, kept at {'their' if many else 'its'} "
                                     f"start value{'s' if many else ''} for the whole run: {shown}",
                                     left[0][0], left[0][1].name))
@@ -431,9 +435,12 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
         if d is None:
             continue
         lst = rep.parameters.setdefault(comp.name, [])
-        for pname, pv in _whole_arrays(d, comp.name, merged[comp.name], rep):
+        refused = rep.errors.append
+        for pname, pv, parts in bindings(d, comp.name, merged[comp.name], lambda *p: refused(Problem(*p))):
             origin = f" ({pv.origin})" if pv.origin else ""
             v = d.variables.get(pname)
+            if parts is not None:           # a whole FMI 3.0 array: checked once, named as the array
+                pname = pname.rpartition("[")[0]
             if v is None:
                 rep.errors.append(Problem(f"component '{comp.name}': parameter binding{origin} names variable "
                                           f"'{pname}' which its FMU {comp.path.name} does not have"
@@ -451,10 +458,10 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                                               f"as {pv.type} but the FMU variable is {v.type}", comp.name, pname))
                     continue
             try:
-                value = parse_value(pv.value, v)
+                value = parse_value(pv.value, v) if parts is None else parse_elements(parts, v, parse_value)
             except (TypeError, ValueError) as e:
-                rep.errors.append(Problem(f"component '{comp.name}': parameter '{pname}'{origin}: {e}",
-                                          comp.name, pname))
+                at = getattr(e, "element", pname)
+                rep.errors.append(Problem(f"component '{comp.name}': parameter '{at}'{origin}: {e}", comp.name, at))
                 continue
             if v.causality == "structuralParameter" and _sizes_arrays(d, pname):
                 if str(value) != str(parse_value(d.structural_parameters[pname], v)):
@@ -473,33 +480,11 @@ def check_parameters(system: SystemStructure, rep: SystemCheck, overrides: dict[
                                               comp.name, pname))
                     continue
                 if conv is not None:
-                    value = conv[0] * value + conv[1]
+                    value = conv[0] * value + conv[1] if parts is None else \
+                        WholeArray([conv[0] * x + conv[1] for x in value.values])
                     rep.notes.append(Problem(f"component '{comp.name}': parameter '{pname}' converted from "
                                              f"{pv.unit} to {v.unit.name}", comp.name, pname))
             lst.append((v, value))
-
-
-def _whole_arrays(d, comp: str, bindings: dict[str, ParameterValue], rep: SystemCheck):
-    """``(name, value)`` of each binding, a binding of a whole FMI 3.0 array (``u = "1 2 3"`` or
-    ``"1,2,3"``: one value per element, or one value for all) given element by element; a wrong
-    number of values is an error of ``rep``."""
-    for name, pv in bindings.items():
-        shape = d.arrays.get(name)
-        if shape is None or name in d.variables:
-            yield name, pv
-            continue
-        elements = list(iter_element_names(name, shape))
-        parts = (str(pv.value).replace(",", " ").split() if isinstance(pv.value, str) else
-                 list(pv.value) if isinstance(pv.value, (list, tuple)) else [pv.value])
-        if len(parts) == 1:
-            parts = parts * len(elements)
-        if len(parts) != len(elements):
-            rep.errors.append(Problem(f"component '{comp}': parameter '{name}': {len(parts)} values for the "
-                                      f"{len(elements)} elements of the array {name}[{','.join(map(str, shape))}]",
-                                      comp, name))
-            continue
-        for el, part in zip(elements, parts):
-            yield el, ParameterValue(part, pv.type, pv.unit, pv.origin)
 
 
 def _sizes_arrays(d, name: str) -> list[str]:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+import cfmu3_build
 import cosim
 from cosim import SystemStructure, SystemStructureError, check_system
 from cosim.cli import main
@@ -25,6 +26,7 @@ from cosim.fmi.fmu_description import describe_fmu
 
 ROOT = Path(__file__).resolve().parents[2]
 ARRAYS3 = ROOT / "tests" / "cfmus3" / "arrays3"
+c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
 
 
 def _cli(*args, timeout=120):
@@ -172,6 +174,37 @@ def test_a_million_element_array_is_usable_in_info(tmp_path):
     d = describe_fmu(fmu)
     assert d.variables["u[1000000]"].vr == 2000001 and d.variables["u[1000000]"].start == "0.5"
     assert "y[1000001]" not in d.variables
+
+
+def test_a_whole_array_binding_is_checked_once_and_feeds_every_element(c_fmi3_fmus):
+    """arrays3 (u[3] input, start 1 2 3): a binding or override of the whole array u feeds all its
+    elements (no unconnected-input warning, which would say they keep their start values); an
+    element bound by itself feeds that element only; a bad value names its element."""
+    from cosim.ssp.system_check import check_run
+
+    def system(**parameters):
+        s = SystemStructure(name="a", start_time=0.0, stop_time=1.0, base_step=0.5)
+        s.add_component("A", c_fmi3_fmus["arrays3"], parameters=parameters)
+        return s
+
+    def unfed(s, overrides=None):
+        return [str(w) for w in check_run(s, overrides)[0].warnings if "not connected" in str(w)]
+
+    assert unfed(system()) == ["inputs not connected, kept at their start values for the whole run: A.u[1] = 1, "
+                               "A.u[2] = 2, A.u[3] = 3"]
+    assert unfed(system(u="4 5 6")) == [] and unfed(system(), {"A.u": 0.5}) == []
+    assert unfed(system(**{"u[2]": 7.0})) == ["inputs not connected, kept at their start values for the whole run: "
+                                              "A.u[1] = 1, A.u[3] = 3"]
+    rep = check_system(system(), {"A.u": "4, 5 6"})
+    (v, values), = [(v, x) for v, x in rep.parameters["A"] if v.name.startswith("u")]
+    assert (v.name, v.vr, values.values) == ("u[1]", 3, [4.0, 5.0, 6.0])
+    (e,) = check_system(system(), {"A.u": "4 x 6"}).errors
+    assert (e.message, e.component, e.variable) == ("component 'A': parameter 'u[2]' (command line): could not convert "
+                                                          "string to float: 'x'", "A", "u[2]")
+    (e,) = check_system(system(), {"A.u": "inf"}).errors
+    assert e.variable == "u[1]" and e.message.startswith("component 'A': parameter 'u[1]' (command line): ")
+    r = cosim.run(system(), parameters={"A.u": "4 5 6", "A.u[3]": 1.0}, record=["A.y[1]", "A.y[3]", "A.sum"])
+    assert (r["A.y[1]"][-1], r["A.y[3]"][-1], r["A.sum"][-1]) == (8.0, 2.0, 20.0)    # the later binding wins
 
 
 @pytest.fixture
