@@ -41,6 +41,30 @@ from wetclutch import reference_cache  # noqa: E402
 
 _GUARD = CheckoutGuard()
 
+#: what a test module costs beyond its tests' count, for the order below [s of CPU time, measured]:
+#: the modules whose session fixtures or few tests are expensive without being ``slow``
+EXPENSIVE_MODULES = {}
+#: the typical CPU time of a test and of a ``slow`` one (a whole downshift) [s], for the order below
+TEST_COST_S, SLOW_TEST_COST_S = 0.3, 30.0
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    """The most expensive test modules first (after ``-m`` has deselected): pytest-xdist's
+    ``--dist loadfile`` hands the modules to its workers in this order (``--no-loadscope-reorder``,
+    pyproject.toml; its default order, most tests first, left modules of a few long tests to the
+    end, where one worker ran them while the other had nothing left). The tests of a module keep
+    their order. A module's cost: :data:`TEST_COST_S` per test, :data:`SLOW_TEST_COST_S` per
+    ``slow`` one, plus :data:`EXPENSIVE_MODULES`."""
+    cost: dict[str, float] = {}
+    first: dict[str, int] = {}
+    for i, item in enumerate(items):
+        module = item.nodeid.split("::", 1)[0]
+        first.setdefault(module, i)
+        cost[module] = cost.get(module, EXPENSIVE_MODULES.get(module, 0.0)) + \
+            (SLOW_TEST_COST_S if item.get_closest_marker("slow") else TEST_COST_S)
+    items.sort(key=lambda item: (-cost[m := item.nodeid.split("::", 1)[0]], first[m]))
+
 
 def pytest_sessionstart(session):
     if not _WORKER:
@@ -99,6 +123,9 @@ def built_fmus():
 
 @pytest.fixture(scope="session")
 def cosim_downshift(built_fmus):
-    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s)."""
+    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s), run once per
+    session for all the workers (:func:`fmu_runs.shared`)."""
+    from fmu_runs import shared
     from wetclutch.cosimulation import run_downshift_cosim
-    return run_downshift_cosim(fmu_dir=next(iter(built_fmus.values())).parent)
+    fmu_dir = next(iter(built_fmus.values())).parent
+    return shared(("cosim_downshift", str(fmu_dir)), lambda: run_downshift_cosim(fmu_dir=fmu_dir))

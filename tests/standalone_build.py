@@ -15,7 +15,9 @@ bit (all 87 recorded columns of downshift, downshift-me-vehicle and downshift-fm
 hand; tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset). Most of
 ``standalone_fmus``' time is the generator's (about 30 s for the HydraulicUnit), run once per
 component and process (:func:`fmu.standalone.build._generate`): 78 s for the whole fixture, was
-179 s (one shared, loaded 2-core machine).
+179 s (one shared, loaded 2-core machine). It is built once per test session, not once per
+pytest-xdist worker: in the session's build folder (``$WETCLUTCH_BUILD_DIR``, which the workers
+share, tests/conftest.py), by the first worker that asks, under a lock the others wait on.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import pytest
 
+from fmu.filelock import exclusive_lock
 from fmu.standalone.build import OPT_ENV, build_standalone, ensure_built_standalone, folder
 
 #: the folder of generated C to use instead of the generator (one subfolder per component)
@@ -46,8 +49,8 @@ def standalone_probes(tmp_path_factory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="session")
-def standalone_fmus(tmp_path_factory) -> Path:
-    """The folder of the standalone FMUs of the five components (every kind)."""
+def standalone_fmus() -> Path:
+    """The folder of the standalone FMUs of the five components (every kind); the tests only read it."""
     from fmu.build import COMPONENTS
     given = Path(os.environ[GENERATED_ENV]) if os.environ.get(GENERATED_ENV) else None
     generated = {d.name: d for d in given.iterdir() if d.is_dir()} if given else None
@@ -55,7 +58,11 @@ def standalone_fmus(tmp_path_factory) -> Path:
         # only in a checkout without the generator (branch std-fmu before its merge with std-gen)
         pytest.skip("the C generator fmu/standalone/generate.py is not in this checkout, and "
                     f"${GENERATED_ENV} has not the C of every component")
-    out = tmp_path_factory.mktemp("standalone_fmus")
-    ensure_built_standalone(out, fmi3=True, generated=generated)
-    build_standalone(None, folder(out, "me", 3), "me", 3, generated=generated)
+    out = Path(os.environ["WETCLUTCH_BUILD_DIR"]) / "test-standalone-fmus"
+    done = out / ".complete"        # every kind built (a worker that failed half-way leaves none)
+    with exclusive_lock(out.with_name(out.name + ".lock")):
+        if not done.is_file():
+            ensure_built_standalone(out, fmi3=True, generated=generated)
+            build_standalone(None, folder(out, "me", 3), "me", 3, generated=generated)
+            done.write_text("")
     return out
