@@ -41,11 +41,13 @@ from wetclutch import reference_cache  # noqa: E402
 
 _GUARD = CheckoutGuard()
 
-#: what a test module costs beyond its tests' count, for the order below [s of CPU time, measured]:
-#: the modules whose session fixtures or few tests are expensive without being ``slow``
-EXPENSIVE_MODULES = {}
+#: what a test module costs beyond its tests' count, for the order below [s of CPU time]: the modules
+#: whose few tests or session fixtures are expensive without being ``slow``: the cross-compiles of
+#: test_platforms (zig builds each target's C library into its cache first: about 3 min on a fresh
+#: machine), the standalone FMUs of every kind (tests/standalone_build.py, 78 s)
+EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 180.0, "tests/fmu/test_standalone_fmus.py": 80.0}
 #: the typical CPU time of a test and of a ``slow`` one (a whole downshift) [s], for the order below
-TEST_COST_S, SLOW_TEST_COST_S = 0.3, 30.0
+TEST_COST_S, SLOW_TEST_COST_S = 0.1, 30.0
 
 
 @pytest.hookimpl(trylast=True)
