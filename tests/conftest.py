@@ -68,7 +68,21 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: (-cost[m := item.nodeid.split("::", 1)[0]], first[m]))
 
 
+def _no_inherited_ignore() -> None:
+    """Undo an inherited ignore of SIGINT, SIGHUP and SIGTERM in the test process, so that the commands
+    the signal tests start begin with the signals' defaults: a shell runs a background job with SIGINT
+    ignored and nohup ignores SIGHUP, an ignore the children would inherit and, by design
+    (:mod:`cosim.lifecycle` honours it), keep, so a test's Ctrl-C would never stop them. SIGINT gets
+    Python's own handler; SIGHUP and SIGTERM a handler that does nothing, so the test process stays as
+    immune as it was started, while its children (a handler does not survive exec) get the default."""
+    import signal
+    for signum in (signal.SIGINT, signal.SIGHUP, signal.SIGTERM):
+        if signal.getsignal(signum) == signal.SIG_IGN:
+            signal.signal(signum, signal.default_int_handler if signum == signal.SIGINT else lambda *_: None)
+
+
 def pytest_sessionstart(session):
+    _no_inherited_ignore()
     if not _WORKER:
         _GUARD.snapshot()
 
