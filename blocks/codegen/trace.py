@@ -51,9 +51,21 @@ class Graph:
     def __init__(self):
         self.nodes: list[Node] = []
         self._table: dict[tuple, Node] = {}
+        self._vars: dict[tuple, Node] = {}     # var(): the same nodes as make's, found quicker
 
     def make(self, op: str, args: tuple, boolean: bool = False) -> "Node":
-        key = (op, boolean) + tuple(a.id if isinstance(a, Node) else (type(a).__name__, _bits(a)) for a in args)
+        # the hot path of every trace (each pass of a traced loop re-makes its nodes): a plain loop,
+        # not a generator expression
+        key = [op, boolean]
+        for a in args:
+            t = type(a)
+            if t is Node:
+                key.append(a.id)
+            elif t is float:             # _bits inlined
+                key.append(("float", a.hex() if a == a else "nan"))
+            else:
+                key.append((t.__name__, _bits(a)))
+        key = tuple(key)
         node = self._table.get(key)
         if node is None:
             node = Node(self, op, args, boolean, len(self.nodes))
@@ -63,7 +75,10 @@ class Graph:
 
     def var(self, text: str, boolean: bool = False) -> "Node":
         """A value read from the instance or an argument: ``text`` is its C expression."""
-        return self.make("var", (text,), boolean)
+        node = self._vars.get((text, boolean))
+        if node is None:
+            node = self._vars[(text, boolean)] = self.make("var", (text,), boolean)
+        return node
 
 
 def _bits(v):
@@ -88,7 +103,7 @@ class Node:
 
     # ------------------------------------------------------------ arithmetic
     def _bin(self, op, other, swap=False):
-        if isinstance(other, Node):
+        if isinstance(other, (Node, float)):
             pass
         elif _num(other):
             other = float(other) if isinstance(other, bool) else other
