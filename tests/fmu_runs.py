@@ -115,6 +115,22 @@ def recorded_inputs(reference, name: str, step: float, n_steps: int, k0: int = 0
     return out
 
 
+def drive_recorded(inst, reference, name: str, step: float, k_from: int, k_to: int, outs) -> list[bytes]:
+    """Steps the instance ``inst`` (an FMPy slave behind ``inst.fmu``) from t = k_from step to
+    t = k_to step [s] on the monolithic inputs of ``name``: at each t_k it sets the recorded inputs,
+    reads the outputs ``outs`` and steps; returns those rows (bytes of the float64 outputs)."""
+    u = recorded_inputs(reference, name, step, k_to - k_from, k0=k_from)
+    names = list(u)
+    in_vrs, out_vrs = inst.vrs(names), inst.vrs(outs)
+    rows = []
+    for j, k in enumerate(range(k_from, k_to + 1)):
+        inst.fmu.setReal(in_vrs, [float(u[n][j]) for n in names])
+        rows.append(np.array(inst.fmu.getReal(out_vrs)).tobytes())
+        if k < k_to:
+            inst.fmu.doStep(k * step, step)
+    return rows
+
+
 def recorded_outputs(reference, name: str, step: float, n_steps: int, k0: int = 0) -> dict[str, np.ndarray]:
     stride = grid_index(step)
     rows = slice(k0 * stride, (k0 + n_steps) * stride + 1, stride)

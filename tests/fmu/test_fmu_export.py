@@ -362,15 +362,7 @@ STATE_CASES = [("HydraulicUnit", 1e-4, 0.48, 0.486, 0.488),     # brake pack con
 def _drive(inst, reference, name, step, k_from, k_to, outs):
     """Steps k_from -> k_to: at each t_k set the recorded inputs, read the outputs, step;
     returns the rows (bytes of the float64 outputs) and the final serialized state."""
-    u = fr.recorded_inputs(reference, name, step, k_to - k_from, k0=k_from)
-    names = list(u)
-    in_vrs, out_vrs = inst.vrs(names), inst.vrs(outs)
-    rows = []
-    for j, k in enumerate(range(k_from, k_to + 1)):
-        inst.fmu.setReal(in_vrs, [float(u[n][j]) for n in names])
-        rows.append(np.array(inst.fmu.getReal(out_vrs)).tobytes())
-        if k < k_to:
-            inst.fmu.doStep(k * step, step)
+    rows = fr.drive_recorded(inst, reference, name, step, k_from, k_to, outs)
     s = inst.fmu.getFMUstate()
     final = bytes(inst.fmu.serializeFMUstate(s))
     inst.fmu.freeFMUstate(s)

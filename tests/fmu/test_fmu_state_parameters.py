@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
 import pytest
 
 import fmu_runs as fr
@@ -24,17 +23,7 @@ pytestmark = pytest.mark.skipif(os.uname().sysname != "Linux", reason="the C fro
 
 def _drive(inst, reference, outs) -> list[bytes]:
     """Steps T0 -> T1 on the recorded inputs: the outputs (bytes of float64) at every t_k."""
-    k0, k1 = round(T0 / STEP), round(T1 / STEP)
-    u = fr.recorded_inputs(reference, NAME, STEP, k1 - k0, k0=k0)
-    names = list(u)
-    in_vrs, out_vrs = inst.vrs(names), inst.vrs(outs)
-    rows = []
-    for j, k in enumerate(range(k0, k1 + 1)):
-        inst.fmu.setReal(in_vrs, [float(u[n][j]) for n in names])
-        rows.append(np.array(inst.fmu.getReal(out_vrs)).tobytes())
-        if k < k1:
-            inst.fmu.doStep(k * STEP, STEP)
-    return rows
+    return fr.drive_recorded(inst, reference, NAME, STEP, round(T0 / STEP), round(T1 / STEP), outs)
 
 
 def test_a_restored_state_runs_under_the_parameter_values_it_was_taken_under(built_fmus, downshift_reference):
