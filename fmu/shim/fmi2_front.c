@@ -382,25 +382,10 @@ static fmi2Status refuse(Instance *c, const char *call, const char *why) {
 
 /* 1 when the instance's state allows the call; else it is refused (0) */
 static int allowed(Instance *c, const char *call, int states) {
-    if (c->state & states) return 1;
-    char why[512], list[256];
-    int kind = c->me ? ST_ME_STATES : ST_CS_STATES;
-    if (c->state == ST_FATAL) {
-        snprintf(why, sizeof why, "the instance is in state fatal (an earlier call returned fmi2Fatal): it "
-                 "can only be freed (fmi2FreeInstance)");
-    } else if (states && !(states & kind)) {
-        snprintf(why, sizeof why, "a %s function, but the instance was made for %s (fmuType %s)",
-                 c->me ? "Co-Simulation" : "Model Exchange", c->me ? "Model Exchange" : "Co-Simulation",
-                 c->me ? "fmi2ModelExchange" : "fmi2CoSimulation");
-    } else if (!states) {
-        snprintf(why, sizeof why, "not allowed in state %s: FMI 2.0 allows it in stepInProgress, which this FMU "
-                 "never enters (its fmi2DoStep completes before it returns)", state_name(c->state));
-    } else {
-        state_list(states & kind, list, sizeof list);
-        snprintf(why, sizeof why, "not allowed in state %s (FMI 2.0 allows it in %s)", state_name(c->state), list);
-    }
-    refuse(c, call, why);
-    return 0;
+    char why[512];
+    const char *no = call_refusal(c->state, c->me, states, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, size_t nCategories,
@@ -429,25 +414,22 @@ static fmi2Status end_call(Instance *c, fmi2Status status) {
 
 /* a call that moves the instance to state `next` when it succeeds (0: stays) */
 static fmi2Status transition(Instance *c, fmi2Status status, int next) {
-    if (status <= fmi2Warning && next) c->state = next;
-    else c->state = state_after(c->state, status);
+    c->state = state_after_call(c->state, status, next);
     return status;
 }
 
-/* a call that reads or writes values (or asks for something optional): a refusal of the
- * model (fmi2Error) has no effect on the state; only fmi2Fatal does */
+/* a call that reads or writes values (or asks for something optional) */
 static fmi2Status keep_state(Instance *c, fmi2Status status) {
-    if (status == fmi2Fatal) c->state = ST_FATAL;
+    c->state = state_kept(c->state, status);
     return status;
 }
 
 /* fmi2Get/Set<Type>: the state and the value references first */
 static int values_ok(Instance *c, const char *call, int type, int set, const fmi2ValueReference vr[], size_t nvr) {
-    if (!allowed(c, call, set ? ST_SETTABLE | ST_EVENT | ST_CONTINUOUS : ST_READABLE)) return 0;
     char why[512];
-    if (values_allowed(type, set, c->state, c->me ? ST_ME_STATES : ST_CS_STATES, vr, nvr, why, sizeof why)) return 1;
-    refuse(c, call, why);
-    return 0;
+    const char *no = values_refusal(type, set, c->state, c->me, vr, nvr, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
 }
 
 #define FORWARD(name, states, next, params, args)                \

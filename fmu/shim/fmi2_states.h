@@ -1,6 +1,8 @@
 /*
- * The FMI 2.0 Co-Simulation and Model Exchange state machines of the front end (included by
- * fmi2_front.c).
+ * The FMI 2.0 Co-Simulation and Model Exchange state machines, one copy for both FMI 2.0 fronts
+ * (included by fmu/shim/fmi2_front.c, the pythonfmu FMUs' front end, and by
+ * fmu/standalone/shell/fmi2_shell.c, the standalone FMUs' shell): the states, the refusal texts
+ * (call_refusal, values_refusal) and the state after a call (state_after_call, state_kept).
  *
  * Every fmi2* call of an instance is checked against the state the instance is in (FMI 2.0
  * section 4.2.4, the table of the calls allowed per state) before it reaches the value
@@ -98,6 +100,40 @@ static int state_after(int state, fmi2Status status) {
     if (status == fmi2Fatal) return ST_FATAL;
     if (status == fmi2Error) return ST_ERROR;
     return state;
+}
+
+/* the state after a call that moves the instance to `next` when it succeeds (0: stays) */
+static int state_after_call(int state, fmi2Status status, int next) {
+    return status <= fmi2Warning && next ? next : state_after(state, status);
+}
+
+/* the state after a call that reads or writes values (or asks for something optional): a
+ * refusal of the model (fmi2Error) has no effect on the state; only fmi2Fatal does */
+static int state_kept(int state, fmi2Status status) {
+    return status == fmi2Fatal ? ST_FATAL : state;
+}
+
+/* NULL when an instance in `state` (made for Model Exchange: me) may make a call that the
+ * states `states` allow; else why[] says why not (0 states: a call of stepInProgress) */
+static const char *call_refusal(int state, int me, int states, char *why, size_t size) {
+    if (state & states) return NULL;
+    char list[256];
+    int kind = me ? ST_ME_STATES : ST_CS_STATES;
+    if (state == ST_FATAL) {
+        snprintf(why, size, "the instance is in state fatal (an earlier call returned fmi2Fatal): it "
+                 "can only be freed (fmi2FreeInstance)");
+    } else if (states && !(states & kind)) {
+        snprintf(why, size, "a %s function, but the instance was made for %s (fmuType %s)",
+                 me ? "Co-Simulation" : "Model Exchange", me ? "Model Exchange" : "Co-Simulation",
+                 me ? "fmi2ModelExchange" : "fmi2CoSimulation");
+    } else if (!states) {
+        snprintf(why, size, "not allowed in state %s: FMI 2.0 allows it in stepInProgress, which this FMU "
+                 "never enters (its fmi2DoStep completes before it returns)", state_name(state));
+    } else {
+        state_list(states & kind, list, sizeof list);
+        snprintf(why, size, "not allowed in state %s (FMI 2.0 allows it in %s)", state_name(state), list);
+    }
+    return why;
 }
 
 /* ------------------------------------------------------------------ variables */
@@ -211,6 +247,15 @@ static int values_allowed(int type, int set, int state, int kind, const fmi2Valu
         }
     }
     return 1;
+}
+
+/* NULL when fmi2Get<Type> (set: fmi2Set<Type>) of these value references may be made by an
+ * instance in `state`; else why[] says why not (the state first, then each value reference) */
+static const char *values_refusal(int type, int set, int state, int me, const fmi2ValueReference vr[], size_t nvr,
+                                  char *why, size_t size) {
+    const char *no = call_refusal(state, me, set ? ST_SETTABLE | ST_EVENT | ST_CONTINUOUS : ST_READABLE, why, size);
+    if (no) return no;
+    return values_allowed(type, set, state, me ? ST_ME_STATES : ST_CS_STATES, vr, nvr, why, size) ? NULL : why;
 }
 
 /* ------------------------------------------------------------------ FMU states

@@ -67,44 +67,32 @@ static fmi2Status refuse(Instance *c, const char *call, const char *why) {
     return fmi2Error;
 }
 
+/* 1 when the instance's state allows the call; else it is refused (0) */
 static int allowed(Instance *c, const char *call, int states) {
-    if (c->state & states) return 1;
-    char why[512], list[256];
-    int kind = c->me ? ST_ME_STATES : ST_CS_STATES;
-    if (c->state == ST_FATAL) {
-        snprintf(why, sizeof why, "the instance is in state fatal: it can only be freed (fmi2FreeInstance)");
-    } else if (states && !(states & kind)) {
-        snprintf(why, sizeof why, "a %s function, but the instance was made for %s (fmuType %s)",
-                 c->me ? "Co-Simulation" : "Model Exchange", c->me ? "Model Exchange" : "Co-Simulation",
-                 c->me ? "fmi2ModelExchange" : "fmi2CoSimulation");
-    } else if (!states) {
-        snprintf(why, sizeof why, "not allowed in state %s: FMI 2.0 allows it in stepInProgress, which this FMU "
-                 "never enters (its fmi2DoStep completes before it returns)", state_name(c->state));
-    } else {
-        state_list(states & kind, list, sizeof list);
-        snprintf(why, sizeof why, "not allowed in state %s (FMI 2.0 allows it in %s)", state_name(c->state), list);
-    }
-    refuse(c, call, why);
-    return 0;
-}
-
-static fmi2Status transition(Instance *c, fmi2Status status, int next) {
-    if (status <= fmi2Warning && next) c->state = next;
-    else c->state = state_after(c->state, status);
-    return status;
-}
-
-static fmi2Status keep_state(Instance *c, fmi2Status status) {
-    if (status == fmi2Fatal) c->state = ST_FATAL;
-    return status;
-}
-
-static int values_ok(Instance *c, const char *call, int type, int set, const fmi2ValueReference vr[], size_t nvr) {
-    if (!allowed(c, call, set ? ST_SETTABLE | ST_EVENT | ST_CONTINUOUS : ST_READABLE)) return 0;
     char why[512];
-    if (values_allowed(type, set, c->state, c->me ? ST_ME_STATES : ST_CS_STATES, vr, nvr, why, sizeof why)) return 1;
-    refuse(c, call, why);
-    return 0;
+    const char *no = call_refusal(c->state, c->me, states, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
+}
+
+/* a call that moves the instance to state `next` when it succeeds (0: stays) */
+static fmi2Status transition(Instance *c, fmi2Status status, int next) {
+    c->state = state_after_call(c->state, status, next);
+    return status;
+}
+
+/* a call that reads or writes values (or asks for something optional) */
+static fmi2Status keep_state(Instance *c, fmi2Status status) {
+    c->state = state_kept(c->state, status);
+    return status;
+}
+
+/* fmi2Get/Set<Type>: the state and the value references first */
+static int values_ok(Instance *c, const char *call, int type, int set, const fmi2ValueReference vr[], size_t nvr) {
+    char why[512];
+    const char *no = values_refusal(type, set, c->state, c->me, vr, nvr, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
 }
 
 /* the table of fmi2_states.h from the generated one, once per process */
