@@ -28,9 +28,9 @@ from fmu.fmi3.front_end import PLATFORM_DIR
 from fmu.shim import ShimError, c_compiler, env_text
 
 SOURCE = Path(__file__).resolve().parent / "front" / "fmi3_front.c"
-#: the parts shared with the FMI 2.0 front end (included by fmi3_front.c)
-SHARED = tuple(Path(__file__).resolve().parents[1] / "shim" / name for name in ("python_loader.h", "value_cache.h",
-                                                                                     "log_categories.h"))
+#: the parts shared with the FMI 2.0 front end and the standalone shells (included by fmi3_front.c)
+SHARED = tuple(Path(__file__).resolve().parents[1] / "shim" / name
+               for name in ("python_loader.h", "value_cache.h", "log_categories.h", "fmi3_states.h"))
 #: the FMI 3.0 headers of the standard, as pythonfmu3 ships them
 HEADERS = Path(pythonfmu3.__file__).resolve().parent / "pythonfmu-export" / "src" / "fmi"
 INNER_SUFFIX = "_pythonfmu3.so"

@@ -2,8 +2,9 @@
 ``<SourceFiles>``, FMI 3.0 ``sources/buildDescription.xml``), and what the shipped binaries are
 compiled from (:mod:`fmu.standalone.build`):
 
-* the FMI shell of the FMU's FMI version (``shell/fmi2_shell.c`` with the FMI 2.0 state machine
-  ``fmu/shim/fmi2_states.h`` of the pythonfmu FMUs' front end, or ``shell/fmi3_shell.c``) and
+* the FMI shell of the FMU's FMI version (``shell/fmi2_shell.c`` or ``shell/fmi3_shell.c``) with the
+  state machine of that version that the pythonfmu FMUs' front end uses too
+  (``fmu/shim/fmi2_states.h``, ``fmu/shim/fmi3_states.h``) and
   ``shell/shell_core.c`` (the semantics of ``fmu/component_slave.py``) with its header and the
   debug-logging categories ``fmu/shim/log_categories.h`` of both pythonfmu front ends;
 * ``fmu_table.c``: the FMU's variables as the shell needs them (:func:`table_source`), written
@@ -31,8 +32,8 @@ from fmu.tolerance import DEFAULT_RTOL, RANGE
 
 HERE = Path(__file__).resolve().parent
 SHELL = HERE / "shell"
-#: the FMI 2.0 state machine, shared with the pythonfmu FMUs' front end
-FMI2_STATES = HERE.parent / "shim" / "fmi2_states.h"
+#: the FMI state machine of each version, shared with the pythonfmu FMUs' front ends
+FMI_STATES = {2: HERE.parent / "shim" / "fmi2_states.h", 3: HERE.parent / "shim" / "fmi3_states.h"}
 #: the host's debug logging, shared with the pythonfmu front ends (included by shell_core.h)
 LOG_CATEGORIES = HERE.parent / "shim" / "log_categories.h"
 #: the contract with the generated component
@@ -183,8 +184,7 @@ def write_sources(desc: Description, component_dir: Path, model_unit: str, dest:
     for name in (*units, *included):
         copy(SHELL / name)
     copy(LOG_CATEGORIES)
-    if desc.fmi_version == 2:
-        copy(FMI2_STATES)
+    copy(FMI_STATES[desc.fmi_version])
     for name in HEADER_NAMES[desc.fmi_version]:
         copy(HEADERS / name)
     component_files = sorted(p for p in Path(component_dir).iterdir() if p.is_file() and p.suffix in (".c", ".h"))

@@ -76,29 +76,7 @@ static struct { int known, causality, variability; char name[128]; } variables[M
 static void read_variables(const char *resources);
 
 /* ------------------------------------------------------------------ states */
-enum { ST_INSTANTIATED = 1, ST_INIT = 2, ST_STEP = 4, ST_TERMINATED = 8, ST_ERROR = 16, ST_FATAL = 32 };
-#define ST_ANY_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
-#define ST_READABLE (ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
-
-static const char *state_name(int state) {
-    switch (state) {
-        case ST_INSTANTIATED: return "Instantiated";
-        case ST_INIT: return "Initialization Mode";
-        case ST_STEP: return "Step Mode";
-        case ST_TERMINATED: return "Terminated";
-        case ST_ERROR: return "error";
-        default: return "fatal";
-    }
-}
-
-static void state_list(int states, char *out, size_t size) {
-    out[0] = '\0';
-    for (int s = ST_INSTANTIATED; s <= ST_FATAL; s <<= 1) {
-        if (!(states & s)) continue;
-        size_t n = strlen(out);
-        snprintf(out + n, size - n, "%s%s", n ? ", " : "", state_name(s));
-    }
-}
+#include "../../shim/fmi3_states.h"    /* the FMI 3.0 states: also the standalone shell's */
 
 static void resources_dir(const char *resource, char *out, size_t size);  /* below: this front end's */
 #define LOADER_LIBRARY "pythonfmu3"
@@ -204,17 +182,10 @@ static fmi3Status refuse(Instance *c, const char *call, const char *why) {
 }
 
 static int allowed(Instance *c, const char *call, int states) {
-    if (c->state & states) return 1;
-    char why[512], list[256];
-    if (c->state == ST_FATAL) {
-        snprintf(why, sizeof why, "the instance is in state fatal (an earlier call returned fmi3Fatal): it "
-                 "can only be freed (fmi3FreeInstance)");
-    } else {
-        state_list(states, list, sizeof list);
-        snprintf(why, sizeof why, "not allowed in state %s (FMI 3.0 allows it in %s)", state_name(c->state), list);
-    }
-    refuse(c, call, why);
-    return 0;
+    char why[512];
+    const char *no = call_refusal(c->state, 0, states, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
 }
 
 /* around every call that goes to the model: the value cache is invalid during it */
@@ -231,9 +202,7 @@ static fmi3Status end_call(Instance *c, fmi3Status status, int next) {
     cache_returned(c->cache);
     if (c->error_logged && status <= fmi3Discard) status = fmi3Error;
     c->error_logged = 0;
-    if (status == fmi3Fatal) c->state = ST_FATAL;
-    else if (status == fmi3Error) c->state = ST_ERROR;
-    else if (next) c->state = next;
+    c->state = state_after_call(c->state, status, next);
     return status;
 }
 

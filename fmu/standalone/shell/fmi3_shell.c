@@ -19,16 +19,12 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+#include "fmi3_states.h"
 #include "shell_core.h"
 
 #define EXPORT FMI3_Export
 #define STATE_MAGIC 0x33534d46u    /* "FMS3" */
 
-enum { ST_INSTANTIATED = 1, ST_INIT = 2, ST_STEP = 4, ST_EVENT = 8, ST_CONTINUOUS = 16, ST_TERMINATED = 32,
-       ST_ERROR = 64, ST_FATAL = 128 };
-#define ST_ANY_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
-#define ST_READABLE (ST_INIT | ST_STEP | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
-#define ST_ME_READ (ST_INIT | ST_EVENT | ST_CONTINUOUS | ST_TERMINATED | ST_ERROR)
 
 typedef struct {
     sh_model *m;
@@ -42,18 +38,6 @@ typedef struct {
 /* the FMU states of this shell (shell_core.h) */
 static const sh_state_kind STATES = {STATE_MAGIC, "FMUState", ST_ANY_BUT_FATAL};
 
-static const char *state_name(int state) {
-    switch (state) {
-        case ST_INSTANTIATED: return "Instantiated";
-        case ST_INIT: return "Initialization Mode";
-        case ST_STEP: return "Step Mode";
-        case ST_EVENT: return "Event Mode";
-        case ST_CONTINUOUS: return "Continuous-Time Mode";
-        case ST_TERMINATED: return "Terminated";
-        case ST_ERROR: return "error";
-        default: return "fatal";
-    }
-}
 
 static void shell_logger(void *env, int status, const char *category, const char *message) {
     Instance *c = (Instance *)env;
@@ -69,32 +53,15 @@ static fmi3Status refuse(Instance *c, const char *call, const char *why) {
 }
 
 static int allowed(Instance *c, const char *call, int states) {
-    if (c->state & states) return 1;
-    char why[512], list[256] = "";
-    if (c->state == ST_FATAL) {
-        snprintf(why, sizeof why, "the instance is in state fatal: it can only be freed (fmi3FreeInstance)");
-    } else {
-        int mine = states & (c->me ? ~ST_STEP : ~(ST_EVENT | ST_CONTINUOUS));
-        for (int s = ST_INSTANTIATED; s <= ST_FATAL; s <<= 1) {
-            if (!(mine & s)) continue;
-            size_t n = strlen(list);
-            snprintf(list + n, sizeof list - n, "%s%s", n ? ", " : "", state_name(s));
-        }
-        if (!mine)
-            snprintf(why, sizeof why, "a %s function, but the instance was made for %s", c->me ? "Co-Simulation"
-                     : "Model Exchange", c->me ? "Model Exchange" : "Co-Simulation");
-        else
-            snprintf(why, sizeof why, "not allowed in state %s (FMI 3.0 allows it in %s)", state_name(c->state), list);
-    }
-    refuse(c, call, why);
-    return 0;
+    char why[512];
+    const char *no = call_refusal(c->state, c->me, states, why, sizeof why);
+    if (no) refuse(c, call, no);
+    return !no;
 }
 
 /* the instance's state after a call: next (0: kept) when it succeeded */
 static fmi3Status after(Instance *c, int status, int next) {
-    if (status == fmi3Fatal) c->state = ST_FATAL;
-    else if (status == fmi3Error) c->state = ST_ERROR;
-    else if (next) c->state = next;
+    c->state = state_after_call(c->state, status, next);
     return (fmi3Status)status;
 }
 
