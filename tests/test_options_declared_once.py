@@ -159,3 +159,15 @@ def test_an_algorithms_new_option_reaches_both_commands(monkeypatch):
     config = wetclutch_cli._cosim_config(args)
     assert config["algorithm_options"] == {"toy_extra": 2e-3} and config["algorithm"] == "variable"
     assert config["step_size"] == wetclutch_cli.cosimulation.DEFAULT_STEP and config["system"] == "downshift"
+
+
+def test_wetclutch_downshift_without_flags_leaves_the_run_settings_to_the_system_file():
+    """`wetclutch downshift` with no flag passes no run setting but its base step (None: the system
+    file's, so run.json names their origin "system file", not "caller"); a flag given is passed."""
+    keywords = execution_keywords()
+    config = wetclutch_cli._cosim_config(wetclutch_cli.build_parser().parse_args(["downshift"]))
+    given = {name: value for name, value in config.items() if name in keywords and value is not None}
+    assert given == {"step_size": wetclutch_cli.cosimulation.DEFAULT_STEP}
+    config = wetclutch_cli._cosim_config(wetclutch_cli.build_parser().parse_args(
+        ["downshift", "--extrapolation", "linear", "--feedthrough", "none"]))
+    assert (config["extrapolation"], config["feedthrough"]) == ("linear", "none")

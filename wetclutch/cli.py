@@ -147,8 +147,6 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
         add_run_options(p, RUN_OPTIONS, defaults={"step_size": cosimulation.DEFAULT_STEP}, prefix="cosim: ")
         if name == "downshift":
             add_algorithm_options(p, default=cosimulation.DEFAULT_ALGORITHM, extra=algorithm, prefix="cosim: ")
-            p.set_defaults(extrapolation=cosimulation.DEFAULT_EXTRAPOLATION,
-                           feedthrough=cosimulation.DEFAULT_FEEDTHROUGH)
             p.add_argument("--system", default="downshift",
                            choices=[n for n in systems.NAMES if n.startswith("downshift")],
                            help="cosim: the SSP system of systems/ (default: %(default)s)")
@@ -378,6 +376,8 @@ def _run_cosim(args, overrides: "override_model.Overrides", folder: Path, run_in
         kept = ("the co-simulation's rows up to it are" if (folder / "run.json").is_file()
                 else "nothing was simulated; the record is")
         return _interrupted(args, folder, run_info, {}, "the FMU build and the co-simulation", exc, kept)
+    # the settings the run took (a setting not given is the system file's: None in config)
+    run_info.update({k: v for k, v in run.config.items() if run_info.get(k) is None and v is not None})
     run_info.update({"status": "ok", "master_status": run.result.status, "end_time_s": run.result.end_time,
                      "wall_time_s": time.perf_counter() - wall0, "steps": run.result.steps,
                      "master": run.result.info})

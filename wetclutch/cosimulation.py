@@ -26,7 +26,6 @@ from . import overrides as override_model
 DEFAULT_STEP = systems.BASE_STEP
 DEFAULT_ALGORITHM = systems.RUN_SETTINGS["algorithm"]
 DEFAULT_EXTRAPOLATION = systems.RUN_SETTINGS["extrapolation"]
-DEFAULT_FEEDTHROUGH = systems.RUN_SETTINGS["feedthrough"]
 #: [s] the end of the charging step test
 CHARGING_STOP = 0.4
 
