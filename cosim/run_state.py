@@ -28,8 +28,10 @@ import numpy as np
 
 __all__ = ["RunRecord", "Published", "ComponentRecord", "CallInProgress", "CALL", "NATIVE_OPS"]
 
-#: the compiled loop's op codes (cosim/native/loop.c OP_SET, OP_GET, OP_STEP) as FMI 2.0 calls
-NATIVE_OPS = {0: "fmi2Set* (its inputs)", 1: "fmi2Get* (its outputs)", 2: "fmi2DoStep"}
+#: the compiled loop's op codes (cosim/native/loop.c OP_SET, OP_GET, OP_STEP and the variable step's
+#: OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE) as FMI 2.0 calls
+NATIVE_OPS = {0: "fmi2Set* (its inputs)", 1: "fmi2Get* (its outputs)", 2: "fmi2DoStep", 3: "fmi2GetFMUstate",
+              4: "fmi2SetFMUstate", 5: "fmi2FreeFMUstate"}
 
 
 class CallInProgress:

@@ -100,6 +100,7 @@ from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..fmi.slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
+from .variable_mechanics import CompiledMechanics
 from .step_control import PIController, StepStatistics, halved_schedule, read_schedule, write_schedule
 
 __all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS", "EVENT_STEPS", "is_discard"]
@@ -142,7 +143,7 @@ class StepSizeError(CosimError):
     tolerance; names the component, the output and the estimate."""
 
 
-class VariableStep(Algorithm):
+class VariableStep(CompiledMechanics, Algorithm):
     """The variable-step master (module docstring)."""
 
     name = "variable"
@@ -198,6 +199,10 @@ class VariableStep(Algorithm):
         self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
                      if v["hold_error"] != "no" else None)
         self.hold_everywhere = v["hold_error"] == "yes"
+        # the mechanics' tables: the continuous components, the sampled ones with their multiples
+        self.continuous = tuple(i for i, m in enumerate(self.multiple) if m == 1)
+        self.sampled = tuple((i, m) for i, m in enumerate(self.multiple) if m > 1)
+        self._stepping: dict = {}
         self.gathers: dict[tuple, Gather] = {}
         self.refresh = None
         if v["feedthrough"] == "refresh":
@@ -250,6 +255,10 @@ class VariableStep(Algorithm):
         # {sampled component: the base step k it was last stepped from}: stepped once from its instant k, in
         # whichever step (estimated, repeated, in an event, replayed) first starts there, never again from k
         self.sampled_from: dict[int, int] = {}
+        # the snapshots of Y and U a compiled run copies into (cosim.native.plan.SubLoop): 0 the start of a
+        # doubled step (_save), 1 the mid point of an attempt, 2 the end of its coarse step
+        self.slots = [self._outputs() for _ in range(3)]
+        self._held = None                        # the SubLoop that holds the saved FMU states (or None)
 
     # ---- stepping
     def do_step(self, k: int) -> Step:
@@ -301,14 +310,14 @@ class VariableStep(Algorithm):
         period; they publish at its end). Returns the slave that terminated, or None. Its mechanics
         run in C (:class:`cosim.native.plan.SubLoop`, the same FMU calls in the same order) when the
         execution's engine is native (``self.native`` set), else in Python (``native = False``)."""
+        if self.native is not None:
+            return self._sub_native(k, H)
         c = self.c
         stepping = tuple(i for i, m in enumerate(self.multiple) if m == 1 or k % m == 0)
         gather = self.gather(stepping)
         steps = [(i, k + (H if self.multiple[i] == 1 else self.multiple[i])) for i in stepping
                  if self.sampled_from.get(i) != k]
         reads = [i for i, m in enumerate(self.multiple) if m == 1 or (k + H) % m == 0]
-        if self.native is not None:
-            return self._sub_native(k, H, gather, steps, reads)
         t = self.time(k)
         gather(t)
         stats = self.stats.do_steps
@@ -325,19 +334,6 @@ class VariableStep(Algorithm):
         if self.refresh is not None:
             self.refresh(k + H, self.time(k + H))
         return None
-
-    def _sub_native(self, k: int, H: int, gather: Gather, steps: list, reads: list):
-        """:meth:`_sub` through the compiled loop, with the same bookkeeping (also when it raises)."""
-        native = self.native
-        try:
-            ended = native.sub(k, gather, steps, reads, k + H if self.refresh is not None else -1)
-        finally:
-            stats = self.stats.do_steps
-            for n, (i, _) in enumerate(steps[:native.called]):
-                stats[self.names[i]] += 1
-                if n < native.stepped and self.multiple[i] > 1:
-                    self.sampled_from[i] = k
-        return None if ended is None else self.c.slaves[ended]
 
     def _plain(self, k: int, H: int, planned: float, cut: bool):
         """A step taken once: one base step, or any step without rollback (estimate: half the change)."""
@@ -363,9 +359,8 @@ class VariableStep(Algorithm):
         """A step by step doubling, repeated smaller from the saved states until accepted (a step an FMU
         discards counts as a rejection)."""
         H -= H % 2
-        stepping = [i for i, m in enumerate(self.multiple) if m == 1]
-        self._save(stepping)
-        y0 = self._outputs()
+        stepping = self.continuous
+        y0 = self._save(stepping)
         while True:
             try:
                 done, err, j, mid = self._double(k, H, stepping, y0)
@@ -407,20 +402,10 @@ class VariableStep(Algorithm):
         """One attempt of step doubling from ``k``: the step over ``H``, the states and outputs of ``k``
         restored, the two steps over ``H/2``. Returns (the slave that terminated or None, the normalized
         error, the index of its output, the outputs at the mid point)."""
-        c = self.c
-        done = self._sub(k, H)
+        done, coarse, mid = self._attempt(k, H, stepping, y0)
         if done is not None:
             return done, 0.0, -1, None
-        coarse = c.Y["Real"][self.est].copy()
-        self._restore(stepping, y0)
-        done = self._sub(k, H // 2)
-        if done is not None:
-            return done, 0.0, -1, None
-        mid = self._outputs()
-        done = self._sub(k + H // 2, H // 2)
-        if done is not None:
-            return done, 0.0, -1, None
-        end = c.Y["Real"][self.est]
+        end = self.c.Y["Real"][self.est]
         e = 2.0 * np.abs(coarse - end)
         if self.held is not None:
             if self.hold_everywhere:
@@ -488,7 +473,11 @@ class VariableStep(Algorithm):
     def _accept_point(self, k: int) -> None:
         np.maximum(self.scale, np.abs(self.c.Y["Real"][self.est]), out=self.scale)
 
-    def _save(self, stepping) -> None:
+    def _save(self, stepping) -> dict:
+        """The FMU states of ``stepping`` saved (each one saved before freed first); returns the copies of
+        ``Y`` and ``U`` (:meth:`_outputs`; in a compiled run the snapshot slot 0, in C like the states)."""
+        if self.native is not None and self.native.states:
+            return self._save_native(stepping)
         for i in stepping:
             s = self.c.slaves[i]
             old = self.states.pop(i, None)
@@ -496,8 +485,12 @@ class VariableStep(Algorithm):
                 s.free_state(old)
             self.states[i] = s.get_state()
             self.stats.saves[s.name] += 1
+        return self._outputs()
 
     def _restore(self, stepping, y0) -> None:
+        if self._held is not None:
+            self._restore_native(stepping, y0)
+            return
         for i in stepping:
             s = self.c.slaves[i]
             s.set_state(self.states[i])
@@ -541,6 +534,9 @@ class VariableStep(Algorithm):
             except CosimError:
                 pass               # the slave failed; it is freed next
         self.states = {}
+        if getattr(self, "_held", None) is not None:
+            self._held.loop.free_states()     # the states the compiled loop saved (errors dropped likewise)
+            self._held = None
         r = self.statistics()
         if r["accepted_at_min_step"] > 1:
             log.warning("algorithm variable: %d steps accepted at the minimum step with estimates above the tolerance",

@@ -75,9 +75,9 @@
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
 #endif
 
-#define PROGRAM_VERSION 3
+#define PROGRAM_VERSION 4
 
-enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2 };
+enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2, OP_GET_STATE = 3, OP_SET_STATE = 4, OP_FREE_STATE = 5 };
 enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
 enum { KIND_REAL = 0, KIND_INT32 = 1, KIND_INT64 = 2 };
 /* the schedule of the program: Jacobi's phases, Gauss-Seidel's entries, or none (sub-steps: the
@@ -87,6 +87,9 @@ enum { MODE_JACOBI = 0, MODE_GAUSS_SEIDEL = 1, MODE_SUB = 2 };
 typedef int (*set_fn)(void *, const unsigned int *, size_t, const void *);
 typedef int (*get_fn)(void *, const unsigned int *, size_t, void *);
 typedef int (*step_fn)(void *, double, double, int);
+/* fmi2GetFMUstate / fmi2FreeFMUstate (and FMI 3.0's): (instance, state *); fmi2SetFMUstate: (instance, state) */
+typedef int (*state_ptr_fn)(void *, void **);
+typedef int (*state_fn)(void *, void *);
 /* FMI 3.0: fmi3Set<Type>/fmi3Get<Type> with nValues, fmi3DoStep with its four output flags */
 typedef int (*set3_fn)(void *, const unsigned int *, size_t, const void *, size_t);
 typedef int (*get3_fn)(void *, const unsigned int *, size_t, void *, size_t);
@@ -113,7 +116,12 @@ typedef struct {
     int no_set_prior, event_mode;
     bool *ev, *term, *early;
     double *last;
+    /* MODE_SUB with the states in C: Get/Set/FreeFMUstate and the state saved last (NULL: none) */
+    void *get_state, *set_state, *free_state, *state;
 } Slave;
+/* MODE_SUB: one of the master's buffers (Y or U of a kind) and its copies in the snapshot slots */
+#define NSLOTS 3
+typedef struct { char *live; char *slot[NSLOTS]; size_t bytes; } Buffer;
 typedef struct { int kind; const void *y; void *u; const int64_t *src; Py_ssize_t n; } Take;
 typedef struct { double *u; const double *f, *o; Py_ssize_t n; } Transform;
 typedef struct { int ntake, ntr; Take *take; Transform *tr; } Gather;
@@ -158,6 +166,13 @@ typedef struct {
     long long called, stepped;
     int *sub_slave, *sub_read;   /* sub(): its steps and reads, nslaves each at most */
     int64_t *sub_end;
+    /* MODE_SUB, the FMU states and the snapshots in C (states: 0 when they stay Python's) */
+    int states, nbuffers;
+    Buffer *buffers;
+    int *att_slave;              /* attempt(): the slaves restored (nslaves at most) */
+    long long saved, restored;   /* save()/restore()/attempt(): the states got and set */
+    long long phase;             /* attempt(): the phase reached (0 coarse, 1 restore, 2 first half, 3 second half, 4 done) */
+    long long att_called[3], att_stepped[3];   /* attempt(): called, stepped of its three sub-steps */
     /* where the loop is, for the exit guard: slave and op of the fmi2 call in progress (-1: none) */
     long long busy_slave, busy_op;
 } Loop;
@@ -355,6 +370,35 @@ static int read_cells(Loop *L, Reader *r) {
     return 0;
 }
 
+/* MODE_SUB: states (0: they stay Python's, 1: per slave get, set, free), then the buffers: nbuffers,
+ * (live, slot 0, slot 1, slot 2, bytes) each */
+static int read_states(Loop *L, Reader *r) {
+    if (next_int(r, &L->states, 0, 1, "states") < 0) return -1;
+    for (int i = 0; L->states && i < L->nslaves; i++) {
+        Slave *s = &L->slaves[i];
+        if (next_ptr(r, &s->get_state) < 0 || next_ptr(r, &s->set_state) < 0 || next_ptr(r, &s->free_state) < 0)
+            return -1;
+        s->state = NULL;
+    }
+    if (next_int(r, &L->nbuffers, 0, INT32_MAX, "buffers") < 0
+        || !(L->buffers = alloc(L, L->nbuffers, sizeof(Buffer))) || !(L->att_slave = alloc(L, L->nslaves, sizeof(int))))
+        return -1;
+    for (int j = 0; j < L->nbuffers; j++) {
+        Buffer *b = &L->buffers[j];
+        int64_t bytes;
+        if (next_ptr(r, (void **)&b->live) < 0) return -1;
+        for (int q = 0; q < NSLOTS; q++)
+            if (next_ptr(r, (void **)&b->slot[q]) < 0) return -1;
+        if (next(r, &bytes) < 0) return -1;
+        if (bytes < 0) {
+            PyErr_SetString(PyExc_ValueError, "cosim.native._loop: a buffer of negative size");
+            return -1;
+        }
+        b->bytes = (size_t)bytes;
+    }
+    return 0;
+}
+
 /* header: version, ns, tn, hn, nslaves, ngathers, gauss_seidel, nphases, nrefresh, max_sweeps;
  * doubles: t0, h, div, tol */
 static int read_program(Loop *L, Reader *r, const double *d) {
@@ -375,12 +419,14 @@ static int read_program(Loop *L, Reader *r, const double *d) {
     L->tol = d[3];
     if (read_slaves(L, r) < 0 || read_gathers(L, r) < 0) return -1;
     if (L->gauss_seidel == MODE_SUB) {
-        if (!(L->sub_slave = alloc(L, L->nslaves, sizeof(int))) || !(L->sub_read = alloc(L, L->nslaves, sizeof(int)))
-            || !(L->sub_end = alloc(L, L->nslaves, sizeof(int64_t))))
+        if (!(L->sub_slave = alloc(L, 3 * (Py_ssize_t)L->nslaves, sizeof(int)))
+            || !(L->sub_read = alloc(L, 3 * (Py_ssize_t)L->nslaves, sizeof(int)))
+            || !(L->sub_end = alloc(L, 3 * (Py_ssize_t)L->nslaves, sizeof(int64_t))))
             return -1;
     } else if ((L->gauss_seidel ? read_gauss_seidel(L, r) : read_jacobi(L, r)) < 0)
         return -1;
     if (read_refresh(L, r) < 0 || read_cells(L, r) < 0) return -1;
+    if (L->gauss_seidel == MODE_SUB && read_states(L, r) < 0) return -1;
     if (r->i != r->n) {
         PyErr_SetString(PyExc_ValueError, "cosim.native._loop: the program has trailing data");
         return -1;
@@ -608,23 +654,25 @@ static int step_gauss_seidel(Loop *L, int64_t k) {
  * entry j of the steps its inputs set and fmi2DoStep(t_k, t_{end[j]} - t_k) (L->called counts the
  * doSteps begun, L->stepped those that succeeded), the outputs of the reading slaves read, and the
  * feedthrough refresh of base step refresh_k (-1: none). 1 done, 0 terminated (L->slave), -1 error */
-static int sub_step(Loop *L, int64_t k, int g, int nsteps, int nreads, int64_t refresh_k) {
+typedef struct { int g, nsteps, nreads; int *slave, *read; int64_t *end; int64_t refresh_k; long long called, stepped; } Sub;
+
+static int sub_step(Loop *L, int64_t k, Sub *S) {
     double t = time_of(L, k);
-    if (g >= 0) gather(L, g);
-    for (int j = 0; j < nsteps; j++) {
-        int i = L->sub_slave[j], r;
+    if (S->g >= 0) gather(L, S->g);
+    for (int j = 0; j < S->nsteps; j++) {
+        int i = S->slave[j], r;
         if (write_inputs(L, i) < 0) return -1;
-        L->called++;
-        r = do_step(L, i, t, time_of(L, L->sub_end[j]) - t);
+        S->called++;
+        r = do_step(L, i, t, time_of(L, S->end[j]) - t);
         if (r <= 0) {
             L->slave = i;
             return r;
         }
-        L->stepped++;
+        S->stepped++;
     }
-    for (int j = 0; j < nreads; j++)
-        if (read_outputs(L, L->sub_read[j]) < 0) return -1;
-    if (refresh_k >= 0 && L->nrefresh && refresh(L, refresh_k) < 0) return -1;
+    for (int j = 0; j < S->nreads; j++)
+        if (read_outputs(L, S->read[j]) < 0) return -1;
+    if (S->refresh_k >= 0 && L->nrefresh && refresh(L, S->refresh_k) < 0) return -1;
     return 1;
 }
 
@@ -655,33 +703,237 @@ static int tuple_ints(PyObject *tup, int *out32, int64_t *out64, int stride, int
     return (int)(n / stride);
 }
 
+static int sub_mode(const Loop *L, const char *what) {
+    if (L->ready && L->gauss_seidel == MODE_SUB) return 0;
+    PyErr_Format(PyExc_RuntimeError, "%s() on a Loop whose program has a schedule of its own (or none)", what);
+    return -1;
+}
+
+/* the q-th set of sub-step arguments (g, steps, reads, refresh_k) into L's q-th arrays */
+static int parse_sub(Loop *L, int q, int g, PyObject *steps, PyObject *reads, long long refresh_k, Sub *S) {
+    if (g < -1 || g >= L->ngathers) {
+        PyErr_SetString(PyExc_ValueError, "sub(): bad gather");
+        return -1;
+    }
+    S->g = g;
+    S->slave = L->sub_slave + (size_t)q * L->nslaves;
+    S->read = L->sub_read + (size_t)q * L->nslaves;
+    S->end = L->sub_end + (size_t)q * L->nslaves;
+    S->refresh_k = refresh_k;
+    S->called = S->stepped = 0;
+    if ((S->nsteps = tuple_ints(steps, S->slave, S->end, 2, L->nslaves, 0, L->nslaves - 1)) < 0
+        || (S->nreads = tuple_ints(reads, S->read, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0)
+        return -1;
+    return 0;
+}
+
 static PyObject *Loop_sub(Loop *L, PyObject *args) {
     long long k, refresh_k;
-    int g, nsteps, nreads, r;
+    int g, r;
     PyObject *steps, *reads;
+    Sub S;
     if (!PyArg_ParseTuple(args, "LiO!O!L:sub", &k, &g, &PyTuple_Type, &steps, &PyTuple_Type, &reads, &refresh_k))
         return NULL;
-    if (!L->ready || L->gauss_seidel != MODE_SUB) {
-        PyErr_SetString(PyExc_RuntimeError, "sub() on a Loop whose program has a schedule of its own (or none)");
+    if (sub_mode(L, "sub") < 0) return NULL;
+    if (k < 0) {
+        PyErr_SetString(PyExc_ValueError, "sub(k, gather, steps, reads, refresh_k): bad base step");
         return NULL;
     }
-    if (k < 0 || g < -1 || g >= L->ngathers) {
-        PyErr_SetString(PyExc_ValueError, "sub(k, gather, steps, reads, refresh_k): bad base step or gather");
-        return NULL;
-    }
-    if ((nsteps = tuple_ints(steps, L->sub_slave, L->sub_end, 2, L->nslaves, 0, L->nslaves - 1)) < 0
-        || (nreads = tuple_ints(reads, L->sub_read, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0)
-        return NULL;
-    L->called = L->stepped = 0;
+    if (parse_sub(L, 0, g, steps, reads, refresh_k, &S) < 0) return NULL;
     L->slave = -1;
     L->busy_slave = L->busy_op = -1;
     L->k = k;
     Py_BEGIN_ALLOW_THREADS
-    r = sub_step(L, k, g, nsteps, nreads, refresh_k);
+    r = sub_step(L, k, &S);
     Py_END_ALLOW_THREADS
+    L->called = S.called;
+    L->stepped = S.stepped;
     L->busy_slave = L->busy_op = -1;
     if (r < 0) return NULL;
     return PyLong_FromLongLong(r == 0 ? L->slave : -1);
+}
+
+/* ---- MODE_SUB with the states in C: VariableStep._save, _restore and one attempt of _double ---- */
+
+/* the saved state of slave i replaced by its current one: the old one freed first, then
+ * fmi2GetFMUstate, as VariableStep._save does (0, or -1 when a status handler raised) */
+static int save_state(Loop *L, int i) {
+    Slave *s = &L->slaves[i];
+    void *state = NULL;
+    int st;
+    L->busy_slave = i;
+    if (s->state) {
+        void *old = s->state;
+        s->state = NULL;
+        L->busy_op = OP_FREE_STATE;
+        st = ((state_ptr_fn)s->free_state)(s->comp, &old);
+        if (st && on_status(L, i, OP_FREE_STATE, 0, st, 0.0, 0.0) < 0) return -1;
+    }
+    L->busy_op = OP_GET_STATE;
+    st = ((state_ptr_fn)s->get_state)(s->comp, &state);
+    if (st && on_status(L, i, OP_GET_STATE, 0, st, 0.0, 0.0) < 0) return -1;
+    s->state = state;
+    L->saved++;
+    return 0;
+}
+
+static int restore_state(Loop *L, int i) {
+    Slave *s = &L->slaves[i];
+    int st;
+    if (!s->state) {
+        PyGILState_STATE gil = PyGILState_Ensure();
+        PyErr_Format(PyExc_RuntimeError, "cosim.native._loop: slave %d has no saved state to restore", i);
+        PyGILState_Release(gil);
+        return -1;
+    }
+    L->busy_slave = i;
+    L->busy_op = OP_SET_STATE;
+    st = ((state_fn)s->set_state)(s->comp, s->state);
+    if (st && on_status(L, i, OP_SET_STATE, 0, st, 0.0, 0.0) < 0) return -1;
+    L->restored++;
+    return 0;
+}
+
+/* the master's buffers copied into snapshot slot q (VariableStep._outputs), or back (_restore_outputs) */
+static void snap(Loop *L, int q) {
+    for (int j = 0; j < L->nbuffers; j++) memcpy(L->buffers[j].slot[q], L->buffers[j].live, L->buffers[j].bytes);
+}
+
+static void recall(Loop *L, int q) {
+    for (int j = 0; j < L->nbuffers; j++) memcpy(L->buffers[j].live, L->buffers[j].slot[q], L->buffers[j].bytes);
+}
+
+static int restore_all(Loop *L, int n, int slot) {
+    for (int j = 0; j < n; j++)
+        if (restore_state(L, L->att_slave[j]) < 0) return -1;
+    if (slot >= 0) recall(L, slot);
+    return 0;
+}
+
+static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *what) {
+    int n;
+    if (sub_mode(L, what) < 0) return -1;
+    if (!L->states) {
+        PyErr_Format(PyExc_RuntimeError, "%s(): the program keeps the FMU states in Python", what);
+        return -1;
+    }
+    if (slot < -1 || slot >= NSLOTS) {
+        PyErr_Format(PyExc_ValueError, "%s(): no snapshot slot %d", what, slot);
+        return -1;
+    }
+    if ((n = tuple_ints(slaves, L->att_slave, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0) return -1;
+    L->saved = L->restored = 0;
+    L->busy_slave = L->busy_op = -1;
+    return n;
+}
+
+static PyObject *Loop_save(Loop *L, PyObject *args) {
+    PyObject *slaves;
+    int slot, n, r = 0;
+    if (!PyArg_ParseTuple(args, "O!i:save", &PyTuple_Type, &slaves, &slot)
+        || (n = parse_slaves_slot(L, slaves, slot, "save")) < 0)
+        return NULL;
+    Py_BEGIN_ALLOW_THREADS
+    for (int j = 0; j < n && r == 0; j++) r = save_state(L, L->att_slave[j]);
+    if (r == 0 && slot >= 0) snap(L, slot);
+    Py_END_ALLOW_THREADS
+    L->busy_slave = L->busy_op = -1;
+    if (r < 0) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyObject *Loop_restore(Loop *L, PyObject *args) {
+    PyObject *slaves;
+    int slot, n, r;
+    if (!PyArg_ParseTuple(args, "O!i:restore", &PyTuple_Type, &slaves, &slot)
+        || (n = parse_slaves_slot(L, slaves, slot, "restore")) < 0)
+        return NULL;
+    Py_BEGIN_ALLOW_THREADS
+    r = restore_all(L, n, slot);
+    Py_END_ALLOW_THREADS
+    L->busy_slave = L->busy_op = -1;
+    if (r < 0) return NULL;
+    Py_RETURN_NONE;
+}
+
+/* One attempt of step doubling (VariableStep._double's mechanics) from base step k: the coarse
+ * sub-step, the buffers into slot 2, the states of the restored slaves set and the buffers of slot 0
+ * recalled, the first half, the buffers into slot 1, the second half from base step k2. L->phase
+ * is the phase reached, att_called/att_stepped count each sub-step's doSteps (also on an error). */
+static int attempt(Loop *L, int64_t k, int64_t k2, Sub *S, int nrestore) {
+    int r;
+    L->phase = 0;
+    if ((r = sub_step(L, k, &S[0])) <= 0) return r;
+    snap(L, 2);
+    L->phase = 1;
+    if (restore_all(L, nrestore, 0) < 0) return -1;
+    L->phase = 2;
+    if ((r = sub_step(L, k, &S[1])) <= 0) return r;
+    snap(L, 1);
+    L->phase = 3;
+    L->k = k2;
+    if ((r = sub_step(L, k2, &S[2])) <= 0) return r;
+    L->phase = 4;
+    return 1;
+}
+
+static PyObject *Loop_attempt(Loop *L, PyObject *args) {
+    long long k, k2, rk[3];
+    int g[3], n, r;
+    PyObject *steps[3], *reads[3], *slaves;
+    Sub S[3];
+    if (!PyArg_ParseTuple(args, "LL(iO!O!L)(iO!O!L)(iO!O!L)O!:attempt", &k, &k2,
+                          &g[0], &PyTuple_Type, &steps[0], &PyTuple_Type, &reads[0], &rk[0],
+                          &g[1], &PyTuple_Type, &steps[1], &PyTuple_Type, &reads[1], &rk[1],
+                          &g[2], &PyTuple_Type, &steps[2], &PyTuple_Type, &reads[2], &rk[2],
+                          &PyTuple_Type, &slaves)
+        || (n = parse_slaves_slot(L, slaves, 0, "attempt")) < 0)
+        return NULL;
+    if (k < 0 || k2 < k) {
+        PyErr_SetString(PyExc_ValueError, "attempt(): bad base steps");
+        return NULL;
+    }
+    for (int q = 0; q < 3; q++) {
+        L->att_called[q] = L->att_stepped[q] = 0;
+        if (parse_sub(L, q, g[q], steps[q], reads[q], rk[q], &S[q]) < 0) return NULL;
+    }
+    L->slave = -1;
+    L->k = k;
+    L->phase = 0;
+    Py_BEGIN_ALLOW_THREADS
+    r = attempt(L, k, k2, S, n);
+    Py_END_ALLOW_THREADS
+    for (int q = 0; q < 3; q++) {
+        L->att_called[q] = S[q].called;
+        L->att_stepped[q] = S[q].stepped;
+    }
+    L->busy_slave = L->busy_op = -1;
+    if (r < 0) return NULL;
+    return PyLong_FromLongLong(r == 0 ? L->slave : -1);
+}
+
+static PyObject *Loop_counts(Loop *L, PyObject *unused) {
+    return Py_BuildValue("(LLLLLLLLL)", L->phase, L->att_called[0], L->att_stepped[0], L->att_called[1],
+                         L->att_stepped[1], L->att_called[2], L->att_stepped[2], L->saved, L->restored);
+}
+
+/* every saved state freed (VariableStep.finish); a status other than OK goes to the handler, whose
+ * exception is dropped (the slave failed; it is freed next) */
+static PyObject *Loop_free_states(Loop *L, PyObject *unused) {
+    if (sub_mode(L, "free_states") < 0) return NULL;
+    for (int i = 0; L->states && i < L->nslaves; i++) {
+        Slave *s = &L->slaves[i];
+        void *old = s->state;
+        int st;
+        if (!old) continue;
+        s->state = NULL;
+        Py_BEGIN_ALLOW_THREADS
+        st = ((state_ptr_fn)s->free_state)(s->comp, &old);
+        if (st) on_status(L, i, OP_FREE_STATE, 0, st, 0.0, 0.0);
+        Py_END_ALLOW_THREADS
+        PyErr_Clear();
+    }
+    Py_RETURN_NONE;
 }
 
 static void record_row(const Loop *L, double *row, int64_t k) {
@@ -846,6 +1098,22 @@ static PyMethodDef Loop_methods[] = {
      "the gather (-1: none), per (slave, end base step) pair of the flat tuple steps its inputs set and\n"
      "its doStep to t(end), the outputs of the slaves in reads read, then the feedthrough refresh of\n"
      "base step refresh_k (-1: none). Loop.called and Loop.stepped count the doSteps begun and done."},
+    {"save", (PyCFunction)Loop_save, METH_VARARGS,
+     "save(slaves, slot): per slave of the tuple its saved FMU state freed and its current one got,\n"
+     "then (slot >= 0) the master's buffers copied into snapshot slot; counts() tells how many were saved"},
+    {"restore", (PyCFunction)Loop_restore, METH_VARARGS,
+     "restore(slaves, slot): per slave its saved FMU state set, then (slot >= 0) the buffers of the slot\n"
+     "copied back"},
+    {"attempt", (PyCFunction)Loop_attempt, METH_VARARGS,
+     "attempt(k, k2, sub1, sub2, sub3, slaves) -> the slave that terminated, or -1\n\n"
+     "One attempt of step doubling: sub1 = (gather, steps, reads, refresh_k) as for sub() from k, the\n"
+     "buffers into slot 2, the slaves' states restored and slot 0 recalled, sub2 from k, the buffers\n"
+     "into slot 1, sub3 from k2. counts() tells the phase reached and each sub-step's doSteps."},
+    {"counts", (PyCFunction)Loop_counts, METH_NOARGS,
+     "counts() -> (phase, called1, stepped1, called2, stepped2, called3, stepped3, saved, restored) of the\n"
+     "last attempt() (phase 0 coarse, 1 restore, 2 first half, 3 second half, 4 done), save(), restore()"},
+    {"free_states", (PyCFunction)Loop_free_states, METH_NOARGS,
+     "free_states(): every saved FMU state freed (errors dropped)"},
     {NULL, NULL, 0, NULL}};
 
 static PyMemberDef Loop_members[] = {
@@ -857,7 +1125,7 @@ static PyMemberDef Loop_members[] = {
     {"called", T_LONGLONG, offsetof(Loop, called), READONLY, "sub(): the doSteps begun (their inputs set)"},
     {"stepped", T_LONGLONG, offsetof(Loop, stepped), READONLY, "sub(): the doSteps that succeeded"},
     {"busy_slave", T_LONGLONG, offsetof(Loop, busy_slave), READONLY, "the slave in an fmi2 call (-1: none)"},
-    {"busy_op", T_LONGLONG, offsetof(Loop, busy_op), READONLY, "that call: OP_SET, OP_GET, OP_STEP (-1: none)"},
+    {"busy_op", T_LONGLONG, offsetof(Loop, busy_op), READONLY, "that call: OP_SET, OP_GET, OP_STEP, OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE (-1: none)"},
     {NULL, 0, 0, 0, NULL}};
 
 static PyTypeObject LoopType = {
@@ -901,7 +1169,10 @@ PyMODINIT_FUNC PyInit__loop(void) {
         || PyModule_AddIntConstant(m, "NONFINITE", NONFINITE) < 0
         || PyModule_AddIntConstant(m, "STOPPED", STOPPED) < 0
         || PyModule_AddIntConstant(m, "OP_SET", OP_SET) < 0 || PyModule_AddIntConstant(m, "OP_GET", OP_GET) < 0
-        || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0) {
+        || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0
+        || PyModule_AddIntConstant(m, "OP_GET_STATE", OP_GET_STATE) < 0
+        || PyModule_AddIntConstant(m, "OP_SET_STATE", OP_SET_STATE) < 0
+        || PyModule_AddIntConstant(m, "OP_FREE_STATE", OP_FREE_STATE) < 0) {
         Py_DECREF(m);
         return NULL;
     }

@@ -29,6 +29,11 @@ array they point into is kept alive by the plan (and by the Execution, which own
 For the variable-step master (:class:`SubLoop`) the program has no schedule (mode 2, no phases):
 the gathers are ``VariableStep.gather`` of every set of stepping components (the continuous ones
 with any subset of the sampled ones), and each ``VariableStep._sub`` is one ``Loop.sub`` call.
+With rollback, the FMU states are kept in C too (each slave's Get/Set/FreeFMUstate, from its
+binding's ``STATE_FUNCTIONS``), and so are the copies of the master's buffers ``Y`` and ``U``
+(into the three snapshot slots of ``VariableStep.slots``): ``VariableStep._save`` and ``_restore``
+are one ``Loop.save``/``Loop.restore`` call, and an attempt of step doubling (the coarse step, the
+restore, the two halves) one ``Loop.attempt`` call; the estimate and the decisions stay Python's.
 
 Layout: ``version, ns, tn, hn, nslaves, ngathers, mode (0 Jacobi, 1 Gauss-Seidel, 2 sub-steps),
 nphases, nrefresh, max_sweeps``;
@@ -39,7 +44,9 @@ block, nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts`
 ``ntake, (kind, Y, U, src, n) * ntake, ntr, (U, factor, offset, n) * ntr``; Jacobi per phase
 ``gather|-1, nstep, (slave, m) * nstep, nread, slave * nread`` or Gauss-Seidel per entry
 ``slave, m, gather`` (nothing in mode 2); per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
-address * nfinite, ncols, (kind, address) * ncols``. kind 0 is float64, 1 int32, 2 int64 or uint64
+address * nfinite, ncols, (kind, address) * ncols``; in mode 2 then ``states`` (0: the FMU states
+stay Python's; 1: per slave ``get, set, free``) and ``nbuffers, (live, slot 0, slot 1, slot 2,
+bytes) * nbuffers``. kind 0 is float64, 1 int32, 2 int64 or uint64
 (a gather's only; the recorder reads those as float64 views).
 """
 from __future__ import annotations
@@ -62,7 +69,7 @@ __all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 ALGORITHMS = (Jacobi, GaussSeidel, VariableStep)
 
 #: the layout of the program (module docstring) that this module writes and loop.c reads
-PROGRAM_VERSION = 3
+PROGRAM_VERSION = 4
 
 #: sampled components of a variable-step run at most: a gather per subset of them is compiled
 SUB_SAMPLED = 8
@@ -75,6 +82,9 @@ CHUNK = 1000
 #: one of them (a timing wrapper, a fault injector) runs in Python
 _HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "writer_status", "reader_status",
              "loop_handles")
+#: the FMUSlave methods the variable step's states in C reproduce; a subclass that overrides one of
+#: them keeps every slave's states in Python (its sub-steps still run in C)
+_STATE_PATH = ("get_state", "set_state", "free_state")
 
 
 def unsupported(execution) -> str | None:
@@ -195,15 +205,17 @@ class NativeLoop:
 
 
 class SubLoop:
-    """The mechanics of :meth:`cosim.algorithm.variable_step.VariableStep._sub` in C, for a variable-step
-    run whose policy (estimate, accept/reject, next step, state save/restore) stays in Python.
+    """The mechanics of a variable-step run in C (:class:`cosim.algorithm.variable_step.VariableStep`:
+    ``_sub``, ``_save``, ``_restore`` and the attempts of ``_double``), whose policy (estimate,
+    accept/reject, next step, events) stays in Python.
 
     Its program has the slaves, the gathers of every set of stepping components (continuous ones and
-    any subset of the sampled ones: ``VariableStep.gather``, the objects the Python path uses) and
-    the feedthrough refresh, and no schedule; ``sub(k, gather, steps, reads, refresh_k)`` makes one
-    Jacobi step (loop.c ``Loop.sub``) and returns the slave index that terminated or None;
-    ``called`` and ``stepped`` tell how many of ``steps`` were begun and done (also after an
-    exception). The refresh counters of the Python refresh object are kept up to date."""
+    any subset of the sampled ones: ``VariableStep.gather``, the objects the Python path uses), the
+    feedthrough refresh, no schedule, and (``states``) the slaves' FMU state functions and the
+    snapshot slots of ``Y`` and ``U`` (``VariableStep.slots``). ``loop`` is the loop.c ``Loop``:
+    ``sub``, ``save``, ``restore``, ``attempt``, ``counts``, ``free_states``; the algorithm keeps
+    its own bookkeeping around them (also when they raise), and :meth:`count_refresh` the
+    refresh counters of the Python refresh object."""
 
     def __init__(self, execution):
         self.module, why = extension()
@@ -218,28 +230,19 @@ class SubLoop:
         program = _Program(execution)
         self.loop = self.module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
                                      _status_handler(list(execution.slaves)))
-        self.gather_id = program.gather_id
+        #: {stepping components (tuple of indices): the id of their gather in the program}
+        self.gather_of = {key: program.gather_id[id(g)] for key, g in alg.gathers.items()}
+        #: whether the FMU states (and the copies of Y and U) are kept in C: Loop.save, restore, attempt
+        self.states = program.states
         self._keep = program.keep
         self._sweeps = self._calls = 0
 
-    @property
-    def called(self) -> int:
-        return self.loop.called
-
-    @property
-    def stepped(self) -> int:
-        return self.loop.stepped
-
-    def sub(self, k: int, gather: Gather, steps: list[tuple[int, int]], reads: list[int], refresh_k: int):
-        try:
-            ended = self.loop.sub(k, self.gather_id[id(gather)], tuple(v for step in steps for v in step),
-                                  tuple(reads), refresh_k)
-        finally:
-            if self.refresh is not None:
-                self.refresh.sweeps += self.loop.sweeps - self._sweeps
-                self.refresh.calls += self.loop.calls - self._calls
-                self._sweeps, self._calls = self.loop.sweeps, self.loop.calls
-        return None if ended < 0 else ended
+    def count_refresh(self) -> None:
+        """The refresh counters of the Python refresh object brought up to date."""
+        if self.refresh is not None:
+            self.refresh.sweeps += self.loop.sweeps - self._sweeps
+            self.refresh.calls += self.loop.calls - self._calls
+            self._sweeps, self._calls = self.loop.sweeps, self.loop.calls
 
 
 def _status_handler(slaves):
@@ -251,6 +254,9 @@ def _status_handler(slaves):
     by the garbage collector, so a reference back to the plan would be a cycle never freed."""
     def on_status(i: int, op: int, j: int, status: int, t: float, h: float) -> bool:
         s = slaves[i]
+        if op >= 3:                   # Get/Set/FreeFMUstate: the binding's check of its call
+            s.binding.check(s.binding.STATE_FUNCTIONS[op - 3], status)
+            return True
         if op == 2:
             return s.step_status(status, t, h)
         if op == 0:
@@ -300,6 +306,9 @@ class _Program:
         self._schedule(alg)
         self._refresh(alg.refresh)
         self._cells(execution)
+        self.states = False
+        if isinstance(alg, VariableStep):
+            self._states(alg, c.slaves)
 
     def _header(self, alg, nslaves: int, ngathers: int) -> None:
         """Time (int64 nanoseconds or floats, as Algorithm.time), sizes, the refresh's bounds."""
@@ -347,6 +356,23 @@ class _Program:
         self.put(len(sources))
         for arr, i in sources:
             self.put(_kind(arr), self.address(arr) + int(i) * arr.itemsize)
+
+    def _states(self, alg, slaves) -> None:
+        """The variable step's FMU state functions per slave (none: its states stay Python's, when it
+        does not roll back or a slave's class overrides them), then its snapshot buffers."""
+        functions = [[s.binding.f.get(name) for name in s.binding.STATE_FUNCTIONS] for s in slaves]
+        self.states = alg.rollback and all(getattr(type(s), name) is getattr(FMUSlave, name)
+                                           for s in slaves for name in _STATE_PATH) and all(map(all, functions))
+        self.put(int(self.states))
+        for fs in functions if self.states else ():
+            self.put(*[_function(f) for f in fs])
+        buffers = [(alg.live(key), [slot[key] for slot in alg.slots]) for key in alg.slots[0]]
+        buffers = [(live, copies) for live, copies in buffers if live.nbytes]
+        self.put(len(buffers))
+        for live, copies in buffers:
+            if any(a.nbytes != live.nbytes for a in copies):
+                raise RuntimeError("a snapshot slot of the variable step differs from its buffer")
+            self.put(self.address(live), *[self.address(a) for a in copies], live.nbytes)
 
     def put(self, *values) -> None:
         self.ints.extend(int(v) for v in values)
