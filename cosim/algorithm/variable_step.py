@@ -257,6 +257,8 @@ class VariableStep(CompiledMechanics, Algorithm):
         self.sampled_from: dict[int, int] = {}
         # the snapshots of Y and U a compiled run copies into (cosim.native.plan.SubLoop): 0 the start of a
         # doubled step (_save), 1 the mid point of an attempt, 2 the end of its coarse step
+        keys = [(a, kind) for a in "YU" for kind in KINDS]
+        self._live = {key: self.live(key) for key in keys if key == ("Y", "Real") or self.live(key).size}
         self.slots = [self._outputs() for _ in range(3)]
         self._held = None                        # the SubLoop that holds the saved FMU states (or None)
 
@@ -498,13 +500,15 @@ class VariableStep(CompiledMechanics, Algorithm):
         self._restore_outputs(y0)
 
     def _outputs(self) -> dict:
-        """Copies of the published outputs ``Y`` and of the inputs ``U`` last given (per kind)."""
-        return {(a, kind): getattr(self.c, a)[kind].copy() for a in "YU" for kind in KINDS}
+        """Copies of the published outputs ``Y`` and of the inputs ``U`` last given (per kind; the
+        kinds the system has, and the Real outputs always)."""
+        return {key: a.copy() for key, a in self._live.items()}
 
     def _restore_outputs(self, saved) -> None:
         """``Y`` and ``U`` as :meth:`_outputs` copied them (in place)."""
-        for (a, kind), values in saved.items():
-            getattr(self.c, a)[kind][:] = values
+        live = self._live
+        for key, values in saved.items():
+            np.copyto(live[key], values)
 
     def _at_min_step(self, k: int, H: int, err: float, j: int) -> None:
         if self.option_values["accept_at_min_step"] != "yes":
