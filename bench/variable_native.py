@@ -6,10 +6,12 @@ fixed-step Jacobi at 1e-4 s (compiled), on the downshift and on the split oscill
 
 The runs alternate (fixed, variable Python, variable native) ``--repeat`` times in one process;
 each figure is the minimum wall time and the minimum CPU time of the process (``time.process_time``:
-less sensitive than the wall time to the load of this shared machine) over the repeats, with the
-FMU doSteps of every component (rejected steps included). The downshift's variable-step run uses
-the accuracy study's settings (``wetclutch.accuracy``: base step 1e-5 s, minimum step 1e-4 s, accepted
-at the minimum step) with the system file's feedthrough refresh; the oscillator (tests/cfmu_build.py,
+less sensitive than the wall time to the load of this shared machine) over the repeats, the range
+over the repeats beside it, with the FMU doSteps of every component (rejected steps included). The
+downshift's first variable-step run is what ``wetclutch downshift --algorithm variable`` runs: the
+system file's settings and the algorithm's defaults (``--tolerance`` alone given to it); the others
+use the accuracy study's settings (``wetclutch.accuracy``: base step 1e-5 s, minimum step 1e-4 s,
+accepted at the minimum step) with the system file's feedthrough refresh; the oscillator (tests/cfmu_build.py,
 C FMUs, 4 s) the variable step's defaults at a base step of 1e-4 s. ``--per-do-step``: instead, the CPU
 time of one doStep of each pythonfmu component and its integrator's sub-steps per doStep, in fixed-step
 downshifts at 1e-4, 5e-4 and 1e-3 s (what a longer step costs the FMUs).
@@ -33,14 +35,16 @@ def timed(fn):
 
 
 def side_by_side(runs: dict, repeat: int) -> dict:
-    """{name: [best wall, best CPU, doSteps]} of each ``runs[name]() -> doSteps``, alternating."""
-    best = {name: [float("inf"), float("inf"), None] for name in runs}
+    """{name: [wall times, CPU times, doSteps]} of each ``runs[name]() -> doSteps``, alternating."""
+    times = {name: [[], [], None] for name in runs}
     for _ in range(repeat):
         for name, fn in runs.items():
             wall, cpu, steps = timed(fn)
-            b = best[name]
-            b[0], b[1], b[2] = min(b[0], wall), min(b[1], cpu), steps
-    return best
+            t = times[name]
+            t[0].append(wall)
+            t[1].append(cpu)
+            t[2] = steps
+    return times
 
 
 def downshift(repeat: int, tol: float, resolution: float, min_step: float) -> str:
@@ -48,6 +52,12 @@ def downshift(repeat: int, tol: float, resolution: float, min_step: float) -> st
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = Path(next(iter(our_fmus().values()))).parent
     opts = {"step_tolerance": tol, "accept_at_min_step": "yes", "min_step": min_step}
+
+    def default():
+        run = run_downshift_cosim(fmu_dir=fmu_dir, algorithm="variable", algorithm_options={"step_tolerance": tol},
+                                  native=True)
+        assert run.result.info["engine"] == "native"
+        return run.result.info["algorithm_statistics"]["do_steps_total"]
 
     def fixed():
         return fixed_do_steps(run_downshift_cosim(step_size=1e-4, fmu_dir=fmu_dir).result.info)
@@ -59,10 +69,12 @@ def downshift(repeat: int, tol: float, resolution: float, min_step: float) -> st
             assert run.result.info["engine"] == ("native" if native else "python")
             return run.result.info["algorithm_statistics"]["do_steps_total"]
         return go
-    best = side_by_side({"jacobi 1e-4 s (native)": fixed, f"variable {tol:g} (python)": variable(False),
-                         f"variable {tol:g} (native)": variable(True)}, repeat)
-    return _table(best, f"downshift, minimum of {repeat} runs; variable: base step {resolution:g} s, "
-                        f"minimum step {min_step:g} s")
+    best = side_by_side({"jacobi 1e-4 s (native)": fixed, f"variable {tol:g}, defaults (native)": default,
+                         f"variable {tol:g}, study (python)": variable(False),
+                         f"variable {tol:g}, study (native)": variable(True)}, repeat)
+    return _table(best, f"downshift, minimum [range] of {repeat} runs; variable defaults: the system file's "
+                        f"base step, minimum step two base steps; study: base step {resolution:g} s, minimum step "
+                        f"{min_step:g} s")
 
 
 def oscillator(repeat: int, tol: float) -> str:
@@ -84,7 +96,7 @@ def oscillator(repeat: int, tol: float) -> str:
         return go
     best = side_by_side({"jacobi 1e-4 s (native)": fixed, f"variable {tol:g} (python)": variable(False),
                          f"variable {tol:g} (native)": variable(True)}, repeat)
-    return _table(best, f"split oscillator (C FMUs), 4 s, minimum of {repeat} runs")
+    return _table(best, f"split oscillator (C FMUs), 4 s, minimum [range] of {repeat} runs")
 
 
 def per_do_step(repeat: int) -> str:
@@ -118,10 +130,12 @@ def per_do_step(repeat: int) -> str:
                  f"fixed-step downshifts, minimum of {repeat} rounds")
 
 
-def _table(best: dict, title: str) -> str:
-    w0, c0 = best[next(iter(best))][:2]
-    rows = [[name, steps, f"{w:.3f}", f"{w / w0:.2f}", f"{c:.3f}", f"{c / c0:.2f}"]
-            for name, (w, c, steps) in best.items()]
+def _table(times: dict, title: str) -> str:
+    """Per run the minimum [range] of its wall and CPU times and the ratios of the minima to the first run's."""
+    w0, c0 = (min(x) for x in times[next(iter(times))][:2])
+    rows = [[name, steps, f"{min(w):.3f} [{min(w):.2f}-{max(w):.2f}]", f"{min(w) / w0:.2f}",
+             f"{min(c):.3f} [{min(c):.2f}-{max(c):.2f}]", f"{min(c) / c0:.2f}"]
+            for name, (w, c, steps) in times.items()]
     return table(["run", "doSteps", "wall [s]", "wall / fixed", "CPU [s]", "CPU / fixed"], rows, title)
 
 

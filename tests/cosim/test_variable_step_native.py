@@ -3,7 +3,8 @@ against the same master stepping in Python (``native=False``): the same results 
 same statistics (accepted, rejected and discarded steps, FMU doSteps, saves, restores, events), on
 the C test FMUs: the split oscillator with rejections, a sampled component inside events, the
 feedthrough refresh, a step an FMU discards, a component that terminates the run, and FMI 3.0
-components (events in Event Mode, arrays) beside an FMI 2.0 one.
+components (events in Event Mode, arrays) beside an FMI 2.0 one; and that the native run saves and
+restores the FMU states in C (no state call through the Python slave).
 
 The downshift (its pythonfmu components, the sampled controller, the refresh) is compared in
 tests/wetclutch/test_variable_step_native_downshift.py (slow)."""
@@ -140,3 +141,32 @@ def test_fmi3_components_with_events(c_fmi3_fmus, c_fmus, tmp_path):
     assert_same(pair)
     nat, st = pair[1][0], pair[1][1]["algorithm_statistics"]
     assert nat["E.level"][-1] >= 2 and st["rejected_steps"] > 0
+
+
+def test_states_saved_and_restored_in_the_compiled_loop(c_fmus, tmp_path, monkeypatch):
+    """With rollback the native run keeps the FMU states in C (Loop.save/restore/attempt): no state call
+    goes through the Python slave, the Python run makes one per save and restore, and both agree bit for
+    bit, statistics included."""
+    from cosim.fmi.slave import FMUSlave
+    calls = {"get": 0, "set": 0}
+
+    def counted(name, method):
+        def wrapper(self, *args):
+            calls[name] += 1
+            return method(self, *args)
+        return wrapper
+    monkeypatch.setattr(FMUSlave, "get_state", counted("get", FMUSlave.get_state))
+    monkeypatch.setattr(FMUSlave, "set_state", counted("set", FMUSlave.set_state))
+    seen = []
+
+    def make():
+        seen.append(dict(calls))            # the state calls of the run before (none before the first)
+        calls.update(get=0, set=0)
+        return oscillator_system(c_fmus, base_step=1e-4, stop_time=2.0)
+    pair = both(make, tmp_path, algorithm_options={"step_tolerance": 1e-4, "initial_step": 0.2},
+                record=["M1.x", "M2.x"])
+    assert_same(pair)
+    st = pair[1][1]["algorithm_statistics"]
+    saves, restores = sum(st["state_saves"].values()), sum(st["state_restores"].values())
+    assert saves > 0 and restores > 0 and st["rejected_steps"] > 0
+    assert seen[1] == {"get": saves, "set": restores} and calls == {"get": 0, "set": 0}
