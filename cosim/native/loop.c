@@ -34,7 +34,12 @@
  * one of its Jacobi steps (VariableStep._sub): the gather, per (slave, end) pair its inputs set and
  * its doStep from t_k to t_end, the outputs of the reading slaves read, the refresh at refresh_k;
  * Loop.called and Loop.stepped tell how far it got (for the master's bookkeeping, also after an
- * exception). run() refuses such a program, sub() any other.
+ * exception). run() refuses such a program, sub() any other. With rollback the program also has each
+ * slave's Get/Set/FreeFMUstate and the master's Y/U buffers with three snapshot slots: save() and
+ * restore() are VariableStep._save/_restore (the states held here, the buffers copied by memcpy), and
+ * attempt() one attempt of its step doubling (coarse sub-step, restore, two halves); counts() tells
+ * how far each got. A status other than OK of a state call goes to on_status (ops 3-5), i.e. the
+ * binding's own check of that call.
  *
  * A status other than fmi2OK calls the Python handler on_status(slave, op, j, status, t, h) at
  * the point where the Python path calls FMUSlave's own handlers (op 0: the j-th fmi2Set*, 1: the
