@@ -75,7 +75,7 @@ def downshift(tolerances: list[float], resolution: float, min_step: float) -> st
             t0 = now()
             run = run_downshift_cosim(step_size=resolution, fmu_dir=fmu_dir, algorithm="variable", output_dir=tmp,
                                       algorithm_options={"step_tolerance": tol, "accept_at_min_step": "yes",
-                                                         "min_step": h_min})
+                                                         "min_step": h_min, "resolution": "base"})
             wall = now() - t0
             st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
         rows.append([f"variable {tol:g}", f"{resolution:g}", f"{h_min:g}",

@@ -319,9 +319,10 @@ def _summary(ex) -> None:
     tolerances, the recorded variables."""
     rec = ex.record
     exp = rec.experiment
+    grid = f" on a grid of {rec.base_step:g} s (the algorithm's)" if rec.base_step != exp.step else ""
     print(f"experiment: start {_describe(rec.start_time, exp.origins['start'])}, stop "
-          f"{_describe(rec.stop_time, exp.origins['stop'])}, base step {_describe(rec.base_step, exp.origins['step'])}"
-          f", {rec.steps} steps")
+          f"{_describe(rec.stop_time, exp.origins['stop'])}, base step {_describe(exp.step, exp.origins['step'])}"
+          f"{grid}, {rec.steps} steps")
     tols = rec.tolerances
     if len({v for v in tols.values()}) == 1:
         print(f"tolerance: {_describe(*next(iter(tols.values())), unit='')}")

@@ -251,12 +251,15 @@ class Execution(Stepping):
         for n in rep.notes:
             log.info("%s", n)
         h, t0, stop = float(exp.step), float(exp.start), float(exp.stop)
+        # the algorithm's grid: base step / refine (1: the base step); a sampled component's multiple scales
+        refine = self.algorithm.refinement(h)
+        h /= refine
         record.base_step, record.start_time, record.stop_time = h, t0, stop
         record.grid = grid = TimeGrid.of(t0, h, count_steps(t0, stop, h))
         if not math.isclose(t0 + grid.steps * h, stop, rel_tol=1e-12, abs_tol=1e-12 * h):
             log.warning("stop time %g s is not a whole number of base steps of %g s; the run ends at %.12g s",
                         stop, h, t0 + grid.steps * h)
-        record.multiples = dict(rep.step_multiples)
+        record.multiples = {name: m * refine if m > 1 else 1 for name, m in rep.step_multiples.items()}
         check_max_step(self.me_max_step, self.me_limits, record)
         record.accuracy_warnings = plain_exchange_warnings(record)
         self._check_grid()

@@ -131,7 +131,7 @@ def variable_rows(tolerances: Sequence[float], ref, fmu_dir=None, out_dir: str |
                 run = cosimulation.run_downshift_cosim(
                     END_AT_WINDOW, step_size=VARIABLE_RESOLUTION, algorithm="variable", fmu_dir=fmu_dir, output_dir=tmp,
                     algorithm_options={"step_tolerance": tol, "min_step": VARIABLE_MIN_STEP,
-                                       "accept_at_min_step": "yes"})
+                                       "accept_at_min_step": "yes", "resolution": "base"})
                 stats = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
                 row.update(status=run.result.status, **compare(run.kpis, run.table, ref),
                            do_steps=stats["do_steps_total"], accepted_steps=stats["accepted_steps"],

@@ -205,6 +205,12 @@ class Algorithm:
         """Called once before the FMUs are instantiated (call order 2); a subclass calls it first."""
         self.grid = setup.grid
 
+    def refinement(self, base_step: float) -> int:
+        """The integer ``r`` by which the run's grid refines the base step [s] (the execution's grid
+        then has steps of ``base_step / r`` and each step multiple is ``r`` times its own), asked
+        before :meth:`setup`; 1 (the default): the base step."""
+        return 1
+
     def initialize(self) -> None:
         """Called once after the initialization strategy, with the initial outputs in ``Y``."""
 

@@ -10,6 +10,14 @@ discarded (fmi2Discard, FMI 3.0 early return: no error to scale by) with ``H * 0
 the local estimate in ``H``: 2 for step doubling of the first-order hold coupling, 1 for the
 estimate without rollback. Errors are floored at 1e-10 (a step without error grows by 5).
 
+**Resolution** (``resolution = "tolerance"``, the default). The steps are multiples of the grid step, the base
+step divided by :func:`refinement`: the smallest divisor of the base step [ns] that is at least
+``sqrt(DEFAULT_TOLERANCE / TOL)``. The base step is the resolution the system is meant to be run with at the
+default tolerance; below it the grid follows the tolerance as the steps do (``H ~ TOL^(1/2)`` for the local order
+2 of step doubling), so that where the steps sit at the minimum step (two grid steps: events, the step before a
+sampled instant) the resolution is not what bounds the error: base step 1e-4 s: 1e-4 s at TOL >= 1e-3,
+2.5e-5 s at 1e-4, 1e-5 s at 1e-5 (docs/accuracy.md). With ``"base"`` the steps are multiples of the base step.
+
 **Schedule file** (``step_schedule.txt`` in the results folder, ``--step-schedule FILE``): one
 accepted communication step per line, its length in integer nanoseconds; ``#`` starts a comment.
 A regular file of at most :data:`MAX_SCHEDULE_BYTES` bytes (a FIFO or device is refused before it
@@ -17,11 +25,12 @@ is opened, :func:`cosim.files.safety.refuse_special`).
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
 __all__ = ["PIController", "StepStatistics", "read_schedule", "write_schedule", "halved", "halved_schedule", "SAFETY",
-           "MIN_RATIO", "MAX_RATIO", "DISCARD_RATIO", "MAX_SCHEDULE_BYTES"]
+           "MIN_RATIO", "MAX_RATIO", "DISCARD_RATIO", "MAX_SCHEDULE_BYTES", "DEFAULT_TOLERANCE", "refinement"]
 
 #: the largest schedule file read (bytes: about 6 million steps); override with COSIM_MAX_SCHEDULE_BYTES
 MAX_SCHEDULE_BYTES = int(os.environ.get("COSIM_MAX_SCHEDULE_BYTES", str(64 * 1024 ** 2)))
@@ -31,6 +40,21 @@ MIN_RATIO = 0.2
 MAX_RATIO = 5.0
 DISCARD_RATIO = 0.5
 _ERR_FLOOR = 1e-10
+#: the variable-step master's default step tolerance: the base step is its resolution there
+DEFAULT_TOLERANCE = 1e-3
+
+
+def refinement(base_step: float, tol: float) -> int:
+    """The integer ``r`` the variable-step master divides the base step [s] by at the step tolerance ``tol``
+    (module docstring, "Resolution"): the smallest divisor of the base step in nanoseconds that is at least
+    ``sqrt(DEFAULT_TOLERANCE / tol)`` (1 from the default tolerance up; a base step of no whole number of
+    nanoseconds: that root rounded up, and the master refuses the grid)."""
+    r = max(1, math.ceil(math.sqrt(DEFAULT_TOLERANCE / tol) * (1 - 1e-9)))
+    h_ns = base_step * 1e9
+    if r == 1 or abs(h_ns - round(h_ns)) > 1e-6 * max(1.0, h_ns):
+        return r
+    h_ns = round(h_ns)
+    return next((d for d in range(r, h_ns + 1) if h_ns % d == 0), r)
 
 
 class PIController:

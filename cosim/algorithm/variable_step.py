@@ -2,9 +2,10 @@
 communication step chosen from an error estimate of the coupled solution, rejected steps
 repeated from the saved FMU states.
 
-**Grid.** Communication points lie on the base-step grid (the base step is the resolution of the
-step size; time is an integer count ``k`` of base steps, ``t_k = (t0_ns + k h_ns) / 1e9`` in
-integer nanoseconds, as for Jacobi: :class:`cosim.algorithm.grid.TimeGrid`). The execution calls
+**Grid.** Communication points lie on the run's grid (the resolution of the step size): the base step,
+refined as the tolerance falls below its default (``resolution``, :mod:`cosim.algorithm.step_control`;
+:meth:`VariableStep.refinement`); time is an integer count ``k`` of grid steps, ``t_k = (t0_ns + k h_ns) /
+1e9`` in integer nanoseconds, as for Jacobi: :class:`cosim.algorithm.grid.TimeGrid`). The execution calls
 :meth:`VariableStep.do_step` at its accepted points only, each the end of the step before (one row
 per accepted point; nothing is done for the base steps in between). Steps never cross the instants
 of a sampled component (step multiple ``m > 1`` from its step size hint, or the DefaultExperiment step
@@ -42,42 +43,40 @@ controller sample: friction work -0.67 % at every tolerance, docs/accuracy.md). 
 holding each exchanged output of a continuous component (step multiple 1; a sampled component's
 outputs are exact under hold between its instants) is bounded by the tolerance too:
 
-* ``"instants"`` (the default): over each step that ends at an instant of a sampled component,
-  ``e_i = max(2 |y_H - y_{H/2,H/2}|, |y_i(T+H) - y_i(T+H/2)|)``, the change over the accepted half
-  step that ends at the instant. What a sampled component reads at its instant then reflects every
+* ``"instants"`` (the default): over every doubled step the chord term
+  ``|y_i(T+H/2) - (y_i(T) + y_i(T+H)) / 2|``, the distance of the mid point from the chord (second order
+  in ``H``, as the estimate: a pulse or a ringing the points do not resolve, which a consumer holds but
+  does not show in its exchanged outputs, the contact bounces of the downshift's brake pack); and over
+  each step that ends at an instant of a sampled component also ``|y_i(T+H) - y_i(T+H/2)|``, the change over
+  the accepted half step that ends at the instant. What a sampled component reads at its instant then reflects every
   event the continuous components had before it, to within the tolerance on the signals that trigger
   them (an event inside that last step is registered after the instant, but its triggering input
-  moved by at most TOL of its scale over the step);
-  between instants step doubling alone decides (a few more doSteps per period). A system without a
-  sampled component (the split oscillator, the charging scenario) runs as with ``"no"``, bit for bit.
-* ``"yes"``: over every step, ``e_i = max(2 |y_H - y_{H/2,H/2}|, |y_i(T+H) - y_i(T)| / 2)`` (the
-  second term: the estimate without rollback below, first order in ``H``): the steps fall with the
-  tolerance wherever an exchanged signal changes (many more doSteps).
+  moved by at most TOL of its scale over the step). With nothing exchanged (the charging scenario)
+  nothing is held: step doubling alone, bit for bit.
+* ``"yes"``: the chord term and over every step ``|y_i(T+H) - y_i(T)| / 2`` (the estimate without
+  rollback below, first order in ``H``: many more doSteps).
 * ``"no"``: step doubling alone.
 
 **Events.** At a discontinuity of an exchanged signal (a lock, a breakaway, a valve opening) the
 estimate does not fall with the step; with ``accept_at_min_step = "yes"`` (the default) the step is
 accepted at the minimum step instead of being rejected again (with ``"no"`` the run stops there),
-and the statistics list each such interval
-(``events``: start, end [s] and the output whose estimate was largest). Inside an event the next
-:data:`EVENT_STEPS` steps are taken once, at half the minimum step (the step the doubled step was
-accepted with), without an estimate, state save or rejection (a third of the FMU doSteps: an
-estimate at the minimum step cannot lead to a smaller step; a discard there is the FMU's error);
-then a doubled step estimates again,
-and the event ends when one is within the tolerance. The minimum step is the
-user's choice of how finely an event is resolved (docs/accuracy.md: the downshift's study uses
-1e-4 s, the period of the hydraulic pack ringing, and says why).
+and the statistics list each such interval (``events``: start, end [s] and the output whose estimate
+was largest). Inside an event the next :data:`EVENT_STEPS` steps are taken once, at half the minimum
+step, without an estimate, state save or rejection; then a doubled step estimates again, and the event
+ends when one is within the tolerance. The steps inside an event are those an accepted doubled step at
+the minimum step takes (its two halves), so :data:`EVENT_STEPS` sets no step: only how often the
+estimate is paid for (3 doSteps per component for two halves, against 2), and how many half steps
+at most the event ends late (a finer step than the estimate asked for); a cost ratio like the
+controller's, not a property of a system (docs/accuracy.md: the split oscillator's answer is the same
+for 2 ... 162). The minimum step is the user's choice of how finely an event is resolved.
 
-A sampled component due at ``T`` is stepped once over its period, saved and restored never: its
-inputs at ``T`` are the same in every attempt, and so is its step (a repeated step of it would
-give the same result for twice the cost). It is stepped by whichever step first starts at ``T``
-(doubled, repeated, inside an event, replayed), and by every such step from each of its instants.
+A sampled component due at ``T`` is stepped once over its period, saved and restored never (its inputs
+at ``T`` are the same in every attempt), by whichever step first starts at ``T`` (doubled, repeated,
+inside an event, replayed).
 
 **Without state support** (any FMU without ``canGetAndSetFMUstate``: a warning names each) nothing
-is repeated: each step is taken once, the estimate is half the change of each exchanged output over
-the step, ``e_i = |y_i(T+H) - y_i(T)| / 2`` (the difference at mid-step between the held input and
-the linear one, i.e. between the extrapolations of order 0 and 1), and the controller (local order
-1) only sets the next step.
+is repeated: each step is taken once, the estimate is ``e_i = |y_i(T+H) - y_i(T)| / 2`` (the held
+input against the linear one at mid-step), and the controller (local order 1) only sets the next step.
 
 At the minimum step, or after :data:`MAX_REJECTIONS` rejections in a row, a step whose estimate is
 still above the tolerance stops the run with :class:`StepSizeError` naming the component, the output
@@ -100,7 +99,8 @@ from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..fmi.slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
-from .step_control import PIController, StepStatistics, halved_schedule, read_schedule, write_schedule
+from .step_control import (DEFAULT_TOLERANCE, PIController, StepStatistics, halved_schedule, read_schedule,
+                           refinement, write_schedule)
 
 __all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS", "EVENT_STEPS", "is_discard"]
 
@@ -108,12 +108,12 @@ log = logging.getLogger("cosim")
 
 #: rejections of one step in a row before the run stops
 MAX_REJECTIONS = 20
-#: inside an event, steps of half the minimum step taken without an estimate before the next estimate: the
-#: estimate then costs 1/20 of the FMU doSteps there, and an event ends at most 18 such steps late
+#: inside an event, steps of half the minimum step taken without an estimate before the next estimate (a cost
+#: ratio, module docstring "Events"): the estimate costs 1/20 of the doSteps there
 EVENT_STEPS = 18
 
 OPTIONS = (
-    Option("step_tolerance", "float", 1e-3, "tolerance of the local error estimate of each communication "
+    Option("step_tolerance", "float", DEFAULT_TOLERANCE, "tolerance of the local error estimate of each communication "
            "step, relative to max(1, largest |y| so far) of each exchanged output (dimensionless)",
            strict=True, metavar="TOL"),
     Option("initial_step", "float", None, "first communication step [s] (default: 1/100 of the run, "
@@ -126,11 +126,12 @@ OPTIONS = (
            "is above the tolerance (with a warning; an event in the statistics), no stops the run there",
            choices=("no", "yes")),
     Option("hold_error", "choice", "instants", "bounds also the error of holding each exchanged output of a "
-           "continuous component, by the tolerance like the estimate: instants (default) over the step that ends "
-           "at an instant of a sampled component (its change over that step), so that what a sampled component "
-           "reads there has every event of the continuous ones registered within the tolerance; yes over every "
-           "step (half its change; steps fall with the tolerance everywhere, for more doSteps); no never",
-           choices=("instants", "yes", "no")),
+           "continuous component by the tolerance: instants (default) its mid point's distance from the chord of "
+           "each step and its change over the step that ends at a sampled component's instant; yes the chord and "
+           "half its change over every step (many more doSteps); no never", choices=("instants", "yes", "no")),
+    Option("resolution", "choice", "tolerance", "what the steps are multiples of: tolerance (default) the base step "
+           "divided by about sqrt(1e-3 / TOL) (the base step at TOL >= 1e-3), base the base step",
+           choices=("tolerance", "base")),
     Option("step_schedule", "text", None, "replay the accepted steps of an earlier run from its "
            "step_schedule.txt (one step [ns] a line): no estimate, no rejection", metavar="FILE"),
     FEEDTHROUGH_OPTION, FEEDTHROUGH_TOLERANCE, FEEDTHROUGH_SWEEPS,
@@ -162,6 +163,14 @@ class VariableStep(Algorithm):
         self.stats = StepStatistics()
 
     # ---- setup
+    def refinement(self, base_step: float) -> int:
+        """The grid's refinement of the base step: :func:`cosim.algorithm.step_control.refinement` (1 with
+        ``resolution = "base"``); for a replay the coarsest grid that holds every step of the schedule."""
+        if self.schedule is not None:        # the coarsest grid the schedule's steps lie on
+            h_ns = round(base_step * 1e9)
+            return h_ns // math.gcd(h_ns, *self.schedule) if h_ns > 0 else 1
+        return refinement(base_step, self.tol) if self.option_values["resolution"] == "tolerance" else 1
+
     def setup(self, setup: AlgorithmSetup) -> None:
         super().setup(setup)
         c = self.c = setup.coupling
@@ -192,11 +201,12 @@ class VariableStep(Algorithm):
         self.est = np.array(src if src else sorted(where), dtype=np.intp)
         self.est_names = [where[i] for i in self.est]
         self.controller = PIController(2 if self.rollback else 1)
-        # the estimated outputs whose hold error is bounded (hold_error instants, yes): of continuous components
+        # the exchanged outputs whose hold error is bounded (hold_error instants, yes): of continuous components
+        # (none when nothing is exchanged: nothing is held)
         owner = {i: comp for (comp, _), (kind, i) in c.position.items() if kind == "Real"}
         multiple = dict(zip(self.names, self.multiple))
         self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
-                     if v["hold_error"] != "no" else None)
+                     if v["hold_error"] != "no" and src else None)
         self.hold_everywhere = v["hold_error"] == "yes"
         self.gathers: dict[tuple, Gather] = {}
         self.refresh = None
@@ -423,10 +433,13 @@ class VariableStep(Algorithm):
         end = c.Y["Real"][self.est]
         e = 2.0 * np.abs(coarse - end)
         if self.held is not None:
+            start, middle = y0[("Y", "Real")][self.est], mid[("Y", "Real")][self.est]
+            # the chord term: the mid point's distance from the chord of the step (every step)
+            e = np.maximum(e, np.where(self.held, np.abs(middle - 0.5 * (start + end)), 0.0))
             if self.hold_everywhere:
-                e = np.maximum(e, np.where(self.held, 0.5 * np.abs(end - y0[("Y", "Real")][self.est]), 0.0))
+                e = np.maximum(e, np.where(self.held, 0.5 * np.abs(end - start), 0.0))
             elif self._at_instant(k + H):
-                e = np.maximum(e, np.where(self.held, np.abs(end - mid[("Y", "Real")][self.est]), 0.0))
+                e = np.maximum(e, np.where(self.held, np.abs(end - middle), 0.0))
         err, j = self._error(e)
         return None, err, j, mid
 

@@ -303,7 +303,9 @@ def test_estimate_error_on_the_command_line(c_fmus, tmp_path, capsys):
     ssd = oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0).write_ssd(tmp_path / "osc")
     assert main(["run", str(ssd), "--algorithm", "variable", "--step-tolerance", "1e-4", "--estimate-error",
                  "--no-progress", "--output", str(tmp_path / "a")]) == 0
-    assert "error estimate (against a run at 5e-05 s" in capsys.readouterr().out
+    out = capsys.readouterr().out           # TOL 1e-4: a grid of 1e-4 / 4 s (the resolution follows the tolerance)
+    assert "base step 0.0001 s (system file) on a grid of 2.5e-05 s" in out
+    assert "error estimate (against a run at 1.25e-05 s" in out
     est = json.loads((tmp_path / "a" / "run.json").read_text())["error_estimate"]
     assert est["largest"]["output"] in ("M1.x", "M2.x")
 
@@ -369,10 +371,15 @@ def test_hold_error_at_the_instants_of_a_sampled_component(c_fmus, tmp_path):
     assert stats["no"]["do_steps_total"] < stats["instants"]["do_steps_total"] < stats["yes"]["do_steps_total"]
 
 
-def test_without_a_sampled_component_the_default_is_step_doubling_alone(c_fmus, tmp_path):
-    """The split oscillator (no sampled component) runs bit for bit as with hold_error "no": the default
-    bound at the sampled instants changes nothing where there are none."""
-    a = _run(c_fmus, tmp_path / "a", stop_time=1.0, step_tolerance=1e-4)
-    b = _run(c_fmus, tmp_path / "b", stop_time=1.0, step_tolerance=1e-4, hold_error="no")
-    assert np.array_equal(a.table.data, b.table.data)
-    assert _stats(tmp_path / "a")["do_steps"] == _stats(tmp_path / "b")["do_steps"]
+def test_without_a_sampled_component_the_default_bounds_the_chord_term(c_fmus, tmp_path):
+    """The split oscillator (no sampled component): by default (hold_error "instants") each doubled step
+    also bounds the distance of the exchanged positions at its mid point from the chord of the step (their
+    hold error as signals, second order in the step like the estimate): the error against the analytic
+    solution is smaller than by step doubling alone ("no") at each tolerance, and falls with it."""
+    default, alone = [], []
+    for tol in (1e-2, 1e-3, 1e-4):
+        default.append(_error(_run(c_fmus, tmp_path / f"a{tol:g}", step_tolerance=tol)))
+        alone.append(_error(_run(c_fmus, tmp_path / f"b{tol:g}", step_tolerance=tol, hold_error="no")))
+    print(f"default {default}, step doubling alone {alone}")
+    assert all(d < 0.8 * a for d, a in zip(default, alone))
+    assert all(b < 0.7 * a for a, b in zip(default, default[1:]))

@@ -7,7 +7,9 @@ import json
 
 import pytest
 
+from cosim.algorithm.step_control import refinement
 from wetclutch import accuracy, scenarios
+from wetclutch.systems import BASE_STEP
 from wetclutch.cosimulation import run_downshift_cosim
 
 pytestmark = pytest.mark.slow   # whole downshifts
@@ -28,7 +30,7 @@ def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tm
         run = run_downshift_cosim(step_size=accuracy.VARIABLE_RESOLUTION, algorithm="variable",
                                   output_dir=tmp_path / f"{tol:g}",
                                   algorithm_options={"step_tolerance": tol, "min_step": accuracy.VARIABLE_MIN_STEP,
-                                                     "accept_at_min_step": "yes"})
+                                                     "accept_at_min_step": "yes", "resolution": "base"})
         stats = json.loads((tmp_path / f"{tol:g}" / "run.json").read_text())["algorithm_statistics"]
         errors = {k: run.kpis[k] / mono[k] - 1 for k in TARGET}
         print(f"TOL {tol:g}: {errors}, {stats['do_steps_total']} doSteps against {fixed_cost}")
@@ -88,19 +90,45 @@ def test_the_default_variable_step_downshift_meets_half_a_percent_at_every_toler
 
 
 def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mono, ladder):
-    """As the tolerance falls 1e-2 -> 1e-5 the default run converges to the fixed-step run at its
-    resolution (the system's base step): the distance of every KPI of :data:`PARTS` to that run does not
-    grow (within 1e-6 of it: the rounding of runs that take the same steps). Against the monolithic run
-    the errors of the clutch and brake work, the shift duration and the jerk do not grow either; the
-    friction work's does, by less than the fixed run's own -0.057 %, from a cancellation of its parts at
-    the coarse tolerances (docs/accuracy.md)."""
+    """As the tolerance falls 1e-2 -> 1e-5 the error against the monolithic run does not grow (issue 28's
+    acceptance): of the filtered jerk, the clutch work and the brake work each, and of the friction work as
+    its parts bound it (|error of the clutch work| + |error of the brake work| [J], which no cancellation of
+    the parts makes small); of the shift duration down to one minimum step of each run's grid (the lock is
+    registered at a communication point). At 1e-5 friction work, shift duration and jerk are within
+    0.05 %, closer than the fixed-step run at the system's base step (friction work -0.057 %): the grid
+    follows the tolerance (docs/accuracy.md)."""
     fixed, runs = ladder
-    to_fixed = {k: [abs(r.kpis[k] / fixed.kpis[k] - 1) for r in runs.values()] for k in PARTS}
-    to_mono = {k: [abs(r.kpis[k] / mono[k] - 1) for r in runs.values()] for k in PARTS}
-    print(f"against the fixed run: {to_fixed}\nagainst the monolithic run: {to_mono}")
-    for k, errors in to_fixed.items():
-        assert all(b <= a + 1e-6 for a, b in zip(errors, errors[1:])), (k, errors)
-    for k in PARTS[1:]:
-        assert all(b <= a + 1e-6 for a, b in zip(to_mono[k], to_mono[k][1:])), (k, to_mono[k])
-    assert abs(fixed.kpis["friction_work_J"] / mono["friction_work_J"] - 1) < 1e-3
-    assert max(to_fixed["friction_work_J"][-2:]) < 1e-4          # converged to the fixed run at 1e-4 and 1e-5
+
+    def err(r, k):
+        return abs(r.kpis[k] / mono[k] - 1)
+    for k in ("peak_jerk_filtered_m_s3", "clutch_friction_work_J", "brake_friction_work_J"):
+        e = [err(r, k) for r in runs.values()]
+        assert all(b <= a + 1e-6 for a, b in zip(e, e[1:])), (k, e)
+    parts = [abs(r.kpis["clutch_friction_work_J"] - mono["clutch_friction_work_J"])
+             + abs(r.kpis["brake_friction_work_J"] - mono["brake_friction_work_J"]) for r in runs.values()]
+    print(f"friction work's parts' errors [J]: {parts}")
+    assert all(b <= a for a, b in zip(parts, parts[1:])), parts
+    e = [err(r, "shift_duration_s") for r in runs.values()]
+    floor = [2 * BASE_STEP / refinement(BASE_STEP, tol) / mono["shift_duration_s"] for tol in runs]   # a min step
+    assert all(b <= max(a, f) for a, b, f in zip(e, e[1:], floor[1:])), e
+    finest = runs[LADDER[-1]]
+    assert all(err(finest, k) < 5e-4 for k in TARGET), {k: err(finest, k) for k in TARGET}
+    assert err(finest, "friction_work_J") < err(fixed, "friction_work_J")
+
+
+#: minimum steps [s], falling to the default (two base steps) at the default tolerance
+MIN_STEPS = (1e-3, 6e-4, 4e-4, 2e-4)
+
+
+def test_the_answer_does_not_get_worse_as_the_minimum_step_falls(mono):
+    """At the default tolerance the errors of friction work, shift duration and filtered jerk against the
+    monolithic run do not grow as the minimum step falls to its default (issue 28 item 2; before the chord
+    term friction work was -0.118 % at 6e-4 s and -0.634 % at 4e-4 s: docs/accuracy.md)."""
+    errors = {k: [] for k in TARGET}
+    for h in MIN_STEPS:
+        run = run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable", algorithm_options={"min_step": h})
+        for k in TARGET:
+            errors[k].append(abs(run.kpis[k] / mono[k] - 1))
+    print(f"minimum steps {MIN_STEPS}: {errors}")
+    for k, e in errors.items():
+        assert all(b <= a + 1e-6 for a, b in zip(e, e[1:])), (k, e)

@@ -1,6 +1,7 @@
-"""The variable-step master on the charging scenario (the HydraulicUnit alone, no sampled component):
-the default hold error at the sampled instants changes nothing there, bit for bit (issue 28: no policy
-that behaves differently per scenario)."""
+"""The variable-step master on the charging scenario (the HydraulicUnit alone, nothing exchanged): the
+default hold error (the chord term of every step, the change before a sampled instant) bounds the error of
+holding exchanged outputs, and nothing is held there: the run is step doubling alone, bit for bit (issue 28:
+one policy, whose terms apply where their cause is)."""
 import numpy as np
 
 import cosim
