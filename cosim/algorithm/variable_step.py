@@ -241,7 +241,7 @@ class VariableStep(Algorithm):
     def _quanta(self, seconds: float, what: str, rounding) -> int:
         """``seconds`` in base steps; a step longer than the run is the whole run, except a minimum
         step (SystemStructureError: nothing could be accepted)."""
-        q = seconds * 1e9 / self.h_ns * (1 + 1e-12)
+        q = seconds * 1e9 / self.h_ns * ((1 - 1e-12) if rounding is math.ceil else (1 + 1e-12))   # 2.0 stays 2
         if not q <= self.n:
             if what == "min_step":
                 raise SystemStructureError(f"algorithm variable: --min-step {seconds!r} s is longer than the run "

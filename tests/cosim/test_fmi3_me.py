@@ -361,8 +361,10 @@ def test_an_fmu_with_inputs_through_the_refresh_and_the_variable_step_master_iso
         s.connect("G.y", "F.u")
         s.connect("F.y", "K.u")
         return s
+    # on the base step's grid (not the tolerance's, 32 times finer: there each point's input change is below
+    # the refresh tolerance, which then leaves F.y a step behind by up to that tolerance, above 1e-6 here)
     kw = dict(tolerance=1e-10, feedthrough="refresh", record=["H.x", "F.y", "F.x", "K.y"], algorithm="variable",
-              algorithm_options={"step_tolerance": 1e-6})
+              algorithm_options={"step_tolerance": 1e-6, "resolution": "base"})
     ex3 = Execution(chain(c_fmi3_me_fmus["harmonic3"], feedthrough3), **kw)
     r3 = ex3.run()
     ex2 = Execution(chain(c_me_fmus["harmonic"], c_me_fmus["feedthrough"]), **kw)

@@ -131,4 +131,6 @@ def test_the_answer_does_not_get_worse_as_the_minimum_step_falls(mono):
             errors[k].append(abs(run.kpis[k] / mono[k] - 1))
     print(f"minimum steps {MIN_STEPS}: {errors}")
     for k, e in errors.items():
-        assert all(b <= a + 1e-6 for a, b in zip(e, e[1:])), (k, e)
+        # the lock is registered at a communication point: the shift duration down to one minimum step
+        floor = [h / mono[k] if k == "shift_duration_s" else 0.0 for h in MIN_STEPS]
+        assert all(b <= max(a, f) + 1e-6 for a, b, f in zip(e, e[1:], floor[1:])), (k, e)
