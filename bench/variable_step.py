@@ -15,9 +15,9 @@
   process one after the other;
 * with ``--defaults`` instead: the downshift as ``--algorithm variable --step-tolerance TOL`` runs it
   (the system file's settings, every other option the algorithm's default), ending at the KPI window
-  (``wetclutch.accuracy.END_AT_WINDOW``), against the monolithic run and the fixed-step Jacobi run at the
-  system's base step (the variable master's resolution, which it converges to): the table of
-  docs/accuracy.md, "The default variable-step run".
+  (``wetclutch.accuracy.END_AT_WINDOW``; the grid follows the tolerance, each row names it), against the
+  monolithic run and the fixed-step Jacobi run at the system's base step: the table of docs/accuracy.md,
+  "The default variable-step run, converging".
 """
 from __future__ import annotations
 
@@ -102,8 +102,8 @@ def downshift_defaults(tolerances: list[float]) -> str:
                                       algorithm_options={"step_tolerance": tol})
             wall = now() - t0
             st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
-        rows.append([f"variable {tol:g}", *rel_to(run.kpis, mono), f"{st['accepted_steps']}/{st['rejected_steps']}",
-                     st["do_steps_total"], f"{wall:.1f}"])
+        rows.append([f"variable {tol:g} (grid {run.result.info['base_step']:g} s)", *rel_to(run.kpis, mono),
+                     f"{st['accepted_steps']}/{st['rejected_steps']}", st["do_steps_total"], f"{wall:.1f}"])
     return table(["run", *[n for _, n in KPIS], "clutch work", "brake work", "accepted/rejected", "doSteps",
                   "wall [s]"], rows, "default variable-step downshift (the system's base step) against the monolithic "
                  "run")

@@ -1,8 +1,9 @@
 """The variable-step master on the downshift (issues 16, 28): at two adjacent step tolerances friction
 work, shift duration and filtered jerk within 0.5 % of the monolithic run, with fewer FMU doSteps
 (all components, rejected and estimating steps included) than the fixed-step run that first meets
-0.5 % (5e-5 s); by default (no option but the tolerance) within 0.5 % at every tolerance 1e-2 ... 1e-5
-and converging as the tolerance falls; the study's rows and its plot of the step size."""
+0.5 % (5e-5 s); by default (no option but the tolerance) within 0.5 % at every tolerance 1e-2 ... 1e-5,
+the error not growing as the tolerance falls (0.05 % at 1e-5) nor as the minimum step falls; the study's
+rows and its plot of the step size."""
 import json
 
 import pytest
