@@ -130,7 +130,13 @@ class CFunction:
         self._names: dict[int, str] = {}          # canonical names (a subtree's writer)
         self._pnames: dict[int, str] = {}         # node id -> "p[i]" (values from the callers)
         self.pargs: list[str] = []                # the caller's expression of each p[i]
-        self._outer: dict[int, bool] = {}         # node id -> the callers have it
+        #: the node ids the callers have (each caller's scope and parameters when this subtree's
+        #: writer was made: a caller does not compute while its subtree is written)
+        self._callers: set[int] = set()
+        if _parent is not None:
+            self._callers = set(_parent._callers)
+            self._callers |= _parent._scope.done
+            self._callers.update(_parent._pnames)
         #: the labels the outcomes written here go to (``goto``: the blocks of ``wcm_initial``)
         self.labels: set[str] = set()
 
@@ -151,13 +157,8 @@ class CFunction:
     def _from_callers(self, v) -> bool:
         """``v`` was computed by a caller of this subtree's function (it becomes a ``p[i]``); an
         outlined call's result element counts when the call was."""
-        if self._parent is None:
-            return False
-        known = self._outer.get(v.id)
-        if known is None:
-            known = self._parent.has(v) or (v.op == "elem" and self._parent.has(v.args[0]))
-            self._outer[v.id] = known
-        return known
+        callers = self._callers
+        return v.id in callers or (v.op == "elem" and v.args[0].id in callers)
 
     def has(self, v) -> bool:
         """``v`` is computed here (in the current scope) or by a caller of this subtree."""
