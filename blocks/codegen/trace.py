@@ -338,6 +338,16 @@ class Outlined:
         self.messages: list[str] = []
 
 
+class _Call:
+    """One call of an outlined function (:meth:`Outliner.wrap`): its specialization, its nodes
+    (the arguments, the call, its status tests and results, each made when first needed)."""
+
+    __slots__ = ("spec", "actual", "node", "eqs", "result")
+
+    def __init__(self, spec, actual):
+        self.spec, self.actual, self.node, self.eqs, self.result = spec, actual, None, [], None
+
+
 class Outliner:
     """Replaces functions by outlined calls while tracing (:meth:`wrap`); ``specs`` lists the
     traced specializations, in the order they were made."""
@@ -346,28 +356,61 @@ class Outliner:
         self.graph = graph
         self.specs: list[Outlined] = []
         self._cache: dict[tuple, Outlined | None] = {}
+        self._calls: dict[tuple, _Call] = {}
         self._count = 0
 
     def wrap(self, fn: Callable, catch: tuple) -> Callable:
+        calls = self._calls
+
         def call(*args):
-            if not _contains(args):
+            # the same call again (every re-run of a path repeats its calls): its specialization
+            # and nodes from the first time, found by the nodes' ids and the numbers' bits
+            fast = [fn]
+            traced = False
+            for a in args:
+                t = type(a)
+                if t is Node:
+                    fast.append(a.id)
+                    traced = True
+                elif t is float:
+                    fast.append(("float", a.hex() if a == a else "nan"))
+                elif t is int or t is bool or t is str or a is None:
+                    fast.append((t, a))
+                else:
+                    fast = None
+                    traced = _contains(args)
+                    break
+            if not traced:
                 return fn(*args)
-            key, inner, actual = self._specialize(fn, args)
-            spec = self._cache.get(key, False)
-            if spec is False:
-                spec = self._trace(fn, key, inner, args, catch)
+            entry = calls.get(tuple(fast)) if fast is not None else None
+            if entry is None:
+                key, inner, actual = self._specialize(fn, args)
+                spec = self._cache.get(key, False)
+                if spec is False:
+                    spec = self._trace(fn, key, inner, args, catch)
+                entry = _Call(spec, actual)
+                if fast is not None:
+                    calls[tuple(fast)] = entry
+            spec = entry.spec
             if spec is None:              # not outlinable (its results): run inline
                 return fn(*args)
             if not spec.paths_ok:         # it always raises
                 raise spec.raises[0](PLACEHOLDER.sub("?", spec.messages[0]))
             g = self.graph
-            node = g.make(f"outline:{spec.k}", tuple(actual), boolean=True)
+            node = entry.node
+            if node is None:
+                node = entry.node = g.make(f"outline:{spec.k}", tuple(entry.actual), boolean=True)
+            # the nodes made in the order the first run made them: each status test, then the results
+            eqs = entry.eqs
             for code, exc_type in enumerate(spec.raises, 1):
-                if node == code:
+                if code > len(eqs):
+                    eqs.append(node == code)
+                if eqs[code - 1]:
                     raise exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
-            if spec.shape is None:
-                return g.make("elem", (node, 0))
-            return tuple(g.make("elem", (node, i)) for i in range(spec.shape))
+            if entry.result is None:
+                entry.result = (g.make("elem", (node, 0)) if spec.shape is None
+                                else tuple(g.make("elem", (node, i)) for i in range(spec.shape)))
+            return entry.result
         call.__wrapped__ = fn
         return call
 
