@@ -68,9 +68,13 @@ class Graph:
         key = tuple(key)
         node = self._table.get(key)
         if node is None:
-            node = Node(self, op, args, boolean, len(self.nodes))
-            self.nodes.append(node)
-            self._table[key] = node
+            node = self._add(key, op, args, boolean)
+        return node
+
+    def _add(self, key: tuple, op: str, args: tuple, boolean: bool) -> "Node":
+        node = Node(self, op, args, boolean, len(self.nodes))
+        self.nodes.append(node)
+        self._table[key] = node
         return node
 
     def var(self, text: str, boolean: bool = False) -> "Node":
@@ -89,6 +93,29 @@ def _bits(v):
 
 def _num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) or isinstance(v, bool)
+
+
+def _binary(op: str, swap: bool, boolean: bool):
+    """The method of a binary operator (``swap``: the reflected one) or, ``boolean``, a
+    comparison: a node or a float operand looked up in the graph's table at once (the key
+    :meth:`Graph.make` makes), anything else through :meth:`Node._bin` / :meth:`Node._cmp`."""
+    slow = "_cmp" if boolean else "_bin"
+
+    def method(self, o):
+        t = type(o)
+        if t is Node:
+            k = o.id
+        elif t is float:
+            k = ("float", o.hex() if o == o else "nan")
+        else:
+            return getattr(self, slow)(op, o, swap)
+        key = (op, boolean, k, self.id) if swap else (op, boolean, self.id, k)
+        g = self.graph
+        node = g._table.get(key)
+        if node is None:
+            node = g._add(key, op, (o, self) if swap else (self, o), boolean)
+        return node
+    return method
 
 
 class Node:
@@ -112,16 +139,16 @@ class Node:
         args = (other, self) if swap else (self, other)
         return self.graph.make(op, args)
 
-    def __add__(self, o): return self._bin("+", o)
-    def __radd__(self, o): return self._bin("+", o, True)
-    def __sub__(self, o): return self._bin("-", o)
-    def __rsub__(self, o): return self._bin("-", o, True)
-    def __mul__(self, o): return self._bin("*", o)
-    def __rmul__(self, o): return self._bin("*", o, True)
-    def __truediv__(self, o): return self._bin("/", o)
-    def __rtruediv__(self, o): return self._bin("/", o, True)
-    def __pow__(self, o): return self._bin("pow", o)
-    def __rpow__(self, o): return self._bin("pow", o, True)
+    __add__ = _binary("+", False, False)
+    __radd__ = _binary("+", True, False)
+    __sub__ = _binary("-", False, False)
+    __rsub__ = _binary("-", True, False)
+    __mul__ = _binary("*", False, False)
+    __rmul__ = _binary("*", True, False)
+    __truediv__ = _binary("/", False, False)
+    __rtruediv__ = _binary("/", True, False)
+    __pow__ = _binary("pow", False, False)
+    __rpow__ = _binary("pow", True, False)
     def __neg__(self): return self.graph.make("neg", (self,))
     def __pos__(self): return self
     def __abs__(self): return self.graph.make("call:fabs", (self,))
@@ -133,10 +160,10 @@ class Node:
         a, b = (other, self) if swap else (self, other)
         return self.graph.make(op, (a, b), boolean=True)
 
-    def __lt__(self, o): return self._cmp("<", o)
-    def __le__(self, o): return self._cmp("<=", o)
-    def __gt__(self, o): return self._cmp("<", o, True)      # a > b is b < a, NaN included
-    def __ge__(self, o): return self._cmp("<=", o, True)
+    __lt__ = _binary("<", False, True)
+    __le__ = _binary("<=", False, True)
+    __gt__ = _binary("<", True, True)      # a > b is b < a, NaN included
+    __ge__ = _binary("<=", True, True)
 
     def __eq__(self, o):
         if isinstance(o, str):
@@ -151,7 +178,9 @@ class Node:
 
     def __bool__(self):
         if self.boolean:
-            return _active()[1].decide(self)
+            if not _ACTIVE:
+                _active()
+            return _ACTIVE[-1][1].decide(self)
         return _active()[1].decide(self.graph.make("not", (self.graph.make("==", (self, 0.0), True),), True))
 
     # ------------------------------------------------------------ conversions
