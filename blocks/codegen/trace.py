@@ -371,10 +371,24 @@ class _Call:
     """One call of an outlined function (:meth:`Outliner.wrap`): its specialization, its nodes
     (the arguments, the call, its status tests and results, each made when first needed)."""
 
-    __slots__ = ("spec", "actual", "node", "eqs", "result")
+    __slots__ = ("spec", "actual", "args", "node", "eqs", "result")
 
-    def __init__(self, spec, actual):
+    def __init__(self, spec, actual, args):
         self.spec, self.actual, self.node, self.eqs, self.result = spec, actual, None, [], None
+        self.args = args          # kept: the key names its objects by their id
+
+
+def _call_key(v):
+    """The part of a call's key for one argument that is not a node or a number: as
+    :meth:`Outliner._specialize` sees it (tuples and lists element by element, other objects
+    by their id), with each node's id."""
+    if isinstance(v, Node):
+        return v.id
+    if isinstance(v, (tuple, list)):
+        return (type(v), tuple(_call_key(e) for e in v))
+    if isinstance(v, (int, float, str, bool)) or v is None:
+        return ("c", type(v).__name__, _bits(v))
+    return ("o", id(v))
 
 
 class Outliner:
@@ -406,20 +420,18 @@ class Outliner:
                 elif t is int or t is bool or t is str or a is None:
                     fast.append((t, a))
                 else:
-                    fast = None
-                    traced = _contains(args)
-                    break
+                    fast.append(_call_key(a))
+                    traced = traced or _contains(a)
             if not traced:
                 return fn(*args)
-            entry = calls.get(tuple(fast)) if fast is not None else None
+            fast = tuple(fast)
+            entry = calls.get(fast)
             if entry is None:
                 key, inner, actual = self._specialize(fn, args)
                 spec = self._cache.get(key, False)
                 if spec is False:
                     spec = self._trace(fn, key, inner, args, catch)
-                entry = _Call(spec, actual)
-                if fast is not None:
-                    calls[tuple(fast)] = entry
+                entry = calls[fast] = _Call(spec, actual, args)
             spec = entry.spec
             if spec is None:              # not outlinable (its results): run inline
                 return fn(*args)
