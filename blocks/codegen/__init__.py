@@ -1,6 +1,8 @@
 """C from the block framework: the blocks' hot-path methods traced symbolically and written as C.
 
 * :mod:`blocks.codegen.trace`: tracer values (an expression graph), both ways of every ``if``;
+* :mod:`blocks.codegen.outline`: the component library's functions traced once each and called
+  as one node (each a C function of its own);
 * :mod:`blocks.codegen.emit`: the explored paths as nested ``if``/``else`` C in Python's
   floating-point operation order;
 * :mod:`blocks.codegen.flat`: a flattened system and its stepper as the model functions of the

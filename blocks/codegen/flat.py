@@ -38,7 +38,8 @@ from ..core import Block, BlockError
 from .brentq import RTOL, brentq
 from .emit import CFunction, c_string, decision_tree
 from .helpers import Helpers
-from .trace import GenerationError, Graph, Node, Outliner, explore, tracing_modules
+from .outline import Outliner
+from .trace import GenerationError, Graph, Node, explore, tracing_modules
 
 __all__ = ["FlatTracer"]
 
