@@ -120,3 +120,54 @@ def test_a_traced_loop_is_one_c_loop_that_computes_what_python_does(tmp_path):
             assert status == 1, value
             continue
         assert status == 0 and y[0] == expected, (value, y[0], expected)
+
+
+def _doubled_unless_negative(v):
+    if v < 0.0:
+        raise ValueError("negative")
+    return v * 2.0
+
+
+def _explore_checked_loop(with_handler: bool):
+    """The paths of a loop over an outlined call that may raise: [(decisions, status, result)]
+    by node id, the graph's size and the number of runs of the function."""
+    from blocks.codegen.outline import Outliner
+    from blocks.codegen.trace import Graph, explore
+
+    graph = Graph()
+    checked = Outliner(graph).wrap(_doubled_unless_negative, (ValueError,))
+    x = graph.var("x[0]")
+    runs = []
+
+    def body():
+        runs.append(1)
+        y = x
+        for _ in range(3):
+            if with_handler:
+                try:
+                    y = checked(y)
+                except ValueError:
+                    raise
+            else:
+                y = checked(y)
+            if y > 10.0:
+                return y
+        return y
+
+    paths = explore(graph, body, catch=(ValueError,))
+    return ([([(c.id, a) for c, a in d], s, r if isinstance(r, str) else r.id) for d, s, r in paths],
+            len(graph.nodes), len(runs))
+
+
+def test_a_raising_status_test_ends_its_path_without_a_run_of_its_own():
+    """An outlined call's status test whose exception reaches explore unhandled is its error path
+    at once (trace.Explorer.decide_raise): the same paths in the same order and the same graph as
+    the exploration that runs the function once per path (a handler around the call keeps that),
+    in fewer runs."""
+    plain, plain_nodes, plain_runs = _explore_checked_loop(with_handler=True)
+    short, short_nodes, short_runs = _explore_checked_loop(with_handler=False)
+    assert short == plain
+    assert short_nodes == plain_nodes
+    assert plain_runs == len(plain) == 7        # per pass: the raise, the early return; then the end
+    assert [s for _, s, _ in plain].count("error") == 3
+    assert short_runs == plain_runs - 3
