@@ -156,11 +156,8 @@ def test_no_import_circles():
 # ---- no stack-frame reads ----------------------------------------------------------------------
 
 #: (file, what) that may read stack frames: none (the run's call in progress is data:
-#: cosim.run_state.CALL) but the C generator's tracer, which reads the code objects of the
-#: frames between a traced raise and its explore (whether a handler is around the call: the
-#: status-test shortcut of blocks/codegen/trace.py, issue 26's generation time)
-FRAME_READS_ALLOWED: set[tuple[str, str]] = {("blocks/codegen/trace.py", "inspect.currentframe"),
-                                             ("blocks/codegen/trace.py", "f_back")}
+#: cosim.run_state.CALL)
+FRAME_READS_ALLOWED: set[tuple[str, str]] = set()
 
 _FRAME_CALLS = {("sys", "_getframe"), ("inspect", "currentframe"), ("inspect", "stack"), ("inspect", "getouterframes"),
                 ("inspect", "getinnerframes"), ("inspect", "trace"), ("traceback", "extract_stack")}

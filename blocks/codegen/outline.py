@@ -7,6 +7,7 @@ Units: whatever the traced code computes; this module only records calls.
 """
 from __future__ import annotations
 
+import sys
 from typing import Callable
 
 from .trace import PLACEHOLDER, Graph, Node, bits, decide_raise, explore
@@ -109,7 +110,7 @@ class Outliner:
 
                 def make(exc_type=exc_type, code=code):
                     return exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
-                if decide_raise(eqs[code - 1], make):
+                if decide_raise(eqs[code - 1], make, sys._getframe()):
                     raise make()
             if entry.result is None:
                 entry.result = (g.make("elem", (node, 0)) if spec.shape is None

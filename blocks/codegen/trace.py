@@ -20,7 +20,7 @@ Units: whatever the traced code computes; this module only records operations.
 from __future__ import annotations
 
 import contextlib
-import inspect
+import dis
 import math
 import re
 import sys
@@ -280,7 +280,7 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
     todo = [()]
     while todo:
         prefix = todo.pop()
-        ex = Explorer(prefix, catch, inspect.currentframe())
+        ex = Explorer(prefix, catch, sys._getframe())
         _ACTIVE.append((graph, ex))
         try:
             try:
@@ -302,10 +302,9 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
     return out
 
 
-def decide_raise(cond: Node, make: Callable[[], BaseException]) -> bool:
-    """:meth:`Explorer.decide_raise` of the active explorer, for an exception raised by the
-    caller of this function."""
-    return _active()[1].decide_raise(cond, make, inspect.currentframe())
+def decide_raise(cond: Node, make: Callable[[], BaseException], frame) -> bool:
+    """:meth:`Explorer.decide_raise` of the active explorer."""
+    return _active()[1].decide_raise(cond, make, frame)
 
 
 _HANDLERS: dict = {}        # code object -> the (start, end) byte offsets its handlers cover
@@ -313,39 +312,21 @@ _HANDLERS: dict = {}        # code object -> the (start, end) byte offsets its h
 
 def _propagates(frame, stop) -> bool:
     """An exception raised in ``frame`` now reaches the frame ``stop`` with no handler on the
-    way (no ``try``, ``with`` or ``finally`` around the current instruction of any frame). Reads
-    the frames' code objects only (the one stack-frame read of the project, see
-    ``tests/test_code_rules.py``); False where the interpreter has no exception tables."""
-    if stop is None:
+    way (no ``try``, ``with`` or ``finally`` around the current instruction of any frame)."""
+    parse = getattr(dis, "_parse_exception_table", None)
+    if parse is None or stop is None:
         return False
     while frame is not stop:
         if frame is None:
             return False
-        code = frame.f_code
-        spans = _HANDLERS.get(code)
+        spans = _HANDLERS.get(frame.f_code)
         if spans is None:
-            table = getattr(code, "co_exceptiontable", None)
-            if table is None:
-                return False
-            spans = _HANDLERS[code] = _handler_spans(table)
+            spans = _HANDLERS[frame.f_code] = [(e.start, e.end) for e in parse(frame.f_code)]
         lasti = frame.f_lasti
         if any(start <= lasti <= end for start, end in spans):
             return False
         frame = frame.f_back
     return True
-
-
-def _handler_spans(table: bytes) -> list[tuple[int, int]]:
-    """(start, end) byte offsets of every entry of a code object's exception table (CPython
-    3.11+, ``Objects/exception_handling_notes.txt``: per entry the varints start, length,
-    target, depth-and-lasti, in code units of 2 bytes; 6 bits a byte, 0x40 continues)."""
-    values, value = [], 0
-    for b in table:
-        value = (value << 6) | (b & 63)
-        if not b & 64:
-            values.append(value)
-            value = 0
-    return [(2 * values[i], 2 * (values[i] + values[i + 1])) for i in range(0, len(values) - 3, 4)]
 
 
 # ---------------------------------------------------------------------------- the modules
