@@ -7,10 +7,9 @@ Units: whatever the traced code computes; this module only records calls.
 """
 from __future__ import annotations
 
-import sys
 from typing import Callable
 
-from .trace import PLACEHOLDER, Graph, Node, bits, decide_raise, explore
+from .trace import PLACEHOLDER, Graph, Node, bits, explore
 
 __all__ = ["Outliner", "Outlined"]
 
@@ -107,11 +106,8 @@ class Outliner:
             for code, exc_type in enumerate(spec.raises, 1):
                 if code > len(eqs):
                     eqs.append(node == code)
-
-                def make(exc_type=exc_type, code=code):
-                    return exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
-                if decide_raise(eqs[code - 1], make, sys._getframe()):
-                    raise make()
+                if eqs[code - 1]:
+                    raise exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
             if entry.result is None:
                 entry.result = (g.make("elem", (node, 0)) if spec.shape is None
                                 else tuple(g.make("elem", (node, i)) for i in range(spec.shape)))

@@ -20,14 +20,12 @@ Units: whatever the traced code computes; this module only records operations.
 from __future__ import annotations
 
 import contextlib
-import dis
 import math
 import re
 import sys
 from typing import Any, Callable
 
-__all__ = ["Node", "Graph", "Explorer", "explore", "decide_raise", "tracing_modules", "GenerationError",
-           "PLACEHOLDER", "bits"]
+__all__ = ["Node", "Graph", "Explorer", "explore", "tracing_modules", "GenerationError", "PLACEHOLDER", "bits"]
 
 
 class GenerationError(RuntimeError):
@@ -210,39 +208,11 @@ class Explorer:
     """The decisions of one run: ``prefix`` answers the first decisions, every later new one is
     True; :attr:`decisions` lists (condition node, answer) in the order they were asked."""
 
-    def __init__(self, prefix: tuple, catch: tuple = (), frame=None):
+    def __init__(self, prefix: tuple):
         self.prefix = prefix
         self.decisions: list[tuple[Node, bool]] = []
         self.answers: list[bool] = []          # the answers of :attr:`decisions`
         self._known: dict[int, bool] = {}
-        self.catch, self.frame = (PathLimit, *catch), frame    # as :func:`explore` ends a path
-        #: the paths ended at once by :meth:`decide_raise` (their new decision's True side), and
-        #: the positions of those decisions in :attr:`decisions` (answered False: not to explore)
-        self.raised: list[tuple[list, str, str]] = []
-        self.settled: set[int] = set()
-
-    def decide_raise(self, cond: Node, make: Callable[[], BaseException], frame) -> bool:
-        """The answer to ``cond`` whose True side raises ``make()`` in ``frame`` at once. A new
-        decision whose exception reaches :func:`explore` unhandled (no ``try``/``with`` around
-        the call in any frame between) and ends the path there is that path at once: recorded
-        in :attr:`raised`, the decision answered False, which saves the run that would repeat
-        this one only to raise (it makes no nodes: the same graph, the same paths in the same
-        order). Otherwise as :meth:`decide`."""
-        known = self._known.get(cond.id)
-        if known is not None:
-            return known
-        i = len(self.decisions)
-        if i < len(self.prefix) or i >= MAX_DECISIONS or cond.op == "not" or not _propagates(frame, self.frame):
-            return self.decide(cond)
-        exc = make()
-        if not isinstance(exc, self.catch):
-            return self.decide(cond)
-        self.raised.append((self.decisions + [(cond, True)], "error", str(exc)))
-        self.settled.add(i)
-        self.decisions.append((cond, False))
-        self.answers.append(False)
-        self._known[cond.id] = False
-        return False
 
     def decide(self, cond: Node) -> bool:
         if cond.op == "not":
@@ -280,7 +250,7 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
     todo = [()]
     while todo:
         prefix = todo.pop()
-        ex = Explorer(prefix, catch, sys._getframe())
+        ex = Explorer(prefix)
         _ACTIVE.append((graph, ex))
         try:
             try:
@@ -291,42 +261,13 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
                 result = ("error", str(exc))
         finally:
             _ACTIVE.pop()
-        out += ex.raised
         out.append((ex.decisions, *result))
         answers = tuple(ex.answers)
         for i in range(len(prefix), len(ex.decisions)):
-            if i not in ex.settled:
-                todo.append(answers[:i] + (False,))
+            todo.append(answers[:i] + (False,))
         if len(out) > MAX_PATHS:
             raise GenerationError(f"more than {MAX_PATHS} paths")
     return out
-
-
-def decide_raise(cond: Node, make: Callable[[], BaseException], frame) -> bool:
-    """:meth:`Explorer.decide_raise` of the active explorer."""
-    return _active()[1].decide_raise(cond, make, frame)
-
-
-_HANDLERS: dict = {}        # code object -> the (start, end) byte offsets its handlers cover
-
-
-def _propagates(frame, stop) -> bool:
-    """An exception raised in ``frame`` now reaches the frame ``stop`` with no handler on the
-    way (no ``try``, ``with`` or ``finally`` around the current instruction of any frame)."""
-    parse = getattr(dis, "_parse_exception_table", None)
-    if parse is None or stop is None:
-        return False
-    while frame is not stop:
-        if frame is None:
-            return False
-        spans = _HANDLERS.get(frame.f_code)
-        if spans is None:
-            spans = _HANDLERS[frame.f_code] = [(e.start, e.end) for e in parse(frame.f_code)]
-        lasti = frame.f_lasti
-        if any(start <= lasti <= end for start, end in spans):
-            return False
-        frame = frame.f_back
-    return True
 
 
 # ---------------------------------------------------------------------------- the modules
