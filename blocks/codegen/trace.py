@@ -25,8 +25,7 @@ import re
 import sys
 from typing import Any, Callable
 
-__all__ = ["Node", "Graph", "Explorer", "explore", "tracing_modules", "GenerationError", "PLACEHOLDER",
-           "Outliner", "Outlined"]
+__all__ = ["Node", "Graph", "Explorer", "explore", "tracing_modules", "GenerationError", "PLACEHOLDER", "bits"]
 
 
 class GenerationError(RuntimeError):
@@ -50,7 +49,7 @@ class Graph:
 
     def __init__(self):
         self.nodes: list[Node] = []
-        self._table: dict[tuple, Node] = {}
+        self._consed: dict[tuple, Node] = {}
         self._vars: dict[tuple, Node] = {}     # var(): the same nodes as make's, found quicker
 
     def make(self, op: str, args: tuple, boolean: bool = False) -> "Node":
@@ -61,16 +60,20 @@ class Graph:
             t = type(a)
             if t is Node:
                 key.append(a.id)
-            elif t is float:             # _bits inlined
+            elif t is float:             # bits inlined
                 key.append(("float", a.hex() if a == a else "nan"))
             else:
-                key.append((t.__name__, _bits(a)))
+                key.append((t.__name__, bits(a)))
         key = tuple(key)
-        node = self._table.get(key)
+        node = self._consed.get(key)
         if node is None:
-            node = Node(self, op, args, boolean, len(self.nodes))
-            self.nodes.append(node)
-            self._table[key] = node
+            node = self._add(key, op, args, boolean)
+        return node
+
+    def _add(self, key: tuple, op: str, args: tuple, boolean: bool) -> "Node":
+        node = Node(self, op, args, boolean, len(self.nodes))
+        self.nodes.append(node)
+        self._consed[key] = node
         return node
 
     def var(self, text: str, boolean: bool = False) -> "Node":
@@ -81,7 +84,8 @@ class Graph:
         return node
 
 
-def _bits(v):
+def bits(v):
+    """A number as a key that tells every double apart (-0.0 from 0.0; every NaN one key)."""
     if isinstance(v, float):
         return v.hex() if not math.isnan(v) else "nan"
     return v
@@ -89,6 +93,29 @@ def _bits(v):
 
 def _num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) or isinstance(v, bool)
+
+
+def _binary(op: str, swap: bool, boolean: bool):
+    """The method of a binary operator (``swap``: the reflected one) or, ``boolean``, a
+    comparison: a node or a float operand looked up in the graph's table at once (the key
+    :meth:`Graph.make` makes), anything else through :meth:`Node._bin` / :meth:`Node._cmp`."""
+    slow = "_cmp" if boolean else "_bin"
+
+    def method(self, o):
+        t = type(o)
+        if t is Node:
+            k = o.id
+        elif t is float:
+            k = ("float", o.hex() if o == o else "nan")
+        else:
+            return getattr(self, slow)(op, o, swap)
+        key = (op, boolean, k, self.id) if swap else (op, boolean, self.id, k)
+        g = self.graph
+        node = g._consed.get(key)
+        if node is None:
+            node = g._add(key, op, (o, self) if swap else (self, o), boolean)
+        return node
+    return method
 
 
 class Node:
@@ -112,16 +139,16 @@ class Node:
         args = (other, self) if swap else (self, other)
         return self.graph.make(op, args)
 
-    def __add__(self, o): return self._bin("+", o)
-    def __radd__(self, o): return self._bin("+", o, True)
-    def __sub__(self, o): return self._bin("-", o)
-    def __rsub__(self, o): return self._bin("-", o, True)
-    def __mul__(self, o): return self._bin("*", o)
-    def __rmul__(self, o): return self._bin("*", o, True)
-    def __truediv__(self, o): return self._bin("/", o)
-    def __rtruediv__(self, o): return self._bin("/", o, True)
-    def __pow__(self, o): return self._bin("pow", o)
-    def __rpow__(self, o): return self._bin("pow", o, True)
+    __add__ = _binary("+", False, False)
+    __radd__ = _binary("+", True, False)
+    __sub__ = _binary("-", False, False)
+    __rsub__ = _binary("-", True, False)
+    __mul__ = _binary("*", False, False)
+    __rmul__ = _binary("*", True, False)
+    __truediv__ = _binary("/", False, False)
+    __rtruediv__ = _binary("/", True, False)
+    __pow__ = _binary("pow", False, False)
+    __rpow__ = _binary("pow", True, False)
     def __neg__(self): return self.graph.make("neg", (self,))
     def __pos__(self): return self
     def __abs__(self): return self.graph.make("call:fabs", (self,))
@@ -133,10 +160,10 @@ class Node:
         a, b = (other, self) if swap else (self, other)
         return self.graph.make(op, (a, b), boolean=True)
 
-    def __lt__(self, o): return self._cmp("<", o)
-    def __le__(self, o): return self._cmp("<=", o)
-    def __gt__(self, o): return self._cmp("<", o, True)      # a > b is b < a, NaN included
-    def __ge__(self, o): return self._cmp("<=", o, True)
+    __lt__ = _binary("<", False, True)
+    __le__ = _binary("<=", False, True)
+    __gt__ = _binary("<", True, True)      # a > b is b < a, NaN included
+    __ge__ = _binary("<=", True, True)
 
     def __eq__(self, o):
         if isinstance(o, str):
@@ -151,7 +178,11 @@ class Node:
 
     def __bool__(self):
         if self.boolean:
-            return _active()[1].decide(self)
+            if not _ACTIVE:
+                _active()
+            ex = _ACTIVE[-1][1]
+            known = ex._known.get(self.id)        # a decision taken before on this path
+            return ex.decide(self) if known is None else known
         return _active()[1].decide(self.graph.make("not", (self.graph.make("==", (self, 0.0), True),), True))
 
     # ------------------------------------------------------------ conversions
@@ -180,6 +211,7 @@ class Explorer:
     def __init__(self, prefix: tuple):
         self.prefix = prefix
         self.decisions: list[tuple[Node, bool]] = []
+        self.answers: list[bool] = []          # the answers of :attr:`decisions`
         self._known: dict[int, bool] = {}
 
     def decide(self, cond: Node) -> bool:
@@ -193,6 +225,7 @@ class Explorer:
             raise PathLimit(f"generated code: a traced loop ran past {MAX_DECISIONS} decisions")
         answer = self.prefix[i] if i < len(self.prefix) else True
         self.decisions.append((cond, answer))
+        self.answers.append(answer)
         self._known[cond.id] = answer
         return answer
 
@@ -229,7 +262,7 @@ def explore(graph: Graph, fn: Callable[[], Any], catch: tuple = ()) -> list[tupl
         finally:
             _ACTIVE.pop()
         out.append((ex.decisions, *result))
-        answers = tuple(v for _, v in ex.decisions)
+        answers = tuple(ex.answers)
         for i in range(len(prefix), len(ex.decisions)):
             todo.append(answers[:i] + (False,))
         if len(out) > MAX_PATHS:
@@ -281,10 +314,11 @@ def _traced_int(v=0, *args):
 
 @contextlib.contextmanager
 def tracing_modules(prefixes=("blocks.library.", "blocks.system", "blocks.kernels", "blocks.stepper"),
-                    outliner: "Outliner | None" = None, outlined: tuple = (), catch: tuple = ()):
+                    outliner=None, outlined: tuple = (), catch: tuple = ()):
     """Replace ``math`` and the builtins ``float``/``int`` in the modules named ``prefix*``, and
     the functions and methods ``outlined`` (module-level functions: in every such module that
-    holds them; methods: on their class) by the ``outliner``'s calls (exceptions ``catch``
+    holds them; methods: on their class) by the calls of ``outliner`` (a
+    :class:`blocks.codegen.outline.Outliner`) (exceptions ``catch``
     become the call's status)."""
     fake = _TracingMath()
     saved = []
@@ -323,126 +357,13 @@ def tracing_modules(prefixes=("blocks.library.", "blocks.system", "blocks.kernel
 _MISSING = object()
 
 
-# ---------------------------------------------------------------------------- outlined calls
-class Outlined:
-    """One specialization of an outlined function: traced once on its own (argument i is the
-    C value ``a[i]``), emitted as ``wcm_outline_<k>``; the caller's graph gets a call node
-    (status: 0, or 1 + the index of the exception class raised) and one element node per result."""
-
-    def __init__(self, k: int, fn: Callable, keep: list):
-        self.k, self.fn, self.keep = k, fn, keep
-        self.paths: list = []
-        self.shape = None                 # None: a number; int n: a tuple of n numbers
-        self.raises: list[type] = []
-        self.paths_ok = True
-        self.messages: list[str] = []
-
-
-class Outliner:
-    """Replaces functions by outlined calls while tracing (:meth:`wrap`); ``specs`` lists the
-    traced specializations, in the order they were made."""
-
-    def __init__(self, graph: Graph):
-        self.graph = graph
-        self.specs: list[Outlined] = []
-        self._cache: dict[tuple, Outlined | None] = {}
-        self._count = 0
-
-    def wrap(self, fn: Callable, catch: tuple) -> Callable:
-        def call(*args):
-            if not _contains(args):
-                return fn(*args)
-            key, inner, actual = self._specialize(fn, args)
-            spec = self._cache.get(key, False)
-            if spec is False:
-                spec = self._trace(fn, key, inner, args, catch)
-            if spec is None:              # not outlinable (its results): run inline
-                return fn(*args)
-            if not spec.paths_ok:         # it always raises
-                raise spec.raises[0](PLACEHOLDER.sub("?", spec.messages[0]))
-            g = self.graph
-            node = g.make(f"outline:{spec.k}", tuple(actual), boolean=True)
-            for code, exc_type in enumerate(spec.raises, 1):
-                if node == code:
-                    raise exc_type(PLACEHOLDER.sub("?", spec.messages[code - 1]))
-            if spec.shape is None:
-                return g.make("elem", (node, 0))
-            return tuple(g.make("elem", (node, i)) for i in range(spec.shape))
-        call.__wrapped__ = fn
-        return call
-
-    def _specialize(self, fn, args):
-        """(cache key, the arguments with every node replaced by a[i], the nodes)."""
-        actual: list = []
-        keep: list = []
-
-        def walk(v):
-            if isinstance(v, Node):
-                actual.append(v)
-                return ("n",), self.graph.var(f"a[{len(actual) - 1}]")
-            if isinstance(v, (tuple, list)):
-                parts = [walk(e) for e in v]
-                rebuilt = tuple(p[1] for p in parts)
-                return (type(v).__name__,) + tuple(p[0] for p in parts), (rebuilt if isinstance(v, tuple)
-                                                                          else list(rebuilt))
-            if isinstance(v, (int, float, str, bool)) or v is None:
-                return ("c", type(v).__name__, _bits(v)), v
-            keep.append(v)
-            return ("o", id(v)), v
-
-        parts = [walk(a) for a in args]
-        return (fn, tuple(p[0] for p in parts)), [p[1] for p in parts], actual
-
-    def _trace(self, fn, key, inner, args, catch):
-        spec = Outlined(self._count, fn, [a for a in args if not isinstance(a, (Node, tuple, list))])
-        self._count += 1
-
-        def run():
-            try:
-                return ("ok", fn(*inner))
-            except catch as exc:
-                return ("raise", type(exc), str(exc))
-
-        paths = explore(self.graph, run)
-        shapes = set()
-        for _, _, result in paths:
-            if result[0] == "ok":
-                value = result[1]
-                if isinstance(value, tuple) and all(isinstance(e, (Node, int, float)) for e in value):
-                    shapes.add(len(value))
-                elif isinstance(value, (Node, int, float)):
-                    shapes.add(None)
-                else:
-                    shapes.add("other")
-            elif result[1] not in spec.raises:
-                spec.raises.append(result[1])
-                spec.messages.append(result[2])
-        if len(shapes) > 1 or "other" in shapes or (not shapes and len(spec.raises) != 1):
-            self._cache[key] = None
-            return None
-        spec.paths_ok = bool(shapes)
-        spec.shape = shapes.pop() if shapes else None
-        spec.paths = paths
-        self.specs.append(spec)
-        self._cache[key] = spec
-        return spec
-
-
-def _contains(v) -> bool:
-    if isinstance(v, Node):
-        return True
-    if isinstance(v, (tuple, list)):
-        return any(_contains(e) for e in v)
-    return False
-
-
 # ---------------------------------------------------------------------------- branch-free helpers
 def select(cond, a, b):
     """``a if cond else b`` without a decision when ``cond`` is traced (C: ``cond ? a : b``;
     both sides are computed, so they must be free of side effects)."""
     if not isinstance(cond, Node):
         return a if cond else b
-    if not isinstance(a, Node) and not isinstance(b, Node) and _bits(a) == _bits(b):
+    if not isinstance(a, Node) and not isinstance(b, Node) and bits(a) == bits(b):
         return a
     return cond.graph.make("select", (cond, a, b))
 
