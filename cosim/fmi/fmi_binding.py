@@ -12,8 +12,9 @@ share:
   (``cosim-<pid>-<name>-...``,
   :data:`cosim.files.tempdirs.TEMP`: removed at once if loading fails, else at process exit), its
   modelDescription's guid checked against the one that was described, and its shared library
-  loaded by FMPy's class of the version and interface (:attr:`Binding.FMPY_CLASSES`), which also
-  instantiates it (FMPy's callbacks and logger proxy);
+  loaded by FMPy's class of the version and interface (:attr:`Binding.FMPY_CLASSES`; its subclass
+  of :func:`cosim.fmi.fmpy_prototypes.fmpy_class`, which declares the C prototypes once per
+  process), which also instantiates it (FMPy's callbacks and logger proxy);
 * **the function table** :attr:`Binding.f` (:class:`FunctionTable`, the project's own): by name,
   the C functions of the library that the master calls (:attr:`Binding.FUNCTIONS`), taken from
   FMPy's loaded library object ``dll``, whose function objects carry the C prototypes FMPy
@@ -43,6 +44,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from ..errors import CosimError, FMIStatusError, SlaveError
+from . import fmpy_prototypes
 from .fmi_logging import LOG_ROUTER, STATUS_NAMES, status_name
 from .fmu_description import FMUDescription
 from ..run_state import CALL
@@ -132,7 +134,8 @@ class Binding:
         try:
             safe_extract(description.path, self.unzip_dir, only=run_members(description.fmi_version))
             self._check_extracted_guid()
-            fmpy_class = getattr(importlib.import_module(self.FMPY_MODULE), self.FMPY_CLASSES[self.interface])
+            fmpy_class = fmpy_prototypes.fmpy_class(
+                getattr(importlib.import_module(self.FMPY_MODULE), self.FMPY_CLASSES[self.interface]))
             self.fmu = fmpy_class(guid=description.guid, unzipDirectory=self.unzip_dir,
                                   modelIdentifier=description.model_identifier, instanceName=name)
             self.f = FunctionTable(self.fmu.dll, self.FUNCTIONS[self.interface])
