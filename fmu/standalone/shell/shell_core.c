@@ -268,7 +268,8 @@ int sh_set_real(sh_model *m, const char *call, const unsigned int vr[], size_t n
     int status = SH_OK;
     for (size_t j = 0; j < n; j++) {
         const sh_variable *v = sh_variable_of(m, vr[j]);
-        char text[48], why[1536] = "";
+        char text[48], why[1536];      /* not `= ""`: that zeroes the 1.5 kB per value set, every step */
+        why[0] = '\0';
         if (!v) {
             sh_repr(value[j], text, sizeof text);
             say(m, SH_ERROR, "logStatusError", "%s refused 'value reference %u' = %s: no Real variable with value "
