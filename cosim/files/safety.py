@@ -31,7 +31,7 @@ import os
 import stat
 import zipfile
 import zlib
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from ..errors import UnsafeInputError
 
@@ -79,6 +79,12 @@ def _corrupt(archive, e: Exception) -> UnsafeInputError:
     return UnsafeInputError(f"{archive}: not a valid zip archive (truncated or corrupt: {e})")
 
 
+def _parts(name: str) -> list[str]:
+    """The folders and file of the relative member name ``name`` (``PurePosixPath(name).parts``:
+    empty and ``.`` parts dropped)."""
+    return [p for p in name.split("/") if p and p != "."]
+
+
 def _check_name(archive, name: str) -> None:
     bad = None
     if not name:
@@ -91,10 +97,10 @@ def _check_name(archive, name: str) -> None:
         bad = "a backslash"
     elif ":" in name:
         bad = "a drive letter or ':'"
-    elif ".." in PurePosixPath(name).parts:
+    elif ".." in name.split("/"):
         bad = "a '..' part (it leaves the extraction folder)"
-    elif len(PurePosixPath(name).parts) - 1 > MAX_DEPTH:
-        bad = (f"{len(PurePosixPath(name).parts) - 1} folders above it, more than the limit of {MAX_DEPTH} "
+    elif name.count("/") > MAX_DEPTH and len(_parts(name)) - 1 > MAX_DEPTH:
+        bad = (f"{len(_parts(name)) - 1} folders above it, more than the limit of {MAX_DEPTH} "
                f"(set COSIM_MAX_ARCHIVE_DEPTH to raise it)")
     if bad:
         shown = name if len(name) <= 80 else name[:60] + "..." + name[-16:]
@@ -202,27 +208,32 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
     try:
         infos = [i for i in _checked_members(archive, zf.infolist(), max_total, max_members)
                  if wanted(i.filename, only)]
-        root = Path(target)
-        root.mkdir(parents=True, exist_ok=True)
-        root = root.resolve()
+        os.makedirs(target, exist_ok=True)
+        root = os.path.realpath(target)
     except BaseException:
         zf.close()
         raise
+    inside = root if root.endswith(os.sep) else root + os.sep
+    folders = {root}        # the folders made and found inside ``root`` (links resolved) in this extraction
     written = 0
     try:
         with zf:
             st = os.fstat(zf.fp.fileno())     # the file being read, whatever its path names now
             archive_id = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
             for info in infos:
-                dest = root.joinpath(*PurePosixPath(info.filename).parts)
-                if root not in dest.parents and dest != root:
+                dest = os.path.join(root, *_parts(info.filename))
+                if dest != root and not dest.startswith(inside):
                     raise UnsafeInputError(f"{archive}: member {info.filename!r} leaves the extraction folder")
                 if info.is_dir():
-                    dest.mkdir(parents=True, exist_ok=True)
+                    os.makedirs(dest, exist_ok=True)
                     continue
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                if root not in dest.parent.resolve().parents and dest.parent.resolve() != root:
-                    raise UnsafeInputError(f"{archive}: member {info.filename!r} leaves the extraction folder")
+                parent = os.path.dirname(dest)
+                if parent not in folders:
+                    os.makedirs(parent, exist_ok=True)
+                    real = os.path.realpath(parent)
+                    if real != root and not real.startswith(inside):
+                        raise UnsafeInputError(f"{archive}: member {info.filename!r} leaves the extraction folder")
+                    folders.add(parent)
                 fd = os.open(dest, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
                 key = (archive_id, info.filename, info.CRC, info.file_size, info.compress_size, info.header_offset)
                 known = _MEMBERS.get(key)
@@ -247,7 +258,7 @@ def safe_extract(archive: str | os.PathLike, target: str | os.PathLike, *, max_t
         raise _corrupt(archive, e) from None
     except OSError as e:
         raise UnsafeInputError(f"{archive}: extraction failed: {e}") from None
-    return root
+    return Path(root)
 
 
 #: [bytes] the most :func:`safe_extract` keeps of the members it inflated (one process)
