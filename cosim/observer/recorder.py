@@ -109,13 +109,19 @@ class TimeSeriesRecorder:
 
     ``units``: ``{column: unit}`` (``time``: ``s``; ``""`` when none), for ``run.json``;
     ``csv_path`` and ``parquet_path``: the files (final names; None without ``output_dir``).
+
+    Kept rows (``keep_in_memory``) are written once: the block is a window of a chunk of memory
+    kept whole for :meth:`table` (``expected_rows`` rows or more, a whole number of blocks, at most
+    :data:`CHUNK_BYTES`; the next window after each full block, a new chunk when one is full), so
+    a run of one chunk's rows is its table without a copy.
     """
 
     def __init__(self, columns: Sequence[str], sources: Sequence[tuple[np.ndarray, int]],
                  units: Sequence[str | None] = (), types: Sequence[str] = (),
                  output_dir: str | os.PathLike | None = None,
                  block_rows: int = 4096, flush_seconds: float = 1.0, keep_in_memory: bool = True,
-                 formats: Sequence[str] = ("csv", "parquet"), flush_rows: int = 256):
+                 formats: Sequence[str] = ("csv", "parquet"), flush_rows: int = 256,
+                 expected_rows: int | None = None):
         self.columns = ["time"] + list(columns)
         unit_list = ["s"] + [u or "" for u in (list(units) + [None] * len(columns))[:len(columns)]]
         self.units = dict(zip(self.columns, unit_list))
@@ -143,12 +149,11 @@ class TimeSeriesRecorder:
         # per group: the source indices (a slice where they are contiguous: no gather per row) and
         # the row's columns (a slice where contiguous)
         self._contiguous = [(arr, _as_slice(idx) or idx, cols, _as_slice(cols)) for arr, idx, cols in self._groups]
-        self._block = np.empty((self.block_rows, len(self.columns)))
-        self._values = np.empty((self.block_rows, len(self._polled)), dtype=object)   # the value columns
-        self._value_blocks: list[np.ndarray] = []
+        self._chunk_rows = _chunk_rows(self.block_rows, expected_rows if self.keep else None, len(self.columns))
+        self._chunks: list[tuple[np.ndarray, np.ndarray]] = []   # kept: the full chunks (rows, value columns)
+        self._new_chunk()
         self._n = 0                    # rows in the block
         self._csv_done = 0             # rows of the block already in the CSV
-        self._blocks: list[np.ndarray] = []
         self._rows_written = 0
         self._last_flush = _time.perf_counter()
         self._csv = None               # unbuffered binary file: whole rows reach the OS in one write
@@ -193,6 +198,17 @@ class TimeSeriesRecorder:
             self._abandon()
             raise RecordingError(f"cannot create {path}: {_reason(e)}") from None
 
+    def _new_chunk(self) -> None:
+        """A new chunk of rows (and of value columns: String, Binary) with the block at its start."""
+        self._chunk = np.empty((self._chunk_rows, len(self.columns)))
+        self._chunk_values = np.empty((self._chunk_rows, len(self._polled)), dtype=object)
+        self._base = 0                 # rows of the chunk before the block
+        self._window()
+
+    def _window(self) -> None:
+        self._block = self._chunk[self._base:self._base + self.block_rows]
+        self._values = self._chunk_values[self._base:self._base + self.block_rows]
+
     def _next_due(self) -> int:
         """The row count of the block at which the next write is due."""
         if self._csv is None:
@@ -207,8 +223,10 @@ class TimeSeriesRecorder:
     def last_time(self) -> float | None:
         if self._n:
             return float(self._block[self._n - 1, 0])
-        if self._blocks:
-            return float(self._blocks[-1][-1, 0])
+        if self._base:
+            return float(self._chunk[self._base - 1, 0])
+        if self._chunks:
+            return float(self._chunks[-1][0][-1, 0])
         return None
 
     def record(self, t: float) -> None:
@@ -290,13 +308,16 @@ class TimeSeriesRecorder:
         n = self._n
         if n == 0:
             return
-        block = self._block[:n].copy()
-        values = self._values[:n].copy()
+        block, values = self._block[:n], self._values[:n]   # kept in the chunk, or the block's to the end
         self._n = self._csv_done = 0
+        if self.keep:                  # the next rows after these in the chunk, or in a new one
+            self._base += n
+            if self._base + self.block_rows > self._chunk_rows:
+                self._chunks.append((self._chunk[:self._base], self._chunk_values[:self._base]))
+                self._new_chunk()
+            else:
+                self._window()
         self._due = self._next_due()
-        if self.keep:
-            self._blocks.append(block)
-            self._value_blocks.append(values)
         self._rows_written += n
         if self._pq is not None:
             import pyarrow as pa
@@ -378,15 +399,34 @@ class TimeSeriesRecorder:
                              time=t) from None
 
     def table(self) -> TimeSeries:
-        """The rows recorded so far (flushed and buffered) as a :class:`TimeSeries`."""
-        blocks, value_blocks = list(self._blocks), list(self._value_blocks)
-        if self._n:
-            blocks.append(self._block[:self._n].copy())
-            value_blocks.append(self._values[:self._n].copy())
-        data = np.vstack(blocks) if blocks else np.empty((0, len(self.columns)))
-        values = np.vstack(value_blocks) if value_blocks else np.empty((0, len(self._polled)), dtype=object)
+        """The rows recorded so far (kept and buffered) as a :class:`TimeSeries`: without
+        ``keep_in_memory`` those of the block. A view of the recorder's chunk where the rows are in
+        one (rows recorded are never written again), else one copy of them all."""
+        if self.keep:
+            used = self._base + self._n
+            parts = [*self._chunks, (self._chunk[:used], self._chunk_values[:used])] if used else list(self._chunks)
+        else:
+            parts = [(self._block[:self._n].copy(), self._values[:self._n].copy())] if self._n else []
+        if len(parts) == 1:
+            data, values = parts[0]
+        else:
+            data = np.vstack([p[0] for p in parts]) if parts else np.empty((0, len(self.columns)))
+            values = (np.vstack([p[1] for p in parts]) if parts
+                      else np.empty((0, len(self._polled)), dtype=object))
         return TimeSeries(self.columns, data, dict(self.units), dict(zip(self.columns, self.types)),
                           {self.columns[col]: values[:, k] for k, (col, _) in enumerate(self._polled)})
+
+
+#: [bytes] the most memory one chunk of kept rows takes (a longer run keeps several)
+CHUNK_BYTES = 256 * 1024 ** 2
+
+
+def _chunk_rows(block_rows: int, expected_rows: int | None, columns: int) -> int:
+    """The rows of a chunk: ``expected_rows`` rounded up to whole blocks, at least one block and at
+    most :data:`CHUNK_BYTES` (whole blocks; at least one)."""
+    blocks = -(-max(int(expected_rows or 0), 1) // block_rows)
+    most = max(1, CHUNK_BYTES // (8 * max(columns, 1) * block_rows))
+    return min(blocks, most) * block_rows
 
 
 def _value_rows(buf, rows: np.ndarray, values: np.ndarray, polled, formats) -> None:
