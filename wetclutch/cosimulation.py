@@ -144,7 +144,7 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
     """The canonical KPI table: each recorded column converted to SI by its FMU's declared
     unit (a vendor's rpm or km/h), and the vehicle's energy terms reconstructed from its
     speed with the nominal vehicle data when its FMU does not report them."""
-    raw = {"time": result.time}
+    raw = {"time": np.array(result.time, dtype=float)}      # each column once, contiguous, the table's own
     variables = {c.name: cosim.describe_fmu(c.path).variables for c in structure.components}   # each FMU once
     for name in result.columns:
         if name == "time" or "." not in name:      # the master's own columns (time, step_size)
@@ -152,7 +152,8 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
         comp, var = name.split(".", 1)
         unit = variables[comp][var].unit
         factor, offset = (unit.factor, unit.offset) if unit is not None and unit.known else (1.0, 0.0)
-        raw[name] = np.asarray(result[name]) * factor + offset
+        si = np.multiply(np.asarray(result[name], dtype=float), factor)   # value * factor + offset, in place
+        raw[name] = np.add(si, offset, out=si)
     if "Vehicle.kinetic_energy" not in raw and "Vehicle.driveshaft_speed" in raw:
         p = parameters
         j2 = p["vehicle_mass"] * p["wheel_radius"] ** 2 / p["final_drive_ratio"] ** 2
@@ -161,7 +162,7 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
         trapezoids = np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(raw["time"]))
         raw["Vehicle.road_load_work"] = (np.concatenate([[0.0], trapezoids])
                                          * p["road_load_torque"] / p["final_drive_ratio"])
-    return kpis.from_prefixed(raw, columns)
+    return kpis.from_prefixed(raw, columns, copy=False)
 
 
 #: the keywords of cosim.run the runners give themselves

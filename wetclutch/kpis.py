@@ -155,7 +155,8 @@ def _load(table: Any, columns: Sequence[str], context: str) -> Dict[str, np.ndar
     return out
 
 
-def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]]) -> Dict[str, np.ndarray]:
+def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]], *,
+                  copy: bool = True) -> Dict[str, np.ndarray]:
     """Rename the columns of ``table`` to canonical names.
 
     ``mapping`` maps a canonical name to the source column name, or to a tuple/list of source
@@ -163,16 +164,29 @@ def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]]) 
     ``time`` is copied unchanged when it is not in ``mapping`` and the table has it.  Only the
     mapped columns (and ``time``) are returned, as float arrays.  A missing source column
     raises :class:`MissingColumnError` naming it.
+
+    ``copy=False``: a float column of ``table`` is returned itself rather than a copy, for a table
+    whose columns are the caller's own to give away (the co-simulation's canonical table, made
+    column by column for this); a column that two canonical names read is still copied once.
     """
     out: Dict[str, np.ndarray] = {}
+    given: set[int] = set()
+
+    def column(name: str) -> np.ndarray:
+        arr = np.asarray(table[name], dtype=float)
+        if copy or id(arr) in given:
+            return arr.copy()
+        given.add(id(arr))
+        return arr
+
     if "time" not in mapping and _has(table, "time"):
-        out["time"] = np.asarray(table["time"], dtype=float).copy()
+        out["time"] = column("time")
     for canonical, source in mapping.items():
         names = (source,) if isinstance(source, str) else tuple(source)
         if not names:
             raise ValueError(f"mapping for {canonical!r} names no source column")
         _require(table, names, f"from_prefixed for {canonical!r}")
-        total = np.asarray(table[names[0]], dtype=float).copy()
+        total = column(names[0])
         for name in names[1:]:
             total = total + np.asarray(table[name], dtype=float)
         out[canonical] = total
@@ -406,9 +420,9 @@ def downshift_kpis(table: Any, free_travel: float = 4.0e-3, after_lock: Optional
     t_end = float(c["time"][-1])
     t_lock, _ = _lock_time(c["time"], c["brake_locked"], c["ring_speed"])
     t_window = evaluation_window_end(t_lock, after_lock, sample_period)
-    if t_window < t_end:
-        keep = c["time"] <= t_window + 1e-9 * sample_period
-        c = {name: values[keep] for name, values in c.items()}
+    if t_window < t_end:      # the samples up to the window's end: a first part (time increases)
+        kept = int(np.count_nonzero(c["time"] <= t_window + 1e-9 * sample_period))
+        c = {name: values[:kept] for name, values in c.items()}
     t = c["time"]
     t_cmd = float(t[0])
     n = t.size
