@@ -1,6 +1,8 @@
 """The public entry point: :func:`run` (``cosim.run``)."""
 from __future__ import annotations
 
+import functools
+
 from .run_options import check_keywords, run_table_rows
 
 __all__ = ["run", "check_options"]
@@ -51,15 +53,21 @@ def check_options(options, where: str = "cosim.run()", exclude: tuple[str, ...] 
     """TypeError naming a keyword of ``options`` that :func:`run` does not take (or one of
     ``exclude``, which the caller passes itself), and the nearest one it takes: a caller that passes
     :func:`run`'s options on (``wetclutch.cosimulation``) checks them before anything is built."""
-    import inspect
-    from .execution import Execution
-    explicit = tuple(name for name, p in inspect.signature(Execution.__init__).parameters.items()
-                     if p.kind is p.KEYWORD_ONLY)
+    explicit = _keyword_only()
     check_keywords({k: v for k, v in options.items() if k not in exclude}, where,
                    also=tuple(k for k in explicit + _OWN if k not in exclude))
     given = [k for k in options if k in exclude]
     if given:
         raise TypeError(f"{where}: {', '.join(given)} is given by {where.rstrip('()')} itself")
+
+
+@functools.lru_cache(maxsize=1)
+def _keyword_only() -> tuple[str, ...]:
+    """The keyword-only parameters of :class:`cosim.execution.Execution` (its signature read once)."""
+    import inspect
+    from .execution import Execution
+    return tuple(name for name, p in inspect.signature(Execution.__init__).parameters.items()
+                 if p.kind is p.KEYWORD_ONLY)
 
 
 # the rows of the run's own options come from their declarations (cosim.run_options)

@@ -19,6 +19,7 @@ Times in seconds.
 """
 from __future__ import annotations
 
+import functools
 import math
 from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 from typing import Any, Sequence
@@ -63,9 +64,6 @@ class FMI2Binding(Binding):
         self.readers: list = []
         self.left_readers: list = []           # per output batch: the readers' tuple for a buffer of its own
         self.fast_readers: list | None = None  # read_outputs' untyped calls (Model Exchange, after initialization)
-        self.names_by_vr: dict[tuple[str, int], str] = {}
-        for v in description.variables.values():
-            self.names_by_vr.setdefault((v.kind, v.vr), v.name)
         self.do_step_f = self.f.get("fmi2DoStep")
         self.last_successful_time: float | None = None
 
@@ -100,6 +98,15 @@ class FMI2Binding(Binding):
         self.state = "step"
 
     # ---- generic access
+    @functools.cached_property
+    def names_by_vr(self) -> dict[tuple[str, int], str]:
+        """``{(kind, value reference): name}`` (the first variable of an alias set), for messages:
+        made when a message first needs it, not for every FMU loaded."""
+        names: dict[tuple[str, int], str] = {}
+        for v in self.description.variables.values():
+            names.setdefault((v.kind, v.vr), v.name)
+        return names
+
     def names(self, kind: str, vrs: Sequence[int]) -> list[str]:
         return [self.names_by_vr.get((kind, int(r)), f"vr {int(r)}") for r in vrs]
 
