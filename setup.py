@@ -15,6 +15,7 @@ NATIVE = {
     "blocks.native._hydraulic": ["blocks/native/hydraulic.c"],
     "blocks.native._stepper": ["blocks/native/stepper.c"],
     "cosim.native._loop": ["cosim/native/loop.c"],
+    "wetclutch.native._jerk": ["wetclutch/native/jerk.c"],
 }
 #: headers the sources include (a change rebuilds them)
 HEADERS = {
@@ -22,6 +23,11 @@ HEADERS = {
     "blocks.native._stepper": ["blocks/native/rodas3.h"],
 }
 
+#: flags of one extension beyond -O2 (the jerk filter must round as its Python loop: no FMAs)
+FLAGS = {
+    "wetclutch.native._jerk": ["-ffp-contract=off"],
+}
+
 setup(ext_modules=[Extension(name, sources, depends=HEADERS.get(name, []), optional=True,
-                             extra_compile_args=["-O2"])
+                             extra_compile_args=["-O2", *FLAGS.get(name, [])])
                    for name, sources in NATIVE.items() if all((HERE / s).is_file() for s in sources)])

@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the project's packages: every top-level folder with an __init__.py
 PACKAGES = tuple(sorted(p.parent.name for p in ROOT.glob("*/__init__.py")))
 #: compiled extensions are private modules of their own package by convention (blocks.native._stepper)
-EXTENSIONS = {"_hydraulic", "_stepper", "_loop"}
+EXTENSIONS = {"_hydraulic", "_stepper", "_loop", "_jerk"}
 #: what each package may import of the project (the layer rule of docs/architecture.md); the sweep
 #: runner is an application of the master (it may import cosim, never the reverse)
 ALLOWED = {"siunits": set(), "blocks": {"siunits"}, "fmu": {"blocks", "siunits"}, "cosim": {"siunits"},

@@ -35,6 +35,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .native import jerk_loop
+
 __all__ = [
     "PHASES",
     "DOWNSHIFT_COLUMNS",
@@ -165,9 +167,7 @@ def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]], 
     mapped columns (and ``time``) are returned, as float arrays.  A missing source column
     raises :class:`MissingColumnError` naming it.
 
-    ``copy=False``: a float column of ``table`` is returned itself rather than a copy, for a table
-    whose columns are the caller's own to give away (the co-simulation's canonical table, made
-    column by column for this); a column that two canonical names read is still copied once.
+    ``copy=False``: ``table``'s float columns themselves, not copies (one two names read is copied).
     """
     out: Dict[str, np.ndarray] = {}
     given: set[int] = set()
@@ -336,6 +336,10 @@ def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.nd
     a += [0.0] * (n - len(a))
     z = [0.0] * n
     b0, bs, as_ = b[0], b[1:], a[1:]
+    if n == 3 and _JERK is not None:    # the jerk filter's 2nd order in C (wetclutch.native): the same operations
+        out = np.empty(len(x))
+        _JERK.lfilter2(b0, *bs, *as_, np.ascontiguousarray(x, dtype=float), out)
+        return out
     xs = np.asarray(x, dtype=float).tolist()
     if n == 3:                       # the jerk filter's 2nd order, unrolled: the same operations
         return np.array(_lfilter2(b0, bs, as_, xs), dtype=float)
@@ -346,6 +350,10 @@ def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.nd
             z[k] = z[k + 1] + xi * bs[k] - yi * as_[k]
         out[i] = yi
     return out
+
+
+#: :func:`lfilter`'s 2nd-order loop in C (:mod:`wetclutch.native`), None where it is not built
+_JERK = jerk_loop()
 
 
 def _lfilter2(b0: float, bs: list[float], as_: list[float], xs: list[float]) -> list[float]:

@@ -53,3 +53,31 @@ def test_the_command_starts_without_scipy_signal_and_matplotlib(module):
             "print(sorted(m for m in ('scipy.signal', 'matplotlib.pyplot', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_compiled_filter_loop_is_the_python_loop_to_the_bit(seed, monkeypatch):
+    """wetclutch.native._jerk (where built) against the Python loop it replaces: the same
+    float64 bits, on data with signed zeros, steps and a slow drift."""
+    if kpis._JERK is None:
+        pytest.skip("wetclutch.native._jerk is not built (pip install -e . builds it)")
+    rng = np.random.default_rng(seed)
+    x = np.concatenate([np.zeros(50), -np.zeros(50), np.cumsum(rng.normal(size=20_000)), np.full(100, -0.0),
+                        rng.normal(size=1000) * 1e-300])
+    b, a = kpis.butter_lowpass(kpis.JERK_FILTER_ORDER, kpis.JERK_FILTER_CUTOFF_HZ, 1.0 / kpis.JERK_STEP)
+    compiled = kpis.lfilter(b, a, x)
+    monkeypatch.setattr(kpis, "_JERK", None)
+    python = kpis.lfilter(b, a, x)
+    assert compiled.dtype == python.dtype and compiled.shape == python.shape
+    assert compiled.tobytes() == python.tobytes()
+    monkeypatch.undo()
+    strided = x[::3]                                  # a strided view: made contiguous first
+    assert kpis.lfilter(b, a, strided).tobytes() == python_loop(b, a, strided).tobytes()
+
+
+def python_loop(b, a, x):
+    saved, kpis._JERK = kpis._JERK, None
+    try:
+        return kpis.lfilter(b, a, x)
+    finally:
+        kpis._JERK = saved
