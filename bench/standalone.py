@@ -14,7 +14,9 @@ at least 20x faster), side by side in one run, alternating.
 * **cosim.run**: the master's part of that call (``RunResult.info["wall_time_s"]``: loading the
   FMUs, initialization, the run);
 * **stepping loop**: the same, the loop alone (``Execution.step`` after ``prepare`` and
-  ``initialize``, the compiled loop where it runs), per base step;
+  ``initialize``, the compiled loop where it runs), per base step, in wall and CPU time; the
+  whole call's CPU time less the loop's is its **fixed cost** (loading, initialization, the
+  result table, the KPIs);
 * **per-step split**: one loop of each through bench/fmu_cost.py's timing slaves (the master's
   Python loop: the compiled one does not run subclassed slaves): the time inside the FMUs'
   fmi2DoStep calls and in the slaves' input and output transfers (fmi2SetReal / fmi2GetReal with
@@ -61,16 +63,16 @@ def execution(fmu_dir: Path, h: float, **options):
 
 
 def loop(fmu_dir: Path, h: float):
-    """(seconds of the stepping loop alone, base steps, engine)."""
+    """(wall s, CPU s of the stepping loop alone, base steps, engine)."""
     ex = execution(fmu_dir, h)
     ex.prepare()
     ex.initialize()
-    t0 = now()
+    t0, c0 = now(), time.process_time()
     ex.step(ex.n_steps)
-    dt = now() - t0
+    dt, cpu = now() - t0, time.process_time() - c0
     steps, engine = ex.k, ex.engine
     ex._finish()
-    return dt, steps, engine
+    return dt, cpu, steps, engine
 
 
 def split(fmu_dir: Path, h: float) -> tuple[float, float, float, int]:
@@ -118,6 +120,7 @@ def main(argv=None) -> int:
     best_cpu = {k: float("inf") for k in dirs}
     best_run = {k: float("inf") for k in dirs}
     best_loop = {k: float("inf") for k in dirs}
+    best_loop_cpu = {k: float("inf") for k in dirs}
     runs, info = {}, {}
     for r in range(args.repeat):                          # alternating: the shared machine's load drifts
         for kind, d in dirs.items():
@@ -125,26 +128,29 @@ def main(argv=None) -> int:
             best[kind] = min(best[kind], dt)
             best_cpu[kind] = min(best_cpu[kind], cpu)
             best_run[kind] = min(best_run[kind], runs[kind].result.info["wall_time_s"])
-            dt_loop, steps, engine = loop(d, h)
+            dt_loop, cpu_loop, steps, engine = loop(d, h)
             best_loop[kind] = min(best_loop[kind], dt_loop)
+            best_loop_cpu[kind] = min(best_loop_cpu[kind], cpu_loop)
             info[kind] = (steps, engine)
-            print(f"  round {r + 1} {kind}: whole call {dt:.3f} s (CPU {cpu:.3f} s), loop {dt_loop:.3f} s ({engine})",
-                  file=sys.stderr)
+            print(f"  round {r + 1} {kind}: whole call {dt:.3f} s (CPU {cpu:.3f} s), loop {dt_loop:.3f} s "
+                  f"(CPU {cpu_loop:.3f} s, {engine})", file=sys.stderr)
     rows = []
     for kind, d in dirs.items():
         wall, step, io, steps = split(d, h)
         rows.append([kind, info[kind][1], info[kind][0], best[kind], best_cpu[kind], best_run[kind], best_loop[kind],
+                     best_loop_cpu[kind], best_cpu[kind] - best_loop_cpu[kind],
                      best_loop[kind] / info[kind][0] * 1e6, wall / steps * 1e6, step / steps * 1e6,
                      io / steps * 1e6, (wall - step - io) / steps * 1e6])
     print(table(["FMUs", "loop engine", "base steps", "whole call s", "whole call CPU s", "cosim.run s", "loop s",
-                 "loop us/step",
+                 "loop CPU s", "fixed CPU s", "loop us/step",
                  "Python loop us/step", "doStep us/step", "set/get us/step", "master us/step"], rows,
                 f"downshift co-simulation at h = {h:g} s, minimum of {args.repeat} alternating runs"))
     print(f"\nstandalone speed-up: whole call {best['pythonfmu'] / best['standalone']:.1f}x "
           f"(CPU time {best_cpu['pythonfmu'] / best_cpu['standalone']:.1f}x), "
           f"cosim.run {best_run['pythonfmu'] / best_run['standalone']:.1f}x, "
-          f"stepping loop {best_loop['pythonfmu'] / best_loop['standalone']:.1f}x, doStep in the Python loop "
-          f"{rows[0][9] / rows[1][9]:.1f}x (issue 26 item 6 asks >= 20x)")
+          f"stepping loop {best_loop['pythonfmu'] / best_loop['standalone']:.1f}x "
+          f"(CPU time {best_loop_cpu['pythonfmu'] / best_loop_cpu['standalone']:.1f}x), doStep in the Python loop "
+          f"{rows[0][11] / rows[1][11]:.1f}x (issue 26 item 6 asks >= 20x)")
     print(f"largest difference of a recorded column, relative to its range: "
           f"{worst_difference(runs['standalone'], runs['pythonfmu']):.3g}")
     return 0
