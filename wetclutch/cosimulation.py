@@ -152,8 +152,9 @@ def _canonical(result, structure, columns: Mapping, parameters: Mapping[str, flo
         comp, var = name.split(".", 1)
         unit = variables[comp][var].unit
         factor, offset = (unit.factor, unit.offset) if unit is not None and unit.known else (1.0, 0.0)
-        si = np.multiply(np.asarray(result[name], dtype=float), factor)   # value * factor + offset, in place
-        raw[name] = np.add(si, offset, out=si)
+        value = np.asarray(result[name], dtype=float)      # value * factor + offset, in one new array
+        si = np.multiply(value, factor) if factor != 1.0 else value     # (x * 1.0 is x, to the bit)
+        raw[name] = np.add(si, offset, out=si if si is not value else None)
     if "Vehicle.kinetic_energy" not in raw and "Vehicle.driveshaft_speed" in raw:
         p = parameters
         j2 = p["vehicle_mass"] * p["wheel_radius"] ** 2 / p["final_drive_ratio"] ** 2
