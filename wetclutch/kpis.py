@@ -35,6 +35,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from .native import jerk_loop
+
 __all__ = [
     "PHASES",
     "DOWNSHIFT_COLUMNS",
@@ -155,7 +157,8 @@ def _load(table: Any, columns: Sequence[str], context: str) -> Dict[str, np.ndar
     return out
 
 
-def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]]) -> Dict[str, np.ndarray]:
+def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]], *,
+                  copy: bool = True) -> Dict[str, np.ndarray]:
     """Rename the columns of ``table`` to canonical names.
 
     ``mapping`` maps a canonical name to the source column name, or to a tuple/list of source
@@ -163,16 +166,27 @@ def from_prefixed(table: Any, mapping: Mapping[str, Union[str, Sequence[str]]]) 
     ``time`` is copied unchanged when it is not in ``mapping`` and the table has it.  Only the
     mapped columns (and ``time``) are returned, as float arrays.  A missing source column
     raises :class:`MissingColumnError` naming it.
+
+    ``copy=False``: ``table``'s float columns themselves, not copies (one two names read is copied).
     """
     out: Dict[str, np.ndarray] = {}
+    given: set[int] = set()
+
+    def column(name: str) -> np.ndarray:
+        arr = np.asarray(table[name], dtype=float)
+        if copy or id(arr) in given:
+            return arr.copy()
+        given.add(id(arr))
+        return arr
+
     if "time" not in mapping and _has(table, "time"):
-        out["time"] = np.asarray(table["time"], dtype=float).copy()
+        out["time"] = column("time")
     for canonical, source in mapping.items():
         names = (source,) if isinstance(source, str) else tuple(source)
         if not names:
             raise ValueError(f"mapping for {canonical!r} names no source column")
         _require(table, names, f"from_prefixed for {canonical!r}")
-        total = np.asarray(table[names[0]], dtype=float).copy()
+        total = column(names[0])
         for name in names[1:]:
             total = total + np.asarray(table[name], dtype=float)
         out[canonical] = total
@@ -322,6 +336,10 @@ def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.nd
     a += [0.0] * (n - len(a))
     z = [0.0] * n
     b0, bs, as_ = b[0], b[1:], a[1:]
+    if n == 3 and _JERK is not None:    # the jerk filter's 2nd order in C (wetclutch.native): the same operations
+        out = np.empty(len(x))
+        _JERK.lfilter2(b0, *bs, *as_, np.ascontiguousarray(x, dtype=float), out)
+        return out
     xs = np.asarray(x, dtype=float).tolist()
     if n == 3:                       # the jerk filter's 2nd order, unrolled: the same operations
         return np.array(_lfilter2(b0, bs, as_, xs), dtype=float)
@@ -332,6 +350,10 @@ def lfilter(b: Sequence[float], a: Sequence[float], x: Sequence[float]) -> np.nd
             z[k] = z[k + 1] + xi * bs[k] - yi * as_[k]
         out[i] = yi
     return out
+
+
+#: :func:`lfilter`'s 2nd-order loop in C (:mod:`wetclutch.native`), None where it is not built
+_JERK = jerk_loop()
 
 
 def _lfilter2(b0: float, bs: list[float], as_: list[float], xs: list[float]) -> list[float]:
@@ -406,9 +428,9 @@ def downshift_kpis(table: Any, free_travel: float = 4.0e-3, after_lock: Optional
     t_end = float(c["time"][-1])
     t_lock, _ = _lock_time(c["time"], c["brake_locked"], c["ring_speed"])
     t_window = evaluation_window_end(t_lock, after_lock, sample_period)
-    if t_window < t_end:
-        keep = c["time"] <= t_window + 1e-9 * sample_period
-        c = {name: values[keep] for name, values in c.items()}
+    if t_window < t_end:      # the samples up to the window's end: a first part (time increases)
+        kept = int(np.count_nonzero(c["time"] <= t_window + 1e-9 * sample_period))
+        c = {name: values[:kept] for name, values in c.items()}
     t = c["time"]
     t_cmd = float(t[0])
     n = t.size
