@@ -12,6 +12,8 @@ import shutil
 import sys
 import tempfile
 
+import bytecode_cache
+
 #: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
 #: inherit its environment): the FMUs are built and the references run once per session, under the file
 #: locks of fmu.build and wetclutch.reference_cache; only the controlling process checks the checkout and
@@ -24,10 +26,13 @@ else:
 os.environ["WETCLUTCH_BUILD_DIR"] = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"] = _SESSION_BUILD
 # With PYTHONDONTWRITEBYTECODE set (no __pycache__ in the checkout), every process of the session (each
 # xdist worker, each `cosim` or `wetclutch` command a test starts) compiled the project's modules again, and
-# pytest rewrote every test module again: their bytecode is kept in the session's build folder instead
-# (PYTHONPYCACHEPREFIX; still nothing written into the checkout, and removed with the folder at the end)
+# pytest rewrote every test module again: their bytecode is kept in a cache of the tests' own instead
+# (PYTHONPYCACHEPREFIX; still nothing written into the checkout). It outlives the session: a prefix makes
+# Python ignore every __pycache__, the installed packages' too, so a folder of the session's own had each
+# session's workers compile numpy, scipy, pandas and FMPy again (about 10 s of CPU per worker). A bytecode
+# file is used only while its source's modification time and size match, as in __pycache__.
 if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
-    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", os.path.join(_SESSION_BUILD, "pycache"))
+    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", bytecode_cache.folder(_SESSION_BUILD))
     sys.dont_write_bytecode = False
 # hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout
 os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypothesis")
