@@ -6,6 +6,7 @@ the variable and time where there is one), exit 1, and the rows so far with ``ru
 a stop signal during the solve ends the run as interrupted.
 """
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -271,18 +272,18 @@ def test_a_signal_during_the_solve_interrupts_the_run(hostile_me_fmus, tmp_path,
     (``--isolate all``) the same, at once: the master, waiting for its worker, sees the signal
     (the worker ignores it) instead of waiting for the step's time-out."""
     out = tmp_path / "out"
+    reached = tmp_path / "reached"      # made by the FMU (in whichever process runs it) at t >= fault_time
     args = [sys.executable, "-m", "cosim.cli", "run", str(hostile_me_fmus["hostile_me"]), "--step-size", "0.01",
             "--output", str(out), "--no-progress", "-q", "--no-report", "--param", f"hostile_me.mode={mode}",
             *map(str, extra)]
     started = time.monotonic()
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "HOSTILE_ME_REACHED": str(reached)})
     try:
-        # well into the endless step (the rows to it are written): 4 s, and at least 2 s after the run
-        # opened its results (a loaded machine, e.g. the other pytest-xdist worker, slows the start)
-        while not (out / "timeseries.csv").exists() and time.monotonic() - started < 60 and proc.poll() is None:
-            time.sleep(0.05)
-        time.sleep(max(2.0, 4.0 - (time.monotonic() - started)))
-        assert proc.poll() is None, proc.communicate()
+        # the signal once the FMU has reached its fault (the endless step), however slow the start
+        while not reached.exists() and time.monotonic() - started < 60 and proc.poll() is None:
+            time.sleep(0.02)
+        assert reached.exists() and proc.poll() is None, proc.communicate()
         sig = getattr(signal, signame)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=30)

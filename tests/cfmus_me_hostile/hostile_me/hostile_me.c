@@ -13,7 +13,9 @@
  *   11 a chattering indicator: a relay x' = s with a band of 2e-10 around fault_time, z = x - fault_time
  *      - s 1e-10 and s := -s at each crossing, so the next crossing follows 2e-10 s later
  *   12 der(x) = -1 if x > fault_time else 1: a discontinuous derivative without an event indicator
- * HOSTILE_NOMINAL (default 1) is the nominal of x: the tests build variants with -1 and 0. */
+ * HOSTILE_NOMINAL (default 1) is the nominal of x: the tests build variants with -1 and 0.
+ * HOSTILE_ME_REACHED (environment, optional): a file the FMU creates the first time it is evaluated at
+ * t >= fault_time, so that a test sees the run reach its fault instead of waiting a guessed while. */
 #define MODEL_GUID "{8d3f1b52-7c4e-4a19-b6e0-5f2a9c8d7e31}"
 #define NR 5
 #define NI 2
@@ -41,6 +43,15 @@
 
 static int active(const Instance *c) { return c->d.time >= c->d.FAULT_TIME; }
 
+static void mark_reached(const Instance *c) {
+    static int marked = 0;
+    const char *path = getenv("HOSTILE_ME_REACHED");
+    if (marked || !active(c) || path == NULL || !*path) return;
+    FILE *f = fopen(path, "w");
+    if (f != NULL) fclose(f);
+    marked = 1;
+}
+
 static void model_defaults(Instance *c) {
     c->d.X = 0.0; c->d.FAULT_TIME = 0.02; c->d.S = 1.0; c->d.U = 0.0; c->d.MODE = 0; c->d.EVENTS = 0;
 }
@@ -52,6 +63,7 @@ static void model_initial(Instance *c) {
 static void model_evaluate(Instance *c) {
     int m = c->d.MODE;
     double dx = 1.0 + c->d.U;
+    mark_reached(c);
     if (m == 11) dx = c->d.S;
     else if (active(c) && m == 1) dx = NAN;
     else if (active(c) && m == 2) dx = INFINITY;
