@@ -31,6 +31,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from session_builds import built_once
 
 from cfmu_me_build import compile_fmu, sources
 from fmu.cfmu import CFmuError
@@ -62,5 +63,5 @@ def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def c_fmi3_me_fmus(tmp_path_factory) -> dict[str, Path]:
-    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus3_me/ (built once per session)."""
-    return build_all(tmp_path_factory.getbasetemp() / "cfmus3_me")
+    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus3_me/ (built once per session, for all the workers)."""
+    return built_once("cfmus3_me", build_all, tmp_path_factory.getbasetemp() / "cfmus3_me")

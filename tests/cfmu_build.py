@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from session_builds import built_once
 
 from fmu.build import VENDOR_FMUS
 from fmu.cfmu import COMMON_HEADER, CFmuError, compile_c_fmu, fmi_headers
@@ -71,10 +72,10 @@ def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def c_fmus(tmp_path_factory) -> dict[str, Path]:
-    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus/ (built once per session)."""
+    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus/ (built once per session, for all the workers)."""
     if _built:
         return dict(_built)
-    return build_all(tmp_path_factory.getbasetemp() / "cfmus")
+    return built_once("cfmus", build_all, tmp_path_factory.getbasetemp() / "cfmus")
 
 
 # ---- example systems of C FMUs (SystemStructure objects; write them with .write_ssd) ----------------------

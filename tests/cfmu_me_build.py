@@ -27,6 +27,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from session_builds import built_once
 
 from fmu.cfmu import CFmuError, compile_c_fmu, platform_dir
 
@@ -69,8 +70,8 @@ def build_all(out_dir: str | os.PathLike | None = None) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def c_me_fmus(tmp_path_factory) -> dict[str, Path]:
-    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus_me/ (built once per session)."""
-    return build_all(tmp_path_factory.getbasetemp() / "cfmus_me")
+    """{name: Path to the compiled .fmu} for every FMU in tests/cfmus_me/ (built once per session, for all the workers)."""
+    return built_once("cfmus_me", build_all, tmp_path_factory.getbasetemp() / "cfmus_me")
 
 
 # ---- the known solutions (defaults = the FMUs' start values) ---------------------------------------------
@@ -157,15 +158,17 @@ HOSTILE_ME_NOMINALS = {"hostile_me_negative_nominal": "-1.0", "hostile_me_zero_n
 @pytest.fixture(scope="session")
 def hostile_me_fmus(tmp_path_factory) -> dict[str, Path]:
     """{name: Path}: ``hostile_me`` and its variants of :data:`HOSTILE_ME_NOMINALS` (a copy of the
-    source with ``HOSTILE_NOMINAL`` defined first; same model identifier and guid)."""
-    out = tmp_path_factory.mktemp("cfmus_me_hostile")
-    binaries = platform_dir()[0]
-    fmus = {"hostile_me": compile_fmu(HOSTILE_ME_DIR, out / "hostile_me.fmu", ME_HEADER, binaries)}
-    for name, nominal in HOSTILE_ME_NOMINALS.items():
-        src = out / name / "hostile_me"
-        src.mkdir(parents=True)
-        code = (HOSTILE_ME_DIR / "hostile_me.c").read_text()
-        (src / "hostile_me.c").write_text(f"#define HOSTILE_NOMINAL {nominal}\n{code}")
-        (src / "modelDescription.xml").write_text((HOSTILE_ME_DIR / "modelDescription.xml").read_text())
-        fmus[name] = compile_fmu(src, out / f"{name}.fmu", ME_HEADER, binaries)
-    return fmus
+    source with ``HOSTILE_NOMINAL`` defined first; same model identifier and guid), built once per
+    session for all the workers."""
+    def build(out: Path) -> dict[str, Path]:
+        binaries = platform_dir()[0]
+        fmus = {"hostile_me": compile_fmu(HOSTILE_ME_DIR, out / "hostile_me.fmu", ME_HEADER, binaries)}
+        for name, nominal in HOSTILE_ME_NOMINALS.items():
+            src = out / name / "hostile_me"
+            src.mkdir(parents=True)
+            code = (HOSTILE_ME_DIR / "hostile_me.c").read_text()
+            (src / "hostile_me.c").write_text(f"#define HOSTILE_NOMINAL {nominal}\n{code}")
+            (src / "modelDescription.xml").write_text((HOSTILE_ME_DIR / "modelDescription.xml").read_text())
+            fmus[name] = compile_fmu(src, out / f"{name}.fmu", ME_HEADER, binaries)
+        return fmus
+    return built_once("cfmus_me_hostile", build, tmp_path_factory.mktemp("cfmus_me_hostile"))
