@@ -1,13 +1,13 @@
 """The results load in pandas as the README says, with no options (pandas is installed by the
 README's install command, the test extra: issue 24 item 6)."""
 import numpy as np
-import pandas
 from cfmu_build import chain_system
 
 from cosim import run
 
 
 def test_pandas_reads_the_results_with_no_options(c_fmus, tmp_path):
+    import pandas     # here, not at collection: 0.8 s of CPU in every pytest-xdist worker
     result = run(chain_system(c_fmus), record=["A.x", "B.x", "G.y"], output_dir=tmp_path / "run")
     csv = pandas.read_csv(tmp_path / "run" / "timeseries.csv")
     parquet = pandas.read_parquet(tmp_path / "run" / "timeseries.parquet")

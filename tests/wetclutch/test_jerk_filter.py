@@ -6,13 +6,20 @@ import sys
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from wetclutch import kpis
 
 
+@pytest.fixture(scope="module")
+def signal():
+    """scipy.signal, imported where a test uses it, not at collection (1.5 s of CPU in every pytest-xdist
+    worker, most of which never run these tests)."""
+    from scipy import signal
+    return signal
+
+
 @pytest.mark.parametrize("order,cutoff,fs", [(2, 10.0, 1e4), (2, 10.0, 1e3), (1, 50.0, 1e4), (4, 200.0, 1e4)])
-def test_design_is_scipys(order, cutoff, fs):
+def test_design_is_scipys(order, cutoff, fs, signal):
     b, a = kpis.butter_lowpass(order, cutoff, fs)
     b_ref, a_ref = signal.butter(order, cutoff, fs=fs)
     np.testing.assert_allclose(b, b_ref, rtol=1e-12, atol=0)
@@ -24,14 +31,14 @@ def _relative_error(y, ref):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
-def test_filter_is_lfilter_on_random_data(order):
+def test_filter_is_lfilter_on_random_data(order, signal):
     rng = np.random.default_rng(14)
     x = np.cumsum(rng.normal(size=5000)) + 3.0 * np.sin(np.arange(5000) * 0.01)
     b, a = signal.butter(order, 10.0, fs=1e4)
     assert _relative_error(kpis.lfilter(b, a, x), signal.lfilter(b, a, x)) <= 1e-12
 
 
-def test_jerk_traces_and_kpis_as_with_scipy(downshift_reference):
+def test_jerk_traces_and_kpis_as_with_scipy(downshift_reference, signal):
     """The monolithic downshift's acceleration: the filtered trace to 1e-12 relative, the KPI
     of MODEL.md 12.3 (ii) from it the same."""
     table = downshift_reference.table
