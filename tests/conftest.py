@@ -143,10 +143,38 @@ def built_fmus():
 
 
 @pytest.fixture(scope="session")
-def cosim_downshift(built_fmus):
-    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s), run once per
-    session for all the workers (:func:`fmu_runs.shared`)."""
+def cosim_system_runs(built_fmus):
+    """``run(system)``: the co-simulated downshift of the system file ``system`` (``downshift``,
+    ``downshift-me-vehicle``, ``downshift-fmi3``, ...) on the session's FMUs, in the system's own
+    configuration (:func:`wetclutch.cosimulation.run_downshift_cosim` with nothing but ``system`` and
+    ``fmu_dir``), run once per session for all the workers (:func:`fmu_runs.shared`): the tests that
+    compare against the same system's run share it."""
     from fmu_runs import shared
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = next(iter(built_fmus.values())).parent
-    return shared(("cosim_downshift", str(fmu_dir)), lambda: run_downshift_cosim(fmu_dir=fmu_dir))
+
+    def run(system: str = "downshift"):
+        return shared(("cosim_system_run", system, str(fmu_dir)),
+                      lambda: run_downshift_cosim(system=system, fmu_dir=fmu_dir))
+    return run
+
+
+@pytest.fixture(scope="session")
+def cosim_downshift(cosim_system_runs):
+    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s), run once per
+    session for all the workers."""
+    return cosim_system_runs("downshift")
+
+
+@pytest.fixture(scope="session")
+def cosim_downshift_to_window(built_fmus):
+    """The same downshift ended by the controller at the end of the KPI window
+    (``ShiftController.end_run`` = 1, :data:`wetclutch.accuracy.END_AT_WINDOW`), run once per session
+    for all the workers: the fixed-step run at the system's step that the convergence and
+    variable-step studies compare with."""
+    from fmu_runs import shared
+    from wetclutch.accuracy import END_AT_WINDOW
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = next(iter(built_fmus.values())).parent
+    return shared(("cosim_downshift_to_window", str(fmu_dir)),
+                  lambda: run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir))

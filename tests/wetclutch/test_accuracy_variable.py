@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from wetclutch import accuracy, scenarios
+from wetclutch import accuracy
 from wetclutch.cosimulation import run_downshift_cosim
 
 pytestmark = pytest.mark.slow   # whole downshifts
@@ -16,8 +16,9 @@ TARGET = ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3")
 
 
 @pytest.fixture(scope="module")
-def mono():
-    return scenarios.run_downshift().kpis
+def mono(downshift_reference):
+    """The monolithic downshift's KPIs (scenarios.run_downshift(), the session's reference run of it)."""
+    return downshift_reference.kpis
 
 
 def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
@@ -65,11 +66,12 @@ PARTS = TARGET + ("clutch_friction_work_J", "brake_friction_work_J")
 
 
 @pytest.fixture(scope="module")
-def ladder():
+def ladder(cosim_downshift_to_window):
     """The default variable-step downshift (nothing but the tolerance: the system's 1e-4 s base step, the
     default minimum step and hold error at the sampled instants) at each tolerance of :data:`LADDER`, and
-    the fixed-step run of the system (Jacobi at that base step), each ending at the KPI window."""
-    fixed = run_downshift_cosim(accuracy.END_AT_WINDOW)
+    the fixed-step run of the system (Jacobi at that base step: the session's run), each ending at the KPI
+    window."""
+    fixed = cosim_downshift_to_window
     runs = {tol: run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable",
                                      algorithm_options={"step_tolerance": tol}) for tol in LADDER}
     return fixed, runs

@@ -57,10 +57,10 @@ def test_cosim_downshift_completes_in_first_gear(cosim_downshift):
     assert k["window_end_s"] == pytest.approx(k["phase_start_s"]["d"] + 0.15, abs=1e-9)
 
 
-def test_ending_early_is_an_option_with_the_same_kpis(built_fmus, cosim_downshift):
+def test_ending_early_is_an_option_with_the_same_kpis(cosim_downshift_to_window, cosim_downshift):
     """ShiftController.end_run = 1: the controller ends the run at the end of the evaluation window
     (fmi2Discard with fmi2Terminated), with the rows and KPIs of the run to the stop time up to there."""
-    early = cosimulation.run_downshift_cosim({"ShiftController.end_run": 1}, fmu_dir=_fmu_dir(built_fmus))
+    early = cosim_downshift_to_window
     k = cosim_downshift.kpis
     assert early.result.status == "terminated" and early.result.end_time == pytest.approx(k["window_end_s"])
     assert {n: v for n, v in early.kpis.items() if n != "run_end_s"} == {n: v for n, v in k.items() if n != "run_end_s"}
@@ -83,8 +83,8 @@ def test_cosim_downshift_jerk_and_motor_speed_targets(cosim_downshift, downshift
     assert np.max(np.abs(w[m] - np.interp(t[m], ref["time"], ref["motor_speed"]))) <= 1.0
 
 
-def test_native_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
-    native = cosimulation.run_downshift_cosim(fmu_dir=_fmu_dir(built_fmus), system="downshift-native-vehicle")
+def test_native_vehicle_gives_the_same_kpis(cosim_system_runs, cosim_downshift):
+    native = cosim_system_runs("downshift-native-vehicle")
     for key in ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3"):
         assert native.kpis[key] == pytest.approx(cosim_downshift.kpis[key], rel=0.005), key
     # the vendor reports rpm: the master converted it on the way in, the KPI table in rad/s
@@ -93,10 +93,10 @@ def test_native_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
     assert native.kpis["energy_residual_J"] == pytest.approx(cosim_downshift.kpis["energy_residual_J"], rel=0.05)
 
 
-def test_model_exchange_vehicle_gives_the_same_kpis(built_fmus, cosim_downshift):
+def test_model_exchange_vehicle_gives_the_same_kpis(cosim_system_runs, cosim_downshift):
     """The Vehicle as a Model Exchange FMU, integrated by the master (CVODE) inside the algebraic
     loop with the Gearset: the KPIs of the CS run to 0.5 % (issue 17; measured: within 1e-6)."""
-    me = cosimulation.run_downshift_cosim(fmu_dir=_fmu_dir(built_fmus), system="downshift-me-vehicle")
+    me = cosim_system_runs("downshift-me-vehicle")
     assert me.result.info["model_exchange"]["Vehicle"]["interface"] == "ModelExchange"
     for key in ("shift_duration_s", "clutch_friction_work_J", "brake_friction_work_J", "friction_work_J",
                 "peak_jerk_filtered_m_s3"):

@@ -4,15 +4,14 @@ system (HydraulicUnit and Vehicle FMI 3.0, the others FMI 2.0) give every KPI of
 import numpy as np
 import pytest
 
-from wetclutch import cosimulation, systems
+from wetclutch import systems
 
 pytestmark = pytest.mark.slow   # two more co-simulated downshifts (about 10 s and 4 s)
 
 
 @pytest.mark.parametrize("name", ["downshift-fmi3", "downshift-fmi3-mixed"])
-def test_fmi3_downshift_gives_the_kpis_of_the_fmi2_run(built_fmus, cosim_downshift, name):
-    fmu_dir = next(iter(built_fmus.values())).parent
-    run = cosimulation.run_downshift_cosim(fmu_dir=fmu_dir, system=name)
+def test_fmi3_downshift_gives_the_kpis_of_the_fmi2_run(cosim_system_runs, cosim_downshift, name):
+    run = cosim_system_runs(name)
     fmi3 = set(systems.COMPONENT_NAMES if name == "downshift-fmi3" else systems.MIXED_FMI3)
     provenance = run.result.info["provenance"]["fmus"]
     assert {c for c, p in provenance.items() if p["fmi_version"] == "3.0"} == fmi3

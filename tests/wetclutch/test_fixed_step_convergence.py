@@ -14,11 +14,15 @@ STEPS = (1e-4, 5e-5, 2e-5)
 KPIS = ("friction_work_J", "peak_jerk_filtered_m_s3")
 
 
-def test_kpi_errors_do_not_grow_as_the_step_falls(built_fmus, downshift_reference):
+def test_kpi_errors_do_not_grow_as_the_step_falls(built_fmus, downshift_reference, cosim_downshift_to_window):
     fmu_dir = next(iter(built_fmus.values())).parent
     errors = {}
     for h in STEPS:
-        run = cosimulation.run_downshift_cosim(accuracy.END_AT_WINDOW, step_size=h, fmu_dir=fmu_dir)
+        if h == STEPS[0]:       # the system's own step: the session's run of it (tests/conftest.py)
+            run = cosim_downshift_to_window
+            assert run.result.info["base_step"] == h
+        else:
+            run = cosimulation.run_downshift_cosim(accuracy.END_AT_WINDOW, step_size=h, fmu_dir=fmu_dir)
         assert run.kpis["shift_completed"], h
         errors[h] = {k: abs(run.kpis[k] / downshift_reference.kpis[k] - 1.0) for k in KPIS}
     print(errors)
