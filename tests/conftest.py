@@ -3,7 +3,8 @@ made once per test session in a temporary folder, never kept in git).
 
 The tests leave the user's files alone: the ``wetclutch`` build folder (FMUs, reference cache)
 is a temporary folder for the session (``WETCLUTCH_BUILD_DIR``, set here before anything imports
-``wetclutch``, and inherited by every command a test runs; hypothesis's storage is in it too), and
+``wetclutch``, and inherited by every command a test runs; Python's bytecode under
+PYTHONDONTWRITEBYTECODE and hypothesis's storage go to the tests' own cache, :mod:`user_cache`), and
 the session fails when a file of the checkout (``build/``, ``results/``, the sources; not Python's
 and pytest's own caches) was created, changed or removed while it ran (:mod:`checkout_guard`).
 """
@@ -12,7 +13,7 @@ import shutil
 import sys
 import tempfile
 
-import bytecode_cache
+import user_cache
 
 #: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
 #: inherit its environment): the FMUs are built and the references run once per session, under the file
@@ -32,10 +33,13 @@ os.environ["WETCLUTCH_BUILD_DIR"] = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"] 
 # session's workers compile numpy, scipy, pandas and FMPy again (about 10 s of CPU per worker). A bytecode
 # file is used only while its source's modification time and size match, as in __pycache__.
 if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
-    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", bytecode_cache.folder(_SESSION_BUILD))
+    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", user_cache.folder(
+        f"pycache-{sys.implementation.cache_tag}", os.path.join(_SESSION_BUILD, "pycache")))
     sys.dont_write_bytecode = False
-# hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout
-os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypothesis")
+# hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout: among
+# them the constants it reads from every module of the project when it collects, cached by the source's
+# hash (in a folder of the session, each session's workers parsed the whole project again: 1.5 s of CPU each)
+os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = user_cache.folder("hypothesis", os.path.join(_SESSION_BUILD, "hypothesis"))
 
 import pytest  # noqa: E402
 from cfmu_build import c_fmus  # noqa: F401,E402  (the C test FMUs, a session fixture for every test module)
