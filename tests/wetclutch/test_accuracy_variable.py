@@ -38,8 +38,11 @@ def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tm
         assert stats["events"] and all(a < b for a, b, _ in stats["events"])    # where it sat at the minimum
 
 
-def test_study_rows_and_step_plot(tmp_path):
+def test_study_rows_and_step_plot(tmp_path, monkeypatch, downshift_reference):
+    # the study's monolithic reference (scenarios.run_downshift()) is the session's run of it
+    monkeypatch.setattr(accuracy.scenarios, "run_downshift", lambda: downshift_reference)
     study = accuracy.run_study((), out_dir=tmp_path / "new", variable_tolerances=(accuracy.PLOT_TOLERANCE,))
+    assert study["reference"]["friction_work_J"] == downshift_reference.kpis["friction_work_J"]
     (row,) = study["rows"]
     assert row["algorithm"] == "variable" and row["status"] == "terminated" and row["do_steps"] > 0
     assert "| variable | hold | refresh | TOL 0.001 |" in (tmp_path / "new" / "accuracy.md").read_text()
