@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["VALUE_TYPES", "BIT_TYPES", "ARROW_TYPES", "csv_format", "column_values", "source_view", "arrow_type",
-           "stored_values"]
+           "arrow_array", "numpy_values", "stored_values"]
 
 #: the variable types whose values are objects (str, bytes), not numbers: read per row from the FMU
 VALUE_TYPES = ("String", "Binary")
@@ -43,6 +43,38 @@ def arrow_type(t: str):
     import pyarrow as pa
     name = ARROW_TYPES.get(t, "float64")
     return pa.bool_() if name == "bool" else pa.string() if name == "string" else getattr(pa, name)()
+
+
+def arrow_array(values: np.ndarray, target):
+    """``pyarrow.array(values, type=target)`` of a numeric or Boolean numpy array, built from its
+    buffer: ``pyarrow.array`` asks pandas about every argument and so imports it (0.4 s of CPU in
+    each command that writes Parquet). The same values and the same safe cast (an integer outside
+    the target type's range is an ``ArrowInvalid``)."""
+    import pyarrow as pa
+    values = np.ascontiguousarray(values)
+    if values.dtype == np.bool_:
+        source, data = pa.bool_(), np.packbits(values, bitorder="little")
+    else:
+        source, data = pa.from_numpy_dtype(values.dtype), values
+    array = pa.Array.from_buffers(source, len(values), [None, pa.py_buffer(data)])
+    return array if array.type == target else array.cast(target)
+
+
+def numpy_values(column) -> np.ndarray:
+    """``column.to_numpy()`` of a pyarrow column (Array or ChunkedArray) of a numeric or Boolean type,
+    read from its buffers: pyarrow's ``to_numpy`` imports pandas, as ``pyarrow.array`` does. A column
+    with nulls (never written by the recorder) goes through pyarrow's own conversion."""
+    import pyarrow as pa
+    array = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+    if array.null_count:
+        return array.to_numpy(zero_copy_only=False)
+    dtype, n, offset = np.dtype(array.type.to_pandas_dtype()), len(array), array.offset
+    data = array.buffers()[1]
+    if n == 0 or data is None:
+        return np.empty(0, dtype)
+    if dtype == np.bool_:
+        return np.unpackbits(np.frombuffer(data, np.uint8), bitorder="little")[offset:offset + n].astype(bool)
+    return np.frombuffer(data, dtype, count=n, offset=offset * dtype.itemsize)
 
 
 def source_view(array: np.ndarray) -> np.ndarray:

@@ -49,7 +49,8 @@ import numpy as np
 
 from ..errors import CosimError
 from ..output.result_files import create_exclusive, note_removed, note_renamed
-from .column_types import BIT_TYPES, VALUE_TYPES, arrow_type, column_values, csv_format, stored_values
+from .column_types import (BIT_TYPES, VALUE_TYPES, arrow_array, arrow_type, column_values, csv_format, numpy_values,
+                           stored_values)
 
 __all__ = ["TimeSeriesRecorder", "TimeSeries", "RecordingError", "read_timeseries"]
 
@@ -300,7 +301,7 @@ class TimeSeriesRecorder:
         self._rows_written += n
         if self._pq is not None:
             import pyarrow as pa
-            arrays = [None if t in VALUE_TYPES else pa.array(column_values(block[:, i], t), type=arrow_type(t))
+            arrays = [None if t in VALUE_TYPES else arrow_array(column_values(block[:, i], t), arrow_type(t))
                       for i, t in enumerate(self.types)]
             for k, (col, _) in enumerate(self._polled):
                 arrays[col] = pa.array(values[:, k].tolist(), type=arrow_type(self.types[col]))
@@ -438,12 +439,12 @@ def read_timeseries(path: str | os.PathLike) -> TimeSeries:
         pq_file, csv_file = (p, None) if p.suffix == ".parquet" else (None, p)
     if pq_file is not None and pq_file.is_file():
         import pyarrow.parquet as pq
-        table = pq.read_table(str(pq_file))
+        table = pq.ParquetFile(str(pq_file)).read()       # read_table (datasets) imports pandas
         cols = table.column_names
         types = {f.name: (f.metadata or {}).get(b"type", b"").decode() for f in table.schema}
         values = {c: np.array(table.column(c).to_pylist(), dtype=object) for c in cols if types[c] in VALUE_TYPES}
         data = np.column_stack([np.full(table.num_rows, np.nan) if c in values else
-                                stored_values(table.column(c).to_numpy(), types[c]) for c in cols]) \
+                                stored_values(numpy_values(table.column(c)), types[c]) for c in cols]) \
             if table.num_rows else np.empty((0, len(cols)))
         units = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
         return TimeSeries(cols, data, units, {c: t for c, t in types.items() if t}, values)
