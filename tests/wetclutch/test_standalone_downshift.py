@@ -42,13 +42,13 @@ def assert_same_columns(ours, theirs) -> float:
                                                       ("downshift-me-vehicle", "downshift-me-vehicle"),
                                                       ("downshift-fmi3", "downshift-fmi3"),
                                                       ("downshift", "downshift-standalone")])
-def test_standalone_downshift_equals_the_pythonfmu_one(built_fmus, standalone_fmus, system, standalone_system):
-    """``system`` on the pythonfmu FMUs and ``standalone_system`` (the same, or systems/downshift-standalone)
-    on the standalone ones."""
-    pythonfmu_dir = next(iter(built_fmus.values())).parent
+def test_standalone_downshift_equals_the_pythonfmu_one(cosim_system_runs, standalone_fmus, system, standalone_system):
+    """``system`` on the pythonfmu FMUs (the session's run of it, shared with the other tests of that
+    system: tests/conftest.py) and ``standalone_system`` (the same, or systems/downshift-standalone) on
+    the standalone ones."""
     structure = load_system(standalone_system, standalone_fmus)     # what the run below loads
     assert all(Path(c.source).resolve().is_relative_to(standalone_fmus.resolve()) for c in structure.components)
-    theirs = run_downshift_cosim(system=system, fmu_dir=pythonfmu_dir)
+    theirs = cosim_system_runs(system)
     ours = run_downshift_cosim(system=standalone_system, fmu_dir=standalone_fmus)
     worst = assert_same_columns(ours, theirs)
     print(f"{standalone_system}: the largest difference of a column is {worst:.3g} of its range")
