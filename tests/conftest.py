@@ -3,7 +3,8 @@ made once per test session in a temporary folder, never kept in git).
 
 The tests leave the user's files alone: the ``wetclutch`` build folder (FMUs, reference cache)
 is a temporary folder for the session (``WETCLUTCH_BUILD_DIR``, set here before anything imports
-``wetclutch``, and inherited by every command a test runs; hypothesis's storage is in it too), and
+``wetclutch``, and inherited by every command a test runs; Python's bytecode under
+PYTHONDONTWRITEBYTECODE and hypothesis's storage go to the tests' own cache, :mod:`user_cache`), and
 the session fails when a file of the checkout (``build/``, ``results/``, the sources; not Python's
 and pytest's own caches) was created, changed or removed while it ran (:mod:`checkout_guard`).
 """
@@ -11,6 +12,8 @@ import os
 import shutil
 import sys
 import tempfile
+
+import user_cache
 
 #: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
 #: inherit its environment): the FMUs are built and the references run once per session, under the file
@@ -24,13 +27,19 @@ else:
 os.environ["WETCLUTCH_BUILD_DIR"] = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"] = _SESSION_BUILD
 # With PYTHONDONTWRITEBYTECODE set (no __pycache__ in the checkout), every process of the session (each
 # xdist worker, each `cosim` or `wetclutch` command a test starts) compiled the project's modules again, and
-# pytest rewrote every test module again: their bytecode is kept in the session's build folder instead
-# (PYTHONPYCACHEPREFIX; still nothing written into the checkout, and removed with the folder at the end)
+# pytest rewrote every test module again: their bytecode is kept in a cache of the tests' own instead
+# (PYTHONPYCACHEPREFIX; still nothing written into the checkout). It outlives the session: a prefix makes
+# Python ignore every __pycache__, the installed packages' too, so a folder of the session's own had each
+# session's workers compile numpy, scipy, pandas and FMPy again (about 10 s of CPU per worker). A bytecode
+# file is used only while its source's modification time and size match, as in __pycache__.
 if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
-    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", os.path.join(_SESSION_BUILD, "pycache"))
+    sys.pycache_prefix = os.environ.setdefault("PYTHONPYCACHEPREFIX", user_cache.folder(
+        f"pycache-{sys.implementation.cache_tag}", os.path.join(_SESSION_BUILD, "pycache")))
     sys.dont_write_bytecode = False
-# hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout
-os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = os.path.join(_SESSION_BUILD, "hypothesis")
+# hypothesis keeps its example database and caches there too, not in .hypothesis/ of the checkout: among
+# them the constants it reads from every module of the project when it collects, cached by the source's
+# hash (in a folder of the session, each session's workers parsed the whole project again: 1.5 s of CPU each)
+os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = user_cache.folder("hypothesis", os.path.join(_SESSION_BUILD, "hypothesis"))
 
 import pytest  # noqa: E402
 from cfmu_build import c_fmus  # noqa: F401,E402  (the C test FMUs, a session fixture for every test module)
@@ -43,9 +52,10 @@ _GUARD = CheckoutGuard()
 
 #: what a test module costs beyond its tests' count, for the order below [s of CPU time]: the modules
 #: whose few tests or session fixtures are expensive without being ``slow``: the cross-compiles of
-#: test_platforms (zig builds each target's C library into its cache first: about 3 min on a fresh
-#: machine), the standalone FMUs of every kind (tests/standalone_build.py, 78 s)
-EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 180.0, "tests/fmu/test_standalone_fmus.py": 80.0}
+#: test_platforms (about 25 s with zig's cache of each target's C library warm, which outlives the
+#: virtual environment: fmu/standalone/zig_cache.py; about 3 min on a fresh machine), the standalone
+#: FMUs of every kind (tests/standalone_build.py, 78 s)
+EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 25.0, "tests/fmu/test_standalone_fmus.py": 80.0}
 #: the typical CPU time of a test and of a ``slow`` one (a whole downshift) [s], for the order below
 TEST_COST_S, SLOW_TEST_COST_S = 0.1, 30.0
 
@@ -138,10 +148,38 @@ def built_fmus():
 
 
 @pytest.fixture(scope="session")
-def cosim_downshift(built_fmus):
-    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s), run once per
-    session for all the workers (:func:`fmu_runs.shared`)."""
+def cosim_system_runs(built_fmus):
+    """``run(system)``: the co-simulated downshift of the system file ``system`` (``downshift``,
+    ``downshift-me-vehicle``, ``downshift-fmi3``, ...) on the session's FMUs, in the system's own
+    configuration (:func:`wetclutch.cosimulation.run_downshift_cosim` with nothing but ``system`` and
+    ``fmu_dir``), run once per session for all the workers (:func:`fmu_runs.shared`): the tests that
+    compare against the same system's run share it."""
     from fmu_runs import shared
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = next(iter(built_fmus.values())).parent
-    return shared(("cosim_downshift", str(fmu_dir)), lambda: run_downshift_cosim(fmu_dir=fmu_dir))
+
+    def run(system: str = "downshift"):
+        return shared(("cosim_system_run", system, str(fmu_dir)),
+                      lambda: run_downshift_cosim(system=system, fmu_dir=fmu_dir))
+    return run
+
+
+@pytest.fixture(scope="session")
+def cosim_downshift(cosim_system_runs):
+    """The co-simulated downshift in its default configuration (Jacobi, hold, 1e-4 s), run once per
+    session for all the workers."""
+    return cosim_system_runs("downshift")
+
+
+@pytest.fixture(scope="session")
+def cosim_downshift_to_window(built_fmus):
+    """The same downshift ended by the controller at the end of the KPI window
+    (``ShiftController.end_run`` = 1, :data:`wetclutch.accuracy.END_AT_WINDOW`), run once per session
+    for all the workers: the fixed-step run at the system's step that the convergence and
+    variable-step studies compare with."""
+    from fmu_runs import shared
+    from wetclutch.accuracy import END_AT_WINDOW
+    from wetclutch.cosimulation import run_downshift_cosim
+    fmu_dir = next(iter(built_fmus.values())).parent
+    return shared(("cosim_downshift_to_window", str(fmu_dir)),
+                  lambda: run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir))

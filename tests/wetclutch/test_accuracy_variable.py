@@ -9,7 +9,7 @@ import json
 import pytest
 
 from cosim.algorithm.step_control import refinement
-from wetclutch import accuracy, scenarios
+from wetclutch import accuracy
 from wetclutch.systems import BASE_STEP
 from wetclutch.cosimulation import run_downshift_cosim
 
@@ -19,8 +19,9 @@ TARGET = ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3")
 
 
 @pytest.fixture(scope="module")
-def mono():
-    return scenarios.run_downshift().kpis
+def mono(downshift_reference):
+    """The monolithic downshift's KPIs (scenarios.run_downshift(), the session's reference run of it)."""
+    return downshift_reference.kpis
 
 
 def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
@@ -40,8 +41,11 @@ def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tm
         assert stats["events"] and all(a < b for a, b, _ in stats["events"])    # where it sat at the minimum
 
 
-def test_study_rows_and_step_plot(tmp_path):
+def test_study_rows_and_step_plot(tmp_path, monkeypatch, downshift_reference):
+    # the study's monolithic reference (scenarios.run_downshift()) is the session's run of it
+    monkeypatch.setattr(accuracy.scenarios, "run_downshift", lambda: downshift_reference)
     study = accuracy.run_study((), out_dir=tmp_path / "new", variable_tolerances=(accuracy.PLOT_TOLERANCE,))
+    assert study["reference"]["friction_work_J"] == downshift_reference.kpis["friction_work_J"]
     (row,) = study["rows"]
     assert row["algorithm"] == "variable" and row["status"] == "terminated" and row["do_steps"] > 0
     assert "| variable | hold | refresh | TOL 0.001 |" in (tmp_path / "new" / "accuracy.md").read_text()
@@ -68,11 +72,12 @@ PARTS = TARGET + ("clutch_friction_work_J", "brake_friction_work_J")
 
 
 @pytest.fixture(scope="module")
-def ladder():
+def ladder(cosim_downshift_to_window):
     """The default variable-step downshift (nothing but the tolerance: the system's 1e-4 s base step, the
     default minimum step and hold error at the sampled instants) at each tolerance of :data:`LADDER`, and
-    the fixed-step run of the system (Jacobi at that base step), each ending at the KPI window."""
-    fixed = run_downshift_cosim(accuracy.END_AT_WINDOW)
+    the fixed-step run of the system (Jacobi at that base step: the session's run), each ending at the KPI
+    window."""
+    fixed = cosim_downshift_to_window
     runs = {tol: run_downshift_cosim(accuracy.END_AT_WINDOW, algorithm="variable",
                                      algorithm_options={"step_tolerance": tol}) for tol in LADDER}
     return fixed, runs
