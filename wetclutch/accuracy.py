@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from cosim.errors import CosimError
 from cosim.output.result_files import replacing, write_whole
 
 from . import cosimulation, scenarios
@@ -89,7 +90,7 @@ def run_study(steps: Sequence[float] = DEFAULT_STEPS, *, configs=CONFIGS, fmu_di
                                                        fmu_dir=fmu_dir)
                 row = {"status": run.result.status, **compare(run.kpis, run.table, ref),
                        "do_steps": fixed_do_steps(run.result.info)}
-            except Exception as exc:  # a diverging configuration is a result of the study
+            except (CosimError, ArithmeticError) as exc:  # a diverging configuration is a result of the study
                 row = {"status": f"failed: {exc}"}
             row.update(algorithm=algorithm, extrapolation=extrapolation, feedthrough=feedthrough, step_size=h,
                        wall_time_s=time.perf_counter() - t0)
@@ -141,7 +142,7 @@ def variable_rows(tolerances: Sequence[float], ref, fmu_dir=None, out_dir: str |
                     Path(out_dir).mkdir(parents=True, exist_ok=True)
                     plot_steps({"time": run.result.time, "step_size": run.result["step_size"],
                                 "phase": run.table["phase"]}, tol, Path(out_dir))
-            except Exception as exc:  # a failing tolerance is a result of the study
+            except (CosimError, ArithmeticError) as exc:  # a failing tolerance is a result of the study
                 row["status"] = f"failed: {exc}"
         row["wall_time_s"] = time.perf_counter() - t0
         rows.append(row)
