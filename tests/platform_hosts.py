@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from fmu.standalone import zig_cache
 from fmu.standalone.toolchain import ZIG_TARGETS, zig_cc
 
 HOSTS = {2: Path(__file__).resolve().parent / "c_host" / "host.c",
@@ -44,12 +45,16 @@ def tool(name: str) -> str:
 
 
 def build_host(fmi_version: int, platform: str, out_dir: Path) -> Path:
-    """Compile the C host of ``fmi_version`` for ``platform`` (a platform tuple) into ``out_dir``."""
-    out = out_dir / f"host{fmi_version}-{platform}{'.exe' if 'windows' in platform else ''}"
-    cmd = [*zig_cc(), "-target", ZIG_TARGETS[platform], "-std=gnu11", "-O2", "-Wall", "-o", str(out),
-           str(HOSTS[fmi_version]), *([] if "windows" in platform else ["-ldl"])]
-    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=900, cwd=out_dir)
-    return out
+    """Compile the C host of ``fmi_version`` for ``platform`` (a platform tuple) into ``out_dir``
+    (in the staged folder of :mod:`fmu.standalone.zig_cache`: a host compiled before is zig's cached one)."""
+    name = f"host{fmi_version}-{platform}{'.exe' if 'windows' in platform else ''}"
+    with zig_cache.staged([HOSTS[fmi_version]], [HOSTS[2].parent]) as ((source,), (shared,), work):
+        built = work / name
+        built.unlink(missing_ok=True)
+        cmd = [*zig_cc(), "-target", ZIG_TARGETS[platform], "-std=gnu11", "-O2", "-Wall", f"-I{shared}", "-o",
+               str(built), str(source), *([] if "windows" in platform else ["-ldl"])]
+        subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=900, cwd=work)
+        return Path(shutil.copy(built, out_dir / name))
 
 
 def windows_path(path: Path) -> str:

@@ -14,7 +14,10 @@ components of every kind drops from 53 s to 37 s, and the downshift's results st
 bit (all 87 recorded columns of downshift, downshift-me-vehicle and downshift-fmi3 compared once by
 hand; tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset). Most of
 ``standalone_fmus``' time is the generator's (about 30 s for the HydraulicUnit), run once per
-component and process (:func:`fmu.standalone.build._generate`): 78 s for the whole fixture, was
+component and test session (:mod:`fmu.standalone.c_cache`, its folder named for the session and
+the commands it starts by ``$WETCLUTCH_STANDALONE_C_CACHE``, set here: the workers, the
+components' tests, the cross-compiles and ``build_fmu.py --standalone`` in a folder of its own
+take the C from there): 78 s for the whole fixture, was
 179 s (one shared, loaded 2-core machine). It is built once per test session, not once per
 pytest-xdist worker: in the session's build folder (``$WETCLUTCH_BUILD_DIR``, which the workers
 share, tests/conftest.py), by the first worker that asks, under a lock the others wait on.
@@ -28,6 +31,7 @@ from pathlib import Path
 import pytest
 
 from fmu.filelock import exclusive_lock
+from fmu.standalone.c_cache import CACHE_ENV
 from fmu.standalone.build import OPT_ENV, build_standalone, ensure_built_standalone, folder
 
 #: the folder of generated C to use instead of the generator (one subfolder per component)
@@ -35,6 +39,7 @@ GENERATED_ENV = "WETCLUTCH_STANDALONE_C"
 #: the optimization level of the tests' standalone binaries (module docstring)
 TEST_OPT_LEVEL = "-O1"
 os.environ.setdefault(OPT_ENV, TEST_OPT_LEVEL)
+os.environ.setdefault(CACHE_ENV, str(Path(os.environ["WETCLUTCH_BUILD_DIR"]) / "cache" / "standalone-c"))
 #: the kinds of standalone FMU: name -> (interface, FMI version)
 KINDS = {"cs2": ("cs", 2), "me2": ("me", 2), "cs3": ("cs", 3), "me3": ("me", 3)}
 

@@ -42,6 +42,7 @@ from fmu.build import COMPONENTS, LOCK, MODEL_EXCHANGE_COMPONENTS, VENDOR_FMUS, 
 from fmu.build import sources_digest as packages_digest
 from fmu.cfmu import CFmuError, compile_c_fmu
 from fmu.filelock import exclusive_lock
+from fmu.standalone import c_cache
 from fmu.standalone import description as descriptions
 from fmu.standalone import sources
 
@@ -268,35 +269,17 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     return _zip(tree_root, work / f"{name}.fmu")
 
 
-#: the generator's folders of this process by component and digest of the packages it reads: the
-#: component's C is the same for every kind (FMI 2.0 / 3.0, CS / ME), generated once (the
-#: HydraulicUnit's takes about 30 s)
-_GENERATED: dict[str, Path] = {}
-
-
 def _generate(name: str) -> Path:
-    """The folder of the generator's C of component ``name`` (fmu/standalone/generate.py): the one
-    this process generated from the same packages, else a new one kept for the process."""
-    key = f"{name} {packages_digest()}"
-    cached = _GENERATED.get(key)
-    if cached is not None and (cached / f"{name}_model.c").is_file():
-        return cached
-    keep = Path(tempfile.gettempdir()) / f"wetclutch-standalone-generated-{os.getpid()}"
-    if not _GENERATED:
-        atexit.register(shutil.rmtree, keep, True)
-    dest = keep / f"{len(_GENERATED)}-{name}"
-    shutil.rmtree(dest, ignore_errors=True)
+    """The folder of the generator's C of component ``name`` (fmu/standalone/generate.py), generated
+    once for the same sources and kept (:func:`fmu.standalone.c_cache.generated_c`: the HydraulicUnit's
+    takes about 30 s, and every kind and every process of a test session uses the same)."""
     try:
-        from fmu.standalone.generate import generate
+        return c_cache.generated_c(name)
     except ImportError as exc:
         raise BuildError(f"building {name} standalone: the C generator fmu.standalone.generate is not "
                          f"importable ({exc})") from exc
-    try:
-        generate(name, dest)
     except Exception as exc:  # the generator's own errors name the block
         raise BuildError(f"generating the C of {name} failed: {type(exc).__name__}: {exc}") from exc
-    _GENERATED[key] = dest
-    return dest
 
 
 def _model_unit(name: str, component: Path) -> str:

@@ -8,11 +8,12 @@ Values in the units of the variables, times in s. A call that returns WC_ERROR r
 from __future__ import annotations
 
 import ctypes
+import shutil
 import subprocess
 from pathlib import Path
 
 from fmu.shim import c_compiler
-from fmu.standalone.generate import generate
+from fmu.standalone.c_cache import generated_c
 
 __all__ = ["CModel", "CModelError", "compile_component", "CFLAGS"]
 
@@ -28,9 +29,11 @@ class CModelError(RuntimeError):
 
 
 def compile_component(name: str, workdir: str | Path, timeout: float = 120.0) -> Path:
-    """Generate component ``name`` into ``workdir`` and compile it to ``workdir/<name>.so``."""
+    """Generate component ``name`` into ``workdir`` (the generator's C as :func:`fmu.standalone.c_cache.generated_c`
+    keeps it for the same sources) and compile it to ``workdir/<name>.so``."""
     workdir = Path(workdir)
-    src = generate(name, workdir)
+    shutil.copytree(generated_c(name), workdir, dirs_exist_ok=True)
+    src = workdir / f"{name}_model.c"
     lib = workdir / f"{name}.so"
     cmd = [*c_compiler("a standalone component"), *CFLAGS, "-o", str(lib), str(src), "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)

@@ -26,7 +26,10 @@ wine and under qemu: tests/fmu/test_platforms.py). Each binary is compiled with
 exported, and :func:`fmu.standalone.binary_check.check_exports` checks that for every binary built.
 
 The first build for a target compiles that target's C library into zig's cache (``~/.cache/zig``;
-minutes for Windows' mingw-w64, seconds for the others); later builds take about a second each.
+minutes for Windows' mingw-w64, seconds for the others); later builds take about a second each, and
+a build of C compiled before (the same files, flags and target) takes zig's cached library: zig runs
+with a lib folder and on source and output folders whose paths do not change from one build or
+virtual environment to the next (:mod:`fmu.standalone.zig_cache`; zig keys its cache on paths).
 """
 from __future__ import annotations
 
@@ -42,6 +45,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from fmu.cfmu import fmi_headers
+from fmu.standalone import zig_cache
 from fmu.standalone.binary_check import BinaryCheckError, check_exports
 
 #: platform tuple -> zig's target triple (with the oldest C library / OS release it links against)
@@ -67,12 +71,13 @@ class ToolchainError(RuntimeError):
 
 
 def zig_cc() -> list[str]:
-    """The command of zig's C compiler (``python -m ziglang cc``), or :class:`ToolchainError` when the
-    ``ziglang`` package is not installed."""
+    """The command of zig's C compiler (``python -m ziglang cc``, with the lib folder of
+    :func:`fmu.standalone.zig_cache.zig_env`), or :class:`ToolchainError` when the ``ziglang``
+    package is not installed."""
     if importlib.util.find_spec("ziglang") is None:
         raise ToolchainError(f"cross-compiling FMU binaries needs the PyPI package ziglang, which {sys.executable} "
                              "does not have: pip install ziglang (or pip install -e . in this project)")
-    return [sys.executable, "-m", "ziglang", "cc"]
+    return [*zig_cache.zig_env(), sys.executable, "-m", "ziglang", "cc"]
 
 
 def binary_path(model_identifier: str, fmi_version: int, platform: str) -> str:
@@ -153,12 +158,13 @@ def compile_binaries(sources, include_dirs, model_identifier: str, fmi_version: 
     if unknown or not platforms:
         raise ToolchainError(f"{what}: unknown platform(s) {unknown or platforms} (known: {', '.join(PLATFORMS)})")
     cc, out_dir, built = zig_cc(), Path(out_dir), {}
-    with tempfile.TemporaryDirectory(prefix=f"zigcc-{model_identifier}-") as tmp:
+    with zig_cache.staged(sources, include_dirs) as (sources, include_dirs, tmp):
         for platform in platforms:
             inside = binary_path(model_identifier, fmi_version, platform)
             work = Path(tmp) / platform
-            work.mkdir()
+            work.mkdir(exist_ok=True)
             lib = work / Path(inside).name
+            lib.unlink(missing_ok=True)
             _compile(cc, sources, include_dirs, platform, lib, list(extra_flags), what)
             built.setdefault(inside, []).append((platform, lib))
         result = {}

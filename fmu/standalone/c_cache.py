@@ -1,0 +1,69 @@
+"""The generator's C of each component, generated once for the sources it is generated from and
+kept: :func:`generated_c`.
+
+The C of a component (:func:`fmu.standalone.generate.generate`: the trace of its blocks, seconds
+to half a minute of CPU) is the same for every kind of FMU (FMI 2.0 / 3.0, CS / ME) and every
+platform, and depends on nothing but the packages the generator reads (blocks, siunits, fmu:
+:func:`fmu.build.sources_digest`) and the Python that runs it. It is kept in
+``<cache>/<component>-<digest>/`` of those, so that the builds of every process that has the
+same sources take it from there: the four ``build_fmu.py --standalone`` commands of the kinds,
+and in a test session every pytest-xdist worker and every command a test runs, generate each
+component once. ``<cache>``: ``$WETCLUTCH_STANDALONE_C_CACHE``, else ``cache/standalone-c`` of
+the build folder (``$WETCLUTCH_BUILD_DIR``, default ``build/``; the tests' session folder). An
+entry is written under a lock (:func:`fmu.filelock.exclusive_lock`: two processes wanting it
+generate it once) into a private folder renamed into place whole; an entry whose sources changed
+is never looked up again (its digest differs), and the cache folder may be removed at any time.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from fmu.build import sources_digest
+from fmu.filelock import exclusive_lock
+
+__all__ = ["CACHE_ENV", "cache_dir", "generated_c"]
+
+#: the environment variable naming the cache folder (module docstring)
+CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
+
+
+def cache_dir() -> Path:
+    """The folder of the kept C (module docstring)."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    build = os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build"
+    return Path(build) / "cache" / "standalone-c"
+
+
+def _digest(name: str) -> str:
+    """What the C of ``name`` is generated from: the packages, Python and numpy (the trace's arithmetic)."""
+    text = f"{name} {sources_digest()} {sys.version} numpy {importlib.metadata.version('numpy')}"
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def generated_c(name: str) -> Path:
+    """The folder of the generator's C of component ``name`` (``<name>_model.c`` and the runtime
+    files it includes): the kept one, else generated now and kept. The generator's errors are raised
+    as they come (the callers name the component)."""
+    dest = cache_dir() / f"{name}-{_digest(name)}"
+    if (dest / f"{name}_model.c").is_file():
+        return dest
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with exclusive_lock(dest.parent / f".{name}.lock"):
+        if (dest / f"{name}_model.c").is_file():        # another process generated it meanwhile
+            return dest
+        from fmu.standalone.generate import generate
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=dest.parent))
+        try:
+            generate(name, tmp / "c")
+            shutil.rmtree(dest, ignore_errors=True)      # a folder left without its model file
+            os.rename(tmp / "c", dest)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return dest

@@ -1,0 +1,112 @@
+"""The caches of the standalone builds serve what a build without them would make, and nothing stale:
+
+* :mod:`fmu.standalone.zig_cache`: zig runs on a copy of its lib folder at a path that is the same
+  for every virtual environment with the same ``ziglang``, and compiles in a folder named by the
+  content of what it compiles: the same C from another folder compiles in the same place (zig's
+  cache then has it), a changed header in another place, with the new value in the binary;
+* :mod:`fmu.standalone.c_cache`: the generator runs once for the same sources, its kept C is byte
+  for byte what it writes, other sources generate anew, and a generator that fails keeps nothing.
+"""
+from __future__ import annotations
+
+import ctypes
+import filecmp
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmu.standalone import c_cache, zig_cache
+from fmu.standalone import generate as generator
+from fmu.standalone.toolchain import ZIG_TARGETS, zig_cc
+
+SOURCE = '#include "value.h"\n__attribute__((visibility("default"))) int value(void) { return VALUE; }\n'
+
+
+def _write(parent: Path, value: int) -> Path:
+    """``parent/src/value.c`` returning ``value`` (its header's)."""
+    folder = parent / "src"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "value.h").write_text(f"#define VALUE {value}\n")
+    (folder / "value.c").write_text(SOURCE)
+    return folder / "value.c"
+
+
+def _compile_and_call(source: Path, tmp_path: Path) -> tuple[Path, int]:
+    """(the staged source, what ``value()`` returns) of ``source`` compiled by zig for this machine."""
+    with zig_cache.staged([source], [source.parent]) as ((staged,), (include,), work):
+        lib = work / "value.so"
+        lib.unlink(missing_ok=True)
+        subprocess.run([*zig_cc(), "-target", ZIG_TARGETS["x86_64-linux"], "-shared", "-fPIC", "-O1",
+                        f"-I{include}", "-o", str(lib), str(staged)], check=True, capture_output=True,
+                       text=True, timeout=300, cwd=work)
+        kept = Path(tmp_path / f"value-{len(list(tmp_path.glob('value-*.so')))}.so")
+        kept.write_bytes(lib.read_bytes())
+    return staged, ctypes.CDLL(str(kept)).value()
+
+
+def test_the_same_c_compiles_in_one_staged_folder_and_a_changed_header_anew(tmp_path):
+    first, one = _compile_and_call(_write(tmp_path / "a", 1), tmp_path)
+    again, one_again = _compile_and_call(_write(tmp_path / "b", 1), tmp_path)     # the same files elsewhere
+    assert (one, one_again) == (1, 1) and again == first
+    assert first.is_relative_to(zig_cache.cache_root()) and not first.is_relative_to(tmp_path)
+    changed, two = _compile_and_call(_write(tmp_path / "b", 2), tmp_path)          # b's header changed
+    assert two == 2 and changed != first
+    assert _compile_and_call(_write(tmp_path / "c", 1), tmp_path) == (first, 1)   # and back: the first
+
+
+def test_zig_runs_on_a_lib_folder_whose_path_is_the_same_for_every_environment(tmp_path, monkeypatch):
+    assert zig_cc()[:2] == ["env", f"ZIG_LIB_DIR={zig_cache.lib_dir()}"]
+    assert zig_cache.lib_dir().is_relative_to(zig_cache.cache_root())
+    assert not zig_cache.lib_dir().is_relative_to(sys.prefix)         # not inside the virtual environment
+    assert (zig_cache.lib_dir() / "libc" / "include" / "generic-glibc" / "math.h").is_file()
+    package = tmp_path / "site-packages" / "ziglang" / "lib"            # a package's lib folder in small
+    (package / "include").mkdir(parents=True)
+    (package / "include" / "a.h").write_text("int a;\n")
+    (package / "zig.h").write_text("int z;\n")
+    monkeypatch.setattr(zig_cache, "_package_lib", lambda: package)
+    monkeypatch.setenv("ZIG_GLOBAL_CACHE_DIR", str(tmp_path / "zig"))
+    made = zig_cache.lib_dir.__wrapped__()                    # a new cache folder: the copy is made there
+    assert made.parent == tmp_path / "zig" / "wetclutch" and made.name.startswith("lib-")
+    assert sorted(str(p.relative_to(made)) for p in made.rglob("*")) == [zig_cache.COMPLETE, "include",
+                                                                         "include/a.h", "zig.h"]
+    assert made == zig_cache.lib_dir.__wrapped__()            # and found there again, not made twice
+    (package / "zig.h").unlink()                              # another ziglang installed: another folder
+    (package / "zig.h").write_text("int z, y;\n")
+    assert zig_cache.lib_dir.__wrapped__() != made and (made / "zig.h").read_text() == "int z;\n"
+
+
+def test_the_generator_runs_once_for_the_same_sources(tmp_path, monkeypatch):
+    monkeypatch.setenv(c_cache.CACHE_ENV, str(tmp_path / "cache"))
+    calls = []
+    real = generator.generate
+    monkeypatch.setattr(generator, "generate", lambda name, out: (calls.append(name), real(name, out))[1])
+    kept = c_cache.generated_c("Vehicle")
+    assert c_cache.generated_c("Vehicle") == kept and calls == ["Vehicle"]
+    real("Vehicle", tmp_path / "direct")
+    names = sorted(p.name for p in (tmp_path / "direct").iterdir())
+    assert names == sorted(p.name for p in kept.iterdir()) and "Vehicle_model.c" in names
+    assert all(filecmp.cmp(kept / n, tmp_path / "direct" / n, shallow=False) for n in names)
+    monkeypatch.setattr(c_cache, "sources_digest", lambda: "other sources")
+    monkeypatch.setattr(generator, "generate", lambda name, out: (calls.append(name), _fake(name, out)))
+    other = c_cache.generated_c("Vehicle")
+    assert other != kept and calls == ["Vehicle", "Vehicle"] and (other / "Vehicle_model.c").read_text() == "/* */"
+
+
+def _fake(name, out):
+    Path(out).mkdir(parents=True)
+    (Path(out) / f"{name}_model.c").write_text("/* */")
+
+
+def test_a_generator_that_fails_keeps_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv(c_cache.CACHE_ENV, str(tmp_path / "cache"))
+
+    def half(name, out):
+        Path(out).mkdir(parents=True)
+        (Path(out) / f"{name}_model.c").write_text("/* half */")
+        raise RuntimeError("the trace failed")
+    monkeypatch.setattr(generator, "generate", half)
+    with pytest.raises(RuntimeError, match="the trace failed"):
+        c_cache.generated_c("Motor")
+    assert [p.name for p in (tmp_path / "cache").iterdir()] == [".Motor.lock"]      # no entry, no half folder
