@@ -1,6 +1,6 @@
 """The C test hosts (tests/c_host/host.c: FMI 2.0; tests/c_host_fmi3/host3.c: FMI 3.0) built for
 another platform and run there by emulation: x86-64 Windows under wine (one wine prefix and one
-persistent wineserver for the whole session, started by :func:`wine_session`), aarch64 Linux under
+persistent wineserver for the whole session, started in the background by :func:`wine_session`), aarch64 Linux under
 qemu-user with Debian's aarch64 glibc as its sysroot. The hosts are cross-compiled with the same
 toolchain as the FMU binaries (:mod:`fmu.standalone.toolchain`: ``python -m ziglang cc``).
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import threading
 from pathlib import Path
 
 import pytest
@@ -93,19 +94,45 @@ class Wine:
         subprocess.run([self.server, "-k"], env=self.env, timeout=60)
 
 
-def wine_session(tmp_path_factory):
-    """The generator of a session fixture: a :class:`Wine` in a fresh prefix, its server ended after."""
-    prefix = tmp_path_factory.mktemp("wine") / "prefix"
-    wine = None
-    try:
-        wine = Wine(prefix)
-        yield wine
-    finally:
-        if wine is not None:
-            wine.close()
-        elif prefix.is_dir():           # the server was started, the prefix's initialization failed
+class WineBoot:
+    """A :class:`Wine` in a fresh prefix, made in a background thread (``wineboot --init``: seconds,
+    much of it waiting for wine's services), so that it overlaps what runs meanwhile; :meth:`get`
+    waits for it and raises what its making raised (a missing wine: skip, or fail under CI)."""
+
+    def __init__(self, prefix: Path):
+        self.prefix, self._made = prefix, None
+        self._thread = threading.Thread(target=self._make, name="wineboot", daemon=True)
+        self._thread.start()
+
+    def _make(self) -> None:
+        try:
+            self._made = Wine(self.prefix)
+        except BaseException as exc:          # pytest's skip / fail too: raised again by get()
+            self._made = exc
+
+    def get(self) -> Wine:
+        self._thread.join()
+        if isinstance(self._made, BaseException):
+            raise self._made
+        return self._made
+
+    def close(self) -> None:
+        """End the server (also of a prefix whose initialization failed half-way)."""
+        self._thread.join()
+        if isinstance(self._made, Wine):
+            self._made.close()
+        elif self.prefix.is_dir():
             subprocess.run([shutil.which("wineserver") or "wineserver", "-k"], timeout=60,
-                           env={**os.environ, "WINEPREFIX": str(prefix)})
+                           env={**os.environ, "WINEPREFIX": str(self.prefix)})
+
+
+def wine_session(tmp_path_factory):
+    """The generator of a session fixture: a :class:`WineBoot` started now, its server ended after."""
+    boot = WineBoot(tmp_path_factory.mktemp("wine") / "prefix")
+    try:
+        yield boot
+    finally:
+        boot.close()
 
 
 def run_aarch64(exe: Path, args: list[str], text: str) -> subprocess.CompletedProcess:

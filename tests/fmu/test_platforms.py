@@ -159,8 +159,21 @@ def hosts(tmp_path_factory) -> dict[tuple[int, str], Path]:
 
 
 @pytest.fixture(scope="session")
-def wine(tmp_path_factory):
+def wine_boot(tmp_path_factory):
     yield from ph.wine_session(tmp_path_factory)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _wine_starts_early(request):
+    """wine's prefix is initialized in the background from the module's first test on, while the
+    FMUs and hosts are built (when a test of the session runs under wine)."""
+    if any("wine" in getattr(item, "fixturenames", ()) for item in request.session.items):
+        request.getfixturevalue("wine_boot")
+
+
+@pytest.fixture(scope="session")
+def wine(wine_boot):
+    return wine_boot.get()
 
 
 _LINUX_RUNS: dict[str, list[str]] = {}
