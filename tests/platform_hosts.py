@@ -1,6 +1,6 @@
 """The C test hosts (tests/c_host/host.c: FMI 2.0; tests/c_host_fmi3/host3.c: FMI 3.0) built for
 another platform and run there by emulation: x86-64 Windows under wine (one wine prefix and one
-persistent wineserver for the whole session, started by :func:`wine_session`), aarch64 Linux under
+persistent wineserver for the whole session, started in the background by :func:`wine_session`), aarch64 Linux under
 qemu-user with Debian's aarch64 glibc as its sysroot. The hosts are cross-compiled with the same
 toolchain as the FMU binaries (:mod:`fmu.standalone.toolchain`: ``python -m ziglang cc``).
 
@@ -13,10 +13,12 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import threading
 from pathlib import Path
 
 import pytest
 
+from fmu.standalone import zig_cache
 from fmu.standalone.toolchain import ZIG_TARGETS, zig_cc
 
 HOSTS = {2: Path(__file__).resolve().parent / "c_host" / "host.c",
@@ -44,12 +46,16 @@ def tool(name: str) -> str:
 
 
 def build_host(fmi_version: int, platform: str, out_dir: Path) -> Path:
-    """Compile the C host of ``fmi_version`` for ``platform`` (a platform tuple) into ``out_dir``."""
-    out = out_dir / f"host{fmi_version}-{platform}{'.exe' if 'windows' in platform else ''}"
-    cmd = [*zig_cc(), "-target", ZIG_TARGETS[platform], "-std=gnu11", "-O2", "-Wall", "-o", str(out),
-           str(HOSTS[fmi_version]), *([] if "windows" in platform else ["-ldl"])]
-    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=900, cwd=out_dir)
-    return out
+    """Compile the C host of ``fmi_version`` for ``platform`` (a platform tuple) into ``out_dir``
+    (in the staged folder of :mod:`fmu.standalone.zig_cache`: a host compiled before is zig's cached one)."""
+    name = f"host{fmi_version}-{platform}{'.exe' if 'windows' in platform else ''}"
+    with zig_cache.staged([HOSTS[fmi_version]], [HOSTS[2].parent]) as ((source,), (shared,), work):
+        built = work / name
+        built.unlink(missing_ok=True)
+        cmd = [*zig_cc(), "-target", ZIG_TARGETS[platform], "-std=gnu11", "-O2", "-Wall", f"-I{shared}", "-o",
+               str(built), str(source), *([] if "windows" in platform else ["-ldl"])]
+        subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=900, cwd=work)
+        return Path(shutil.copy(built, out_dir / name))
 
 
 def windows_path(path: Path) -> str:
@@ -88,19 +94,45 @@ class Wine:
         subprocess.run([self.server, "-k"], env=self.env, timeout=60)
 
 
-def wine_session(tmp_path_factory):
-    """The generator of a session fixture: a :class:`Wine` in a fresh prefix, its server ended after."""
-    prefix = tmp_path_factory.mktemp("wine") / "prefix"
-    wine = None
-    try:
-        wine = Wine(prefix)
-        yield wine
-    finally:
-        if wine is not None:
-            wine.close()
-        elif prefix.is_dir():           # the server was started, the prefix's initialization failed
+class WineBoot:
+    """A :class:`Wine` in a fresh prefix, made in a background thread (``wineboot --init``: seconds,
+    much of it waiting for wine's services), so that it overlaps what runs meanwhile; :meth:`get`
+    waits for it and raises what its making raised (a missing wine: skip, or fail under CI)."""
+
+    def __init__(self, prefix: Path):
+        self.prefix, self._made = prefix, None
+        self._thread = threading.Thread(target=self._make, name="wineboot", daemon=True)
+        self._thread.start()
+
+    def _make(self) -> None:
+        try:
+            self._made = Wine(self.prefix)
+        except BaseException as exc:          # pytest's skip / fail too: raised again by get()
+            self._made = exc
+
+    def get(self) -> Wine:
+        self._thread.join()
+        if isinstance(self._made, BaseException):
+            raise self._made
+        return self._made
+
+    def close(self) -> None:
+        """End the server (also of a prefix whose initialization failed half-way)."""
+        self._thread.join()
+        if isinstance(self._made, Wine):
+            self._made.close()
+        elif self.prefix.is_dir():
             subprocess.run([shutil.which("wineserver") or "wineserver", "-k"], timeout=60,
-                           env={**os.environ, "WINEPREFIX": str(prefix)})
+                           env={**os.environ, "WINEPREFIX": str(self.prefix)})
+
+
+def wine_session(tmp_path_factory):
+    """The generator of a session fixture: a :class:`WineBoot` started now, its server ended after."""
+    boot = WineBoot(tmp_path_factory.mktemp("wine") / "prefix")
+    try:
+        yield boot
+    finally:
+        boot.close()
 
 
 def run_aarch64(exe: Path, args: list[str], text: str) -> subprocess.CompletedProcess:
