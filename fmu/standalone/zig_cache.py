@@ -12,7 +12,7 @@ was compiled again by every build of it, for every platform.
 
 * :func:`lib_dir`: the ``ziglang`` package's ``lib`` folder copied (hard links where the file
   system allows, else copies) to ``<zig cache>/wetclutch/lib-<version>-<digest>`` (named by the
-  package's version and its files' names, sizes and times), given to zig as ``ZIG_LIB_DIR``
+  package's version and its files' names and sizes), given to zig as ``ZIG_LIB_DIR``
   (:func:`zig_env`); every environment with the same ``ziglang`` shares it.
 * :func:`staged`: the folders a compile reads (its sources' and its include folders) copied to
   ``<zig cache>/wetclutch/src/<digest>/in/<i>/<folder name>`` (named by their files' names and
@@ -82,7 +82,8 @@ def lib_dir() -> Path | None:
     for folder, _, files in sorted(os.walk(src)):
         for name in sorted(files):
             st = os.stat(Path(folder) / name)
-            h.update(f"{Path(folder, name).relative_to(src)} {st.st_size} {st.st_mtime_ns}\n".encode())
+            h.update(f"{Path(folder, name).relative_to(src)} {st.st_size}\n".encode())   # not its time: the
+            # same wheel installed into another environment has the same files at other times
     dest = cache_root() / f"lib-{importlib.metadata.version('ziglang')}-{h.hexdigest()[:16]}"
     if (dest / COMPLETE).is_file():
         return dest
