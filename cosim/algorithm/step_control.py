@@ -46,15 +46,18 @@ DEFAULT_TOLERANCE = 1e-3
 
 def refinement(base_step: float, tol: float) -> int:
     """The integer ``r`` the variable-step master divides the base step [s] by at the step tolerance ``tol``
-    (module docstring, "Resolution"): the smallest divisor of the base step in nanoseconds that is at least
-    ``sqrt(DEFAULT_TOLERANCE / tol)`` (1 from the default tolerance up; a base step of no whole number of
-    nanoseconds: that root rounded up, and the master refuses the grid)."""
+    (module docstring, "Resolution"): the smallest divisor of the base step in nanoseconds from
+    ``sqrt(DEFAULT_TOLERANCE / tol)`` to twice that (1 from the default tolerance up), else the largest
+    divisor below it (a base step with few divisors, e.g. 100042 ns = 2 x 50021: a grid coarser than the
+    tolerance asks, never one of a few nanoseconds); a base step of no whole number of nanoseconds: that
+    root rounded up, and the master refuses the grid."""
     r = max(1, math.ceil(math.sqrt(DEFAULT_TOLERANCE / tol) * (1 - 1e-9)))
     h_ns = base_step * 1e9
     if r == 1 or abs(h_ns - round(h_ns)) > 1e-6 * max(1.0, h_ns):
         return r
     h_ns = round(h_ns)
-    return next((d for d in range(r, h_ns + 1) if h_ns % d == 0), r)
+    return next((d for d in range(r, 2 * r + 1) if h_ns % d == 0), None) or next(
+        d for d in range(r - 1, 0, -1) if h_ns % d == 0)
 
 
 class PIController:

@@ -815,6 +815,14 @@ static int restore_all(Loop *L, int n, int slot) {
     return 0;
 }
 
+/* counts() of a call that has not begun: save(), restore() and attempt() start with it, so that a
+ * call refused for its arguments reports nothing done (not the previous call's counts) */
+static void reset_counts(Loop *L) {
+    L->phase = 0;
+    for (int q = 0; q < 3; q++) L->att_called[q] = L->att_stepped[q] = 0;
+    L->saved = L->restored = 0;
+}
+
 static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *what) {
     int n;
     if (sub_mode(L, what) < 0) return -1;
@@ -827,7 +835,6 @@ static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *wh
         return -1;
     }
     if ((n = tuple_ints(slaves, L->att_slave, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0) return -1;
-    L->saved = L->restored = 0;
     L->busy_slave = L->busy_op = -1;
     return n;
 }
@@ -835,6 +842,7 @@ static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *wh
 static PyObject *Loop_save(Loop *L, PyObject *args) {
     PyObject *slaves;
     int slot, n, r = 0;
+    reset_counts(L);
     if (!PyArg_ParseTuple(args, "O!i:save", &PyTuple_Type, &slaves, &slot)
         || (n = parse_slaves_slot(L, slaves, slot, "save")) < 0)
         return NULL;
@@ -850,6 +858,7 @@ static PyObject *Loop_save(Loop *L, PyObject *args) {
 static PyObject *Loop_restore(Loop *L, PyObject *args) {
     PyObject *slaves;
     int slot, n, r;
+    reset_counts(L);
     if (!PyArg_ParseTuple(args, "O!i:restore", &PyTuple_Type, &slaves, &slot)
         || (n = parse_slaves_slot(L, slaves, slot, "restore")) < 0)
         return NULL;
@@ -887,6 +896,7 @@ static PyObject *Loop_attempt(Loop *L, PyObject *args) {
     int g[3], n, r;
     PyObject *steps[3], *reads[3], *slaves;
     Sub S[3];
+    reset_counts(L);
     if (!PyArg_ParseTuple(args, "LL(iO!O!L)(iO!O!L)(iO!O!L)O!:attempt", &k, &k2,
                           &g[0], &PyTuple_Type, &steps[0], &PyTuple_Type, &reads[0], &rk[0],
                           &g[1], &PyTuple_Type, &steps[1], &PyTuple_Type, &reads[1], &rk[1],
@@ -898,10 +908,8 @@ static PyObject *Loop_attempt(Loop *L, PyObject *args) {
         PyErr_SetString(PyExc_ValueError, "attempt(): bad base steps");
         return NULL;
     }
-    for (int q = 0; q < 3; q++) {
-        L->att_called[q] = L->att_stepped[q] = 0;
+    for (int q = 0; q < 3; q++)
         if (parse_sub(L, q, g[q], steps[q], reads[q], rk[q], &S[q]) < 0) return NULL;
-    }
     L->slave = -1;
     L->k = k;
     L->phase = 0;

@@ -97,8 +97,8 @@ class TimeSeriesObserver(Observer):
             units.append("s")
             types.append("Real")
         self.sources = sources
-        grid = getattr(record, "grid", None)     # uniform: a row per base step and the first (events: more)
-        expected = grid.steps + 1 if self._uniform and grid is not None else None
+        grid = getattr(record, "grid", None)     # uniform: a row per recorded step, the first and the last
+        expected = grid.steps // record.record_every + 2 if self._uniform and grid is not None else None
         self.recorder = TimeSeriesRecorder(cols, sources, units, types, self.output_dir,
                                            keep_in_memory=self.keep_in_memory, expected_rows=expected)
 

@@ -11,7 +11,7 @@ import pytest
 
 import cosim
 from cfmu_build import chain_system, oscillator_exact, oscillator_system
-from cosim.algorithm.step_control import halved, read_schedule, write_schedule
+from cosim.algorithm.step_control import halved, read_schedule, refinement, write_schedule
 from cosim.algorithm.variable_step import StepSizeError
 from cosim.algorithm.error_estimate import compare
 from cosim.cli import main
@@ -383,3 +383,12 @@ def test_without_a_sampled_component_the_default_bounds_the_chord_term(c_fmus, t
     print(f"default {default}, step doubling alone {alone}")
     assert all(d < 0.8 * a for d, a in zip(default, alone))
     assert all(b < 0.7 * a for a, b in zip(default, default[1:]))
+
+
+def test_the_grid_follows_the_tolerance_by_a_divisor_near_its_root():
+    """The base step is divided by its smallest divisor from sqrt(1e-3 / TOL) to twice that: the
+    downshift's 1e-4 s by 1, 1, 4, 10 at TOL 1e-2 ... 1e-5; a base step with few divisors
+    (100042 ns = 2 x 50021) by the largest divisor below, never by 50021 (a grid of 2 ns)."""
+    assert [refinement(1e-4, tol) for tol in (1e-2, 1e-3, 1e-4, 1e-5)] == [1, 1, 4, 10]
+    assert refinement(100042e-9, 1e-4) == 2
+    assert refinement(21e-9, 1e-5) == 7
