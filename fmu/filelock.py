@@ -23,7 +23,8 @@ __all__ = ["exclusive_lock"]
 
 
 @contextlib.contextmanager
-def exclusive_lock(lock_path: str | os.PathLike, *, wait_message=None, wait_after_s: float = 1.0) -> Iterator[Path]:
+def exclusive_lock(lock_path: str | os.PathLike, *, wait_message=None, wait_after_s: float = 1.0,
+                   blocking: bool = True) -> Iterator[Path]:
     """Hold an exclusive ``flock`` on ``lock_path`` (created with its folder) inside the block.
 
     ==============  ====================================================================
@@ -31,6 +32,7 @@ def exclusive_lock(lock_path: str | os.PathLike, *, wait_message=None, wait_afte
     wait_message    optional callable(str): told once when the lock is held by another
                     process for longer than ``wait_after_s`` (e.g. to print "waiting for ...")
     wait_after_s    seconds to wait quietly before ``wait_message`` is called
+    blocking        False: raise :class:`BlockingIOError` at once when another process holds it
     ==============  ====================================================================
     """
     path = Path(lock_path)
@@ -40,6 +42,8 @@ def exclusive_lock(lock_path: str | os.PathLike, *, wait_message=None, wait_afte
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            if not blocking:
+                raise
             deadline = time.monotonic() + wait_after_s
             told = False
             while True:

@@ -12,7 +12,9 @@ component once. ``<cache>``: ``$WETCLUTCH_STANDALONE_C_CACHE``, else ``cache/sta
 the build folder (``$WETCLUTCH_BUILD_DIR``, default ``build/``; the tests' session folder). An
 entry is written under a lock (:func:`fmu.filelock.exclusive_lock`: two processes wanting it
 generate it once) into a private folder renamed into place whole; an entry whose sources changed
-is never looked up again (its digest differs), and the cache folder may be removed at any time.
+is never looked up again (its digest differs): when a component's C is generated, its entries
+beyond the :data:`KEEP` most recently used are removed (an entry folder's time is set at each
+lookup; nothing is added to it, as its files are the FMUs' ``sources/``). The cache folder may be removed at any time.
 """
 from __future__ import annotations
 
@@ -27,10 +29,13 @@ from pathlib import Path
 from fmu.build import sources_digest
 from fmu.filelock import exclusive_lock
 
-__all__ = ["CACHE_ENV", "cache_dir", "generated_c"]
+__all__ = ["CACHE_ENV", "KEEP", "cache_dir", "generated_c"]
 
 #: the environment variable naming the cache folder (module docstring)
 CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
+#: how many entries of one component are kept (the newest one and those of other sources still
+#: in use, e.g. another checkout sharing the folder through :data:`CACHE_ENV`)
+KEEP = 3
 
 
 def cache_dir() -> Path:
@@ -53,6 +58,7 @@ def generated_c(name: str) -> Path:
     as they come (the callers name the component)."""
     dest = cache_dir() / f"{name}-{_digest(name)}"
     if (dest / f"{name}_model.c").is_file():
+        _touch(dest)
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(dest.parent / f".{name}.lock"):
@@ -64,6 +70,36 @@ def generated_c(name: str) -> Path:
             generate(name, tmp / "c")
             shutil.rmtree(dest, ignore_errors=True)      # a folder left without its model file
             os.rename(tmp / "c", dest)
+            _touch(dest)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+        _prune(name, dest)
     return dest
+
+
+def _touch(entry: Path) -> None:
+    """Mark an entry used now: its folder's time (a read-only cache folder stays unmarked)."""
+    try:
+        os.utime(entry)
+    except OSError:
+        pass
+
+
+def _is_entry_of(name: str, folder: str) -> bool:
+    """Whether ``folder`` is the name of an entry of component ``name``: ``<name>-<24 hex digits>``."""
+    digest = folder[len(name) + 1:]
+    return folder.startswith(f"{name}-") and len(digest) == 24 and all(c in "0123456789abcdef" for c in digest)
+
+
+def _prune(name: str, dest: Path) -> None:
+    """Remove the entries of component ``name`` beyond the :data:`KEEP` most recently used (under
+    the component's lock, which the caller holds)."""
+    def last_use(entry: Path) -> float:
+        try:
+            return entry.stat().st_mtime
+        except OSError:
+            return 0.0
+    entries = (e for e in dest.parent.iterdir() if e != dest and e.is_dir() and _is_entry_of(name, e.name))
+    others = sorted(entries, key=last_use, reverse=True)
+    for entry in others[KEEP - 1:]:
+        shutil.rmtree(entry, ignore_errors=True)

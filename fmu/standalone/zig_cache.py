@@ -18,7 +18,11 @@ was compiled again by every build of it, for every platform.
   ``<zig cache>/wetclutch/src/<digest>/in/<i>/<folder name>`` (named by their files' names and
   contents), with the output folders there: the same C compiles at the same paths, so zig's cache has it. Zig still
   checks every file the compile read (their contents when their times differ): a changed file is
-  compiled again. One process at a time compiles in a staged folder (a file lock).
+  compiled again. One process at a time compiles in a staged folder (a file lock, kept in
+  ``src/.locks/``, outside the folder it guards, so that removing the folder cannot free it).
+  Staged folders are pruned least recently used first when a new one is made and they hold more
+  than :data:`MAX_SRC_BYTES` together (a changed generator leaves the C it made before behind); a
+  folder in use (its lock held) is never removed.
 
 Both are only paths: without a writable zig cache folder the compile runs where it is, uncached.
 """
@@ -37,7 +41,7 @@ from typing import Iterator
 
 from fmu.filelock import exclusive_lock
 
-__all__ = ["cache_root", "lib_dir", "zig_env", "staged"]
+__all__ = ["cache_root", "lib_dir", "zig_env", "staged", "prune"]
 
 #: the marker of a finished copy of zig's lib folder
 COMPLETE = ".wetclutch-complete"
@@ -135,6 +139,67 @@ def _digest(roots: list[Path]) -> str:
     return h.hexdigest()
 
 
+#: the most the staged folders may hold together before the least recently used are removed [bytes]
+MAX_SRC_BYTES = 2 * 2 ** 30
+
+
+def _size(folder: Path) -> int:
+    """Bytes of the files below ``folder`` (0 for files gone meanwhile)."""
+    total = 0
+    for parent, _, files in os.walk(folder):
+        for name in files:
+            with contextlib.suppress(OSError):
+                total += os.lstat(os.path.join(parent, name)).st_size
+    return total
+
+
+def prune(src: Path, keep: Path, max_bytes: int = MAX_SRC_BYTES) -> list[Path]:
+    """Remove the least recently used staged folders of ``src`` (by the time of their ``used``
+    file, touched at each use) but ``keep`` while all of them hold more than ``max_bytes``; a folder
+    whose lock another process holds is skipped. Returns the folders removed."""
+    entries = [e for e in src.iterdir() if e.is_dir() and not e.name.startswith(".")]
+    sizes = {e: _size(e) for e in entries}
+    total, removed = sum(sizes.values()), []
+
+    def last_use(entry: Path) -> float:
+        with contextlib.suppress(OSError):
+            return (entry / "used").stat().st_mtime
+        return 0.0
+    for entry in sorted((e for e in entries if e != keep), key=last_use):
+        if total <= max_bytes:
+            break
+        try:
+            with exclusive_lock(src / ".locks" / f"{entry.name}.lock", blocking=False):
+                shutil.rmtree(entry, ignore_errors=True)
+        except BlockingIOError:
+            continue
+        total -= sizes[entry]
+        removed.append(entry)
+    return removed
+
+
+def _stage(roots: list[Path], stack: contextlib.ExitStack) -> Path:
+    """The staged folder of ``roots`` (module docstring), made now if there is none, its lock held
+    on ``stack``; OSError when the cache cannot hold it."""
+    src = cache_root() / "src"
+    digest = _digest(roots)[:32]
+    stack.enter_context(exclusive_lock(src / ".locks" / f"{digest}.lock"))
+    home = src / digest
+    if not (home / "in").is_dir():
+        home.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".in-", dir=home))
+        try:
+            for i, root in enumerate(roots):
+                shutil.copytree(root, tmp / str(i) / root.name)
+            os.rename(tmp, home / "in")
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        prune(src, keep=home)
+    (home / "used").touch()
+    (home / "out").mkdir(exist_ok=True)
+    return home
+
+
 @contextlib.contextmanager
 def staged(sources: list[Path], include_dirs: list[Path]) -> Iterator[tuple[list[Path], list[Path], Path]]:
     """``(sources, include_dirs, work)`` to compile with: the given files and folders copied to a
@@ -143,30 +208,18 @@ def staged(sources: list[Path], include_dirs: list[Path]) -> Iterator[tuple[list
     the same files: copy what the block needs out of it). Without a writable cache folder: the
     given paths and a temporary work folder."""
     roots = _roots([*include_dirs, *(s.parent for s in sources)])
-    try:
-        home = cache_root() / "src" / _digest(roots)[:32]
-        copies = home / "in"
-        if not copies.is_dir():
-            home.mkdir(parents=True, exist_ok=True)
-            tmp = Path(tempfile.mkdtemp(prefix=".in-", dir=home))
-            try:
-                for i, root in enumerate(roots):
-                    shutil.copytree(root, tmp / str(i) / root.name)
-                os.rename(tmp, copies)
-            except OSError:
-                if not copies.is_dir():
-                    raise
-            finally:
-                shutil.rmtree(tmp, ignore_errors=True)
-    except OSError:
-        with tempfile.TemporaryDirectory(prefix="zigcc-") as work:
-            yield sources, include_dirs, Path(work)
-        return
+    with contextlib.ExitStack() as stack:
+        try:
+            home = _stage(roots, stack)
+        except OSError:
+            stack.close()                 # the lock, if it was taken
+            home = None
+        if home is None:
+            with tempfile.TemporaryDirectory(prefix="zigcc-") as work:
+                yield sources, include_dirs, Path(work)
+            return
 
-    def moved(path: Path) -> Path:
-        i, root = next((i, r) for i, r in enumerate(roots) if path == r or path.is_relative_to(r))
-        return copies / str(i) / root.name / path.relative_to(root)
-    with exclusive_lock(home / ".lock"):
-        work = home / "out"
-        work.mkdir(exist_ok=True)
-        yield [moved(s) for s in sources], [moved(d) for d in include_dirs], work
+        def moved(path: Path) -> Path:
+            i, root = next((i, r) for i, r in enumerate(roots) if path == r or path.is_relative_to(r))
+            return home / "in" / str(i) / root.name / path.relative_to(root)
+        yield [moved(s) for s in sources], [moved(d) for d in include_dirs], home / "out"

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import ctypes
 import filecmp
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from fmu.filelock import exclusive_lock
 from fmu.standalone import c_cache, zig_cache
 from fmu.standalone import generate as generator
 from fmu.standalone.toolchain import ZIG_TARGETS, zig_cc
@@ -110,3 +112,43 @@ def test_a_generator_that_fails_keeps_nothing(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="the trace failed"):
         c_cache.generated_c("Motor")
     assert [p.name for p in (tmp_path / "cache").iterdir()] == [".Motor.lock"]      # no entry, no half folder
+
+
+def test_a_component_keeps_its_most_recently_used_entries_only(tmp_path, monkeypatch):
+    monkeypatch.setenv(c_cache.CACHE_ENV, str(tmp_path / "cache"))
+    calls = []
+    monkeypatch.setattr(generator, "generate", lambda name, out: (calls.append(name), _fake(name, out)))
+    made = []
+    for i in range(c_cache.KEEP + 3):                       # the sources change KEEP + 3 times
+        monkeypatch.setattr(c_cache, "sources_digest", lambda i=i: f"sources {i}")
+        made.append(c_cache.generated_c("Motor"))
+        os.utime(made[-1], (1000.0 + i, 1000.0 + i))        # used in this order, a second apart
+
+    def entries():
+        return sorted(p for p in (tmp_path / "cache").iterdir() if p.is_dir())
+    assert entries() == sorted(made[-c_cache.KEEP:]) and len(calls) == c_cache.KEEP + 3
+    monkeypatch.setattr(c_cache, "sources_digest", lambda i=c_cache.KEEP: f"sources {i}")
+    assert c_cache.generated_c("Motor") == made[c_cache.KEEP] and len(calls) == c_cache.KEEP + 3   # found
+    monkeypatch.setattr(c_cache, "sources_digest", lambda: "sources new")
+    newest = c_cache.generated_c("Motor")
+    assert entries() == sorted([newest, made[c_cache.KEEP], made[-1]])   # the new one, then the two used last
+    assert all((p / "Motor_model.c").is_file() for p in entries())
+
+
+def test_staged_folders_beyond_the_budget_go_least_recently_used_first_unless_in_use(tmp_path):
+    src = tmp_path / "src"
+    for i, name in enumerate(["old", "locked", "recent", "current"]):
+        (src / name / "in").mkdir(parents=True)
+        (src / name / "in" / "a.c").write_bytes(b"x" * 1000)
+        (src / name / "used").touch()
+        os.utime(src / name / "used", (1000.0 + i, 1000.0 + i))
+    (src / "old" / "used").unlink()                           # never marked (an older layout): first to go
+    with exclusive_lock(src / ".locks" / "locked.lock"):
+        held = subprocess.run([sys.executable, "-c", "import sys; from pathlib import Path; "
+                               "from fmu.standalone.zig_cache import prune; "
+                               "print(sorted(p.name for p in prune(Path(sys.argv[1]), Path(sys.argv[1]) / 'current', "
+                               "max_bytes=1500)))", str(src)], capture_output=True, text=True, check=True)
+    assert held.stdout.split() == ["['old',", "'recent']"]   # 'locked' is held by this process: skipped
+    assert sorted(p.name for p in src.iterdir()) == [".locks", "current", "locked"]
+    assert zig_cache.prune(src, src / "current", max_bytes=1500) == [src / "locked"]   # free now: removed
+    assert zig_cache.prune(src, src / "current", max_bytes=0) == []                     # the one in use stays
