@@ -48,31 +48,35 @@ CACHE_DIR = systems.BUILD_DIR / "cache" / "references"
 _SOURCE_ROOTS = (systems.PROJECT_ROOT / "blocks", systems.PROJECT_ROOT / "siunits", systems.PROJECT_ROOT / "wetclutch")
 
 
-def reference_key(scenario: str, overrides: Overrides | Mapping[str, float]) -> str:
+def reference_key(scenario: str, overrides: Overrides | Mapping[str, float], tight: bool = False) -> str:
     """The cache key of the reference run of ``scenario`` with ``overrides`` (SI values; resolved,
     :func:`wetclutch.overrides.resolved`), by what they mean to the monolithic model
     (:attr:`wetclutch.overrides.Overrides.canonical`: ``HydraulicUnit.bulk_modulus`` and
-    ``hydraulics.bulk_modulus`` share a reference)."""
+    ``hydraulics.bulk_modulus`` share a reference); ``tight``: the solver settings of
+    :data:`wetclutch.scenarios.TIGHT`."""
     h = hashlib.sha256()
     h.update(json.dumps({"scenario": scenario, "overrides": resolved(scenario, overrides).canonical,
                          "python": platform.python_version(), "numpy": numpy.__version__,
-                         "scipy": scipy.__version__}, sort_keys=True).encode())
+                         "scipy": scipy.__version__, **({"solver": scenarios.TIGHT} if tight else {})},
+                        sort_keys=True).encode())
     hash_sources(h, _SOURCE_ROOTS)
     return h.hexdigest()
 
 
 def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,
-                cache_dir: str | Path | None = None, fresh: bool = False,
+                cache_dir: str | Path | None = None, fresh: bool = False, tight: bool = False,
                 log: Callable[[str], None] | None = None) -> tuple["scenarios.ScenarioRun", bool]:
     """The reference run of ``scenario`` (a key of :data:`scenarios.SCENARIOS`) with
     ``overrides``: (run, True) from the cache, or (run, False) run now and stored (``fresh``:
-    always run now). ``cache_dir``: default :data:`CACHE_DIR`. Exceptions of the run itself
-    pass through; nothing is stored then."""
+    always run now; ``tight``: at :data:`wetclutch.scenarios.TIGHT`, the convergence studies'
+    reference, cached under its own key). ``cache_dir``: default :data:`CACHE_DIR`. Exceptions of
+    the run itself pass through; nothing is stored then."""
     if scenario not in scenarios.SCENARIOS:
         raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
     overrides = resolved(scenario, overrides)
     folder = Path(CACHE_DIR if cache_dir is None else cache_dir)
-    path = folder / f"{scenario}-{reference_key(scenario, overrides)}.pickle"
+    path = folder / f"{scenario}-{reference_key(scenario, overrides, tight)}.pickle"
+    solver = scenarios.TIGHT if tight else {}
     # one process computes a reference at a time; another one that wants the same waits, then reads it
     wait = (lambda m: log(f"{m} (it computes the same reference)")) if log else None
     with contextlib.ExitStack() as held:
@@ -81,14 +85,14 @@ def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None
         except OSError as exc:
             if log:
                 log(f"cannot use the reference cache {path.parent} ({exc.strerror or exc}); running the reference")
-            return scenarios.SCENARIOS[scenario](overrides), False
+            return scenarios.SCENARIOS[scenario](overrides, **solver), False
         if not fresh and path.is_file():
             run = _load(path, scenario, log)
             if run is not None:
                 return run, True
         if log:
             log("running the monolithic reference for comparison (kept for the next runs)")
-        run = scenarios.SCENARIOS[scenario](overrides)
+        run = scenarios.SCENARIOS[scenario](overrides, **solver)
         _store(path, run, log)
     return run, False
 
