@@ -51,8 +51,8 @@ outputs are exact under hold between its instants) is bounded by the tolerance t
   the accepted half step that ends at the instant. What a sampled component reads at its instant then reflects every
   event the continuous components had before it, to within the tolerance on the signals that trigger
   them (an event inside that last step is registered after the instant, but its triggering input
-  moved by at most TOL of its scale over the step). With nothing exchanged (the charging scenario)
-  nothing is held: step doubling alone, bit for bit.
+  moved by at most TOL of its scale over the step). With nothing exchanged (the charging test) the terms bound
+  every Real output's: the rows are all the run gives, read between the points by linear interpolation.
 * ``"yes"``: the chord term and over every step ``|y_i(T+H) - y_i(T)| / 2`` (the estimate without
   rollback below, first order in ``H``: many more doSteps).
 * ``"no"``: step doubling alone.
@@ -203,11 +203,11 @@ class VariableStep(CompiledMechanics, Algorithm):
         self.est_names = [where[i] for i in self.est]
         self.controller = PIController(2 if self.rollback else 1)
         # the exchanged outputs whose hold error is bounded (hold_error instants, yes): of continuous components
-        # (none when nothing is exchanged: nothing is held)
+        # (every Real output of one when nothing is exchanged: the rows, interpolated, are the result)
         owner = {i: comp for (comp, _), (kind, i) in c.position.items() if kind == "Real"}
         multiple = dict(zip(self.names, self.multiple))
         self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
-                     if v["hold_error"] != "no" and src else None)
+                     if v["hold_error"] != "no" else None)
         self.hold_everywhere = v["hold_error"] == "yes"
         # the mechanics' tables: the continuous components, the sampled ones with their multiples
         self.continuous = tuple(i for i, m in enumerate(self.multiple) if m == 1)
