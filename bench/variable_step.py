@@ -2,28 +2,33 @@
 
     .venv/bin/python bench/variable_step.py [--oscillator-only] [--tolerances 1e-2,1e-3]
         [--downshift-tolerances 1e-2,1e-3,1e-4,1e-5] [--resolution 1e-5] [--min-step 1e-4]
-    .venv/bin/python bench/variable_step.py --defaults [--downshift-tolerances ...]
+    .venv/bin/python bench/variable_step.py --defaults [--downshift-tolerances ...] [--min-steps 1e-3,6e-4]
 
 * the split oscillator of tests/cfmu_build.py (4 s, base step 1e-4 s): max error of both positions
   against the analytic solution, accepted and rejected steps, FMU doSteps, wall time;
 * the downshift (``run_downshift_cosim(algorithm="variable", step_size=RESOLUTION, ...)``, the
   system file's feedthrough refresh, ``accept_at_min_step = "yes"``, the minimum step of
   ``wetclutch.accuracy.VARIABLE_MIN_STEP`` and, for the first tolerance, the base step as minimum
-  step too) against the monolithic run (``wetclutch.scenarios.run_downshift()``) and fixed-step
+  step too) against the tight monolithic run (below) and fixed-step
   Jacobi at 1e-4 and 5e-5 s: friction work, shift duration and filtered jerk relative to the
   monolithic run, total FMU doSteps (all components, rejected steps included) and wall time, in one
   process one after the other;
 * with ``--defaults`` instead: the downshift as ``--algorithm variable --step-tolerance TOL`` runs it
   (the system file's settings, every other option the algorithm's default), ending at the KPI window
   (``wetclutch.accuracy.END_AT_WINDOW``; the grid follows the tolerance, each row names it), against the
-  monolithic run and the fixed-step Jacobi run at the system's base step: the table of docs/accuracy.md,
-  "The default variable-step run, converging".
+  monolithic run and the fixed-step Jacobi run at the system's base step, and with ``--min-steps`` each
+  tolerance again at each minimum step: the tables of docs/accuracy.md, "The default variable-step run,
+  converging".
+
+The monolithic run is the tight reference (``wetclutch.scenarios.TIGHT``: its own error is well below the
+differences compared; the default reference's is not), kept in build/cache/references between runs.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import tempfile
+import time
 from pathlib import Path
 
 import common  # noqa: F401
@@ -55,12 +60,11 @@ def oscillator(tolerances: list[float]) -> str:
 
 
 def downshift(tolerances: list[float], resolution: float, min_step: float) -> str:
-    from wetclutch import scenarios
     from wetclutch.accuracy import fixed_do_steps
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = Path(next(iter(our_fmus().values()))).parent
     t0 = now()
-    mono = scenarios.run_downshift().kpis
+    mono = tight_reference()
     rows = [["monolithic", "-", "-", "-", *[f"{mono[k]:.6g}" for k, _ in KPIS], "-", f"{now() - t0:.1f}"]]
 
     def rel(kp):
@@ -85,34 +89,41 @@ def downshift(tolerances: list[float], resolution: float, min_step: float) -> st
                   "doSteps", "wall [s]"], rows, "downshift against the monolithic run")
 
 
-def downshift_defaults(tolerances: list[float]) -> str:
-    from wetclutch import scenarios
+def tight_reference() -> dict:
+    """The KPIs of the tight monolithic downshift (``wetclutch.scenarios.TIGHT``; from the reference cache)."""
+    from wetclutch import reference_cache
+    return reference_cache.load_or_run("downshift", tight=True, log=print)[0].kpis
+
+
+def downshift_defaults(tolerances: list[float], min_steps: list[float]) -> str:
     from wetclutch.accuracy import END_AT_WINDOW, fixed_do_steps
     from wetclutch.cosimulation import run_downshift_cosim
     fmu_dir = Path(next(iter(our_fmus().values()))).parent
-    mono = scenarios.run_downshift().kpis
+    mono = tight_reference()
     t0 = now()
     fixed = run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir)
     rows = [["jacobi (the system's)", *rel_to(fixed.kpis, mono), "-", fixed_do_steps(fixed.result.info),
              f"{now() - t0:.1f}"]]
-    for tol in tolerances:
+    for tol, h_min in [(tol, None) for tol in tolerances] + [(tol, h) for tol in tolerances for h in min_steps]:
         with tempfile.TemporaryDirectory(prefix="bench-vs-") as tmp:
-            t0 = now()
+            t0, c0 = now(), time.process_time()
+            options = {"step_tolerance": tol, **({"min_step": h_min} if h_min else {})}
             run = run_downshift_cosim(END_AT_WINDOW, fmu_dir=fmu_dir, algorithm="variable", output_dir=tmp,
-                                      algorithm_options={"step_tolerance": tol})
-            wall = now() - t0
+                                      algorithm_options=options)
+            wall, cpu = now() - t0, time.process_time() - c0
             st = json.loads((Path(tmp) / "run.json").read_text())["algorithm_statistics"]
-        rows.append([f"variable {tol:g} (grid {run.result.info['base_step']:g} s)", *rel_to(run.kpis, mono),
-                     f"{st['accepted_steps']}/{st['rejected_steps']}", st["do_steps_total"], f"{wall:.1f}"])
+        rows.append([f"variable {tol:g} (grid {run.result.info['base_step']:g} s, min step "
+                     f"{'default' if h_min is None else f'{h_min:g} s'})", *rel_to(run.kpis, mono),
+                     f"{st['accepted_steps']}/{st['rejected_steps']}", st["do_steps_total"], f"{wall:.1f} / {cpu:.1f}"])
     return table(["run", *[n for _, n in KPIS], "clutch work", "brake work", "accepted/rejected", "doSteps",
-                  "wall [s]"], rows, "default variable-step downshift (the system's base step) against the monolithic "
-                 "run")
+                  "wall / CPU [s]"], rows, "default variable-step downshift (the system's base step) against the tight "
+                 "monolithic run")
 
 
 def rel_to(kp: dict, mono: dict) -> list[str]:
     """The KPIs of :data:`KPIS` and the clutch and brake work relative to the monolithic run's."""
     keys = [k for k, _ in KPIS] + ["clutch_friction_work_J", "brake_friction_work_J"]
-    return [f"{100 * (kp[k] - mono[k]) / mono[k]:+.3f} %" for k in keys]
+    return [f"{100 * (kp[k] - mono[k]) / mono[k]:+.4f} %" for k in keys]
 
 
 def main() -> None:
@@ -123,12 +134,15 @@ def main() -> None:
     p.add_argument("--tolerances", default="1e-2,1e-3,1e-4,1e-5")
     p.add_argument("--downshift-tolerances", default="1e-2,1e-3,1e-4,1e-5")
     p.add_argument("--resolution", type=float, default=1e-5, help="the downshift's base step [s]")
+    p.add_argument("--min-steps", default="", help="with --defaults: each tolerance again at each of these "
+                   "minimum steps [s] (comma-separated)")
     p.add_argument("--min-step", type=float, default=None,
                    help="the downshift's minimum step [s] (default wetclutch.accuracy.VARIABLE_MIN_STEP)")
     a = p.parse_args()
     print(machine())
     if a.defaults:
-        print(downshift_defaults([float(x) for x in a.downshift_tolerances.split(",")]))
+        print(downshift_defaults([float(x) for x in a.downshift_tolerances.split(",")],
+                                 [float(x) for x in a.min_steps.split(",") if x]))
         return
     print(oscillator([float(x) for x in a.tolerances.split(",")]))
     if not a.oscillator_only:

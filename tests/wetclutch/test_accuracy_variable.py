@@ -9,7 +9,7 @@ import json
 import pytest
 
 from cosim.algorithm.step_control import refinement
-from wetclutch import accuracy
+from wetclutch import accuracy, reference_cache
 from wetclutch.systems import BASE_STEP
 from wetclutch.cosimulation import run_downshift_cosim
 
@@ -19,9 +19,11 @@ TARGET = ("friction_work_J", "shift_duration_s", "peak_jerk_filtered_m_s3")
 
 
 @pytest.fixture(scope="module")
-def mono(downshift_reference):
-    """The monolithic downshift's KPIs (scenarios.run_downshift(), the session's reference run of it)."""
-    return downshift_reference.kpis
+def mono():
+    """The KPIs of the tight monolithic downshift (:data:`wetclutch.scenarios.TIGHT`, cached in the session's
+    build folder for the workers): the default reference's own error (brake work +0.028 %, filtered jerk
+    -0.015 %, friction work +0.008 %) is larger than the differences the ladders compare (docs/accuracy.md)."""
+    return reference_cache.load_or_run("downshift", tight=True)[0].kpis
 
 
 def test_two_adjacent_tolerances_meet_half_a_percent_for_fewer_do_steps(mono, tmp_path):
@@ -101,8 +103,10 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     its parts bound it (|error of the clutch work| + |error of the brake work| [J], which no cancellation of
     the parts makes small); of the shift duration down to one minimum step of each run's grid (the lock is
     registered at a communication point). At 1e-5 friction work, shift duration and jerk are within
-    0.05 %, closer than the fixed-step run at the system's base step (friction work -0.057 %): the grid
-    follows the tolerance (docs/accuracy.md)."""
+    0.05 %, closer than the fixed-step run at the system's base step (friction work -0.048 %): the grid
+    follows the tolerance (docs/accuracy.md). The friction work's own error is not asserted: 0.051, 0.0047,
+    0.0059, 0.0012 % against the tight reference, the 1e-3 rung small because the clutch work's +0.12 J (phase
+    (a), first order in its 0.3 ms steps) cancels most of the brake work's -0.13 J."""
     fixed, runs = ladder
 
     def err(r, k):
