@@ -126,6 +126,15 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     assert err(finest, "friction_work_J") < err(fixed, "friction_work_J")
 
 
+@pytest.mark.xfail(strict=True, reason="issue 28 item 2, open: 0.0048 % at 1e-3, 0.0059 % at 1e-4 against the tight "
+                   "reference; the clutch work's +0.12 J (phase (a)) cancels most of the brake work's -0.13 J at 1e-3 "
+                   "(docs/accuracy.md, 'Against a tight reference')")
+def test_the_friction_work_itself_does_not_grow_as_the_tolerance_falls(mono, ladder):
+    e = [abs(r.kpis["friction_work_J"] / mono["friction_work_J"] - 1) for r in ladder[1].values()]
+    print(f"friction work's errors: {e}")
+    assert all(b <= a for a, b in zip(e, e[1:])), e
+
+
 #: minimum steps [s], falling to the default (two base steps) at the default tolerance
 MIN_STEPS = (1e-3, 6e-4, 4e-4, 2e-4)
 
