@@ -124,3 +124,21 @@ def test_two_runs_wanting_the_same_reference_compute_it_once(tmp_path):
     assert sorted(r["cached"] for r in results) == [False, True]
     assert all(r["kpis"] == {"value": 1.0} for r in results)
     assert sorted(p.suffix for p in cache.iterdir()) == [".lock", ".pickle"]
+
+
+def test_the_tight_reference_is_run_at_its_settings_and_kept_apart(monkeypatch, charging_reference, tmp_path):
+    """``tight=True``: the scenario is run at scenarios.TIGHT's solver settings and cached under a key of its
+    own, beside the default reference (issue 28 item 2: the convergence tests' reference)."""
+    calls = []
+
+    def run(overrides, **solver):
+        calls.append(solver)
+        return charging_reference
+
+    monkeypatch.setitem(scenarios.SCENARIOS, "charging", run)
+    reference_cache.load_or_run("charging", {}, cache_dir=tmp_path)
+    _, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, tight=True)
+    assert not cached and calls == [{}, scenarios.TIGHT]
+    _, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, tight=True)
+    assert cached and len(calls) == 2
+    assert reference_cache.reference_key("charging", {}, tight=True) != reference_cache.reference_key("charging", {})
