@@ -67,6 +67,7 @@ class Stepping:
             self._python_loop(until)
         finally:
             self.algorithm.native = CALL.native = None
+            self._native.settle(self.algorithm)       # the loop's tallies into the algorithm's statistics
 
     def _python_loop(self, until: int | None) -> None:
         rec = self.record

@@ -209,10 +209,8 @@ class VariableStep(CompiledMechanics, Algorithm):
         self.held = (np.array([multiple[owner[i]] == 1 for i in self.est], dtype=bool)
                      if v["hold_error"] != "no" and src else None)
         self.hold_everywhere = v["hold_error"] == "yes"
-        # the mechanics' tables: the continuous components, the sampled ones with their multiples
+        # the components whose states a doubled step saves and restores
         self.continuous = tuple(i for i, m in enumerate(self.multiple) if m == 1)
-        self.sampled = tuple((i, m) for i, m in enumerate(self.multiple) if m > 1)
-        self._stepping: dict = {}
         self.gathers: dict[tuple, Gather] = {}
         self.refresh = None
         if v["feedthrough"] == "refresh":

@@ -30,16 +30,19 @@
  *
  * The variable-step master (cosim/algorithm/variable_step.py) keeps its policy in Python and its loop
  * over the accepted points; a program of MODE_SUB has the slaves, the gathers (one per set of stepping
- * components) and the refresh, no schedule, and Loop.sub(k, gather, steps, reads, refresh_k) makes
- * one of its Jacobi steps (VariableStep._sub): the gather, per (slave, end) pair its inputs set and
- * its doStep from t_k to t_end, the outputs of the reading slaves read, the refresh at refresh_k;
- * Loop.called and Loop.stepped tell how far it got (for the master's bookkeeping, also after an
- * exception). run() refuses such a program, sub() any other. With rollback the program also has each
- * slave's Get/Set/FreeFMUstate and the master's Y/U buffers with three snapshot slots: save() and
- * restore() are VariableStep._save/_restore (the states held here, the buffers copied by memcpy), and
- * attempt() one attempt of its step doubling (coarse sub-step, restore, two halves); counts() tells
- * how far each got. A status other than OK of a state call goes to on_status (ops 3-5), i.e. the
- * binding's own check of that call.
+ * components), the refresh, each slave's step multiple and the gather of each subset of the sampled
+ * ones, no schedule, and Loop.sub(k, H) makes one of its Jacobi steps (VariableStep._sub) from base
+ * step k over H: the gather of the components stepping (the continuous ones, the sampled ones due at
+ * k), per stepping slave its inputs set and its doStep to k + H (a sampled one over its period, once
+ * per instant: not again when it was stepped from k already), the outputs of the continuous slaves
+ * and of the sampled ones whose period ends at k + H read, the refresh at k + H. The bookkeeping is
+ * kept here too, also when a call fails: per slave the doSteps begun, the states saved and restored
+ * (tallies()), and the base step each sampled slave was last stepped from. run() refuses such a
+ * program, sub() any other. With rollback the program also has each slave's Get/Set/FreeFMUstate and
+ * the master's Y/U buffers with three snapshot slots: save() and restore() are
+ * VariableStep._save/_restore (the states held here, the buffers copied by memcpy), and attempt() one
+ * attempt of its step doubling (coarse sub-step, restore, two halves). A status other than OK of a
+ * state call goes to on_status (ops 3-5), i.e. the binding's own check of that call.
  *
  * A status other than fmi2OK calls the Python handler on_status(slave, op, j, status, t, h) at
  * the point where the Python path calls FMUSlave's own handlers (op 0: the j-th fmi2Set*, 1: the
@@ -80,7 +83,7 @@
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
 #endif
 
-#define PROGRAM_VERSION 4
+#define PROGRAM_VERSION 5
 
 enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2, OP_GET_STATE = 3, OP_SET_STATE = 4, OP_FREE_STATE = 5 };
 enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
@@ -167,17 +170,20 @@ typedef struct {
     Py_ssize_t nblocks;
     /* results of the last run(), read by Python */
     long long k, rows, slave, sweeps, calls;
-    /* sub(): the doSteps called (after their inputs were set) and those that succeeded */
-    long long called, stepped;
     int *sub_slave, *sub_read;   /* sub(): its steps and reads, nslaves each at most */
     int64_t *sub_end;
+    /* MODE_SUB: the step multiple of each slave, the base step each sampled slave (multiple > 1) was
+     * last stepped from (-1: never), the sampled slaves' count and the gather of each subset of them
+     * (bit b: the b-th sampled slave in index order steps), the tallies per slave (doSteps begun, states
+     * saved, states restored: 3 * nslaves) */
+    int64_t *mult, *sampled_from;
+    int nsampled;
+    int *mask_gather;
+    long long *tally;
     /* MODE_SUB, the FMU states and the snapshots in C (states: 0 when they stay Python's) */
     int states, nbuffers;
     Buffer *buffers;
-    int *att_slave;              /* attempt(): the slaves restored (nslaves at most) */
-    long long saved, restored;   /* save()/restore()/attempt(): the states got and set */
-    long long phase;             /* attempt(): the phase reached (0 coarse, 1 restore, 2 first half, 3 second half, 4 done) */
-    long long att_called[3], att_stepped[3];   /* attempt(): called, stepped of its three sub-steps */
+    int *att_slave;              /* save(), restore(), attempt(): the slaves whose states (nslaves at most) */
     /* where the loop is, for the exit guard: slave and op of the fmi2 call in progress (-1: none) */
     long long busy_slave, busy_op;
 } Loop;
@@ -404,6 +410,30 @@ static int read_states(Loop *L, Reader *r) {
     return 0;
 }
 
+/* MODE_SUB: per slave its step multiple, then nsampled and the gather of each of the 2^nsampled
+ * subsets of the sampled slaves; the tallies and the sampled slaves' last instants start empty */
+static int read_multiples(Loop *L, Reader *r) {
+    int sampled = 0;
+    if (!(L->mult = alloc(L, L->nslaves, sizeof(int64_t))) || !(L->sampled_from = alloc(L, L->nslaves, sizeof(int64_t)))
+        || !(L->tally = alloc(L, 3 * (Py_ssize_t)L->nslaves, sizeof(long long))))
+        return -1;
+    for (int i = 0; i < L->nslaves; i++) {
+        if (next(r, &L->mult[i]) < 0) return -1;
+        if (L->mult[i] < 1 || L->mult[i] > INT32_MAX) {
+            PyErr_SetString(PyExc_ValueError, "cosim.native._loop: a step multiple out of range");
+            return -1;
+        }
+        sampled += L->mult[i] > 1;
+        L->sampled_from[i] = -1;
+    }
+    if (next_int(r, &L->nsampled, sampled, sampled, "sampled slaves") < 0 || L->nsampled > 16
+        || !(L->mask_gather = alloc(L, (Py_ssize_t)1 << L->nsampled, sizeof(int))))
+        return -1;
+    for (int mask = 0; mask < 1 << L->nsampled; mask++)
+        if (read_gather_id(L, r, &L->mask_gather[mask], 0) < 0) return -1;
+    return 0;
+}
+
 /* header: version, ns, tn, hn, nslaves, ngathers, gauss_seidel, nphases, nrefresh, max_sweeps;
  * doubles: t0, h, div, tol */
 static int read_program(Loop *L, Reader *r, const double *d) {
@@ -431,7 +461,7 @@ static int read_program(Loop *L, Reader *r, const double *d) {
     } else if ((L->gauss_seidel ? read_gauss_seidel(L, r) : read_jacobi(L, r)) < 0)
         return -1;
     if (read_refresh(L, r) < 0 || read_cells(L, r) < 0) return -1;
-    if (L->gauss_seidel == MODE_SUB && read_states(L, r) < 0) return -1;
+    if (L->gauss_seidel == MODE_SUB && (read_states(L, r) < 0 || read_multiples(L, r) < 0)) return -1;
     if (r->i != r->n) {
         PyErr_SetString(PyExc_ValueError, "cosim.native._loop: the program has trailing data");
         return -1;
@@ -655,57 +685,60 @@ static int step_gauss_seidel(Loop *L, int64_t k) {
     return 1;
 }
 
-/* VariableStep._sub's mechanics (MODE_SUB): from base step k the gather g (-1: none), then per
- * entry j of the steps its inputs set and fmi2DoStep(t_k, t_{end[j]} - t_k) (L->called counts the
- * doSteps begun, L->stepped those that succeeded), the outputs of the reading slaves read, and the
- * feedthrough refresh of base step refresh_k (-1: none). 1 done, 0 terminated (L->slave), -1 error */
-typedef struct { int g, nsteps, nreads; int *slave, *read; int64_t *end; int64_t refresh_k; long long called, stepped; } Sub;
+/* VariableStep._sub's mechanics (MODE_SUB): from base step k the gather g, then per entry j of the
+ * steps its inputs set and fmi2DoStep(t_k, t_{end[j]} - t_k), the outputs of the reading slaves read,
+ * and the feedthrough refresh of base step refresh_k. 1 done, 0 terminated (L->slave), -1 error */
+typedef struct { int g, nsteps, nreads; int *slave, *read; int64_t *end; int64_t refresh_k; } Sub;
+
+/* the q-th sub-step's tables from base step k over H, as VariableStep._sub_args made them: the
+ * slaves in index order, a continuous one stepping to k + H and read, a sampled one due at k stepping
+ * over its period unless it was stepped from k already, and read where its period ends at k + H */
+static void build_sub(Loop *L, int q, int64_t k, int64_t H, Sub *S) {
+    int mask = 0, b = 0;
+    S->slave = L->sub_slave + (size_t)q * L->nslaves;
+    S->read = L->sub_read + (size_t)q * L->nslaves;
+    S->end = L->sub_end + (size_t)q * L->nslaves;
+    S->nsteps = S->nreads = 0;
+    S->refresh_k = k + H;
+    for (int i = 0; i < L->nslaves; i++) {
+        int64_t m = L->mult[i];
+        if (m == 1) {
+            S->slave[S->nsteps] = i;
+            S->end[S->nsteps++] = k + H;
+            S->read[S->nreads++] = i;
+            continue;
+        }
+        if (k % m == 0) {
+            mask |= 1 << b;
+            if (L->sampled_from[i] != k) {
+                S->slave[S->nsteps] = i;
+                S->end[S->nsteps++] = k + m;
+            }
+        }
+        if ((k + H) % m == 0) S->read[S->nreads++] = i;
+        b++;
+    }
+    S->g = L->mask_gather[mask];
+}
 
 static int sub_step(Loop *L, int64_t k, Sub *S) {
     double t = time_of(L, k);
-    if (S->g >= 0) gather(L, S->g);
+    gather(L, S->g);
     for (int j = 0; j < S->nsteps; j++) {
         int i = S->slave[j], r;
         if (write_inputs(L, i) < 0) return -1;
-        S->called++;
+        L->tally[i]++;                      /* a doStep begun (its inputs set), as VariableStep._sub counts */
         r = do_step(L, i, t, time_of(L, S->end[j]) - t);
         if (r <= 0) {
             L->slave = i;
             return r;
         }
-        S->stepped++;
+        if (L->mult[i] > 1) L->sampled_from[i] = k;
     }
     for (int j = 0; j < S->nreads; j++)
         if (read_outputs(L, S->read[j]) < 0) return -1;
-    if (S->refresh_k >= 0 && L->nrefresh && refresh(L, S->refresh_k) < 0) return -1;
+    if (L->nrefresh && refresh(L, S->refresh_k) < 0) return -1;
     return 1;
-}
-
-/* the ints of a tuple into out[] (at most cap), each within [lo, hi]; the count, -1 on error */
-static int tuple_ints(PyObject *tup, int *out32, int64_t *out64, int stride, int cap, long long lo, long long hi) {
-    Py_ssize_t n = PyTuple_GET_SIZE(tup);
-    if (n % stride || n / stride > cap) {
-        PyErr_SetString(PyExc_ValueError, "sub(): a tuple of steps or reads is too long or odd");
-        return -1;
-    }
-    for (Py_ssize_t a = 0; a < n; a++) {
-        long long v = PyLong_AsLongLong(PyTuple_GET_ITEM(tup, a));
-        if (v == -1 && PyErr_Occurred()) return -1;
-        if (stride == 2 && a % 2) {          /* the end base step of a step */
-            if (v < 0) {
-                PyErr_SetString(PyExc_ValueError, "sub(): a step ends before the grid's origin");
-                return -1;
-            }
-            out64[a / 2] = v;
-            continue;
-        }
-        if (v < lo || v > hi) {
-            PyErr_SetString(PyExc_ValueError, "sub(): a slave index out of range");
-            return -1;
-        }
-        out32[a / stride] = (int)v;
-    }
-    return (int)(n / stride);
 }
 
 static int sub_mode(const Loop *L, const char *what) {
@@ -714,45 +747,45 @@ static int sub_mode(const Loop *L, const char *what) {
     return -1;
 }
 
-/* the q-th set of sub-step arguments (g, steps, reads, refresh_k) into L's q-th arrays */
-static int parse_sub(Loop *L, int q, int g, PyObject *steps, PyObject *reads, long long refresh_k, Sub *S) {
-    if (g < -1 || g >= L->ngathers) {
-        PyErr_SetString(PyExc_ValueError, "sub(): bad gather");
+/* the ints of a tuple of slave indices into out[] (nslaves at most); the count, -1 on error */
+static int tuple_slaves(Loop *L, PyObject *tup) {
+    Py_ssize_t n = PyTuple_GET_SIZE(tup);
+    if (n > L->nslaves) {
+        PyErr_SetString(PyExc_ValueError, "a tuple of slaves is too long");
         return -1;
     }
-    S->g = g;
-    S->slave = L->sub_slave + (size_t)q * L->nslaves;
-    S->read = L->sub_read + (size_t)q * L->nslaves;
-    S->end = L->sub_end + (size_t)q * L->nslaves;
-    S->refresh_k = refresh_k;
-    S->called = S->stepped = 0;
-    if ((S->nsteps = tuple_ints(steps, S->slave, S->end, 2, L->nslaves, 0, L->nslaves - 1)) < 0
-        || (S->nreads = tuple_ints(reads, S->read, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0)
-        return -1;
-    return 0;
+    for (Py_ssize_t a = 0; a < n; a++) {
+        long v = PyLong_AsLong(PyTuple_GET_ITEM(tup, a));
+        if (v == -1 && PyErr_Occurred()) return -1;
+        if (v < 0 || v >= L->nslaves) {
+            PyErr_SetString(PyExc_ValueError, "a slave index out of range");
+            return -1;
+        }
+        L->att_slave[a] = (int)v;
+    }
+    return (int)n;
+}
+
+/* k >= 0 and H >= lowest base steps with k + H and k + the longest period within int64 */
+static int sub_bounds(const Loop *L, long long k, long long H, long long lowest, const char *what) {
+    if (k >= 0 && H >= lowest && k <= INT64_MAX - H - INT32_MAX) return 0;
+    PyErr_Format(PyExc_ValueError, "%s(k, H): bad base steps (%lld, %lld)", what, k, H);
+    return -1;
 }
 
 static PyObject *Loop_sub(Loop *L, PyObject *args) {
-    long long k, refresh_k;
-    int g, r;
-    PyObject *steps, *reads;
+    long long k, H;
+    int r;
     Sub S;
-    if (!PyArg_ParseTuple(args, "LiO!O!L:sub", &k, &g, &PyTuple_Type, &steps, &PyTuple_Type, &reads, &refresh_k))
+    if (!PyArg_ParseTuple(args, "LL:sub", &k, &H) || sub_mode(L, "sub") < 0 || sub_bounds(L, k, H, 1, "sub") < 0)
         return NULL;
-    if (sub_mode(L, "sub") < 0) return NULL;
-    if (k < 0) {
-        PyErr_SetString(PyExc_ValueError, "sub(k, gather, steps, reads, refresh_k): bad base step");
-        return NULL;
-    }
-    if (parse_sub(L, 0, g, steps, reads, refresh_k, &S) < 0) return NULL;
+    build_sub(L, 0, k, H, &S);
     L->slave = -1;
     L->busy_slave = L->busy_op = -1;
     L->k = k;
     Py_BEGIN_ALLOW_THREADS
     r = sub_step(L, k, &S);
     Py_END_ALLOW_THREADS
-    L->called = S.called;
-    L->stepped = S.stepped;
     L->busy_slave = L->busy_op = -1;
     if (r < 0) return NULL;
     return PyLong_FromLongLong(r == 0 ? L->slave : -1);
@@ -778,7 +811,7 @@ static int save_state(Loop *L, int i) {
     st = ((state_ptr_fn)s->get_state)(s->comp, &state);
     if (st && on_status(L, i, OP_GET_STATE, 0, st, 0.0, 0.0) < 0) return -1;
     s->state = state;
-    L->saved++;
+    L->tally[L->nslaves + i]++;
     return 0;
 }
 
@@ -795,7 +828,7 @@ static int restore_state(Loop *L, int i) {
     L->busy_op = OP_SET_STATE;
     st = ((state_fn)s->set_state)(s->comp, s->state);
     if (st && on_status(L, i, OP_SET_STATE, 0, st, 0.0, 0.0) < 0) return -1;
-    L->restored++;
+    L->tally[2 * L->nslaves + i]++;
     return 0;
 }
 
@@ -815,14 +848,6 @@ static int restore_all(Loop *L, int n, int slot) {
     return 0;
 }
 
-/* counts() of a call that has not begun: save(), restore() and attempt() start with it, so that a
- * call refused for its arguments reports nothing done (not the previous call's counts) */
-static void reset_counts(Loop *L) {
-    L->phase = 0;
-    for (int q = 0; q < 3; q++) L->att_called[q] = L->att_stepped[q] = 0;
-    L->saved = L->restored = 0;
-}
-
 static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *what) {
     int n;
     if (sub_mode(L, what) < 0) return -1;
@@ -834,7 +859,7 @@ static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *wh
         PyErr_Format(PyExc_ValueError, "%s(): no snapshot slot %d", what, slot);
         return -1;
     }
-    if ((n = tuple_ints(slaves, L->att_slave, NULL, 1, L->nslaves, 0, L->nslaves - 1)) < 0) return -1;
+    if ((n = tuple_slaves(L, slaves)) < 0) return -1;
     L->busy_slave = L->busy_op = -1;
     return n;
 }
@@ -842,7 +867,6 @@ static int parse_slaves_slot(Loop *L, PyObject *slaves, int slot, const char *wh
 static PyObject *Loop_save(Loop *L, PyObject *args) {
     PyObject *slaves;
     int slot, n, r = 0;
-    reset_counts(L);
     if (!PyArg_ParseTuple(args, "O!i:save", &PyTuple_Type, &slaves, &slot)
         || (n = parse_slaves_slot(L, slaves, slot, "save")) < 0)
         return NULL;
@@ -858,7 +882,6 @@ static PyObject *Loop_save(Loop *L, PyObject *args) {
 static PyObject *Loop_restore(Loop *L, PyObject *args) {
     PyObject *slaves;
     int slot, n, r;
-    reset_counts(L);
     if (!PyArg_ParseTuple(args, "O!i:restore", &PyTuple_Type, &slaves, &slot)
         || (n = parse_slaves_slot(L, slaves, slot, "restore")) < 0)
         return NULL;
@@ -870,64 +893,65 @@ static PyObject *Loop_restore(Loop *L, PyObject *args) {
     Py_RETURN_NONE;
 }
 
-/* One attempt of step doubling (VariableStep._double's mechanics) from base step k: the coarse
+/* One attempt of step doubling (VariableStep._double's mechanics) from base step k over H: the coarse
  * sub-step, the buffers into slot 2, the states of the restored slaves set and the buffers of slot 0
- * recalled, the first half, the buffers into slot 1, the second half from base step k2. L->phase
- * is the phase reached, att_called/att_stepped count each sub-step's doSteps (also on an error). */
-static int attempt(Loop *L, int64_t k, int64_t k2, Sub *S, int nrestore) {
+ * recalled, the first half, the buffers into slot 1, the second half from k + H / 2. Each sub-step's
+ * tables are made as it begins (a sampled slave the coarse step stepped from k is not stepped again). */
+static int attempt(Loop *L, int64_t k, int64_t H, int nrestore) {
+    int64_t h2 = H / 2;
+    Sub S;
     int r;
-    L->phase = 0;
-    if ((r = sub_step(L, k, &S[0])) <= 0) return r;
+    build_sub(L, 0, k, H, &S);
+    if ((r = sub_step(L, k, &S)) <= 0) return r;
     snap(L, 2);
-    L->phase = 1;
     if (restore_all(L, nrestore, 0) < 0) return -1;
-    L->phase = 2;
-    if ((r = sub_step(L, k, &S[1])) <= 0) return r;
+    build_sub(L, 1, k, h2, &S);
+    if ((r = sub_step(L, k, &S)) <= 0) return r;
     snap(L, 1);
-    L->phase = 3;
-    L->k = k2;
-    if ((r = sub_step(L, k2, &S[2])) <= 0) return r;
-    L->phase = 4;
-    return 1;
+    L->k = k + h2;
+    build_sub(L, 2, k + h2, h2, &S);
+    return sub_step(L, k + h2, &S);
 }
 
 static PyObject *Loop_attempt(Loop *L, PyObject *args) {
-    long long k, k2, rk[3];
-    int g[3], n, r;
-    PyObject *steps[3], *reads[3], *slaves;
-    Sub S[3];
-    reset_counts(L);
-    if (!PyArg_ParseTuple(args, "LL(iO!O!L)(iO!O!L)(iO!O!L)O!:attempt", &k, &k2,
-                          &g[0], &PyTuple_Type, &steps[0], &PyTuple_Type, &reads[0], &rk[0],
-                          &g[1], &PyTuple_Type, &steps[1], &PyTuple_Type, &reads[1], &rk[1],
-                          &g[2], &PyTuple_Type, &steps[2], &PyTuple_Type, &reads[2], &rk[2],
-                          &PyTuple_Type, &slaves)
-        || (n = parse_slaves_slot(L, slaves, 0, "attempt")) < 0)
+    long long k, H;
+    int n, r;
+    PyObject *slaves;
+    if (!PyArg_ParseTuple(args, "LLO!:attempt", &k, &H, &PyTuple_Type, &slaves)
+        || (n = parse_slaves_slot(L, slaves, 0, "attempt")) < 0 || sub_bounds(L, k, H, 2, "attempt") < 0)
         return NULL;
-    if (k < 0 || k2 < k) {
-        PyErr_SetString(PyExc_ValueError, "attempt(): bad base steps");
-        return NULL;
-    }
-    for (int q = 0; q < 3; q++)
-        if (parse_sub(L, q, g[q], steps[q], reads[q], rk[q], &S[q]) < 0) return NULL;
     L->slave = -1;
     L->k = k;
-    L->phase = 0;
     Py_BEGIN_ALLOW_THREADS
-    r = attempt(L, k, k2, S, n);
+    r = attempt(L, k, H, n);
     Py_END_ALLOW_THREADS
-    for (int q = 0; q < 3; q++) {
-        L->att_called[q] = S[q].called;
-        L->att_stepped[q] = S[q].stepped;
-    }
     L->busy_slave = L->busy_op = -1;
     if (r < 0) return NULL;
     return PyLong_FromLongLong(r == 0 ? L->slave : -1);
 }
 
-static PyObject *Loop_counts(Loop *L, PyObject *unused) {
-    return Py_BuildValue("(LLLLLLLLL)", L->phase, L->att_called[0], L->att_stepped[0], L->att_called[1],
-                         L->att_stepped[1], L->att_called[2], L->att_stepped[2], L->saved, L->restored);
+/* (doSteps begun, states saved, states restored), each a tuple with one count per slave */
+static PyObject *Loop_tallies(Loop *L, PyObject *unused) {
+    PyObject *out;
+    if (sub_mode(L, "tallies") < 0 || !(out = PyTuple_New(3))) return NULL;
+    for (int q = 0; q < 3; q++) {
+        PyObject *row = PyTuple_New(L->nslaves);
+        if (!row) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        for (int i = 0; i < L->nslaves; i++) {
+            PyObject *v = PyLong_FromLongLong(L->tally[q * L->nslaves + i]);
+            if (!v) {
+                Py_DECREF(row);
+                Py_DECREF(out);
+                return NULL;
+            }
+            PyTuple_SET_ITEM(row, i, v);
+        }
+        PyTuple_SET_ITEM(out, q, row);
+    }
+    return out;
 }
 
 /* every saved state freed (VariableStep.finish); a status other than OK goes to the handler, whose
@@ -1106,25 +1130,24 @@ static PyMethodDef Loop_methods[] = {
      "Loop.k - 1) or STOPPED (request_stop(True) was called; step Loop.k not begun). Loop.k is the next base step (on an exception: the step that failed),\n"
      "Loop.rows the rows written."},
     {"sub", (PyCFunction)Loop_sub, METH_VARARGS,
-     "sub(k, gather, steps, reads, refresh_k) -> the slave that terminated, or -1\n\n"
-     "One Jacobi step of the variable-step master from base step k (a program without a schedule):\n"
-     "the gather (-1: none), per (slave, end base step) pair of the flat tuple steps its inputs set and\n"
-     "its doStep to t(end), the outputs of the slaves in reads read, then the feedthrough refresh of\n"
-     "base step refresh_k (-1: none). Loop.called and Loop.stepped count the doSteps begun and done."},
+     "sub(k, H) -> the slave that terminated, or -1\n\n"
+     "One Jacobi step of the variable-step master from base step k over H base steps (a program without\n"
+     "a schedule): the gather of the stepping slaves, per stepping slave its inputs set and its doStep\n"
+     "(a sampled one's over its period, once per instant), the outputs read of the continuous slaves and\n"
+     "of the sampled ones whose period ends at k + H, then the feedthrough refresh of base step k + H."},
     {"save", (PyCFunction)Loop_save, METH_VARARGS,
      "save(slaves, slot): per slave of the tuple its saved FMU state freed and its current one got,\n"
-     "then (slot >= 0) the master's buffers copied into snapshot slot; counts() tells how many were saved"},
+     "then (slot >= 0) the master's buffers copied into snapshot slot"},
     {"restore", (PyCFunction)Loop_restore, METH_VARARGS,
      "restore(slaves, slot): per slave its saved FMU state set, then (slot >= 0) the buffers of the slot\n"
      "copied back"},
     {"attempt", (PyCFunction)Loop_attempt, METH_VARARGS,
-     "attempt(k, k2, sub1, sub2, sub3, slaves) -> the slave that terminated, or -1\n\n"
-     "One attempt of step doubling: sub1 = (gather, steps, reads, refresh_k) as for sub() from k, the\n"
-     "buffers into slot 2, the slaves' states restored and slot 0 recalled, sub2 from k, the buffers\n"
-     "into slot 1, sub3 from k2. counts() tells the phase reached and each sub-step's doSteps."},
-    {"counts", (PyCFunction)Loop_counts, METH_NOARGS,
-     "counts() -> (phase, called1, stepped1, called2, stepped2, called3, stepped3, saved, restored) of the\n"
-     "last attempt() (phase 0 coarse, 1 restore, 2 first half, 3 second half, 4 done), save(), restore()"},
+     "attempt(k, H, slaves) -> the slave that terminated, or -1\n\n"
+     "One attempt of step doubling: sub(k, H), the buffers into slot 2, the slaves' states restored and\n"
+     "slot 0 recalled, sub(k, H / 2), the buffers into slot 1, sub(k + H / 2, H / 2)."},
+    {"tallies", (PyCFunction)Loop_tallies, METH_NOARGS,
+     "tallies() -> (doSteps begun, states saved, states restored), each a tuple of one count per slave,\n"
+     "since the Loop was made (also those of calls that failed)"},
     {"free_states", (PyCFunction)Loop_free_states, METH_NOARGS,
      "free_states(): every saved FMU state freed (errors dropped)"},
     {NULL, NULL, 0, NULL}};
@@ -1135,8 +1158,6 @@ static PyMemberDef Loop_members[] = {
     {"slave", T_LONGLONG, offsetof(Loop, slave), READONLY, "the slave that terminated (-1: none)"},
     {"sweeps", T_LONGLONG, offsetof(Loop, sweeps), READONLY, "feedthrough refresh sweeps made"},
     {"calls", T_LONGLONG, offsetof(Loop, calls), READONLY, "components refreshed"},
-    {"called", T_LONGLONG, offsetof(Loop, called), READONLY, "sub(): the doSteps begun (their inputs set)"},
-    {"stepped", T_LONGLONG, offsetof(Loop, stepped), READONLY, "sub(): the doSteps that succeeded"},
     {"busy_slave", T_LONGLONG, offsetof(Loop, busy_slave), READONLY, "the slave in an fmi2 call (-1: none)"},
     {"busy_op", T_LONGLONG, offsetof(Loop, busy_op), READONLY, "that call: OP_SET, OP_GET, OP_STEP, OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE (-1: none)"},
     {NULL, 0, 0, 0, NULL}};

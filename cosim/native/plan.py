@@ -28,12 +28,16 @@ array they point into is kept alive by the plan (and by the Execution, which own
 
 For the variable-step master (:class:`SubLoop`) the program has no schedule (mode 2, no phases):
 the gathers are ``VariableStep.gather`` of every set of stepping components (the continuous ones
-with any subset of the sampled ones), and each ``VariableStep._sub`` is one ``Loop.sub`` call.
+with any subset of the sampled ones), with each slave's step multiple, and each ``VariableStep._sub``
+is one ``Loop.sub(k, H)`` call, which makes the tables of the sub-step itself (what ``_sub`` steps and
+reads) and keeps its bookkeeping (the doSteps per slave, the sampled components' last instants).
 With rollback, the FMU states are kept in C too (each slave's Get/Set/FreeFMUstate, from its
 binding's ``STATE_FUNCTIONS``), and so are the copies of the master's buffers ``Y`` and ``U``
 (into the three snapshot slots of ``VariableStep.slots``): ``VariableStep._save`` and ``_restore``
 are one ``Loop.save``/``Loop.restore`` call, and an attempt of step doubling (the coarse step, the
-restore, the two halves) one ``Loop.attempt`` call; the estimate and the decisions stay Python's.
+restore, the two halves) one ``Loop.attempt`` call; the estimate and the decisions stay Python's. The
+per-slave tallies of doSteps, saves and restores are read once, when the loop returns
+(:meth:`SubLoop.settle`).
 
 Layout: ``version, ns, tn, hn, nslaves, ngathers, mode (0 Jacobi, 1 Gauss-Seidel, 2 sub-steps),
 nphases, nrefresh, max_sweeps``;
@@ -46,7 +50,9 @@ block, nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts`
 ``slave, m, gather`` (nothing in mode 2); per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
 address * nfinite, ncols, (kind, address) * ncols``; in mode 2 then ``states`` (0: the FMU states
 stay Python's; 1: per slave ``get, set, free``) and ``nbuffers, (live, slot 0, slot 1, slot 2,
-bytes) * nbuffers``. kind 0 is float64, 1 int32, 2 int64 or uint64
+bytes) * nbuffers``, per slave its step multiple, ``nsampled`` and per subset ``mask`` of the
+sampled slaves (bit b: the b-th in index order) the id of the gather of the continuous slaves with
+those. kind 0 is float64, 1 int32, 2 int64 or uint64
 (a gather's only; the recorder reads those as float64 views).
 """
 from __future__ import annotations
@@ -69,7 +75,7 @@ __all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 ALGORITHMS = (Jacobi, GaussSeidel, VariableStep)
 
 #: the layout of the program (module docstring) that this module writes and loop.c reads
-PROGRAM_VERSION = 4
+PROGRAM_VERSION = 5
 
 #: sampled components of a variable-step run at most: a gather per subset of them is compiled
 SUB_SAMPLED = 8
@@ -212,10 +218,10 @@ class SubLoop:
     Its program has the slaves, the gathers of every set of stepping components (continuous ones and
     any subset of the sampled ones: ``VariableStep.gather``, the objects the Python path uses), the
     feedthrough refresh, no schedule, and (``states``) the slaves' FMU state functions and the
-    snapshot slots of ``Y`` and ``U`` (``VariableStep.slots``). ``loop`` is the loop.c ``Loop``:
-    ``sub``, ``save``, ``restore``, ``attempt``, ``counts``, ``free_states``; the algorithm keeps
-    its own bookkeeping around them (also when they raise), and :meth:`count_refresh` the
-    refresh counters of the Python refresh object."""
+    snapshot slots of ``Y`` and ``U`` (``VariableStep.slots``), and each slave's step multiple. ``loop``
+    is the loop.c ``Loop``: ``sub``, ``save``, ``restore``, ``attempt``, ``tallies``, ``free_states``;
+    it keeps the bookkeeping of its calls (also of those that raise), which :meth:`settle` brings
+    into the algorithm's statistics and the Python refresh object's counters."""
 
     def __init__(self, execution):
         self.module, why = extension()
@@ -230,15 +236,21 @@ class SubLoop:
         program = _Program(execution)
         self.loop = self.module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
                                      _status_handler(list(execution.slaves)))
-        #: {stepping components (tuple of indices): the id of their gather in the program}
-        self.gather_of = {key: program.gather_id[id(g)] for key, g in alg.gathers.items()}
         #: whether the FMU states (and the copies of Y and U) are kept in C: Loop.save, restore, attempt
         self.states = program.states
         self._keep = program.keep
         self._sweeps = self._calls = 0
+        self._tallies = ((0,) * len(alg.names),) * 3
 
-    def count_refresh(self) -> None:
-        """The refresh counters of the Python refresh object brought up to date."""
+    def settle(self, alg) -> None:
+        """The bookkeeping of the loop's calls since the last settle added to ``alg.stats`` (doSteps,
+        saves and restores per component) and to the Python refresh object's counters."""
+        tallies = self.loop.tallies()
+        stats = alg.stats
+        for counts, now, before in zip((stats.do_steps, stats.saves, stats.restores), tallies, self._tallies):
+            for name, a, b in zip(alg.names, now, before):
+                counts[name] += a - b
+        self._tallies = tallies
         if self.refresh is not None:
             self.refresh.sweeps += self.loop.sweeps - self._sweeps
             self.refresh.calls += self.loop.calls - self._calls
@@ -373,6 +385,13 @@ class _Program:
             if any(a.nbytes != live.nbytes for a in copies):
                 raise RuntimeError("a snapshot slot of the variable step differs from its buffer")
             self.put(self.address(live), *[self.address(a) for a in copies], live.nbytes)
+        self.put(*alg.multiple)
+        continuous = [i for i, m in enumerate(alg.multiple) if m == 1]
+        sampled = [i for i, m in enumerate(alg.multiple) if m > 1]
+        self.put(len(sampled))
+        for mask in range(1 << len(sampled)):
+            stepping = tuple(sorted(continuous + [i for b, i in enumerate(sampled) if mask >> b & 1]))
+            self.put(self.gather_id[id(alg.gathers[stepping])])
 
     def put(self, *values) -> None:
         self.ints.extend(int(v) for v in values)
