@@ -13,10 +13,12 @@ extrapolation, the linear transformations of the connections, the feedthrough re
 recording rows and the NaN/Inf check of every Real output at every step.
 
 The variable-step master (:class:`cosim.algorithm.variable_step.VariableStep`) keeps its policy
-(estimate, accept/reject, step control, FMU state save/restore) and its loop over the accepted
-points in Python; each of its Jacobi steps (``VariableStep._sub``: the gather, the inputs set,
-the doSteps, the outputs read, the feedthrough refresh) is one call into C
-(:class:`cosim.native.plan.SubLoop`, ``Loop.sub``).
+(estimate, accept/reject, step control, events) and its loop over the accepted points in Python;
+each of its Jacobi steps (``VariableStep._sub``: the gather, the inputs set, the doSteps, the
+outputs read, the feedthrough refresh) is one call into C (:class:`cosim.native.plan.SubLoop`,
+``Loop.sub(k, H)``), and with rollback so are its FMU state saves and restores and each attempt of
+step doubling (``Loop.save``, ``restore``, ``attempt``); the loop keeps their bookkeeping (doSteps,
+saves, restores per component), read once when it returns.
 
 It repeats the Python path operation by operation (:mod:`cosim.native.plan` writes its program
 from the Python algorithm objects themselves), so results are bit for bit those of the Python

@@ -183,7 +183,7 @@ typedef struct {
     /* MODE_SUB, the FMU states and the snapshots in C (states: 0 when they stay Python's) */
     int states, nbuffers;
     Buffer *buffers;
-    int *att_slave;              /* save(), restore(), attempt(): the slaves whose states (nslaves at most) */
+    int *att_slave;              /* save(), restore(), attempt(): the slaves of the call (nslaves at most) */
     /* where the loop is, for the exit guard: slave and op of the fmi2 call in progress (-1: none) */
     long long busy_slave, busy_op;
 } Loop;
@@ -426,7 +426,11 @@ static int read_multiples(Loop *L, Reader *r) {
         sampled += L->mult[i] > 1;
         L->sampled_from[i] = -1;
     }
-    if (next_int(r, &L->nsampled, sampled, sampled, "sampled slaves") < 0 || L->nsampled > 16
+    if (sampled > 16) {
+        PyErr_SetString(PyExc_ValueError, "cosim.native._loop: more than 16 sampled slaves");
+        return -1;
+    }
+    if (next_int(r, &L->nsampled, sampled, sampled, "sampled slaves") < 0
         || !(L->mask_gather = alloc(L, (Py_ssize_t)1 << L->nsampled, sizeof(int))))
         return -1;
     for (int mask = 0; mask < 1 << L->nsampled; mask++)
@@ -690,7 +694,7 @@ static int step_gauss_seidel(Loop *L, int64_t k) {
  * and the feedthrough refresh of base step refresh_k. 1 done, 0 terminated (L->slave), -1 error */
 typedef struct { int g, nsteps, nreads; int *slave, *read; int64_t *end; int64_t refresh_k; } Sub;
 
-/* the q-th sub-step's tables from base step k over H, as VariableStep._sub_args made them: the
+/* the q-th sub-step's tables from base step k over H, what VariableStep._sub steps and reads: the
  * slaves in index order, a continuous one stepping to k + H and read, a sampled one due at k stepping
  * over its period unless it was stepped from k already, and read where its period ends at k + H */
 static void build_sub(Loop *L, int q, int64_t k, int64_t H, Sub *S) {
