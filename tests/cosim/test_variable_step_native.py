@@ -170,3 +170,29 @@ def test_states_saved_and_restored_in_the_compiled_loop(c_fmus, tmp_path, monkey
     saves, restores = sum(st["state_saves"].values()), sum(st["state_restores"].values())
     assert saves > 0 and restores > 0 and st["rejected_steps"] > 0
     assert seen[1] == {"get": saves, "set": restores} and calls == {"get": 0, "set": 0}
+
+
+def test_the_loop_counts_what_the_python_path_counts_and_refuses_bad_base_steps(c_fmus, tmp_path, monkeypatch):
+    """The compiled loop's own tallies (doSteps begun, states saved and restored per slave) are the Python
+    run's statistics; a sub-step or an attempt with a bad base step or length is refused before any FMU call."""
+    from cosim.native import plan
+    loops = []
+    made = plan.SubLoop.__init__
+
+    def keep(self, execution):
+        made(self, execution)
+        loops.append(self)
+    monkeypatch.setattr(plan.SubLoop, "__init__", keep)
+    pair = both(lambda: oscillator_system(c_fmus, base_step=1e-4, stop_time=1.0), tmp_path,
+                algorithm_options={"step_tolerance": 1e-4, "initial_step": 0.2}, record=["M1.x"])
+    assert_same(pair)
+    st, loop = pair[0][1]["algorithm_statistics"], loops[0].loop
+    names = list(st["do_steps"])
+    assert loop.tallies() == tuple(tuple(st[key][n] for n in names) for key in ("do_steps", "state_saves",
+                                                                                 "state_restores"))
+    assert st["rejected_steps"] > 0
+    for call in (lambda: loop.sub(-1, 2), lambda: loop.sub(0, 0), lambda: loop.attempt(0, 1, (0,)),
+                 lambda: loop.attempt(0, 2, (7,))):
+        with pytest.raises(ValueError):
+            call()
+    assert loop.tallies()[0] == tuple(st["do_steps"][n] for n in names)
