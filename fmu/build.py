@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import logging
 import os
 import shutil
@@ -44,11 +45,7 @@ from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 from typing import Callable
 
-import blocks
-import siunits
-
-import fmu
-from fmu import shim
+from fmu import own_code, shim
 from fmu.cfmu import VENDOR_DIR, CFmuError, compile_c_fmu
 from fmu.components import COMPONENTS as _TABLE
 from fmu.filelock import exclusive_lock
@@ -67,11 +64,14 @@ _ME_INTERFACES = {"me": ("ModelExchange",), "both": ("ModelExchange", "CoSimulat
 #: vendor C FMU name -> its source folder (``<name>.c``, ``modelDescription.xml``)
 VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
 
-#: the packages of this project packed into every component FMU (and hashed by :func:`sources_digest`)
-PACKAGES = {"blocks": Path(blocks.__file__).parent, "siunits": Path(siunits.__file__).parent,
-            "fmu": Path(fmu.__file__).parent}
-#: what of ``fmu/`` only builds FMUs and is left out of their resources
-BUILD_ONLY = ("build.py", "components.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor", "standalone")
+#: the packages of this project packed into every component FMU (:data:`fmu.own_code.PACKAGES`, from
+#: where this process imports them; hashed by :func:`sources_digest`)
+PACKAGES = {name: Path(importlib.import_module(name).__file__).parent for name in own_code.PACKAGES}
+#: what of ``fmu/`` only builds FMUs and is left out of their resources (names at any depth: fmi3/build.py,
+#: the FMI 3.0 front end's sources fmi3/front and fmi3/pack.py too), so that the FMI 2.0 and 3.0 FMUs of
+#: the same sources carry the same copy of ``fmu``
+BUILD_ONLY = ("build.py", "components.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor", "standalone",
+              "front", "pack.py")
 
 #: the stamp of a built folder: the digest of the sources its FMUs were built from
 STAMP = ".sources.sha256"
@@ -311,7 +311,7 @@ def _build_locked(names: list[str], out: Path, interface: str = "cs") -> list[Pa
 def _build_component(name: str, staged: dict[str, Path], work: Path, interface: str = "cs") -> Path:
     from pythonfmu import FmuBuilder
 
-    script = staged["fmu"] / COMPONENTS[name] if interface == "cs" else _model_exchange_script(name, work, interface)
+    script = _cs_script(name, staged, work) if interface == "cs" else _model_exchange_script(name, work, interface)
     try:
         path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
                                     project_files=list(staged.values()))
@@ -333,6 +333,16 @@ def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
         seen.add(id(exc))
         exc = exc.__context__
     return None
+
+
+def _cs_script(name: str, staged: dict[str, Path], work: Path) -> Path:
+    """The thin script of ``name`` copied out of the staged ``fmu`` package: pythonfmu leaves out of a
+    project folder the file of the script's name when the script is in that folder, and every
+    component FMU is to carry the same copy of ``fmu`` (:mod:`fmu.own_code` compares them)."""
+    script = work / "scripts" / COMPONENTS[name]
+    script.parent.mkdir(exist_ok=True)
+    shutil.copy2(staged["fmu"] / COMPONENTS[name], script)
+    return script
 
 
 def _model_exchange_script(name: str, work: Path, interface: str) -> Path:

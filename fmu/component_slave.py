@@ -61,7 +61,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from blocks import Block, BlockError, System, flatten, load_parameter_set, nominal_parameters
 from blocks.stepper import Stepper
 
-from fmu import model_description, sampling
+from fmu import model_description, own_code, sampling
 from fmu.tolerance import DEFAULT_RTOL, RANGE, check_rtol, experiment_rtol
 from fmu.valid_range import RangeWatch
 from fmu.value_cache import FMI2_PLATFORM_DIR, FrontEndCache, values_getter
@@ -123,7 +123,9 @@ class ComponentSlave(Fmi2Slave):
     def __init__(self, platform_dir: str = FMI2_PLATFORM_DIR, **kwargs):
         """pythonfmu's arguments; ``platform_dir``: the folder of the FMU's binaries, relative to
         its root, that holds the C front end whose value cache the slave attaches to (an FMI 3.0
-        FMU's slave, :class:`fmu.fmi3.slave.ComponentFmi3`, gives its own)."""
+        FMU's slave, :class:`fmu.fmi3.slave.ComponentFmi3`, gives its own). An FMU whose packages the
+        process has imported from elsewhere, with other files, is refused (:mod:`fmu.own_code`)."""
+        own_code.verify(kwargs.get("resources"), type(self), kwargs.get("instance_name", ""))
         super().__init__(**kwargs)
         self.model = self.build(self._parameter_set())
         self.flat = flatten(self.model, allow_external_inputs=True)

@@ -1,6 +1,6 @@
 """Build a component as an FMI 3.0 Co-Simulation FMU with pythonfmu3: :func:`build_fmi3`.
 
-The FMU's ``resources/`` carry what the FMI 2.0 FMU carries (the packages of
+The FMU's ``resources/`` carry what the FMI 2.0 FMU carries (the same copies of the packages of
 :data:`fmu.build.PACKAGES`, without :data:`fmu.build.BUILD_ONLY`), pythonfmu's Python files (the
 FMI 2.0 slave the FMI 3.0 slave forwards to is a ``pythonfmu.Fmi2Slave``), pythonfmu3 (packed by
 its builder) and the FMU script this module writes::
@@ -32,9 +32,6 @@ from fmu.build import sources_digest as fmi2_sources_digest
 from fmu.filelock import exclusive_lock
 from fmu.fmi3 import pack
 
-#: what of ``fmu/fmi3/`` only builds FMUs (besides :data:`fmu.build.BUILD_ONLY`, build.py among them)
-FMI3_BUILD_ONLY = ("front", "pack.py")
-
 #: what of pythonfmu's package the FMU leaves out (its FMI 2.0 binaries, C++ sources and tests)
 PYTHONFMU_EXCLUDED = ("resources", "pythonfmu-export", "tests", "__pycache__", "*.pyc")
 
@@ -61,8 +58,7 @@ def _stage(staging: Path) -> list[Path]:
     out = []
     for package, source in PACKAGES.items():
         dest = staging / package
-        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY,
-                                                                        *FMI3_BUILD_ONLY))
+        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY))
         out.append(dest)
     dest = staging / "pythonfmu"
     shutil.copytree(Path(pythonfmu.__file__).parent, dest, ignore=shutil.ignore_patterns(*PYTHONFMU_EXCLUDED))

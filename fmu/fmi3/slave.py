@@ -33,6 +33,7 @@ from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.fmi3slave import Fmi3StepResult
 from pythonfmu3.logmsg import LogMsg
 
+from fmu import own_code
 from fmu.component_slave import ComponentSlave
 from fmu.fmi3 import front_end, model_description
 from fmu.variables import Range
@@ -68,6 +69,8 @@ class ComponentFmi3(Fmi3Slave):
     twin: ClassVar[type[ComponentSlave]]
 
     def __init__(self, **kwargs):
+        # the FMU script's module (pythonfmu3 takes the class from it) as the twin checks its packages
+        own_code.verify(kwargs.get("resources"), type(self), kwargs.get("instance_name", ""))
         super().__init__(**kwargs)
         # the twin attaches to this FMU's front end (its value cache serves fmi3Get/SetFloat64)
         self.fmi2 = self.twin(instance_name=kwargs["instance_name"], resources=kwargs.get("resources"),
