@@ -3,8 +3,12 @@
 Each FMU carries in its ``resources/`` everything of this project it needs
 (:data:`PACKAGES`): the ``blocks`` package (with the nominal parameter set), the
 ``siunits`` units table it declares its units with, and the ``fmu`` adapter, copied
-from wherever they are imported from, so a built FMU runs where Python 3 with numpy
-and scipy is installed, without this project.
+from wherever they are imported from (every component FMU of a build the same copies), so a
+built FMU runs where Python 3 with numpy and scipy is installed, without this project. It
+runs these copies, not the project's nor another FMU's: in a process that has not imported the
+packages, pythonfmu puts the resources first on ``sys.path``; where the process has imported
+them already, the FMU compares them with its copies at instantiation and refuses to run other
+code (:mod:`fmu.own_code`).
 
 The copy of ``blocks`` includes its compiled extensions (``blocks/native``, built by
 ``pip install .`` into site-packages or by ``python setup.py build_ext --inplace`` next to
@@ -40,6 +44,7 @@ import importlib
 import logging
 import os
 import shutil
+import sys
 import tempfile
 from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
@@ -322,6 +327,21 @@ def _build_component(name: str, staged: dict[str, Path], work: Path, interface: 
             raise interrupt from None
         raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        _forget_script(script)
+
+
+def _forget_script(script: Path) -> None:
+    """Undo what pythonfmu's builder leaves in this process: the script imported as a top-level
+    module from the builder's folder, and that folder first on ``sys.path``. An FMU of the component
+    instantiated later in this process would get its class from that module (pythonfmu takes it
+    from ``sys.modules``), whose file is gone with the builder's folder: :mod:`fmu.own_code` could
+    not compare it and would refuse the FMU."""
+    module = sys.modules.get(script.stem)
+    if module is not None and Path(getattr(module, "__file__", None) or "/").parent == script.parent:
+        del sys.modules[script.stem]
+    while str(script.parent) in sys.path:
+        sys.path.remove(str(script.parent))
 
 
 def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
