@@ -13,7 +13,8 @@ its own code gives twice that.
   brought its copies, instantiation fails with one message naming the FMU, the package, the
   differing file, both locations and the way out;
 * (c) the unchanged FMU in a process that has imported the project runs as before, and so does the
-  same FMU unpacked twice in one process (FMPy removes the first folder);
+  same FMU unpacked twice in one process (FMPy removes the first folder); the way out works: in
+  cosim's isolated worker process the changed FMU runs its own code;
 * (d) in the C test host under ``env -i``, the changed FMU runs its own code although a folder
   with the project's ``blocks`` is added to Python's path by the front end ($FMU_PYTHONPATH):
   the resources folder comes first;
@@ -163,6 +164,36 @@ def test_the_same_fmu_unpacked_twice_in_one_process_runs(vehicles):
     expected = 2.0 * road_load_deceleration(vehicles["fmi2"])
     assert [row.get("acceleration") for row in rows] == [pytest.approx(expected, rel=1e-12)] * 3, rows
     assert not Path(rows[0]["blocks"]).exists()
+
+
+def test_an_isolated_worker_is_the_way_out(vehicles):
+    """This process has imported the project: in process the changed FMU is refused (the master's
+    error carries the FMU's message); in cosim's worker process it runs its own code."""
+    from cosim.errors import SlaveError
+    from cosim.fmi.fmu_description import describe_fmu
+    from cosim.fmi.interface_choice import local_slave
+    from cosim.fmi.worker import WorkerSlave
+
+    path = vehicles["fmi2_changed"]
+    description = describe_fmu(path)
+    vr = {name: v.vr for name, v in description.variables.items()}
+    slave = local_slave("vehicle", path, description)
+    try:
+        with pytest.raises(SlaveError, match="cosim run --isolate vehicle"):
+            slave.instantiate()
+    finally:
+        slave.free()
+    worker = WorkerSlave("vehicle", path, description)
+    try:
+        worker.instantiate()
+        worker.setup_experiment(0.0)
+        worker.enter_initialization_mode()
+        worker.set_values("Real", [vr["driveshaft_torque"]], [0.0])
+        worker.exit_initialization_mode()
+        (got,) = worker.get_values("Real", [vr["acceleration"]])
+    finally:
+        worker.free()
+    assert got == pytest.approx(2.0 * road_load_deceleration(path), rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- (d) C host
