@@ -11,7 +11,7 @@ its own code gives twice that.
   ``sys.path``);
 * (b) in a process that has imported the project's ``blocks``, or after an FMU of other sources
   brought its copies, instantiation fails with one message naming the FMU, the package, the
-  differing file, both locations and the way out;
+  differing file, both locations and the way out (FMI 2.0 Co-Simulation and Model Exchange, FMI 3.0);
 * (c) the unchanged FMU in a process that has imported the project runs as before, and so does the
   same FMU unpacked twice in one process (FMPy removes the first folder); the way out works: in
   cosim's isolated worker process the changed FMU runs its own code;
@@ -101,12 +101,13 @@ def run_fresh(cwd: Path, *actions: str) -> tuple[dict, list[dict]]:
 @pytest.fixture(scope="module")
 def vehicles(built_fmus, tmp_path_factory) -> dict[str, Path]:
     """The built Vehicle FMUs, FMI 2.0 and 3.0, and their changed copies in a temporary folder."""
-    from wetclutch.systems import FMI3_SUBDIR
+    from wetclutch.systems import FMI3_SUBDIR, ME_SUBDIR
     tmp = tmp_path_factory.mktemp("own_code")
     fmi2 = built_fmus["Vehicle"]
-    fmi3 = fmi2.parent / FMI3_SUBDIR / "Vehicle.fmu"
-    return {"fmi2": fmi2, "fmi3": fmi3, "fmi2_changed": changed_copy(fmi2, tmp / "fmi2" / "Vehicle.fmu"),
-            "fmi3_changed": changed_copy(fmi3, tmp / "fmi3" / "Vehicle.fmu"), "tmp": tmp}
+    found = {"fmi2": fmi2, "fmi3": fmi2.parent / FMI3_SUBDIR / "Vehicle.fmu", "me": fmi2.parent / ME_SUBDIR / "Vehicle.fmu"}
+    for kind in list(found):
+        found[f"{kind}_changed"] = changed_copy(found[kind], tmp / kind / "Vehicle.fmu")
+    return {**found, "tmp": tmp}
 
 
 def refusal(row: dict) -> str:
@@ -128,7 +129,7 @@ def test_the_changed_fmu_runs_its_own_code_in_a_fresh_process(vehicles, version)
 
 
 # ----------------------------------------------------------------------------- (b) refused
-@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("version", ["fmi2", "fmi3", "me"])
 def test_the_changed_fmu_is_refused_where_the_project_is_imported(vehicles, version):
     _, (row,) = run_fresh(vehicles["tmp"], "import:blocks.library.vehicle", f"run:{vehicles[version + '_changed']}")
     message = refusal(row)
