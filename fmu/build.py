@@ -175,9 +175,11 @@ _LAST_DIGEST: dict[str, tuple] = {}
 
 def sources_digest() -> str:
     """SHA-256 (hex) over the files the FMUs are made of (the sources and data of
-    :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the names of the compiled
-    extensions packed with them (an FMU built before ``blocks.native`` was compiled runs the
-    pure-Python path: it is rebuilt once it is).
+    :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the compiled extensions
+    packed with them, their names and bytes (an FMU built before ``blocks.native`` was compiled
+    runs the pure-Python path: it is rebuilt once it is; an extension compiled again into other
+    bytes makes the FMUs other code than the process's, which :mod:`fmu.own_code` refuses: they
+    are rebuilt).
 
     The packages are walked on every call; their files are read again only when one was added,
     removed, replaced or written since the last call of this process (its path, inode, size,
@@ -196,9 +198,7 @@ def sources_digest() -> str:
     for files in found:
         _hash_files(h, [f for f in files if os.path.splitext(f[1])[1] in SOURCE_SUFFIXES])
     for files in found:
-        for parts, path in files:
-            if path.endswith(".so"):
-                h.update("/".join(parts).encode())
+        _hash_files(h, [f for f in files if f[1].endswith(".so")])
     digest = h.hexdigest()
     _LAST_DIGEST["packages"] = (signature, digest)
     return digest

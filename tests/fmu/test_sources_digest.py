@@ -4,6 +4,7 @@ folder built before the change is not rebuilt for it."""
 from __future__ import annotations
 
 import hashlib
+import os
 from pathlib import Path
 
 from fmu.build import PACKAGES, SOURCE_SUFFIXES, _files_below, hash_sources
@@ -54,8 +55,9 @@ def test_the_digest_sees_a_file_changed_between_two_calls(tmp_path, monkeypatch)
     def fresh() -> str:                      # the digest as the memo-less walk computes it
         h = hashlib.sha256()
         hash_sources(h, [root])
-        for parts, _ in _files_below(root, (".so",)):
+        for parts, path in _files_below(root, (".so",)):
             h.update("/".join(parts).encode())
+            h.update(Path(path).read_bytes())
         return h.hexdigest()
 
     first = build.sources_digest()
@@ -69,6 +71,10 @@ def test_the_digest_sees_a_file_changed_between_two_calls(tmp_path, monkeypatch)
     (root / "_ext.cpython.so").write_bytes(b"\0")
     fourth = build.sources_digest()
     assert fourth != third and fourth == fresh()
+    ext = root / "_ext.cpython.so"
+    ext.write_bytes(b"\1")                           # compiled again into other bytes (fmu.own_code compares them)
+    os.utime(ext, ns=(ext.stat().st_atime_ns, ext.stat().st_mtime_ns + 10**9))   # a stat the memo tells apart
+    assert build.sources_digest() not in (third, fourth) and build.sources_digest() == fresh()
     (root / "c.h").unlink()
     (root / "_ext.cpython.so").unlink()
     assert build.sources_digest() == second
