@@ -22,6 +22,10 @@ fatal) and fmi2Instantiate / fmi3Instantiate return NULL.
 The verdict is cached per resources folder, module and imported location for the process; the
 contents of an imported folder are read once (kept for later comparisons: a host such as FMPy's
 ``simulate_fmu`` removes the folder it unpacked an FMU into, while its modules stay imported).
+What such a removed folder held but the process had not imported yet cannot be imported any more:
+an FMU of another component run after it in the same process (e.g. FMPy's ``simulate_fmu`` of
+``Motor.fmu``, then of ``Vehicle.fmu``, in a process that has not imported the project) fails at
+the import of its script with a ModuleNotFoundError (``blocks.library.vehicle``), before this check.
 """
 from __future__ import annotations
 
