@@ -22,17 +22,19 @@ fatal) and fmi2Instantiate / fmi3Instantiate return NULL.
 The verdict is cached per resources folder, module and imported location for the process; the
 contents of an imported folder are read once (kept for later comparisons: a host such as FMPy's
 ``simulate_fmu`` removes the folder it unpacked an FMU into, while its modules stay imported).
-What such a removed folder held but the process had not imported yet cannot be imported any more:
-an FMU of another component run after it in the same process (e.g. FMPy's ``simulate_fmu`` of
-``Motor.fmu``, then of ``Vehicle.fmu``, in a process that has not imported the project) fails at
-the import of its script with a ModuleNotFoundError (``blocks.library.vehicle``), before this check.
+What such a removed folder held but the process had not imported yet (``blocks.library.vehicle``
+when FMPy's ``simulate_fmu`` ran ``Motor.fmu`` first, then ``Vehicle.fmu``) is imported from a copy
+with the same files on ``sys.path``, the next FMU's (:class:`_GoneFolderFinder`, installed by the
+first :func:`verify`), as it would have been from the removed folder; a copy with other files
+refuses the import (:class:`ForeignCodeError`), and nothing else is taken instead (not the
+project's modules, which setuptools' editable finder would give).
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import sys
-from importlib.machinery import EXTENSION_SUFFIXES
+from importlib.machinery import EXTENSION_SUFFIXES, PathFinder
 
 __all__ = ["PACKAGES", "ForeignCodeError", "verify"]
 
@@ -68,6 +70,9 @@ def verify(resources: str | None, slave_class: type, instance_name: str = "") ->
     message."""
     if not resources:
         return
+    if _GoneFolderFinder not in sys.meta_path:      # after the path finder, before any other
+        at = sys.meta_path.index(PathFinder) + 1 if PathFinder in sys.meta_path else len(sys.meta_path)
+        sys.meta_path.insert(at, _GoneFolderFinder)
     modules = [(name, sys.modules[name]) for name in PACKAGES if name in sys.modules]
     modules += _script_modules(slave_class)
     for name, module in modules:
@@ -117,9 +122,9 @@ def _judge(own: str, name: str, loaded: str, model: str, instance_name: str) -> 
             return None
         detail = f"{name} was imported from {loaded}, " + _difference_text(first, own, loaded, mine, theirs)
     resources = os.path.dirname(own)
-    where = f"FMU {model}" + (f" (instance {instance_name})" if instance_name else "")
-    way_out = (_WAY_OUT_SIUNITS if name == "siunits" else _WAY_OUT).format(package=name,
-                                                                           component=instance_name or model)
+    where = " ".join(filter(None, ("FMU", model, f"(instance {instance_name})" if instance_name else "")))
+    way_out = (_WAY_OUT_SIUNITS if name == "siunits" else _WAY_OUT).format(
+        package=name, component=instance_name or model or "COMPONENT")
     return (f"{where} with resources {resources} is not instantiated: this process has already imported "
             f"another {name} than the FMU carries, and the FMU would run that code instead of its own: "
             f"{detail}. {way_out}.")
@@ -179,3 +184,29 @@ def _first_difference(mine: dict[str, bytes], theirs: dict[str, bytes]) -> str |
         if rel not in mine and rel.endswith(tuple(EXTENSION_SUFFIXES)) and os.path.dirname(rel) in folders:
             return rel
     return None
+
+
+class _GoneFolderFinder:
+    """The finder of the modules of an imported package of :data:`PACKAGES` whose folder is gone:
+    from the first folder ``<entry>/<package>`` of ``sys.path`` (the FMU being imported) when its
+    files are those the gone folder held (:data:`_CONTENTS`); other files: :class:`ForeignCodeError`;
+    none: no module (ModuleNotFoundError)."""
+
+    @staticmethod
+    def find_spec(fullname: str, path=None, target=None):
+        top = fullname.partition(".")[0]
+        package = sys.modules.get(top)
+        if top not in PACKAGES or not path or getattr(package, "__file__", None) is None \
+                or any(os.path.isdir(p) for p in path):
+            return None
+        gone = os.path.dirname(package.__file__)
+        kept = _CONTENTS.get(os.path.realpath(gone))
+        if not kept:
+            return None
+        copy = next((os.path.join(e, top) for e in sys.path if e and os.path.isdir(os.path.join(e, top))), None)
+        if copy is None:
+            return None
+        refusal = _judge(copy, top, gone, "", "")     # the FMU being imported: pythonfmu put it first
+        if refusal:
+            raise ForeignCodeError(refusal)
+        return PathFinder.find_spec(fullname, [os.path.join(copy, os.path.relpath(p, gone)) for p in path])

@@ -197,6 +197,18 @@ def test_an_isolated_worker_is_the_way_out(vehicles):
     assert got == pytest.approx(2.0 * road_load_deceleration(path), rel=1e-12)
 
 
+def test_a_removed_folder_gives_what_it_had_not_imported_from_the_next_fmus_copy(vehicles, built_fmus):
+    """FMPy removes Motor's folder; blocks.library.vehicle, which Motor did not import, comes from the
+    Vehicle FMU's copy of the same files (it was a ModuleNotFoundError); a copy with other files is
+    refused."""
+    _, rows = run_fresh(vehicles["tmp"], f"run:{built_fmus['Motor']}", f"run:{vehicles['fmi2_changed']}")
+    assert "error" not in rows[0], rows[0]
+    assert "library/vehicle.py" in refusal(rows[1])
+    _, rows = run_fresh(vehicles["tmp"], f"run:{built_fmus['Motor']}", f"run:{vehicles['fmi2']}")
+    assert rows[1]["acceleration"] == pytest.approx(road_load_deceleration(vehicles["fmi2"]), rel=1e-12), rows[1]
+    assert not Path(rows[1]["blocks"]).exists()             # Motor's copy, removed
+
+
 # ----------------------------------------------------------------------------- (d) C host
 def test_the_changed_fmu_runs_its_own_code_in_the_c_host(vehicles, tmp_path):
     host = tmp_path / "host"
