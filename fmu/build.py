@@ -3,8 +3,12 @@
 Each FMU carries in its ``resources/`` everything of this project it needs
 (:data:`PACKAGES`): the ``blocks`` package (with the nominal parameter set), the
 ``siunits`` units table it declares its units with, and the ``fmu`` adapter, copied
-from wherever they are imported from, so a built FMU runs where Python 3 with numpy
-and scipy is installed, without this project.
+from wherever they are imported from (every component FMU of a build the same copies), so a
+built FMU runs where Python 3 with numpy and scipy is installed, without this project. It
+runs these copies, not the project's nor another FMU's: in a process that has not imported the
+packages, pythonfmu puts the resources first on ``sys.path``; where the process has imported
+them already, the FMU compares them with its copies at instantiation and refuses to run other
+code (:mod:`fmu.own_code`).
 
 The copy of ``blocks`` includes its compiled extensions (``blocks/native``, built by
 ``pip install .`` into site-packages or by ``python setup.py build_ext --inplace`` next to
@@ -36,19 +40,17 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import logging
 import os
 import shutil
+import sys
 import tempfile
 from importlib.machinery import EXTENSION_SUFFIXES
 from pathlib import Path
 from typing import Callable
 
-import blocks
-import siunits
-
-import fmu
-from fmu import shim
+from fmu import own_code, shim
 from fmu.cfmu import VENDOR_DIR, CFmuError, compile_c_fmu
 from fmu.components import COMPONENTS as _TABLE
 from fmu.filelock import exclusive_lock
@@ -67,11 +69,14 @@ _ME_INTERFACES = {"me": ("ModelExchange",), "both": ("ModelExchange", "CoSimulat
 #: vendor C FMU name -> its source folder (``<name>.c``, ``modelDescription.xml``)
 VENDOR_FMUS = {"vehicle_kmh": VENDOR_DIR / "vehicle_kmh"}
 
-#: the packages of this project packed into every component FMU (and hashed by :func:`sources_digest`)
-PACKAGES = {"blocks": Path(blocks.__file__).parent, "siunits": Path(siunits.__file__).parent,
-            "fmu": Path(fmu.__file__).parent}
-#: what of ``fmu/`` only builds FMUs and is left out of their resources
-BUILD_ONLY = ("build.py", "components.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor", "standalone")
+#: the packages of this project packed into every component FMU (:data:`fmu.own_code.PACKAGES`, from
+#: where this process imports them; hashed by :func:`sources_digest`)
+PACKAGES = {name: Path(importlib.import_module(name).__file__).parent for name in own_code.PACKAGES}
+#: what of ``fmu/`` only builds FMUs and is left out of their resources (names at any depth: fmi3/build.py,
+#: the FMI 3.0 front end's sources fmi3/front and fmi3/pack.py too), so that the FMI 2.0 and 3.0 FMUs of
+#: the same sources carry the same copy of ``fmu``
+BUILD_ONLY = ("build.py", "components.py", "shim", "shim.py", "cfmu.py", "filelock.py", "vendor", "standalone",
+              "front", "pack.py")
 
 #: the stamp of a built folder: the digest of the sources its FMUs were built from
 STAMP = ".sources.sha256"
@@ -170,9 +175,11 @@ _LAST_DIGEST: dict[str, tuple] = {}
 
 def sources_digest() -> str:
     """SHA-256 (hex) over the files the FMUs are made of (the sources and data of
-    :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the names of the compiled
-    extensions packed with them (an FMU built before ``blocks.native`` was compiled runs the
-    pure-Python path: it is rebuilt once it is).
+    :data:`PACKAGES`, the vendor C FMUs of ``fmu/`` among them), and the compiled extensions
+    packed with them, their names and bytes (an FMU built before ``blocks.native`` was compiled
+    runs the pure-Python path: it is rebuilt once it is; an extension compiled again into other
+    bytes makes the FMUs other code than the process's, which :mod:`fmu.own_code` refuses: they
+    are rebuilt).
 
     The packages are walked on every call; their files are read again only when one was added,
     removed, replaced or written since the last call of this process (its path, inode, size,
@@ -191,9 +198,7 @@ def sources_digest() -> str:
     for files in found:
         _hash_files(h, [f for f in files if os.path.splitext(f[1])[1] in SOURCE_SUFFIXES])
     for files in found:
-        for parts, path in files:
-            if path.endswith(".so"):
-                h.update("/".join(parts).encode())
+        _hash_files(h, [f for f in files if f[1].endswith(".so")])
     digest = h.hexdigest()
     _LAST_DIGEST["packages"] = (signature, digest)
     return digest
@@ -311,7 +316,7 @@ def _build_locked(names: list[str], out: Path, interface: str = "cs") -> list[Pa
 def _build_component(name: str, staged: dict[str, Path], work: Path, interface: str = "cs") -> Path:
     from pythonfmu import FmuBuilder
 
-    script = staged["fmu"] / COMPONENTS[name] if interface == "cs" else _model_exchange_script(name, work, interface)
+    script = _cs_script(name, staged, work) if interface == "cs" else _model_exchange_script(name, work, interface)
     try:
         path = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu",
                                     project_files=list(staged.values()))
@@ -322,6 +327,21 @@ def _build_component(name: str, staged: dict[str, Path], work: Path, interface: 
             raise interrupt from None
         raise BuildError(f"building {name} from fmu/{COMPONENTS[name]} failed: "
                          f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        _forget_script(script)
+
+
+def _forget_script(script: Path) -> None:
+    """Undo what pythonfmu's builder leaves in this process: the script imported as a top-level
+    module from the builder's folder, and that folder first on ``sys.path``. An FMU of the component
+    instantiated later in this process would get its class from that module (pythonfmu takes it
+    from ``sys.modules``), whose file is gone with the builder's folder: :mod:`fmu.own_code` could
+    not compare it and would refuse the FMU."""
+    module = sys.modules.get(script.stem)
+    if module is not None and Path(getattr(module, "__file__", None) or "/").parent == script.parent:
+        del sys.modules[script.stem]
+    while str(script.parent) in sys.path:
+        sys.path.remove(str(script.parent))
 
 
 def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
@@ -333,6 +353,16 @@ def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
         seen.add(id(exc))
         exc = exc.__context__
     return None
+
+
+def _cs_script(name: str, staged: dict[str, Path], work: Path) -> Path:
+    """The thin script of ``name`` copied out of the staged ``fmu`` package: pythonfmu leaves out of a
+    project folder the file of the script's name when the script is in that folder, and every
+    component FMU is to carry the same copy of ``fmu`` (:mod:`fmu.own_code` compares them)."""
+    script = work / "scripts" / COMPONENTS[name]
+    script.parent.mkdir(exist_ok=True)
+    shutil.copy2(staged["fmu"] / COMPONENTS[name], script)
+    return script
 
 
 def _model_exchange_script(name: str, work: Path, interface: str) -> Path:
