@@ -12,7 +12,8 @@ was compiled again by every build of it, for every platform.
 
 * :func:`lib_dir`: the ``ziglang`` package's ``lib`` folder copied (hard links where the file
   system allows, else copies) to ``<zig cache>/wetclutch/lib-<version>-<digest>`` (named by the
-  package's version and its files' names and sizes), given to zig as ``ZIG_LIB_DIR``
+  package's version and its files' names and sizes, not its ``__pycache__``: pip's bytecode there
+  differs in size from one environment to the next), given to zig as ``ZIG_LIB_DIR``
   (:func:`zig_env`); every environment with the same ``ziglang`` shares it.
 * :func:`staged`: the folders a compile reads (its sources' and its include folders) copied to
   ``<zig cache>/wetclutch/src/<digest>/in/<i>/<folder name>`` (named by their files' names and
@@ -41,6 +42,10 @@ __all__ = ["cache_root", "lib_dir", "zig_env", "staged"]
 
 #: the marker of a finished copy of zig's lib folder
 COMPLETE = ".wetclutch-complete"
+#: left out of the lib folder's name: the bytecode pip compiles at install (lib/lldb's pretty printers),
+#: whose size holds the install path, so that every virtual environment got a copy of its own (and
+#: zig built its C libraries again: about 3 min of CPU); zig never reads it
+_BYTECODE = "__pycache__"
 
 
 def cache_root() -> Path:
@@ -80,6 +85,8 @@ def lib_dir() -> Path | None:
         return None
     h = hashlib.sha256(importlib.metadata.version("ziglang").encode())
     for folder, _, files in sorted(os.walk(src)):
+        if _BYTECODE in Path(folder).relative_to(src).parts:
+            continue
         for name in sorted(files):
             st = os.stat(Path(folder) / name)
             h.update(f"{Path(folder, name).relative_to(src)} {st.st_size}\n".encode())   # not its time: the

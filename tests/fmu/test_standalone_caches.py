@@ -72,6 +72,9 @@ def test_zig_runs_on_a_lib_folder_whose_path_is_the_same_for_every_environment(t
     assert sorted(str(p.relative_to(made)) for p in made.rglob("*")) == [zig_cache.COMPLETE, "include",
                                                                          "include/a.h", "zig.h"]
     assert made == zig_cache.lib_dir.__wrapped__()            # and found there again, not made twice
+    (package / "lldb" / "__pycache__").mkdir(parents=True)      # pip's bytecode, which holds the install
+    (package / "lldb" / "__pycache__" / "p.pyc").write_bytes(b"x" * 17)    # path: not another environment's
+    assert made == zig_cache.lib_dir.__wrapped__()
     (package / "zig.h").unlink()                              # another ziglang installed: another folder
     (package / "zig.h").write_text("int z, y;\n")
     assert zig_cache.lib_dir.__wrapped__() != made and (made / "zig.h").read_text() == "int z;\n"
