@@ -40,6 +40,19 @@ if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
 # them the constants it reads from every module of the project when it collects, cached by the source's
 # hash (in a folder of the session, each session's workers parsed the whole project again: 1.5 s of CPU each)
 os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = user_cache.folder("hypothesis", os.path.join(_SESSION_BUILD, "hypothesis"))
+# the monolithic reference runs and the generator's C of the standalone FMUs are kept there too, by the
+# digests the project keys them with (user_cache's docstring): each session ran the downshift's reference
+# and generated every component's C again in its own folder (about 60 s of CPU of the quick pass)
+from fmu.standalone.c_cache import CACHE_ENV as C_CACHE_ENV  # noqa: E402
+
+_KEPT = {"references": os.path.join(_SESSION_BUILD, "cache", "references"),
+         "standalone-c": os.path.join(_SESSION_BUILD, "cache", "standalone-c")}
+if not _WORKER:
+    _kept_references = user_cache.folder("references", "")
+    if _kept_references:        # wetclutch.reference_cache's folder of the session's build folder
+        os.makedirs(os.path.dirname(_KEPT["references"]), exist_ok=True)
+        os.symlink(_kept_references, _KEPT["references"])
+    os.environ[C_CACHE_ENV] = user_cache.folder("standalone-c", _KEPT["standalone-c"])
 
 import pytest  # noqa: E402
 from cfmu_build import c_fmus  # noqa: F401,E402  (the C test FMUs, a session fixture for every test module)
@@ -101,7 +114,11 @@ def pytest_sessionfinish(session, exitstatus):
     if _WORKER:
         return
     changed = _GUARD.changes()
+    kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV]]
     shutil.rmtree(_SESSION_BUILD, ignore_errors=True)
+    for folder in kept:
+        if not folder.startswith(_SESSION_BUILD):
+            user_cache.prune(folder)
     if changed:
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         text = (f"the tests changed {len(changed)} file(s) of the checkout (tests write only below their "

@@ -14,11 +14,12 @@ components of every kind drops from 53 s to 37 s, and the downshift's results st
 bit (all 87 recorded columns of downshift, downshift-me-vehicle and downshift-fmi3 compared once by
 hand; tests/fmu/test_standalone_opt_level.py checks it on the Vehicle and the Gearset). Most of
 ``standalone_fmus``' time is the generator's (about 30 s for the HydraulicUnit), run once per
-component and test session (:mod:`fmu.standalone.c_cache`, its folder named for the session and
-the commands it starts by ``$WETCLUTCH_STANDALONE_C_CACHE``, set here: the workers, the
-components' tests, the cross-compiles and ``build_fmu.py --standalone`` in a folder of its own
-take the C from there): 78 s for the whole fixture, was
-179 s (one shared, loaded 2-core machine). It is built once per test session, not once per
+component and sources (:mod:`fmu.standalone.c_cache`, its folder named for the session and
+the commands it starts by ``$WETCLUTCH_STANDALONE_C_CACHE``, set by tests/conftest.py to the tests'
+cache kept between sessions, tests/user_cache.py: the workers, the components' tests, the
+cross-compiles and ``build_fmu.py --standalone`` in a folder of its own take the C from there, and
+the next session too while the sources are the same): 78 s for the whole fixture with the C
+generated, was 179 s (one shared, loaded 2-core machine). It is built once per test session, not once per
 pytest-xdist worker: in the session's build folder (``$WETCLUTCH_BUILD_DIR``, which the workers
 share, tests/conftest.py), by the first worker that asks, under a lock the others wait on.
 """
