@@ -64,11 +64,11 @@ from wetclutch import reference_cache  # noqa: E402
 _GUARD = CheckoutGuard()
 
 #: what a test module costs beyond its tests' count, for the order below [s of CPU time]: the modules
-#: whose few tests or session fixtures are expensive without being ``slow``: the cross-compiles of
-#: test_platforms (about 25 s with zig's cache of each target's C library warm, which outlives the
-#: virtual environment: fmu/standalone/zig_cache.py; about 3 min on a fresh machine), the standalone
-#: FMUs of every kind (tests/standalone_build.py, 78 s)
-EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 25.0, "tests/fmu/test_standalone_fmus.py": 80.0}
+#: whose few tests or session fixtures are expensive: the cross-compiles of test_platforms (``slow``:
+#: about 25 s with zig's cache of each target's C library warm, which outlives the virtual environment:
+#: fmu/standalone/zig_cache.py; about 3 min on a fresh machine), the standalone FMUs of every kind
+#: (tests/standalone_build.py: 30 s with the generated C kept, tests/user_cache.py; 78 s without)
+EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 25.0, "tests/fmu/test_standalone_fmus.py": 30.0}
 #: the typical CPU time of a test and of a ``slow`` one (a whole downshift) [s], for the order below
 TEST_COST_S, SLOW_TEST_COST_S = 0.1, 30.0
 

@@ -222,33 +222,38 @@ def _build_locked(names, out: Path, interface: str, fmi_version: int, generated=
     for stale in out.glob(WORK_PREFIX + "*"):
         shutil.rmtree(stale, ignore_errors=True) if stale.is_dir() else stale.unlink(missing_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f"{WORK_PREFIX}{os.getpid()}-standalone-", dir=out))
-    built = []
+    made, unchecked = {}, []
     try:
         for name in names:
             if name in VENDOR_FMUS:       # already C: as the pythonfmu folder has it
                 try:
-                    made = compile_c_fmu(VENDOR_FMUS[name], work / f"{name}.fmu")
+                    made[name] = compile_c_fmu(VENDOR_FMUS[name], work / f"{name}.fmu")
                 except CFmuError as exc:
                     raise BuildError(f"building {name} from {VENDOR_FMUS[name]} failed: {exc}") from exc
-                _add_platforms(made, name, platforms)
+                _add_platforms(made[name], name, platforms)
             else:
                 cls = (slaves or {}).get(name) or slave_class(name)
                 component = Path(generated[name]) if generated and name in generated else None
-                made = build_fmu(cls, work / name, interface, fmi_version, component, platforms)
-            final = out / f"{name}.fmu"
-            os.replace(made, final)
-            built.append(final)
+                made[name] = build_fmu(cls, work / name, interface, fmi_version, component, platforms, check=False)
+                unchecked.append((work / name / "fmu", cls.__name__))
+        check_binaries(unchecked)         # every FMU of the folder checked before any is moved into place
+        built = []
+        for name, path in made.items():
+            os.replace(path, out / f"{name}.fmu")
+            built.append(out / f"{name}.fmu")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return built
 
 
 def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, component: Path | None = None,
-              platforms: tuple[str, ...] = NATIVE) -> Path:
+              platforms: tuple[str, ...] = NATIVE, check: bool = True) -> Path:
     """One standalone FMU of the component whose pythonfmu slave class is ``cls``, made in the
     private folder ``work``; returns the .fmu in it. ``component``: the folder of its C (a
     ``<name>_model.c`` or one .c file and what it includes; default: the generator's output);
-    ``platforms``: its binaries (:func:`compile_binaries`)."""
+    ``platforms``: its binaries (:func:`compile_binaries`); ``check``: its host binary instantiated
+    (:func:`check_binary`; False: the caller checks ``work/fmu``, the FMU unpacked, and the model
+    identifier, :func:`check_binaries`)."""
     name = cls.__name__
     try:
         desc = descriptions.describe(cls, interface, fmi_version)
@@ -265,7 +270,8 @@ def build_fmu(cls, work: Path, interface: str = "cs", fmi_version: int = 2, comp
     if fmi_version == 2:
         descriptions.add_source_files(desc.root, tree.units)
     (tree_root / "modelDescription.xml").write_bytes(desc.xml())
-    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version, desc.interfaces, platforms)
+    compile_binaries(tree, tree_root / "binaries", desc.model_identifier, fmi_version, desc.interfaces, platforms,
+                     check)
     return _zip(tree_root, work / f"{name}.fmu")
 
 
@@ -295,15 +301,16 @@ def _model_unit(name: str, component: Path) -> str:
 
 # ---------------------------------------------------------------------------- binaries
 def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier: str, fmi_version: int,
-                     interfaces: tuple[str, ...] = ("CoSimulation",), platforms: tuple[str, ...] = NATIVE
-                     ) -> list[Path]:
+                     interfaces: tuple[str, ...] = ("CoSimulation",), platforms: tuple[str, ...] = NATIVE,
+                     check: bool = True) -> list[Path]:
     """Compile the sources ``tree`` (its compile units ``tree.units``, headers in ``tree.root``)
     into ``binaries/<platform>/<model_identifier>.<ext>``: the one place where the FMUs' binaries
     are made. The host's (linux64 / x86_64-linux) with the system C compiler, checked: it
     instantiates (:func:`check_binary`); the other ``platforms`` with the cross-compiling toolchain
     (:func:`fmu.standalone.toolchain.compile_binaries`: ``-O2 -ffp-contract=off``, the Python
     path's rounding, and ``-std=gnu99`` as here), each checked for the exports of ``interfaces``.
-    ``binaries.parent`` holds the unpacked FMU (its modelDescription.xml written). A missing
+    ``binaries.parent`` holds the unpacked FMU (its modelDescription.xml written; ``check`` False:
+    the host's binary is left to the caller to check). A missing
     ``ziglang`` package or a failed cross-compile: :class:`BuildError`."""
     platform = HOST_PLATFORM[fmi_version]
     target = binaries / platform / f"{model_identifier}.so"
@@ -311,7 +318,8 @@ def compile_binaries(tree: sources.SourceTree, binaries: Path, model_identifier:
     what = f"{model_identifier} ({platform})"
     objects = [_object(tree, unit, what) for unit in tree.units]
     _run([*_compiler(), "-shared", "-o", str(target), *map(str, objects), "-lm"], what, "linking")
-    check_binary(binaries.parent, model_identifier)
+    if check:
+        check_binary(binaries.parent, model_identifier)
     others = [p for p in platforms if p not in NATIVE]
     if not others:
         return [target]
@@ -377,45 +385,67 @@ def _run(cmd: list[str], what: str, doing: str) -> None:
         raise BuildError(f"{doing} for {what} failed ({' '.join(cmd)}):\n{done.stderr.strip()[-4000:]}")
 
 
-#: the child process that instantiates a built FMU (unpacked at argv[1]) through FMPy and frees it
+#: the child process that instantiates built FMUs (unpacked at argv[1:]) through FMPy and frees them, one
+#: after the other: :data:`_PROBE_OK` after each that does, its reason and exit status 3 at the first that does not
+_PROBE_OK = "wetclutch-probe: instantiated"
 _PROBE = """
 import sys
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi3 import FMU3Model, FMU3Slave
-root = sys.argv[1]
-md = read_model_description(root)
-messages = []
-me = md.coSimulation is None
-ident = (md.modelExchange if me else md.coSimulation).modelIdentifier
-if md.fmiVersion == "2.0":
-    fmu = (FMU2Model if me else FMU2Slave)(guid=md.guid, unzipDirectory=root, modelIdentifier=ident)
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
-                                              messages.append(message.decode(errors="replace")))
-    try:
-        fmu.instantiate(callbacks=callbacks)
-    except Exception:
-        print("; ".join(messages) or "fmi2Instantiate returned NULL"); sys.exit(3)
-else:
-    fmu = (FMU3Model if me else FMU3Slave)(guid=md.instantiationToken, unzipDirectory=root, modelIdentifier=ident)
-    try:
-        fmu.instantiate(logMessage=lambda env, status, category, message:
-                        messages.append(message.decode(errors="replace")))
-    except Exception:
-        print("; ".join(messages) or "the instantiation returned NULL"); sys.exit(3)
-fmu.freeInstance()
-"""
+
+def probe(root):
+    md = read_model_description(root)
+    messages = []
+    me = md.coSimulation is None
+    ident = (md.modelExchange if me else md.coSimulation).modelIdentifier
+    if md.fmiVersion == "2.0":
+        fmu = (FMU2Model if me else FMU2Slave)(guid=md.guid, unzipDirectory=root, modelIdentifier=ident)
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                                  messages.append(message.decode(errors="replace")))
+        try:
+            fmu.instantiate(callbacks=callbacks)
+        except Exception:
+            return "; ".join(messages) or "fmi2Instantiate returned NULL"
+    else:
+        fmu = (FMU3Model if me else FMU3Slave)(guid=md.instantiationToken, unzipDirectory=root, modelIdentifier=ident)
+        try:
+            fmu.instantiate(logMessage=lambda env, status, category, message:
+                            messages.append(message.decode(errors="replace")))
+        except Exception:
+            return "; ".join(messages) or "the instantiation returned NULL"
+    fmu.freeInstance()
+
+for root in sys.argv[1:]:
+    why = probe(root)
+    if why is not None:
+        print(why); sys.exit(3)
+    print(__OK__, flush=True)
+""".replace("__OK__", repr(_PROBE_OK))
 
 
 def check_binary(root: Path, model_identifier: str) -> None:
     """BuildError unless the host's binary of the FMU unpacked at ``root`` instantiates (in a
     child process, through FMPy: a crash is reported, not suffered), which it does only when its
     variable table fits its component (names, kinds)."""
-    done = subprocess.run([sys.executable, "-c", _PROBE, str(root)], capture_output=True, text=True, timeout=120)
+    check_binaries([(root, model_identifier)])
+
+
+def check_binaries(fmus: list[tuple[Path, str]]) -> None:
+    """:func:`check_binary` of each ``(root, model_identifier)`` in one child process (FMPy's import, most
+    of a check's time, once for a whole folder of FMUs); the error names the first that does not fit."""
+    if not fmus:
+        return
+    done = subprocess.run([sys.executable, "-c", _PROBE, *(str(root) for root, _ in fmus)], capture_output=True,
+                          text=True, timeout=120 * len(fmus))
     if done.returncode != 0:
-        why = done.stdout.strip() or done.stderr.strip()[-2000:] or f"exit status {done.returncode}"
-        raise BuildError(f"the binary of {model_identifier} does not fit its modelDescription: {why}")
+        lines = done.stdout.splitlines()
+        passed = sum(1 for line in lines if line == _PROBE_OK)
+        rest = "\n".join(line for line in lines if line != _PROBE_OK).strip()
+        why = rest or done.stderr.strip()[-2000:] or f"exit status {done.returncode}"
+        name = fmus[min(passed, len(fmus) - 1)][1]
+        raise BuildError(f"the binary of {name} does not fit its modelDescription: {why}")
 
 
 def _compiler() -> list[str]:

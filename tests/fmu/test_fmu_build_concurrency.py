@@ -45,6 +45,7 @@ def check_whole(folder: Path, names=None) -> None:
     assert not list(folder.glob("*.tmp")), sorted(p.name for p in folder.iterdir())
 
 
+@pytest.mark.slow   # three whole builds of every FMU: about 5 s of CPU (the slow marker, pyproject.toml)
 def test_three_build_fmu_scripts_started_together_all_succeed(tmp_path):
     out = tmp_path / "fmus"
     procs = [start(["build_fmu.py", "--out", str(out)]) for _ in range(3)]
@@ -77,6 +78,7 @@ def _wait_mid_build(folder: Path, proc: subprocess.Popen) -> None:
     pytest.fail("the builder did not start writing an FMU within a minute")
 
 
+@pytest.mark.slow   # two whole builds and one killed: about 5 s of CPU (the slow marker, pyproject.toml)
 def test_a_builder_killed_mid_build_leaves_no_broken_fmu_and_no_stale_lock(tmp_path):
     out = tmp_path / "fmus"
     # a first build, then a changed stamp: the FMUs are there and the next builder rebuilds them
@@ -113,6 +115,7 @@ def test_build_fmu_reports_an_unwritable_folder_in_one_line(tmp_path):
 
 
 # ----------------------------------------------------------------------------- the vendor C FMU
+@pytest.mark.slow   # whole builds of every kind: about 5 s of CPU (the slow marker, pyproject.toml)
 def test_ensure_built_provides_every_fmu_the_systems_name(tmp_path):
     """The systems on pythonfmu FMUs (downshift-native-vehicle, downshift-me-vehicle and the FMI 3.0 ones among them)
     find every FMU they name in the folder that wetclutch's ensure_fmus fills (ensure_built for the

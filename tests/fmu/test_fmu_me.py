@@ -110,6 +110,7 @@ def expected_outputs(reference, name: str, n: int) -> tuple[dict, dict]:
     return expected, peaks
 
 
+@pytest.mark.slow   # FMPy's CVODE on the Python FMU over the whole downshift: 8-25 s of CPU each (pyproject.toml)
 @pytest.mark.parametrize("name", NAMES)
 def test_model_exchange_run_reproduces_the_monolithic_run_and_the_co_simulation_fmu(
         name, me_fmus, built_fmus, downshift_reference):
@@ -127,6 +128,7 @@ def test_model_exchange_run_reproduces_the_monolithic_run_and_the_co_simulation_
              what=f"{name} (Model Exchange) against its Co-Simulation FMU")
 
 
+@pytest.mark.slow   # the Gearset's run above (shared with it)
 def test_the_model_exchange_gearset_switches_where_the_monolithic_run_does(me_fmus, downshift_reference):
     """Its stick/slip events (event indicators, fmi2NewDiscreteStates): the lock flags switch
     within one step of the monolithic switches, and it ends in locked first gear."""

@@ -61,6 +61,9 @@ HOSTED = [*FMUS, *(k for k, (_, interface, _) in STANDALONE.items() if interface
 c_me_fmus = cfmu_me_build.c_me_fmus          # the session fixtures
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus
 N_STEPS = 200
+#: the tests that cross-compile (zig builds each target's C library once per machine: minutes of CPU on a
+#: fresh one) or run under wine or qemu: ``slow`` (the rule: the marker's description, pyproject.toml)
+CROSS = pytest.mark.slow
 #: what each platform's binary may need at run time: the C runtime of the system, nothing else
 SYSTEM_LIBRARIES = {"ELF": {"libc.so.6", "libm.so.6"}, "MachO": {"/usr/lib/libSystem.B.dylib"}}
 
@@ -188,6 +191,7 @@ def linux_run(key: str, b: Built, hosts) -> list[str]:
     return _LINUX_RUNS[key]
 
 
+@CROSS
 @pytest.mark.parametrize("key", HOSTED)
 def test_the_linux_reference_runs_real_dynamics(key, built, hosts):
     """The comparison means something: every FMU ran all its steps with no error and its outputs vary."""
@@ -199,6 +203,7 @@ def test_the_linux_reference_runs_real_dynamics(key, built, hosts):
     assert len({line for line in gets}) > N_STEPS // 2, f"{key}: the outputs hardly change"
 
 
+@CROSS
 @pytest.mark.parametrize("key", HOSTED)
 def test_windows_dll_in_a_windows_host_under_wine_equals_linux(key, built, hosts, wine):
     b = built(key)
@@ -206,6 +211,7 @@ def test_windows_dll_in_a_windows_host_under_wine_equals_linux(key, built, hosts
     assert ph.output_lines(proc, f"the Windows host under wine on {key}") == linux_run(key, b, hosts)
 
 
+@CROSS
 @pytest.mark.parametrize("key", HOSTED)
 def test_aarch64_library_in_an_aarch64_host_under_qemu_equals_linux(key, built, hosts):
     b = built(key)
@@ -213,6 +219,7 @@ def test_aarch64_library_in_an_aarch64_host_under_qemu_equals_linux(key, built, 
     assert ph.output_lines(proc, f"the aarch64 host under qemu on {key}") == linux_run(key, b, hosts)
 
 
+@CROSS
 @pytest.mark.parametrize("key", [*FMUS, *STANDALONE])
 def test_every_binary_exports_the_fmi_functions_and_needs_only_the_system(key, built):
     """Read from the files (the macOS binaries are checked this way only: no macOS here)."""
@@ -237,6 +244,7 @@ def test_every_binary_exports_the_fmi_functions_and_needs_only_the_system(key, b
     assert ("win64" if b.fmi_version == 2 else "x86_64-windows", "PE", "x86_64") in archs
 
 
+@CROSS
 def test_the_fmu_with_every_binary_validates_and_runs_in_fmpy(platform_fmus):
     b = platform_fmus["oscillator"]
     assert set(supported_platforms(str(b.fmu))) >= {"c-code", "darwin64", "linux64", "win64"}
@@ -245,6 +253,7 @@ def test_the_fmu_with_every_binary_validates_and_runs_in_fmpy(platform_fmus):
     assert len(result) > 10 and max(abs(result["x"])) > 0
 
 
+@CROSS
 def test_a_function_too_few_or_a_symbol_too_many_is_refused(tmp_path):
     helper = tmp_path / "helper.c"
     helper.write_text('#ifdef _WIN32\n__declspec(dllexport)\n#else\n__attribute__((visibility("default")))\n#endif\n'
@@ -264,6 +273,7 @@ def test_a_function_too_few_or_a_symbol_too_many_is_refused(tmp_path):
     assert describe(platform_path)[0]["exports"] == {"fmi2GetVersion"}
 
 
+@CROSS
 def test_clear_errors_without_the_toolchain_or_with_bad_input(tmp_path, monkeypatch):
     with pytest.raises(ToolchainError, match="the source .*missing.c is missing"):
         compile_binaries([tmp_path / "missing.c"], [], "m", 2, tmp_path)
@@ -278,6 +288,7 @@ def test_clear_errors_without_the_toolchain_or_with_bad_input(tmp_path, monkeypa
         compile_binaries([tmp_path / "m.c"], [], "m", 2, tmp_path)
 
 
+@CROSS
 def test_add_binaries_replaces_in_one_rename_and_leaves_the_fmu_whole_on_failure(platform_fmus, tmp_path):
     b = platform_fmus["gain3"]
     fmu = shutil.copy(b.fmu, tmp_path / "gain3.fmu")
@@ -297,6 +308,7 @@ def test_add_binaries_replaces_in_one_rename_and_leaves_the_fmu_whole_on_failure
 
 
 
+@CROSS
 @pytest.mark.parametrize("kind", ["cs", "me", "fmi3"])
 def test_build_fmu_binaries_adds_every_platform_to_an_fmu_from_its_own_sources(kind, c_fmus, c_me_fmus, c_fmi3_fmus,
                                                                                  tmp_path):
@@ -329,6 +341,7 @@ def test_a_missing_emulator_fails_under_ci_and_skips_elsewhere(monkeypatch):
         ph.tool("wine")
 
 
+@CROSS
 def test_build_fmu_binaries_compiles_the_files_the_model_description_names(c_fmus, tmp_path):
     """FMI 2.0 <SourceFiles>: the named files only (a stray sources/*.c that does not compile is left
     alone). FMI 3.0's sources/buildDescription.xml comes through the same FMPy reader."""
@@ -348,6 +361,7 @@ def test_build_fmu_binaries_compiles_the_files_the_model_description_names(c_fmu
         assert {"binaries/linux64/oscillator.so", "binaries/win64/oscillator.dll", "sources/stray.c"} <= set(zf.namelist())
 
 
+@CROSS
 @pytest.mark.parametrize("key", STANDALONE)
 def test_the_standalone_fmu_passes_fmu_check_and_no_binary_needs_python(key, standalone_platform_fmus):
     """Issue 26, item 7, on the FMU with every platform's binary: fmuCheck's checks (the model
@@ -358,6 +372,7 @@ def test_the_standalone_fmu_passes_fmu_check_and_no_binary_needs_python(key, sta
     assert len(b.binaries) == (4 if b.fmi_version == 2 else 5) and fmu_python_references(b.fmu) == {}
 
 
+@CROSS
 @pytest.mark.parametrize("key", [k for k in HOSTED if k in STANDALONE])
 def test_the_standalone_fmu_runs_in_the_c_host_with_an_empty_environment(key, built, hosts):
     """``env -i`` with no Python on the PATH: the same output as in the usual environment."""

@@ -391,3 +391,24 @@ def test_a_component_that_does_not_fit_the_description_is_refused_at_the_build(t
     with pytest.raises(BuildError, match="variable 'z' is not among the outputs of the component Charge"):
         build_standalone(["Charge"], tmp_path / "out", generated={"Charge": broken}, slaves={"Charge": Charge})
     assert not list((tmp_path / "out").glob("*.fmu"))
+
+
+def test_the_binaries_of_a_folder_are_checked_in_one_process_that_finds_the_one_that_does_not_fit(tmp_path):
+    """check_binaries (the build's check of a whole folder, one child process): FMUs that fit pass, and
+    one that does not is found wherever it is in the list, with the reason of check_binary."""
+    from standalone_probe import C_SOURCES, Charge
+
+    from fmu.build import BuildError
+    from fmu.standalone.build import build_fmu, check_binaries
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "charge.c").write_text(C_SOURCES[0].read_text().replace('{"z", "y"}', '{"w", "y"}'))
+    roots = {}
+    for kind, folder in (("good", C_SOURCES[0].parent), ("bad", broken)):
+        build_fmu(Charge, tmp_path / kind, component=folder, check=False)
+        roots[kind] = (tmp_path / kind / "fmu", "Charge")
+    check_binaries([roots["good"], roots["good"]])
+    for order in (["good", "bad"], ["bad", "good"]):
+        with pytest.raises(BuildError, match="the binary of Charge does not fit its modelDescription: .*variable 'z' "
+                                             "is not among the outputs of the component Charge"):
+            check_binaries([roots[k] for k in order])
