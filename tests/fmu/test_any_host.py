@@ -69,6 +69,7 @@ def test_fmu_check_finds_what_fmucheck_finds(c_fmus, tmp_path):
     assert re.search(r"does not export 33 FMI 2 function", " ".join(fmu_check(partial)["errors"]))
 
 
+@pytest.mark.slow   # zig's cross-compiler (each target's C library built once per machine: the slow marker)
 def test_the_c_host_runs_the_fmu_with_an_empty_environment_and_no_python(c_fmus, linux_host, tmp_path):
     fmu = c_fmus["vehicle_kmh"]
     md = read_model_description(str(fmu))
@@ -86,6 +87,7 @@ def test_the_c_host_runs_the_fmu_with_an_empty_environment_and_no_python(c_fmus,
     assert run_without_python(["/bin/sh", "-c", "command -v python3 python || echo none"], "").stdout.strip() == "none"
 
 
+@pytest.mark.slow   # zig's cross-compiler (each target's C library built once per machine: the slow marker)
 def test_no_libpython_and_no_py_symbol_in_the_c_fmus(c_fmus, c_fmi3_fmus, tmp_path):
     for fmu in (c_fmus["vehicle_kmh"], c_fmi3_fmus["gain3"]):
         built = build_fmu_binaries(shutil.copy(fmu, tmp_path / fmu.name))        # and every other platform

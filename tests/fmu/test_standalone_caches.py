@@ -46,6 +46,7 @@ def _compile_and_call(source: Path, tmp_path: Path) -> tuple[Path, int]:
     return staged, ctypes.CDLL(str(kept)).value()
 
 
+@pytest.mark.slow   # zig's cross-compiler (each target's C library built once per machine: the slow marker)
 def test_the_same_c_compiles_in_one_staged_folder_and_a_changed_header_anew(tmp_path):
     first, one = _compile_and_call(_write(tmp_path / "a", 1), tmp_path)
     again, one_again = _compile_and_call(_write(tmp_path / "b", 1), tmp_path)     # the same files elsewhere
