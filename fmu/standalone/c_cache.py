@@ -13,8 +13,10 @@ the build folder (``$WETCLUTCH_BUILD_DIR``, default ``build/``; the tests' sessi
 entry is written under a lock (:func:`fmu.filelock.exclusive_lock`: two processes wanting it
 generate it once) into a private folder renamed into place whole; an entry whose sources changed
 is never looked up again (its digest differs): when a component's C is generated, its entries
-beyond the :data:`KEEP` most recently used are removed (an entry folder's time is set at each
-lookup; nothing is added to it, as its files are the FMUs' ``sources/``). The cache folder may be removed at any time.
+beyond the :data:`KEEP` most recently used and unused for :data:`MIN_AGE_S` are removed (an entry
+folder's time is set at each lookup; nothing is added to it, as its files are the FMUs'
+``sources/``; the age spares an entry that another process, with other sources, has just looked up
+and is still copying from). The cache folder may be removed at any time.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ import os
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from fmu.build import sources_digest
@@ -36,6 +39,8 @@ CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
 #: how many entries of one component are kept (the newest one and those of other sources still
 #: in use, e.g. another checkout sharing the folder through :data:`CACHE_ENV`)
 KEEP = 3
+#: how long an entry beyond :data:`KEEP` is kept after its last lookup [s]
+MIN_AGE_S = 24 * 3600.0
 
 
 def cache_dir() -> Path:
@@ -92,8 +97,8 @@ def _is_entry_of(name: str, folder: str) -> bool:
 
 
 def _prune(name: str, dest: Path) -> None:
-    """Remove the entries of component ``name`` beyond the :data:`KEEP` most recently used (under
-    the component's lock, which the caller holds)."""
+    """Remove the entries of component ``name`` beyond the :data:`KEEP` most recently used that were
+    not looked up for :data:`MIN_AGE_S` (under the component's lock, which the caller holds)."""
     def last_use(entry: Path) -> float:
         try:
             return entry.stat().st_mtime
@@ -101,5 +106,7 @@ def _prune(name: str, dest: Path) -> None:
             return 0.0
     entries = (e for e in dest.parent.iterdir() if e != dest and e.is_dir() and _is_entry_of(name, e.name))
     others = sorted(entries, key=last_use, reverse=True)
+    now = time.time()
     for entry in others[KEEP - 1:]:
-        shutil.rmtree(entry, ignore_errors=True)
+        if now - last_use(entry) > MIN_AGE_S:
+            shutil.rmtree(entry, ignore_errors=True)

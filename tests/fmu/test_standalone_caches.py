@@ -14,6 +14,7 @@ import filecmp
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -137,6 +138,11 @@ def test_a_component_keeps_its_most_recently_used_entries_only(tmp_path, monkeyp
     newest = c_cache.generated_c("Motor")
     assert entries() == sorted([newest, made[c_cache.KEEP], made[-1]])   # the new one, then the two used last
     assert all((p / "Motor_model.c").is_file() for p in entries())
+    recent = time.time() - c_cache.MIN_AGE_S / 2                          # looked up by another process lately
+    os.utime(made[-1], (recent, recent))
+    monkeypatch.setattr(c_cache, "sources_digest", lambda: "sources newer")
+    newer = c_cache.generated_c("Motor")
+    assert entries() == sorted([newer, newest, made[c_cache.KEEP], made[-1]])   # beyond KEEP, but not old yet
 
 
 def test_staged_folders_beyond_the_budget_go_least_recently_used_first_unless_in_use(tmp_path):
