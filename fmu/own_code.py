@@ -190,7 +190,9 @@ class _GoneFolderFinder:
     """The finder of the modules of an imported package of :data:`PACKAGES` whose folder is gone:
     from the first folder ``<entry>/<package>`` of ``sys.path`` (the FMU being imported) when its
     files are those the gone folder held (:data:`_CONTENTS`); other files: :class:`ForeignCodeError`;
-    none: no module (ModuleNotFoundError)."""
+    none: :class:`ModuleNotFoundError` at once, so that no later finder (setuptools' editable
+    finder maps the direct children of the project's packages to its checkout) mixes other code
+    into the package."""
 
     @staticmethod
     def find_spec(fullname: str, path=None, target=None):
@@ -201,11 +203,11 @@ class _GoneFolderFinder:
             return None
         gone = os.path.dirname(package.__file__)
         kept = _CONTENTS.get(os.path.realpath(gone))
-        if not kept:
-            return None
         copy = next((os.path.join(e, top) for e in sys.path if e and os.path.isdir(os.path.join(e, top))), None)
-        if copy is None:
-            return None
+        if not kept or copy is None:
+            raise ModuleNotFoundError(f"No module named {fullname!r}: its package {top} was imported from {gone}, "
+                                      f"which no longer exists, and no copy of the same files is on sys.path",
+                                      name=fullname)
         refusal = _judge(copy, top, gone, "", "")     # the FMU being imported: pythonfmu put it first
         if refusal:
             raise ForeignCodeError(refusal)

@@ -54,6 +54,12 @@ for action in sys.argv[1:]:
     if kind == "import":
         importlib.import_module(arg)
         continue
+    if kind == "tryimport":
+        try:
+            print(json.dumps({"module": importlib.import_module(arg).__file__}))
+        except ImportError as exc:
+            print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}))
+        continue
     log = []
     row = {}
     try:
@@ -207,6 +213,16 @@ def test_a_removed_folder_gives_what_it_had_not_imported_from_the_next_fmus_copy
     _, rows = run_fresh(vehicles["tmp"], f"run:{built_fmus['Motor']}", f"run:{vehicles['fmi2']}")
     assert rows[1]["acceleration"] == pytest.approx(road_load_deceleration(vehicles["fmi2"]), rel=1e-12), rows[1]
     assert not Path(rows[1]["blocks"]).exists()             # Motor's copy, removed
+
+
+def test_a_removed_folder_with_no_copy_on_the_path_gives_no_module_not_the_projects(vehicles, built_fmus):
+    """After FMPy removed Motor's folder, a module of its blocks that Motor did not import, with no
+    other FMU's copy on sys.path, is not found: setuptools' editable finder (this interpreter has
+    the project installed) would give the checkout's fmu/gearset.py inside the FMU's package."""
+    _, rows = run_fresh(vehicles["tmp"], f"run:{built_fmus['Motor']}", "tryimport:fmu.gearset")
+    assert "error" not in rows[0], rows[0]
+    assert rows[1]["error"].startswith("ModuleNotFoundError: No module named 'fmu.gearset'"), rows[1]
+    assert "no longer exists" in rows[1]["error"]
 
 
 # ----------------------------------------------------------------------------- (d) C host
