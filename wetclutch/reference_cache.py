@@ -11,8 +11,9 @@ SHA-256 of the scenario, its ``--set`` overrides, the model's sources
 versions of Python, NumPy and SciPy: a change to any of them runs the reference anew. A cache
 file that cannot be read (truncated, written by another version) is run anew and replaced.
 Runs started together share the work: a reference is looked up, computed and stored under an
-exclusive lock of its own (``<key>.lock``, ``fmu.filelock``: released when its process ends,
-also by ``kill -9``), so a second run that wants the same reference waits for the first and
+exclusive lock of its own (``.<scenario>-<key>.lock``, hidden, so that a cleaner that keeps the
+newest entries of each name counts only the references; ``fmu.filelock``: released when its
+process ends, also by ``kill -9``), so a second run that wants the same reference waits for the first and
 reads what it stored; each file is written under a temporary name and moved into place with
 ``os.replace``, so a reader never sees half a file. The cache is a build output (``/build/``
 is ignored by git); deleting it is always safe.
@@ -81,7 +82,7 @@ def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None
     wait = (lambda m: log(f"{m} (it computes the same reference)")) if log else None
     with contextlib.ExitStack() as held:
         try:
-            held.enter_context(exclusive_lock(path.with_suffix(".lock"), wait_message=wait))
+            held.enter_context(exclusive_lock(path.parent / f".{path.stem}.lock", wait_message=wait))
         except OSError as exc:
             if log:
                 log(f"cannot use the reference cache {path.parent} ({exc.strerror or exc}); running the reference")
