@@ -101,13 +101,19 @@ class BuildError(RuntimeError):
     """An FMU could not be built; the message names it."""
 
 
-def _stage_packages(staging: Path) -> dict[str, Path]:
-    """Copies of the packages an FMU needs, without caches, for pythonfmu to pack."""
+def copy_packages(staging: Path) -> dict[str, Path]:
+    """{name: its copy in ``staging``} of :data:`PACKAGES`, without caches and :data:`BUILD_ONLY`:
+    what every component FMU, FMI 2.0 and 3.0, carries (the same files: :mod:`fmu.own_code`)."""
     out = {}
     for name, source in PACKAGES.items():
-        dest = staging / name
-        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY))
-        out[name] = dest
+        out[name] = staging / name
+        shutil.copytree(source, out[name], ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY))
+    return out
+
+
+def _stage_packages(staging: Path) -> dict[str, Path]:
+    """Copies of the packages an FMU needs (:func:`copy_packages`), for pythonfmu to pack."""
+    out = copy_packages(staging)
     _check_extensions(out)
     return out
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pythonfmu
 
-from fmu.build import BUILD_ONLY, COMPONENTS, LOCK, PACKAGES, STAMP, WORK_PREFIX, BuildError
+from fmu.build import COMPONENTS, LOCK, STAMP, WORK_PREFIX, BuildError, copy_packages
 from fmu.build import sources_digest as fmi2_sources_digest
 from fmu.filelock import exclusive_lock
 from fmu.fmi3 import pack
@@ -54,12 +54,9 @@ def script_name(name: str) -> str:
 
 
 def _stage(staging: Path) -> list[Path]:
-    """Copies of the packages the FMU needs, for pythonfmu3 to pack."""
-    out = []
-    for package, source in PACKAGES.items():
-        dest = staging / package
-        shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *BUILD_ONLY))
-        out.append(dest)
+    """Copies of the packages the FMU needs (those of the FMI 2.0 FMUs, :func:`fmu.build.copy_packages`,
+    and pythonfmu's), for pythonfmu3 to pack."""
+    out = list(copy_packages(staging).values())
     dest = staging / "pythonfmu"
     shutil.copytree(Path(pythonfmu.__file__).parent, dest, ignore=shutil.ignore_patterns(*PYTHONFMU_EXCLUDED))
     return [*out, dest]
