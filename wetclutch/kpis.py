@@ -261,10 +261,10 @@ def brake_lock_time(table: Any) -> Optional[float]:
     t_lock is the time of the first sample with ``brake_locked >= 0.5``, refined inside the
     interval (t[i-1], t[i]] before that sample, i, to the zero crossing of ``ring_speed``:
 
-    * if the locked sample holds the projected speed w_r[i] ~ 0 (|w_r[i]| <= 1e-3 |w_r[i-1]|,
-      a hybrid stick/slip plant projects the velocities at lock), interpolation would only
-      return t[i]; the crossing is found by extrapolating the slipping trend of the two
-      samples before, (t[i-2], w_r[i-2]) and (t[i-1], w_r[i-1]), linearly to zero;
+    * if the locked sample holds the projected speed w_r[i] ~ 0 (|w_r[i]| <= 1e-3 |w_r[i-1]|, a hybrid stick/slip
+      plant projects the velocities at lock), interpolation would only return t[i]; the slipping trend of
+      (t[i-2], w_r[i-2]), (t[i-1], w_r[i-1]) is extrapolated linearly to zero (to before t[i-1] where the two have
+      opposite signs: a co-simulated gearset locks on its own view of the speed, an input held over the step);
     * else, if the ring speed changes sign in the interval (w_r[i-1] > 0 > w_r[i], e.g. a
       smooth tanh friction law), by linear interpolation between the two samples;
     * otherwise (no crossing in that interval) t[i].
@@ -288,8 +288,8 @@ def _lock_time(t: np.ndarray, locked: np.ndarray, ring: np.ndarray) -> Tuple[Opt
         # locked sample holds the projected ring speed ~ 0: extrapolate the slipping trend
         if i >= 2:
             slope = (r0 - float(ring[i - 2])) / (t0 - float(t[i - 2]))
-            if slope != 0.0 and (r0 > 0.0) == (slope < 0.0):   # moving toward zero
-                t_lock = t0 - r0 / slope
+            if slope != 0.0 and ((r0 > 0.0) == (slope < 0.0) or r0 * float(ring[i - 2]) < 0.0):
+                t_lock = t0 - r0 / slope     # moving toward zero, or crossed before t0 (then clipped to t0)
     elif r0 * r1 < 0.0:
         t_lock = t0 + r0 / (r0 - r1) * (t1 - t0)
     t_lock = min(max(t_lock, t0), t1)

@@ -8,9 +8,7 @@ import json
 
 import pytest
 
-from cosim.algorithm.step_control import refinement
 from wetclutch import accuracy, reference_cache
-from wetclutch.systems import BASE_STEP
 from wetclutch.cosimulation import run_downshift_cosim
 
 pytestmark = pytest.mark.slow   # whole downshifts
@@ -101,8 +99,9 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     """As the tolerance falls 1e-2 -> 1e-5 the error against the monolithic run does not grow (issue 28's
     acceptance): of the filtered jerk, the clutch work and the brake work each, and of the friction work as
     its parts bound it (|error of the clutch work| + |error of the brake work| [J], which no cancellation of
-    the parts makes small); of the shift duration down to one minimum step of each run's grid (the lock is
-    registered at a communication point). At 1e-5 friction work, shift duration and jerk are within
+    the parts makes small); of the shift duration (0.0029, 0.0015, 0.0009, 0.0006 %; at 1e-4 0.0033 % before the
+    lock time took the last slipping row where the rows' ring speed had crossed zero before it: wetclutch.kpis,
+    docs/accuracy.md (a)). At 1e-5 friction work, shift duration and jerk are within
     0.05 %, closer than the fixed-step run at the system's base step (friction work -0.048 %): the grid
     follows the tolerance (docs/accuracy.md). The friction work's own error is not asserted: 0.051, 0.0047,
     0.0059, 0.0012 % against the tight reference, the 1e-3 rung small because the clutch work's +0.12 J (phase
@@ -119,8 +118,7 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     print(f"friction work's parts' errors [J]: {parts}")
     assert all(b <= a for a, b in zip(parts, parts[1:])), parts
     e = [err(r, "shift_duration_s") for r in runs.values()]
-    floor = [2 * BASE_STEP / refinement(BASE_STEP, tol) / mono["shift_duration_s"] for tol in runs]   # a min step
-    assert all(b <= max(a, f) for a, b, f in zip(e, e[1:], floor[1:])), e
+    assert all(b <= a for a, b in zip(e, e[1:])), e
     finest = runs[LADDER[-1]]
     assert all(err(finest, k) < 5e-4 for k in TARGET), {k: err(finest, k) for k in TARGET}
     assert err(finest, "friction_work_J") < err(fixed, "friction_work_J")

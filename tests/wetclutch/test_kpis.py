@@ -165,6 +165,22 @@ def test_lock_time_refined(after, dt):
     assert downshift_kpis(table)["shift_duration_s"] == pytest.approx(T_LOCK, abs=1e-10)
 
 
+def test_lock_flagged_after_the_crossing_is_the_last_slipping_sample():
+    """The rows' ring speed crossed zero before the last slipping sample (a co-simulated gearset locks on its own
+    view of the speed, an input held over the step): the flag puts the lock in (t[i-1], t[i]], the crossing is
+    before t[i-1], so t[i-1] is the nearest admissible time (the far end t[i] was returned before)."""
+    dt = 1e-4
+    table = make_table(dt=dt)
+    t = table["time"]
+    i = int(np.flatnonzero(t >= T_LOCK)[0]) + 1                # flagged one sample late
+    table["brake_locked"] = (np.arange(t.size) >= i).astype(float)
+    table["ring_speed"] = np.where(np.arange(t.size) < i, RING_SLOPE * (T_LOCK - t), 0.0)
+    assert table["ring_speed"][i - 2] > 0.0 > table["ring_speed"][i - 1]
+    assert brake_lock_time(table) == t[i - 1]
+    assert downshift_kpis(table)["shift_duration_s"] == pytest.approx(t[i - 1], abs=1e-15)
+    assert 0.0 < t[i - 1] - T_LOCK < dt
+
+
 def test_lock_without_crossing_falls_back_to_sample():
     table = make_table()
     table["ring_speed"] = np.full_like(table["time"], 3.0)   # never crosses zero
