@@ -150,6 +150,10 @@ class Stepping:
                     return
                 if code == module.NONFINITE:
                     self._check_finite(time_of(k))
+                if code == module.LEFT_LIMITS:     # an ME component's event at a recorded point: its two rows
+                    self._observe(k, time_of(k), [o for o in self.observers if o.every_step])
+                    if self.check_finite:
+                        self._check_finite(time_of(k))
                 now = _time.perf_counter()
                 if now - last_progress > 0.2:
                     last_progress = now

@@ -83,10 +83,10 @@
 #pragma GCC optimize("fp-contract=off")      /* y * f + o rounded twice, as numpy does */
 #endif
 
-#define PROGRAM_VERSION 5
+#define PROGRAM_VERSION 6
 
 enum { OP_SET = 0, OP_GET = 1, OP_STEP = 2, OP_GET_STATE = 3, OP_SET_STATE = 4, OP_FREE_STATE = 5 };
-enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4 };
+enum { DONE = 0, BLOCK_FULL = 1, TERMINATED = 2, NONFINITE = 3, STOPPED = 4, LEFT_LIMITS = 5 };
 enum { KIND_REAL = 0, KIND_INT32 = 1, KIND_INT64 = 2 };
 /* the schedule of the program: Jacobi's phases, Gauss-Seidel's entries, or none (sub-steps: the
  * variable-step master calls sub() per Jacobi step of its own choosing) */
@@ -126,6 +126,12 @@ typedef struct {
     double *last;
     /* MODE_SUB with the states in C: Get/Set/FreeFMUstate and the state saved last (NULL: none) */
     void *get_state, *set_state, *free_state, *state;
+    /* a slave stepped by Python (a Model Exchange one: the master's solver): step(t, h) -> 0 terminated,
+     * 1 done, 2 done with left limits at the step's end; get(), set(state), free(state) its states (MODE_SUB),
+     * the state saved last (NULL: none); the base step its last step ended at with left limits (-1: none) */
+    int py;
+    PyObject *step_cb, *get_cb, *set_cb, *free_cb, *pystate;
+    int64_t left_at;
 } Slave;
 /* MODE_SUB: one of the master's buffers (Y or U of a kind) and its copies in the snapshot slots */
 #define NSLOTS 3
@@ -164,6 +170,8 @@ typedef struct {
     int ncols;               /* recorded values after the time column */
     Cell *cols;
     PyObject *on_status;
+    PyObject *python;        /* the tuple of the slaves stepped by Python: None or (step, get, set, free) each */
+    int npy, *pyslave;       /* their count and indices */
     int ready;               /* the program was read: run() may go */
     /* allocations */
     void **blocks;
@@ -271,10 +279,13 @@ static int read_slaves(Loop *L, Reader *r) {
     if (!(L->slaves = alloc(L, L->nslaves, sizeof(Slave)))) return -1;
     for (int i = 0; i < L->nslaves; i++) {
         Slave *s = &L->slaves[i];
-        if (next_int(r, &s->fmi3, 0, 1, "FMI version") < 0 || next_ptr(r, &s->comp) < 0
-            || next_ptr(r, &s->dostep) < 0)
-            return -1;
-        if (s->fmi3 && (next_int(r, &s->no_set_prior, 0, 1, "noSetFMUStatePriorToCurrentPoint") < 0
+        int kind;
+        if (next_int(r, &kind, 0, 3, "slave kind") < 0 || next_ptr(r, &s->comp) < 0) return -1;
+        s->fmi3 = kind & 1;
+        s->py = kind >> 1;
+        s->left_at = -1;
+        if (!s->py && next_ptr(r, &s->dostep) < 0) return -1;
+        if (s->fmi3 && !s->py && (next_int(r, &s->no_set_prior, 0, 1, "noSetFMUStatePriorToCurrentPoint") < 0
                         || next_int(r, &s->event_mode, 0, 1, "eventModeUsed") < 0
                         || next_ptr(r, (void **)&s->ev) < 0 || next_ptr(r, (void **)&s->term) < 0
                         || next_ptr(r, (void **)&s->early) < 0 || next_ptr(r, (void **)&s->last) < 0))
@@ -387,6 +398,7 @@ static int read_states(Loop *L, Reader *r) {
     if (next_int(r, &L->states, 0, 1, "states") < 0) return -1;
     for (int i = 0; L->states && i < L->nslaves; i++) {
         Slave *s = &L->slaves[i];
+        if (s->py) continue;          /* its Python state calls */
         if (next_ptr(r, &s->get_state) < 0 || next_ptr(r, &s->set_state) < 0 || next_ptr(r, &s->free_state) < 0)
             return -1;
         s->state = NULL;
@@ -571,12 +583,56 @@ static int read_outputs(Loop *L, int i) {
     return 0;
 }
 
+/* the value of a call of a Python callback of a slave, under the GIL: NULL when it raised (its
+ * exception stays set in this thread's state); busy_slave is -1 meanwhile, so that the call in
+ * progress is what the slave's own wrappers say (cosim.run_state.CALL), as on the Python path */
+static PyObject *py_call(Loop *L, PyObject *f, PyObject *arg) {
+    PyGILState_STATE gil = PyGILState_Ensure();
+    PyObject *r;
+    L->busy_slave = L->busy_op = -1;
+    r = arg ? PyObject_CallOneArg(f, arg) : PyObject_CallNoArgs(f);
+    PyGILState_Release(gil);
+    return r;
+}
+
+static void py_decref(PyObject *o) {
+    PyGILState_STATE gil;
+    if (!o) return;
+    gil = PyGILState_Ensure();
+    Py_DECREF(o);
+    PyGILState_Release(gil);
+}
+
+/* a slave stepped by Python: step(t, h) from t by h [s] ending at base step end; 1 done, 0
+ * terminated, -1 error; its left limits (code 2) noted at end */
+static int py_step(Loop *L, Slave *s, double t, double h, int64_t end) {
+    PyGILState_STATE gil = PyGILState_Ensure();
+    PyObject *r;
+    long code = -1;
+    L->busy_slave = L->busy_op = -1;
+    s->left_at = -1;
+    r = PyObject_CallFunction(s->step_cb, "dd", t, h);
+    if (r) {
+        code = PyLong_AsLong(r);
+        Py_DECREF(r);
+        if (code < 0 || code > 2) {
+            if (!PyErr_Occurred())
+                PyErr_Format(PyExc_RuntimeError, "cosim.native._loop: a slave's step returned %ld", code);
+            code = -1;
+        }
+    }
+    PyGILState_Release(gil);
+    if (code == 2) s->left_at = end;
+    return code < 0 ? -1 : code > 0;
+}
+
 /* 1 done, 0 terminated, -1 error. FMI 3.0: a status other than OK, terminateSimulation, an early
  * return or eventHandlingNeeded (of an FMU in event mode) goes to the slave's handler, which reads
  * the flags fmi3DoStep wrote (its own ctypes objects) and handles the event as the Python path does. */
-static int do_step(Loop *L, int i, double t, double h) {
-    const Slave *s = &L->slaves[i];
+static int do_step(Loop *L, int i, double t, double h, int64_t end) {
+    Slave *s = &L->slaves[i];
     int st;
+    if (s->py) return py_step(L, s, t, h, end);
     L->busy_slave = i;
     L->busy_op = OP_STEP;
     if (s->fmi3) {
@@ -651,7 +707,7 @@ static int step_jacobi(Loop *L, int64_t k) {
     for (int j = 0; j < P->nstep; j++) {
         int i = P->step[j].slave, r;
         if (write_inputs(L, i) < 0) return -1;
-        r = do_step(L, i, t, time_of(L, k + P->step[j].m) - t);
+        r = do_step(L, i, t, time_of(L, k + P->step[j].m) - t, k + P->step[j].m);
         if (r <= 0) {
             L->slave = i;
             return r;
@@ -672,7 +728,7 @@ static int step_gauss_seidel(Loop *L, int64_t k) {
         if (k % e->m) continue;
         gather(L, e->gather);
         if (write_inputs(L, e->slave) < 0) return -1;
-        r = do_step(L, e->slave, t, time_of(L, k + e->m) - t);
+        r = do_step(L, e->slave, t, time_of(L, k + e->m) - t, k + e->m);
         if (r <= 0) {
             L->slave = e->slave;
             return r;
@@ -732,7 +788,7 @@ static int sub_step(Loop *L, int64_t k, Sub *S) {
         int i = S->slave[j], r;
         if (write_inputs(L, i) < 0) return -1;
         L->tally[i]++;                      /* a doStep begun (its inputs set), as VariableStep._sub counts */
-        r = do_step(L, i, t, time_of(L, S->end[j]) - t);
+        r = do_step(L, i, t, time_of(L, S->end[j]) - t, S->end[j]);
         if (r <= 0) {
             L->slave = i;
             return r;
@@ -803,6 +859,19 @@ static int save_state(Loop *L, int i) {
     Slave *s = &L->slaves[i];
     void *state = NULL;
     int st;
+    if (s->py) {                    /* its own get_state and free_state, in that order as _save */
+        PyObject *old = s->pystate, *r;
+        s->pystate = NULL;
+        if (old) {
+            r = py_call(L, s->free_cb, old);
+            py_decref(old);
+            if (!r) return -1;
+            py_decref(r);
+        }
+        if (!(s->pystate = py_call(L, s->get_cb, NULL))) return -1;
+        L->tally[L->nslaves + i]++;
+        return 0;
+    }
     L->busy_slave = i;
     if (s->state) {
         void *old = s->state;
@@ -822,7 +891,14 @@ static int save_state(Loop *L, int i) {
 static int restore_state(Loop *L, int i) {
     Slave *s = &L->slaves[i];
     int st;
-    if (!s->state) {
+    if (s->py && s->pystate) {
+        PyObject *r = py_call(L, s->set_cb, s->pystate);
+        if (!r) return -1;
+        py_decref(r);
+        L->tally[2 * L->nslaves + i]++;
+        return 0;
+    }
+    if (s->py ? !s->pystate : !s->state) {
         PyGILState_STATE gil = PyGILState_Ensure();
         PyErr_Format(PyExc_RuntimeError, "cosim.native._loop: slave %d has no saved state to restore", i);
         PyGILState_Release(gil);
@@ -966,6 +1042,15 @@ static PyObject *Loop_free_states(Loop *L, PyObject *unused) {
         Slave *s = &L->slaves[i];
         void *old = s->state;
         int st;
+        if (s->py && s->pystate) {
+            PyObject *state = s->pystate, *r;
+            s->pystate = NULL;
+            r = PyObject_CallOneArg(s->free_cb, state);
+            Py_DECREF(state);
+            Py_XDECREF(r);
+            PyErr_Clear();
+            continue;
+        }
         if (!old) continue;
         s->state = NULL;
         Py_BEGIN_ALLOW_THREADS
@@ -983,6 +1068,13 @@ static void record_row(const Loop *L, double *row, int64_t k) {
         const Cell *c = &L->cols[j];
         row[j + 1] = c->kind == KIND_REAL ? *(const double *)c->p : (double)*(const int32_t *)c->p;
     }
+}
+
+/* whether a slave stepped by Python ended its last step at base step k with left limits */
+static int left_limits_at(const Loop *L, int64_t k) {
+    for (int j = 0; j < L->npy; j++)
+        if (L->slaves[L->pyslave[j]].left_at == k) return 1;
+    return 0;
 }
 
 static int all_finite(const Loop *L) {
@@ -1027,6 +1119,7 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
         k++;
         L->k = k;
         if (k % every == 0 || k == stop) {
+            if (left_limits_at(L, k)) return PyLong_FromLong(LEFT_LIMITS);
             record_row(L, rows + L->rows * (L->ncols + 1), k);
             L->rows++;
         }
@@ -1077,9 +1170,46 @@ static PyObject *set_exit_callback(PyObject *self, PyObject *cb) {
     Py_RETURN_NONE;
 }
 
+/* the callbacks of the slaves stepped by Python: python is None (there are none) or a tuple with one
+ * item per slave, None for one that C steps, (step, get_state, set_state, free_state) for one of
+ * them (the state calls may be None when the program keeps no states) */
+static int read_python(Loop *L, PyObject *python) {
+    int n = 0;
+    for (int i = 0; i < L->nslaves; i++) n += L->slaves[i].py;
+    if (python == Py_None && n == 0) return 0;
+    if (!PyTuple_Check(python) || PyTuple_GET_SIZE(python) != L->nslaves) {
+        PyErr_SetString(PyExc_TypeError, "Loop(..., python): a tuple with an item per slave");
+        return -1;
+    }
+    if (!(L->pyslave = alloc(L, n, sizeof(int)))) return -1;
+    for (int i = 0; i < L->nslaves; i++) {
+        Slave *s = &L->slaves[i];
+        PyObject *cbs = PyTuple_GET_ITEM(python, i);
+        if (!s->py) {
+            if (cbs == Py_None) continue;
+            PyErr_Format(PyExc_TypeError, "Loop(..., python): slave %d is stepped in C", i);
+            return -1;
+        }
+        if (!PyTuple_Check(cbs) || PyTuple_GET_SIZE(cbs) != 4 || !PyCallable_Check(PyTuple_GET_ITEM(cbs, 0))
+            || (L->states && !(PyCallable_Check(PyTuple_GET_ITEM(cbs, 1)) && PyCallable_Check(PyTuple_GET_ITEM(cbs, 2))
+                               && PyCallable_Check(PyTuple_GET_ITEM(cbs, 3))))) {
+            PyErr_Format(PyExc_TypeError, "Loop(..., python): slave %d needs (step, get, set, free)", i);
+            return -1;
+        }
+        s->step_cb = PyTuple_GET_ITEM(cbs, 0);
+        s->get_cb = PyTuple_GET_ITEM(cbs, 1);
+        s->set_cb = PyTuple_GET_ITEM(cbs, 2);
+        s->free_cb = PyTuple_GET_ITEM(cbs, 3);
+        L->pyslave[L->npy++] = i;
+    }
+    Py_INCREF(python);
+    L->python = python;             /* holds the callbacks */
+    return 0;
+}
+
 static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
-    static char *names[] = {"program", "doubles", "on_status", NULL};
-    PyObject *program, *doubles, *handler;
+    static char *names[] = {"program", "doubles", "on_status", "python", NULL};
+    PyObject *program, *doubles, *handler, *python = Py_None;
     Py_buffer pb, db;
     Reader r;
     int rc;
@@ -1087,7 +1217,8 @@ static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
         PyErr_SetString(PyExc_TypeError, "a Loop is initialized once");
         return -1;
     }
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO:Loop", names, &program, &doubles, &handler)) return -1;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO|O:Loop", names, &program, &doubles, &handler, &python))
+        return -1;
     if (!PyCallable_Check(handler)) {
         PyErr_SetString(PyExc_TypeError, "on_status must be callable");
         return -1;
@@ -1109,6 +1240,7 @@ static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
     }
     PyBuffer_Release(&pb);
     PyBuffer_Release(&db);
+    if (rc == 0) rc = read_python(L, python);
     if (rc == 0) {
         Py_INCREF(handler);
         L->on_status = handler;
@@ -1118,6 +1250,8 @@ static int Loop_init(Loop *L, PyObject *args, PyObject *kw) {
 }
 
 static void Loop_dealloc(Loop *L) {
+    for (int i = 0; L->slaves && i < L->nslaves; i++) Py_CLEAR(L->slaves[i].pystate);
+    Py_XDECREF(L->python);
     for (Py_ssize_t j = 0; j < L->nblocks; j++) PyMem_Free(L->blocks[j]);
     PyMem_Free(L->blocks);
     Py_XDECREF(L->on_status);
@@ -1206,6 +1340,7 @@ PyMODINIT_FUNC PyInit__loop(void) {
         || PyModule_AddIntConstant(m, "TERMINATED", TERMINATED) < 0
         || PyModule_AddIntConstant(m, "NONFINITE", NONFINITE) < 0
         || PyModule_AddIntConstant(m, "STOPPED", STOPPED) < 0
+        || PyModule_AddIntConstant(m, "LEFT_LIMITS", LEFT_LIMITS) < 0
         || PyModule_AddIntConstant(m, "OP_SET", OP_SET) < 0 || PyModule_AddIntConstant(m, "OP_GET", OP_GET) < 0
         || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0
         || PyModule_AddIntConstant(m, "OP_GET_STATE", OP_GET_STATE) < 0

@@ -66,7 +66,7 @@ from ..algorithm.coupling import Gather
 from ..algorithm.variable_step import VariableStep
 from ..observer import TimeSeriesObserver
 from ..fmi.slave import FMUSlave
-from . import extension
+from . import extension, python_slaves
 
 __all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 
@@ -75,7 +75,7 @@ __all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 ALGORITHMS = (Jacobi, GaussSeidel, VariableStep)
 
 #: the layout of the program (module docstring) that this module writes and loop.c reads
-PROGRAM_VERSION = 5
+PROGRAM_VERSION = 6
 
 #: sampled components of a variable-step run at most: a gather per subset of them is compiled
 SUB_SAMPLED = 8
@@ -149,9 +149,8 @@ def _sub_reason(execution) -> str | None:
 
 def _slave_reason(s) -> str | None:
     caps = s.capabilities
-    if caps.interface == "ModelExchange":
-        return (f"component '{s.name}' is a Model Exchange FMU, integrated by the master's solver "
-                f"(cosim.fmi.me_integration) in Python")
+    if python_slaves.stepped_by_python(s):
+        return python_slaves.reason(s)
     if caps.isolated:
         return f"component '{s.name}' runs in its own worker process (isolated)"
     if not isinstance(s, FMUSlave):
@@ -182,8 +181,7 @@ class NativeLoop:
         self.refresh = alg.refresh
         self.sink = _RowSink(execution.recorder)
         program = _Program(execution)
-        self.loop = self.module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
-                                     _status_handler(list(execution.slaves)))
+        self.loop = _loop(self.module, program, execution.slaves)
         self._keep = program.keep
         self._sweeps = self._calls = 0
 
@@ -234,8 +232,7 @@ class SubLoop:
             alg.gather(tuple(sorted(continuous + [i for b, i in enumerate(sampled) if mask >> b & 1])))
         self.refresh = alg.refresh
         program = _Program(execution)
-        self.loop = self.module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
-                                     _status_handler(list(execution.slaves)))
+        self.loop = _loop(self.module, program, execution.slaves)
         #: whether the FMU states (and the copies of Y and U) are kept in C: Loop.save, restore, attempt
         self.states = program.states
         self._keep = program.keep
@@ -255,6 +252,13 @@ class SubLoop:
             self.refresh.sweeps += self.loop.sweeps - self._sweeps
             self.refresh.calls += self.loop.calls - self._calls
             self._sweeps, self._calls = self.loop.sweeps, self.loop.calls
+
+
+def _loop(module, program, slaves):
+    """loop.c's Loop of ``program``, with the status handler and the callbacks of the slaves it steps
+    through Python (:mod:`cosim.native.python_slaves`)."""
+    return module.Loop(np.array(program.ints, dtype=np.int64), np.array(program.doubles),
+                       _status_handler(list(slaves)), python_slaves.callbacks(slaves))
 
 
 def _status_handler(slaves):
@@ -372,9 +376,10 @@ class _Program:
     def _states(self, alg, slaves) -> None:
         """The variable step's FMU state functions per slave (none: its states stay Python's, when it
         does not roll back or a slave's class overrides them), then its snapshot buffers."""
-        functions = [[s.binding.f.get(name) for name in s.binding.STATE_FUNCTIONS] for s in slaves]
+        in_c = [s for s in slaves if not python_slaves.stepped_by_python(s)]    # the others: their own calls
+        functions = [[s.binding.f.get(name) for name in s.binding.STATE_FUNCTIONS] for s in in_c]
         self.states = alg.rollback and all(getattr(type(s), name) is getattr(FMUSlave, name)
-                                           for s in slaves for name in _STATE_PATH) and all(map(all, functions))
+                                           for s in in_c for name in _STATE_PATH) and all(map(all, functions))
         self.put(int(self.states))
         for fs in functions if self.states else ():
             self.put(*[_function(f) for f in fs])
@@ -407,7 +412,10 @@ class _Program:
             self._slave3(s)
             return
         comp, do_step, writers, readers = s.loop_handles()
-        self.put(0, _instance(s, comp), _function(do_step))
+        if python_slaves.stepped_by_python(s):         # kind 2: its step through Python
+            self.put(2, _instance(s, comp))
+        else:
+            self.put(0, _instance(s, comp), _function(do_step))
         for table in (writers, readers):
             self.put(len(table))
             for f, vr, n, ptr, kind, vrs, buf in table:
@@ -432,9 +440,12 @@ class _Program:
         ``write_inputs``/``read_outputs`` the call, its block and the parts of the master's
         buffers scattered into it (``FMI3Binding.loop_handles``)."""
         comp, do_step, writes, reads, flags, no_set_prior, event_mode = s.loop_handles()
-        self.put(1, _instance(s, comp), _function(do_step), no_set_prior, event_mode,
-                 *[ctypes.addressof(f) for f in flags])
-        self.keep.append(flags)
+        if python_slaves.stepped_by_python(s):         # kind 3: its step through Python
+            self.put(3, _instance(s, comp))
+        else:
+            self.put(1, _instance(s, comp), _function(do_step), no_set_prior, event_mode,
+                     *[ctypes.addressof(f) for f in flags])
+            self.keep.append(flags)
         for table in (writes, reads):
             self.put(len(table))
             for f, fname, vr, n, block, ptr, entries in table:

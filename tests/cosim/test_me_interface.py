@@ -87,8 +87,8 @@ def test_cli_interface_option(both, tmp_path):
     assert main(["run", str(both), "--interface", "both=me", "--step-size", "0.01", "--stop-time", "1",
                  "--tolerance", "1e-8", "--output", str(out), "--quiet", "--no-progress"]) == 0
     meta = json.loads((out / "run.json").read_text())
-    assert meta["status"] == "completed" and meta["engine"] == "python"
-    assert "Model Exchange" in meta["engine_note"]
+    assert meta["status"] == "completed" and meta["engine"] == "native"     # its step through Python
+    assert meta["model_exchange"]["both"]["interface"] == "ModelExchange"
     assert main(["run", str(both), "--interface", "cs", "--step-size", "0.01", "--stop-time", "1",
                  "--output", str(tmp_path / "cs"), "--quiet", "--no-progress"]) == 1
     assert main(["run", str(both), "--interface", "nobody=me", "--step-size", "0.01",

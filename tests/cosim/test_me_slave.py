@@ -139,15 +139,6 @@ def test_both_interfaces_runs_as_co_simulation_by_default(c_fmus, c_me_fmus):
     assert (g.interface, list(g.interfaces), g.me) == ("CoSimulation", ["CoSimulation"], None)
 
 
-def test_compiled_loop_refuses_me_and_auto_falls_back(c_me_fmus):
-    s = SystemStructure(name="one", start_time=0.0, stop_time=0.1, base_step=0.01)
-    s.add_component("M", c_me_fmus["harmonic"])
-    with pytest.raises(NativeEngineError, match="component 'M' is a Model Exchange FMU"):
-        Execution(s, native=True).run()
-    ex, result = lone(c_me_fmus["harmonic"], 0.1, 0.01, native="auto")
-    assert ex.engine == "python" and "Model Exchange" in ex.engine_note and result.status == "completed"
-
-
 def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
     """Save at 0.4 s, before the first bounce (T1 = 0.4515 s), step over it, restore, step again:
     the same states and event log as the first pass (to the solver's tolerance)."""
