@@ -10,7 +10,7 @@ import pytest
 import cfmu_me_build
 from cfmu_me_build import (away_from_events, bounce_times, close, event_times, fmpy_me, harmonic_exact,
                            staircase_exact)
-from cosim.execution import Execution, NativeEngineError
+from cosim.execution import Execution
 from cosim.fmi.slave import FMUSlave
 from cosim.ssp.system_model import SystemStructure
 
