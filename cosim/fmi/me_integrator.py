@@ -32,7 +32,8 @@ Times are in seconds; state units are the FMU's.
 from __future__ import annotations
 
 import math
-from ctypes import CFUNCTYPE, POINTER, byref, c_bool, c_double, c_int, c_long, c_size_t, c_void_p, cast
+from ctypes import (CFUNCTYPE, POINTER, Structure, byref, c_bool, c_double, c_int, c_int64, c_long, c_size_t, c_void_p,
+                    cast)
 from dataclasses import dataclass
 
 import numpy as np
@@ -111,6 +112,37 @@ _CV_TOO_MUCH_WORK = -1
 _CLEAR_ERR_HANDLERS = sundials_core.SUNContext_ClearErrHandlers
 _CLEAR_ERR_HANDLERS.argtypes = [SUNContext]
 _CLEAR_ERR_HANDLERS.restype = c_int
+_SET_USER_DATA = sundials_cvode.CVodeSetUserData
+_SET_USER_DATA.argtypes = [c_void_p, c_void_p]
+_SET_USER_DATA.restype = c_int
+
+#: CVODE's right-hand side and root function in C (cosim/native/loop.c me_rhs, me_root) when the compiled
+#: extension is there; False: the Python callbacks :meth:`Integrator.f`, :meth:`Integrator.g` (the same
+#: FMU calls in the same order: the same results; without the extension they are the ones used)
+C_CALLBACKS = True
+
+
+class _CCallbacks(Structure):
+    """The user data of loop.c's me_rhs and me_root (its MECallbacks, field by field): the instance, the
+    FMU's SetTime, SetContinuousStates, GetDerivatives and GetEventIndicators, SUNDIALS'
+    N_VGetArrayPointer, the integrator's handler of what is not OK, and the sizes."""
+
+    _fields_ = [("comp", c_void_p), ("set_time", c_void_p), ("set_x", c_void_p), ("get_dx", c_void_p),
+                ("get_z", c_void_p), ("array", c_void_p), ("handler", c_void_p), ("nx", c_int64), ("nz", c_int64),
+                ("discrete", c_int64)]
+
+
+#: the handler's prototype: (which, status, t [s], values, n) -> 0 go on, -1 stop (loop.c me_handler_fn)
+_HANDLER = CFUNCTYPE(c_int, c_int64, c_int64, c_double, c_void_p, c_int64)
+
+
+def _compiled_callbacks():
+    """The extension with me_rhs and me_root (cosim.native._loop), or None (not built, or C_CALLBACKS off)."""
+    if not C_CALLBACKS:
+        return None
+    from ..native import extension
+    module, _ = extension()
+    return module if module is not None and hasattr(module, "ME_RHS") else None
 
 
 def untyped(function):
@@ -163,6 +195,9 @@ class Integrator(CVodeSolver):
         self._set_x = functions[names.set_states]
         self._get_dx = functions[names.get_derivatives]
         self._get_z = functions[names.get_event_indicators]
+        native = self._native = _compiled_callbacks()
+        if native is not None:        # FMPy hands CVODE CVRhsFn(self.f), CVRootFn(self.g): here C functions
+            self.f, self.g = native.ME_RHS, native.ME_ROOT
         super().__init__(
             nx=nx, nz=nz,
             get_x=lambda p, n: fmi(names.get_states, p, n),
@@ -187,6 +222,40 @@ class Integrator(CVodeSolver):
         self._dky_args = (c_void_p(self.cvode_mem), c_int(0), self._dky)
         self._nst_f, self._nst_args = untyped(_GETTERS["steps"]), (c_void_p(self.cvode_mem), byref(self._nst))
         self._set_x_args = (c_void_p(comp), cast(self._pdky, c_void_p), c_size_t(self.nx))
+        if native is not None:
+            self._use_c_callbacks(comp)
+
+    def _use_c_callbacks(self, comp) -> None:
+        """CVODE's user data for the C right-hand side and root function (loop.c me_rhs, me_root)."""
+        self._handler = _HANDLER(self._callback_status)
+        functions = (self._set_time, self._set_x, self._get_dx, self._get_z, sundials_core.N_VGetArrayPointer,
+                     self._handler)
+        self._cdata = _CCallbacks(comp, *[cast(f, c_void_p).value for f in functions], self.nx, self.nz,
+                                  int(self.discrete))
+        flag = _SET_USER_DATA(self.cvode_mem, cast(byref(self._cdata), c_void_p))
+        if flag != 0:
+            raise RuntimeError(f"CVodeSetUserData failed (code {flag})")
+
+    def _callback_status(self, which: int, status: int, t: float, values, n: int) -> int:
+        """What is not OK in the C callbacks (loop.c): the status of a call (``which`` 0-3: SetTime,
+        SetContinuousStates, GetDerivatives, GetEventIndicators) or non-finite values among the ``n``
+        derivatives (4) or event indicators (5) at ``values``, at ``t`` [s]; handled as :meth:`f` and
+        :meth:`g` do: 0 go on (a warning), -1 stop CVODE with the error kept in :attr:`failure`."""
+        try:
+            names = self.names
+            if which < 4:
+                self._check((names.set_time, names.set_states, names.get_derivatives,
+                             names.get_event_indicators)[which], status)
+            elif which == 4:
+                self._refuse_non_finite(list((c_double * n).from_address(values)), "the derivative of state",
+                                        names.get_derivatives, t)
+            else:
+                self._refuse_non_finite(list((c_double * n).from_address(values)), "event indicator",
+                                        names.get_event_indicators, t)
+            return 0
+        except BaseException as e:      # noqa: BLE001 -- re-raised by _cvode (also a KeyboardInterrupt)
+            self.failure = e
+            return -1
 
     # ---- the callbacks (ctypes, from CVODE)
     def f(self, t, y, ydot, user_data):
@@ -292,6 +361,10 @@ class Integrator(CVodeSolver):
             self._left = left - (self._steps_since_reset() - before)
         if self.failure is not None:
             raise self.failure
+        if flag < 0 and self._native is not None:
+            error = self._native.take_callback_error()      # a signal handler's, inside the C callbacks
+            if error is not None:
+                raise error
         if SIGNALLED.signum is not None:
             raise StopSignal(SIGNALLED.signum)
         if flag == _CV_TOO_MUCH_WORK:

@@ -1129,6 +1129,98 @@ static PyObject *Loop_run(Loop *L, PyObject *args) {
     return PyLong_FromLong(DONE);
 }
 
+/* ---- CVODE's right-hand side and root function of a Model Exchange FMU, in C ----------------------
+ *
+ * cosim/fmi/me_integrator.py gives CVODE these two functions (me_rhs, me_root: the addresses ME_RHS,
+ * ME_ROOT of the module) instead of Python callbacks, with an MECallbacks as CVODE's user data: they make
+ * the calls of Integrator.f and Integrator.g in their order (SetTime, SetContinuousStates,
+ * GetDerivatives or GetEventIndicators, by the FMU's own function pointers, FMI 2.0 and 3.0 alike), so
+ * the solver sees the same values, and no Python runs per evaluation. What is not OK goes to the
+ * integrator's handler (a ctypes callback, which takes the GIL): a status other than OK (which 0-3: the
+ * call; the handler logs a warning and returns 0, or keeps the error as Integrator.failure and returns
+ * -1, which stops CVODE), a non-finite derivative (4) or event indicator (5) among the values (the
+ * handler refuses it, or returns 0 when their sum merely overflowed). A stop signal: each evaluation
+ * runs the Python signal handlers first (PyErr_CheckSignals, under the GIL: cosim.lifecycle's handler
+ * calls request_stop) and returns -1 once a stop is requested, which the integrator turns into
+ * StopSignal after the CVode call, as its Python callbacks do; an exception of a signal handler
+ * itself (a KeyboardInterrupt outside a run) is kept for take_callback_error(). */
+
+typedef int (*me_time_fn)(void *, double);
+typedef int (*me_vec_fn)(void *, double *, size_t);
+typedef double *(*array_fn)(void *);
+typedef int (*me_handler_fn)(int64_t, int64_t, double, double *, int64_t);
+/* the layout of cosim.fmi.me_integrator._CCallbacks (ctypes), field by field */
+typedef struct {
+    void *comp;
+    me_time_fn set_time;
+    me_vec_fn set_x, get_dx, get_z;
+    array_fn array;              /* N_VGetArrayPointer of SUNDIALS */
+    me_handler_fn handler;
+    int64_t nx, nz, discrete;
+} MECallbacks;
+
+static PyObject *callback_error = NULL;     /* an exception of a signal handler, for take_callback_error() */
+
+/* -1 when a stop is requested (or a signal handler raised), else 0 */
+static int me_signals(void) {
+    PyGILState_STATE gil = PyGILState_Ensure();
+    int r = 0;
+    if (PyErr_CheckSignals() < 0) {
+        PyObject *type, *value, *tb;
+        PyErr_Fetch(&type, &value, &tb);
+        PyErr_NormalizeException(&type, &value, &tb);
+        if (tb) PyException_SetTraceback(value, tb);
+        Py_XDECREF(type);
+        Py_XDECREF(tb);
+        Py_XDECREF(callback_error);
+        callback_error = value;
+        r = -1;
+    }
+    PyGILState_Release(gil);
+    return r || stop_requested ? -1 : 0;
+}
+
+static int me_finite(const MECallbacks *m, int which, double t, double *v, int64_t n) {
+    double total = 0.0;
+    for (int64_t a = 0; a < n; a++) total += v[a];
+    if (total - total == 0.0) return 0;           /* as Integrator.f: the sum is finite */
+    return m->handler(which, 0, t, v, n);
+}
+
+#define ME_CALL(which, call) do { int st_ = (call); \
+        if (st_ && m->handler(which, st_, t, NULL, 0) < 0) return -1; } while (0)
+
+static int me_rhs(double t, void *y, void *ydot, void *user_data) {
+    const MECallbacks *m = user_data;
+    double *dx = m->array(ydot);
+    if (me_signals() < 0) return -1;
+    ME_CALL(0, m->set_time(m->comp, t));
+    if (m->discrete) {
+        dx[0] = 0.0;
+        return 0;
+    }
+    ME_CALL(1, m->set_x(m->comp, m->array(y), (size_t)m->nx));
+    ME_CALL(2, m->get_dx(m->comp, dx, (size_t)m->nx));
+    return me_finite(m, 4, t, dx, m->nx);
+}
+
+static int me_root(double t, void *y, double *gout, void *user_data) {
+    const MECallbacks *m = user_data;
+    if (me_signals() < 0) return -1;
+    ME_CALL(0, m->set_time(m->comp, t));
+    if (!m->discrete) ME_CALL(1, m->set_x(m->comp, m->array(y), (size_t)m->nx));
+    ME_CALL(3, m->get_z(m->comp, gout, (size_t)m->nz));
+    return me_finite(m, 5, t, gout, m->nz);
+}
+
+static PyObject *take_callback_error(PyObject *self, PyObject *unused) {
+    PyObject *e = callback_error;
+    (void)self;
+    callback_error = NULL;
+    if (!e) Py_RETURN_NONE;
+    return e;
+}
+
 /* ---- stop requests and the exit guard ----------------------------------------------------------- */
 
 static PyObject *request_stop(PyObject *self, PyObject *arg) {
@@ -1315,6 +1407,8 @@ static PyTypeObject LoopType = {
 };
 
 static PyMethodDef module_methods[] = {
+    {"take_callback_error", take_callback_error, METH_NOARGS,
+     "take_callback_error() -> the exception a signal handler raised inside me_rhs/me_root (once), or None"},
     {"request_stop", request_stop, METH_O,
      "request_stop(flag): while flag is true, Loop.run returns STOPPED before its next base step"},
     {"set_exit_callback", set_exit_callback, METH_O,
@@ -1341,6 +1435,8 @@ PyMODINIT_FUNC PyInit__loop(void) {
         || PyModule_AddIntConstant(m, "NONFINITE", NONFINITE) < 0
         || PyModule_AddIntConstant(m, "STOPPED", STOPPED) < 0
         || PyModule_AddIntConstant(m, "LEFT_LIMITS", LEFT_LIMITS) < 0
+        || PyModule_AddObject(m, "ME_RHS", PyLong_FromVoidPtr((void *)me_rhs)) < 0
+        || PyModule_AddObject(m, "ME_ROOT", PyLong_FromVoidPtr((void *)me_root)) < 0
         || PyModule_AddIntConstant(m, "OP_SET", OP_SET) < 0 || PyModule_AddIntConstant(m, "OP_GET", OP_GET) < 0
         || PyModule_AddIntConstant(m, "OP_STEP", OP_STEP) < 0
         || PyModule_AddIntConstant(m, "OP_GET_STATE", OP_GET_STATE) < 0

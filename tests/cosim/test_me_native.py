@@ -9,6 +9,8 @@ tests/cosim/test_fmi3_me.py), with C Co-Simulation gains (tests/cfmus, tests/cfm
 """
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -176,16 +178,31 @@ def test_termination_by_an_me_component_in_the_compiled_loop(c_me_fmus, c_fmus):
 
 
 def test_an_error_inside_the_me_step_is_the_python_loops(c_me_fmus, c_fmus, monkeypatch):
-    """A failing fmi2GetDerivatives inside CVODE's callback from t = 0.5 s on (CVODE may look ahead of the step it
-    is in): the same error and rows."""
+    """fmi2GetDerivatives of F failing from t = 0.5 s on, inside CVODE's right-hand side (CVODE may look
+    ahead of the step it is in): the same error and rows. The FMU's function is wrapped, so the C
+    callbacks call the failing one as the Python ones do."""
     from cosim.fmi import me_integrator
-    f = me_integrator.Integrator.f
+    init = me_integrator.Integrator.__init__
+    keep = []
 
-    def failing(self, t, y, ydot, user_data):
-        if t >= 0.5 and self.component == "F":
-            self._get_dx = lambda comp, dx, nx: 3            # fmi2Error from now on
-        return f(self, t, y, ydot, user_data)
-    monkeypatch.setattr(me_integrator.Integrator, "f", failing)
+    def failing(self, fmi, raw, *args, **kwargs):
+        comp, functions = raw
+        if args[7] == "F":                                  # the component's name
+            functions, now = dict(functions), [0.0]
+            real_time, real_dx = functions["fmi2SetTime"], functions["fmi2GetDerivatives"]
+
+            def set_time(c, t):
+                now[0] = t
+                return real_time(c, t)
+
+            def get_dx(c, dx, n):
+                return 3 if now[0] >= 0.5 else real_dx(c, dx, n)       # fmi2Error
+            functions["fmi2SetTime"] = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double)(set_time)
+            functions["fmi2GetDerivatives"] = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p,
+                                                               ctypes.POINTER(ctypes.c_double), ctypes.c_size_t)(get_dx)
+            keep.append(functions)
+        init(self, fmi, (comp, functions), *args, **kwargs)
+    monkeypatch.setattr(me_integrator.Integrator, "__init__", failing)
     out = []
     for native in (False, True):
         r = run(chain({"harmonic": c_me_fmus["harmonic"], "feedthrough": c_me_fmus["feedthrough"],
