@@ -12,9 +12,12 @@ cosim.native.python_slaves), side by side in one process.
   Jacobi with the refresh and the variable-step master (its defaults, rollback: the ME components'
   states through Python).
 
-The runs alternate ``--repeat`` times; each figure is the minimum wall time and the minimum CPU time of
-the process (``time.process_time``) over the repeats, the range beside it; ratios are of the minima.
-Every pair is checked to give the same rows (bytes) before it is timed.
+Per system three runs: the Python loop with CVODE's Python callbacks (what main ran), the Python loop
+with the C callbacks (cosim.fmi.me_integrator.C_CALLBACKS), the compiled loop with the C callbacks
+(the default now). The runs alternate ``--repeat`` times; each figure is the minimum wall time and
+the minimum CPU time of the process (``time.process_time``) over the repeats, the range beside it;
+ratios are of the minima, to main's run. The three runs of a system are checked to give the same rows
+(bytes) and ME records before they are timed.
 """
 from __future__ import annotations
 
@@ -67,10 +70,12 @@ def c_chain():
     return make
 
 
-def runner(system, native: bool, **options):
+def runner(system, native: bool, c_callbacks: bool = True, **options):
     import cosim
+    from cosim.fmi import me_integrator
 
     def go():
+        me_integrator.C_CALLBACKS = c_callbacks
         r = cosim.run(system() if callable(system) else system, native=native, **options)
         assert r.status == "completed" and r.info["engine"] == ("native" if native else "python"), \
             r.info.get("engine_note")
@@ -78,30 +83,35 @@ def runner(system, native: bool, **options):
     return go
 
 
-def same(py, nat) -> None:
-    a, b = py(), nat()
-    if a.table.data.tobytes() != b.table.data.tobytes() or a.info.get("model_exchange") != b.info.get("model_exchange"):
-        raise SystemExit("the compiled loop's rows differ from the Python loop's")
+def same(*runs) -> None:
+    """The runs give the same rows (bytes) and ME records."""
+    results = [r() for r in runs]
+    for r in results[1:]:
+        if r.table.data.tobytes() != results[0].table.data.tobytes() or \
+                r.info.get("model_exchange") != results[0].info.get("model_exchange"):
+            raise SystemExit("the runs' rows differ")
 
 
-def pairs(c_only: bool) -> dict:
-    """{title: {run name: fn}}; each Python/compiled pair checked for the same rows."""
+def three(name: str, system, **options) -> dict:
+    """The three runs of a system (module docstring), checked to give the same rows."""
+    runs = {f"{name}, Python loop, Python callbacks (main)": runner(system, False, False, **options),
+            f"{name}, Python loop, C callbacks": runner(system, False, True, **options),
+            f"{name}, compiled loop, C callbacks": runner(system, True, True, **options)}
+    same(*runs.values())
+    return runs
+
+
+def groups(c_only: bool) -> dict:
+    """{title: {run name: fn}}."""
     out = {}
     if not c_only:
         our_fmus()
-        me = str(ROOT / "systems" / "downshift-me-vehicle")
-        runs = {"ME vehicle, Python loop": runner(me, False), "ME vehicle, compiled loop": runner(me, True),
-                "CS vehicle (systems/downshift), compiled loop": runner(str(ROOT / "systems" / "downshift"), True)}
-        same(runs["ME vehicle, Python loop"], runs["ME vehicle, compiled loop"])
+        runs = three("ME vehicle", str(ROOT / "systems" / "downshift-me-vehicle"))
+        runs["CS vehicle (systems/downshift), compiled loop"] = runner(str(ROOT / "systems" / "downshift"), True)
         out["systems/downshift-me-vehicle, Jacobi 1e-4 s with the refresh, 15000 base steps"] = runs
     make = c_chain()
-    fixed = dict(tolerance=1e-6, feedthrough="refresh")
-    variable = dict(tolerance=1e-6, feedthrough="refresh", algorithm="variable")
-    runs = {"fixed, Python loop": runner(make, False, **fixed), "fixed, compiled loop": runner(make, True, **fixed),
-            "variable, Python loop": runner(make, False, **variable),
-            "variable, compiled loop": runner(make, True, **variable)}
-    same(runs["fixed, Python loop"], runs["fixed, compiled loop"])
-    same(runs["variable, Python loop"], runs["variable, compiled loop"])
+    runs = three("fixed", make, tolerance=1e-6, feedthrough="refresh")
+    runs.update(three("variable", make, tolerance=1e-6, feedthrough="refresh", algorithm="variable"))
     out["C chain H(ME) -> G(CS) -> F(ME) -> K(CS), 10 s at 1e-3 s, refresh, tolerance 1e-6"] = runs
     return out
 
@@ -112,16 +122,16 @@ def main() -> None:
     p.add_argument("--c-only", action="store_true", help="only the C system (no pythonfmu FMUs built)")
     a = p.parse_args()
     print(machine())
-    for title, runs in pairs(a.c_only).items():
+    for title, runs in groups(a.c_only).items():
         times = side_by_side(runs, a.repeat)
         rows, base = [], None
         for name, (w, c) in times.items():
-            if "Python loop" in name:                      # the ratios: to the last Python run above
+            if "(main)" in name:                          # the ratios: to the last run of main above
                 base = name
             bw, bc = (min(x) for x in times[base])
             rows.append([name, f"{min(w):.3f} [{min(w):.2f}-{max(w):.2f}]", f"{min(w) / bw:.2f}",
                          f"{min(c):.3f} [{min(c):.2f}-{max(c):.2f}]", f"{min(c) / bc:.2f}"])
-        print(table(["run", "wall [s]", "wall / Python", "CPU [s]", "CPU / Python"], rows,
+        print(table(["run", "wall [s]", "wall / main", "CPU [s]", "CPU / main"], rows,
                     f"{title}; minimum [range] of {a.repeat} alternating runs"))
     print(machine())
 

@@ -35,15 +35,20 @@ hold extrapolation, exactly one :class:`cosim.observer.TimeSeriesObserver` (whos
 beside observers that want no ``step`` events (the variable step: any observers, its loop is
 Python's), and in-process :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or FMI 3.0 Co-Simulation
 (:class:`cosim.fmi.fmi3_binding.FMI3Binding`: its per-type fmi3Set/Get<Type> plans with their conversions
-and range checks, fmi3DoStep with its flags; not Model Exchange, not an isolated component in a
-worker process, a test or timing wrapper), while the communication points in nanoseconds fit
-64-bit integers. ``run.json`` records the engine that ran and, when it was not native, why.
+and range checks, fmi3DoStep with its flags), and in-process Model Exchange ones, whose inputs and
+outputs it sets and reads itself and whose step (the master's CVODE and its events) and states it
+calls back in Python (:mod:`cosim.native.python_slaves`); not an isolated component in a worker
+process, a test or timing wrapper; while the communication points in nanoseconds fit 64-bit
+integers. ``run.json`` records the engine that ran and, when it was not native, why.
 
 Statuses other than fmi2OK are handled by :class:`cosim.fmi.slave.FMUSlave`'s own handlers, called
 back from C at the point where the Python path calls them, so errors, warnings, termination and
 partial results are those of the Python path; for FMI 3.0 also terminateSimulation, an early
 return and eventHandlingNeeded (``FMUSlave.step_status``: the binding's, then the
 Co-Simulation strategy's event iteration).
+
+The extension also holds CVODE's right-hand side and root function of a Model Exchange FMU in C
+(``ME_RHS``, ``ME_ROOT``), which :mod:`cosim.fmi.me_integrator` gives the solver in both loops.
 
 Building
 --------

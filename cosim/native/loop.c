@@ -1,5 +1,6 @@
 /*
- * cosim.native._loop -- the compiled stepping loop of the co-simulation master.
+ * cosim.native._loop -- the compiled stepping loop of the co-simulation master (and CVODE's
+ * right-hand side and root function of a Model Exchange FMU: me_rhs, me_root, at the end).
  *
  * A Loop object is built once per run from a "program": a flat int64 array (and a few doubles)
  * that cosim/native/plan.py writes from the Python algorithm objects (cosim/algorithms.py:
@@ -493,7 +494,16 @@ static inline double time_of(const Loop *L, int64_t k) {
 }
 
 /* 1 go on, 0 terminated (fmi2DoStep only), -1 the handler raised (its exception stays set in
- * this thread's state). Called without the GIL, from inside a base step. */
+ * this thread's state). Called without the GIL, from inside a base step.
+ *
+ * A slave of kind 2 or 3 (FMI 2.0, 3.0: cosim/native/python_slaves.py, a Model Exchange slave, which
+ * the master's CVODE integrates) has no doStep: its inputs and outputs are set and read here by its
+ * batches like any slave's, its step is a call of its Python step(t, h) (py_step) at the point where
+ * a doStep would be, and in MODE_SUB its states are its Python get/set/free_state, held here as
+ * Python objects. A step that reports left limits (an event at its end) makes run() return
+ * LEFT_LIMITS at that base step when it is recorded, before the row: the execution then records the
+ * rows before and after the event (cosim/observer/event_rows.py) and the NaN/Inf check, as the
+ * Python loop does, and calls run() again. */
 static int on_status(Loop *L, int slave, int op, int j, int status, double t, double h) {
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *r = PyObject_CallFunction(L->on_status, "iiiidd", slave, op, j, status, t, h);
@@ -1357,7 +1367,8 @@ static PyMethodDef Loop_methods[] = {
      "multiple of every, and at stop, to row_address (free_rows rows of 1 + columns doubles); every\n"
      "Real output is checked for NaN/Inf after each step if check. Returns DONE (k reached end),\n"
      "BLOCK_FULL, TERMINATED (Loop.slave terminated in step Loop.k), NONFINITE (after step\n"
-     "Loop.k - 1) or STOPPED (request_stop(True) was called; step Loop.k not begun). Loop.k is the next base step (on an exception: the step that failed),\n"
+     "Loop.k - 1), LEFT_LIMITS (a slave stepped through Python had an event at base step Loop.k, to be\n"
+     "recorded: its row not written, not checked) or STOPPED (request_stop(True) was called; step Loop.k not begun). Loop.k is the next base step (on an exception: the step that failed),\n"
      "Loop.rows the rows written."},
     {"sub", (PyCFunction)Loop_sub, METH_VARARGS,
      "sub(k, H) -> the slave that terminated, or -1\n\n"
@@ -1397,8 +1408,8 @@ static PyTypeObject LoopType = {
     .tp_name = "cosim.native._loop.Loop",
     .tp_basicsize = sizeof(Loop),
     .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "Loop(program, doubles, on_status): the compiled stepping loop of one run "
-              "(see cosim/native/plan.py).",
+    .tp_doc = "Loop(program, doubles, on_status, python=None): the compiled stepping loop of one run "
+              "(see cosim/native/plan.py; python: the callbacks of the slaves it steps through Python).",
     .tp_new = PyType_GenericNew,
     .tp_init = (initproc)Loop_init,
     .tp_dealloc = (destructor)Loop_dealloc,

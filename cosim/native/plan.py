@@ -9,6 +9,8 @@ paths do the same operations in the same order:
   length and the buffer address (a slice of the master's ``U``/``Y``), from
   ``FMUSlave.loop_handles()``, i.e. exactly the calls ``write_inputs``, ``do_step`` and
   ``read_outputs`` make;
+* per Model Exchange slave (:mod:`cosim.native.python_slaves`): its instance and batches as above, no
+  doStep: its step and states are calls back into its own Python methods (loop.c's ``python`` argument);
 * per FMI 3.0 slave (an FMUSlave over :class:`cosim.fmi.fmi3_binding.FMI3Binding`, ``loop_handles()``): the same for its
   per-type plans (one fmi3Set/Get<Type> of whole arrays into a block of the FMI type, the
   master's buffers scattered into it with the conversion and range check of ``write_inputs``),
@@ -41,15 +43,17 @@ per-slave tallies of doSteps, saves and restores are read once, when the loop re
 
 Layout: ``version, ns, tn, hn, nslaves, ngathers, mode (0 Jacobi, 1 Gauss-Seidel, 2 sub-steps),
 nphases, nrefresh, max_sweeps``;
-per slave ``0, comp, doStep, nw, (fn, vr, n, buf) * nw, nr, (fn, vr, n, buf) * nr`` (FMI 2.0) or
+per slave ``0, comp, doStep, nw, (fn, vr, n, buf) * nw, nr, (fn, vr, n, buf) * nr`` (FMI 2.0; 2, the same
+without doStep: stepped through Python) or
 ``1, comp, doStep, noSetFMUStatePriorToCurrentPoint, eventModeUsed, the addresses of the four
-flags fmi3DoStep writes, nw, batch * nw, nr, batch * nr`` (FMI 3.0) with per batch ``fn, vr, n,
+flags fmi3DoStep writes, nw, batch * nw, nr, batch * nr`` (FMI 3.0; 3, ``comp`` and the batches:
+stepped through Python) with per batch ``fn, vr, n,
 block, nvalues, type, nparts, (kind, buf, js, pos, n, checked, lo, hi) * nparts``; per gather
 ``ntake, (kind, Y, U, src, n) * ntake, ntr, (U, factor, offset, n) * ntr``; Jacobi per phase
 ``gather|-1, nstep, (slave, m) * nstep, nread, slave * nread`` or Gauss-Seidel per entry
 ``slave, m, gather`` (nothing in mode 2); per refresh phase ``ndue, (slave, gather, U, n) * ndue``; ``nfinite,
 address * nfinite, ncols, (kind, address) * ncols``; in mode 2 then ``states`` (0: the FMU states
-stay Python's; 1: per slave ``get, set, free``) and ``nbuffers, (live, slot 0, slot 1, slot 2,
+stay Python's; 1: per slave stepped in C ``get, set, free``) and ``nbuffers, (live, slot 0, slot 1, slot 2,
 bytes) * nbuffers``, per slave its step multiple, ``nsampled`` and per subset ``mask`` of the
 sampled slaves (bit b: the b-th in index order) the id of the gather of the continuous slaves with
 those. kind 0 is float64, 1 int32, 2 int64 or uint64
@@ -99,7 +103,7 @@ def unsupported(execution) -> str | None:
     one :class:`cosim.observer.TimeSeriesObserver` (its rows written by the loop) and observers
     that want no ``step`` events (``every_step = False``: progress, run.json), which are called
     between its calls; in-process Co-Simulation :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or 3.0
-    (``capabilities.compiled_loop``; not a Model Exchange slave)."""
+    (``capabilities.compiled_loop``), and in-process Model Exchange ones (:mod:`cosim.native.python_slaves`)."""
     module, why = extension()
     if module is None:
         return why
