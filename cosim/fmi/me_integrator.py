@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from fmpy.sundials import CVodeSolver
-from fmpy.sundials.cvode import CV_ROOT_RETURN, CVode, CVodeGetRootInfo, sundials_cvode
+from fmpy.sundials.cvode import CV_ROOT_RETURN, CVode, CVodeGetRootInfo, CVodeReInit, sundials_cvode
 from fmpy.sundials.libraries import sundials_core
 from fmpy.sundials.nvector_serial import N_VDestroy_Serial, N_VNew_Serial, NV_DATA_S
 from fmpy.sundials.sundials_nvector import N_Vector
@@ -46,6 +46,7 @@ from fmpy.sundials.sundials_context import SUNContext_PushErrHandler
 from fmpy.sundials.sundials_types import SUNContext, sunrealtype
 
 from ..errors import SlaveError
+from ..run_state import CALL
 from ..stop import SIGNALLED, StopSignal
 from .me_limits import MELimits, check_nominals, limit_names, non_finite_message
 
@@ -222,6 +223,14 @@ class Integrator(CVodeSolver):
         self._dky_args = (c_void_p(self.cvode_mem), c_int(0), self._dky)
         self._nst_f, self._nst_args = untyped(_GETTERS["steps"]), (c_void_p(self.cvode_mem), byref(self._nst))
         self._set_x_args = (c_void_p(comp), cast(self._pdky, c_void_p), c_size_t(self.nx))
+        # reset's calls with their arguments made once: CVODE's counters, the FMU's states and nominals
+        self._count = c_long(0)
+        self._counters = [(key, untyped(fn), (c_void_p(self.cvode_mem), byref(self._count)))
+                          for key, fn in _GETTERS.items()]
+        self._reset_calls = [(names.get_states, untyped(functions[names.get_states]),
+                              (c_void_p(comp), cast(self.px, c_void_p), c_size_t(self.nx))),
+                             (names.get_nominals, untyped(functions[names.get_nominals]),
+                              (c_void_p(comp), cast(self.pabstol, c_void_p), c_size_t(self.nx)))]
         if native is not None:
             self._use_c_callbacks(comp)
 
@@ -414,16 +423,26 @@ class Integrator(CVodeSolver):
 
     def reset(self, time: float) -> None:
         """Re-initialize CVODE at ``time`` [s] from the FMU's states and nominals (after an event,
-        an input change or a restored FMU state)."""
+        an input change or a restored FMU state): FMPy's ``CVodeSolver.reset`` with its calls' arguments
+        made once (GetContinuousStates, GetNominalsOfContinuousStates with their status checked, the
+        absolute tolerances, CVodeReInit)."""
         self._accumulate()
         self.resets += 1
-        super().reset(time)
+        if not self.discrete:
+            for name, f, args in self._reset_calls:
+                CALL.now = (self.component, name)
+                st = f(*args)
+                if st:
+                    self._check(name, st)
+            self.npabstol *= self.reltol
+        CVodeReInit(self.cvode_mem, time, self.x)
 
     def _accumulate(self) -> None:
-        n = c_long(0)
-        for key, fn in _GETTERS.items():
-            if fn(self.cvode_mem, byref(n)) == 0:
-                self._totals[key] += n.value
+        """CVODE's counters since the last (re-)initialization added to the totals."""
+        totals, count = self._totals, self._count
+        for key, f, args in self._counters:
+            if f(*args) == 0:
+                totals[key] += count.value
 
     def statistics(self) -> dict[str, int]:
         """The solver's work so far: counters summed over all re-initializations, and ``resets``."""
