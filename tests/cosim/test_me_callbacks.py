@@ -9,13 +9,20 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import os
+import signal
+import threading
+import time
 
+import numpy as np
 import pytest
 
 import cfmu3_me_build
 import cfmu_me_build
 from cosim import SystemStructure, run
 from cosim.fmi import me_integrator
+from cosim.fmi.me_limits import MELimits
+from cosim.fmi.slave import FMUSlave
 from cosim.native import extension
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixtures (c_fmus: tests/conftest.py)
@@ -104,3 +111,40 @@ def test_a_warning_inside_the_right_hand_side_is_logged_and_stepped_over(c_me_fm
         assert [m for m in caplog.messages if "fmi2GetDerivatives" in m and "fmi2Warning" in m], caplog.messages
         out.append(r)
     assert out[0].table.data.tobytes() == out[1].table.data.tobytes()
+
+
+def test_a_signal_handler_that_raises_inside_the_c_callbacks_ends_the_step_with_its_exception(c_me_fmus):
+    """A Python signal handler runs inside the C right-hand side (PyErr_CheckSignals there): one that
+    raises KeyboardInterrupt (outside a run's stop handlers) ends a step CVODE spends in C with that
+    exception, as the Python callbacks would, not with a SystemError. The feedthrough with its input
+    bound (CVODE to the step's end in one call), a 1 us largest step over 1000 s: it would take hours."""
+    slave = FMUSlave("F", c_me_fmus["feedthrough"], interface="ModelExchange")
+    d = slave.description
+    slave.instantiate()
+    try:
+        slave.setup_experiment(0.0, 1000.0, tolerance=1e-8)
+        slave.set_me_limits(MELimits(solver_steps_per_step=10 ** 12))
+        slave.set_max_step(1e-6)
+        slave.enter_initialization_mode()
+        slave.bind({"Real": (np.array([d.variable("u").vr]), np.ones(1))},
+                   {"Real": (np.array([d.variable("y").vr]), np.zeros(1))})
+        slave.exit_initialization_mode()
+        assert slave.strategy._solver._native is not None      # the C callbacks
+
+        def interrupt(signum, frame):
+            raise KeyboardInterrupt
+        old = signal.signal(signal.SIGUSR1, interrupt)
+        timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGUSR1))
+        started = time.monotonic()
+        try:
+            timer.start()
+            with pytest.raises(KeyboardInterrupt):
+                slave.do_step(0.0, 1000.0)
+        finally:
+            timer.cancel()
+            signal.signal(signal.SIGUSR1, old)
+        assert time.monotonic() - started < 30
+        assert extension()[0].take_callback_error() is None       # taken once
+    finally:
+        slave.terminate()
+        slave.free()
