@@ -256,6 +256,8 @@ class ModelExchangeIntegration:
     def _input_values(self) -> np.ndarray:
         """The bound inputs (:meth:`_input_buffers`) as one float64 array, to compare with the last step's."""
         bufs = self._input_buffers()
+        if len(bufs) == 1 and bufs[0].dtype == np.float64:
+            return bufs[0].copy()                # what the concatenation of one float64 buffer gives
         return np.concatenate([b.astype(np.float64) for b in bufs]) if bufs else np.zeros(0)
 
     # ---- stepping
@@ -323,8 +325,8 @@ class ModelExchangeIntegration:
         eps = 1e-13 * max(1.0, abs(t_end))
         self._restart_if_moved(t, eps)
         solver.begin_step(t, t_end)
-        inputs = self._input_values()
-        if not np.array_equal(inputs, self._inputs):
+        inputs, last = self._input_values(), self._inputs
+        if inputs.shape != last.shape or not (inputs == last).all():      # numpy.array_equal's test
             self._inputs = inputs
             if not self._event(t, ["input"]):
                 return False
