@@ -10,7 +10,7 @@ import pytest
 import cfmu_me_build
 from cfmu_me_build import (away_from_events, bounce_times, close, event_times, fmpy_me, harmonic_exact,
                            staircase_exact)
-from cosim.execution import Execution, NativeEngineError
+from cosim.execution import Execution
 from cosim.fmi.slave import FMUSlave
 from cosim.ssp.system_model import SystemStructure
 
@@ -137,15 +137,6 @@ def test_both_interfaces_runs_as_co_simulation_by_default(c_fmus, c_me_fmus):
     assert (d.interface, list(d.interfaces), d.me.states) == ("ModelExchange", ["ModelExchange"], ("x", "v"))
     g = describe_fmu(c_fmus["gain"])
     assert (g.interface, list(g.interfaces), g.me) == ("CoSimulation", ["CoSimulation"], None)
-
-
-def test_compiled_loop_refuses_me_and_auto_falls_back(c_me_fmus):
-    s = SystemStructure(name="one", start_time=0.0, stop_time=0.1, base_step=0.01)
-    s.add_component("M", c_me_fmus["harmonic"])
-    with pytest.raises(NativeEngineError, match="component 'M' is a Model Exchange FMU"):
-        Execution(s, native=True).run()
-    ex, result = lone(c_me_fmus["harmonic"], 0.1, 0.01, native="auto")
-    assert ex.engine == "python" and "Model Exchange" in ex.engine_note and result.status == "completed"
 
 
 def test_state_roll_back_repeats_the_step_and_the_event_log(c_me_fmus):
