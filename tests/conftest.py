@@ -3,7 +3,8 @@ made once per test session in a temporary folder, never kept in git).
 
 The tests leave the user's files alone: the ``wetclutch`` build folder (FMUs, reference cache)
 is a temporary folder for the session (``WETCLUTCH_BUILD_DIR``, set here before anything imports
-``wetclutch``, and inherited by every command a test runs; Python's bytecode under
+``wetclutch``, and inherited by every command a test runs, as is the temporary folder, ``TMPDIR``, a
+folder of it; Python's bytecode under
 PYTHONDONTWRITEBYTECODE and hypothesis's storage go to the tests' own cache, :mod:`user_cache`), and
 the session fails when a file of the checkout (``build/``, ``results/``, the sources; not Python's
 and pytest's own caches) was created, changed or removed while it ran (:mod:`checkout_guard`).
@@ -20,6 +21,7 @@ import user_cache
 #: locks of fmu.build and wetclutch.reference_cache; only the controlling process checks the checkout and
 #: removes the folder at the end
 _WORKER = "PYTEST_XDIST_WORKER" in os.environ and "_WETCLUTCH_TEST_SESSION_BUILD" in os.environ
+_SYSTEM_TMP = user_cache.system_tmp()
 if _WORKER:
     _SESSION_BUILD = os.environ["_WETCLUTCH_TEST_SESSION_BUILD"]
 else:
@@ -53,6 +55,17 @@ if not _WORKER:
         os.makedirs(os.path.dirname(_KEPT["references"]), exist_ok=True)
         os.symlink(_kept_references, _KEPT["references"])
     os.environ[C_CACHE_ENV] = user_cache.folder("standalone-c", _KEPT["standalone-c"])
+# what the tests, the code they call and the commands they start put in "the temporary folder" (FMPy's
+# unpacked FMUs, a killed build's pythonfmu_* folder, Dask's scratch space, wine's server folder, the
+# fmu_runs_* of a worker, whose atexit never runs) goes into a folder of the session's build folder, removed
+# with it at the end: nothing is left in the system's one (the tests' own cache above and pytest's numbered
+# basetemp, PYTEST_DEBUG_TEMPROOT, stay there)
+_SESSION_TMP = os.path.join(_SESSION_BUILD, "tmp")
+if not _WORKER:
+    os.makedirs(_SESSION_TMP, exist_ok=True)
+    os.environ[user_cache.SYSTEM_TMP_ENV] = _SYSTEM_TMP
+    os.environ.setdefault("PYTEST_DEBUG_TEMPROOT", _SYSTEM_TMP)
+os.environ["TMPDIR"] = tempfile.tempdir = _SESSION_TMP
 
 import pytest  # noqa: E402
 from cfmu_build import c_fmus  # noqa: F401,E402  (the C test FMUs, a session fixture for every test module)

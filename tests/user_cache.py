@@ -1,6 +1,6 @@
 """The test session's own cache folder, kept from one session to the next, never inside the
 checkout nor among the user's files: ``<the system's temporary folder>/wetclutch-tests-<uid>``
-(``tempfile.gettempdir()``: emptied with the temporary folder, e.g. at a reboot). tests/conftest.py
+(:func:`system_tmp`: emptied with the temporary folder, e.g. at a reboot). tests/conftest.py
 keeps there what Python and hypothesis would otherwise keep in the checkout (``__pycache__``,
 ``.hypothesis/``) and would have to make again in every session: the bytecode when
 ``PYTHONDONTWRITEBYTECODE`` keeps it out of the checkout, and hypothesis's storage (its example
@@ -20,12 +20,21 @@ import stat
 import tempfile
 import time
 
+#: the system's temporary folder as the session found it (tests/conftest.py sets it for the session and the
+#: processes it starts, then points TMPDIR at a folder of the session's own, removed at its end)
+SYSTEM_TMP_ENV = "_WETCLUTCH_TESTS_SYSTEM_TMPDIR"
+
+
+def system_tmp() -> str:
+    """The system's temporary folder: :data:`SYSTEM_TMP_ENV`, else :func:`tempfile.gettempdir`."""
+    return os.environ.get(SYSTEM_TMP_ENV) or tempfile.gettempdir()
+
 
 def folder(name: str, fallback: str) -> str:
     """The cache's subfolder ``name``, created private to the user; ``fallback`` (a folder of the
     session's own) when it cannot be made or is not the user's own (its files would be run or read by
     the tests)."""
-    base = os.path.join(tempfile.gettempdir(), f"wetclutch-tests-{os.getuid()}")
+    base = os.path.join(system_tmp(), f"wetclutch-tests-{os.getuid()}")
     path = os.path.join(base, name)
     try:
         for folder_path in (base, path):
