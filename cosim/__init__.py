@@ -22,23 +22,35 @@ from .plugins import drop_working_directory as _drop_working_directory
 
 _drop_working_directory()   # python -m cosim...: nothing is imported from the working directory
 
-from .fmi.slave import CosimError, FMIStatusError, FMUDescription, FMUSlave, Slave, SlaveError, Variable, describe_fmu
-from .errors import SystemStructureError
-from .ssp.ssp_read import read_ssp
-from .ssp.system_check import SystemCheck, check_system
-from .ssp.system_model import Component, Connection, Connector, ParameterValue, SystemStructure
-from .algorithm import Algorithm, AlgorithmSetup, Coupling, GaussSeidel, Jacobi, Option, gauss_seidel_order
-from .execution import Execution, InitializationError, NativeEngineError, NonFiniteError, RunInterrupted, RunResult
-from .api import run
-from .observer import (Observer, ProgressObserver, RecordingError, RunEvent, RunRecordObserver, TimeSeries,
-                       TimeSeriesObserver, TimeSeriesRecorder, read_timeseries)
+import importlib as _importlib
 
-__all__ = [
-    "CosimError", "SlaveError", "FMIStatusError", "SystemStructureError", "InitializationError", "NonFiniteError",
-    "NativeEngineError", "RecordingError",
-    "FMUDescription", "Variable", "describe_fmu", "Slave", "FMUSlave",
-    "SystemStructure", "Component", "Connection", "Connector", "ParameterValue", "SystemCheck", "check_system",
-    "read_ssp", "Coupling", "Algorithm", "AlgorithmSetup", "Option", "Jacobi", "GaussSeidel", "gauss_seidel_order",
-    "Execution", "RunResult", "RunInterrupted", "run", "TimeSeries", "TimeSeriesRecorder", "read_timeseries",
-    "Observer", "RunEvent", "TimeSeriesObserver", "ProgressObserver", "RunRecordObserver",
-]
+#: the public names by the module that defines them, each imported when it is first used (PEP 562): a command
+#: (``python -m cosim.cli --help``, an isolated component's ``python -m cosim.fmi.worker_server``) imports the
+#: modules it needs, not the whole master (the execution, the SSP reader, the observers, the algorithms)
+_MODULES = {
+    ".fmi.slave": "CosimError SlaveError FMIStatusError FMUDescription Variable describe_fmu Slave FMUSlave",
+    ".errors": "SystemStructureError",
+    ".execution": "InitializationError NonFiniteError NativeEngineError Execution RunResult RunInterrupted",
+    ".observer": "RecordingError TimeSeries TimeSeriesRecorder read_timeseries Observer RunEvent TimeSeriesObserver "
+                 "ProgressObserver RunRecordObserver",
+    ".ssp.system_model": "SystemStructure Component Connection Connector ParameterValue",
+    ".ssp.system_check": "SystemCheck check_system",
+    ".ssp.ssp_read": "read_ssp",
+    ".algorithm": "Coupling Algorithm AlgorithmSetup Option Jacobi GaussSeidel gauss_seidel_order",
+    ".api": "run",
+}
+_EXPORTS = {name: module for module, names in _MODULES.items() for name in names.split()}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value          # the next use is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
