@@ -119,13 +119,22 @@ def oscillator_system(fmus: dict[str, Path], base_step: float, stop_time: float 
 
 
 def oscillator_exact(t, m1=1.0, k1=1.0, m2=1.5, k2=2.0, kc=1.0, x10=1.0):
-    """Exact [x1, v1, x2, v2] of the coupled oscillator at the times ``t``."""
+    """Exact [x1, v1, x2, v2] of the coupled oscillator at the times ``t``, from rest at x1 = ``x10``,
+    x2 = 0: its two modes (M x'' = -K x; y = M^(1/2) x has y'' = -S y, S = M^(-1/2) K M^(-1/2) symmetric,
+    S = Q diag(w^2) Q^T, so y(t) = Q diag(cos w t) Q^T y(0)), evaluated for all the times at once. (One
+    scipy.linalg.expm of the state matrix per time agrees to 1e-13 over 20 s but cost 0.1-0.5 ms per time,
+    most of it waking OpenBLAS's threads, and the variable-step tests ask for thousands of times.)"""
     import numpy as np
-    from scipy.linalg import expm
-    A = np.array([[0, 1, 0, 0], [-(k1 + kc) / m1, 0, kc / m1, 0],
-                  [0, 0, 0, 1], [kc / m2, 0, -(k2 + kc) / m2, 0]])
-    z0 = np.array([x10, 0.0, 0.0, 0.0])
-    return np.array([expm(A * ti) @ z0 for ti in np.atleast_1d(t)])
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    root_m = np.sqrt([m1, m2])
+    s = np.array([[k1 + kc, -kc], [-kc, k2 + kc]]) / np.outer(root_m, root_m)
+    w2, q = np.linalg.eigh(s)
+    w = np.sqrt(w2)
+    c = q.T @ (root_m * np.array([x10, 0.0]))          # the modal amplitudes of y(0); y'(0) = 0
+    wt = np.outer(t, w)
+    x = (np.cos(wt) * c) @ q.T / root_m
+    v = (-np.sin(wt) * (w * c)) @ q.T / root_m
+    return np.column_stack([x[:, 0], v[:, 0], x[:, 1], v[:, 1]])
 
 
 def vehicle_system(fmus: dict[str, Path], stop_time: float = 1.0, base_step: float = 1e-3,
