@@ -3,8 +3,8 @@ made once per test session in a temporary folder, never kept in git).
 
 The tests leave the user's files alone: the ``wetclutch`` build folder (FMUs, reference cache)
 is a temporary folder for the session (``WETCLUTCH_BUILD_DIR``, set here before anything imports
-``wetclutch``, and inherited by every command a test runs, as is the temporary folder, ``TMPDIR``, a
-folder of it; Python's bytecode under
+``wetclutch``, and inherited by every command a test runs, as is the session's temporary folder,
+``TMPDIR``; Python's bytecode under
 PYTHONDONTWRITEBYTECODE and hypothesis's storage go to the tests' own cache, :mod:`user_cache`), and
 the session fails when a file of the checkout (``build/``, ``results/``, the sources; not Python's
 and pytest's own caches) was created, changed or removed while it ran (:mod:`checkout_guard`).
@@ -57,12 +57,13 @@ if not _WORKER:
     os.environ[C_CACHE_ENV] = user_cache.folder("standalone-c", _KEPT["standalone-c"])
 # what the tests, the code they call and the commands they start put in "the temporary folder" (FMPy's
 # unpacked FMUs, a killed build's pythonfmu_* folder, Dask's scratch space, wine's server folder, the
-# fmu_runs_* of a worker, whose atexit never runs) goes into a folder of the session's build folder, removed
-# with it at the end: nothing is left in the system's one (the tests' own cache above and pytest's numbered
+# fmu_runs_* of a worker, whose atexit never runs) goes into a temporary folder of the session's own, removed
+# at its end with the build folder: nothing is left in the system's one (the tests' own cache above and pytest's numbered
 # basetemp, PYTEST_DEBUG_TEMPROOT, stay there)
-_SESSION_TMP = os.path.join(_SESSION_BUILD, "tmp")
-if not _WORKER:
-    os.makedirs(_SESSION_TMP, exist_ok=True)
+if _WORKER:
+    _SESSION_TMP = os.environ["_WETCLUTCH_TEST_SESSION_TMP"]
+else:   # beside the build folder, not in it (a test copies the build folder while others write their temporaries)
+    _SESSION_TMP = os.environ["_WETCLUTCH_TEST_SESSION_TMP"] = tempfile.mkdtemp(prefix="wetclutch-test-tmp-")
     os.environ[user_cache.SYSTEM_TMP_ENV] = _SYSTEM_TMP
     os.environ.setdefault("PYTEST_DEBUG_TEMPROOT", _SYSTEM_TMP)
 os.environ["TMPDIR"] = tempfile.tempdir = _SESSION_TMP
@@ -128,7 +129,8 @@ def pytest_sessionfinish(session, exitstatus):
         return
     changed = _GUARD.changes()
     kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV]]
-    shutil.rmtree(_SESSION_BUILD, ignore_errors=True)
+    for folder in (_SESSION_BUILD, _SESSION_TMP):
+        shutil.rmtree(folder, ignore_errors=True)
     for folder in kept:
         if not folder.startswith(_SESSION_BUILD):
             user_cache.prune(folder)
