@@ -65,7 +65,9 @@ class Capabilities:
     solver: bool = False
     #: ``left_limits(t)`` can give the outputs from just before an event
     left_limits: bool = False
-    #: ``loop_handles()`` gives the compiled loop (:mod:`cosim.native`) the FMI calls to make
+    #: ``loop_handles()`` gives the compiled loop (:mod:`cosim.native`) every FMI call to make, the step
+    #: included (a Model Exchange slave's step is the master's solver, which the loop calls back into
+    #: Python: :mod:`cosim.native.python_slaves`)
     compiled_loop: bool = False
     #: the FMU runs in a worker process of its own (:mod:`cosim.fmi.worker`)
     isolated: bool = False

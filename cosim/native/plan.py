@@ -88,10 +88,10 @@ SUB_SAMPLED = 8
 #: flush are handled between calls, at a cost of a few microseconds per call
 CHUNK = 1000
 
-#: the FMUSlave methods whose behaviour the compiled loop reproduces; a subclass that overrides
-#: one of them (a timing wrapper, a fault injector) runs in Python
-_HOT_PATH = ("write_inputs", "read_outputs", "do_step", "step_status", "writer_status", "reader_status",
-             "loop_handles")
+#: the FMUSlave methods whose behaviour the compiled loop reproduces for a Co-Simulation slave: a
+#: Model Exchange slave's (its inputs and outputs) and its step; a subclass that overrides one of them
+#: (a timing wrapper, a fault injector) runs in Python
+_HOT_PATH = python_slaves.HOT_PATH + ("do_step", "step_status")
 #: the FMUSlave methods the variable step's states in C reproduce; a subclass that overrides one of
 #: them keeps every slave's states in Python (its sub-steps still run in C)
 _STATE_PATH = ("get_state", "set_state", "free_state")
