@@ -10,10 +10,11 @@ from cosim.native import extension
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(extension()[0] is None, reason=str(extension()[1]))]
 
 
-def test_me_vehicle_downshift_native_equals_python(built_fmus):
+def test_me_vehicle_downshift_native_equals_python(built_fmus, cosim_system_runs):
+    """The session's run of the system (its default engine, which is the compiled loop) against a Python-loop run."""
     fmu_dir = next(iter(built_fmus.values())).parent
-    runs = {native: cosimulation.run_downshift_cosim(system="downshift-me-vehicle", fmu_dir=fmu_dir, native=native)
-            for native in (False, True)}
+    runs = {False: cosimulation.run_downshift_cosim(system="downshift-me-vehicle", fmu_dir=fmu_dir, native=False),
+            True: cosim_system_runs("downshift-me-vehicle")}
     py, nat = runs[False].result, runs[True].result
     assert (py.info["engine"], nat.info["engine"]) == ("python", "native"), nat.info.get("engine_note")
     assert nat.columns == py.columns and nat.status == py.status == "completed"
