@@ -109,9 +109,9 @@ def stop_on_signals(request: StopRequest):
         yield request
     finally:
         restore()
-        SIGNALLED.signum = None
-        if native is not None:
+        if native is not None:        # first: an ME run's C callbacks must not see a stop with no signal
             native.request_stop(False)
+        SIGNALLED.signum = None
 
 
 class Interrupted(KeyboardInterrupt):

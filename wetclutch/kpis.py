@@ -259,7 +259,7 @@ def brake_lock_time(table: Any) -> Optional[float]:
     """Brake lock time t_lock [s, absolute time of the table], or None if the brake never locks.
 
     t_lock is the time of the first sample with ``brake_locked >= 0.5``, refined inside the
-    interval (t[i-1], t[i]] before that sample, i, to the zero crossing of ``ring_speed``:
+    interval [t[i-1], t[i]] before that sample, i, to the zero crossing of ``ring_speed``:
 
     * if the locked sample holds the projected speed w_r[i] ~ 0 (|w_r[i]| <= 1e-3 |w_r[i-1]|, a hybrid stick/slip
       plant projects the velocities at lock), interpolation would only return t[i]; the slipping trend of

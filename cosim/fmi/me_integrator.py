@@ -138,12 +138,15 @@ _HANDLER = CFUNCTYPE(c_int, c_int64, c_int64, c_double, c_void_p, c_int64)
 
 
 def _compiled_callbacks():
-    """The extension with me_rhs and me_root (cosim.native._loop), or None (not built, or C_CALLBACKS off)."""
+    """The extension with me_rhs and me_root (cosim.native._loop), or None (not built, built from another
+    version of loop.c, whose callbacks' data may be laid out otherwise, or C_CALLBACKS off)."""
     if not C_CALLBACKS:
         return None
-    from ..native import extension
+    from ..native import PROGRAM_VERSION, extension
     module, _ = extension()
-    return module if module is not None and hasattr(module, "ME_RHS") else None
+    if module is None or getattr(module, "PROGRAM_VERSION", None) != PROGRAM_VERSION:
+        return None
+    return module if hasattr(module, "ME_RHS") else None
 
 
 def untyped(function):

@@ -78,7 +78,7 @@ class Capabilities:
         in this process or in a worker process (``isolated``: no compiled loop)."""
         me = description.interface == "ModelExchange"
         return cls(description.interface, state=bool(description.can_get_set_state), solver=me, left_limits=me,
-                   compiled_loop=not isolated and not me, isolated=isolated)
+                   compiled_loop=not isolated, isolated=isolated)
 
 
 # ---- the slave interface ---------------------------------------------------------------------------

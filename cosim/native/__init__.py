@@ -38,8 +38,9 @@ Python's), and in-process :class:`cosim.fmi.slave.FMUSlave` s, FMI 2.0 or FMI 3.
 and range checks, fmi3DoStep with its flags), and in-process Model Exchange ones, whose inputs and
 outputs it sets and reads itself and whose step (the master's CVODE and its events) and states it
 calls back in Python (:mod:`cosim.native.python_slaves`); not an isolated component in a worker
-process, a test or timing wrapper; while the communication points in nanoseconds fit 64-bit
-integers. ``run.json`` records the engine that ran and, when it was not native, why.
+process, nor a slave whose class overrides a call the loop makes itself (a test or timing wrapper of
+a Co-Simulation slave's step, of any slave's inputs or outputs); while the communication points in
+nanoseconds fit 64-bit integers. ``run.json`` records the engine that ran and, when it was not native, why.
 
 Statuses other than fmi2OK are handled by :class:`cosim.fmi.slave.FMUSlave`'s own handlers, called
 back from C at the point where the Python path calls them, so errors, warnings, termination and
@@ -60,7 +61,12 @@ from __future__ import annotations
 
 from types import ModuleType
 
-__all__ = ["extension", "ENGINES"]
+__all__ = ["extension", "ENGINES", "PROGRAM_VERSION"]
+
+#: the version of loop.c's interface: the layout of the program that :mod:`cosim.native.plan` writes and
+#: loop.c reads, and of the ME callbacks' data (:mod:`cosim.fmi.me_integrator`); an extension built from
+#: another version is not used
+PROGRAM_VERSION = 6
 
 #: values of Execution's ``native`` option and what ``cosim run --engine`` maps to them
 ENGINES = {"auto": "auto", "native": True, "python": False}

@@ -869,7 +869,7 @@ static int save_state(Loop *L, int i) {
     Slave *s = &L->slaves[i];
     void *state = NULL;
     int st;
-    if (s->py) {                    /* its own get_state and free_state, in that order as _save */
+    if (s->py) {                    /* its own free_state of the old one, then get_state, as _save */
         PyObject *old = s->pystate, *r;
         s->pystate = NULL;
         if (old) {
@@ -1044,9 +1044,38 @@ static PyObject *Loop_tallies(Loop *L, PyObject *unused) {
     return out;
 }
 
-/* every saved state freed (VariableStep.finish); a status other than OK goes to the handler, whose
- * exception is dropped (the slave failed; it is freed next) */
+/* A pending exception dropped if it is a cosim.errors.CosimError, as VariableStep.finish drops those
+ * (the slave failed; it is freed next); any other stays pending: -1 (0: none pending, or dropped). */
+static int drop_cosim_error(void) {
+    static PyObject *cosim_error = NULL;
+    PyObject *type, *value, *tb;
+    if (!PyErr_Occurred()) return 0;
+    PyErr_Fetch(&type, &value, &tb);
+    if (!cosim_error) {
+        PyObject *m = PyImport_ImportModule("cosim.errors");
+        cosim_error = m ? PyObject_GetAttrString(m, "CosimError") : NULL;
+        Py_XDECREF(m);
+        if (!cosim_error) {            /* cannot tell: keep the slave's exception, not the import's */
+            PyErr_Clear();
+            PyErr_Restore(type, value, tb);
+            return -1;
+        }
+    }
+    if (PyErr_GivenExceptionMatches(type, cosim_error)) {
+        Py_XDECREF(type);
+        Py_XDECREF(value);
+        Py_XDECREF(tb);
+        return 0;
+    }
+    PyErr_Restore(type, value, tb);
+    return -1;
+}
+
+/* every saved state freed (VariableStep.finish): a status other than OK goes to the handler, an
+ * ME slave's free_state is its own; a CosimError of either is dropped (the slave failed; it is freed
+ * next), any other exception is raised once every state is freed (the first one) */
 static PyObject *Loop_free_states(Loop *L, PyObject *unused) {
+    PyObject *ptype = NULL, *pvalue = NULL, *ptb = NULL;
     if (sub_mode(L, "free_states") < 0) return NULL;
     for (int i = 0; L->states && i < L->nslaves; i++) {
         Slave *s = &L->slaves[i];
@@ -1058,16 +1087,23 @@ static PyObject *Loop_free_states(Loop *L, PyObject *unused) {
             r = PyObject_CallOneArg(s->free_cb, state);
             Py_DECREF(state);
             Py_XDECREF(r);
-            PyErr_Clear();
+        } else if (old) {
+            s->state = NULL;
+            Py_BEGIN_ALLOW_THREADS
+            st = ((state_ptr_fn)s->free_state)(s->comp, &old);
+            if (st) on_status(L, i, OP_FREE_STATE, 0, st, 0.0, 0.0);
+            Py_END_ALLOW_THREADS
+        } else {
             continue;
         }
-        if (!old) continue;
-        s->state = NULL;
-        Py_BEGIN_ALLOW_THREADS
-        st = ((state_ptr_fn)s->free_state)(s->comp, &old);
-        if (st) on_status(L, i, OP_FREE_STATE, 0, st, 0.0, 0.0);
-        Py_END_ALLOW_THREADS
-        PyErr_Clear();
+        if (drop_cosim_error() < 0) {
+            if (ptype) PyErr_Clear();        /* the first one is raised */
+            else PyErr_Fetch(&ptype, &pvalue, &ptb);
+        }
+    }
+    if (ptype) {
+        PyErr_Restore(ptype, pvalue, ptb);
+        return NULL;
     }
     Py_RETURN_NONE;
 }
@@ -1390,7 +1426,7 @@ static PyMethodDef Loop_methods[] = {
      "tallies() -> (doSteps begun, states saved, states restored), each a tuple of one count per slave,\n"
      "since the Loop was made (also those of calls that failed)"},
     {"free_states", (PyCFunction)Loop_free_states, METH_NOARGS,
-     "free_states(): every saved FMU state freed (errors dropped)"},
+     "free_states(): every saved FMU state freed (CosimErrors dropped, any other raised after)"},
     {NULL, NULL, 0, NULL}};
 
 static PyMemberDef Loop_members[] = {

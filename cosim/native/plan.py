@@ -70,16 +70,13 @@ from ..algorithm.coupling import Gather
 from ..algorithm.variable_step import VariableStep
 from ..observer import TimeSeriesObserver
 from ..fmi.slave import FMUSlave
-from . import extension, python_slaves
+from . import PROGRAM_VERSION, extension, python_slaves
 
 __all__ = ["NativeLoop", "SubLoop", "unsupported", "ALGORITHMS", "CHUNK"]
 
 #: the algorithms the compiled loop runs: exactly these classes (a subclass may step differently);
 #: VariableStep keeps its policy in Python and steps through :class:`SubLoop`
 ALGORITHMS = (Jacobi, GaussSeidel, VariableStep)
-
-#: the layout of the program (module docstring) that this module writes and loop.c reads
-PROGRAM_VERSION = 6
 
 #: sampled components of a variable-step run at most: a gather per subset of them is compiled
 SUB_SAMPLED = 8

@@ -43,6 +43,8 @@ def reason(s) -> str | None:
                 f"inputs, outputs and steps are messages to that process")
     if not isinstance(s, FMUSlave):
         return f"component '{s.name}' is a {type(s).__name__}, not an in-process FMUSlave"
+    if not s.capabilities.compiled_loop:
+        return f"component '{s.name}' cannot be stepped by the compiled loop"
     for name in HOT_PATH:
         if getattr(type(s), name) is not getattr(FMUSlave, name):
             return f"component '{s.name}': {type(s).__name__} overrides FMUSlave.{name}"

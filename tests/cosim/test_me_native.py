@@ -231,3 +231,39 @@ def test_an_isolated_me_component_is_refused_with_the_reason(c_me_fmus, c_fmus, 
     assert main(["run", str(tmp_path / "sys"), "--isolate", "F", "--engine", "native", "--output",
                  str(tmp_path / "out"), "--quiet", "--no-progress"]) != 0
     assert why in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fmus", [2], indirect=True)
+def test_a_failing_free_state_at_the_end_is_raised_as_in_the_python_loop(fmus, monkeypatch):
+    """VariableStep.finish frees the saved states: a CosimError of an ME component's free_state is dropped
+    (the slave failed; it is freed next), any other exception is raised after every state is freed, in the
+    compiled loop (Loop.free_states) as in the Python loop."""
+    from cosim.algorithm.variable_step import VariableStep
+    from cosim.errors import CosimError
+    from cosim.fmi.slave import FMUSlave
+    finishing, free, finish = [], FMUSlave.free_state, VariableStep.finish
+
+    def at_finish(self):
+        finishing.append(True)
+        return finish(self)
+
+    def failing(kind):
+        def free_state(self, state):
+            free(self, state)
+            if finishing and self.capabilities.interface == "ModelExchange":
+                raise kind(f"{self.name}: free_state failed")
+        return free_state
+    monkeypatch.setattr(VariableStep, "finish", at_finish)
+    options = dict(tolerance=1e-8, algorithm="variable", feedthrough="refresh",
+                   algorithm_options={"step_tolerance": 1e-4}, record=RECORD)
+    raised = []
+    for native in (False, True):
+        finishing.clear()
+        monkeypatch.setattr(FMUSlave, "free_state", failing(CosimError))
+        assert run(chain(fmus, stop=0.5), native=native, **options).status == "completed"
+        finishing.clear()
+        monkeypatch.setattr(FMUSlave, "free_state", failing(TypeError))
+        with pytest.raises(Exception, match="free_state failed") as e:
+            run(chain(fmus, stop=0.5), native=native, **options)
+        raised.append((type(e.value), str(e.value), type(e.value.__cause__ or e.value.__context__)))
+    assert raised[0] == raised[1]
