@@ -17,28 +17,19 @@ import pytest
 import cfmu3_build
 import cfmu3_me_build
 import cfmu_me_build
-from cfmu_me_build import bounce_times, close, compile_fmu, staircase_exact
+from cfmu_me_build import bounce_times, close, staircase_exact
 from cosim import Execution, NativeEngineError, SystemStructure, run
 from cosim.cli import main
 from cosim.native import extension, plan
-from test_fmi3_me import FEEDTHROUGH3_C, FEEDTHROUGH3_XML
+from test_cosim_native_fmi3 import both  # (Python result, compiled result) of a system
+import test_fmi3_me
 
 c_me_fmus = cfmu_me_build.c_me_fmus     # the session fixtures (c_fmus: tests/conftest.py)
 c_fmi3_me_fmus = cfmu3_me_build.c_fmi3_me_fmus
 c_fmi3_fmus = cfmu3_build.c_fmi3_fmus
+feedthrough3 = test_fmi3_me.feedthrough3   # the FMI 3.0 ME feedthrough with an input
 
 pytestmark = pytest.mark.skipif(extension()[0] is None, reason=str(extension()[1]))
-
-
-@pytest.fixture(scope="module")
-def feedthrough3(tmp_path_factory):
-    """The FMI 3.0 ME feedthrough (y = k u, x' = u), the one ME FMU of FMI 3.0 here with an input."""
-    src = tmp_path_factory.mktemp("feedthrough3") / "feedthrough3"
-    src.mkdir()
-    (src / "feedthrough3.c").write_text(FEEDTHROUGH3_C)
-    (src / "modelDescription.xml").write_text(FEEDTHROUGH3_XML)
-    from fmpy import platform_tuple
-    return compile_fmu(src, src.parent / "feedthrough3.fmu", cfmu3_me_build.FMI3_ME_HEADER, platform_tuple)
 
 
 @pytest.fixture
@@ -66,16 +57,6 @@ def chain(f, stop=2.0, step=0.01):
 
 
 RECORD = ["H.x", "G.y", "F.y", "F.x", "K.y"]
-
-
-def both(make, **options):
-    """(Python result, compiled result) of the system ``make()``."""
-    out = []
-    for native in (False, True):
-        r = run(make(), native=native, **options)
-        assert r.info["engine"] == ("native" if native else "python"), r.info.get("engine_note")
-        out.append(r)
-    return out
 
 
 def assert_same(py, nat):
