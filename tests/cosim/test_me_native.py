@@ -144,6 +144,31 @@ def test_event_rows_and_state_events_in_the_compiled_loop(fmus):
     assert bounces == pytest.approx([b for b in bounce_times(10) if b < 1.0], abs=1e-6) and len(bounces) == 1
 
 
+@pytest.mark.parametrize("fmus", [2, 3], indirect=True)
+@pytest.mark.parametrize("base_step,stop,record_every", [(0.05, 1.0, 2), (0.05, 1.0, 5), (0.001, 1.5, 1)])
+def test_event_rows_with_rows_skipped_and_at_a_chunk_boundary(fmus, base_step, stop, record_every):
+    """The staircase's time events (every 0.25 s) where only some communication points are recorded
+    (record_every 2: the events of 0.25 and 0.75 s fall between rows, 5: every event at a row) and at the
+    compiled loop's chunk boundary (base step 1 ms: the event of 1 s is base step CHUNK = 1000): the Python
+    loop's rows and records, and two rows (before and after) at every recorded event."""
+    def make():
+        s = SystemStructure(name="events", start_time=0.0, stop_time=stop, base_step=base_step)
+        s.add_component("M", fmus["stairs"])
+        s.add_component("B", fmus["ball"])
+        s.add_component("G", fmus["gain"])
+        s.connect("B.h", "G.u")
+        return s
+    assert plan.CHUNK == 1000
+    py, nat = both(make, tolerance=1e-10, record=["M.x", "M.y", "B.h", "G.y"], record_every=record_every)
+    assert_same(py, nat)
+    t = nat.time
+    events = np.arange(0.25, stop + 1e-9, 0.25)
+    recorded = [e for e in events if abs(e / (base_step * record_every) - round(e / (base_step * record_every))) < 1e-9]
+    at = np.flatnonzero(np.diff(t) == 0.0)
+    assert np.allclose(t[at], recorded, rtol=0, atol=1e-12)
+    assert np.array_equal(nat["M.y"][at + 1] - nat["M.y"][at], np.ones(len(at)))
+
+
 def test_termination_by_an_me_component_in_the_compiled_loop(c_me_fmus, c_fmus):
     """stair_me asks to terminate at its event of t = 9 s: the run ends there, as in Python."""
     def make():
