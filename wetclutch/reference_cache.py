@@ -2,13 +2,16 @@
 
 A co-simulated ``wetclutch downshift`` (or ``charging``) compares its KPIs and trajectories
 with the monolithic reference (:data:`wetclutch.scenarios.SCENARIOS`: SciPy Radau at the
-tolerances of MODEL.md section 13, about 10 s for the downshift, ten times the co-simulation).
+tolerances of MODEL.md section 13: for the downshift 13.5 s of CPU time, several times the
+co-simulation).
 That run gives the same result every time for the same model, parameters and libraries, so
 the command keeps it in ``build/cache/references/<key>.pickle`` (``build/``:
 :data:`wetclutch.systems.BUILD_DIR`) and takes it from there the next time. The key is a
 SHA-256 of the scenario, its ``--set`` overrides, the model's sources
 (the ``.py``, ``.toml``, ``.c`` and ``.h`` files of ``blocks/`` and ``wetclutch/``) and the
-versions of Python, NumPy and SciPy: a change to any of them runs the reference anew. A cache
+versions of Python, NumPy and SciPy, and the BLAS thread settings (:func:`_blas_threads`: the
+thread count of OpenBLAS changes the order of its sums, and so the last bits of the solver's
+linear algebra): a change to any of them runs the reference anew. A cache
 file that cannot be read (truncated, written by another version) is run anew and replaced.
 Runs started together share the work: a reference is looked up, computed and stored under an
 exclusive lock of its own (``.<scenario>-<key>.lock``, hidden, so that a cleaner that keeps the
@@ -58,10 +61,25 @@ def reference_key(scenario: str, overrides: Overrides | Mapping[str, float], tig
     h = hashlib.sha256()
     h.update(json.dumps({"scenario": scenario, "overrides": resolved(scenario, overrides).canonical,
                          "python": platform.python_version(), "numpy": numpy.__version__,
-                         "scipy": scipy.__version__, **({"solver": scenarios.TIGHT} if tight else {})},
+                         "scipy": scipy.__version__, "blas_threads": _blas_threads(),
+                         **({"solver": scenarios.TIGHT} if tight else {})},
                         sort_keys=True).encode())
     hash_sources(h, _SOURCE_ROOTS)
     return h.hexdigest()
+
+
+#: the environment variables by which OpenBLAS (NumPy's and SciPy's wheels) chooses its thread count
+_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def _blas_threads() -> dict:
+    """What decides the BLAS thread count of this process: the variables of
+    :data:`_BLAS_THREAD_VARIABLES` that are set, and the processors it may run on (OpenBLAS's
+    default). A monolithic run under ``OPENBLAS_NUM_THREADS=1`` differs from one under the default
+    in the last bits (sha256 of the downshift's result arrays 4824d019... against 720bc643...), so
+    the two are kept apart."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {"cpus": cpus, **{k: os.environ[k] for k in _BLAS_THREAD_VARIABLES if k in os.environ}}
 
 
 def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,

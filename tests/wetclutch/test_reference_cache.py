@@ -49,6 +49,21 @@ def test_other_overrides_and_fresh_run_anew(counted, tmp_path):
         reference_cache.reference_key("charging", {"bulk_modulus": 1.3e8})
 
 
+def test_the_blas_thread_settings_are_part_of_the_key(monkeypatch):
+    """OpenBLAS's thread count changes the last bits of the monolithic run: a reference computed under
+    OPENBLAS_NUM_THREADS=1 is not the one of the default threads (nor of another processor count)."""
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    default = reference_cache.reference_key("charging", {})
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    one = reference_cache.reference_key("charging", {})
+    assert one != default
+    more = set(range(reference_cache._blas_threads()["cpus"] + 5))
+    monkeypatch.setattr(reference_cache.os, "sched_getaffinity", lambda pid: more, raising=False)
+    assert reference_cache.reference_key("charging", {}) not in (default, one)
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
+    assert reference_cache.reference_key("charging", {}) != default
+
+
 def test_a_changed_source_changes_the_key(monkeypatch, tmp_path):
     src = tmp_path / "blocks"
     src.mkdir()
