@@ -10,7 +10,7 @@ the command keeps it in ``build/cache/references/<key>.pickle`` (``build/``:
 SHA-256 of the scenario, its ``--set`` overrides, the model's sources
 (the ``.py``, ``.toml``, ``.c`` and ``.h`` files of ``blocks/`` and ``wetclutch/``) and the
 versions of Python, NumPy and SciPy, and the BLAS thread settings (:func:`_blas_threads`: the
-thread count of OpenBLAS changes the order of its sums, and so the last bits of the solver's
+thread count of OpenBLAS changes the order of its sums, and so the floats of the solver's
 linear algebra): a change to any of them runs the reference anew. A cache
 file that cannot be read (truncated, written by another version) is run anew and replaced.
 Runs started together share the work: a reference is looked up, computed and stored under an
@@ -75,8 +75,8 @@ _BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_T
 def _blas_threads() -> dict:
     """What decides the BLAS thread count of this process: the variables of
     :data:`_BLAS_THREAD_VARIABLES` that are set, and the processors it may run on (OpenBLAS's
-    default). A monolithic run under ``OPENBLAS_NUM_THREADS=1`` differs from one under the default
-    in the last bits (sha256 of the downshift's result arrays 4824d019... against 720bc643...), so
+    default). A monolithic run under ``OPENBLAS_NUM_THREADS=1`` computes other floats than one under the default
+    (sha256 of the downshift's result arrays 4824d019... against 720bc643...), so
     the two are kept apart."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return {"cpus": cpus, **{k: os.environ[k] for k in _BLAS_THREAD_VARIABLES if k in os.environ}}

@@ -50,7 +50,7 @@ def test_other_overrides_and_fresh_run_anew(counted, tmp_path):
 
 
 def test_the_blas_thread_settings_are_part_of_the_key(monkeypatch):
-    """OpenBLAS's thread count changes the last bits of the monolithic run: a reference computed under
+    """OpenBLAS's thread count changes the monolithic run's floats: a reference computed under
     OPENBLAS_NUM_THREADS=1 is not the one of the default threads (nor of another processor count)."""
     monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
     default = reference_cache.reference_key("charging", {})
