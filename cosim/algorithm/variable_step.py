@@ -21,12 +21,9 @@ hold coupling, ``e_i = 2 |y_H - y_{H/2,H/2}|``, and normalized,
 with ``err <= 1`` is accepted and the run goes on with the two half steps (both are accepted
 communication points, and the schedule lists them); otherwise the states and outputs of ``T`` are
 restored and the step is retried smaller. The step size comes from the PI controller of
-:mod:`cosim.algorithm.step_control` (local order 2). Steps are even multiples of the base step;
-a last piece of one base step before a boundary is taken without an estimate. The planned step is
-kept as a real number of base steps and rounded down only to be taken (rounding each product
-down would pin a step of a few base steps for good: its growth by the ratio is less than one base
-step), and a step cut at a boundary (the stop, a sampled instant) does not shrink the next one
-when its error allows growth.
+:mod:`cosim.algorithm.step_control` (local order 2; the planned step a real number of base steps,
+:meth:`VariableStep._plan`). Steps are even multiples of the base step; a last piece of one base step
+before a boundary is taken without an estimate.
 
 **Discarded steps.** With rollback, an FMU that discards a step (``fmi2DoStep`` returning
 ``fmi2Discard`` without ``fmi2Terminated``, an FMI 3.0 early return: :func:`is_discard`) makes
@@ -56,6 +53,12 @@ outputs are exact under hold between its instants) is bounded by the tolerance t
 * ``"yes"``: the chord term and over every step ``|y_i(T+H) - y_i(T)| / 2`` (the estimate without
   rollback below, first order in ``H``: many more doSteps).
 * ``"no"``: step doubling alone.
+
+Each term enters ``err`` at its own order (:func:`cosim.algorithm.step_control.normalized_error`): the doubling
+term, the coarse step's local error ``C H^2``, and the chord term, ``H^2 |y''| / 8``, as they are (order 2, the
+controller's); the change before an instant, ``H |y'| / 2``, and ``"yes"``'s half change, first order, as the
+square of their ratio to ``TOL s_i``: accepted where each is within the tolerance, the step after them set by
+their own order (docs/accuracy.md, "Every term at its own order").
 
 **Events.** At a discontinuity of an exchanged signal (a lock, a breakaway, a valve opening) the
 estimate does not fall with the step; with ``accept_at_min_step = "yes"`` (the default) the step is
@@ -99,8 +102,8 @@ from ..errors import CosimError, FMIStatusError, SystemStructureError
 from ..fmi.slave import KINDS
 from .base import FEEDTHROUGH_OPTION, FEEDTHROUGH_SWEEPS, FEEDTHROUGH_TOLERANCE, Algorithm, AlgorithmSetup, Option, Step
 from .coupling import FeedthroughRefresh, Gather
-from .step_control import (DEFAULT_TOLERANCE, PIController, StepStatistics, halved_schedule, read_schedule,
-                           refinement, write_schedule)
+from .step_control import (DEFAULT_TOLERANCE, PIController, StepStatistics, halved_schedule, normalized_error,
+                           read_schedule, refinement, write_schedule)
 from .variable_mechanics import CompiledMechanics
 
 __all__ = ["VariableStep", "StepSizeError", "MAX_REJECTIONS", "EVENT_STEPS", "is_discard"]
@@ -416,16 +419,17 @@ class VariableStep(CompiledMechanics, Algorithm):
         if done is not None:
             return done, 0.0, -1, None
         end = self.c.Y["Real"][self.est]
-        e = 2.0 * np.abs(coarse - end)
+        # e: the terms of order 2 in H (the doubling term, the chord term); first: those of order 1 (or None)
+        e, first = 2.0 * np.abs(coarse - end), None
         if self.held is not None:
             start, middle = y0[("Y", "Real")][self.est], mid[("Y", "Real")][self.est]
             # the chord term: the mid point's distance from the chord of the step (every step)
             e = np.maximum(e, np.where(self.held, np.abs(middle - 0.5 * (start + end)), 0.0))
             if self.hold_everywhere:
-                e = np.maximum(e, np.where(self.held, 0.5 * np.abs(end - start), 0.0))
+                first = np.where(self.held, 0.5 * np.abs(end - start), 0.0)
             elif self._at_instant(k + H):
-                e = np.maximum(e, np.where(self.held, np.abs(end - middle), 0.0))
-        err, j = self._error(e)
+                first = np.where(self.held, np.abs(end - middle), 0.0)
+        err, j = self._error(e, first)
         return None, err, j, mid
 
     def _in_event(self, k: int):
@@ -465,13 +469,10 @@ class VariableStep(CompiledMechanics, Algorithm):
         return None
 
     # ---- helpers
-    def _error(self, e: np.ndarray) -> tuple[float, int]:
-        """The normalized error ``max_i e_i / (TOL s_i)`` and the index of its output."""
-        if not len(e):
-            return 0.0, -1
-        r = e / (self.tol * self.scale)
-        j = int(np.argmax(r))
-        return float(r[j]), j
+    def _error(self, e: np.ndarray, first: np.ndarray | None = None) -> tuple[float, int]:
+        """:func:`cosim.algorithm.step_control.normalized_error` of the terms ``e`` of the controller's order and
+        the first-order terms ``first`` at this run's tolerance, scales and order."""
+        return normalized_error(e, first, self.tol * self.scale, self.controller.order)
 
     def _plan(self, planned: float, H: int, cut: bool, ratio: float) -> None:
         """The next step (in base steps, kept as a float: flooring each product would pin a step of a

@@ -11,7 +11,8 @@ import pytest
 
 import cosim
 from cfmu_build import chain_system, oscillator_exact, oscillator_system
-from cosim.algorithm.step_control import halved, read_schedule, refinement, write_schedule
+from cosim.algorithm.step_control import (SAFETY, PIController, halved, normalized_error, read_schedule, refinement,
+                                         write_schedule)
 from cosim.algorithm.variable_step import StepSizeError
 from cosim.algorithm.error_estimate import compare
 from cosim.cli import main
@@ -392,3 +393,19 @@ def test_the_grid_follows_the_tolerance_by_a_divisor_near_its_root():
     assert [refinement(1e-4, tol) for tol in (1e-2, 1e-3, 1e-4, 1e-5)] == [1, 1, 4, 10]
     assert refinement(100042e-9, 1e-4) == 2
     assert refinement(21e-9, 1e-5) == 7
+
+
+def test_each_term_enters_the_controller_at_its_own_order():
+    """A first-order term (error c H) and a second-order one (c H^2), each r times the tolerance: one rejection
+    brings each to SAFETY times the tolerance (the first at H / r, the second at H / sqrt(r)), and a term at the
+    tolerance is accepted and one above rejected whatever its order (the normalized error is 1 where the term is)."""
+    unit = np.array([1e-3, 2e-3])                 # TOL s_i of two outputs
+    for r in (1.5, 2.0, 4.0):                     # within the bound of the ratio (0.2)
+        for first, e, order in ((unit * r, np.zeros(2), 1), (None, unit * r, 2)):
+            err, j = normalized_error(e, first, unit, 2)
+            ratio = PIController(2).rejected(err)
+            assert j == 0 and ratio * r ** (1 / order) == pytest.approx(SAFETY)
+    for scale in (1.0, 1.0 + 1e-12):
+        err, _ = normalized_error(np.zeros(2), unit * scale, unit, 2)
+        assert (err <= 1.0) == (scale == 1.0)
+    assert normalized_error(np.zeros(0), None, np.zeros(0), 2) == (0.0, -1)

@@ -99,13 +99,11 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     """As the tolerance falls 1e-2 -> 1e-5 the error against the monolithic run does not grow (issue 28's
     acceptance): of the filtered jerk, the clutch work and the brake work each, and of the friction work as
     its parts bound it (|error of the clutch work| + |error of the brake work| [J], which no cancellation of
-    the parts makes small); of the shift duration (0.0029, 0.0015, 0.0009, 0.0006 %; at 1e-4 0.0033 % before the
-    lock time took the last slipping row where the rows' ring speed had crossed zero before it: wetclutch.kpis,
-    docs/accuracy.md (a)). At 1e-5 friction work, shift duration and jerk are within
+    the parts makes small); of the shift duration (0.0064, 0.0015, 0.0009, 0.0006 %; a lock time at 1e-4 of
+    0.0033 % before it took the last slipping row where the rows' ring speed had crossed zero before it:
+    wetclutch.kpis, docs/accuracy.md (a)). At 1e-5 friction work, shift duration and jerk are within
     0.05 %, closer than the fixed-step run at the system's base step (friction work -0.048 %): the grid
-    follows the tolerance (docs/accuracy.md). The friction work's own error is not asserted: 0.051, 0.0047,
-    0.0059, 0.0012 % against the tight reference, the 1e-3 rung small because the clutch work's +0.12 J (phase
-    (a), first order in its 0.3 ms steps) cancels most of the brake work's -0.13 J."""
+    follows the tolerance (docs/accuracy.md). The friction work's own error: the next test."""
     fixed, runs = ladder
 
     def err(r, k):
@@ -124,10 +122,14 @@ def test_the_default_variable_step_downshift_converges_as_the_tolerance_falls(mo
     assert err(finest, "friction_work_J") < err(fixed, "friction_work_J")
 
 
-@pytest.mark.xfail(strict=True, reason="issue 28 item 2, open: 0.0048 % at 1e-3, 0.0059 % at 1e-4 against the tight "
-                   "reference; the clutch work's +0.12 J (phase (a)) cancels most of the brake work's -0.13 J at 1e-3 "
-                   "(docs/accuracy.md, 'Against a tight reference')")
 def test_the_friction_work_itself_does_not_grow_as_the_tolerance_falls(mono, ladder):
+    """The friction work's own error against the tight reference does not grow as the tolerance falls 1e-2 -> 1e-5
+    (issue 28 item 2: smaller steps must not give a worse answer), not only the bound of it by its parts (above).
+    Since every term of the error estimate enters the step controller at its own order (the change before a
+    sampled instant, first order in the step, as the square of its ratio to the tolerance:
+    cosim.algorithm.step_control.normalized_error) 0.029, 0.0076, 0.0070, 0.0005 %; before, when that term was
+    taken as of the controller's order 2, 0.051, 0.0048, 0.0059, 0.0012 %: the 1e-3 rung was small because the
+    clutch work's +0.12 J (phase (a)) cancelled most of the brake work's -0.13 J (docs/accuracy.md, (a))."""
     e = [abs(r.kpis["friction_work_J"] / mono["friction_work_J"] - 1) for r in ladder[1].values()]
     print(f"friction work's errors: {e}")
     assert all(b <= a for a, b in zip(e, e[1:])), e
