@@ -8,7 +8,8 @@ ratio bounded to [0.2, 5] (and to at most 1 right after a rejection); after a re
 (``err > 1``) the step is retried with ``H * max(0.2, 0.9 * err**(-1 / q))``, after a step an FMU
 discarded (fmi2Discard, FMI 3.0 early return: no error to scale by) with ``H * 0.5``. ``q`` is the order of
 the local estimate in ``H``: 2 for step doubling of the first-order hold coupling, 1 for the
-estimate without rollback. Errors are floored at 1e-10 (a step without error grows by 5).
+estimate without rollback; a term of first order in an estimate of order 2 enters ``err`` at that order
+(:func:`normalized_error`). Errors are floored at 1e-10 (a step without error grows by 5).
 
 **Resolution** (``resolution = "tolerance"``, the default). The steps are multiples of the grid step, the base
 step divided by :func:`refinement`: the smallest divisor of the base step [ns] that is at least
