@@ -64,24 +64,28 @@ def refinement(base_step: float, tol: float) -> int:
         d for d in range(r - 1, 0, -1) if h_ns % d == 0)
 
 
-def normalized_error(e, first, unit, q: int) -> tuple[float, int]:
-    """The normalized error the controller of order ``q`` takes, and the index of its output (-1: no output):
-    the largest over the outputs ``i`` of ``e_i / unit_i`` and ``(first_i / unit_i) ** q``, ``unit_i = TOL s_i``.
+def normalized_error(e, first, unit, q: int) -> tuple[float, int, float]:
+    """The normalized error the controller of order ``q`` takes, the index of its output (-1: no output) and
+    that output's own ratio to the tolerance (what a message reports: the largest of its terms over
+    ``unit``, each at its own order): ``err`` is the largest over the outputs ``i`` of ``e_i / unit_i`` and
+    ``(first_i / unit_i) ** q``, ``unit_i = TOL s_i``.
     ``e`` are terms of order ``q`` in ``H`` (step doubling and the chord term: 2), ``first`` (or None) terms of
     first order (the change before a sampled instant, ``hold_error = "yes"``'s half change): each term is taken
     at its own order. A first-order term ``r`` (over ``unit``) entering as ``r ** q`` is accepted exactly where
     ``r <= 1``, as it would be entering as ``r``; the step ratios follow its order: the controller's
     ``err ** (-1 / q)`` is ``r ** -1`` on a rejection (the step that brings this term to the tolerance) and its
     growth ``r ** -0.7`` after an acceptance (entering as ``r``, ``r ** -0.5`` and ``r ** -0.35``: the square roots
-    of what the term asks for and allows). At the minimum step ``err`` so says for every term how much shorter
-    the step would have to be: ``err ** (1 / q)`` times."""
+    of what the term asks for and allows)."""
     if not len(e):
-        return 0.0, -1
+        return 0.0, -1, 0.0
     r = e / unit
-    if first is not None:
-        r = np.maximum(r, (first / unit) ** q)
-    j = int(np.argmax(r))
-    return float(r[j]), j
+    if first is None:
+        j = int(np.argmax(r))
+        return float(r[j]), j, float(r[j])
+    r1 = first / unit
+    err = np.maximum(r, r1 ** q)
+    j = int(np.argmax(err))
+    return float(err[j]), j, float(max(r[j], r1[j]))
 
 
 class PIController:

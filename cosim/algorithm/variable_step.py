@@ -470,9 +470,10 @@ class VariableStep(CompiledMechanics, Algorithm):
 
     # ---- helpers
     def _error(self, e: np.ndarray, first: np.ndarray | None = None) -> tuple[float, int]:
-        """:func:`cosim.algorithm.step_control.normalized_error` of the terms ``e`` of the controller's order and
-        the first-order terms ``first`` at this run's tolerance, scales and order."""
-        return normalized_error(e, first, self.tol * self.scale, self.controller.order)
+        """:func:`cosim.algorithm.step_control.normalized_error` of ``e`` (the controller's order) and ``first`` (order
+        1) at this run's tolerance, scales and order; the limiting output's own ratio kept for messages."""
+        err, j, self.own_ratio = normalized_error(e, first, self.tol * self.scale, self.controller.order)
+        return err, j
 
     def _plan(self, planned: float, H: int, cut: bool, ratio: float) -> None:
         """The next step (in base steps, kept as a float: flooring each product would pin a step of a
@@ -530,7 +531,7 @@ class VariableStep(CompiledMechanics, Algorithm):
         if self.stats.accepted_at_min_step == 1:       # the others are counted (statistics, the summary at finish)
             log.warning("algorithm variable: step of %.9g s from t = %.9g s accepted at the minimum step with the "
                         "error estimate of %s.%s %.3g times the tolerance", H * self.h_ns / 1e9, self.time(k), comp,
-                        var, err)
+                        var, self.own_ratio)
         self.stats.event(self.time(k), self.time(k + H), f"{comp}.{var}")
 
     def _fail(self, k: int, H: int, err: float, j: int, why: str):
@@ -538,8 +539,8 @@ class VariableStep(CompiledMechanics, Algorithm):
             raise StepSizeError(f"the step from t = {self.time(k):.9g} s was discarded {why}; give a smaller "
                                 f"--min-step", None, None, self.time(k))
         comp, var = self.est_names[j]
-        raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {err:.3g} times the step "
-                            f"tolerance {self.tol:g} {why} (step {H * self.h_ns / 1e9:.9g} s from t = "
+        raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {self.own_ratio:.3g} times "
+                            f"the step tolerance {self.tol:g} {why} (step {H * self.h_ns / 1e9:.9g} s from t = "
                             f"{self.time(k):.9g} s); give a smaller --min-step or --step-tolerance larger, or "
                             f"--accept-at-min-step yes", comp, var, self.time(k))
 

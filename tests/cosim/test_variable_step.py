@@ -402,10 +402,11 @@ def test_each_term_enters_the_controller_at_its_own_order():
     unit = np.array([1e-3, 2e-3])                 # TOL s_i of two outputs
     for r in (1.5, 2.0, 4.0):                     # within the bound of the ratio (0.2)
         for first, e, order in ((unit * r, np.zeros(2), 1), (None, unit * r, 2)):
-            err, j = normalized_error(e, first, unit, 2)
+            err, j, own = normalized_error(e, first, unit, 2)
             ratio = PIController(2).rejected(err)
             assert j == 0 and ratio * r ** (1 / order) == pytest.approx(SAFETY)
+            assert own == pytest.approx(r)           # what a message reports: the term's own ratio
     for scale in (1.0, 1.0 + 1e-12):
-        err, _ = normalized_error(np.zeros(2), unit * scale, unit, 2)
+        err, _, _ = normalized_error(np.zeros(2), unit * scale, unit, 2)
         assert (err <= 1.0) == (scale == 1.0)
-    assert normalized_error(np.zeros(0), None, np.zeros(0), 2) == (0.0, -1)
+    assert normalized_error(np.zeros(0), None, np.zeros(0), 2) == (0.0, -1, 0.0)
