@@ -1,124 +1,29 @@
-"""Every command line the project shows its users runs (issue 14 item 1).
-
-The lines come from where users read them, not from a list kept here: the code blocks of
-README.md and the ``--help`` epilogs of ``wetclutch`` and ``cosim`` (every parser and
-sub-parser), so a line added there is tested too. Each runs as a user runs it, as a process, in a
-fresh working folder that looks like the clone (links to the clone's top-level entries, its own
-``results/``), with the virtual environment's ``python``, ``wetclutch`` and ``cosim`` first on
-``PATH``. How a line becomes a command:
-
-* ``# ...`` comments are dropped, ``A && B`` are two commands;
-* a synopsis' optional parts (``[--out DIR]``, ``[--workers 2 | --scheduler URL]``) are left
-  out: the shortest form of the line runs;
-* nothing else is changed (no extra ``--no-plots``, no shorter stop time): the longest lines are
-  a default ``wetclutch downshift`` (about 3 s, plus 10 s for its reference the first time, then
-  taken from build/cache/references) and ``python build_fmu.py`` (all FMUs, 20-60 s);
-* the environment setup (``python3 -m venv``, ``. .venv/bin/activate``, ``pip install``) and
-  the test command (``python -m pytest``) are not run here: they are what CI (``.ci/run``) runs
-  on a clean clone, and ``test_setup_lines_are_what_ci_runs`` checks that it does.
-
-The working folder's ``build/`` (what ``cosim info build/fmus/Gearset.fmu`` and the systems of
-``systems/`` use, and ``wetclutch`` through ``WETCLUTCH_BUILD_DIR``) starts as a copy of the
-session's FMUs: nothing is built or cached in the checkout.
-"""
-from __future__ import annotations
-
-import argparse
-import os
+"""Every command line the project shows its users runs (issue 14 item 1): the extraction of the
+lines from README.md and the ``--help`` epilogs, and the commands of neither ``wetclutch`` nor
+the monolithic engine (``build_fmu.py``, ``cosim``); the others run in
+test_documented_commands_wetclutch.py and test_documented_commands_monolithic.py, beside these on
+another worker (:mod:`documented_commands`)."""
 import re
 import shlex
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow   # every command line of the README and the --help epilogs (about 2 min)
+from documented_commands import PARTS, ROOT, RUN, SETUP, commands, part, documented_workdir, run_documented  # noqa: F401
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = Path(sys.executable).parent
-PROGRAMS = {"wetclutch", "cosim", "python", "python3", "pip", ".", "source"}
-
-
-def _commands(line: str) -> list[list[str]]:
-    """The commands of one shell line: comments dropped, split at ``&&``, optional ``[...]``
-    synopsis parts left out."""
-    try:
-        tokens = shlex.split(line, comments=True)
-    except ValueError:
-        return []
-    commands, current, depth = [], [], 0
-    for tok in tokens:
-        if tok == "&&":
-            commands.append(current)
-            current = []
-            continue
-        if depth or tok.startswith("["):
-            depth += tok.count("[") - tok.count("]")
-            continue
-        current.append(tok)
-    commands.append(current)
-    return [c for c in commands if c and c[0] in PROGRAMS]
-
-
-def readme_commands() -> list[tuple[str, list[str]]]:
-    text = (ROOT / "README.md").read_text()
-    out = []
-    for block in re.findall(r"^```[^\n]*\n(.*?)^```", text, flags=re.S | re.M):
-        for line in block.splitlines():
-            out += [("README.md", c) for c in _commands(line)]
-    return out
-
-
-def _parsers(parser):
-    yield parser
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for sub in action.choices.values():
-                yield from _parsers(sub)
-
-
-def epilog_commands() -> list[tuple[str, list[str]]]:
-    from cosim.cli import build_parser as cosim_parser
-    from wetclutch.cli import build_parser as wetclutch_parser
-    out = []
-    for parser in (wetclutch_parser(), cosim_parser()):
-        for p in _parsers(parser):
-            for line in (p.epilog or "").splitlines():
-                out += [(f"{p.prog} --help", c) for c in _commands(line.strip())]
-    return out
-
-
-def _is_setup(argv: list[str]) -> bool:
-    """Environment setup and the test command: CI's part (module docstring)."""
-    return (argv[0] in (".", "source", "pip") or argv[1:3] in (["-m", "venv"], ["-m", "pip"])
-            or argv[1:3] == ["-m", "pytest"])
-
-
-def _documented() -> tuple[list, list]:
-    seen, run, setup = set(), [], []
-    for where, argv in readme_commands() + epilog_commands():
-        key = tuple(argv)
-        if key in seen:
-            continue
-        seen.add(key)
-        (setup if _is_setup(argv) else run).append(pytest.param(where, argv, id=shlex.join(argv)))
-    return run, setup
-
-
-RUN, SETUP = _documented()
+pytestmark = pytest.mark.slow   # every command line of the README and the --help epilogs
 
 
 def test_the_sources_hold_commands():
     """The extraction finds the README's main job and the --help examples (a broken extraction
-    would test nothing)."""
+    would test nothing), and each of the three modules runs some of them."""
     lines = {p.id for p in RUN}
     assert "wetclutch downshift" in lines
     assert "wetclutch downshift --set HydraulicUnit.bulk_modulus=1.2e8" in lines
     assert "wetclutch downshift --set controller.bulk_modulus=1e8 --no-plots" in lines
     assert any(p.id.startswith("cosim run ") for p in RUN)
     assert {p.values[0] for p in RUN} >= {"README.md", "wetclutch --help"}
+    assert {part(p.values[1]) for p in RUN} == set(PARTS)
+    assert sum(len(commands(name)) for name in PARTS) == len(RUN)
 
 
 def test_setup_lines_are_what_ci_runs():
@@ -135,29 +40,6 @@ def test_setup_lines_are_what_ci_runs():
             assert "pip install" in ci and "-e" in argv and ".[test]" in argv
 
 
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory, built_fmus):
-    """A folder that looks like the clone: links to its top-level entries, but its own results/,
-    its own copy of systems/ (whose files refer to ../../build/fmus and write their sweeps' results
-    beside them) and of build/ (the session's FMUs and reference cache), so that no command writes
-    into the checkout (issue 24 item 1); the commands get ``WETCLUTCH_BUILD_DIR`` = that build/."""
-    from wetclutch import systems
-    work = tmp_path_factory.mktemp("user")
-    for entry in ROOT.iterdir():
-        if entry.name not in ("results", "build", "systems") and not entry.name.startswith("."):
-            (work / entry.name).symlink_to(entry)
-    shutil.copytree(ROOT / "systems", work / "systems")
-    shutil.copytree(systems.BUILD_DIR, work / "build", symlinks=True)
-    return work
-
-
-@pytest.mark.parametrize("where,argv", RUN)
+@pytest.mark.parametrize("where,argv", commands("other"))
 def test_documented_command_runs(where, argv, workdir):
-    if argv[0] in ("python", "python3"):
-        argv = [sys.executable] + argv[1:]
-    env = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}",
-               WETCLUTCH_BUILD_DIR=str(workdir / "build"))
-    proc = subprocess.run(argv, cwd=workdir, env=env, capture_output=True, text=True, timeout=900)
-    tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-6:])
-    assert proc.returncode == 0, f"{where}: `{shlex.join(argv)}` exited {proc.returncode}:\n{tail}"
-    assert "Traceback" not in proc.stderr, tail
+    run_documented(where, argv, workdir)
