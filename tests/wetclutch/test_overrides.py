@@ -104,25 +104,33 @@ def test_names_of_the_same_meaning_share_a_cached_reference():
     assert key("downshift", {"HydraulicUnit.bulk_modulus": 1.2e8}) != key("downshift", {"bulk_modulus": 1.2e8})
 
 
-@pytest.mark.slow      # a whole co-simulated downshift and a whole monolithic one (its reference cannot be cached)
+@pytest.mark.slow      # a whole co-simulated downshift (and its reference, when the session has not run it yet)
 def test_the_readme_example_runs_in_both_engines(built_fmus, tmp_path, monkeypatch):
     """wetclutch downshift --set HydraulicUnit.bulk_modulus=1.2e8: the co-simulation gives the
     HydraulicUnit FMU the value (not the controller), the reference is the monolithic run with
-    the hydraulics' oil changed, kpis.json is written."""
+    the hydraulics' oil changed, kpis.json is written. The command's reference cache is an empty
+    folder, so it asks for the monolithic run: the model it asks for is built and checked here, and
+    the run it gets is the session's reference of the same key (the one the README's command takes
+    from the session's reference cache, tests/wetclutch/test_documented_commands_wetclutch.py),
+    not the same 25-35 s run once more."""
+    given = {"HydraulicUnit.bulk_modulus": 1.2e8}
+    session_reference = reference_cache.load_or_run("downshift", given)[0]
     monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")
     seen = []
 
     def reference(overrides_, **kw):
         system, _ = scenarios.build("downshift", overrides_)
-        seen.append((_set(system, "hydraulics.chamber.bulk_modulus"), _set(system, "controller.bulk_modulus")))
-        return scenarios.run_downshift(overrides_, **kw)
+        seen.append((_set(system, "hydraulics.chamber.bulk_modulus"), _set(system, "controller.bulk_modulus"),
+                     reference_cache.reference_key("downshift", overrides_) ==
+                     reference_cache.reference_key("downshift", given), kw))
+        return session_reference
 
     monkeypatch.setitem(scenarios.SCENARIOS, "downshift", reference)
     out = tmp_path / "run"
     fmu_dir = str(next(iter(built_fmus.values())).parent)
     assert cli.main(["downshift", "--quiet", "--no-plots", "--fmu-dir", fmu_dir, "--output", str(out),
                      "--set", "HydraulicUnit.bulk_modulus=1.2e8"]) == 0
-    assert seen == [(1.2e8, 1.0e8)]
+    assert seen == [(1.2e8, 1.0e8, True, {})]    # the oil's, not the controller's; the same run as the session's
     parameters = json.loads((out / "run.json").read_text())["parameters"]
     assert float(parameters["HydraulicUnit.bulk_modulus"]) == 1.2e8
     assert not any(k.startswith("ShiftController.") for k in parameters)
