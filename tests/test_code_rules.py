@@ -2,6 +2,7 @@
 module reaching into another's private names or attributes, no import circles, no stack-frame
 reads, and the master's rooms (few modules at the top of cosim/)."""
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -19,9 +20,15 @@ ALLOWED = {"siunits": set(), "blocks": {"siunits"}, "fmu": {"blocks", "siunits"}
 SOURCES = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
 
 
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    """The syntax tree of ``path``, parsed once for all the rules (they only read it)."""
+    return ast.parse(path.read_text(), str(path))
+
+
 def _imports(path: Path):
     """(module imported, names taken from it) of every import in ``path``, relative ones resolved."""
-    tree = ast.parse(path.read_text(), str(path))
+    tree = _tree(path)
     package = ".".join(path.relative_to(ROOT).with_suffix("").parts[:-1])
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -85,7 +92,7 @@ def _import_edges(name: str, path: Path):
     """``(module imported, line)`` of every import of a project module by module ``name``, at any
     level (module, function, method): ``from P import N`` names module P.N if that is one, else P."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.Import):
             for a in node.names:
                 if a.name in MODULES:
@@ -168,7 +175,7 @@ def _frame_reads(path: Path) -> set[tuple[str, str]]:
     """``(file, what)`` of every stack-frame read in ``path``."""
     rel = str(path.relative_to(ROOT))
     out = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.Attribute):
             if isinstance(node.value, ast.Name) and (node.value.id, node.attr) in _FRAME_CALLS:
                 out.add((rel, f"{node.value.id}.{node.attr}"))
@@ -270,7 +277,7 @@ def test_the_private_rule_sees_a_read():
 def test_no_reads_of_another_modules_private_attributes():
     """``obj._name`` (obj not self or cls) only in the one module that defines ``_name`` (its
     classes cooperating); never an attribute of another module's or a library's objects."""
-    trees = {p: ast.parse(p.read_text(), str(p)) for p in SOURCES}
+    trees = {p: _tree(p) for p in SOURCES}
     defined_in: dict[str, set[Path]] = {}
     for p, tree in trees.items():
         for n in _private_definitions(tree):
