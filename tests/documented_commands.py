@@ -12,8 +12,8 @@ fresh working folder that looks like the clone (links to the clone's top-level e
 * a synopsis' optional parts (``[--out DIR]``, ``[--workers 2 | --scheduler URL]``) are left
   out: the shortest form of the line runs;
 * nothing else is changed (no extra ``--no-plots``, no shorter stop time): the longest lines are
-  a default ``wetclutch downshift`` (about 3 s, plus 10 s for its reference the first time, then
-  taken from build/cache/references) and ``python build_fmu.py`` (all FMUs, 20-60 s);
+  a default ``wetclutch downshift`` (about 3 s, plus its monolithic reference the first time, then
+  taken from build/cache/references: :mod:`wetclutch.reference_cache`) and ``python build_fmu.py`` (all FMUs, 20-60 s);
 * the environment setup (``python3 -m venv``, ``. .venv/bin/activate``, ``pip install``) and
   the test command (``python -m pytest``) are not run here: they are what CI (``.ci/run``) runs
   on a clean clone, and ``test_setup_lines_are_what_ci_runs`` checks that it does.
@@ -119,8 +119,8 @@ PARTS = ("monolithic", "wetclutch", "other")
 
 def part(argv: list[str]) -> str:
     """Which of :data:`PARTS` runs the command ``argv``: the monolithic ``wetclutch`` runs (the solver,
-    25-35 s of CPU each, never taken from the reference cache), the other ``wetclutch`` commands (the
-    co-simulations and, when the reference cache does not hold them yet, their references: 20-30 s each),
+    never taken from the reference cache), the other ``wetclutch`` commands (the co-simulations and, when
+    the reference cache does not hold them yet, their references: :mod:`wetclutch.reference_cache`),
     and the others (``build_fmu.py``, ``cosim``: 20-60 s together)."""
     if argv[0] == "wetclutch":
         return "monolithic" if "monolithic" in argv else "wetclutch"
@@ -144,7 +144,10 @@ def documented_workdir(tmp_path_factory, built_fmus):   # imported by the test m
         if entry.name not in ("results", "build", "systems") and not entry.name.startswith("."):
             (work / entry.name).symlink_to(entry)
     shutil.copytree(ROOT / "systems", work / "systems")
-    shutil.copytree(systems.BUILD_DIR, work / "build", symlinks=True)
+    # without the files another worker may be writing at this moment (written as *.tmp, then renamed) and
+    # its locks: a file listed, then renamed away, would fail the copy
+    shutil.copytree(systems.BUILD_DIR, work / "build", symlinks=True,
+                    ignore=shutil.ignore_patterns("*.tmp", ".*.lock"))
     return work
 
 

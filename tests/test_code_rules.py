@@ -171,11 +171,11 @@ _FRAME_CALLS = {("sys", "_getframe"), ("inspect", "currentframe"), ("inspect", "
 _FRAME_ATTRIBUTES = {"f_locals", "f_globals", "f_back", "tb_frame", "gi_frame", "cr_frame"}
 
 
-def _frame_reads(path: Path) -> set[tuple[str, str]]:
-    """``(file, what)`` of every stack-frame read in ``path``."""
+def _frame_reads(path: Path, tree: ast.Module | None = None) -> set[tuple[str, str]]:
+    """``(file, what)`` of every stack-frame read in ``path`` (or in ``tree``, named ``path``)."""
     rel = str(path.relative_to(ROOT))
     out = set()
-    for node in ast.walk(_tree(path)):
+    for node in ast.walk(_tree(path) if tree is None else tree):
         if isinstance(node, ast.Attribute):
             if isinstance(node.value, ast.Name) and (node.value.id, node.attr) in _FRAME_CALLS:
                 out.add((rel, f"{node.value.id}.{node.attr}"))
@@ -194,10 +194,7 @@ def test_the_frame_rule_sees_frame_reads(tmp_path):
 
 
 def _frame_reads_of(code: str, path: Path) -> set[tuple[str, str]]:
-    class _Text(type(path)):
-        def read_text(self, *a, **k):
-            return code
-    return _frame_reads(_Text(path))
+    return _frame_reads(path, ast.parse(code, str(path)))
 
 
 def test_no_stack_frame_reads():

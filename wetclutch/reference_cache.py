@@ -9,9 +9,9 @@ the command keeps it in ``build/cache/references/<key>.pickle`` (``build/``:
 :data:`wetclutch.systems.BUILD_DIR`) and takes it from there the next time. The key is a
 SHA-256 of the scenario, its ``--set`` overrides, the model's sources
 (the ``.py``, ``.toml``, ``.c`` and ``.h`` files of ``blocks/`` and ``wetclutch/``) and the
-versions of Python, NumPy and SciPy, and the BLAS thread settings (:func:`_blas_threads`: the
-thread count of OpenBLAS changes the order of its sums, and so the floats of the solver's
-linear algebra): a change to any of them runs the reference anew. A cache
+versions of Python, NumPy and SciPy, and the BLAS settings (:data:`BLAS_SETTINGS`: the thread
+count of OpenBLAS changes the order of its sums, its core type the kernels, and so the floats of
+the solver's linear algebra): a change to any of them runs the reference anew. A cache
 file that cannot be read (truncated, written by another version) is run anew and replaced.
 Runs started together share the work: a reference is looked up, computed and stored under an
 exclusive lock of its own (``.<scenario>-<key>.lock``, hidden, so that a cleaner that keeps the
@@ -61,25 +61,30 @@ def reference_key(scenario: str, overrides: Overrides | Mapping[str, float], tig
     h = hashlib.sha256()
     h.update(json.dumps({"scenario": scenario, "overrides": resolved(scenario, overrides).canonical,
                          "python": platform.python_version(), "numpy": numpy.__version__,
-                         "scipy": scipy.__version__, "blas_threads": _blas_threads(),
+                         "scipy": scipy.__version__, "blas": BLAS_SETTINGS,
                          **({"solver": scenarios.TIGHT} if tight else {})},
                         sort_keys=True).encode())
     hash_sources(h, _SOURCE_ROOTS)
     return h.hexdigest()
 
 
-#: the environment variables by which OpenBLAS (NumPy's and SciPy's wheels) chooses its thread count
-_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+#: the environment variables by which OpenBLAS (NumPy's and SciPy's wheels) chooses its thread count and
+#: its kernels
+BLAS_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_CORETYPE")
 
 
-def _blas_threads() -> dict:
-    """What decides the BLAS thread count of this process: the variables of
-    :data:`_BLAS_THREAD_VARIABLES` that are set, and the processors it may run on (OpenBLAS's
-    default). A monolithic run under ``OPENBLAS_NUM_THREADS=1`` computes other floats than one under the default
-    (sha256 of the downshift's result arrays 4824d019... against 720bc643...), so
-    the two are kept apart."""
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return {"cpus": cpus, **{k: os.environ[k] for k in _BLAS_THREAD_VARIABLES if k in os.environ}}
+def blas_settings(environ: Mapping[str, str], cpus: int | None) -> dict:
+    """What decides OpenBLAS's threads and kernels in a process of environment ``environ`` that may run on
+    ``cpus`` processors (its default thread count): the :data:`BLAS_VARIABLES` that are set, and ``cpus``.
+    A monolithic run under ``OPENBLAS_NUM_THREADS=1`` computes other floats than one under the default
+    (sha256 of the downshift's result arrays 4824d019... against 720bc643...), so the two are kept apart."""
+    return {"cpus": cpus, **{k: environ[k] for k in BLAS_VARIABLES if k in environ}}
+
+
+#: this process's :func:`blas_settings`, read when OpenBLAS read them: at NumPy's import, above (a variable
+#: changed later changes nothing of the threads in use, so it must not change the key either)
+BLAS_SETTINGS = blas_settings(os.environ, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                              else os.cpu_count())
 
 
 def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,

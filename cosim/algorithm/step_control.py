@@ -66,8 +66,8 @@ def refinement(base_step: float, tol: float) -> int:
 
 def normalized_error(e, first, unit, q: int) -> tuple[float, int, float]:
     """The normalized error the controller of order ``q`` takes, the index of its output (-1: no output) and
-    that output's own ratio to the tolerance (what a message reports: the largest of its terms over
-    ``unit``, each at its own order): ``err`` is the largest over the outputs ``i`` of ``e_i / unit_i`` and
+    the ratio to the tolerance of the term that sets it (what a message reports: ``err ** (1 / q)`` where a
+    first-order term sets it): ``err`` is the largest over the outputs ``i`` of ``e_i / unit_i`` and
     ``(first_i / unit_i) ** q``, ``unit_i = TOL s_i``.
     ``e`` are terms of order ``q`` in ``H`` (step doubling and the chord term: 2), ``first`` (or None) terms of
     first order (the change before a sampled instant, ``hold_error = "yes"``'s half change): each term is taken
@@ -85,7 +85,7 @@ def normalized_error(e, first, unit, q: int) -> tuple[float, int, float]:
     r1 = first / unit
     err = np.maximum(r, r1 ** q)
     j = int(np.argmax(err))
-    return float(err[j]), j, float(max(r[j], r1[j]))
+    return float(err[j]), j, float(r1[j] if r1[j] ** q > r[j] else r[j])
 
 
 class PIController:

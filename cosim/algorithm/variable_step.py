@@ -358,9 +358,9 @@ class VariableStep(CompiledMechanics, Algorithm):
         if H == 1 and self.rollback:
             self.stats.unestimated += 1
         else:
-            err, j = self._error(0.5 * np.abs(self.c.Y["Real"][self.est] - before))
+            err, j, own = self._error(0.5 * np.abs(self.c.Y["Real"][self.est] - before))
             if err > 1.0 and H <= self.min_q:
-                self._at_min_step(k, H, err, j)
+                self._at_min_step(k, H, own, j)
             if err > 1.0:
                 self.stats.reductions.append((self.time(k), err))
             self._plan(planned, H, cut, self.controller.accepted(err))
@@ -376,12 +376,12 @@ class VariableStep(CompiledMechanics, Algorithm):
         y0 = self._save(stepping)
         while True:
             try:
-                done, err, j, mid = self._double(k, H, stepping, y0)
+                done, err, j, own, mid = self._double(k, H, stepping, y0)
             except FMIStatusError as exc:
                 if not is_discard(exc) or H <= self.min_q:
                     raise
                 self.stats.discarded += 1
-                err, j, ratio = math.inf, -1, self.controller.discarded()
+                err, j, own, ratio = math.inf, -1, math.inf, self.controller.discarded()
                 log.info("algorithm variable: component '%s' discarded the step of %.9g s from t = %.9g s; "
                          "repeated smaller", exc.component, H * self.h_ns / 1e9, self.time(k))
             else:
@@ -389,14 +389,14 @@ class VariableStep(CompiledMechanics, Algorithm):
                     return done
                 if err <= 1.0 or H <= self.min_q:
                     if err > 1.0:
-                        self._at_min_step(k, H, err, j)
+                        self._at_min_step(k, H, own, j)
                     break
                 ratio = self.controller.rejected(err)
             self.stats.rejected += 1
             self.rejections_in_row += 1
             self.stats.reductions.append((self.time(k), ratio))
             if self.rejections_in_row > MAX_REJECTIONS:
-                self._fail(k, H, err, j, f"after {MAX_REJECTIONS} rejections in a row")
+                self._fail(k, H, own, j, f"after {MAX_REJECTIONS} rejections in a row")
             self._restore(stepping, y0)
             planned, cut = max(self.min_q, H * ratio), False
             H = int(planned) - int(planned) % 2
@@ -414,10 +414,10 @@ class VariableStep(CompiledMechanics, Algorithm):
     def _double(self, k: int, H: int, stepping, y0):
         """One attempt of step doubling from ``k``: the step over ``H``, the states and outputs of ``k``
         restored, the two steps over ``H/2``. Returns (the slave that terminated or None, the normalized
-        error, the index of its output, the outputs at the mid point)."""
+        error, the index of its output, its term's ratio to the tolerance, the outputs at the mid point)."""
         done, coarse, mid = self._attempt(k, H, stepping, y0)
         if done is not None:
-            return done, 0.0, -1, None
+            return done, 0.0, -1, 0.0, None
         end = self.c.Y["Real"][self.est]
         # e: the terms of order 2 in H (the doubling term, the chord term); first: those of order 1 (or None)
         e, first = 2.0 * np.abs(coarse - end), None
@@ -429,8 +429,7 @@ class VariableStep(CompiledMechanics, Algorithm):
                 first = np.where(self.held, 0.5 * np.abs(end - start), 0.0)
             elif self._at_instant(k + H):
                 first = np.where(self.held, np.abs(end - middle), 0.0)
-        err, j = self._error(e, first)
-        return None, err, j, mid
+        return None, *self._error(e, first), mid
 
     def _in_event(self, k: int):
         """A step of half the minimum step inside an event, taken once without an estimate."""
@@ -469,11 +468,10 @@ class VariableStep(CompiledMechanics, Algorithm):
         return None
 
     # ---- helpers
-    def _error(self, e: np.ndarray, first: np.ndarray | None = None) -> tuple[float, int]:
+    def _error(self, e: np.ndarray, first: np.ndarray | None = None) -> tuple[float, int, float]:
         """:func:`cosim.algorithm.step_control.normalized_error` of ``e`` (the controller's order) and ``first`` (order
-        1) at this run's tolerance, scales and order; the limiting output's own ratio kept for messages."""
-        err, j, self.own_ratio = normalized_error(e, first, self.tol * self.scale, self.controller.order)
-        return err, j
+        1) at this run's tolerance, scales and order: (err, output, the ratio of its term the messages give)."""
+        return normalized_error(e, first, self.tol * self.scale, self.controller.order)
 
     def _plan(self, planned: float, H: int, cut: bool, ratio: float) -> None:
         """The next step (in base steps, kept as a float: flooring each product would pin a step of a
@@ -523,23 +521,24 @@ class VariableStep(CompiledMechanics, Algorithm):
         for key, values in saved.items():
             np.copyto(live[key], values)
 
-    def _at_min_step(self, k: int, H: int, err: float, j: int) -> None:
+    def _at_min_step(self, k: int, H: int, own: float, j: int) -> None:
+        """A step at the minimum step whose term of output ``j`` is ``own`` times the tolerance (> 1)."""
         if self.option_values["accept_at_min_step"] != "yes":
-            self._fail(k, H, err, j, "at the minimum step")
+            self._fail(k, H, own, j, "at the minimum step")
         comp, var = self.est_names[j]
         self.stats.accepted_at_min_step += 1
         if self.stats.accepted_at_min_step == 1:       # the others are counted (statistics, the summary at finish)
             log.warning("algorithm variable: step of %.9g s from t = %.9g s accepted at the minimum step with the "
                         "error estimate of %s.%s %.3g times the tolerance", H * self.h_ns / 1e9, self.time(k), comp,
-                        var, self.own_ratio)
+                        var, own)
         self.stats.event(self.time(k), self.time(k + H), f"{comp}.{var}")
 
-    def _fail(self, k: int, H: int, err: float, j: int, why: str):
+    def _fail(self, k: int, H: int, own: float, j: int, why: str):
         if j < 0:                       # discards only
             raise StepSizeError(f"the step from t = {self.time(k):.9g} s was discarded {why}; give a smaller "
                                 f"--min-step", None, None, self.time(k))
         comp, var = self.est_names[j]
-        raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {self.own_ratio:.3g} times "
+        raise StepSizeError(f"component '{comp}': the error estimate of output '{var}' is {own:.3g} times "
                             f"the step tolerance {self.tol:g} {why} (step {H * self.h_ns / 1e9:.9g} s from t = "
                             f"{self.time(k):.9g} s); give a smaller --min-step or --step-tolerance larger, or "
                             f"--accept-at-min-step yes", comp, var, self.time(k))

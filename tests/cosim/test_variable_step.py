@@ -410,3 +410,9 @@ def test_each_term_enters_the_controller_at_its_own_order():
         err, _, _ = normalized_error(np.zeros(2), unit * scale, unit, 2)
         assert (err <= 1.0) == (scale == 1.0)
     assert normalized_error(np.zeros(0), None, np.zeros(0), 2) == (0.0, -1, 0.0)
+    # the output whose term sets err, and that term's own ratio, where the outputs differ: output 0's doubling
+    # term 1.5, output 1's first-order term 1.4 (err 1.96) and doubling term 1.8 (below 1.96: not the one)
+    err, j, own = normalized_error(unit * [1.5, 1.8], unit * [0.0, 1.4], unit, 2)
+    assert (j, err, own) == (1, pytest.approx(1.96), pytest.approx(1.4))
+    err, j, own = normalized_error(unit * [1.5, 2.0], unit * [0.0, 1.4], unit, 2)     # the doubling term sets it
+    assert (j, err, own) == (1, pytest.approx(2.0), pytest.approx(2.0))

@@ -112,7 +112,7 @@ def test_the_readme_example_runs_in_both_engines(built_fmus, tmp_path, monkeypat
     folder, so it asks for the monolithic run: the model it asks for is built and checked here, and
     the run it gets is the session's reference of the same key (the one the README's command takes
     from the session's reference cache, tests/wetclutch/test_documented_commands_wetclutch.py),
-    not the same 25-35 s run once more."""
+    not the same monolithic run once more (wetclutch.reference_cache: its cost)."""
     given = {"HydraulicUnit.bulk_modulus": 1.2e8}
     session_reference = reference_cache.load_or_run("downshift", given)[0]
     monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")

@@ -2,6 +2,7 @@
 once per model, parameters and libraries, taken from the cache afterwards, and run anew for
 anything that changes it."""
 import json
+import os
 
 import numpy as np
 import pytest
@@ -49,19 +50,27 @@ def test_other_overrides_and_fresh_run_anew(counted, tmp_path):
         reference_cache.reference_key("charging", {"bulk_modulus": 1.3e8})
 
 
-def test_the_blas_thread_settings_are_part_of_the_key(monkeypatch):
-    """OpenBLAS's thread count changes the monolithic run's floats: a reference computed under
-    OPENBLAS_NUM_THREADS=1 is not the one of the default threads (nor of another processor count)."""
-    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
-    default = reference_cache.reference_key("charging", {})
-    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
-    one = reference_cache.reference_key("charging", {})
-    assert one != default
-    more = set(range(reference_cache._blas_threads()["cpus"] + 5))
-    monkeypatch.setattr(reference_cache.os, "sched_getaffinity", lambda pid: more, raising=False)
-    assert reference_cache.reference_key("charging", {}) not in (default, one)
-    monkeypatch.delenv("OPENBLAS_NUM_THREADS")
-    assert reference_cache.reference_key("charging", {}) != default
+def test_the_blas_settings_are_part_of_the_key(monkeypatch):
+    """OpenBLAS's thread count (and core type) changes the monolithic run's floats: a reference computed under
+    OPENBLAS_NUM_THREADS=1 is not the one of the default threads, nor of another processor count. Each variable
+    OpenBLAS reads makes other settings; the key follows the settings."""
+    default = reference_cache.blas_settings({}, 2)
+    changed = [reference_cache.blas_settings({name: "1"}, 2) for name in reference_cache.BLAS_VARIABLES]
+    assert len({repr(d) for d in [default, reference_cache.blas_settings({}, 7), *changed]}) == 2 + len(changed)
+    assert reference_cache.blas_settings({"PATH": "/bin"}, 2) == default       # other variables: the same
+    keys = set()
+    for settings in [default, reference_cache.blas_settings({}, 7), *changed]:
+        monkeypatch.setattr(reference_cache, "BLAS_SETTINGS", settings)
+        keys.add(reference_cache.reference_key("charging", {}))
+    assert len(keys) == 2 + len(changed)
+
+
+def test_the_key_does_not_follow_a_variable_changed_after_numpy_was_loaded(monkeypatch):
+    """OpenBLAS reads its variables when NumPy loads it: one changed later changes nothing of the threads in
+    use, and so nothing of the key."""
+    before = reference_cache.reference_key("charging", {})
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3" if os.environ.get("OPENBLAS_NUM_THREADS") != "3" else "4")
+    assert reference_cache.reference_key("charging", {}) == before
 
 
 def test_a_changed_source_changes_the_key(monkeypatch, tmp_path):
