@@ -361,9 +361,10 @@ class VariableStep(CompiledMechanics, Algorithm):
             err, j, own = self._error(0.5 * np.abs(self.c.Y["Real"][self.est] - before))
             if err > 1.0 and H <= self.min_q:
                 self._at_min_step(k, H, own, j)
-            if err > 1.0:
-                self.stats.reductions.append((self.time(k), err))
-            self._plan(planned, H, cut, self.controller.accepted(err))
+            ratio = self.controller.accepted(err)
+            if err > 1.0:                 # no rollback: the step stands, the next one is reduced
+                self.stats.reductions.append((self.time(k), ratio))
+            self._plan(planned, H, cut, ratio)
         self.k = k + H
         self._accept_point(self.k)
         return None
