@@ -75,14 +75,15 @@ def normalized_error(e, first, unit, q: int) -> tuple[float, int, float]:
     ``r <= 1``, as it would be entering as ``r``; the step ratios follow its order: the controller's
     ``err ** (-1 / q)`` is ``r ** -1`` on a rejection (the step that brings this term to the tolerance) and its
     growth ``r ** -0.7`` after an acceptance (entering as ``r``, ``r ** -0.5`` and ``r ** -0.35``: the square roots
-    of what the term asks for and allows)."""
+    of what the term asks for and allows). A term that is not a number (an output NaN in one of the attempt's
+    steps only) counts as infinite: the attempt is rejected, never accepted by ``err <= 1`` being false."""
     if not len(e):
         return 0.0, -1, 0.0
-    r = e / unit
+    r = np.where(np.isnan(e), np.inf, e / unit)
     if first is None:
         j = int(np.argmax(r))
         return float(r[j]), j, float(r[j])
-    r1 = first / unit
+    r1 = np.where(np.isnan(first), np.inf, first / unit)
     err = np.maximum(r, r1 ** q)
     j = int(np.argmax(err))
     return float(err[j]), j, float(r1[j] if r1[j] ** q > r[j] else r[j])

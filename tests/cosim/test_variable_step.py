@@ -11,7 +11,7 @@ import pytest
 
 import cosim
 from cfmu_build import chain_system, oscillator_exact, oscillator_system
-from cosim.algorithm.step_control import (SAFETY, PIController, halved, normalized_error, read_schedule, refinement,
+from cosim.algorithm.step_control import (MIN_RATIO, SAFETY, PIController, halved, normalized_error, read_schedule, refinement,
                                          write_schedule)
 from cosim.algorithm.variable_step import StepSizeError
 from cosim.algorithm.error_estimate import compare
@@ -416,3 +416,14 @@ def test_each_term_enters_the_controller_at_its_own_order():
     assert (j, err, own) == (1, pytest.approx(1.96), pytest.approx(1.4))
     err, j, own = normalized_error(unit * [1.5, 2.0], unit * [0.0, 1.4], unit, 2)     # the doubling term sets it
     assert (j, err, own) == (1, pytest.approx(2.0), pytest.approx(2.0))
+
+
+def test_an_estimate_that_is_not_a_number_rejects_the_attempt():
+    """An output NaN in one of the attempt's steps (the coarse one, say) makes its term NaN: that is an infinite
+    error, so the attempt is retried smaller (at the minimum step: reported), not accepted because NaN <= 1 and
+    NaN > 1 are both false; the other outputs' finite terms do not hide it."""
+    unit = np.array([1e-3, 2e-3])
+    for e, first, nan_at in (([np.nan, 0.0], None, 0), ([0.0, 0.5e-3], [np.nan, 0.0], 0), ([0.0, np.nan], [0.0, 0.0], 1)):
+        err, j, own = normalized_error(np.array(e), None if first is None else np.array(first), unit, 2)
+        assert (err, j, own) == (np.inf, nan_at, np.inf)
+        assert PIController(2).rejected(err) == MIN_RATIO
