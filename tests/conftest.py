@@ -14,7 +14,18 @@ import shutil
 import sys
 import tempfile
 
-import user_cache
+# OpenBLAS (NumPy's and SciPy's wheels each bring one) starts a thread per further core at import, which
+# spins for 2^28 cycles (about 0.1 s) waiting for work before it sleeps, and again after each threaded call:
+# 0.2-0.25 s of CPU in each of the few hundred Python processes of a session that import NumPy and SciPy
+# (each xdist worker, each `cosim` or `wetclutch` command a test starts, each isolated FMU's worker), on a
+# 2-core machine taken from the other worker. 2^4 cycles instead, set before anything imports NumPy and
+# inherited by every process the session starts: the thread count is unchanged, so the floats are too
+# (the monolithic downshift's result arrays have the same sha256 either way: f6bb80150d0179dd...; the
+# thread count itself would change them, wetclutch.reference_cache.blas_settings); the quick pass took
+# 262 s of CPU instead of 310 s (2 min 29 s instead of 2 min 50 s, back to back)
+os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
+
+import user_cache  # noqa: E402
 
 #: pytest-xdist's workers (``-n 2``) share the session's build folder of the controlling process (they
 #: inherit its environment): the FMUs are built and the references run once per session, under the file
