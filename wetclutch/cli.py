@@ -16,7 +16,11 @@ and every recorded variable against time, with the reference's: :mod:`cosim.outp
 prints the KPI table. A co-simulated run also runs the monolithic reference
 (unless ``--no-reference``) for the overlay figure and the table's reference column; it is kept
 in ``build/cache/references/`` and taken from there while the model, the parameters and the
-libraries are unchanged (``wetclutch.reference_cache``; ``--fresh-reference`` runs it anew).
+libraries are unchanged (``wetclutch.reference_cache``; ``--fresh-reference`` runs it anew). A
+monolithic run at the reference's tolerance (``--rtol`` at its default) is that reference: taken
+from the same cache (said on stderr, and in ``kpis.json`` and ``run.json``: ``reference_cache``
+``hit``; ``wall_time_s`` is the solver's wall time, for a hit the original solve's), else solved
+and stored (``stored``); another ``--rtol`` is solved and not kept (``off``).
 Usage errors (a bad value, an unknown ``--set`` name, an unusable output folder) are one line
 on stderr and exit code 2, before anything runs. Ctrl-C (or SIGTERM, SIGHUP) in any phase (the FMU
 build, the co-simulation, the monolithic run or reference, the KPIs and plots) ends the command with
@@ -142,7 +146,8 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
         p.add_argument("--set", dest="overrides", action="append", type=_parse_set, default=[],
                        metavar="NAME=VALUE", help="override a parameter (SI units); repeatable; NAME below")
         p.add_argument("--rtol", type=_positive, default=scenarios.REFERENCE_RTOL,
-                       help="monolithic: relative tolerance of the solver (default: %(default)g, MODEL.md 13)")
+                       help="monolithic: relative tolerance of the solver (default: %(default)g, MODEL.md 13: "
+                            "the reference, kept in build/cache/references; another value is solved, not kept)")
         # the co-simulation's flags: the run options (cosim.run_options) and the algorithms' (registry)
         add_run_options(p, RUN_OPTIONS, defaults={"step_size": cosimulation.DEFAULT_STEP}, prefix="cosim: ")
         if name == "downshift":
@@ -155,9 +160,10 @@ def build_parser(algorithm: str | None = None) -> argparse.ArgumentParser:
         p.add_argument("--no-reference", action="store_true",
                        help="cosim: do not run the monolithic reference (no overlay figure)")
         p.add_argument("--fresh-reference", action="store_true",
-                       help="cosim: run the monolithic reference anew instead of taking it from "
-                            "build/cache/references (kept there while the model, the parameters "
-                            "and the libraries are unchanged)")
+                       help="solve the monolithic reference (cosim: the one compared with; monolithic: "
+                            "the run itself) anew instead of taking it from build/cache/references, "
+                            "and keep it there (kept while the model, the parameters and the libraries "
+                            "are unchanged)")
         p.add_argument("--quiet", "-q", action="store_true", help="print no progress, only the KPI table")
         p.add_argument("--no-plots", action="store_true", help="write no PNG plots and no report.html")
     sub.add_parser("parameters", help="list the nominal parameter set (SI units)",
@@ -256,13 +262,31 @@ def run_scenario(args) -> int:
         release_results_dir(folder)       # the folder's lock, held from the claim (cosim.output.outputs)
 
 
+def _monolithic_run(args, overrides: "override_model.Overrides", run_info: dict, log, progress):
+    """The monolithic run: at the reference's tolerance (``--rtol`` at its default) the reference cache's,
+    solved and stored when it does not hold it or ``--fresh-reference`` (:mod:`wetclutch.reference_cache`);
+    at another ``--rtol`` solved, the cache untouched (not the reference: nothing else would read it, and a
+    tolerance study times the solver). ``run_info["reference_cache"]``: ``hit``, ``stored`` (solved now, kept)
+    or ``off`` (solved, not kept); ``reference_cache_file``: the file that holds it."""
+    if args.rtol != scenarios.REFERENCE_RTOL:
+        run_info["reference_cache"] = "off"
+        return scenarios.SCENARIOS[args.command](overrides, rtol=args.rtol, progress=progress)
+    entry = reference_cache.load_or_run_entry(args.command, overrides, fresh=args.fresh_reference, log=log,
+                                              progress=progress)
+    run_info["reference_cache"] = "hit" if entry.cached else "stored" if entry.path is not None else "off"
+    if entry.path is not None:
+        run_info["reference_cache_file"] = str(entry.path)
+    return entry.run
+
+
 def _run_monolithic(args, overrides: "override_model.Overrides", folder: Path, run_info: dict) -> int:
+    log = None if args.quiet else (lambda m: print(f"[{args.command}] {m}", file=sys.stderr, flush=True))
     progress = None if args.quiet else _Progress(args.command)
     run_info["rtol"] = args.rtol
-    if not args.quiet:
-        print(f"[{args.command}] running on the {args.engine} engine; results in {folder}", file=sys.stderr)
+    if log:
+        log(f"running on the {args.engine} engine; results in {folder}")
     try:
-        run = scenarios.SCENARIOS[args.command](overrides, rtol=args.rtol, progress=progress)
+        run = _monolithic_run(args, overrides, run_info, log, progress)
     except KeyboardInterrupt as exc:       # blocks.SimulationInterrupted: the rows so far
         partial = getattr(exc, "result", None)
         if partial is not None:
@@ -302,7 +326,8 @@ def _run_monolithic(args, overrides: "override_model.Overrides", folder: Path, r
         except KeyboardInterrupt as exc:
             return _interrupted(args, folder, run_info, run.kpis, "the plots", exc, "the results and KPIs are")
     print(report.format_kpi_table(run.kpis))
-    print(f"\nrun time {run.result.stats.wall_time_s:.1f} s; results in {folder}")
+    taken = " (the solve's; this run taken from the reference cache)" if run_info["reference_cache"] == "hit" else ""
+    print(f"\nrun time {run.result.stats.wall_time_s:.1f} s{taken}; results in {folder}")
     return 0
 
 

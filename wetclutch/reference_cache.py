@@ -21,8 +21,9 @@ reads what it stored; each file is written under a temporary name and moved into
 ``os.replace``, so a reader never sees half a file. The cache is a build output (``/build/``
 is ignored by git); deleting it is always safe.
 
-``wetclutch downshift --engine monolithic`` always runs the solver: it is the reference run
-itself, timed.
+``wetclutch downshift --engine monolithic`` (and ``charging``) at the reference's solver settings
+(``--rtol`` at its default) is the reference run itself: it is taken from the same cache, and a run it
+solves is stored there; ``--fresh-reference`` solves it anew (and stores it) in both engines.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ import os
 import pickle
 import platform
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -45,7 +47,7 @@ from . import scenarios, systems
 from fmu.build import hash_sources
 from .overrides import Overrides, resolved
 
-__all__ = ["CACHE_DIR", "reference_key", "load_or_run"]
+__all__ = ["CACHE_DIR", "reference_key", "load_or_run", "load_or_run_entry", "Entry"]
 
 CACHE_DIR = systems.BUILD_DIR / "cache" / "references"
 #: the packages whose sources the reference runs are made of
@@ -87,20 +89,43 @@ BLAS_SETTINGS = blas_settings(os.environ, len(os.sched_getaffinity(0)) if hasatt
                               else os.cpu_count())
 
 
+@dataclass(frozen=True)
+class Entry:
+    """A reference run and where it came from: ``cached``, taken from the cache; ``path``, the cache
+    file that holds it (None: not kept, the cache could not be used or written, as said in the log)."""
+
+    run: "scenarios.ScenarioRun"
+    cached: bool
+    path: Path | None
+
+
 def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,
                 cache_dir: str | Path | None = None, fresh: bool = False, tight: bool = False,
-                log: Callable[[str], None] | None = None) -> tuple["scenarios.ScenarioRun", bool]:
+                log: Callable[[str], None] | None = None,
+                progress: Callable[[float, float], None] | None = None) -> tuple["scenarios.ScenarioRun", bool]:
     """The reference run of ``scenario`` (a key of :data:`scenarios.SCENARIOS`) with
     ``overrides``: (run, True) from the cache, or (run, False) run now and stored (``fresh``:
     always run now; ``tight``: at :data:`wetclutch.scenarios.TIGHT`, the convergence studies'
-    reference, cached under its own key). ``cache_dir``: default :data:`CACHE_DIR`. Exceptions of
-    the run itself pass through; nothing is stored then."""
+    reference, cached under its own key). ``cache_dir``: default :data:`CACHE_DIR`; ``progress``:
+    the scenario's progress callback ``(fraction, t)`` while it runs. Exceptions of the run itself
+    (a failure, Ctrl-C) pass through; nothing is stored then. :func:`load_or_run_entry` says where
+    the run is kept too."""
+    entry = load_or_run_entry(scenario, overrides, cache_dir=cache_dir, fresh=fresh, tight=tight, log=log,
+                              progress=progress)
+    return entry.run, entry.cached
+
+
+def load_or_run_entry(scenario: str, overrides: Overrides | Mapping[str, float] | None = None, *,
+                      cache_dir: str | Path | None = None, fresh: bool = False, tight: bool = False,
+                      log: Callable[[str], None] | None = None,
+                      progress: Callable[[float, float], None] | None = None) -> Entry:
+    """:func:`load_or_run` as an :class:`Entry`: the run, whether it came from the cache, and the file."""
     if scenario not in scenarios.SCENARIOS:
         raise ValueError(f"no scenario '{scenario}' (the scenarios are {', '.join(scenarios.SCENARIOS)})")
     overrides = resolved(scenario, overrides)
     folder = Path(CACHE_DIR if cache_dir is None else cache_dir)
     path = folder / f"{scenario}-{reference_key(scenario, overrides, tight)}.pickle"
-    solver = scenarios.TIGHT if tight else {}
+    keywords = {**(scenarios.TIGHT if tight else {}), **({"progress": progress} if progress is not None else {})}
     # one process computes a reference at a time; another one that wants the same waits, then reads it
     wait = (lambda m: log(f"{m} (it computes the same reference)")) if log else None
     with contextlib.ExitStack() as held:
@@ -109,16 +134,16 @@ def load_or_run(scenario: str, overrides: Overrides | Mapping[str, float] | None
         except OSError as exc:
             if log:
                 log(f"cannot use the reference cache {path.parent} ({exc.strerror or exc}); running the reference")
-            return scenarios.SCENARIOS[scenario](overrides, **solver), False
+            return Entry(scenarios.SCENARIOS[scenario](overrides, **keywords), False, None)
         if not fresh and path.is_file():
             run = _load(path, scenario, log)
             if run is not None:
-                return run, True
+                return Entry(run, True, path)
         if log:
-            log("running the monolithic reference for comparison (kept for the next runs)")
-        run = scenarios.SCENARIOS[scenario](overrides, **solver)
-        _store(path, run, log)
-    return run, False
+            log(f"running the monolithic reference (kept in {path.parent} for the next runs)")
+        run = scenarios.SCENARIOS[scenario](overrides, **keywords)
+        stored = _store(path, run, log)
+    return Entry(run, False, path if stored else None)
 
 
 def _load(path: Path, scenario: str, log) -> "scenarios.ScenarioRun | None":
@@ -126,19 +151,21 @@ def _load(path: Path, scenario: str, log) -> "scenarios.ScenarioRun | None":
     try:
         with open(path, "rb") as f:
             run = pickle.load(f)
-        if isinstance(run, scenarios.ScenarioRun) and run.name == scenario:
-            if log:
-                log(f"the monolithic reference from the cache ({path})")
-            return run
+        if not (isinstance(run, scenarios.ScenarioRun) and run.name == scenario):
+            return None
     except Exception as exc:  # a damaged or foreign file: run anew, replace it
         if log:
             log(f"cannot read the cached reference {path} ({type(exc).__name__}: {exc}); running it anew")
-    return None
+        return None
+    if log:
+        log(f"the monolithic run from the reference cache ({path}; solved in {run.result.stats.wall_time_s:.1f} s); "
+            f"--fresh-reference solves it again")
+    return run
 
 
-def _store(path: Path, run, log) -> None:
-    """Write ``run`` to ``path`` atomically (a temporary file, then renamed); a cache that
-    cannot be written is reported and skipped: the run itself is not lost."""
+def _store(path: Path, run, log) -> bool:
+    """Write ``run`` to ``path`` atomically (a temporary file, then renamed): True; a cache that
+    cannot be written is reported and skipped (False): the run itself is not lost."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
@@ -152,3 +179,5 @@ def _store(path: Path, run, log) -> None:
     except OSError as exc:
         if log:
             log(f"cannot keep the reference in {path.parent} ({exc}); it is run again next time")
+        return False
+    return True
