@@ -449,13 +449,12 @@ def test_a_tampered_table_is_set_aside_and_its_runs_computed_again(osc_dir, tmp_
     assert again.complete and again.computed == 0 and again.skipped == 3
 
 
-def test_wetclutch_results_are_named_in_the_manifest_and_never_written_through_a_link(tmp_path, monkeypatch,
-                                                                                     charging_reference):
+def test_wetclutch_results_are_named_in_the_manifest_and_never_written_through_a_link(tmp_path, charging_reference):
     """The `wetclutch` command's files (time series, run.json, kpis.json, the plots) are all in
     run.json's `files`; a plot name planted as a link is replaced, its target untouched; --overwrite
-    removes them and keeps the user's own plot."""
-    from wetclutch import cli, scenarios
-    monkeypatch.setitem(scenarios.SCENARIOS, "charging", lambda overrides, **kw: charging_reference)
+    removes them and keeps the user's own plot. (The monolithic run: the session's reference, from the
+    reference cache.)"""
+    from wetclutch import cli
     target = tmp_path / "precious.png"
     target.write_bytes(b"mine")
     out = tmp_path / "run"

@@ -47,10 +47,11 @@ def test_failures_exit_1_in_both(tmp_path, c_fmus):
 
 def test_ctrl_c_of_the_monolithic_run_exits_130_in_one_line(tmp_path):
     """The monolithic solver has no stop handling of its own: Ctrl-C ends wetclutch with 130, as
-    cosim, and one line instead of a traceback."""
+    cosim, and one line instead of a traceback (``--fresh-reference``: the solver runs, the session's
+    reference cache may hold the run)."""
     proc = subprocess.Popen([sys.executable, "-m", "wetclutch.cli", "downshift", "--engine", "monolithic",
-                             "--no-plots", "--output", str(tmp_path / "out")], stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path)
+                             "--fresh-reference", "--no-plots", "--output", str(tmp_path / "out")],
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     try:
         line = proc.stderr.readline()                 # "[downshift] running on the monolithic engine ..."
         assert "running on the monolithic engine" in line

@@ -3,6 +3,7 @@ timeseries.csv with the header as its first line, timeseries.parquet with the un
 metadata, run.json with the units, and kpis.json."""
 import csv
 import json
+import re
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -71,3 +72,110 @@ def test_same_files_as_the_cosimulation(built_fmus, monolithic_charging, tmp_pat
     names = {p.name for p in out.iterdir()}
     assert names == {p.name for p in monolithic_charging.iterdir()}
     assert {"timeseries.csv", "timeseries.parquet", "run.json", "kpis.json"} <= names
+
+
+# ---- the monolithic run through the reference cache (issue 24 item 2) ------------------------------------
+
+def _files_of_a_run(folder):
+    """Every file of a run by name: the JSON files parsed, without what says when the run started and where
+    it came from (``started``, ``reference_cache``); report.html without those rows of its settings table,
+    its folder's name and the figure's random element id; the others as bytes."""
+    files = {}
+    for path in sorted(folder.iterdir()):
+        if path.suffix == ".json":
+            payload = json.loads(path.read_text())
+            for record in (payload, payload.get("run", {})):
+                for key in ("started", "reference_cache"):
+                    record.pop(key, None)
+            files[path.name] = payload
+        elif path.suffix == ".html":
+            text = path.read_text().replace(str(folder), "FOLDER")
+            text = re.sub(r"<tr><td>(started|reference_cache)</td><td>[^<]*</td></tr>", "", text)
+            files[path.name] = re.sub(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", "ID", text)
+        else:
+            files[path.name] = path.read_bytes()
+    return files
+
+
+def test_a_run_from_the_cache_writes_what_the_solve_wrote(tmp_path, monkeypatch, capsys):
+    """``--fresh-reference`` solves (the progress lines) and stores the run; the next run takes it from the
+    cache, says so on stderr and in its last line, and writes the solve's files: the time series and the
+    plots to the byte, run.json and kpis.json (the KPIs, the solver's statistics, ``wall_time_s``: the
+    solve's) but for when it started and ``reference_cache``, report.html but for its folder."""
+    from wetclutch import reference_cache
+    monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")     # the solve stored here
+    solved, taken = tmp_path / "solved", tmp_path / "taken"
+    assert cli.main(["charging", "--engine", "monolithic", "--fresh-reference", "--output", str(solved)]) == 0
+    out, err = capsys.readouterr()
+    assert " %  t = " in err and "from the reference cache" not in err + out
+    assert cli.main(["charging", "--engine", "monolithic", "--output", str(taken)]) == 0
+    out, err = capsys.readouterr()
+    (cache_file,) = (tmp_path / "cache").glob("*.pickle")
+    wall = json.loads((solved / "kpis.json").read_text())["run"]["wall_time_s"]
+    assert f"[charging] the monolithic run from the reference cache ({cache_file}; solved in {wall:.1f} s); " \
+           f"--fresh-reference solves it again" in err.splitlines()
+    assert " %  t = " not in err
+    assert out.splitlines()[-1] == (f"run time {wall:.1f} s (the solve's; this run taken from the reference cache); "
+                                    f"results in {taken}")
+    runs = [json.loads((f / "kpis.json").read_text())["run"] for f in (solved, taken)]
+    assert [r["reference_cache"] for r in runs] == ["stored", "hit"]
+    assert [r["reference_cache_file"] for r in runs] == [str(cache_file)] * 2
+    assert json.loads((taken / "run.json").read_text())["reference_cache"] == "hit"
+    assert any(name.endswith(".png") for name in _files_of_a_run(taken)) and (taken / "report.html").is_file()
+    assert _files_of_a_run(taken) == _files_of_a_run(solved)
+
+
+def test_another_tolerance_is_solved_and_not_kept(tmp_path, monkeypatch, capsys, charging_reference):
+    """``--rtol`` other than the reference's: the scenario runs at it, the cache is neither read nor
+    written (``reference_cache: off``); ``--quiet`` prints nothing on stderr."""
+    from wetclutch import reference_cache, scenarios
+    monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")
+    calls = []
+    monkeypatch.setitem(scenarios.SCENARIOS, "charging", lambda overrides, **kw: calls.append(kw) or charging_reference)
+    out = tmp_path / "run"
+    assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--no-plots", "--rtol", "1e-7",
+                     "--output", str(out)]) == 0
+    assert calls == [{"rtol": 1e-7, "progress": None}] and not (tmp_path / "cache").exists()
+    assert capsys.readouterr().err == ""
+    info = json.loads((out / "kpis.json").read_text())["run"]
+    assert info["reference_cache"] == "off" and info["rtol"] == 1e-7 and "reference_cache_file" not in info
+
+
+class _CtrlCAtTheFirstProgress:
+    """The progress callback of the command (cli._Progress) replaced by a Ctrl-C at its first call (after the
+    solver's first interval between time events: the charging test's first is most of the run)."""
+
+    def __init__(self, label):
+        pass
+
+    def __call__(self, fraction, t):
+        raise KeyboardInterrupt
+
+
+def test_a_solve_interrupted_stores_nothing(tmp_path, monkeypatch, charging_reference):
+    """Ctrl-C in a solve that goes into the cache: the rows up to it are written as before (the solve's
+    first rows), the cache gets no file; with ``--fresh-reference`` the entry it held stays as it was
+    (nothing half-written replaces it)."""
+    import pickle
+    from wetclutch import reference_cache
+    cache = tmp_path / "cache"
+    monkeypatch.setattr(reference_cache, "CACHE_DIR", cache)
+    monkeypatch.setattr(cli, "_Progress", _CtrlCAtTheFirstProgress)
+    kept = cache / f"charging-{reference_cache.reference_key('charging', {})}.pickle"
+    for extra in ([], ["--fresh-reference"]):
+        out = tmp_path / f"run{len(extra)}"
+        assert cli.main(["charging", "--engine", "monolithic", "--no-plots", "--output", str(out), *extra]) == 130
+        info = json.loads((out / "kpis.json").read_text())["run"]
+        assert info["status"] == "interrupted" and info["interrupted_during"] == "the monolithic run"
+        record = json.loads((out / "run.json").read_text())
+        assert record["status"] == "interrupted" and 0 < record["end_time"] < 0.4
+        table, ref = read_timeseries(out), charging_reference.result
+        n = len(table)
+        assert record["rows"] == n and 10 < n < len(ref) and np.array_equal(table.time, ref.time[:n])
+        assert np.allclose(table["charging.hydraulics.chamber.pressure"],
+                           ref["charging.hydraulics.chamber.pressure"][:n], rtol=1e-9, atol=1e-9)
+        if not extra:
+            assert [p.name for p in cache.iterdir() if not p.name.startswith(".")] == []    # the lock only
+            kept.write_bytes(pickle.dumps(charging_reference))     # an entry, for the --fresh-reference run
+    assert kept.read_bytes() == pickle.dumps(charging_reference)
+    assert [p.name for p in cache.iterdir() if not p.name.startswith(".")] == [kept.name]

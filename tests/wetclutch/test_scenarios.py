@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from blocks import ParameterError, simulate
-from wetclutch import cli, scenarios
+from wetclutch import cli, reference_cache, scenarios
 
 
 @pytest.fixture(scope="module")
@@ -107,10 +107,14 @@ def test_cli_refuses_a_bad_parameter_with_its_name(tmp_path, capsys):
 
 def test_cli_failed_run_keeps_partial_results(tmp_path, capsys, monkeypatch):
     # a simulator that tolerates no event fails at the piston's lift-off from
-    # pack C (0.4 ms): the run must still leave what it computed and the error
+    # pack C (0.4 ms): the run must still leave what it computed and the error. The reference cache is
+    # the test's own (empty: the run is solved; nothing the changed simulator computes may go into the
+    # session's cache under the real model's key), and a failed solve stores nothing in it.
     monkeypatch.setattr(scenarios, "simulate", functools.partial(simulate, max_events_per_interval=0))
+    monkeypatch.setattr(reference_cache, "CACHE_DIR", tmp_path / "cache")
     out = tmp_path / "fail"
     assert cli.main(["charging", "--engine", "monolithic", "--quiet", "--output", str(out)]) == 1
+    assert [p.name for p in (tmp_path / "cache").iterdir() if not p.name.startswith(".")] == []
     assert "simulation failed: t = 0.000" in capsys.readouterr().err
     payload = json.loads((out / "kpis.json").read_text())
     assert payload["run"]["status"] == "failed" and "more than 0 events" in payload["run"]["error"]

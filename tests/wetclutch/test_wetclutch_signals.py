@@ -80,10 +80,14 @@ def _one_interrupt_line(code, lines, phase):
 
 
 def test_ctrl_c_in_the_monolithic_run_keeps_its_rows(downshift_reference, tmp_path):
-    """The rows up to the interruption are the reference's first rows (the same solver, the same grid)."""
+    """The rows up to the interruption are the reference's first rows (the same solver, the same grid);
+    ``--fresh-reference``: the solver runs (the session's reference cache holds the run), and the cache's
+    entry stays whole (nothing half-written replaces it)."""
     from cosim import read_timeseries
+    from wetclutch import reference_cache
     out = tmp_path / "mono"
-    proc, lines, reader = _start("downshift", "--engine", "monolithic", "--output", out, "--no-plots")
+    proc, lines, reader = _start("downshift", "--engine", "monolithic", "--output", out, "--no-plots",
+                                 "--fresh-reference")
     code, lines, stdout = _interrupt_when(proc, lines, reader, " %  t = ")      # the first progress line
     _one_interrupt_line(code, lines, "the monolithic run")
     kpis = json.loads((out / "kpis.json").read_text())
@@ -97,6 +101,8 @@ def test_ctrl_c_in_the_monolithic_run_keeps_its_rows(downshift_reference, tmp_pa
     assert np.array_equal(table.time, ref.time[:n])
     for name in ("downshift.hydraulics.chamber.pressure", "downshift.driveline.motor_speed"):
         assert np.allclose(table[name], ref[name][:n], rtol=1e-9, atol=1e-9)
+    kept = reference_cache.load_or_run_entry("downshift")
+    assert kept.cached and np.array_equal(kept.run.result.data, ref.data)
 
 
 def test_ctrl_c_in_the_fmu_build_is_one_line(tmp_path):

@@ -5,12 +5,13 @@ import json
 
 import pytest
 
-from wetclutch import cli, cosimulation, scenarios
+from wetclutch import cli, cosimulation, reference_cache, scenarios
 
 
 @pytest.fixture
 def nothing_runs(monkeypatch, tmp_path):
-    """Work in an empty folder; any engine call fails the test."""
+    """Work in an empty folder; any engine call fails the test (the monolithic run taken from the
+    reference cache too)."""
     monkeypatch.chdir(tmp_path)
 
     def forbidden(*args, **kwargs):
@@ -20,6 +21,7 @@ def nothing_runs(monkeypatch, tmp_path):
         monkeypatch.setattr(cosimulation, name, forbidden)
     monkeypatch.setitem(scenarios.SCENARIOS, "downshift", forbidden)
     monkeypatch.setitem(scenarios.SCENARIOS, "charging", forbidden)
+    monkeypatch.setattr(reference_cache, "load_or_run_entry", forbidden)
     return tmp_path
 
 
@@ -91,8 +93,8 @@ def test_an_out_of_range_value_is_refused_before_the_run(nothing_runs, capsys, e
     assert not (nothing_runs / "results").exists()
 
 
-def test_a_folder_with_results_needs_overwrite(tmp_path, capsys, monkeypatch, charging_reference):
-    monkeypatch.setitem(scenarios.SCENARIOS, "charging", lambda overrides, **kw: charging_reference)
+def test_a_folder_with_results_needs_overwrite(tmp_path, capsys, charging_reference):
+    """(The monolithic run: the session's reference, from the reference cache.)"""
     out = tmp_path / "run"
     out.mkdir()
     (out / "timeseries.csv").write_text("time,old\n0,1\n")
@@ -107,8 +109,8 @@ def test_a_folder_with_results_needs_overwrite(tmp_path, capsys, monkeypatch, ch
 
 def test_default_folders_of_one_second_are_distinct(tmp_path, capsys, monkeypatch, charging_reference):
     """Runs started in the same second get results/charging-<stamp> and -<stamp>-2: the folders
-    of the next seconds exist already (another run's), so a run that took one would show here."""
-    monkeypatch.setitem(scenarios.SCENARIOS, "charging", lambda overrides, **kw: charging_reference)
+    of the next seconds exist already (another run's), so a run that took one would show here.
+    (The monolithic runs: the session's reference, from the reference cache.)"""
     monkeypatch.chdir(tmp_path)
     now = dt.datetime.now()
     taken = [tmp_path / "results" / f"charging-{now + dt.timedelta(seconds=s):%Y%m%d-%H%M%S}" for s in range(5)]
