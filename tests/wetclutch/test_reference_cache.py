@@ -98,6 +98,33 @@ def test_a_damaged_cache_file_is_run_anew_and_replaced(counted, charging_referen
     assert cached and len(counted) == 2
 
 
+def test_the_progress_callback_reaches_the_run_and_the_entry_names_its_file(monkeypatch, charging_reference,
+                                                                             tmp_path):
+    """``progress`` is passed to the scenario (the monolithic engine's progress lines), not when None (a
+    scenario without one still runs); the entry names the file that holds the run, or None when the cache
+    cannot be used (a folder that is a file)."""
+    calls = []
+
+    def run(overrides, **kw):
+        calls.append(kw)
+        return charging_reference
+
+    monkeypatch.setitem(scenarios.SCENARIOS, "charging", run)
+    entry = reference_cache.load_or_run_entry("charging", cache_dir=tmp_path, progress=print)
+    assert calls == [{"progress": print}] and not entry.cached
+    assert entry.path == tmp_path / f"charging-{reference_cache.reference_key('charging', {})}.pickle"
+    assert entry.path.is_file()
+    again = reference_cache.load_or_run_entry("charging", cache_dir=tmp_path, progress=print)
+    assert again.cached and again.path == entry.path and len(calls) == 1
+    _, cached = reference_cache.load_or_run("charging", {}, cache_dir=tmp_path, fresh=True)
+    assert not cached and calls[-1] == {}
+    (tmp_path / "file").write_text("")
+    messages = []
+    lost = reference_cache.load_or_run_entry("charging", cache_dir=tmp_path / "file", log=messages.append)
+    assert lost.run is charging_reference and not lost.cached and lost.path is None
+    assert any("cannot use the reference cache" in m for m in messages)
+
+
 def test_an_unknown_scenario_is_refused(tmp_path):
     with pytest.raises(ValueError, match="no scenario 'upshift'.*downshift"):
         reference_cache.load_or_run("upshift", {}, cache_dir=tmp_path)
