@@ -118,10 +118,11 @@ PARTS = ("monolithic", "wetclutch", "other")
 
 
 def part(argv: list[str]) -> str:
-    """Which of :data:`PARTS` runs the command ``argv``: the monolithic ``wetclutch`` runs (the solver,
-    never taken from the reference cache), the other ``wetclutch`` commands (the co-simulations and, when
-    the reference cache does not hold them yet, their references: :mod:`wetclutch.reference_cache`),
-    and the others (``build_fmu.py``, ``cosim``: 20-60 s together)."""
+    """Which of :data:`PARTS` runs the command ``argv``: the monolithic ``wetclutch`` runs (the solver when
+    the reference cache does not hold the run yet, 25-40 s each, else taken from there), the other
+    ``wetclutch`` commands (the co-simulations and, when the reference cache does not hold them yet, their
+    references: :mod:`wetclutch.reference_cache`), and the others (``build_fmu.py``, ``cosim``: 20-60 s
+    together)."""
     if argv[0] == "wetclutch":
         return "monolithic" if "monolithic" in argv else "wetclutch"
     return "other"

@@ -20,7 +20,8 @@ libraries are unchanged (``wetclutch.reference_cache``; ``--fresh-reference`` ru
 monolithic run at the reference's tolerance (``--rtol`` at its default) is that reference: taken
 from the same cache (said on stderr, and in ``kpis.json`` and ``run.json``: ``reference_cache``
 ``hit``; ``wall_time_s`` is the solver's wall time, for a hit the original solve's), else solved
-and stored (``stored``); another ``--rtol`` is solved and not kept (``off``).
+and stored (``stored``); another ``--rtol`` is solved and not kept (``off``, as when the cache cannot
+be used: said on stderr).
 Usage errors (a bad value, an unknown ``--set`` name, an unusable output folder) are one line
 on stderr and exit code 2, before anything runs. Ctrl-C (or SIGTERM, SIGHUP) in any phase (the FMU
 build, the co-simulation, the monolithic run or reference, the KPIs and plots) ends the command with
