@@ -141,18 +141,19 @@ def test_another_tolerance_is_solved_and_not_kept(tmp_path, monkeypatch, capsys,
     assert info["reference_cache"] == "off" and info["rtol"] == 1e-7 and "reference_cache_file" not in info
 
 
-class _CtrlCAtTheFirstProgress:
-    """The progress callback of the command (cli._Progress) replaced by a Ctrl-C at its first call (after the
-    solver's first interval between time events: the charging test's first is most of the run)."""
+class _CtrlCAt10ms:
+    """The progress callback of the command (cli._Progress) replaced by a Ctrl-C once the run is 10 ms in
+    (it is called after each interval between time events: the downshift's controller samples every 1 ms)."""
 
     def __init__(self, label):
         pass
 
     def __call__(self, fraction, t):
-        raise KeyboardInterrupt
+        if t >= 0.01:
+            raise KeyboardInterrupt
 
 
-def test_a_solve_interrupted_stores_nothing(tmp_path, monkeypatch, charging_reference):
+def test_a_solve_interrupted_stores_nothing(tmp_path, monkeypatch, downshift_reference):
     """Ctrl-C in a solve that goes into the cache: the rows up to it are written as before (the solve's
     first rows), the cache gets no file; with ``--fresh-reference`` the entry it held stays as it was
     (nothing half-written replaces it)."""
@@ -160,22 +161,22 @@ def test_a_solve_interrupted_stores_nothing(tmp_path, monkeypatch, charging_refe
     from wetclutch import reference_cache
     cache = tmp_path / "cache"
     monkeypatch.setattr(reference_cache, "CACHE_DIR", cache)
-    monkeypatch.setattr(cli, "_Progress", _CtrlCAtTheFirstProgress)
-    kept = cache / f"charging-{reference_cache.reference_key('charging', {})}.pickle"
+    monkeypatch.setattr(cli, "_Progress", _CtrlCAt10ms)
+    kept = cache / f"downshift-{reference_cache.reference_key('downshift', {})}.pickle"
     for extra in ([], ["--fresh-reference"]):
         out = tmp_path / f"run{len(extra)}"
-        assert cli.main(["charging", "--engine", "monolithic", "--no-plots", "--output", str(out), *extra]) == 130
+        assert cli.main(["downshift", "--engine", "monolithic", "--no-plots", "--output", str(out), *extra]) == 130
         info = json.loads((out / "kpis.json").read_text())["run"]
         assert info["status"] == "interrupted" and info["interrupted_during"] == "the monolithic run"
         record = json.loads((out / "run.json").read_text())
-        assert record["status"] == "interrupted" and 0 < record["end_time"] < 0.4
-        table, ref = read_timeseries(out), charging_reference.result
+        assert record["status"] == "interrupted" and 0.009 < record["end_time"] < 0.02
+        table, ref = read_timeseries(out), downshift_reference.result
         n = len(table)
         assert record["rows"] == n and 10 < n < len(ref) and np.array_equal(table.time, ref.time[:n])
-        assert np.allclose(table["charging.hydraulics.chamber.pressure"],
-                           ref["charging.hydraulics.chamber.pressure"][:n], rtol=1e-9, atol=1e-9)
+        for name in ("downshift.hydraulics.chamber.pressure", "downshift.driveline.motor_speed"):
+            assert np.allclose(table[name], ref[name][:n], rtol=1e-9, atol=1e-9)
         if not extra:
             assert [p.name for p in cache.iterdir() if not p.name.startswith(".")] == []    # the lock only
-            kept.write_bytes(pickle.dumps(charging_reference))     # an entry, for the --fresh-reference run
-    assert kept.read_bytes() == pickle.dumps(charging_reference)
+            kept.write_bytes(pickle.dumps(downshift_reference))    # an entry, for the --fresh-reference run
+    assert kept.read_bytes() == pickle.dumps(downshift_reference)
     assert [p.name for p in cache.iterdir() if not p.name.startswith(".")] == [kept.name]
