@@ -26,7 +26,6 @@ tests and for C written elsewhere, from a folder per component (``generated=``).
 """
 from __future__ import annotations
 
-import atexit
 import hashlib
 import importlib
 import os
@@ -44,6 +43,7 @@ from fmu.cfmu import CFmuError, compile_c_fmu
 from fmu.filelock import exclusive_lock
 from fmu.standalone import c_cache
 from fmu.standalone import description as descriptions
+from fmu.standalone import object_cache
 from fmu.standalone import sources
 
 #: the default folder of the standalone FMUs: build/fmus-standalone (beside build/fmus)
@@ -348,32 +348,13 @@ def _add_platforms(fmu: Path, name: str, platforms: tuple[str, ...]) -> None:
         raise BuildError(f"{name}: the binaries for {', '.join(others)}: {str(exc).splitlines()[0]}") from exc
 
 
-#: compiled objects of this process by the digest of what they are compiled from (the generated
-#: component is one object for all the FMUs of a build: its FMI 2.0 and 3.0, CS and ME ones)
-_OBJECTS: dict[str, Path] = {}
-
-
 def _object(tree: sources.SourceTree, unit: str, what: str) -> Path:
-    """The object file of compile unit ``unit`` of ``tree``: compiled, or the one this process
-    compiled from the same files (the component's unit depends on the component's files only)."""
+    """The object file of compile unit ``unit`` of ``tree``, compiled once for the same compiler, flags
+    and files (:func:`fmu.standalone.object_cache.compiled`; the component's unit depends on the
+    component's files only: one object for all the FMUs of a component, FMI 2.0 and 3.0, CS and ME)."""
     files = tree.model_files if unit == tree.model_unit else tree.files
-    h = hashlib.sha256(" ".join([*_compiler(), *cflags(), unit]).encode())
-    for name in sorted(set(files) | {unit}):
-        h.update(name.encode())
-        h.update((tree.root / name).read_bytes())
-    key = h.hexdigest()
-    cached = _OBJECTS.get(key)
-    if cached is not None and cached.is_file():
-        return cached
-    folder_ = Path(tempfile.gettempdir()) / f"wetclutch-standalone-objects-{os.getpid()}"
-    folder_.mkdir(exist_ok=True)
-    if not _OBJECTS:
-        atexit.register(shutil.rmtree, folder_, True)
-    out = folder_ / f"{key[:24]}-{Path(unit).stem}.o"
-    _run([*_compiler(), *cflags(), "-c", f"-I{tree.root}", "-o", str(out), str(tree.root / unit)], what,
-         f"compiling {unit}")
-    _OBJECTS[key] = out
-    return out
+    return object_cache.compiled(_compiler(), cflags(), tree.root, unit, files,
+                                 lambda cmd: _run(cmd, what, f"compiling {unit}"))
 
 
 def _run(cmd: list[str], what: str, doing: str) -> None:

@@ -1,0 +1,166 @@
+"""The host's compiled objects of the standalone builds, kept by what they are compiled from:
+:func:`compiled`.
+
+Each compile unit of an FMU's ``sources/`` (:func:`fmu.standalone.build.compile_binaries`) is
+compiled into an object kept as ``<cache>/<unit stem>-<key>.o``, where ``<key>`` (:func:`key`) is
+the SHA-256 of the compiler's identity (:func:`compiler_identity`: its command, the resolved path of
+its executable, its ``--version`` and ``-dumpmachine`` output and the C library's version, whose
+headers it reads; asked once per process), the flags, the unit's name and the names and bytes of
+the files the unit is made of. The same C compiles once: for the kinds of FMU that share a unit
+(the generated component is one object for its FMI 2.0 and 3.0, CS and ME FMUs), for every
+``build_fmu.py --standalone`` and, in a test session, for every worker, every command a test starts
+and the next session. A changed compiler, flag or source byte gives another key. The compiler's
+command holds the build's private folders, which is why ccache could not serve it; the object does
+not (no debug information): the same files compile to the same bytes in any folder.
+
+``<cache>``: ``$WETCLUTCH_STANDALONE_OBJECT_CACHE``, else ``cache/standalone-objects`` of the build
+folder (``$WETCLUTCH_BUILD_DIR``, default ``build/``), as :mod:`fmu.standalone.c_cache` keeps the
+generated C. A unit is compiled under the lock of its stem (:func:`fmu.filelock.exclusive_lock`,
+``<cache>/.<stem>.lock``: two processes wanting one object compile it once) into a hidden
+temporary name, checked to be a whole ELF relocatable object (:func:`is_object`) and renamed into
+place; an entry that is not one (damaged, cut short) is never used: it is compiled again over it.
+An entry's time is set at each lookup; when a unit is compiled, the entries of its stem beyond the
+:data:`KEEP` most recently used and unused for :data:`MIN_AGE_S` are removed, with the temporary
+files a killed compile left. The cache folder may be removed at any time.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import platform
+import shutil
+import struct
+import subprocess
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+from fmu.build import BuildError
+from fmu.filelock import exclusive_lock
+
+__all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "compiled", "compiler_identity", "is_object", "key"]
+
+#: the environment variable naming the cache folder (module docstring)
+CACHE_ENV = "WETCLUTCH_STANDALONE_OBJECT_CACHE"
+#: how many entries of one unit stem are kept however old: a shell's unit is compiled once per FMU
+#: (it includes the FMU's variable table), so a stem has an entry per component, kind and flags
+KEEP = 32
+#: how long an entry beyond :data:`KEEP` is kept after its last lookup [s]
+MIN_AGE_S = 24 * 3600.0
+
+
+def cache_dir() -> Path:
+    """The folder of the kept objects (module docstring)."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    build = os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build"
+    return Path(build) / "cache" / "standalone-objects"
+
+
+@functools.cache
+def compiler_identity(command: tuple[str, ...]) -> str:
+    """What names the C compiler ``command`` beyond its name: the resolved path of its executable, its
+    ``--version`` and ``-dumpmachine`` output (exit status beside each) and the C library's version."""
+    exe = shutil.which(command[0])
+    parts = [" ".join(command), os.path.realpath(exe) if exe else command[0]]
+    for option in ("--version", "-dumpmachine"):
+        try:
+            done = subprocess.run([*command, option], capture_output=True, text=True, timeout=60)
+            parts.append(f"{option} {done.returncode} {done.stdout.strip()}")
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            parts.append(f"{option} {type(exc).__name__}")
+    parts.append(" ".join(platform.libc_ver()))
+    return "\n".join(parts)
+
+
+def key(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, files: Sequence[str]) -> str:
+    """The SHA-256 (hex) of what ``unit`` of the folder ``root`` compiles from with ``command`` and
+    ``flags``: the compiler's identity, the flags, the unit and each of ``files`` (names relative to
+    ``root``: the unit and everything it includes from there), its name, size and bytes."""
+    h = hashlib.sha256(f"{compiler_identity(tuple(command))}\0{' '.join(flags)}\0{unit}\0".encode())
+    for name in sorted(set(files) | {unit}):
+        data = (root / name).read_bytes()
+        h.update(f"{name}\0{len(data)}\0".encode())
+        h.update(data)
+    return h.hexdigest()
+
+
+def is_object(path: Path) -> bool:
+    """Whether ``path`` is a whole ELF relocatable object: its header's magic and type, and its
+    section header table (which the assembler writes last) within the file."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(64)
+            size = os.fstat(f.fileno()).st_size
+    except OSError:
+        return False
+    if len(head) < 64 or head[:4] != b"\x7fELF" or head[4] not in (1, 2) or head[5] not in (1, 2):
+        return False
+    order = "<" if head[5] == 1 else ">"
+    wide = head[4] == 2                                # ELF64 (else ELF32): where e_shoff and e_shnum are
+    (e_type,) = struct.unpack_from(order + "H", head, 16)
+    (shoff,) = struct.unpack_from(order + ("Q" if wide else "I"), head, 40 if wide else 32)
+    shentsize, shnum = struct.unpack_from(order + "HH", head, 58 if wide else 46)
+    return e_type == 1 and shnum > 0 and shoff > 0 and shoff + shnum * shentsize <= size
+
+
+def compiled(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, files: Sequence[str],
+             run: Callable[[list[str]], None]) -> Path:
+    """The object of compile unit ``unit`` of the folder ``root`` (see :func:`key`): the kept one,
+    else compiled now by ``run(cmd)`` (which raises when the compile fails) and kept."""
+    stem = Path(unit).stem
+    folder = cache_dir()
+    dest = folder / f"{stem}-{key(command, flags, root, unit, files)[:32]}.o"
+    if is_object(dest):
+        _touch(dest)
+        return dest
+    folder.mkdir(parents=True, exist_ok=True)
+    with exclusive_lock(folder / f".{stem}.lock"):
+        if is_object(dest):                           # another process compiled it meanwhile
+            _touch(dest)
+            return dest
+        tmp = folder / f".{dest.name}.{os.getpid()}.tmp"
+        try:
+            run([*command, *flags, "-c", f"-I{root}", "-o", str(tmp), str(root / unit)])
+            if not is_object(tmp):
+                raise BuildError(f"compiling {unit} with {' '.join(command)} made no whole object file")
+            os.replace(tmp, dest)
+        finally:
+            tmp.unlink(missing_ok=True)
+        _prune(folder, stem, dest)
+    return dest
+
+
+def _touch(entry: Path) -> None:
+    """Mark an entry used now: its time (a read-only cache folder stays unmarked)."""
+    try:
+        os.utime(entry)
+    except OSError:
+        pass
+
+
+def _prune(folder: Path, stem: str, dest: Path) -> None:
+    """Remove the entries of ``stem`` beyond the :data:`KEEP` most recently used that were not
+    looked up for :data:`MIN_AGE_S`, and its temporary files (under the stem's lock, which the
+    caller holds: no other process is writing one)."""
+    entries, now = [], time.time()
+    for path in folder.iterdir():
+        name = path.name
+        if name.startswith(".") and name.endswith(".tmp") and _is_entry_of(stem, name[1:].rsplit(".", 2)[0]):
+            path.unlink(missing_ok=True)               # left by a killed compile
+        elif path != dest and _is_entry_of(stem, name):
+            try:
+                entries.append((path.stat().st_mtime, path))
+            except OSError:
+                pass
+    for used, path in sorted(entries, reverse=True)[KEEP - 1:]:
+        if now - used > MIN_AGE_S:
+            path.unlink(missing_ok=True)
+
+
+def _is_entry_of(stem: str, name: str) -> bool:
+    """Whether ``name`` is an entry of unit stem ``stem``: ``<stem>-<32 hex digits>.o``."""
+    digest = name[len(stem) + 1:-2]
+    return name.startswith(f"{stem}-") and name.endswith(".o") and len(digest) == 32 \
+        and all(c in "0123456789abcdef" for c in digest)
