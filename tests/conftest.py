@@ -46,15 +46,18 @@ os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = user_cache.folder("hypothesis", os.
 # digests the project keys them with (user_cache's docstring): each session ran the downshift's reference
 # and generated every component's C again in its own folder (about 60 s of CPU of the quick pass)
 from fmu.standalone.c_cache import CACHE_ENV as C_CACHE_ENV  # noqa: E402
+from fmu.standalone.object_cache import CACHE_ENV as OBJECT_CACHE_ENV  # noqa: E402
 
 _KEPT = {"references": os.path.join(_SESSION_BUILD, "cache", "references"),
-         "standalone-c": os.path.join(_SESSION_BUILD, "cache", "standalone-c")}
+         "standalone-c": os.path.join(_SESSION_BUILD, "cache", "standalone-c"),
+         "standalone-objects": os.path.join(_SESSION_BUILD, "cache", "standalone-objects")}
 if not _WORKER:
     _kept_references = user_cache.folder("references", "")
     if _kept_references:        # wetclutch.reference_cache's folder of the session's build folder
         os.makedirs(os.path.dirname(_KEPT["references"]), exist_ok=True)
         os.symlink(_kept_references, _KEPT["references"])
     os.environ[C_CACHE_ENV] = user_cache.folder("standalone-c", _KEPT["standalone-c"])
+    os.environ[OBJECT_CACHE_ENV] = user_cache.folder("standalone-objects", _KEPT["standalone-objects"])
 # what the tests, the code they call and the commands they start put in "the temporary folder" (FMPy's
 # unpacked FMUs, a killed build's pythonfmu_* folder, Dask's scratch space, wine's server folder, the
 # fmu_runs_* of a worker, whose atexit never runs) goes into a temporary folder of the session's own, removed
@@ -128,7 +131,7 @@ def pytest_sessionfinish(session, exitstatus):
     if _WORKER:
         return
     changed = _GUARD.changes()
-    kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV]]
+    kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV], os.environ[OBJECT_CACHE_ENV]]
     for folder in (_SESSION_BUILD, _SESSION_TMP):
         shutil.rmtree(folder, ignore_errors=True)
     for folder in kept:
