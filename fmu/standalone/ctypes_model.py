@@ -14,6 +14,7 @@ from pathlib import Path
 
 from fmu.shim import c_compiler
 from fmu.standalone.c_cache import generated_c
+from fmu.standalone.object_cache import compiled
 
 __all__ = ["CModel", "CModelError", "compile_component", "CFLAGS"]
 
@@ -30,15 +31,21 @@ class CModelError(RuntimeError):
 
 def compile_component(name: str, workdir: str | Path, timeout: float = 120.0) -> Path:
     """Generate component ``name`` into ``workdir`` (the generator's C as :func:`fmu.standalone.c_cache.generated_c`
-    keeps it for the same sources) and compile it to ``workdir/<name>.so``."""
+    keeps it for the same sources) and compile it to ``workdir/<name>.so`` (its object compiled once for the
+    same compiler and C, :func:`fmu.standalone.object_cache.compiled`)."""
     workdir = Path(workdir)
-    shutil.copytree(generated_c(name), workdir, dirs_exist_ok=True)
-    src = workdir / f"{name}_model.c"
+    kept = generated_c(name)
+    shutil.copytree(kept, workdir, dirs_exist_ok=True)
     lib = workdir / f"{name}.so"
-    cmd = [*c_compiler("a standalone component"), *CFLAGS, "-o", str(lib), str(src), "-lm"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    if done.returncode:
-        raise CModelError(f"compiling {src} failed:\n{done.stderr[-4000:]}")
+    cc = c_compiler("a standalone component")
+
+    def run(cmd: list[str]) -> None:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        if done.returncode:
+            raise CModelError(f"compiling {workdir / f'{name}_model.c'} failed:\n{done.stderr[-4000:]}")
+    files = [p.name for p in kept.iterdir() if p.is_file()]
+    run([*cc, "-shared", "-o", str(lib),
+         str(compiled(cc, [f for f in CFLAGS if f != "-shared"], workdir, f"{name}_model.c", files, run)), "-lm"])
     return lib
 
 
