@@ -142,7 +142,11 @@ def load_or_run_entry(scenario: str, overrides: Overrides | Mapping[str, float] 
         if log:
             log(f"running the monolithic reference (kept in {path.parent} for the next runs)")
         run = scenarios.SCENARIOS[scenario](overrides, **keywords)
-        stored = _store(path, run, log)
+        try:
+            stored = _store(path, run, log)
+        except KeyboardInterrupt as exc:       # a stop signal while it is written: nothing kept, the run is
+            exc.result = run.result            # the caller's as an interrupted solve's rows are (all of them)
+            raise
     return Entry(run, False, path if stored else None)
 
 

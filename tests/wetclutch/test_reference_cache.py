@@ -125,6 +125,21 @@ def test_the_progress_callback_reaches_the_run_and_the_entry_names_its_file(monk
     assert any("cannot use the reference cache" in m for m in messages)
 
 
+def test_a_stop_while_the_run_is_stored_keeps_nothing_and_hands_the_run_on(counted, charging_reference, monkeypatch,
+                                                                             tmp_path):
+    """Ctrl-C while the solved run is written into the cache: no entry (not even half a file), and the
+    KeyboardInterrupt carries the whole run's result, which the monolithic engine writes as its rows."""
+    import pickle
+
+    def cut(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(pickle, "dump", cut)
+    with pytest.raises(KeyboardInterrupt) as stop:
+        reference_cache.load_or_run_entry("charging", cache_dir=tmp_path)
+    assert stop.value.result is charging_reference.result
+    assert [p.name for p in tmp_path.iterdir() if not p.name.startswith(".")] == []
+
+
 def test_an_unknown_scenario_is_refused(tmp_path):
     with pytest.raises(ValueError, match="no scenario 'upshift'.*downshift"):
         reference_cache.load_or_run("upshift", {}, cache_dir=tmp_path)
