@@ -18,13 +18,16 @@ folder (``$WETCLUTCH_BUILD_DIR``, default ``build/``), as :mod:`fmu.standalone.c
 generated C. A unit is compiled under the lock of its stem (:func:`fmu.filelock.exclusive_lock`,
 ``<cache>/.<stem>.lock``: two processes wanting one object compile it once) into a hidden
 temporary name, checked to be a whole ELF relocatable object (:func:`is_object`) and renamed into
-place; an entry that is not one (damaged, cut short) is never used: it is compiled again over it.
+place; an entry that is not one (cut short, not an object) is never used: it is compiled again over
+it. A cache folder that cannot be used (read-only, a full disk) is no error: the objects are then
+compiled into a folder of the process's own, as if there were no cache.
 An entry's time is set at each lookup; when a unit is compiled, the entries of its stem beyond the
 :data:`KEEP` most recently used and unused for :data:`MIN_AGE_S` are removed, with the temporary
 files a killed compile left. The cache folder may be removed at any time.
 """
 from __future__ import annotations
 
+import atexit
 import functools
 import hashlib
 import os
@@ -32,6 +35,7 @@ import platform
 import shutil
 import struct
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -43,8 +47,8 @@ __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "compiled", "compiler_
 
 #: the environment variable naming the cache folder (module docstring)
 CACHE_ENV = "WETCLUTCH_STANDALONE_OBJECT_CACHE"
-#: how many entries of one unit stem are kept however old: a shell's unit is compiled once per FMU
-#: (it includes the FMU's variable table), so a stem has an entry per component, kind and flags
+#: how many entries of one unit stem are kept however old: a shell's unit is keyed by all the FMU's
+#: sources (the unit's files, fmu.standalone.build), so a stem has an entry per component, kind and flags
 KEEP = 32
 #: how long an entry beyond :data:`KEEP` is kept after its last lookup [s]
 MIN_AGE_S = 24 * 3600.0
@@ -61,17 +65,30 @@ def cache_dir() -> Path:
 @functools.cache
 def compiler_identity(command: tuple[str, ...]) -> str:
     """What names the C compiler ``command`` beyond its name: the resolved path of its executable, its
-    ``--version`` and ``-dumpmachine`` output (exit status beside each) and the C library's version."""
+    ``--version``, ``-dumpmachine`` and ``-print-prog-name=as`` output (exit status beside each), that
+    assembler's ``--version``, the :data:`SEARCH_VARIABLES` and the C library's version."""
     exe = shutil.which(command[0])
     parts = [" ".join(command), os.path.realpath(exe) if exe else command[0]]
-    for option in ("--version", "-dumpmachine"):
-        try:
-            done = subprocess.run([*command, option], capture_output=True, text=True, timeout=60)
-            parts.append(f"{option} {done.returncode} {done.stdout.strip()}")
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            parts.append(f"{option} {type(exc).__name__}")
+    for option in ("--version", "-dumpmachine", "-print-prog-name=as"):
+        parts.append(f"{option} {_output([*command, option])}")
+    assembler = parts[-1].split(" ", 2)[-1]          # the assembler it runs (binutils: it writes the object)
+    parts.append(f"as --version {_output([shutil.which(assembler) or assembler, '--version'])}")
+    parts += [f"{name}={os.environ.get(name, '')}" for name in SEARCH_VARIABLES]
     parts.append(" ".join(platform.libc_ver()))
     return "\n".join(parts)
+
+
+#: the environment variables by which GCC finds headers and its programs (what the command line does not say)
+SEARCH_VARIABLES = ("CPATH", "C_INCLUDE_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH")
+
+
+def _output(cmd: list[str]) -> str:
+    """``cmd``'s exit status and standard output (or the exception's name when it could not run)."""
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return type(exc).__name__
+    return f"{done.returncode} {done.stdout.strip()}"
 
 
 def key(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, files: Sequence[str]) -> str:
@@ -112,24 +129,43 @@ def compiled(command: Sequence[str], flags: Sequence[str], root: Path, unit: str
     stem = Path(unit).stem
     folder = cache_dir()
     dest = folder / f"{stem}-{key(command, flags, root, unit, files)[:32]}.o"
+    compile_to = functools.partial(_compile, [*command, *flags, "-c", f"-I{root}"], root / unit, run)
+    _touch(dest)                                      # first: a prune in another process keeps it now
     if is_object(dest):
-        _touch(dest)
         return dest
-    folder.mkdir(parents=True, exist_ok=True)
-    with exclusive_lock(folder / f".{stem}.lock"):
-        if is_object(dest):                           # another process compiled it meanwhile
-            _touch(dest)
-            return dest
-        tmp = folder / f".{dest.name}.{os.getpid()}.tmp"
-        try:
-            run([*command, *flags, "-c", f"-I{root}", "-o", str(tmp), str(root / unit)])
-            if not is_object(tmp):
-                raise BuildError(f"compiling {unit} with {' '.join(command)} made no whole object file")
-            os.replace(tmp, dest)
-        finally:
-            tmp.unlink(missing_ok=True)
-        _prune(folder, stem, dest)
-    return dest
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with exclusive_lock(folder / f".{stem}.lock"):
+            if not is_object(dest):                   # else another process compiled it meanwhile
+                compile_to(dest)
+                _prune(folder, stem, dest)
+        return dest
+    except OSError:     # a folder that cannot be made, locked or written (read-only, full disk): the build
+        own = _own_folder() / dest.name               # goes on with this process's own objects, as without it
+        if not is_object(own):
+            compile_to(own)
+        return own
+
+
+def _compile(cmd: list[str], source: Path, run: Callable[[list[str]], None], dest: Path) -> None:
+    """Compile ``source`` by ``run(cmd + [-o tmp, source])`` into a hidden temporary name beside ``dest``,
+    check it is a whole object and rename it to ``dest`` (nothing is left under either name on failure)."""
+    tmp = dest.parent / f".{dest.name}.{os.getpid()}.tmp"
+    try:
+        run([*cmd, "-o", str(tmp), str(source)])
+        if not is_object(tmp):
+            raise BuildError(f"compiling {source.name} with {cmd[0]} made no whole object file")
+        os.replace(tmp, dest)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@functools.cache
+def _own_folder() -> Path:
+    """This process's own folder of objects when the cache's cannot be used (removed at its exit)."""
+    path = Path(tempfile.mkdtemp(prefix="wetclutch-standalone-objects-"))
+    atexit.register(shutil.rmtree, path, True)
+    return path
 
 
 def _touch(entry: Path) -> None:

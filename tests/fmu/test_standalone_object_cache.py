@@ -1,6 +1,7 @@
 """The kept objects of the standalone builds (:mod:`fmu.standalone.object_cache`) are what the
 compiler makes, are compiled anew for any other compiler, flag or source byte, are never used
-damaged, and two processes compiling at once both get them, compiled once.
+cut short, two processes compiling at once both get them, compiled once, and a cache folder that
+cannot be used is no error.
 
 Every compile goes through a wrapper of the system compiler that logs each ``-c`` it runs (across
 processes: the log is a file), so "compiled once" is counted, not inferred from the cache's files.
@@ -29,13 +30,16 @@ def cache(tmp_path, monkeypatch) -> Path:
     return tmp_path / "cache"
 
 
-def _compiler(path: Path, log: Path, sleep_s: float = 0.0, version: str = "") -> list[str]:
-    """A C compiler at ``path``: the system's, logging each compile into ``log`` (and sleeping
-    ``sleep_s`` before it); with ``version``, its ``--version`` says that instead."""
+def _compiler(path: Path, log: Path, version: str = "", barrier: Path | None = None) -> list[str]:
+    """A C compiler at ``path``: the system's, logging each compile into ``log``; with ``version``, its
+    ``--version`` says that instead; with ``barrier``, a compile first waits (up to 60 s) until that file
+    has two lines."""
     real = shlex.join(build._compiler())
     fake = f'[ "$1" = --version ] && {{ echo {shlex.quote(version)}; exit 0; }}\n' if version else ""
+    wait = (f'i=0; while [ "$(cat {shlex.quote(str(barrier))} 2>/dev/null | wc -l)" -lt 2 ] && [ $i -lt 1200 ]; '
+            f'do sleep 0.05; i=$((i+1)); done' if barrier else ":")
     path.write_text(f'#!/bin/sh\n{fake}case " $* " in *" -c "*) echo "$*" >> {shlex.quote(str(log))}; '
-                    f'sleep {sleep_s};; esac\nexec {real} "$@"\n')
+                    f'{wait};; esac\nexec {real} "$@"\n')
     path.chmod(0o755)
     return [str(path)]
 
@@ -113,22 +117,41 @@ def test_a_compile_that_leaves_no_whole_object_keeps_nothing(tmp_path, cache):
     assert [p.name for p in cache.iterdir()] == [".value.lock"]            # no entry, no temporary
 
 
-_COMPILE = ("import sys; from pathlib import Path; from fmu.standalone import build, object_cache; "
-            "print(object_cache.compiled(sys.argv[1:2], build.cflags(), Path(sys.argv[2]), 'value.c', "
+#: one process's lookup: it writes a line into the file argv[3] as it reaches the stem's lock
+_COMPILE = ("import sys; from pathlib import Path; from fmu.standalone import build, object_cache as oc; "
+            "lock = oc.exclusive_lock\n"
+            "def reached(*a, **k):\n    open(sys.argv[3], 'a').write('at the lock\\n'); return lock(*a, **k)\n"
+            "oc.exclusive_lock = reached\n"
+            "print(oc.compiled(sys.argv[1:2], build.cflags(), Path(sys.argv[2]), 'value.c', "
             "['value.h'], lambda cmd: build._run(cmd, 'value', 'compiling')))")
 
 
 def test_two_processes_compiling_at_once_both_get_it_compiled_once(tmp_path, cache):
-    log = tmp_path / "log"
-    cc = _compiler(tmp_path / "cc", log, sleep_s=1.0)        # long enough for the other to want it meanwhile
+    """The first compile waits until both processes have reached the lock: without it, the second
+    would compile too (2 compiles), whatever the machine's speed."""
+    log, barrier = tmp_path / "log", tmp_path / "barrier"
+    cc = _compiler(tmp_path / "cc", log, barrier=barrier)
     env = {**os.environ, object_cache.CACHE_ENV: str(cache)}
-    procs = [subprocess.Popen([sys.executable, "-c", _COMPILE, *cc, str(_tree(tmp_path / name, 7))], env=env,
+    procs = [subprocess.Popen([sys.executable, "-c", _COMPILE, *cc, str(_tree(tmp_path / name, 7)), str(barrier)],
+                              env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for name in "ab"]
     done = [p.communicate(timeout=120) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [err for _, err in done]
     paths = {Path(out.strip()) for out, _ in done}
     assert len(paths) == 1 and object_cache.is_object(paths.pop()) and _compiles(log) == 1
     assert not [p for p in cache.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_a_cache_folder_that_cannot_be_used_compiles_into_the_process_own(tmp_path, monkeypatch):
+    """The cache's folder is a file (as a read-only or full one, it cannot be written): no error, the
+    object is compiled into this process's own folder, and once."""
+    log = tmp_path / "log"
+    cc = _compiler(tmp_path / "cc", log)
+    (tmp_path / "not-a-folder").write_text("")
+    monkeypatch.setenv(object_cache.CACHE_ENV, str(tmp_path / "not-a-folder" / "cache"))
+    own = _object(cc, _tree(tmp_path / "a", 7))
+    assert object_cache.is_object(own) and not own.is_relative_to(tmp_path) and _compiles(log) == 1
+    assert _object(cc, tmp_path / "a") == own and _compiles(log) == 1
 
 
 def test_a_standalone_fmu_built_from_kept_objects_is_byte_for_byte_a_fresh_build(tmp_path, cache, monkeypatch):
