@@ -39,13 +39,13 @@ def compile_component(name: str, workdir: str | Path, timeout: float = 120.0) ->
     lib = workdir / f"{name}.so"
     cc = c_compiler("a standalone component")
 
-    def run(cmd: list[str]) -> None:
+    def run(cmd: list[str], doing: str = f"compiling {workdir / f'{name}_model.c'}") -> None:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if done.returncode:
-            raise CModelError(f"compiling {workdir / f'{name}_model.c'} failed:\n{done.stderr[-4000:]}")
+            raise CModelError(f"{doing} failed:\n{done.stderr[-4000:]}")
     files = [p.name for p in kept.iterdir() if p.is_file()]
-    run([*cc, "-shared", "-o", str(lib),
-         str(compiled(cc, [f for f in CFLAGS if f != "-shared"], workdir, f"{name}_model.c", files, run)), "-lm"])
+    obj = compiled(cc, [f for f in CFLAGS if f != "-shared"], workdir, f"{name}_model.c", files, run)
+    run([*cc, "-shared", "-o", str(lib), str(obj), "-lm"], f"linking {lib}")
     return lib
 
 
