@@ -20,8 +20,8 @@ import tempfile
 # (each xdist worker, each `cosim` or `wetclutch` command a test starts, each isolated FMU's worker), on a
 # 2-core machine taken from the other worker. 2^4 cycles instead, set before anything imports NumPy and
 # inherited by every process the session starts: the thread count is unchanged, so the floats are too
-# (the monolithic downshift's result arrays have the same sha256 either way: f6bb80150d0179dd...; the
-# thread count itself would change them, wetclutch.reference_cache.blas_settings); the quick pass took
+# (the monolithic downshift's table, its columns in name order, has the same sha256 either way:
+# f6bb80150d0179dd...; the thread count itself would change it, wetclutch.reference_cache.blas_settings); the quick pass took
 # 262 s of CPU instead of 310 s (2 min 29 s instead of 2 min 50 s, back to back)
 os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
@@ -95,7 +95,7 @@ _GUARD = CheckoutGuard()
 #: whose few tests or session fixtures are expensive: the cross-compiles of test_platforms (``slow``:
 #: about 25 s with zig's cache of each target's C library warm, which outlives the virtual environment:
 #: fmu/standalone/zig_cache.py; about 3 min on a fresh machine), the standalone FMUs of every kind
-#: (tests/standalone_build.py: 30 s with the generated C kept, tests/user_cache.py; 78 s without)
+#: (tests/standalone_build.py: about 2 s with the generated C and the objects kept, tests/user_cache.py; 78 s without)
 EXPENSIVE_MODULES = {"tests/fmu/test_platforms.py": 25.0, "tests/fmu/test_standalone_fmus.py": 30.0}
 #: the typical CPU time of a test and of a ``slow`` one (a whole downshift) [s], for the order below
 TEST_COST_S, SLOW_TEST_COST_S = 0.1, 30.0

@@ -18,8 +18,10 @@ component and sources (:mod:`fmu.standalone.c_cache`, its folder named for the s
 the commands it starts by ``$WETCLUTCH_STANDALONE_C_CACHE``, set by tests/conftest.py to the tests'
 cache kept between sessions, tests/user_cache.py: the workers, the components' tests, the
 cross-compiles and ``build_fmu.py --standalone`` in a folder of its own take the C from there, and
-the next session too while the sources are the same): 78 s for the whole fixture with the C
-generated, was 179 s (one shared, loaded 2-core machine). It is built once per test session, not once per
+the next session too while the sources are the same), and the host's objects likewise
+(:mod:`fmu.standalone.object_cache`, ``$WETCLUTCH_STANDALONE_OBJECT_CACHE``): about 2 s for the whole
+fixture with both kept, 14 s with the C kept, 78 s with it generated (was 179 s; one shared, loaded
+2-core machine). It is built once per test session, not once per
 pytest-xdist worker: in the session's build folder (``$WETCLUTCH_BUILD_DIR``, which the workers
 share, tests/conftest.py), by the first worker that asks, under a lock the others wait on.
 """

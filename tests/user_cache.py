@@ -8,8 +8,9 @@ database and the constants it reads from the project's modules, each cached by t
 and what the project itself keeps by the digest of what it is made from, which a session made again
 each time in its own folder: the monolithic reference runs (:mod:`wetclutch.reference_cache`, keyed
 by the model's sources and the versions of Python, NumPy and SciPy: 20-30 s of CPU for the downshift)
-and the generator's C of the standalone FMUs (:mod:`fmu.standalone.c_cache`, keyed by the packages'
-sources, Python and NumPy: about 30 s for the HydraulicUnit). A changed source gives a new key, so a
+the generator's C of the standalone FMUs (:mod:`fmu.standalone.c_cache`, keyed by the packages'
+sources, Python and NumPy: about 30 s for the HydraulicUnit) and the host's objects compiled from it
+(:mod:`fmu.standalone.object_cache`, keyed by the compiler and the files: about 12 s of the quick pass). A changed source gives a new key, so a
 kept entry is exactly what the session would have made; :func:`prune` removes the old keys' entries.
 """
 from __future__ import annotations
