@@ -32,7 +32,7 @@ from pathlib import Path
 from fmu.build import sources_digest
 from fmu.filelock import exclusive_lock
 
-__all__ = ["CACHE_ENV", "KEEP", "cache_dir", "generated_c"]
+__all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "generated_c", "kept_folder"]
 
 #: the environment variable naming the cache folder (module docstring)
 CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
@@ -45,10 +45,16 @@ MIN_AGE_S = 24 * 3600.0
 
 def cache_dir() -> Path:
     """The folder of the kept C (module docstring)."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV])
+    return kept_folder(CACHE_ENV, "standalone-c")
+
+
+def kept_folder(env: str, name: str) -> Path:
+    """A folder of what the standalone builds keep: ``$env``, else ``cache/<name>`` of the build folder
+    (``$WETCLUTCH_BUILD_DIR``, default ``build/`` of the project)."""
+    if os.environ.get(env):
+        return Path(os.environ[env])
     build = os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build"
-    return Path(build) / "cache" / "standalone-c"
+    return Path(build) / "cache" / name
 
 
 def _digest(name: str) -> str:

@@ -42,6 +42,7 @@ from typing import Callable, Sequence
 
 from fmu.build import BuildError
 from fmu.filelock import exclusive_lock
+from fmu.standalone.c_cache import MIN_AGE_S, kept_folder  # how long an entry beyond KEEP is kept [s]
 
 __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "compiled", "compiler_identity", "is_object", "key"]
 
@@ -50,16 +51,11 @@ CACHE_ENV = "WETCLUTCH_STANDALONE_OBJECT_CACHE"
 #: how many entries of one unit stem are kept however old: a shell's unit is keyed by all the FMU's
 #: sources (the unit's files, fmu.standalone.build), so a stem has an entry per component, kind and flags
 KEEP = 32
-#: how long an entry beyond :data:`KEEP` is kept after its last lookup [s]
-MIN_AGE_S = 24 * 3600.0
 
 
 def cache_dir() -> Path:
     """The folder of the kept objects (module docstring)."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV])
-    build = os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build"
-    return Path(build) / "cache" / "standalone-objects"
+    return kept_folder(CACHE_ENV, "standalone-objects")
 
 
 @functools.cache
