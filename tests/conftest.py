@@ -20,8 +20,8 @@ import tempfile
 # (each xdist worker, each `cosim` or `wetclutch` command a test starts, each isolated FMU's worker), on a
 # 2-core machine taken from the other worker. 2^4 cycles instead, set before anything imports NumPy and
 # inherited by every process the session starts: the thread count is unchanged, so the floats are too
-# (the monolithic downshift's table, its columns in name order, has the same sha256 either way:
-# f6bb80150d0179dd...; the thread count itself would change it, wetclutch.reference_cache.blas_settings); the quick pass took
+# (the monolithic downshift's table has the same sha256 either way, f6bb80150d0179dd..., bench/blas_digest.py;
+# the thread count itself would change it, wetclutch.reference_cache.blas_settings); the quick pass took
 # 262 s of CPU instead of 310 s (2 min 29 s instead of 2 min 50 s, back to back)
 os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 
