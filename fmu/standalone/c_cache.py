@@ -32,7 +32,7 @@ from pathlib import Path
 from fmu.build import sources_digest
 from fmu.filelock import exclusive_lock
 
-__all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "generated_c", "kept_folder"]
+__all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "generated_c", "kept_folder", "touch"]
 
 #: the environment variable naming the cache folder (module docstring)
 CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
@@ -69,7 +69,7 @@ def generated_c(name: str) -> Path:
     as they come (the callers name the component)."""
     dest = cache_dir() / f"{name}-{_digest(name)}"
     if (dest / f"{name}_model.c").is_file():
-        _touch(dest)
+        touch(dest)
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
     with exclusive_lock(dest.parent / f".{name}.lock"):
@@ -81,15 +81,16 @@ def generated_c(name: str) -> Path:
             generate(name, tmp / "c")
             shutil.rmtree(dest, ignore_errors=True)      # a folder left without its model file
             os.rename(tmp / "c", dest)
-            _touch(dest)
+            touch(dest)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         _prune(name, dest)
     return dest
 
 
-def _touch(entry: Path) -> None:
-    """Mark an entry used now: its folder's time (a read-only cache folder stays unmarked)."""
+def touch(entry: Path) -> None:
+    """Mark an entry (a folder of C, an object file) used now: its time; a read-only cache folder stays
+    unmarked, a missing entry is no error."""
     try:
         os.utime(entry)
     except OSError:

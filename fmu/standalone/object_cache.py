@@ -42,7 +42,7 @@ from typing import Callable, Sequence
 
 from fmu.build import BuildError
 from fmu.filelock import exclusive_lock
-from fmu.standalone.c_cache import MIN_AGE_S, kept_folder  # how long an entry beyond KEEP is kept [s]
+from fmu.standalone.c_cache import MIN_AGE_S, kept_folder, touch  # MIN_AGE_S: how long an entry beyond KEEP is kept [s]
 
 __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "compiled", "compiler_identity", "is_object", "key"]
 
@@ -126,7 +126,7 @@ def compiled(command: Sequence[str], flags: Sequence[str], root: Path, unit: str
     folder = cache_dir()
     dest = folder / f"{stem}-{key(command, flags, root, unit, files)[:32]}.o"
     compile_to = functools.partial(_compile, [*command, *flags, "-c", f"-I{root}"], root / unit, run)
-    _touch(dest)                                      # first: a prune in another process keeps it now
+    touch(dest)                                      # first: a prune in another process keeps it now
     if is_object(dest):
         return dest
     try:
@@ -162,14 +162,6 @@ def _own_folder() -> Path:
     path = Path(tempfile.mkdtemp(prefix="wetclutch-standalone-objects-"))
     atexit.register(shutil.rmtree, path, True)
     return path
-
-
-def _touch(entry: Path) -> None:
-    """Mark an entry used now: its time (a read-only cache folder stays unmarked)."""
-    try:
-        os.utime(entry)
-    except OSError:
-        pass
 
 
 def _prune(folder: Path, stem: str, dest: Path) -> None:
