@@ -98,7 +98,7 @@ def _files_of_a_run(folder):
 
 
 def test_a_run_from_the_cache_writes_what_the_solve_wrote(tmp_path, monkeypatch, capsys):
-    """``--fresh-reference`` solves (the progress lines) and stores the run; the next run takes it from the
+    """``--fresh-reference`` solves (said on stderr) and stores the run; the next run takes it from the
     cache, says so on stderr and in its last line, and writes the solve's files: the time series and the
     plots to the byte, run.json and kpis.json (the KPIs, the solver's statistics, ``wall_time_s``: the
     solve's) but for when it started and ``reference_cache``, report.html but for its folder."""
@@ -107,7 +107,9 @@ def test_a_run_from_the_cache_writes_what_the_solve_wrote(tmp_path, monkeypatch,
     solved, taken = tmp_path / "solved", tmp_path / "taken"
     assert cli.main(["charging", "--engine", "monolithic", "--fresh-reference", "--output", str(solved)]) == 0
     out, err = capsys.readouterr()
-    assert " %  t = " in err and "from the reference cache" not in err + out
+    # solved (a progress line comes only every 2 s of wall time, which a fast machine's solve may not take)
+    assert f"[charging] running the monolithic reference (kept in {tmp_path / 'cache'} for the next runs)" \
+        in err.splitlines() and "from the reference cache" not in err + out
     assert cli.main(["charging", "--engine", "monolithic", "--output", str(taken)]) == 0
     out, err = capsys.readouterr()
     (cache_file,) = (tmp_path / "cache").glob("*.pickle")
