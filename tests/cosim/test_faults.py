@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import forked_cli
 from cfmu_build import chain_system
 
 from cosim import (CosimError, FMIStatusError, NonFiniteError, SlaveError, SystemStructure,
@@ -92,26 +93,23 @@ def test_isolation_by_annotation_and_cli(c_fmus, tmp_path):
     assert (back.component("C").isolate, back.component("C").step_timeout) == (True, 0.5)
     assert back.component("A").isolate is None
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ssd), "--output", str(out),
-                           "--record", "A.x", "--record", "C.x", "--no-progress", "-v", "--no-report"],
-                          capture_output=True, text=True, timeout=60)
+    proc = forked_cli.run("cosim.cli", ["run", str(ssd), "--output", str(out),
+                                        "--record", "A.x", "--record", "C.x", "--no-progress", "-v", "--no-report"], timeout=60)
     assert proc.returncode == 1, proc.stderr
     assert "isolated (worker processes): C (time-out 0.5 s)" in proc.stdout
     assert "cosim: error: component 'C': fmi2DoStep did not return within 0.5 s at t = 0.02 s" in proc.stderr
     assert f"results up to t = 0.02 s are in {out}" in proc.stderr
     assert_partial(out)
     # --isolate none overrides the annotation; --isolate with an unknown name is refused
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ssd), "--isolate", "X", "--no-progress"],
-                          capture_output=True, text=True, timeout=60)
+    proc = forked_cli.run("cosim.cli", ["run", str(ssd), "--isolate", "X", "--no-progress"], timeout=60)
     assert proc.returncode == 1 and "--isolate names unknown component(s) X" in proc.stderr
 
 
 def test_segfault_via_cli_isolate_all(c_fmus, tmp_path):
     ssd = hostile_system(c_fmus, crash_mode=1).write_ssd(tmp_path / "sys")
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ssd), "--isolate", "all",
-                           "--step-timeout", "30", "--output", str(out), "--record", "A.x", "--no-progress", "--no-report"],
-                          capture_output=True, text=True, timeout=60)
+    proc = forked_cli.run("cosim.cli", ["run", str(ssd), "--isolate", "all",
+                                        "--step-timeout", "30", "--output", str(out), "--record", "A.x", "--no-progress", "--no-report"], timeout=60)
     assert proc.returncode == 1
     assert "component 'C': the FMU's worker process died of SIGSEGV" in proc.stderr
     assert_partial(out)
@@ -319,8 +317,7 @@ def test_entity_expansion_ssd(ssd_dir, tmp_path):
     bad.write_text(BILLION_LAUGHS + body.replace('name="chain"', 'name="&lol9;"', 1))
     with pytest.raises(UnsafeInputError, match="the XML declares DOCTYPE; DTDs and entity declarations are refused"):
         read_ssp(bad)
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(bad), "--output", str(tmp_path / "o")],
-                          capture_output=True, text=True, timeout=60)
+    proc = forked_cli.run("cosim.cli", ["run", str(bad), "--output", str(tmp_path / "o")], timeout=60)
     assert proc.returncode == 1 and "DTDs and entity declarations are refused" in proc.stderr
     # the same in UTF-16 and as an external entity (XXE)
     bad.write_bytes((BILLION_LAUGHS + body).encode("utf-16"))
@@ -360,8 +357,8 @@ def test_hostile_ssp_archives(ssd_dir, c_fmus, tmp_path):
     with pytest.raises(UnsafeInputError, match=r"not a valid zip archive \(truncated or corrupt"):
         read_ssp(tmp_path / "trunc.ssp")
     assert not (tmp_path / "evil-ssp.txt").exists()
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(tmp_path / "trunc.ssp"), "--output",
-                           str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
+    proc = forked_cli.run("cosim.cli", ["run", str(tmp_path / "trunc.ssp"), "--output",
+                                        str(tmp_path / "o")], timeout=60)
     assert proc.returncode == 1 and "truncated or corrupt" in proc.stderr
 
 

@@ -2,7 +2,8 @@
 only what its run wrote (never written through a link, one run or sweep at a time), and a resumed
 sweep trusts no part it has not checked.
 
-Every subprocess has a timeout; the systems are the C test FMUs (a run takes well under a second,
+Every child process has a timeout (a fresh ``cosim`` process where the test is about the process: its
+imports, a signal to its group, a run the others meet; otherwise a fork, tests/forked_cli.py); the systems are the C test FMUs (a run takes well under a second,
 the slow ones for the concurrency and signal tests are isolated, about 0.2 ms a step)."""
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+import forked_cli
 from cfmu_build import chain_system, oscillator_system
 from cosim import read_timeseries, run
 from cosim.output.outputs import OutputDirError, claim_results_dir, lock_results_dir, release_results_dir
@@ -134,9 +136,9 @@ def test_worker_processes_are_capped(c_fmus, tmp_path, how):
     d = tmp_path / "sys"
     _many(c_fmus, 20, isolate=how == "annotations").write_ssd(d)
     extra = ["--isolate", "all"] if how == "--isolate all" else []
-    cmd = [COSIM, "run", str(d), "-q", "--no-progress", "--output", str(tmp_path / "out"), *extra]
+    cmd = ["run", str(d), "-q", "--no-progress", "--output", str(tmp_path / "out"), *extra]
     t0 = time.monotonic()
-    proc = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    proc = forked_cli.run("cosim.cli", cmd, env=_env(), timeout=60, cwd=tmp_path)
     assert proc.returncode == 1
     assert one_line(proc.stderr) == (
         f"cosim: error: the run of {d} would start 20 worker processes (one per isolated "
@@ -145,14 +147,13 @@ def test_worker_processes_are_capped(c_fmus, tmp_path, how):
     assert time.monotonic() - t0 < 20 and not (tmp_path / "out").exists()     # nothing started, no folder left
     small = tmp_path / "small"
     _many(c_fmus, 3, isolate=how == "annotations").write_ssd(small)
-    cmd[2] = str(small)
-    lowered = subprocess.run(cmd, env=_env(COSIM_MAX_WORKERS="2"), capture_output=True, text=True, timeout=60,
-                             cwd=tmp_path)
+    cmd[1] = str(small)
+    lowered = forked_cli.run("cosim.cli", cmd, env=_env(COSIM_MAX_WORKERS="2"), timeout=60, cwd=tmp_path)
     assert lowered.returncode == 1 and "would start 3 worker processes" in one_line(lowered.stderr)
-    assert subprocess.run(cmd, env=_env(COSIM_MAX_WORKERS="3"), capture_output=True, text=True, timeout=120,
+    assert forked_cli.run("cosim.cli", cmd, env=_env(COSIM_MAX_WORKERS="3"), timeout=120,
                           cwd=tmp_path).returncode == 0
-    bad = subprocess.run(cmd + ["--overwrite"], env=_env(COSIM_MAX_WORKERS="lots"), capture_output=True, text=True,
-                         timeout=60, cwd=tmp_path)
+    bad = forked_cli.run("cosim.cli", cmd + ["--overwrite"], env=_env(COSIM_MAX_WORKERS="lots"), timeout=60,
+                         cwd=tmp_path)
     assert bad.returncode == 2 and "COSIM_MAX_WORKERS='lots': give a whole number" in one_line(bad.stderr)
 
 
@@ -190,12 +191,11 @@ def test_a_link_planted_in_the_results_folder_is_never_followed(c_fmus, chain, t
     out = tmp_path / "out"
     out.mkdir()
     (out / "step_schedule.txt").symlink_to(target)
-    cmd = [COSIM, "run", str(chain), "--output", str(out), "-q", "--no-progress", "--algorithm", "variable"]
-    proc = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    cmd = ["run", str(chain), "--output", str(out), "-q", "--no-progress", "--algorithm", "variable"]
+    proc = forked_cli.run("cosim.cli", cmd, env=_env(), timeout=120, cwd=tmp_path)
     assert proc.returncode == 2
     assert "holds an earlier run's results (step_schedule.txt)" in one_line(proc.stderr)
-    proc = subprocess.run(cmd + ["--overwrite"], env=_env(), capture_output=True, text=True, timeout=120,
-                          cwd=tmp_path)
+    proc = forked_cli.run("cosim.cli", cmd + ["--overwrite"], env=_env(), timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert target.read_text() == "keep me\n"
     schedule = out / "step_schedule.txt"
@@ -220,15 +220,16 @@ def test_overwrite_removes_exactly_what_the_earlier_run_wrote(chain, tmp_path):
     step_schedule.txt included, and nothing of the user's: their plots, a parts/ folder, notes. For a
     run.json without a manifest (an older version) only the fixed result names go."""
     out = tmp_path / "out"
-    base = [COSIM, "run", str(chain), "--output", str(out), "-q", "--no-progress"]
-    assert subprocess.run(base + ["--algorithm", "variable"], env=_env(), timeout=120, cwd=tmp_path).returncode == 0
+    base = ["run", str(chain), "--output", str(out), "-q", "--no-progress"]
+    assert forked_cli.run("cosim.cli", base + ["--algorithm", "variable"], env=_env(), timeout=120,
+                          cwd=tmp_path).returncode == 0
     first = json.loads((out / "run.json").read_text())["files"]
     assert first == ["report.html", "run.json", "step_schedule.txt", "timeseries.csv", "timeseries.parquet"]
     (out / "my-plot.png").write_bytes(b"\x89PNG mine")
     (out / "parts").mkdir()
     (out / "parts" / "mine.parquet").write_bytes(b"mine")
     (out / "notes.txt").write_text("mine")
-    assert subprocess.run(base + ["--overwrite"], env=_env(), timeout=120, cwd=tmp_path).returncode == 0
+    assert forked_cli.run("cosim.cli", base + ["--overwrite"], env=_env(), timeout=120, cwd=tmp_path).returncode == 0
     second = json.loads((out / "run.json").read_text())["files"]
     assert second == ["report.html", "run.json", "timeseries.csv", "timeseries.parquet"]
     assert sorted(p.name for p in out.iterdir()) == sorted(second + ["my-plot.png", "notes.txt", "parts"])
@@ -259,9 +260,8 @@ def test_two_runs_on_one_output_folder(long_chain, tmp_path):
     try:
         _wait_for_rows(out / "timeseries.csv", first)
         for extra in ([], ["--overwrite"]):
-            second = subprocess.run([COSIM, "run", str(long_chain), "--output", str(out), "-q", "--no-progress",
-                                     "--stop-time", "0.01", *extra], cwd=tmp_path, env=_env(), capture_output=True,
-                                    text=True, timeout=60)
+            second = forked_cli.run("cosim.cli", ["run", str(long_chain), "--output", str(out), "-q", "--no-progress",
+                                                  "--stop-time", "0.01", *extra], cwd=tmp_path, env=_env(), timeout=60)
             assert second.returncode == 2
             line = one_line(second.stderr)
             assert line.startswith(f"cosim: error: results folder {out} is in use by another run or sweep "

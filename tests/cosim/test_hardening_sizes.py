@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+import forked_cli
 import cfmu3_build
 import cosim
 from cosim import SystemStructure, SystemStructureError, check_system
@@ -30,8 +31,7 @@ c_fmi3_fmus = cfmu3_build.c_fmi3_fmus     # the session fixture
 
 
 def _cli(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout)
+    return forked_cli.run("cosim.cli", [*map(str, args)], cwd=ROOT, timeout=timeout)
 
 
 def _one_line(text: str) -> str:

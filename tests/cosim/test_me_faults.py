@@ -1,6 +1,6 @@
 """Model Exchange can't hang or lose the run (issue 23 item 1): the hostile C ME FMU
 (tests/cfmus_me_hostile/hostile_me, its faults by ``mode`` from ``fault_time`` = 0.02 s; built by
-the session fixture ``hostile_me_fmus``) run by ``cosim run`` in a subprocess with a time-out, so a
+the session fixture ``hostile_me_fmus``) run by ``cosim run`` in a child process with a time-out (a fork, tests/forked_cli.py; the signal test starts a fresh one), so a
 hang fails the test instead of blocking it. Each fault ends in one line naming the component (and
 the variable and time where there is one), exit 1, and the rows so far with ``run.json`` on disk;
 a stop signal during the solve ends the run as interrupted.
@@ -19,6 +19,7 @@ import pytest
 import cfmu3_me_build
 import cfmu_me_build
 import cosim
+import forked_cli
 from cfmu_me_build import compile_fmu
 from cosim import read_timeseries
 
@@ -31,12 +32,13 @@ UNCONNECTED = "WARNING: input not connected"
 
 
 def _run(fmu, out, *extra, mode=None, timeout=TIMEOUT):
-    """``cosim run FMU`` (step 0.01 s to the FMU's stop time 0.1 s) in a subprocess: (exit status, stderr lines)."""
-    args = [sys.executable, "-m", "cosim.cli", "run", str(fmu), "--step-size", "0.01", "--output", str(out),
-            "--no-progress", "-q", "--no-report", *map(str, extra)]      # the page: tests/cosim/test_report_page.py
+    """``cosim run FMU`` (step 0.01 s to the FMU's stop time 0.1 s) in a child process (:mod:`forked_cli`):
+    (exit status, stderr lines)."""
+    args = ["run", fmu, "--step-size", "0.01", "--output", out, "--no-progress", "-q", "--no-report",
+            *extra]                                   # the page: tests/cosim/test_report_page.py
     if mode is not None:
         args += ["--param", f"hostile_me.mode={mode}"]
-    proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    proc = forked_cli.run("cosim.cli", args, cwd=ROOT, timeout=timeout)
     lines = proc.stderr.strip().splitlines()
     return proc.returncode, [line for line in lines if not line.startswith(UNCONNECTED)]
 

@@ -2,10 +2,10 @@
 (:func:`cosim.ssp.system_check.check_run`), and an input left unconnected is a warning naming it
 (issue 24 item 3)."""
 import json
-import subprocess
-import sys
 
 import pytest
+
+import forked_cli
 from cfmu_build import chain_system
 
 from cosim.cli import main
@@ -100,8 +100,7 @@ def test_a_step_that_does_not_divide_the_controller_period_is_refused_before_the
 def test_a_dividing_step_runs(downshift_ssd, tmp_path):
     """The step the check proposes runs past the controller's first sample instants."""
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(downshift_ssd), "--step-size", "0.000125",
-                           "--stop-time", "0.01", "--output", str(out), "--quiet", "--no-progress"],
-                          capture_output=True, text=True, timeout=300)
+    proc = forked_cli.run("cosim.cli", ["run", str(downshift_ssd), "--step-size", "0.000125", "--stop-time", "0.01",
+                                        "--output", str(out), "--quiet", "--no-progress"], timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((out / "run.json").read_text())["status"] == "completed"

@@ -8,13 +8,16 @@ import time
 
 import pytest
 
+import forked_cli
 from cosim.lifecycle import EXIT_STATUS_HELP
 
 CODES = ("  0 ", "  1 ", "  2 ", "  128 + n ")
 
 
 def _run(args, **kw):
-    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, timeout=300, **kw)
+    """``python -m MODULE ARGS`` (``args``: the module, then its arguments) in a child process (a fork:
+    tests/forked_cli.py; the Ctrl-C test starts a fresh one)."""
+    return forked_cli.run(args[0], args[1:], timeout=300, **kw)
 
 
 @pytest.mark.parametrize("prog", [["cosim.cli"], ["wetclutch.cli"], ["wetclutch.cli", "downshift"],

@@ -8,13 +8,12 @@ built by the session fixture ``standalone_fmus``; and once through the command i
 """
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import forked_cli
 from wetclutch.cosimulation import load_system, run_downshift_cosim
 
 #: the largest difference of a recorded column, relative to its range
@@ -57,8 +56,7 @@ def test_standalone_downshift_equals_the_pythonfmu_one(cosim_system_runs, standa
 @pytest.mark.slow
 def test_wetclutch_downshift_command_runs_the_standalone_fmus(standalone_fmus, tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "wetclutch.cli", "downshift", "--fmu-dir", str(standalone_fmus),
-                           "--output", str(out), "--no-reference", "--no-plots", "--quiet"],
-                          capture_output=True, text=True, timeout=600)
+    proc = forked_cli.run("wetclutch.cli", ["downshift", "--fmu-dir", str(standalone_fmus),
+                                            "--output", str(out), "--no-reference", "--no-plots", "--quiet"], timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert "building" not in proc.stderr                          # the standalone FMUs were fresh: none rebuilt
