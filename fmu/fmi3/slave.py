@@ -83,6 +83,8 @@ class ComponentFmi3(Fmi3Slave):
         self.log_categories[ComponentSlave.TERMINATED_CATEGORY] = (
             "The model asks the master to end the simulation (fmi3DoStep: terminateSimulation).")
         self._n_twin = len(twin.vars)
+        #: the value reference of the twin's first output: reading it makes the outputs current
+        self._first_output = next(vr for vr, v in twin.variables.items() if v.kind == "output")
         self.variables = self._twin_variables() + self._state_variables()
         #: the independent variable (FMI 3.0 requires one), last
         self.variables.append(Fmi3Variable(len(self.variables), "time", "independent", "continuous", None,
@@ -145,29 +147,47 @@ class ComponentFmi3(Fmi3Slave):
         if vrs and max(vrs) < self._n_twin:     # the twin's variables only (a master's batch)
             values = twin.get_real(vrs)
         else:
-            values = [twin.get_real([vr])[0] if vr < self._n_twin else self._local(vr) for vr in vrs]
+            values = self._with_locals(vrs)
         if twin.log_queue:
             self._drain()
         return values
 
-    def _local(self, vr: int) -> float:
-        """The time, a continuous state or a derivative at the current time (the outputs made current first)."""
-        twin = self.fmi2
-        twin.get_real([next(v.vr for v in self.variables if v.causality == "output")])
+    def _with_locals(self, vrs) -> list[float]:
+        """The values at ``vrs`` where some are the time, continuous states or derivatives: one read
+        of the twin (its variables among ``vrs`` and the first output, which makes the outputs
+        current), one copy of the state, the derivatives evaluated at most once."""
+        twin, n_twin = self.fmi2, self._n_twin
+        theirs = [vr for vr in vrs if vr < n_twin]
+        twin_values = iter(twin.get_real([*theirs, self._first_output]))
         n = twin.flat.n_states
-        i = vr - self._n_twin
-        if i == 2 * n:
-            return float(twin.stepper.t)
-        if not 0 <= i < 2 * n:
-            raise KeyError(f"no Float64 variable with value reference {vr}")
-        x = list(twin.stepper.x)
-        if i < n:
-            return float(x[i])
-        signals = list(twin.flat.signals)   # derivatives() evaluates the outputs into the signals
+        t, x = twin.stepper.t, list(twin.stepper.x)
+        derivatives = None
+        values = []
+        for vr in vrs:
+            i = vr - n_twin
+            if i < 0:
+                values.append(next(twin_values))
+            elif i < n:
+                values.append(float(x[i]))
+            elif i < 2 * n:
+                if derivatives is None:
+                    derivatives = self._derivatives(t, x)
+                values.append(float(derivatives[i - n]))
+            elif i == 2 * n:
+                values.append(float(t))
+            else:
+                raise KeyError(f"no Float64 variable with value reference {vr}")
+        return values
+
+    def _derivatives(self, t: float, x: list[float]) -> list[float]:
+        """dx/dt of the twin's model at (t [s], x), its signals left as they were (derivatives()
+        evaluates the outputs into them)."""
+        flat = self.fmi2.flat
+        signals = list(flat.signals)
         try:
-            return float(twin.flat.derivatives(twin.stepper.t, x)[i - n])
+            return flat.derivatives(t, x)
         finally:
-            twin.flat.signals[:] = signals
+            flat.signals[:] = signals
 
     def set_float64(self, vrs, values):
         vrs, values = list(vrs), list(values)
