@@ -147,7 +147,7 @@ class ComponentFmi3(Fmi3Slave):
         if vrs and max(vrs) < self._n_twin:     # the twin's variables only (a master's batch)
             values = twin.get_real(vrs)
         else:
-            values = self._with_locals(vrs)
+            values = self._with_locals(vrs) if vrs else []
         if twin.log_queue:
             self._drain()
         return values
@@ -190,7 +190,17 @@ class ComponentFmi3(Fmi3Slave):
             flat.signals[:] = signals
 
     def set_float64(self, vrs, values):
-        vrs, values = list(vrs), list(values)
+        """Set the twin's variables at ``vrs`` (lists, as pythonfmu3 passes them); the time, the
+        states and the derivatives are refused (logged with status fmi3Error, not applied)."""
+        twin = self.fmi2
+        if vrs and max(vrs) < self._n_twin:     # the twin's variables only (a master's inputs)
+            twin.set_real(vrs, values)
+        else:
+            self._set_refusing_locals(list(vrs), list(values))
+        if twin.log_queue:
+            self._drain()
+
+    def _set_refusing_locals(self, vrs: list[int], values: list[float]) -> None:
         mine = [vr for vr in vrs if vr >= self._n_twin]
         if mine:
             names = ", ".join(self.variables[vr].name if vr < len(self.variables) else f"value reference {vr}"
@@ -200,7 +210,6 @@ class ComponentFmi3(Fmi3Slave):
         pairs = [(vr, v) for vr, v in zip(vrs, values) if vr < self._n_twin]
         if pairs:
             self.fmi2.set_real([vr for vr, _ in pairs], [v for _, v in pairs])
-        self._drain()
 
     # ------------------------------------------------------------ life cycle
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
