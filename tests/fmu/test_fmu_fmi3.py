@@ -20,7 +20,9 @@ import ctypes
 import importlib
 import math
 import os
+import shutil
 import subprocess
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -29,6 +31,7 @@ import pytest
 from fmi3_runs import STEP, Fmi3Instance, built, run_fmi3
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 import fmu_runs as fr
@@ -200,6 +203,35 @@ def test_fmi3_fmu_refuses_a_parameter_out_of_range_and_keeps_its_value(fmi3_fmus
     assert value == 15000.0
     errors = [m for s, m in inst.messages if s == 3]
     assert len(errors) == 1 and "vehicle_mass" in errors[0], inst.messages
+
+def test_fmi3_slave_refuses_to_set_a_state_and_applies_the_input_beside_it(fmi3_fmus):
+    """The continuous states are read-only. The front end refuses such a call whole (the state
+    machine test); behind pythonfmu3's library alone the slave itself logs an error naming the
+    state, leaves the state as it was and applies the input set with it (the acceleration changes)."""
+    inst = Fmi3Instance(fmi3_fmus["Vehicle"])      # only for its model description and value references
+    inst.free(terminate=False)
+    state, torque = inst.vr["Vehicle.state.driveshaft_speed"], inst.vr["driveshaft_torque"]
+    acceleration, time = inst.vr["driveshaft_acceleration"], inst.vr["time"]
+    messages = []
+    unzipped = extract(str(fmi3_fmus["Vehicle"]), tempfile.mkdtemp(prefix="fmi3_alone_"))
+    try:
+        fmu = FMU3Slave(guid=inst.md.guid, unzipDirectory=unzipped, instanceName="alone",
+                        modelIdentifier=inst.md.coSimulation.modelIdentifier + "_pythonfmu3")
+        fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message:
+                        messages.append((status, message.decode())))
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        before, a0 = fmu.getFloat64([state, acceleration])
+        fmu.setFloat64([state, torque], [before + 10.0, 150.0])
+        after, a1, t = fmu.getFloat64([state, acceleration, time])
+        fmu.terminate()
+        fmu.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+    assert after == before and t == 0.0
+    assert a1 > a0           # 150 N m more on the driveshaft: it accelerates more
+    errors = [m for s, m in messages if s == 3]
+    assert len(errors) == 1 and "Vehicle.state.driveshaft_speed" in errors[0] and "read-only" in errors[0], messages
 
 
 @pytest.mark.parametrize("call", ["doStep before initialization", "set an output", "get a state variable type"])
