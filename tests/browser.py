@@ -1,5 +1,5 @@
 """A page opened in headless Chromium (Debian's ``chromium``, installed by .ci/run): the DOM after the
-page's scripts ran, the requests the page made, and a screenshot.
+page's scripts ran, the requests the page made, and a screenshot, all three from one launch.
 
 Each call gets a new profile folder; every host name resolves to nothing (``--host-resolver-rules``),
 so nothing leaves the machine, and Chromium's net log tells the page's own requests (made for a
@@ -54,15 +54,23 @@ def page_requests(net_log: Path) -> list[str]:
 
 def render(page: Path, work: Path, budget_ms: int = 10_000) -> tuple[str, list[str]]:
     """(the DOM of ``page`` after ``budget_ms`` of virtual time, the URLs it requested)."""
+    dom, requests, _ = render_with_screenshot(page, work, None, budget_ms)
+    return dom, requests
+
+
+def render_with_screenshot(page: Path, work: Path, png: Path | None,
+                           budget_ms: int = 10_000) -> tuple[str, list[str], Path | None]:
+    """:func:`render` and, unless ``png`` is None, a PNG of the page (1400 x 1400 px) at the same
+    moment, in one launch: Chromium's headless mode runs ``--dump-dom`` and ``--screenshot``
+    together once the virtual time has run out (checked with Debian's chromium 156)."""
     net_log = work / "net-log.json"
-    dom = _run(page, work, [f"--virtual-time-budget={budget_ms}", f"--log-net-log={net_log}", "--dump-dom"]).stdout
-    return dom, page_requests(net_log)
-
-
-def screenshot(page: Path, png: Path, work: Path, budget_ms: int = 10_000) -> Path:
-    """A PNG of ``page`` (1400 x 1400 px) after ``budget_ms`` of virtual time."""
-    _run(page, work, [f"--virtual-time-budget={budget_ms}", f"--screenshot={png}"])
-    return png
+    shot = [] if png is None else [f"--screenshot={png}"]
+    dom = _run(page, work, [f"--virtual-time-budget={budget_ms}", f"--log-net-log={net_log}", "--dump-dom",
+                            *shot]).stdout
+    if png is not None and not png.is_file():
+        pytest.fail(f"chromium wrote no screenshot {png} (does its headless mode not take --dump-dom and "
+                    "--screenshot together?)")
+    return dom, page_requests(net_log), png
 
 
 def figure_of(page: str) -> dict:

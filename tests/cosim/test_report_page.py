@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from browser import figure_of, render, screenshot, values_of
+from browser import figure_of, render, render_with_screenshot, values_of
 from cfmu_build import chain_system
 from cosim import read_timeseries
 from cosim.cli import main
@@ -62,7 +62,7 @@ def test_cosim_run_page_is_self_contained_and_shows_the_recorded_rows(oscillator
 
 def test_the_page_renders_in_chromium_offline(oscillator_run, tmp_path):
     page = oscillator_run / "report.html"
-    dom, requests = render(page, tmp_path / "chromium")
+    dom, requests, png = render_with_screenshot(page, tmp_path / "chromium", tmp_path / "report.png")
     assert requests == []                                    # the page asked for nothing over the network
     assert 'class="main-svg"' in dom                         # plotly.js ran and drew its SVG
     lines = re.findall(r'class="js-line"[^>]* d="(M[^"]+)"', dom)
@@ -74,7 +74,6 @@ def test_the_page_renders_in_chromium_offline(oscillator_run, tmp_path):
     assert np.count_nonzero(np.diff(dy)) == 4                # the turning points of x = cos(sqrt(2) t) in 10 s
     assert "value [m]" in dom                                # the y axis names the unit of what is shown
     assert "oscillator.v [m/s]" in dom                       # the other variable is in the legend to pick
-    png = screenshot(page, tmp_path / "report.png", tmp_path / "chromium")
     print(f"\nscreenshot of report.html: {png}")
     from matplotlib.image import imread
     pixels = imread(png)[..., :3]
