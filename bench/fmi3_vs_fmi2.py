@@ -15,7 +15,13 @@ bit-identical. Two harnesses:
 The FMUs are built into build/bench/fmi3_vs_fmi2/ (not the shared build/fmus, which another
 process may rebuild from other sources meanwhile). Each figure is the minimum over --repeat runs.
 
-    .venv/bin/python bench/fmi3_vs_fmi2.py [--repeat 3] [NAME ...]
+``--locals``: instead, the FMI 3.0 FMU's reads of the variables only it has (the time, the
+continuous states and their derivatives, which no value cache holds: every read enters Python),
+at each step of the same run after the outputs: all of them in one fmi3GetFloat64, then the same
+one per call, alternating which goes first; the CPU time (``time.process_time``: the FMU runs in
+this process) of each, and the values checked bit-identical.
+
+    .venv/bin/python bench/fmi3_vs_fmi2.py [--repeat 3] [--locals] [NAME ...]
 """
 from __future__ import annotations
 
@@ -139,13 +145,62 @@ def _c_lockstep(insts, names, steps: np.ndarray, n: int, outputs: list[str]):
     return {2: spent[0] * 1e-9, 3: spent[1] * 1e-9}, y
 
 
+def local_reads(path: Path, inputs: dict[str, np.ndarray], n: int, outputs: list[str]) -> tuple[float, float, int]:
+    """(CPU [s] of the batch reads, CPU [s] of the one-per-call reads, number of locals) over a run
+    of ``n`` steps of the FMI 3.0 FMU at ``path`` (see ``--locals``)."""
+    names = list(inputs)
+    steps = np.column_stack([np.asarray(inputs[i], dtype=float) for i in names]).tolist()
+    inst = instance(path, 3, names, steps[0])
+    fmu, clock = inst.fmu, time.process_time
+    in_vrs, out_vrs = inst.vrs(names), inst.vrs(outputs)
+    local = [v.valueReference for v in inst.md.modelVariables if v.causality in ("local", "independent")]
+    spent = {"batch": 0.0, "single": 0.0}
+    try:
+        for k, row in enumerate(steps):
+            fmu.setFloat64(in_vrs, row)
+            fmu.getFloat64(out_vrs)
+            got = {}
+            for how in (("batch", "single") if k % 2 == 0 else ("single", "batch")):
+                t0 = clock()
+                got[how] = fmu.getFloat64(local) if how == "batch" else [fmu.getFloat64([vr])[0] for vr in local]
+                spent[how] += clock() - t0
+            assert got["batch"] == got["single"], f"{path.name}: batch and single reads differ at step {k}"
+            if k < n:
+                fmu.doStep(k * STEP, STEP)
+    finally:
+        inst.free()
+    return spent["batch"], spent["single"], len(local)
+
+
+def main_locals(fmi3: dict[str, Path], ref, names: list[str], repeat: int) -> None:
+    rows = []
+    for name in names:
+        n = fr.n_steps_of(ref, STEP)
+        inputs = fr.recorded_inputs(ref, name, STEP, n)
+        best = [float("inf"), float("inf")]
+        for _ in range(repeat):
+            batch, single, count = local_reads(fmi3[name], inputs, n, fr.output_names(fmi3[name]))
+            best = [min(best[0], batch), min(best[1], single)]
+        rows.append([name, n, count, f"{best[0] / n * 1e6:.1f}", f"{best[1] / n * 1e6:.1f}",
+                     f"{best[0] / best[1]:.2f}"])
+    print(machine())
+    print(table(["FMU", "steps", "locals", "one call: CPU us/step", "one per variable: CPU us/step", "ratio"], rows,
+                "FMI 3.0 FMUs in FMPy: the time, states and derivatives read at each step of the "
+                "component-verification run (values bit-identical)"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("names", nargs="*", default=list(COMPONENTS))
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--locals", action="store_true",
+                        help="the FMI 3.0 FMUs' reads of the time, the states and their derivatives")
     args = parser.parse_args()
     fmi2, fmi3 = ensure_built(FOLDER / "fmi2"), ensure_built_fmi3(FOLDER / "fmi3")
     ref = scenarios.run_downshift()
+    if args.locals:
+        main_locals(fmi3, ref, args.names, args.repeat)
+        return
     rows = []
     for name in args.names:
         n = fr.n_steps_of(ref, STEP)
