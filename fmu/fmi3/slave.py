@@ -201,6 +201,7 @@ class ComponentFmi3(Fmi3Slave):
             self._drain()
 
     def _set_refusing_locals(self, vrs: list[int], values: list[float]) -> None:
+        """Log the read-only variables among ``vrs`` as refused; set the twin's others."""
         mine = [vr for vr in vrs if vr >= self._n_twin]
         if mine:
             names = ", ".join(self.variables[vr].name if vr < len(self.variables) else f"value reference {vr}"
