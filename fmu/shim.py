@@ -37,6 +37,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from fmu.kept_build import kept_file
 from fmu.value_cache import FMI2_PLATFORM_DIR as PLATFORM_DIR
 
 SOURCE = Path(__file__).resolve().parent / "shim" / "fmi2_front.c"
@@ -67,9 +68,10 @@ def c_compiler(purpose: str = "the FMU front end binaries/linux64/<id>.so") -> l
 
 
 def compile_front_end(out_dir: str | os.PathLike) -> Path:
-    """The front end compiled into ``out_dir`` as ``fmi2_front-<source digest>.so`` (compiled
-    unless that file is there: a builder that packs several FMUs compiles once into its work
-    folder, which it owns and removes)."""
+    """The front end compiled into ``out_dir`` as ``fmi2_front-<source digest>.so`` (unless that file is
+    there: a builder that packs several FMUs compiles once into its work folder, which it owns and
+    removes), taken from the builds' cache when the same compiler compiled the same sources before
+    (:func:`fmu.kept_build.kept_file`)."""
     if sys.platform != "linux":
         raise ShimError(f"the C front end is built for Linux only, not {sys.platform}")
     h = hashlib.sha256()
@@ -78,15 +80,19 @@ def compile_front_end(out_dir: str | os.PathLike) -> Path:
     out = Path(out_dir) / f"fmi2_front-{h.hexdigest()[:16]}.so"
     if out.is_file():
         return out
-    tmp = out.with_name(f".{out.name}.{os.getpid()}")
-    cmd = [*c_compiler(), "-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC",
-           "-fvisibility=hidden", "-o", str(tmp), str(SOURCE), "-ldl", "-lpthread"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 or not tmp.is_file():
-        tmp.unlink(missing_ok=True)
-        raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-    os.replace(tmp, out)
-    return out
+    compiler = c_compiler()
+    flags = ["-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden"]
+
+    def compile_to(dest: Path) -> None:
+        tmp = dest.with_name(f".{dest.name}.{os.getpid()}")
+        cmd = [*compiler, *flags, "-o", str(tmp), str(SOURCE), "-ldl", "-lpthread"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not tmp.is_file():
+            tmp.unlink(missing_ok=True)
+            raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+        os.replace(tmp, dest)
+
+    return kept_file(out, "fmi2_front", compiler, [*flags, "-ldl", "-lpthread"], [SOURCE, *HEADERS], compile_to)
 
 
 def libpython() -> str:

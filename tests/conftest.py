@@ -53,15 +53,18 @@ if os.environ.pop("PYTHONDONTWRITEBYTECODE", None) is not None:
 # them the constants it reads from every module of the project when it collects, cached by the source's
 # hash (in a folder of the session, each session's workers parsed the whole project again: 1.5 s of CPU each)
 os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = user_cache.folder("hypothesis", os.path.join(_SESSION_BUILD, "hypothesis"))
-# the monolithic reference runs and the generator's C of the standalone FMUs are kept there too, by the
-# digests the project keys them with (user_cache's docstring): each session ran the downshift's reference
-# and generated every component's C again in its own folder (about 60 s of CPU of the quick pass)
+# the monolithic reference runs, the generator's C of the standalone FMUs, the objects compiled from it and
+# the pythonfmu FMUs' compiled C front ends are kept there too, by the digests the project keys them with
+# (user_cache's docstring): each session ran the downshift's reference and generated every component's C
+# again in its own folder (about 60 s of CPU of the quick pass), and each FMU build compiled its front end
 from fmu.standalone.c_cache import CACHE_ENV as C_CACHE_ENV  # noqa: E402
+from fmu.kept_build import CACHE_ENV as FRONT_END_CACHE_ENV  # noqa: E402
 from fmu.standalone.object_cache import CACHE_ENV as OBJECT_CACHE_ENV  # noqa: E402
 
 _KEPT = {"references": os.path.join(_SESSION_BUILD, "cache", "references"),
          "standalone-c": os.path.join(_SESSION_BUILD, "cache", "standalone-c"),
-         "standalone-objects": os.path.join(_SESSION_BUILD, "cache", "standalone-objects")}
+         "standalone-objects": os.path.join(_SESSION_BUILD, "cache", "standalone-objects"),
+         "front-ends": os.path.join(_SESSION_BUILD, "cache", "front-ends")}
 if not _WORKER:
     _kept_references = user_cache.folder("references", "")
     if _kept_references:        # wetclutch.reference_cache's folder of the session's build folder
@@ -69,6 +72,7 @@ if not _WORKER:
         os.symlink(_kept_references, _KEPT["references"])
     os.environ[C_CACHE_ENV] = user_cache.folder("standalone-c", _KEPT["standalone-c"])
     os.environ[OBJECT_CACHE_ENV] = user_cache.folder("standalone-objects", _KEPT["standalone-objects"])
+    os.environ[FRONT_END_CACHE_ENV] = user_cache.folder("front-ends", _KEPT["front-ends"])
 # what the tests, the code they call and the commands they start put in "the temporary folder" (FMPy's
 # unpacked FMUs, a killed build's pythonfmu_* folder, Dask's scratch space, wine's server folder, the
 # fmu_runs_* of a worker, whose atexit never runs) goes into a temporary folder of the session's own, removed
@@ -142,7 +146,8 @@ def pytest_sessionfinish(session, exitstatus):
     if _WORKER:
         return
     changed = _GUARD.changes()
-    kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV], os.environ[OBJECT_CACHE_ENV]]
+    kept = [os.path.realpath(_KEPT["references"]), os.environ[C_CACHE_ENV], os.environ[OBJECT_CACHE_ENV],
+            os.environ[FRONT_END_CACHE_ENV]]
     for folder in (_SESSION_BUILD, _SESSION_TMP):
         shutil.rmtree(folder, ignore_errors=True)
     for folder in kept:

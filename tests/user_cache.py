@@ -10,7 +10,9 @@ each time in its own folder: the monolithic reference runs (:mod:`wetclutch.refe
 by the model's sources and the versions of Python, NumPy and SciPy: 20-30 s of CPU for the downshift)
 the generator's C of the standalone FMUs (:mod:`fmu.standalone.c_cache`, keyed by the packages'
 sources, Python and NumPy: about 30 s for the HydraulicUnit) and the host's objects compiled from it
-(:mod:`fmu.standalone.object_cache`, keyed by the compiler and the files: about 12 s of the quick pass). A changed source gives a new key, so a
+(:mod:`fmu.standalone.object_cache`, keyed by the compiler and the files: about 12 s of the quick pass), and
+the pythonfmu FMUs' compiled C front ends (:mod:`fmu.kept_build`, keyed the same way: about 0.7 s for each
+FMU build of the session). A changed source gives a new key, so a
 kept entry is exactly what the session would have made; :func:`prune` removes the old keys' entries.
 """
 from __future__ import annotations

@@ -25,6 +25,7 @@ from xml.etree import ElementTree
 import pythonfmu3
 
 from fmu.fmi3.front_end import PLATFORM_DIR
+from fmu.kept_build import kept_file
 from fmu.shim import ShimError, c_compiler, env_text
 
 SOURCE = Path(__file__).resolve().parent / "front" / "fmi3_front.c"
@@ -42,25 +43,32 @@ TYPES = ("Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UIn
 
 
 def compile_front_end(out_dir: str | os.PathLike) -> Path:
-    """The front end compiled into ``out_dir`` as ``fmi3_front-<source digest>.so`` (unless there)."""
+    """The front end compiled into ``out_dir`` as ``fmi3_front-<source digest>.so`` (unless there), taken
+    from the builds' cache when the same compiler compiled the same sources before
+    (:func:`fmu.kept_build.kept_file`)."""
     if sys.platform != "linux":
         raise ShimError(f"the FMI 3.0 C front end is built for Linux only, not {sys.platform}")
+    headers = sorted(HEADERS.glob("*.h"))
     h = hashlib.sha256(SOURCE.read_bytes() + b"".join(path.read_bytes() for path in SHARED))
-    for header in sorted(HEADERS.glob("*.h")):
+    for header in headers:
         h.update(header.read_bytes())
     out = Path(out_dir) / f"fmi3_front-{h.hexdigest()[:16]}.so"
     if out.is_file():
         return out
-    tmp = out.with_name(f".{out.name}.{os.getpid()}")
-    cmd = [*c_compiler("the FMI 3.0 front end binaries/x86_64-linux/<id>.so"), "-std=gnu11", "-O2", "-Wall",
-           "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden", f"-I{HEADERS}", "-o", str(tmp),
-           str(SOURCE), "-ldl", "-lpthread"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 or not tmp.is_file():
-        tmp.unlink(missing_ok=True)
-        raise ShimError(f"compiling the FMI 3.0 front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-    os.replace(tmp, out)
-    return out
+    compiler = c_compiler("the FMI 3.0 front end binaries/x86_64-linux/<id>.so")
+    flags = ["-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden"]
+
+    def compile_to(dest: Path) -> None:
+        tmp = dest.with_name(f".{dest.name}.{os.getpid()}")
+        cmd = [*compiler, *flags, f"-I{HEADERS}", "-o", str(tmp), str(SOURCE), "-ldl", "-lpthread"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not tmp.is_file():
+            tmp.unlink(missing_ok=True)
+            raise ShimError(f"compiling the FMI 3.0 front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+        os.replace(tmp, dest)
+
+    return kept_file(out, "fmi3_front", compiler, [*flags, "-ldl", "-lpthread"], [SOURCE, *SHARED, *headers],
+                     compile_to)
 
 
 def variables_text(description: bytes) -> str:

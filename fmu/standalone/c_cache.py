@@ -31,6 +31,7 @@ from pathlib import Path
 
 from fmu.build import sources_digest
 from fmu.filelock import exclusive_lock
+from fmu.kept_build import MIN_AGE_S, kept_folder, touch  # MIN_AGE_S: how long an entry beyond KEEP is kept [s]
 
 __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "generated_c", "kept_folder", "touch"]
 
@@ -39,22 +40,11 @@ CACHE_ENV = "WETCLUTCH_STANDALONE_C_CACHE"
 #: how many entries of one component are kept (the newest one and those of other sources still
 #: in use, e.g. another checkout sharing the folder through :data:`CACHE_ENV`)
 KEEP = 3
-#: how long an entry beyond :data:`KEEP` is kept after its last lookup [s]
-MIN_AGE_S = 24 * 3600.0
 
 
 def cache_dir() -> Path:
     """The folder of the kept C (module docstring)."""
     return kept_folder(CACHE_ENV, "standalone-c")
-
-
-def kept_folder(env: str, name: str) -> Path:
-    """A folder of what the standalone builds keep: ``$env``, else ``cache/<name>`` of the build folder
-    (``$WETCLUTCH_BUILD_DIR``, default ``build/`` of the project)."""
-    if os.environ.get(env):
-        return Path(os.environ[env])
-    build = os.environ.get("WETCLUTCH_BUILD_DIR") or Path(__file__).resolve().parents[2] / "build"
-    return Path(build) / "cache" / name
 
 
 def _digest(name: str) -> str:
@@ -86,15 +76,6 @@ def generated_c(name: str) -> Path:
             shutil.rmtree(tmp, ignore_errors=True)
         _prune(name, dest)
     return dest
-
-
-def touch(entry: Path) -> None:
-    """Mark an entry (a folder of C, an object file) used now: its time; a read-only cache folder stays
-    unmarked, a missing entry is no error."""
-    try:
-        os.utime(entry)
-    except OSError:
-        pass
 
 
 def _is_entry_of(name: str, folder: str) -> bool:

@@ -3,7 +3,7 @@
 
 Each compile unit of an FMU's ``sources/`` (:func:`fmu.standalone.build.compile_binaries`) is
 compiled into an object kept as ``<cache>/<unit stem>-<key>.o``, where ``<key>`` (:func:`key`) is
-the SHA-256 of the compiler's identity (:func:`compiler_identity`: its command, the resolved path of
+the SHA-256 of the compiler's identity (:func:`fmu.kept_build.compiler_identity`: its command, the resolved path of
 its executable, its ``--version`` and ``-dumpmachine`` output and the C library's version, whose
 headers it reads; asked once per process), the flags, the unit's name and the names and bytes of
 the files the unit is made of. The same C compiles once: for the kinds of FMU that share a unit
@@ -31,10 +31,7 @@ import atexit
 import functools
 import hashlib
 import os
-import platform
 import shutil
-import struct
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -42,7 +39,7 @@ from typing import Callable, Sequence
 
 from fmu.build import BuildError
 from fmu.filelock import exclusive_lock
-from fmu.standalone.c_cache import MIN_AGE_S, kept_folder, touch  # MIN_AGE_S: how long an entry beyond KEEP is kept [s]
+from fmu.kept_build import ET_REL, MIN_AGE_S, compiler_identity, is_whole_elf, kept_folder, touch
 
 __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "cache_dir", "compiled", "compiler_identity", "is_object", "key"]
 
@@ -58,35 +55,6 @@ def cache_dir() -> Path:
     return kept_folder(CACHE_ENV, "standalone-objects")
 
 
-@functools.cache
-def compiler_identity(command: tuple[str, ...]) -> str:
-    """What names the C compiler ``command`` beyond its name: the resolved path of its executable, its
-    ``--version``, ``-dumpmachine`` and ``-print-prog-name=as`` output (exit status beside each), that
-    assembler's ``--version``, the :data:`SEARCH_VARIABLES` and the C library's version."""
-    exe = shutil.which(command[0])
-    parts = [" ".join(command), os.path.realpath(exe) if exe else command[0]]
-    for option in ("--version", "-dumpmachine", "-print-prog-name=as"):
-        parts.append(f"{option} {_output([*command, option])}")
-    assembler = parts[-1].split(" ", 2)[-1]          # the assembler it runs (binutils: it writes the object)
-    parts.append(f"as --version {_output([shutil.which(assembler) or assembler, '--version'])}")
-    parts += [f"{name}={os.environ.get(name, '')}" for name in SEARCH_VARIABLES]
-    parts.append(" ".join(platform.libc_ver()))
-    return "\n".join(parts)
-
-
-#: the environment variables by which GCC finds headers and its programs (what the command line does not say)
-SEARCH_VARIABLES = ("CPATH", "C_INCLUDE_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH")
-
-
-def _output(cmd: list[str]) -> str:
-    """``cmd``'s exit status and standard output (or the exception's name when it could not run)."""
-    try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return type(exc).__name__
-    return f"{done.returncode} {done.stdout.strip()}"
-
-
 def key(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, files: Sequence[str]) -> str:
     """The SHA-256 (hex) of what ``unit`` of the folder ``root`` compiles from with ``command`` and
     ``flags``: the compiler's identity, the flags, the unit and each of ``files`` (names relative to
@@ -100,22 +68,8 @@ def key(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, fil
 
 
 def is_object(path: Path) -> bool:
-    """Whether ``path`` is a whole ELF relocatable object: its header's magic and type, and its
-    section header table (which the assembler writes last) within the file."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(64)
-            size = os.fstat(f.fileno()).st_size
-    except OSError:
-        return False
-    if len(head) < 64 or head[:4] != b"\x7fELF" or head[4] not in (1, 2) or head[5] not in (1, 2):
-        return False
-    order = "<" if head[5] == 1 else ">"
-    wide = head[4] == 2                                # ELF64 (else ELF32): where e_shoff and e_shnum are
-    (e_type,) = struct.unpack_from(order + "H", head, 16)
-    (shoff,) = struct.unpack_from(order + ("Q" if wide else "I"), head, 40 if wide else 32)
-    shentsize, shnum = struct.unpack_from(order + "HH", head, 58 if wide else 46)
-    return e_type == 1 and shnum > 0 and shoff > 0 and shoff + shnum * shentsize <= size
+    """Whether ``path`` is a whole ELF relocatable object (:func:`fmu.kept_build.is_whole_elf`)."""
+    return is_whole_elf(path, ET_REL)
 
 
 def compiled(command: Sequence[str], flags: Sequence[str], root: Path, unit: str, files: Sequence[str],

@@ -1,0 +1,103 @@
+"""fmu/kept_build.py: a pythonfmu FMU's C front end is compiled once per compiler and sources, and every
+later build copies the kept library; what it copies is what the compiler makes, and a broken entry or an
+unusable cache folder never breaks a build."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from fmu import kept_build, shim
+from fmu.fmi3 import pack
+
+FRONT_ENDS = {"fmi2": shim.compile_front_end, "fmi3": pack.compile_front_end}
+
+
+@pytest.fixture
+def counted_cc(tmp_path, monkeypatch):
+    """$CC: the system's gcc behind a script that logs each compile (a call with -o); the log's path."""
+    log = tmp_path / "compiles.log"
+    cc = tmp_path / "cc-counted"
+    cc.write_text(f'#!/bin/sh\ncase " $* " in *" -o "*) echo "$*" >> {log};; esac\nexec {shutil.which("gcc")} "$@"\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    monkeypatch.setenv(kept_build.CACHE_ENV, str(tmp_path / "cache"))
+    return log
+
+
+def _work(tmp_path: Path, name: str) -> Path:
+    """A build's work folder (the builders pass one that exists)."""
+    (tmp_path / name).mkdir()
+    return tmp_path / name
+
+
+def _compiles(log: Path) -> int:
+    return len(log.read_text().splitlines()) if log.is_file() else 0
+
+
+@pytest.mark.parametrize("kind", FRONT_ENDS)
+def test_the_front_end_is_compiled_once_for_every_build_folder(kind, counted_cc, tmp_path):
+    compile_front_end = FRONT_ENDS[kind]
+    first = compile_front_end(_work(tmp_path, "a"))
+    assert _compiles(counted_cc) == 1 and kept_build.is_whole_elf(first, kept_build.ET_DYN)
+    second = compile_front_end(_work(tmp_path, "b"))                  # another build's work folder: copied
+    assert _compiles(counted_cc) == 1
+    assert second.name == first.name and second.read_bytes() == first.read_bytes()
+    (entry,) = (tmp_path / "cache").glob(f"{kind}_front-*.so")
+    assert entry.read_bytes() == first.read_bytes()
+    # what the cache gives is what the compiler makes: a build with an empty cache compiles the same bytes
+    shutil.rmtree(tmp_path / "cache")
+    fresh = compile_front_end(_work(tmp_path, "c"))
+    assert _compiles(counted_cc) == 2 and fresh.read_bytes() == first.read_bytes()
+
+
+def test_another_compiler_or_a_broken_entry_compiles_again(counted_cc, tmp_path, monkeypatch):
+    shim.compile_front_end(_work(tmp_path, "a"))
+    (entry,) = (tmp_path / "cache").glob("fmi2_front-*.so")
+    good = entry.read_bytes()
+    entry.write_bytes(good[: len(good) // 2])                   # cut short (a full disk, a killed copy)
+    again = shim.compile_front_end(_work(tmp_path, "b"))
+    assert _compiles(counted_cc) == 2 and again.read_bytes() == good and entry.read_bytes() == good
+    other = tmp_path / "cc-other"                               # the same gcc under another name: another identity
+    other.write_text(f'#!/bin/sh\nexec {shutil.which("gcc")} "$@"\n')
+    other.chmod(0o755)
+    monkeypatch.setenv("CC", str(other))
+    shim.compile_front_end(_work(tmp_path, "c"))
+    assert len(list((tmp_path / "cache").glob("fmi2_front-*.so"))) == 2
+
+
+def test_an_unusable_cache_folder_still_gives_the_front_end(counted_cc, tmp_path, monkeypatch):
+    blocked = tmp_path / "not-a-folder"
+    blocked.write_text("a file where the cache folder would be")
+    monkeypatch.setenv(kept_build.CACHE_ENV, str(blocked / "cache"))
+    out = shim.compile_front_end(_work(tmp_path, "a"))
+    assert kept_build.is_whole_elf(out, kept_build.ET_DYN) and _compiles(counted_cc) == 1
+    assert blocked.read_text() == "a file where the cache folder would be"
+
+
+def test_old_entries_beyond_the_kept_number_are_removed(counted_cc, tmp_path):
+    import os
+    import time
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    old = time.time() - 2 * kept_build.MIN_AGE_S
+    stale = []
+    for i in range(kept_build.KEEP + 2):
+        path = cache / f"fmi2_front-{i:032x}.so"
+        path.write_bytes(b"an older compiler's front end")
+        os.utime(path, (old + i, old + i))
+        stale.append(path)
+    recent = cache / f"fmi2_front-{'f' * 32}.so"
+    recent.write_bytes(b"used an hour ago")
+    os.utime(recent, (time.time() - 3600,) * 2)
+    other = cache / f"fmi3_front-{'0' * 32}.so"
+    other.write_bytes(b"another stem")
+    os.utime(other, (old, old))
+    shim.compile_front_end(_work(tmp_path, "a"))
+    left = sorted(p.name for p in cache.glob("fmi2_front-*.so"))
+    # the new entry and the KEEP - 1 most recently used others (the recent one first); the older old ones gone
+    assert len(left) == kept_build.KEEP and recent.name in left
+    kept_old = kept_build.KEEP - 2
+    assert [p.name in left for p in stale] == [False] * (len(stale) - kept_old) + [True] * kept_old
+    assert other.exists()
