@@ -6,8 +6,9 @@ results (the run's partial time series and ``run.json``).
 
 Design:
 
-* ``WorkerSlave(name, path, description, timeout=60.0)`` starts ``python -m cosim.fmi.worker_server FD``
-  (a plain subprocess; no fork of the master; :mod:`cosim.fmi.worker_server`) and talks to it over a
+* ``WorkerSlave(name, path, description, timeout=60.0)`` starts a worker, :mod:`cosim.fmi.worker_server`
+  on the socket FD (forked by the master's zygote, :mod:`cosim.fmi.worker_zygote`, a clean process
+  that imported the worker's modules once; never a fork of the master) and talks to it over a
   Unix socket pair with :mod:`multiprocessing.connection` framing and pickled messages. The worker
   holds the slave the master's process would hold (:func:`cosim.fmi.interface_choice.local_slave`) and
   answers one message per call.
@@ -64,6 +65,7 @@ from .me_integration import lost_record
 from .slave import KINDS, Capabilities, Slave
 from ..ssp.ssd_values import MAX_TIMEOUT
 from .worker_server import BLOCK_ORDER
+from .worker_zygote import start_worker
 
 __all__ = ["WorkerSlave", "IsolatedMESlave", "WorkerError", "WorkerCrashError", "WorkerTimeoutError",
            "slave_factory_for", "max_workers", "DEFAULT_STEP_TIMEOUT", "DEFAULT_STARTUP_TIMEOUT",
@@ -89,6 +91,12 @@ _FUNCTION = {"instantiate": "fmi2Instantiate", "setup": "fmi2SetupExperiment",
              "free_state": "fmi2FreeFMUstate", "terminate": "fmi2Terminate", "free": "fmi2FreeInstance",
              "load": "loading the FMU", "log": "reading the FMU log",
              "record": "reading the ME solver record"}
+
+
+def _zygote_log():
+    """The stderr file of a worker zygote (:mod:`cosim.fmi.worker_zygote`): a temporary of this process."""
+    fd, _ = TEMP.mkstemp("worker_zygote", suffix=".log")
+    return os.fdopen(fd, "w+b")
 
 
 def _signal_name(rc: int) -> str:
@@ -137,10 +145,8 @@ class WorkerSlave(Slave):
         env.setdefault("PYTHONFAULTHANDLER", "1")
         env["PYTHONSAFEPATH"] = "1"   # with -P: the working directory is never on the worker's sys.path
         try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-P", "-m", "cosim.fmi.worker_server", str(child.fileno())],
-                pass_fds=(child.fileno(),),
-                stdin=subprocess.DEVNULL, stdout=self._stderr, stderr=self._stderr, env=env, close_fds=True)
+            self._proc = start_worker([sys.executable, "-P"], env, child.fileno(), self._stderr, _zygote_log,
+                                      self.startup_timeout)
         except OSError as e:
             parent.close()
             child.close()

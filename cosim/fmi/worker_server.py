@@ -9,9 +9,10 @@ an :class:`cosim.fmi.slave.FMUSlave` of the FMU's FMI version, Co-Simulation or 
 (integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
 block each, in the kinds' order :data:`BLOCK_ORDER`. The process dies with the master
 (``PR_SET_PDEATHSIG`` on Linux), ignores SIGINT, SIGTERM and SIGHUP (sent to the whole process
-group, they are the master's to handle: :data:`_MASTER_SIGNALS`) and has Python's faulthandler
+group, they are the master's to handle: :data:`MASTER_SIGNALS`) and has Python's faulthandler
 on, so a crash in the FMU's code names the call on stderr. It is started with ``-P`` (the
-working directory is not on its ``sys.path``): only this package's code is imported.
+working directory is not on its ``sys.path``): only this package's code is imported. It is forked by
+the master's zygote (:mod:`cosim.fmi.worker_zygote`, its parent then), or started as its own process.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from ..errors import CosimError, FMIStatusError
 from .interface_choice import local_slave
 from .slave import KINDS, Slave
 
-__all__ = ["WorkerServer", "encode_error", "main", "BLOCK_ORDER"]
+__all__ = ["WorkerServer", "encode_error", "main", "die_with_parent", "BLOCK_ORDER", "MASTER_SIGNALS"]
 
 #: Real, Integer, Boolean: the layout of the input and output blocks
 BLOCK_ORDER = tuple(KINDS)
@@ -135,10 +136,11 @@ _LIFECYCLE = {"instantiate": "instantiate", "setup": "setup_experiment", "enter"
 #: the signals a worker ignores: sent to the whole process group (Ctrl-C, ``timeout``, a terminal
 #: hanging up, systemd stopping a unit), they are the master's to handle; it stops the run as
 #: ``interrupted`` and then stops its workers (which also die with it: ``PR_SET_PDEATHSIG``)
-_MASTER_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+MASTER_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
+    """Be killed (SIGKILL) when the parent thread ends (Linux: ``PR_SET_PDEATHSIG``; elsewhere nothing)."""
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -155,8 +157,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     faulthandler.enable()
-    _die_with_parent()
-    for sig in _MASTER_SIGNALS:       # Ctrl-C, a kill of the process group (timeout, systemd): the master's
+    die_with_parent()
+    for sig in MASTER_SIGNALS:       # Ctrl-C, a kill of the process group (timeout, systemd): the master's
         signal.signal(sig, signal.SIG_IGN)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     conn = Connection(int(argv[0]))
