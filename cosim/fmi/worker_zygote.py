@@ -44,7 +44,7 @@ import threading
 import time
 from typing import Sequence
 
-__all__ = ["ZygoteWorker", "start_worker", "main"]
+__all__ = ["ZygoteWorker", "start_worker", "shutdown", "main", "MAX_ZYGOTES"]
 
 #: the master's calls to its zygote, one at a time (a request and its reply)
 _LOCK = threading.Lock()
@@ -195,6 +195,15 @@ def start_worker(command: Sequence[str], env: dict[str, str], worker_fd: int, st
                 zygote.close()
     return subprocess.Popen([*command, "-m", "cosim.fmi.worker_server", str(worker_fd)], pass_fds=(worker_fd,),
                             stdin=subprocess.DEVNULL, stdout=stderr, stderr=stderr, env=env, close_fds=True)
+
+
+def shutdown() -> int:
+    """End this process's zygotes that have no workers (they end with the process anyway): how many."""
+    with _LOCK:
+        idle = [key for key, zygote in _zygotes.items() if not zygote.live]
+        for key in idle:
+            _zygotes.pop(key).close()
+    return len(idle)
 
 
 # ---------------------------------------------------------------------------- the zygote process
