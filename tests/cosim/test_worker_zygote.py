@@ -15,6 +15,7 @@ from pathlib import Path
 import forked_cli
 from cfmu_build import chain_system
 
+from cosim.fmi import worker_zygote
 from cosim.fmi.worker import WorkerSlave
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,6 +43,11 @@ def test_the_workers_of_a_process_are_forked_by_one_zygote(c_fmus):
         for w in workers:
             w.free()
     assert [w._proc.returncode for w in workers] == [0, 0, 0]        # each served its FMU and exited
+    assert worker_zygote.shutdown() >= 1                            # idle now: it ends
+    deadline = time.monotonic() + 10
+    while Path(f"/proc/{zygote}").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not Path(f"/proc/{zygote}").exists()                     # and is reaped
 
 
 def test_a_worker_sees_the_environment_of_its_start(c_fmus, monkeypatch):
@@ -77,7 +83,8 @@ def test_a_forked_master_has_a_zygote_of_its_own(c_fmus, tmp_path):
 def test_a_killed_master_takes_its_zygote_and_workers_along(c_fmus, tmp_path):
     code = f"""
         import os, signal
-        from cosim.fmi.worker import WorkerSlave
+        from cosim.fmi import worker_zygote
+from cosim.fmi.worker import WorkerSlave
         w = WorkerSlave("G", {str(c_fmus["gain"])!r})
         ppid = open(f"/proc/{{w.pid}}/stat").read().rsplit(")", 1)[1].split()[1]
         print(w.pid, ppid, flush=True)
