@@ -83,8 +83,7 @@ def test_a_forked_master_has_a_zygote_of_its_own(c_fmus, tmp_path):
 def test_a_killed_master_takes_its_zygote_and_workers_along(c_fmus, tmp_path):
     code = f"""
         import os, signal
-        from cosim.fmi import worker_zygote
-from cosim.fmi.worker import WorkerSlave
+        from cosim.fmi.worker import WorkerSlave
         w = WorkerSlave("G", {str(c_fmus["gain"])!r})
         ppid = open(f"/proc/{{w.pid}}/stat").read().rsplit(")", 1)[1].split()[1]
         print(w.pid, ppid, flush=True)
