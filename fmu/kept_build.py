@@ -14,8 +14,11 @@ builds keep their generated C (:mod:`fmu.standalone.c_cache`) and objects
 and the names and bytes of the sources. An entry is copied in under a hidden temporary name and renamed
 into place (a copy cut short is never an entry) and used only when it is a whole ELF shared object;
 two processes wanting one that is not there both compile it (each into its own output first), the
-last rename wins. After a file is kept, the entries of its stem beyond the :data:`KEEP` most recently
-used and unused for :data:`MIN_AGE_S` are removed. A cache folder that cannot be used (read-only, a
+last rename wins. The key holds the linker the compiler runs and :data:`LINK_VARIABLES` too. The
+folder is used only when it is the user's own and nobody else can write to it (an entry is native
+code that every later build packs into its FMUs); it is made private (0700). After a file is kept,
+the entries of its stem beyond the :data:`KEEP` most recently used and unused for :data:`MIN_AGE_S`
+are removed. A cache folder that cannot be used (read-only, a
 full disk) is no error: the file is then made as without the cache. The folder may be removed at any
 time.
 """
@@ -26,14 +29,16 @@ import hashlib
 import os
 import platform
 import shutil
+import stat
 import struct
 import subprocess
+import threading
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
 __all__ = ["CACHE_ENV", "KEEP", "MIN_AGE_S", "ET_REL", "ET_DYN", "SEARCH_VARIABLES", "cache_dir", "compiler_identity",
-           "is_whole_elf", "kept_file", "kept_folder", "touch"]
+           "LINK_VARIABLES", "is_whole_elf", "kept_file", "kept_folder", "touch"]
 
 #: the environment variable naming the folder of the kept files of :func:`kept_file` (module docstring)
 CACHE_ENV = "WETCLUTCH_FRONT_END_CACHE"
@@ -46,6 +51,8 @@ MIN_AGE_S = 24 * 3600.0
 ET_REL, ET_DYN = 1, 3
 #: the environment variables by which GCC finds headers and its programs (what the command line does not say)
 SEARCH_VARIABLES = ("CPATH", "C_INCLUDE_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH")
+#: those by which the linker finds libraries or writes a run path into a shared object (:func:`kept_file`)
+LINK_VARIABLES = ("LIBRARY_PATH", "LD_RUN_PATH")
 
 
 def kept_folder(env: str, name: str) -> Path:
@@ -122,7 +129,10 @@ def kept_file(out: Path, stem: str, command: Sequence[str], flags: Sequence[str]
     """``out``, a shared object compiled from ``sources`` by ``command`` with ``flags``: copied from the
     kept entry of ``stem`` (module docstring), else made by ``make(out)`` (which raises when it fails)
     and kept. Returns ``out``."""
-    h = hashlib.sha256(f"{compiler_identity(tuple(command))}\0{' '.join(flags)}\0".encode())
+    linker = _output([*command, "-print-prog-name=ld"])       # a shared object is linked, too
+    h = hashlib.sha256(f"{compiler_identity(tuple(command))}\0{linker}\0{' '.join(flags)}\0".encode())
+    for name in LINK_VARIABLES:
+        h.update(f"{name}={os.environ.get(name, '')}\0".encode())
     for path in sources:
         data = Path(path).read_bytes()
         h.update(f"{Path(path).name}\0{len(data)}\0".encode())
@@ -130,21 +140,31 @@ def kept_file(out: Path, stem: str, command: Sequence[str], flags: Sequence[str]
     folder = cache_dir()
     entry = folder / f"{stem}-{h.hexdigest()[:32]}{out.suffix}"
     touch(entry)                                     # first: a prune in another process keeps it now
-    if is_whole_elf(entry, ET_DYN) and _copy(entry, out):
+    if _trusted(folder) and is_whole_elf(entry, ET_DYN) and _copy(entry, out):
         return out
     make(out)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if _copy(out, entry):
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if _trusted(folder) and _copy(out, entry):
             _prune(folder, stem, entry, out.suffix)
     except OSError:                                  # a folder that cannot be made: the file is made, not kept
         pass
     return out
 
 
+def _trusted(folder: Path) -> bool:
+    """Whether the files of ``folder`` may go into the FMUs: it is a folder of this user's that nobody
+    else can write to (an entry is native code every later build packs)."""
+    try:
+        st = os.stat(folder)
+    except OSError:
+        return False
+    return stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o022
+
+
 def _copy(source: Path, dest: Path) -> bool:
     """Copy ``source`` to ``dest`` through a hidden temporary name beside it; whether it is there now."""
-    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+    tmp = dest.with_name(f".{dest.name}.{os.getpid()}-{threading.get_ident()}.tmp")
     try:
         shutil.copyfile(source, tmp)
         os.replace(tmp, dest)

@@ -16,7 +16,7 @@ of ``python -m MODULE`` and of the console script) and ends as that process woul
   writes (no deadlock on a large output);
 * ``cwd`` and ``env`` as subprocess takes them (``env`` replaces the whole environment;
   ``tempfile``'s cached folder is forgotten, so ``TMPDIR`` counts); ``sys.argv[0]`` is the module's
-  name, as ``-m`` sets it;
+  name (``-m`` sets its file's path; the commands name themselves by their parser's ``prog``);
 * the exit handlers of the test process (``atexit``) do not run in the child, only those the command
   registers (and the master's temporaries registry, :data:`cosim.files.tempdirs.TEMP`, which removes
   the child's own entries only); the test process's logging handlers and fault handler are not the
@@ -30,6 +30,7 @@ the tests of signals, of an FMU ending the process and of its fault handler.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import faulthandler
 import gc
 import importlib
@@ -66,15 +67,26 @@ def run(module: str, args, *, cwd=None, env=None, timeout: float = 120) -> subpr
     sys.stdout.flush()
     sys.stderr.flush()
     gc.freeze()                # the child's collections leave the test process's objects (and pages) alone
-    pid = os.fork()
-    if pid == 0:               # the child: never returns
-        os.close(out_r)
-        os.close(err_r)
-        _child(main, module, args, out_w, err_w, cwd, env)
-    gc.unfreeze()
-    os.close(out_w)
-    os.close(err_w)
-    return _collect(pid, cmd, out_r, err_r, timeout)
+    try:
+        pid = os.fork()
+        if pid == 0:           # the child: never returns
+            os.close(out_r)
+            os.close(err_r)
+            _child(main, module, args, out_w, err_w, cwd, env)
+    finally:
+        gc.unfreeze()
+        os.close(out_w)
+        os.close(err_w)
+    try:
+        return _collect(pid, cmd, out_r, err_r, timeout)
+    except BaseException:      # interrupted (Ctrl-C, a test's time-out): the child goes, as subprocess.run does
+        with contextlib.suppress(ProcessLookupError, ChildProcessError):
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        for fd in (out_r, err_r):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        raise
 
 
 def _child(main, module, args, out_w, err_w, cwd, env) -> None:
@@ -152,7 +164,7 @@ def _exit_status(main, args) -> int:
 
 
 def _collect(pid: int, cmd, out_r: int, err_r: int, timeout: float) -> subprocess.CompletedProcess:
-    """Read the child's two pipes until both close, then its exit status; kill it at ``timeout``."""
+    """Read the child's two pipes until both close, then its exit status; TimeoutExpired at ``timeout``."""
     chunks = {out_r: [], err_r: []}
     deadline = time.monotonic() + timeout
     with selectors.DefaultSelector() as sel:
@@ -161,11 +173,7 @@ def _collect(pid: int, cmd, out_r: int, err_r: int, timeout: float) -> subproces
         open_fds = set(chunks)
         while open_fds:
             left = deadline - time.monotonic()
-            if left <= 0:
-                os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
-                for fd in chunks:
-                    os.close(fd)
+            if left <= 0:      # the caller kills the child and closes the pipes
                 raise subprocess.TimeoutExpired(cmd, timeout, b"".join(chunks[out_r]), b"".join(chunks[err_r]))
             for key, _ in sel.select(min(left, 1.0)):
                 data = os.read(key.fd, 65536)

@@ -31,7 +31,8 @@ Design:
   :class:`cosim.errors.FMIStatusError` with status fmi2Fatal and its time set (the classes live
   in :mod:`cosim.errors`), so the master treats them as a fatal FMU error: it stops, records
   nothing more, and writes what it has.
-* The worker dies with the master (``PR_SET_PDEATHSIG`` on Linux) and exits when the socket closes.
+* The worker dies with its parent (``PR_SET_PDEATHSIG`` on Linux: the master's zygote, which ends with
+  the master, or the master) and exits when the socket closes.
 
 :func:`slave_factory_for` chooses per component: the SSP annotation
 ``<ssc:Annotation type="org.wetclutch.cosim"><wc:Isolation process="true" timeout="10"/>``

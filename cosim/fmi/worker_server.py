@@ -7,8 +7,8 @@ message) until the socket closes or the FMU is freed. The slave it holds is the 
 process would hold for the FMU's version and interface (:func:`cosim.fmi.interface_choice.local_slave`):
 an :class:`cosim.fmi.slave.FMUSlave` of the FMU's FMI version, Co-Simulation or Model Exchange
 (integrated by its solver here, in the worker). Its inputs and outputs travel as one bytes
-block each, in the kinds' order :data:`BLOCK_ORDER`. The process dies with the master
-(``PR_SET_PDEATHSIG`` on Linux), ignores SIGINT, SIGTERM and SIGHUP (sent to the whole process
+block each, in the kinds' order :data:`BLOCK_ORDER`. The process dies with its parent, the master or
+its zygote (``PR_SET_PDEATHSIG`` on Linux), ignores SIGINT, SIGTERM and SIGHUP (sent to the whole process
 group, they are the master's to handle: :data:`MASTER_SIGNALS`) and has Python's faulthandler
 on, so a crash in the FMU's code names the call on stderr. It is started with ``-P`` (the
 working directory is not on its ``sys.path``): only this package's code is imported. It is forked by
@@ -135,7 +135,7 @@ _LIFECYCLE = {"instantiate": "instantiate", "setup": "setup_experiment", "enter"
 
 #: the signals a worker ignores: sent to the whole process group (Ctrl-C, ``timeout``, a terminal
 #: hanging up, systemd stopping a unit), they are the master's to handle; it stops the run as
-#: ``interrupted`` and then stops its workers (which also die with it: ``PR_SET_PDEATHSIG``)
+#: ``interrupted`` and then stops its workers (which also die with it, through their zygote)
 MASTER_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 
 

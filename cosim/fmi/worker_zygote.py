@@ -6,18 +6,22 @@ about 0.2 s of CPU importing NumPy, FMPy and the master's FMI code before it loa
 it isolates a component: ``python -P -m cosim.fmi.worker_zygote FD``, started exactly as a worker was
 (same interpreter, flags and environment, its own stderr log), which imports the worker's modules once
 and forks a worker for each request. The master is never forked (it may hold threads, FMU instances
-and locks); the zygote holds nothing but those modules and is single-threaded.
+and locks); the zygote holds nothing but those modules and runs nothing but its request loop (the
+idle thread pool OpenBLAS keeps is stopped and restarted around each fork by OpenBLAS itself).
 
-The zygote's protocol, over a Unix socket pair (``FD``), one request and one reply at a time (the
-master's calls are serialized by :data:`_LOCK`):
+The zygote's protocol, over a Unix socket pair of messages (``SOCK_SEQPACKET``, ``FD``), one request and
+one reply at a time (the master's calls are serialized by :data:`_LOCK`), each request numbered and its
+reply carrying the number (a reply its caller did not read, when it was interrupted, is skipped):
 
 * ``spawn CWD`` with two file descriptors (``socket.send_fds``: the worker's socket and its stderr
   log): the zygote forks; the child points its stdout and stderr at the log, moves to ``CWD``, closes
-  the zygote's socket and serves the FMU (:func:`cosim.fmi.worker_server.main`, which dies with its
-  parent, the zygote, and ignores the stop signals); the reply is ``pid N``;
+  the zygote's socket and serves the FMU (:func:`cosim.fmi.worker_server.main`, which ignores the stop
+  signals); the child first asks to die with its parent, the zygote (``PR_SET_PDEATHSIG``), and ends at
+  once if the zygote ended before; the reply is ``pid N``;
 * ``wait N T``: the reply is ``status S`` (``S`` as :attr:`subprocess.Popen.returncode`: -signal
   or the exit status) once child ``N`` has ended, within ``T`` seconds, else ``running``; the zygote
-  reaps its children only here, so a pid the master asks about or kills is never another process's;
+  reaps its children only here (and keeps their status), so a pid the master asks about or kills is
+  never another process's;
 * ``kill N``: SIGKILL to child ``N`` if it has not been reaped; the reply is ``ok``.
 
 The zygote ends when its socket closes, which the kernel does when the master ends, however it ends
@@ -29,12 +33,14 @@ with their own socket to the master. :func:`start_worker` gives a :class:`Zygote
 process keeps a zygote per environment its workers were started in (modules read some of it when
 the zygote imports them), at most :data:`MAX_ZYGOTES`, idle until the master ends or a zygote of
 another environment needs its place (the oldest one without workers goes); when all have workers, and
-when a zygote cannot be started or has died, the worker is a plain ``python -P -m
-cosim.fmi.worker_server FD`` process, as it was before. A process forked from the master
+when a zygote cannot be started or fails a request (then for good, for its environment), the worker
+is a plain ``python -P -m cosim.fmi.worker_server FD`` process, as it was before. A process forked from the master
 (``os.fork``) closes the parent's zygote sockets and starts zygotes of its own.
 """
 from __future__ import annotations
 
+import contextlib
+import itertools
 import os
 import signal
 import socket
@@ -42,12 +48,27 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Sequence
+from typing import Iterator, Sequence
 
 __all__ = ["ZygoteWorker", "start_worker", "shutdown", "main", "MAX_ZYGOTES"]
 
-#: the master's calls to its zygote, one at a time (a request and its reply)
+#: the master's calls to its zygotes, one at a time (a request and its reply); :func:`_locked` takes it
 _LOCK = threading.Lock()
+#: the thread holding :data:`_LOCK` (a call from a finalizer in that thread is refused, not deadlocked)
+_owner: int | None = None
+
+
+@contextlib.contextmanager
+def _locked() -> Iterator[None]:
+    global _owner
+    if _owner == threading.get_ident():
+        raise OSError("a call to the worker zygote from inside another (a finalizer): refused")
+    with _LOCK:
+        _owner = threading.get_ident()
+        try:
+            yield
+        finally:
+            _owner = None
 #: seconds between two looks at a child that has not ended yet (the zygote's ``wait``)
 _POLL_S = 0.01
 
@@ -56,7 +77,7 @@ class _Zygote:
     """The master's end of a zygote process (module docstring)."""
 
     def __init__(self, command: Sequence[str], env: dict[str, str], stderr, timeout: float):
-        parent, child = socket.socketpair()
+        parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)     # one message a request
         try:
             self.proc = subprocess.Popen([*command, str(child.fileno())], pass_fds=(child.fileno(),),
                                          stdin=subprocess.DEVNULL, stdout=stderr, stderr=stderr, env=env,
@@ -70,17 +91,27 @@ class _Zygote:
         self.sock = parent
         #: the pids of its workers whose end the master has not seen yet (a zygote without any can go)
         self.live: set[int] = set()
+        self._numbers = itertools.count(1)
         self.sock.settimeout(timeout)                # the first reply waits for its imports
 
     def ask(self, text: str, fds: Sequence[int] = ()) -> str:
-        """Send one request, return its reply (OSError, socket.timeout when the zygote is gone or stuck)."""
-        socket.send_fds(self.sock, [text.encode()], list(fds))
-        reply = self.sock.recv(256)
-        if not reply:
-            raise ConnectionError("the worker zygote closed its socket")
-        return reply.decode()
+        """Send one request, return its reply (OSError, socket.timeout when the zygote is gone or stuck).
+        Requests and replies carry a number: the reply of a request whose caller was interrupted before
+        it read it (Ctrl-C) is skipped, never taken for the next one's."""
+        number = next(self._numbers)
+        socket.send_fds(self.sock, [f"{number} {text}".encode()], list(fds))
+        while True:
+            reply = self.sock.recv(256)
+            if not reply:
+                raise ConnectionError("the worker zygote closed its socket")
+            got, _, rest = reply.decode().partition(" ")
+            if int(got) == number:
+                return rest
+            if int(got) > number:
+                raise ConnectionError(f"the worker zygote answered request {got}, not {number}")
 
     def close(self) -> None:
+        """End the zygote (its socket closed, the process killed if it lives on) and with it its workers."""
         try:
             self.sock.close()
         finally:
@@ -93,17 +124,22 @@ class _Zygote:
 _zygotes: dict[frozenset, _Zygote] = {}
 #: zygotes one process keeps (one per environment its workers were started in; beyond, plain workers)
 MAX_ZYGOTES = 4
+#: the environments whose zygote could not be started or failed a request: their workers are plain ones
+_failed: set[frozenset] = set()
 
 
 def _forget_in_child() -> None:
     """After ``os.fork`` in the master: the child's zygotes are its own, started when it needs one (the
     parent's sockets are closed here, so that a zygote ends when the parent does)."""
+    global _LOCK, _owner
     for zygote in _zygotes.values():
         try:
             zygote.sock.close()
         except OSError:
             pass
     _zygotes.clear()
+    _failed.clear()
+    _LOCK, _owner = threading.Lock(), None           # another thread of the parent may have held it
 
 
 os.register_at_fork(after_in_child=_forget_in_child)
@@ -124,7 +160,7 @@ class ZygoteWorker:
     def _ask(self, text: str) -> str:
         """The zygote's reply; OSError when it cannot answer (gone, or the interpreter shutting down)."""
         try:
-            with _LOCK:
+            with _locked():
                 return self._zygote.ask(text)
         except OSError:
             raise
@@ -170,36 +206,38 @@ def start_worker(command: Sequence[str], env: dict[str, str], worker_fd: int, st
     docstring says, a plain ``command -m cosim.fmi.worker_server`` process. ``command``: the
     interpreter and its flags. ``zygote_stderr`` is kept open by the zygote only if one is started."""
     key = frozenset(env.items())
-    with _LOCK:
-        zygote = _zygotes.pop(key, None)             # (put back last: the dict's order is the order of use)
+    with _locked():
+        zygote = None if key in _failed else _zygotes.pop(key, None)   # put back last: the order of use
         if zygote is not None and zygote.proc.poll() is not None:
             zygote.close()                           # it died: a new one
             zygote = None
         elif zygote is not None:
             _zygotes[key] = zygote
-        if zygote is None and len(_zygotes) >= MAX_ZYGOTES:
+        if zygote is None and key not in _failed and len(_zygotes) >= MAX_ZYGOTES:
             idle = next((k for k, z in _zygotes.items() if not z.live), None)
             if idle is not None:                     # the oldest one without workers makes room
                 _zygotes.pop(idle).close()
-        if zygote is None and len(_zygotes) < MAX_ZYGOTES:
+        if zygote is None and key not in _failed and len(_zygotes) < MAX_ZYGOTES:
             try:
                 zygote = _zygotes[key] = _Zygote([*command, "-m", __name__], env, zygote_stderr(), timeout)
             except OSError:
-                zygote = None
+                _failed.add(key)
         if zygote is not None:
             try:
                 reply = zygote.ask(f"spawn {os.getcwd()}", [worker_fd, stderr.fileno()])
                 return ZygoteWorker(zygote, int(reply.split()[1]))
             except (OSError, ValueError, IndexError):
-                del _zygotes[key]
-                zygote.close()
+                _failed.add(key)                     # plain workers for this environment from now on
+                _zygotes.pop(key, None)
+                if not zygote.live:                  # one with workers ends with them (or the master)
+                    zygote.close()
     return subprocess.Popen([*command, "-m", "cosim.fmi.worker_server", str(worker_fd)], pass_fds=(worker_fd,),
                             stdin=subprocess.DEVNULL, stdout=stderr, stderr=stderr, env=env, close_fds=True)
 
 
 def shutdown() -> int:
     """End this process's zygotes that have no workers (they end with the process anyway): how many."""
-    with _LOCK:
+    with _locked():
         idle = [key for key, zygote in _zygotes.items() if not zygote.live]
         for key in idle:
             _zygotes.pop(key).close()
@@ -207,17 +245,21 @@ def shutdown() -> int:
 
 
 # ---------------------------------------------------------------------------- the zygote process
-def _serve_child(sock: socket.socket, fds: list[int], cwd: str) -> None:
-    """In the forked child: become the worker of the socket ``fds[0]`` (stderr to ``fds[1]``); never returns."""
+def _serve_child(sock: socket.socket, fds: list[int], cwd: str, zygote: int) -> None:
+    """In the forked child: become the worker of the socket ``fds[0]`` (stderr to ``fds[1]``); never returns.
+    It dies with the zygote (pid ``zygote``), which may have ended before the child could ask for that."""
     code = 1
     try:
+        from . import worker_server
+        worker_server.die_with_parent()
+        if os.getppid() != zygote:
+            os._exit(1)
         sock.close()
         worker_fd, log_fd = fds
         os.dup2(log_fd, 1)
         os.dup2(log_fd, 2)
         os.close(log_fd)
         os.chdir(cwd)
-        from . import worker_server
         code = worker_server.main([str(worker_fd)])
         sys.stdout.flush()
         sys.stderr.flush()
@@ -228,15 +270,19 @@ def _serve_child(sock: socket.socket, fds: list[int], cwd: str) -> None:
         os._exit(code)
 
 
-def _wait(children: set[int], pid: int, timeout: float) -> str:
+def _wait(children: set[int], reaped: dict[int, int], pid: int, timeout: float) -> str:
+    """``status S`` of child ``pid`` once it has ended (within ``timeout`` [s]), else ``running``."""
+    if pid in reaped:
+        return f"status {reaped[pid]}"
     if pid not in children:
-        return "status -9"
+        return "error not a child"
     deadline = time.monotonic() + timeout
     while True:
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
             children.discard(pid)
-            return f"status {os.waitstatus_to_exitcode(status)}"
+            reaped[pid] = os.waitstatus_to_exitcode(status)
+            return f"status {reaped[pid]}"
         if time.monotonic() >= deadline:
             return "running"
         time.sleep(_POLL_S)
@@ -254,6 +300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(sig, signal.SIG_IGN)
     sock = socket.socket(fileno=int(argv[0]))
     children: set[int] = set()
+    reaped: dict[int, int] = {}
+    me = os.getpid()
     while True:
         try:
             msg, fds, _, _ = socket.recv_fds(sock, 4096, 2)
@@ -261,25 +309,29 @@ def main(argv: Sequence[str] | None = None) -> int:
             break
         if not msg:
             break                                 # the master is gone: the workers die with this process
-        op, _, rest = msg.decode().partition(" ")
+        number, _, request = msg.decode().partition(" ")
+        op, _, rest = request.partition(" ")
         if op == "spawn":
             pid = os.fork()
             if pid == 0:
-                _serve_child(sock, fds, rest)
+                _serve_child(sock, fds, rest, me)
             for fd in fds:
                 os.close(fd)
             children.add(pid)
             reply = f"pid {pid}"
         elif op == "wait":
             pid, timeout = rest.split()
-            reply = _wait(children, int(pid), float(timeout))
+            reply = _wait(children, reaped, int(pid), float(timeout))
         elif op == "kill":
             if int(rest) in children:
                 os.kill(int(rest), signal.SIGKILL)
             reply = "ok"
         else:
             reply = f"error unknown request {op!r}"
-        sock.sendall(reply.encode())
+        try:
+            sock.sendall(f"{number} {reply}".encode())
+        except OSError:
+            break                                 # the master is gone
     return 0
 
 

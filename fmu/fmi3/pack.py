@@ -57,17 +57,18 @@ def compile_front_end(out_dir: str | os.PathLike) -> Path:
         return out
     compiler = c_compiler("the FMI 3.0 front end binaries/x86_64-linux/<id>.so")
     flags = ["-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden"]
+    libs = ["-ldl", "-lpthread"]
 
     def compile_to(dest: Path) -> None:
         tmp = dest.with_name(f".{dest.name}.{os.getpid()}")
-        cmd = [*compiler, *flags, f"-I{HEADERS}", "-o", str(tmp), str(SOURCE), "-ldl", "-lpthread"]
+        cmd = [*compiler, *flags, f"-I{HEADERS}", "-o", str(tmp), str(SOURCE), *libs]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not tmp.is_file():
             tmp.unlink(missing_ok=True)
             raise ShimError(f"compiling the FMI 3.0 front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
         os.replace(tmp, dest)
 
-    return kept_file(out, "fmi3_front", compiler, [*flags, "-ldl", "-lpthread"], [SOURCE, *SHARED, *headers],
+    return kept_file(out, "fmi3_front", compiler, [*flags, *libs], [SOURCE, *SHARED, *headers],
                      compile_to)
 
 

@@ -104,3 +104,20 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except OSError:
         return "Z"
+
+
+def test_a_reply_nobody_read_is_not_taken_for_the_next_one(c_fmus):
+    """A caller interrupted between its request and the reply (Ctrl-C) leaves the reply unread: the next
+    request skips it, so its workers and the zygote serve on."""
+    import socket
+    first = WorkerSlave("A", c_fmus["gain"])
+    zygote = next(z for z in worker_zygote._zygotes.values() if first.pid in z.live)
+    socket.send_fds(zygote.sock, [f"{next(zygote._numbers)} wait {first.pid} 0".encode()], [])   # never read
+    second = WorkerSlave("B", c_fmus["gain"])
+    try:
+        assert _parent(second.pid) == _parent(first.pid) == zygote.proc.pid
+        assert first._proc.poll() is None and second._proc.poll() is None          # both alive and answering
+    finally:
+        first.free()
+        second.free()
+    assert (first._proc.returncode, second._proc.returncode) == (0, 0)

@@ -123,3 +123,21 @@ def test_old_entries_beyond_the_kept_number_are_removed(counted_cc, tmp_path, pr
     kept_old = kept_build.KEEP - 2
     assert [p.name in left for p in stale] == [False] * (len(stale) - kept_old) + [True] * kept_old
     assert other.exists()
+
+
+def test_a_folder_others_can_write_to_is_not_used(counted_cc, tmp_path, probe_source, monkeypatch):
+    """An entry is native code every later build packs: from a group- or world-writable folder none is
+    taken (here the right entry under the right name, as someone else could plant one) and none is kept."""
+    _library(tmp_path, "a", probe_source)
+    (entry,) = (tmp_path / "cache").glob("probe-*.so")
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    shutil.copy(entry, shared / entry.name)
+    monkeypatch.setenv(kept_build.CACHE_ENV, str(shared))
+    _library(tmp_path, "b", probe_source)
+    assert _compiles(counted_cc) == 2                           # compiled, not taken from there
+    assert [p.name for p in shared.iterdir()] == [entry.name]   # and nothing kept there
+    monkeypatch.setenv(kept_build.CACHE_ENV, str(tmp_path / "cache"))
+    _library(tmp_path, "c", probe_source)
+    assert _compiles(counted_cc) == 2                           # the private folder serves
