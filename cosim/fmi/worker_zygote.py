@@ -58,17 +58,24 @@ _LOCK = threading.Lock()
 _owner: int | None = None
 
 
+class _Busy(OSError):
+    """A call to a zygote from inside another in the same thread (a finalizer run by the collector):
+    refused, and nothing concluded from it."""
+
+
 @contextlib.contextmanager
 def _locked() -> Iterator[None]:
     global _owner
     if _owner == threading.get_ident():
-        raise OSError("a call to the worker zygote from inside another (a finalizer): refused")
+        raise _Busy("a call to the worker zygote from inside another (a finalizer): refused")
     with _LOCK:
         _owner = threading.get_ident()
         try:
             yield
         finally:
             _owner = None
+
+
 #: seconds between two looks at a child that has not ended yet (the zygote's ``wait``)
 _POLL_S = 0.01
 
@@ -181,6 +188,10 @@ class ZygoteWorker:
             left = 3600.0 if deadline is None else max(deadline - time.monotonic(), 0.0)
             try:
                 reply = self._ask(f"wait {self.pid} {min(left, 1.0)}")
+            except _Busy:                        # not known now: as if still running
+                if raise_on_timeout:
+                    raise subprocess.TimeoutExpired(f"worker {self.pid}", timeout) from None
+                return None
             except OSError:
                 return self._ended(-signal.SIGKILL)
             if reply.startswith("status "):
