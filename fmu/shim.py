@@ -80,20 +80,31 @@ def compile_front_end(out_dir: str | os.PathLike) -> Path:
     out = Path(out_dir) / f"fmi2_front-{h.hexdigest()[:16]}.so"
     if out.is_file():
         return out
-    compiler = c_compiler()
-    flags = ["-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden"]
-    libs = ["-ldl", "-lpthread"]
+    return compile_kept_front_end(out, "fmi2_front", "the FMU front end", c_compiler(), SOURCE, [SOURCE, *HEADERS])
 
+
+#: the compiler flags and libraries of the C front ends (FMI 2.0 and 3.0)
+FRONT_END_FLAGS = ("-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden")
+FRONT_END_LIBS = ("-ldl", "-lpthread")
+
+
+def compile_kept_front_end(out: Path, stem: str, what: str, compiler: list[str], source: Path, sources,
+                           include_dirs=()) -> Path:
+    """``out``: ``source`` compiled as a shared object with :data:`FRONT_END_FLAGS` (and ``-I`` each of
+    ``include_dirs``), or copied from the builds' cache when the same compiler compiled the same
+    ``sources`` (every file it is made of) before (:func:`fmu.kept_build.kept_file`, entries of ``stem``).
+    ``what`` names it in the error when the compile fails (:class:`ShimError`)."""
     def compile_to(dest: Path) -> None:
         tmp = dest.with_name(f".{dest.name}.{os.getpid()}")
-        cmd = [*compiler, *flags, "-o", str(tmp), str(SOURCE), *libs]
+        cmd = [*compiler, *FRONT_END_FLAGS, *(f"-I{d}" for d in include_dirs), "-o", str(tmp), str(source),
+               *FRONT_END_LIBS]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not tmp.is_file():
             tmp.unlink(missing_ok=True)
-            raise ShimError(f"compiling the FMU front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+            raise ShimError(f"compiling {what} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
         os.replace(tmp, dest)
 
-    return kept_file(out, "fmi2_front", compiler, [*flags, *libs], [SOURCE, *HEADERS], compile_to)
+    return kept_file(out, stem, compiler, [*FRONT_END_FLAGS, *FRONT_END_LIBS], sources, compile_to)
 
 
 def libpython() -> str:

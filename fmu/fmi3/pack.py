@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
@@ -25,8 +24,7 @@ from xml.etree import ElementTree
 import pythonfmu3
 
 from fmu.fmi3.front_end import PLATFORM_DIR
-from fmu.kept_build import kept_file
-from fmu.shim import ShimError, c_compiler, env_text
+from fmu.shim import ShimError, c_compiler, compile_kept_front_end, env_text
 
 SOURCE = Path(__file__).resolve().parent / "front" / "fmi3_front.c"
 #: the parts shared with the FMI 2.0 front end and the standalone shells (included by fmi3_front.c)
@@ -56,20 +54,8 @@ def compile_front_end(out_dir: str | os.PathLike) -> Path:
     if out.is_file():
         return out
     compiler = c_compiler("the FMI 3.0 front end binaries/x86_64-linux/<id>.so")
-    flags = ["-std=gnu11", "-O2", "-Wall", "-Wno-format-truncation", "-shared", "-fPIC", "-fvisibility=hidden"]
-    libs = ["-ldl", "-lpthread"]
-
-    def compile_to(dest: Path) -> None:
-        tmp = dest.with_name(f".{dest.name}.{os.getpid()}")
-        cmd = [*compiler, *flags, f"-I{HEADERS}", "-o", str(tmp), str(SOURCE), *libs]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or not tmp.is_file():
-            tmp.unlink(missing_ok=True)
-            raise ShimError(f"compiling the FMI 3.0 front end failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
-        os.replace(tmp, dest)
-
-    return kept_file(out, "fmi3_front", compiler, [*flags, *libs], [SOURCE, *SHARED, *headers],
-                     compile_to)
+    return compile_kept_front_end(out, "fmi3_front", "the FMI 3.0 front end", compiler, SOURCE,
+                                  [SOURCE, *SHARED, *headers], include_dirs=[HEADERS])
 
 
 def variables_text(description: bytes) -> str:
